@@ -1,0 +1,208 @@
+"""The vocabulary every group answers (the Manopt idea, see STYLE.md).
+
+The optimiser, the plots and the experiments only ever call the methods of
+:class:`LieGroup`; adding a group means writing one small subclass.
+
+Conventions
+-----------
+* Elements are plain numpy arrays: matrices of shape ``(..., n, n)`` for the
+  matrix groups (SE(n) as homogeneous matrices), vectors ``(..., n)`` for Rⁿ.
+* Lie-algebra coordinates are vectors of length :attr:`LieGroup.dim`.
+* Leading batch dimensions are supported by ``compose``, ``inverse``,
+  ``hat``, ``vee``, ``exp``, ``log``, ``exp_at``, ``log_at`` and
+  ``distance``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liegeo.errors import NotInGroupError
+
+Array = NDArray[np.float64]
+
+#: Default tolerance of :meth:`LieGroup.check` on the defining equations.
+#: Loose enough for elements that went through a few hundred floating-point
+#: compositions, tight enough that a visibly wrong matrix (error ~1e-3) fails.
+CHECK_TOL = 1e-8
+
+
+def as_rng(rng: int | np.random.Generator | None) -> np.random.Generator:
+    """Return a numpy ``Generator`` from a seed, a generator or ``None``."""
+    return rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+
+
+class LieGroup(ABC):
+    """Abstract base of every group in liegeo.
+
+    Subclasses set :attr:`name`, :attr:`dim`, :attr:`shape` (the shape of one
+    element) and :attr:`charts`, and implement the abstract methods. The
+    defaults here give the left-invariant one-parameter-subgroup geometry
+    ``exp_at(base, v) = base · exp(v)``; groups with another metric (SE(n)'s
+    product geometry, Rⁿ) override ``exp_at`` / ``log_at``.
+    """
+
+    name: str = "LieGroup"
+    dim: int
+    shape: tuple[int, ...]
+    #: Names of the local-coordinate charts, the first is the default.
+    charts: tuple[str, ...] = ()
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+    def __eq__(self, other: object) -> bool:
+        return type(self) is type(other) and repr(self) == repr(other)
+
+    def __hash__(self) -> int:
+        return hash(repr(self))
+
+    # ----------------------------------------------------------------- algebra
+    @abstractmethod
+    def identity(self) -> Array:
+        """The identity element, shape :attr:`shape`."""
+
+    @abstractmethod
+    def compose(self, a: ArrayLike, b: ArrayLike) -> Array:
+        """Group product ``a · b``, broadcasting over leading dimensions."""
+
+    @abstractmethod
+    def inverse(self, a: ArrayLike) -> Array:
+        """Group inverse ``a⁻¹``."""
+
+    @abstractmethod
+    def hat(self, v: ArrayLike) -> Array:
+        """Lie-algebra element of the coordinates ``v``, shape ``(..., dim)``."""
+
+    @abstractmethod
+    def vee(self, X: ArrayLike) -> Array:
+        """Coordinates, shape ``(..., dim)``, of the Lie-algebra element ``X``."""
+
+    @abstractmethod
+    def exp(self, v: ArrayLike) -> Array:
+        """Group exponential at the identity of the coordinates ``v``."""
+
+    @abstractmethod
+    def log(self, x: ArrayLike) -> Array:
+        """Inverse of :meth:`exp`: coordinates ``(..., dim)`` of ``log x``."""
+
+    # --------------------------------------------------------------- geometry
+    def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
+        """Step from ``base`` along the coordinates ``v``: ``base · exp(v)``."""
+        return self.compose(base, self.exp(v))
+
+    def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
+        """Direction from ``base`` to ``x``: ``log(base⁻¹ · x)`` (inverse of exp_at)."""
+        return self.log(self.compose(self.inverse(base), x))
+
+    def norm(self, v: ArrayLike) -> Array:
+        """Length of the tangent coordinates ``v`` in the group's metric.
+
+        The default is the Frobenius norm of ``hat(v)`` (MATH.md eqs. 6, 10).
+        """
+        X = self.hat(v)
+        return np.sqrt(np.sum(X * X, axis=(-2, -1)))
+
+    def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
+        """Distance ``‖log_at(a, b)‖`` in the metric of :meth:`norm`."""
+        return self.norm(self.log_at(a, b))
+
+    def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:
+        """Point(s) ``exp_at(a, t · log_at(a, b))`` on the curve from ``a`` to ``b``.
+
+        Parameters
+        ----------
+        a, b : array, shape :attr:`shape`
+            End points (``t = 0`` and ``t = 1``).
+        t : float or array of shape ``(m,)``
+            Curve parameter; values outside [0, 1] extrapolate (the
+            Nelder–Mead reflection uses ``t = -1``).
+
+        Returns
+        -------
+        array, shape ``shape`` or ``(m,) + shape``
+        """
+        v = self.log_at(a, b)
+        t = np.asarray(t, dtype=float)
+        return self.exp_at(a, t[..., None] * v)
+
+    @abstractmethod
+    def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
+             kind: str = "extrinsic") -> Array:
+        """Mean of the elements ``xs``, shape ``(N,) + shape``."""
+
+    @abstractmethod
+    def project(self, m: ArrayLike) -> Array:
+        """Nearest element of the group to the array ``m``."""
+
+    @abstractmethod
+    def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        """Validate ``x`` as an element (or batch) and return it as a float array.
+
+        Raises
+        ------
+        NotInGroupError
+            Wrong shape, non-finite entries, or a defining equation violated
+            by more than ``tol``; the message names the defect and its size.
+        """
+
+    def random(self, rng: int | np.random.Generator | None = None,
+               scale: float = 1.0, size: int | None = None) -> Array:
+        """Random element(s) ``exp(scale · z)``, ``z`` standard normal coordinates."""
+        rng = as_rng(rng)
+        shape = (self.dim,) if size is None else (size, self.dim)
+        return self.exp(scale * rng.standard_normal(shape))
+
+    # ------------------------------------------------------ local coordinates
+    def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
+        """Local coordinates of ``x`` in ``chart`` (default: the first of :attr:`charts`)."""
+        raise NotImplementedError(f"{self.name} has no local-coordinate chart")
+
+    def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
+        """Element of the local coordinates ``q`` in ``chart``."""
+        raise NotImplementedError(f"{self.name} has no local-coordinate chart")
+
+    def _chart(self, chart: str | None) -> str:
+        """Resolve ``chart`` to one of :attr:`charts`, with a clear error."""
+        if chart is None:
+            return self.charts[0]
+        if chart not in self.charts:
+            raise ValueError(f"{self.name} has no chart {chart!r}; "
+                             f"choose one of {list(self.charts)}")
+        return chart
+
+    # ------------------------------------------------------------- validation
+    def _check_shape(self, x: ArrayLike, what: str = "element") -> Array:
+        """Return ``x`` as a float array of shape ``(..., *shape)`` or raise."""
+        try:
+            x = np.asarray(x, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise NotInGroupError(f"{self.name}: {what} is not a numeric array ({err})") from err
+        k = len(self.shape)
+        if x.ndim < k or x.shape[x.ndim - k:] != self.shape:
+            raise NotInGroupError(
+                f"{self.name}: {what} must have shape (..., {', '.join(map(str, self.shape))}), "
+                f"got {x.shape}")
+        if not np.all(np.isfinite(x)):
+            bad = int(np.count_nonzero(~np.isfinite(x)))
+            raise NotInGroupError(f"{self.name}: {what} has {bad} non-finite entr"
+                                  f"{'y' if bad == 1 else 'ies'} (NaN or inf)")
+        return x
+
+    def _check_coords(self, v: ArrayLike) -> Array:
+        """Return Lie-algebra coordinates as a float array ``(..., dim)`` or raise."""
+        v = np.asarray(v, dtype=float)
+        if v.ndim < 1 or v.shape[-1] != self.dim:
+            raise ValueError(f"{self.name}: coordinates must have shape (..., {self.dim}), "
+                             f"got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{self.name}: coordinates contain NaN or inf")
+        return v
+
+    def _fail(self, defect: str, size: float, tol: float) -> None:
+        """Raise the standard :class:`NotInGroupError` for a violated equation."""
+        raise NotInGroupError(f"{self.name}: not a group element: {defect} = {size:.3g} "
+                              f"exceeds tolerance {tol:.1g}")

@@ -1,0 +1,19 @@
+"""liegeo — geometric optimisation on Lie groups, and its use in image registration.
+
+A teaching toolkit after Lee, Choi, Kim & Park, *Geometric Direct Search
+Algorithms for Image Registration* (IEEE TIP 16(9), 2007). Data flows
+group → optimiser → registration → plots/widgets → notebooks.
+"""
+
+from liegeo.errors import NoRealLogError, NotInGroupError
+from liegeo.groups import LieGroup, Rn
+
+# -- groups (more names are added here by each module as it lands) --
+
+__all__ = [
+    "LieGroup",
+    "NoRealLogError",
+    "NotInGroupError",
+    "Rn",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,26 @@
+"""Exceptions raised by liegeo.
+
+Both are ``ValueError`` subclasses, so code that already catches bad values
+keeps working; catching the specific type lets a notebook explain *what* was
+wrong (which group, which defect, how large).
+"""
+
+from __future__ import annotations
+
+
+class NotInGroupError(ValueError):
+    """An array is not an element of the group it was given to.
+
+    Raised for a wrong shape, non-finite entries, or a matrix that violates
+    the group's defining equations (``RᵀR = I``, ``det A = 1``, homogeneous
+    last row, ...) by more than the stated tolerance. The message names the
+    group, the defect and its size.
+    """
+
+
+class NoRealLogError(ValueError):
+    """The matrix has no real logarithm in the group's Lie algebra.
+
+    On SL(2) this happens for ``tr A <= -2`` with ``A != -I``: the exponential
+    map is not surjective (MATH.md §2).
+    """

@@ -1,0 +1,106 @@
+"""Rⁿ under addition: the flat group on which Nelder–Mead is the classical one."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup
+
+
+class Rn(LieGroup):
+    """The vector space Rⁿ as a Lie group under addition.
+
+    Elements and Lie-algebra coordinates are both vectors of shape ``(..., n)``;
+    ``exp`` and ``log`` are the identity and ``exp_at(base, v) = base + v``.
+    Running :func:`liegeo.nelder_mead` on ``Rn(n)`` is exactly the classical
+    algorithm of ``scipy.optimize.minimize(method="Nelder-Mead")``.
+
+    Parameters
+    ----------
+    n : int
+        Dimension, at least 1.
+
+    Examples
+    --------
+    >>> from liegeo import Rn
+    >>> Rn(2).geodesic([0.0, 0.0], [2.0, 4.0], 0.5)
+    array([1., 2.])
+    """
+
+    charts = ("cartesian",)
+
+    def __init__(self, n: int):
+        if int(n) != n or n < 1:
+            raise ValueError(f"Rn needs a positive integer dimension, got {n!r}")
+        self.dim = int(n)
+        self.shape = (self.dim,)
+        self.name = f"R{self.dim}"
+
+    def __repr__(self) -> str:
+        return f"Rn({self.dim})"
+
+    def identity(self) -> Array:
+        return np.zeros(self.dim)
+
+    def compose(self, a: ArrayLike, b: ArrayLike) -> Array:
+        return np.add(a, b, dtype=float)
+
+    def inverse(self, a: ArrayLike) -> Array:
+        return -np.asarray(a, dtype=float)
+
+    def hat(self, v: ArrayLike) -> Array:
+        return self._check_coords(v).copy()
+
+    def vee(self, X: ArrayLike) -> Array:
+        return self._check_coords(X).copy()
+
+    def exp(self, v: ArrayLike) -> Array:
+        return self._check_coords(v).copy()
+
+    def log(self, x: ArrayLike) -> Array:
+        return self._check_shape(x).copy()
+
+    def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
+        return np.asarray(base, dtype=float) + self._check_coords(v)
+
+    def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
+        return np.asarray(x, dtype=float) - np.asarray(base, dtype=float)
+
+    def norm(self, v: ArrayLike) -> Array:
+        return np.linalg.norm(np.asarray(v, dtype=float), axis=-1)
+
+    def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:
+        """Straight line ``(1 - t) a + t b``.
+
+        Written in scipy's arithmetic form so that the Nelder–Mead trial points
+        on Rⁿ agree with ``scipy.optimize`` to the last bit.
+        """
+        a = np.asarray(a, dtype=float)
+        b = np.asarray(b, dtype=float)
+        t = np.asarray(t, dtype=float)[..., None]
+        return (1.0 - t) * a + t * b
+
+    def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
+             kind: str = "extrinsic") -> Array:
+        """Arithmetic mean; on a flat space the extrinsic and intrinsic means agree."""
+        if kind not in ("extrinsic", "intrinsic"):
+            raise ValueError(f"kind must be 'extrinsic' or 'intrinsic', got {kind!r}")
+        xs = self._check_shape(xs, "points")
+        if weights is None:
+            return np.mean(xs, axis=0)
+        return np.average(xs, axis=0, weights=np.asarray(weights, dtype=float))
+
+    def project(self, m: ArrayLike) -> Array:
+        return self._check_shape(m).copy()
+
+    def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        return self._check_shape(x)
+
+    def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
+        self._chart(chart)
+        return self._check_shape(x).copy()
+
+    def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
+        self._chart(chart)
+        return self._check_shape(q).copy()
