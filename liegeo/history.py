@@ -1,0 +1,204 @@
+"""The step-by-step record of a Nelder–Mead run: the raw material of the notebooks.
+
+Every iteration of :func:`liegeo.nelder_mead` leaves one :class:`IterationRecord`
+holding the ordered simplex before the step, the centroid, every trial point
+with its function value (a :class:`Trial`), the operation that was chosen, the
+inequality that decided it (as text, with the numbers), and the simplex after
+the step. All points are group elements (also in chart mode), so a plot of the
+history never needs to know how the run was made.
+
+The helpers :func:`pack_history` / :func:`unpack_history` turn a history into
+plain numpy arrays and back, and :func:`write_npz` / :func:`read_npz` store such
+arrays with a JSON header in one ``.npz`` file that is read back with
+``allow_pickle=False`` (no pickle anywhere).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+#: The five operations of one iteration (MATH.md §3, steps 2–5), in the paper's words.
+OPERATIONS = ("reflect", "expand", "contract_outside", "contract_inside", "shrink")
+
+#: Version of the file layout written by :func:`write_npz`.
+FORMAT_VERSION = 1
+
+_META_KEY = "__meta__"
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One point evaluated during an iteration.
+
+    Attributes
+    ----------
+    name : str
+        One of :data:`OPERATIONS`: which rule produced the point (``"reflect"``
+        for x_r, ``"expand"`` for x_e, ``"contract_outside"`` for x_oc,
+        ``"contract_inside"`` for x_ic, ``"shrink"`` for a shrunk vertex).
+    point : array, shape ``group.shape``
+        The group element.
+    f : float
+        Its function value as the algorithm used it (NaN and ±inf are
+        recorded as ``+inf``, see :func:`liegeo.nelder_mead`).
+    accepted : bool
+        Whether the point entered the simplex.
+    """
+
+    name: str
+    point: Array
+    f: float
+    accepted: bool
+
+
+@dataclass
+class IterationRecord:
+    """Everything that happened in one Nelder–Mead iteration.
+
+    Attributes
+    ----------
+    iteration : int
+        0-based iteration number.
+    simplex_before : array, shape ``(n + 1,) + group.shape``
+        The vertices at the start of the iteration, best first
+        (f(x_1) ≤ … ≤ f(x_{n+1}), MATH.md §3 step 1).
+    fvals_before : array, shape ``(n + 1,)``
+        Their function values.
+    centroid : array, shape ``group.shape``
+        Mean of the n best vertices (step 2).
+    operation : str
+        One of :data:`OPERATIONS`: the move that changed the simplex.
+    trials : list of Trial
+        Every point evaluated in the iteration, in evaluation order.
+    decision : str
+        The inequality that decided the operation, with the numbers.
+    simplex : array, shape ``(n + 1,) + group.shape``
+        The vertices after the iteration, best first.
+    fvals : array, shape ``(n + 1,)``
+        Their function values.
+    diameter : float
+        ``max_i d(x_1, x_i)`` of the simplex after the iteration, in the
+        group's metric (the paper's stopping quantity).
+    """
+
+    iteration: int
+    simplex_before: Array
+    fvals_before: Array
+    centroid: Array
+    operation: str
+    trials: list[Trial] = field(default_factory=list)
+    decision: str = ""
+    simplex: Array | None = None
+    fvals: Array | None = None
+    diameter: float = float("nan")
+
+
+_STACKED = ("simplex_before", "fvals_before", "centroid", "simplex", "fvals")
+
+
+def pack_history(history: list[IterationRecord]) -> dict[str, np.ndarray]:
+    """Turn a history into a dictionary of plain (non-object) numpy arrays.
+
+    Parameters
+    ----------
+    history : list of IterationRecord
+        Records of one run (all points of the same shape).
+
+    Returns
+    -------
+    dict
+        Keys ``history_<field>`` for the stacked per-iteration arrays (shape
+        ``(K, ...)`` for K records), ``history_operation`` / ``history_decision``
+        (unicode arrays), and the flattened trials ``trial_record`` (index of
+        the record each trial belongs to), ``trial_name``, ``trial_point``,
+        ``trial_f``, ``trial_accepted``. An empty history gives ``{}``.
+    """
+    if not history:
+        return {}
+    out: dict[str, np.ndarray] = {
+        "history_iteration": np.array([r.iteration for r in history], dtype=np.int64),
+        "history_diameter": np.array([r.diameter for r in history], dtype=float),
+        "history_operation": np.array([r.operation for r in history], dtype=str),
+        "history_decision": np.array([r.decision for r in history], dtype=str),
+    }
+    for name in _STACKED:
+        out[f"history_{name}"] = np.stack([np.asarray(getattr(r, name), dtype=float)
+                                           for r in history])
+    trials = [(k, t) for k, r in enumerate(history) for t in r.trials]
+    point_shape = out["history_centroid"].shape[1:]
+    out["trial_record"] = np.array([k for k, _ in trials], dtype=np.int64)
+    out["trial_name"] = np.array([t.name for _, t in trials], dtype="<U16")
+    out["trial_point"] = (np.stack([np.asarray(t.point, dtype=float) for _, t in trials])
+                          if trials else np.zeros((0,) + point_shape))
+    out["trial_f"] = np.array([t.f for _, t in trials], dtype=float)
+    out["trial_accepted"] = np.array([t.accepted for _, t in trials], dtype=bool)
+    return out
+
+
+def unpack_history(arrays: dict[str, np.ndarray]) -> list[IterationRecord]:
+    """Inverse of :func:`pack_history` (missing keys mean an empty history)."""
+    if "history_iteration" not in arrays:
+        return []
+    records = [
+        IterationRecord(
+            iteration=int(arrays["history_iteration"][k]),
+            simplex_before=arrays["history_simplex_before"][k],
+            fvals_before=arrays["history_fvals_before"][k],
+            centroid=arrays["history_centroid"][k],
+            operation=str(arrays["history_operation"][k]),
+            trials=[],
+            decision=str(arrays["history_decision"][k]),
+            simplex=arrays["history_simplex"][k],
+            fvals=arrays["history_fvals"][k],
+            diameter=float(arrays["history_diameter"][k]),
+        )
+        for k in range(len(arrays["history_iteration"]))
+    ]
+    for k, name, point, f, accepted in zip(arrays["trial_record"], arrays["trial_name"],
+                                           arrays["trial_point"], arrays["trial_f"],
+                                           arrays["trial_accepted"], strict=True):
+        records[int(k)].trials.append(Trial(str(name), point, float(f), bool(accepted)))
+    return records
+
+
+def write_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray],
+              meta: dict[str, Any]) -> None:
+    """Write ``arrays`` and a JSON-serialisable ``meta`` dict to one ``.npz`` file.
+
+    The file is written at exactly ``path`` (numpy's habit of appending
+    ``.npz`` is avoided). ``meta`` is stored as JSON text under the key
+    ``__meta__`` together with :data:`FORMAT_VERSION`.
+    """
+    if _META_KEY in arrays:
+        raise ValueError(f"array name {_META_KEY!r} is reserved")
+    header = json.dumps({"format_version": FORMAT_VERSION, **meta}, allow_nan=False)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays, **{_META_KEY: np.array(header)})
+
+
+def read_npz(path: str | os.PathLike) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read a file written by :func:`write_npz`: ``(arrays, meta)``, without pickle.
+
+    Raises
+    ------
+    ValueError
+        The file has no liegeo header or a format version this code cannot read.
+    """
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {key: data[key] for key in data.files}
+    if _META_KEY not in arrays:
+        raise ValueError(f"{os.fspath(path)!r} is not a liegeo file (no {_META_KEY!r} entry)")
+    meta = json.loads(str(arrays.pop(_META_KEY)))
+    version = meta.pop("format_version", None)
+    if version != FORMAT_VERSION:
+        raise ValueError(f"{os.fspath(path)!r} has format version {version!r}; "
+                         f"this liegeo reads version {FORMAT_VERSION}")
+    return arrays, meta
