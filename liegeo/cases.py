@@ -1,0 +1,84 @@
+"""Registration problems with exact ground truth: :func:`make_case`.
+
+No real CT and MRI of one patient is available offline, so — like the paper's
+own experiments — demos and tests move a real image by a known transform and
+recover it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liegeo.groups.base import LieGroup
+from liegeo.image import Image, as_image
+from liegeo.warp import to_matrix, warp
+
+
+def make_case(image: Image | ArrayLike,
+              transform: ArrayLike | tuple[LieGroup, ArrayLike] | Sequence[tuple[LieGroup,
+                                                                                  ArrayLike]],
+              noise: float = 0.0, intensity_map: Callable[[NDArray], NDArray] | None = None,
+              seed: int = 0, order: int = 3,
+              spacing: float | Sequence[float] | None = None) -> tuple[Image, Image, NDArray]:
+    """Build ``(fixed, moving, truth)`` with ``moving(truth · x) = fixed(x)``.
+
+    ``fixed`` is ``image`` itself; ``moving`` is ``image`` resampled at
+    ``truth⁻¹ y`` (``moving(y) = image(truth⁻¹ y)``), so registering ``moving``
+    to ``fixed`` should return ``truth`` (conventions: :mod:`liegeo.warp`).
+    Parts of the moving grid that come from outside ``image`` are filled with
+    the image's minimum intensity (the background: air in CT, 0 in MRI), as a
+    scanner would see empty space.
+
+    Parameters
+    ----------
+    image : Image or array_like
+        Source image (plain arrays take ``spacing``, default 1 mm).
+    transform : array_like ``(d+1, d+1)``, or ``(group, element)``, or a list of pairs
+        The true fixed→moving transform (see :func:`liegeo.warp.to_matrix`).
+    noise : float
+        Standard deviation of independent Gaussian noise added to each image,
+        as a fraction of the image's intensity range (0.01 = 1 %).
+    intensity_map : callable, optional
+        Applied to the moving image's intensities after resampling (e.g. a
+        non-linear or inverting map, to simulate another modality).
+    seed : int
+        Seed of the noise.
+    order : {1, 3}
+        Interpolation used to make the moving image.
+
+    Returns
+    -------
+    fixed, moving : Image
+        On the source grid, float32.
+    truth : ndarray, shape ``(d+1, d+1)``
+    """
+    img = as_image(image, spacing)
+    if isinstance(transform, tuple) and len(transform) == 2 and isinstance(transform[0],
+                                                                           LieGroup):
+        truth = to_matrix(*transform)
+    elif isinstance(transform, list) and transform and isinstance(transform[0], tuple):
+        truth = to_matrix(transform)
+    else:
+        truth = np.asarray(transform, dtype=float)
+    d = img.ndim
+    if truth.shape != (d + 1, d + 1):
+        raise ValueError(f"a {d}-D image needs a {d + 1}×{d + 1} transform, got {truth.shape}")
+    if noise < 0:
+        raise ValueError(f"noise must be ≥ 0 (a fraction of the intensity range), got {noise!r}")
+    moving, _ = warp(img, np.linalg.inv(truth), order=order)
+    moving_array = np.array(moving.array)
+    fixed_array = np.array(img.array)
+    if noise > 0:
+        rng = np.random.default_rng(seed)
+        lo, hi = img.intensity_range()
+        sigma = noise * (hi - lo)
+        fixed_array += rng.normal(0.0, sigma, fixed_array.shape).astype(np.float32)
+        moving_array += rng.normal(0.0, sigma, moving_array.shape).astype(np.float32)
+    if intensity_map is not None:
+        moving_array = np.asarray(intensity_map(moving_array), dtype=np.float32)
+    fixed = Image(fixed_array, img.spacing, f"{img.name} fixed", valid=img.valid)
+    moving = Image(moving_array, img.spacing, f"{img.name} moving")
+    return fixed, moving, truth

@@ -1,0 +1,172 @@
+"""The :class:`Image` type: a 2-D or 3-D array with its voxel spacing and a name.
+
+Every image function in liegeo accepts either an :class:`Image` or a plain
+numpy array together with ``spacing=`` (:func:`as_image` does the conversion).
+Physical coordinates and the direction of transforms are documented once, in
+:mod:`liegeo.warp`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+class NonFiniteVoxelsWarning(UserWarning):
+    """Some voxels were NaN or inf; they are masked out (never used by MI)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Image:
+    """A 2-D or 3-D image: intensities, voxel spacing in millimetres, a name.
+
+    Parameters
+    ----------
+    array : array_like, shape ``(n0, n1)`` or ``(n0, n1, n2)``
+        Intensities (Hounsfield units for CT, arbitrary units for MRI). Stored
+        as float32. NaN or inf voxels are replaced by the smallest finite
+        intensity, left out of :attr:`valid`, and reported with a
+        :class:`NonFiniteVoxelsWarning`.
+    spacing : float or sequence of float, default 1.0
+        Voxel size in mm along each array axis (a scalar applies to every
+        axis). Must be positive and finite.
+    name : str, default ""
+        Shown in plots, tables and error messages.
+
+    Attributes
+    ----------
+    valid : ndarray of bool, same shape as ``array``, or None
+        ``False`` where the input voxel was not finite; ``None`` when every
+        voxel is finite (the common case, so no mask is carried around).
+
+    Examples
+    --------
+    >>> img = Image(np.zeros((4, 5)), spacing=(0.5, 2.0), name="toy")
+    >>> img.shape, img.spacing, img.extent_mm
+    ((4, 5), (0.5, 2.0), (1.5, 8.0))
+    """
+
+    array: NDArray[np.float32]
+    spacing: tuple[float, ...] = 1.0
+    name: str = ""
+    valid: NDArray[np.bool_] | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        try:
+            a = np.array(self.array, dtype=np.float32)
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"image {self.name!r}: intensities are not numeric ({err})") from err
+        if a.ndim not in (2, 3):
+            raise ValueError(f"image {self.name!r}: expected a 2-D or 3-D array, "
+                             f"got shape {a.shape}")
+        if min(a.shape) < 2:
+            raise ValueError(f"image {self.name!r}: every axis needs at least 2 voxels, "
+                             f"got shape {a.shape}")
+        spacing = _check_spacing(self.spacing, a.ndim, self.name)
+        finite = np.isfinite(a)
+        valid = self.valid
+        if valid is not None:
+            valid = np.asarray(valid, dtype=bool)
+            if valid.shape != a.shape:
+                raise ValueError(f"image {self.name!r}: valid mask has shape {valid.shape}, "
+                                 f"image has shape {a.shape}")
+        if not finite.all():
+            bad = int(a.size - np.count_nonzero(finite))
+            if not finite.any():
+                raise ValueError(f"image {self.name!r}: every voxel is NaN or inf")
+            warnings.warn(f"image {self.name!r}: {bad} of {a.size} voxels are NaN or inf; "
+                          "they are masked out of every histogram", NonFiniteVoxelsWarning,
+                          stacklevel=3)
+            a[~finite] = a[finite].min()
+            valid = finite if valid is None else valid & finite
+        if valid is not None and valid.all():
+            valid = None
+        a.setflags(write=False)
+        object.__setattr__(self, "array", a)
+        object.__setattr__(self, "spacing", spacing)
+        object.__setattr__(self, "valid", valid)
+
+    # ------------------------------------------------------------ properties
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Array shape (voxels per axis)."""
+        return self.array.shape
+
+    @property
+    def ndim(self) -> int:
+        """2 for a slice, 3 for a volume."""
+        return self.array.ndim
+
+    @property
+    def extent_mm(self) -> tuple[float, ...]:
+        """Distance in mm between the centres of the first and last voxel, per axis."""
+        return tuple(float((n - 1) * s) for n, s in zip(self.shape, self.spacing, strict=True))
+
+    def physical_grid(self) -> NDArray[np.float64]:
+        """Physical coordinates (mm) of every voxel centre, shape ``shape + (ndim,)``.
+
+        The origin is the array centre ``(shape - 1) / 2`` (see :mod:`liegeo.warp`).
+        """
+        axes = [(np.arange(n) - (n - 1) / 2) * s for n, s in zip(self.shape, self.spacing,
+                                                                  strict=True)]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+
+    def intensity_range(self) -> tuple[float, float]:
+        """(min, max) over the valid voxels, refusing a constant image.
+
+        Raises
+        ------
+        ValueError
+            All valid voxels have the same intensity: its histogram has a single
+            occupied bin, so mutual information carries no information.
+        """
+        values = self.array if self.valid is None else self.array[self.valid]
+        lo, hi = float(values.min()), float(values.max())
+        if not hi > lo:
+            raise ValueError(f"image {self.name!r} is constant ({lo:g} everywhere it is valid); "
+                             "mutual information carries no information about its alignment")
+        return lo, hi
+
+    def with_array(self, array: ArrayLike, name: str | None = None) -> Image:
+        """A new image with the same spacing (and ``name`` unless given)."""
+        return Image(array, self.spacing, self.name if name is None else name)
+
+
+def _check_spacing(spacing: float | Sequence[float], ndim: int, name: str) -> tuple[float, ...]:
+    """Validate a voxel spacing and return one float per axis."""
+    try:
+        s = np.broadcast_to(np.asarray(spacing, dtype=float), (ndim,))
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"image {name!r}: spacing must be a number or {ndim} numbers, "
+                         f"got {spacing!r}") from err
+    if not np.all(np.isfinite(s)) or np.any(s <= 0):
+        raise ValueError(f"image {name!r}: spacing must be positive and finite (mm per voxel), "
+                         f"got {tuple(np.asarray(spacing, dtype=float).ravel())}")
+    return tuple(float(v) for v in s)
+
+
+def as_image(image: Image | ArrayLike, spacing: float | Sequence[float] | None = None,
+             name: str = "") -> Image:
+    """Return ``image`` as an :class:`Image`.
+
+    Parameters
+    ----------
+    image : Image or array_like, shape ``(n0, n1)`` or ``(n0, n1, n2)``
+    spacing : float or sequence of float, optional
+        Voxel size in mm for a plain array (default 1 mm). For an
+        :class:`Image` it must be omitted or agree with the image's own.
+    name : str
+        Name for a plain array.
+    """
+    if isinstance(image, Image):
+        if spacing is not None:
+            given = _check_spacing(spacing, image.ndim, image.name)
+            if not np.allclose(given, image.spacing):
+                raise ValueError(f"image {image.name!r} has spacing {image.spacing} mm; "
+                                 f"spacing={given} contradicts it")
+        return image
+    return Image(image, 1.0 if spacing is None else spacing, name)

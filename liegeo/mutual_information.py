@@ -1,0 +1,275 @@
+"""Mutual information of two images from their joint intensity histogram (MATH.md §4).
+
+With ``bins`` equal-width bins over each image's intensity range, the joint
+histogram of the voxel pairs gives probabilities ``p(a, b)`` and marginals
+``p(a)``, ``p(b)``; then (paper eqs. 43–47, natural logarithms, so in nats)
+
+* ``H(A) = −Σ p(a) log p(a)``                      (43)
+* ``H(A, B) = −Σ p(a, b) log p(a, b)``
+* ``I(A, B) = H(A) + H(B) − H(A, B)``              (44)–(47)
+* normalised MI (Studholme): ``(H(A) + H(B)) / H(A, B)``, between 1 and 2.
+
+The histogram is one :func:`numpy.bincount` of the fused bin index
+``bins · i_a + i_b`` (5–6× faster than :func:`numpy.histogram2d`). Voxels
+outside ``mask`` or with a non-finite value in either image are left out,
+so a warped image whose outside voxels are NaN (:func:`liegeo.warp.warp`)
+can be passed directly.
+
+:class:`MutualInformation` is the registration hot path: it bins the fixed
+image once, and each call only resamples the moving image at the chosen
+voxels and counts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liegeo.image import Image, as_image
+
+
+def bin_index(values: NDArray, lo: float, hi: float, bins: int) -> NDArray[np.intp]:
+    """Equal-width bin of each value over ``[lo, hi]``, clipped to ``0 … bins − 1``.
+
+    Values outside the range (cubic interpolation overshoots a little) go to
+    the first or last bin.
+    """
+    scale = bins / (hi - lo)
+    idx = ((values - lo) * scale).astype(np.intp)
+    np.clip(idx, 0, bins - 1, out=idx)
+    return idx
+
+
+def _entropy(counts: NDArray) -> float:
+    """Entropy in nats of a histogram of counts (zero bins contribute nothing)."""
+    c = counts[counts > 0].astype(float)
+    n = c.sum()
+    return float(np.log(n) - np.dot(c, np.log(c)) / n)
+
+
+def entropies_from_indices(ia: NDArray[np.intp], ib: NDArray[np.intp],
+                           bins: int) -> tuple[float, float, float]:
+    """``(H(A), H(B), H(A, B))`` in nats from paired bin indices ``(N,)`` each."""
+    if ia.size == 0:
+        raise ValueError("no voxel pairs to build a histogram from (empty overlap)")
+    joint = np.bincount(ia * bins + ib, minlength=bins * bins).reshape(bins, bins)
+    return _entropy(joint.sum(axis=1)), _entropy(joint.sum(axis=0)), _entropy(joint)
+
+
+def _pairs(a: Image | ArrayLike, b: Image | ArrayLike,
+           mask: ArrayLike | None) -> tuple[NDArray, NDArray]:
+    """The valid voxel pairs of ``a`` and ``b`` as two flat float arrays."""
+    a_arr = a.array if isinstance(a, Image) else np.asarray(a, dtype=float)
+    b_arr = b.array if isinstance(b, Image) else np.asarray(b, dtype=float)
+    if a_arr.shape != b_arr.shape:
+        raise ValueError(f"images must have the same shape, got {a_arr.shape} and {b_arr.shape}")
+    keep = np.isfinite(a_arr) & np.isfinite(b_arr)
+    for img in (a, b):
+        if isinstance(img, Image) and img.valid is not None:
+            keep &= img.valid
+    if mask is not None:
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != a_arr.shape:
+            raise ValueError(f"mask has shape {mask.shape}, images have shape {a_arr.shape}")
+        keep &= mask
+    if not keep.any():
+        raise ValueError("no voxel is valid in both images (and the mask)")
+    return a_arr[keep], b_arr[keep]
+
+
+def _range(values: NDArray, which: str) -> tuple[float, float]:
+    lo, hi = float(values.min()), float(values.max())
+    if not hi > lo:
+        raise ValueError(f"image {which} is constant ({lo:g}) over the voxels used; "
+                         "mutual information carries no information")
+    return lo, hi
+
+
+def entropies(a: Image | ArrayLike, b: Image | ArrayLike, bins: int = 32,
+              mask: ArrayLike | None = None) -> tuple[float, float, float]:
+    """Marginal and joint entropies ``(H(A), H(B), H(A, B))`` in nats, eq. (43).
+
+    Parameters
+    ----------
+    a, b : Image or array_like, same shape
+        The two images; each is binned over its own intensity range on the
+        voxels used.
+    bins : int
+        Number of equal-width intensity bins per image.
+    mask : array_like of bool, optional
+        Voxels to use (others, and non-finite voxels, are left out).
+
+    Raises
+    ------
+    ValueError
+        Different shapes, no voxel left, or an image constant on the voxels used.
+    """
+    if int(bins) != bins or bins < 2:
+        raise ValueError(f"bins must be an integer ≥ 2, got {bins!r}")
+    va, vb = _pairs(a, b, mask)
+    ia = bin_index(va, *_range(va, "A"), bins)
+    ib = bin_index(vb, *_range(vb, "B"), bins)
+    return entropies_from_indices(ia, ib, bins)
+
+
+def mutual_information(a: Image | ArrayLike, b: Image | ArrayLike, bins: int = 32,
+                       mask: ArrayLike | None = None, normalized: bool = False) -> float:
+    """Mutual information ``I(A, B) = H(A) + H(B) − H(A, B)`` in nats, eqs. (44)–(47).
+
+    Parameters
+    ----------
+    a, b : Image or array_like, same shape
+    bins : int
+        Equal-width bins per image, over each image's range on the voxels used.
+    mask : array_like of bool, optional
+        Voxels to use; non-finite voxels are always left out.
+    normalized : bool
+        Return the normalised MI ``(H(A) + H(B)) / H(A, B)`` instead (1 for
+        independent images, 2 for identical ones).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> a = rng.random((64, 64))
+    >>> round(mutual_information(a, a, bins=8), 3) == round(entropies(a, a, bins=8)[0], 3)
+    True
+    """
+    ha, hb, hab = entropies(a, b, bins, mask)
+    if normalized:
+        return (ha + hb) / hab
+    return ha + hb - hab
+
+
+class MutualInformation:
+    """MI between a fixed image and a moving image resampled by a transform (the hot path).
+
+    Built once per registration level: the fixed image's voxel sample, their
+    physical coordinates and bin indices, and the moving image's spline
+    coefficients are computed here; each call then costs one matrix product,
+    one :func:`scipy.ndimage.map_coordinates` and one bincount.
+
+    Parameters
+    ----------
+    fixed, moving : Image
+        Same dimension; spacings and shapes may differ.
+    bins : int
+        Equal-width bins over each *whole* image's valid intensity range (not
+        the overlap's), so the binning does not change with the transform.
+    order : {1, 3}
+        Interpolation of the moving image: linear or cubic B-spline.
+    sampling : float or int or None
+        ``None``: every valid fixed voxel. A float in (0, 1]: that fraction of
+        them; an int: that many. The subset is drawn once with ``seed`` and
+        then fixed, so the objective is deterministic (Nelder–Mead needs that).
+    mask : array_like of bool, optional
+        Fixed-image voxels eligible for sampling.
+    seed : int
+        Seed of the voxel subset.
+
+    Calling ``mi(matrix)`` with a homogeneous ``(d+1, d+1)`` fixed→moving
+    matrix returns I(fixed, moving∘T) over the sampled voxels whose image
+    lies inside the moving image, or ``nan`` when none does (zero overlap).
+    ``mi.overlap(matrix)`` gives the fraction of samples inside.
+    """
+
+    def __init__(self, fixed: Image, moving: Image, bins: int = 32, order: int = 3,
+                 sampling: float | int | None = None, mask: ArrayLike | None = None,
+                 seed: int = 0):
+        from liegeo.warp import spline_coefficients
+
+        fixed, moving = as_image(fixed), as_image(moving)
+        if fixed.ndim != moving.ndim:
+            raise ValueError(f"fixed image {fixed.name!r} is {fixed.ndim}-D but moving image "
+                             f"{moving.name!r} is {moving.ndim}-D")
+        if int(bins) != bins or bins < 2:
+            raise ValueError(f"bins must be an integer ≥ 2, got {bins!r}")
+        if order not in (1, 3):
+            raise ValueError(f"order must be 1 (linear) or 3 (cubic B-spline), got {order!r}")
+        self.fixed, self.moving, self.bins, self.order = fixed, moving, int(bins), order
+        self.ndim = fixed.ndim
+        keep = np.ones(fixed.shape, bool) if fixed.valid is None else fixed.valid.copy()
+        if mask is not None:
+            mask = np.asarray(mask, dtype=bool)
+            if mask.shape != fixed.shape:
+                raise ValueError(f"mask has shape {mask.shape}, fixed image {fixed.shape}")
+            keep &= mask
+        flat = np.flatnonzero(keep)
+        flat = _subset(flat, sampling, seed)
+        if flat.size == 0:
+            raise ValueError("no fixed voxel to sample (mask or sampling left none)")
+        idx = np.stack(np.unravel_index(flat, fixed.shape))          # (d, N) voxel indices
+        centre_f = (np.asarray(fixed.shape) - 1) / 2
+        #: Physical coordinates (mm) of the sampled fixed voxels, shape (d, N).
+        self.points = (idx - centre_f[:, None]) * np.asarray(fixed.spacing)[:, None]
+        lo, hi = fixed.intensity_range()
+        self.fixed_bins = bin_index(fixed.array.ravel()[flat], lo, hi, self.bins)
+        self.moving_range = moving.intensity_range()
+        self._coeffs = spline_coefficients(moving.array, order)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of fixed voxels the histogram is built from."""
+        return int(self.fixed_bins.size)
+
+    def _moving_indices(self, matrix: NDArray) -> tuple[NDArray, NDArray[np.bool_]]:
+        """Moving voxel indices ``(d, N)`` of the samples and which are usable."""
+        from liegeo.warp import moving_indices
+
+        j, inside = moving_indices(self.points, matrix, self.moving.shape, self.moving.spacing)
+        if self.moving.valid is not None and inside.any():
+            near = np.rint(j[:, inside]).astype(np.intp)
+            inside[np.flatnonzero(inside)[~self.moving.valid[tuple(near)]]] = False
+        return j, inside
+
+    def overlap(self, matrix: NDArray) -> float:
+        """Fraction of the sampled fixed voxels that ``matrix`` maps inside the moving image."""
+        return float(self._moving_indices(matrix)[1].mean())
+
+    def entropies(self, matrix: NDArray) -> tuple[float, float, float]:
+        """``(H(fixed), H(moving∘T), H(fixed, moving∘T))`` over the overlap, in nats.
+
+        Raises ``ValueError`` when no sampled voxel maps inside the moving image.
+        """
+        return self._entropies(*self._moving_indices(matrix))
+
+    def _entropies(self, j: NDArray, inside: NDArray[np.bool_]) -> tuple[float, float, float]:
+        from scipy.ndimage import map_coordinates
+
+        values = map_coordinates(self._coeffs, j[:, inside], order=self.order, mode="mirror",
+                                 prefilter=False)
+        ib = bin_index(values, *self.moving_range, self.bins)
+        return entropies_from_indices(self.fixed_bins[inside], ib, self.bins)
+
+    def __call__(self, matrix: NDArray) -> float:
+        j, inside = self._moving_indices(matrix)
+        if not inside.any():
+            return float("nan")
+        ha, hb, hab = self._entropies(j, inside)
+        return ha + hb - hab
+
+
+def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:
+    """A fixed, sorted random subset of the voxel list ``flat`` (see MutualInformation)."""
+    if sampling is None:
+        return flat
+    if isinstance(sampling, (bool, np.bool_)) or not np.isscalar(sampling):
+        raise ValueError(f"sampling must be None, a fraction in (0, 1] or a count, "
+                         f"got {sampling!r}")
+    if isinstance(sampling, (int, np.integer)):
+        n = int(sampling)
+    else:
+        if not 0 < sampling <= 1:
+            raise ValueError(f"a sampling fraction must be in (0, 1], got {sampling!r}")
+        n = int(round(sampling * flat.size))
+    if n < 1:
+        raise ValueError(f"sampling={sampling!r} keeps no voxel")
+    if n >= flat.size:
+        return flat
+    rng = np.random.default_rng(seed)
+    return np.sort(rng.choice(flat, size=n, replace=False))
+
+
+__all__: Sequence[str] = ["MutualInformation", "bin_index", "entropies",
+                          "entropies_from_indices", "mutual_information"]

@@ -1,0 +1,215 @@
+"""Resampling an image by a transform: the coordinate convention of all of liegeo.
+
+Convention (stated once, here; every other module refers to it)
+----------------------------------------------------------------
+* **Physical coordinates** of a voxel with array index ``i = (i0, i1[, i2])``
+  are ``x = (i − (shape − 1)/2) · spacing``: they follow the array's axis
+  order (axis 0 first), are in the units of ``spacing`` (mm), and have their
+  origin at the array centre. Rotations and SL(n) deformations therefore act
+  about the image centre.
+* A transform ``T`` is a homogeneous ``(d+1)×(d+1)`` matrix ``[[A, t], [0, 1]]``
+  that maps **fixed** coordinates to **moving** coordinates (``fixed_to_moving``):
+  ``y = A x + t``.
+* :func:`warp` returns ``moving∘T`` on a grid: ``warped(x) = moving(T x)``.
+  Registration finds ``T`` with ``moving(T x) ≈ fixed(x)`` — the direction ITK
+  uses. Example: ``T`` a translation by ``+spacing[0]`` along axis 0 gives
+  ``warped[i0, i1] = moving[i0 + 1, i1]``: the content moves *up* one row
+  (towards index 0).
+* Grid points ``x`` whose image ``T x`` falls outside the moving image's
+  voxel centres (``0 ≤ j ≤ shape − 1`` in moving indices) are **outside**:
+  returned as a mask and left out of every histogram, never filled with 0.
+* Composition: ``T1 @ T2`` applies ``T2`` first. :func:`to_matrix` accepts a
+  list ``[(group, element), ...]`` and multiplies the matrices in the order
+  written, so ``[(SE2(), R), (SL2(), A)]`` is ``R @ A``: the SL(2) deformation
+  of the fixed coordinates, then the rigid map into the moving image — the
+  shape of the paper's rigid-then-SL pipeline.
+
+Interpolation is linear (``order=1``) or cubic B-spline (``order=3``, a close
+equivalent of the paper's 6×6 cubic kernel with continuous second
+derivatives); B-spline coefficients are computed once per image by
+:func:`spline_coefficients`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liegeo.groups.base import LieGroup
+from liegeo.image import Image, as_image
+
+#: Group class names whose elements are homogeneous (d+1)×(d+1) matrices,
+#: and those whose elements are linear d×d maps about the centre.
+_HOMOGENEOUS = {"SE2": 2, "SE3": 3}
+_LINEAR = {"SL2": 2, "SL3": 3, "SO2": 2, "SO3": 3}
+
+
+def to_matrix(group: LieGroup | Sequence[tuple[LieGroup, ArrayLike]],
+              element: ArrayLike | None = None) -> NDArray[np.float64]:
+    """Homogeneous fixed→moving matrix of a group element, or of a chain of them.
+
+    Parameters
+    ----------
+    group : LieGroup or sequence of (LieGroup, element)
+        ``SE2``/``SE3`` (elements already homogeneous), ``SL2``/``SL3`` or
+        ``SO2``/``SO3`` (a linear map about the image centre, no translation).
+        A sequence is composed as the product in the order written (the last
+        one acts first), see the module docstring.
+    element : array_like
+        The group element (omit when ``group`` is a sequence).
+
+    Returns
+    -------
+    ndarray, shape ``(d+1, d+1)``
+
+    Examples
+    --------
+    >>> from liegeo import SL2
+    >>> to_matrix(SL2(), [[2.0, 0.0], [0.0, 0.5]])
+    array([[2. , 0. , 0. ],
+           [0. , 0.5, 0. ],
+           [0. , 0. , 1. ]])
+    """
+    if not isinstance(group, LieGroup):
+        if element is not None:
+            raise TypeError("pass either (group, element) or a sequence of (group, element)")
+        pairs = list(group)
+        if not pairs:
+            raise ValueError("to_matrix needs at least one (group, element) pair")
+        mats = [to_matrix(g, x) for g, x in pairs]
+        if len({m.shape for m in mats}) != 1:
+            raise ValueError(f"cannot compose transforms of different dimensions: "
+                             f"{[m.shape for m in mats]}")
+        out = mats[0]
+        for m in mats[1:]:
+            out = out @ m
+        return out
+    kind = type(group).__name__
+    x = group.check(element)
+    if kind in _HOMOGENEOUS:
+        return np.array(x, dtype=float)
+    if kind in _LINEAR:
+        d = _LINEAR[kind]
+        m = np.eye(d + 1)
+        m[:d, :d] = x
+        return m
+    raise ValueError(f"{group.name} elements are not image transforms; use SE2, SE3, SL2, SL3, "
+                     "SO2 or SO3")
+
+
+def spline_coefficients(array: NDArray, order: int) -> NDArray[np.float32]:
+    """Interpolation coefficients of ``array`` for :func:`scipy.ndimage.map_coordinates`.
+
+    ``order=1``: the array itself (float32). ``order=3``: cubic B-spline
+    coefficients with mirror boundaries, to be used with ``prefilter=False``
+    and ``mode="mirror"`` — computed once per image instead of once per call
+    (which would double the cost of every evaluation).
+    """
+    from scipy.ndimage import spline_filter
+
+    if order == 1:
+        return np.ascontiguousarray(array, dtype=np.float32)
+    if order == 3:
+        return spline_filter(np.asarray(array, dtype=np.float32), order=3, mode="mirror",
+                             output=np.float32)
+    raise ValueError(f"order must be 1 (linear) or 3 (cubic B-spline), got {order!r}")
+
+
+def voxel_points(shape: Sequence[int], spacing: Sequence[float]) -> NDArray[np.float64]:
+    """Physical coordinates (mm) of every voxel of a grid, shape ``(d, prod(shape))``."""
+    idx = np.indices(shape).reshape(len(shape), -1)
+    centre = (np.asarray(shape) - 1) / 2
+    return (idx - centre[:, None]) * np.asarray(spacing, dtype=float)[:, None]
+
+
+def moving_indices(points: NDArray, matrix: ArrayLike, shape: Sequence[int],
+                   spacing: Sequence[float]) -> tuple[NDArray, NDArray[np.bool_]]:
+    """Moving-image voxel indices of fixed physical points, and which lie inside.
+
+    Parameters
+    ----------
+    points : ndarray, shape ``(d, N)``
+        Fixed physical coordinates (mm).
+    matrix : array_like, shape ``(d+1, d+1)``
+        Fixed→moving homogeneous transform.
+    shape, spacing : the moving image's grid.
+
+    Returns
+    -------
+    j : ndarray, shape ``(d, N)``
+        Fractional voxel indices ``T x / spacing + (shape − 1)/2``.
+    inside : ndarray of bool, shape ``(N,)``
+        ``0 ≤ j ≤ shape − 1`` on every axis.
+    """
+    m = np.asarray(matrix, dtype=float)
+    d = points.shape[0]
+    if m.shape != (d + 1, d + 1):
+        raise ValueError(f"expected a homogeneous {d + 1}×{d + 1} matrix for a {d}-D image, "
+                         f"got shape {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise ValueError("the transform matrix contains NaN or inf")
+    scale = 1.0 / np.asarray(spacing, dtype=float)
+    centre = (np.asarray(shape) - 1) / 2
+    j = (m[:d, :d] * scale[:, None]) @ points + (m[:d, d] * scale + centre)[:, None]
+    upper = np.asarray(shape)[:, None] - 1
+    inside = np.all((j >= 0) & (j <= upper), axis=0)
+    return j, inside
+
+
+def warp(image: Image | ArrayLike, transform: ArrayLike | Sequence[ArrayLike], order: int = 1,
+         spacing: float | Sequence[float] | None = None, reference: Image | None = None,
+         fill: float | None = None) -> tuple[Image, NDArray[np.bool_]]:
+    """Resample ``image`` at ``T x`` for every grid point ``x``: ``warped(x) = image(T x)``.
+
+    Parameters
+    ----------
+    image : Image or array_like
+        The moving image (a plain array needs ``spacing``, default 1 mm).
+    transform : array_like, shape ``(d+1, d+1)``, or a sequence of them
+        Fixed→moving homogeneous matrix (see :func:`to_matrix`); a sequence
+        is multiplied in the order written (the last acts first).
+    order : {1, 3}
+        Linear or cubic B-spline interpolation.
+    spacing : float or sequence, optional
+        Spacing of a plain-array ``image``.
+    reference : Image, optional
+        Grid to resample on (the fixed image); default the image's own grid.
+    fill : float, optional
+        Value written at outside voxels (default: the image's minimum). It is
+        for display only: outside voxels are also marked invalid in the
+        returned image, so :func:`liegeo.mutual_information` leaves them out.
+
+    Returns
+    -------
+    warped : Image
+        On the reference grid, float32; ``warped.valid`` is the inside mask
+        (``None`` if every voxel is inside).
+    inside : ndarray of bool, shape of the reference grid
+        ``True`` where ``T x`` lies inside the image.
+    """
+    from scipy.ndimage import map_coordinates
+
+    img = as_image(image, spacing)
+    ref = img if reference is None else as_image(reference)
+    if ref.ndim != img.ndim:
+        raise ValueError(f"reference grid is {ref.ndim}-D but the image is {img.ndim}-D")
+    if isinstance(transform, np.ndarray) and transform.ndim == 2:
+        matrix = transform
+    elif isinstance(transform, Sequence) and transform and np.ndim(transform[0]) == 2:
+        matrix = np.linalg.multi_dot([np.asarray(t, float) for t in transform]) \
+            if len(transform) > 1 else np.asarray(transform[0], float)
+    else:
+        matrix = np.asarray(transform, dtype=float)
+    points = voxel_points(ref.shape, ref.spacing)
+    j, inside = moving_indices(points, matrix, img.shape, img.spacing)
+    out = np.full(points.shape[1], img.array.min() if fill is None else fill, np.float32)
+    out[inside] = map_coordinates(spline_coefficients(img.array, order), j[:, inside],
+                                  order=order, mode="mirror", prefilter=False)
+    if img.valid is not None:
+        near = np.rint(j[:, inside]).astype(np.intp)
+        inside[np.flatnonzero(inside)[~img.valid[tuple(near)]]] = False
+    inside = inside.reshape(ref.shape)
+    warped = Image(out.reshape(ref.shape), ref.spacing, f"{img.name} warped", valid=inside)
+    return warped, inside

@@ -1,0 +1,160 @@
+"""The Image type's validation and liegeo.load on every supported format."""
+
+import shutil
+
+import nibabel
+import numpy as np
+import pydicom
+import pytest
+from PIL import Image as PILImage
+
+from liegeo.image import Image, NonFiniteVoxelsWarning, as_image
+from liegeo.io import NotAnImageError, load
+
+CT_SMALL = pydicom.data.get_testdata_file("CT_small.dcm")
+
+
+# ----------------------------------------------------------------- Image
+def test_image_stores_float32_spacing_and_name():
+    img = Image(np.arange(12, dtype=np.int16).reshape(3, 4), spacing=0.5, name="toy")
+    assert img.array.dtype == np.float32
+    assert img.spacing == (0.5, 0.5)
+    assert img.valid is None
+    assert img.extent_mm == (1.0, 1.5)
+    grid = img.physical_grid()
+    assert grid.shape == (3, 4, 2)
+    # origin at the array centre (shape - 1) / 2, axis order kept
+    np.testing.assert_allclose(grid[1, 0], [0.0, -0.75])
+    assert not img.array.flags.writeable
+
+
+@pytest.mark.parametrize("spacing", [0.0, -1.0, (1.0, 0.0), (1.0, np.inf), (1.0, np.nan),
+                                     (1.0, 2.0, 3.0)])
+def test_zero_negative_or_non_finite_spacing_is_refused(spacing):
+    with pytest.raises(ValueError, match="spacing"):
+        Image(np.zeros((4, 4)), spacing=spacing, name="bad")
+
+
+def test_non_finite_voxels_are_masked_with_a_warning():
+    a = np.arange(16.0).reshape(4, 4)
+    a[1, 2] = np.nan
+    a[3, 3] = np.inf
+    with pytest.warns(NonFiniteVoxelsWarning, match="2 of 16 voxels"):
+        img = Image(a, name="holes")
+    assert img.valid is not None and img.valid.sum() == 14
+    assert not img.valid[1, 2] and not img.valid[3, 3]
+    assert np.isfinite(img.array).all()
+    with pytest.raises(ValueError, match="every voxel"):
+        Image(np.full((3, 3), np.nan))
+
+
+def test_constant_image_is_refused_for_mi():
+    with pytest.raises(ValueError, match="constant"):
+        Image(np.full((5, 5), 7.0), name="flat").intensity_range()
+
+
+def test_wrong_dimension_and_as_image():
+    with pytest.raises(ValueError, match="2-D or 3-D"):
+        Image(np.zeros(5))
+    with pytest.raises(ValueError, match="2-D or 3-D"):
+        Image(np.zeros((2, 2, 2, 2)))
+    img = as_image(np.zeros((3, 3)), spacing=(1.0, 2.0))
+    assert img.spacing == (1.0, 2.0)
+    assert as_image(img) is img
+    with pytest.raises(ValueError, match="contradicts"):
+        as_image(img, spacing=3.0)
+
+
+# ------------------------------------------------------------------ load
+def test_load_dicom_file_applies_rescale_and_spacing():
+    img = load(CT_SMALL)
+    ds = pydicom.dcmread(CT_SMALL)
+    want = ds.pixel_array * float(ds.RescaleSlope) + float(ds.RescaleIntercept)
+    np.testing.assert_array_equal(img.array, want.astype(np.float32))
+    assert ds.RescaleIntercept == -1024                   # so the rescale really matters
+    assert img.spacing == pytest.approx((0.661468, 0.661468))
+    assert img.name == "CT_small.dcm"
+
+
+def test_load_dicom_series_folder(tmp_path):
+    positions = [10.0, 0.0, 5.0]                          # written out of order on purpose
+    ds0 = pydicom.dcmread(CT_SMALL)
+    for k, z in enumerate(positions):
+        ds = pydicom.dcmread(CT_SMALL)
+        ds.ImagePositionPatient = [0.0, 0.0, z]
+        ds.ImageOrientationPatient = [1, 0, 0, 0, 1, 0]
+        arr = ds0.pixel_array.copy()
+        arr[0, 0] = k                                     # tag each slice
+        ds.PixelData = arr.tobytes()
+        ds.save_as(tmp_path / f"slice{k}.dcm")
+    (tmp_path / "notes.txt").write_text("not dicom")
+    vol = load(tmp_path)
+    assert vol.shape == (3, 128, 128)
+    assert vol.spacing == pytest.approx((5.0, 0.661468, 0.661468))
+    # sorted by position 0, 5, 10 → files 1, 2, 0; rescale intercept -1024
+    np.testing.assert_array_equal(vol.array[:, 0, 0], np.array([1, 2, 0]) - 1024.0)
+
+
+def test_load_nifti_with_spacing_and_scaling(tmp_path):
+    data = np.arange(4 * 5 * 6, dtype=np.int16).reshape(4, 5, 6)
+    nii = nibabel.Nifti1Image(data, np.diag([2.0, 3.0, 4.0, 1.0]))
+    nii.header.set_zooms((2.0, 3.0, 4.0))
+    nii.header.set_slope_inter(0.5, 10.0)
+    path = tmp_path / "vol.nii.gz"
+    nibabel.save(nii, path)
+    img = load(path)
+    assert img.shape == (4, 5, 6)
+    assert img.spacing == (2.0, 3.0, 4.0)
+    np.testing.assert_allclose(img.array, data * 0.5 + 10.0)
+
+
+@pytest.mark.parametrize("suffix", [".png", ".tif"])
+def test_load_png_and_tiff(tmp_path, suffix):
+    a = (np.arange(30 * 40) % 251).astype(np.uint8).reshape(30, 40)
+    path = tmp_path / f"slice{suffix}"
+    PILImage.fromarray(a).save(path)
+    img = load(path, spacing=(0.8, 0.9))
+    np.testing.assert_array_equal(img.array, a)
+    assert img.spacing == (0.8, 0.9)
+    rgb = tmp_path / f"rgb{suffix}"
+    PILImage.fromarray(np.stack([a, a, a], -1)).save(rgb)
+    np.testing.assert_array_equal(load(rgb).array, a)     # grey of a grey RGB image
+    assert load(rgb).spacing == (1.0, 1.0)
+
+
+def test_load_npy_without_pickle(tmp_path):
+    np.save(tmp_path / "a.npy", np.ones((3, 4, 5)))
+    assert load(tmp_path / "a.npy").shape == (3, 4, 5)
+    np.save(tmp_path / "obj.npy", np.array([{"a": 1}], dtype=object), allow_pickle=True)
+    with pytest.raises(NotAnImageError, match="could not be read"):
+        load(tmp_path / "obj.npy")
+
+
+def test_files_that_are_not_images_get_a_clear_error(tmp_path):
+    txt = tmp_path / "notes.txt"
+    txt.write_text("hello")
+    with pytest.raises(NotAnImageError, match=r"expected one of .*\.nii\.gz"):
+        load(txt)
+    fake = tmp_path / "fake.dcm"
+    fake.write_text("hello")
+    with pytest.raises(NotAnImageError, match="could not be read"):
+        load(fake)
+    png = tmp_path / "broken.png"
+    png.write_bytes(b"\x89PNG garbage")
+    with pytest.raises(NotAnImageError):
+        load(png)
+    np.save(tmp_path / "line.npy", np.ones(5))
+    with pytest.raises(NotAnImageError, match="2-D or 3-D"):
+        load(tmp_path / "line.npy")
+    with pytest.raises(FileNotFoundError):
+        load(tmp_path / "missing.nii")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(NotAnImageError, match="no DICOM"):
+        load(empty)
+
+
+def test_dicom_without_extension_is_recognised(tmp_path):
+    target = tmp_path / "IM0001"
+    shutil.copy(CT_SMALL, target)
+    assert load(target).shape == (128, 128)
