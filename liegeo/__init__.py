@@ -9,23 +9,14 @@ from liegeo.errors import NoRealLogError, NotInGroupError
 from liegeo.groups import LieGroup, Rn
 
 # -- groups (more names are added here by each module as it lands) --
-from liegeo import data
-from liegeo.cases import make_case
-from liegeo.image import Image
-from liegeo.io import load
-from liegeo.mutual_information import mutual_information
-from liegeo.warp import warp
+from liegeo.groups.rotations import SO2, SO3
 
 __all__ = [
-    "Image",
     "LieGroup",
     "NoRealLogError",
     "NotInGroupError",
     "Rn",
-    "data",
-    "load",
-    "make_case",
-    "mutual_information",
-    "warp",
+    "SO2",
+    "SO3",
 ]
 __version__ = "0.1.0"

@@ -1,0 +1,578 @@
+"""The rotation groups SO(2) and SO(3) (MATH.md §1, paper eqs. (4)–(9), (11)–(13)).
+
+Elements are rotation matrices, shape ``(..., n, n)``; Lie-algebra coordinates
+are the rotation angle θ (SO(2), shape ``(..., 1)``) or the rotation vector
+``w = θ·axis`` (SO(3), shape ``(..., 3)``), so ``exp(hat(w)) = R``.
+
+The numerics, shared with :mod:`liegeo.groups.rigid`:
+
+* **exp**, Rodrigues' formula (4) in half-angle form,
+  ``exp(W) = cos θ I + (sin θ/θ) W + ((1 − cos θ)/θ²) w wᵀ`` with
+  ``sin θ/θ = sinc(θ/2) cos(θ/2)`` and ``(1 − cos θ)/θ² = sinc(θ/2)²/2``,
+  ``sinc(h) = sin h / h``. Neither coefficient has a cancellation, and
+  ``sinc`` is evaluated as ``sin(h)/h`` (exactly 1 at ``h = 0``), which is
+  accurate to a few ulp for every ``h``: this replaces the Taylor branch of
+  the textbook formula, without the branch (tested down to θ = 1e-300; norms by ``hypot``, so
+  the squares cannot underflow).
+* **log**, eq. (5) by the quaternion route (as ``scipy.spatial.transform``):
+  the largest pivot of the 4×4 matrix ``4 q qᵀ`` built linearly from R gives
+  a well-conditioned quaternion ``(v, s)``, then ``θ = 2·atan2(|v|, s)`` and
+  ``w = θ v/|v|``. This is accurate near the identity *and* near θ = π, where
+  the textbook ``θ/(2 sin θ)(R − Rᵀ)`` loses all digits. At θ = π exactly the
+  two answers ±π·axis are equally valid; the one returned is deterministic:
+  the axis component of the largest pivot is positive.
+* **projection** onto SO(n) by the SVD, ``U diag(1, …, det(UVᵀ)) Vᵀ`` (eq. 13);
+  the extrinsic mean (Moakher) projects the arithmetic mean of the matrices.
+
+Hot paths (``exp_at``, ``log_at``, ``geodesic``, ``distance``, ``norm``,
+``compose``, ``inverse``) do not validate their arguments — the optimiser calls
+them ~20 times an iteration. Validate user input once with :meth:`check` (the
+public ``exp``, ``log``, ``mean``, ``project``, ``to_coords`` and
+``from_coords`` do).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from liegeo.errors import NotInGroupError
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng
+
+#: ``cos(pitch)`` below which the ZYX Euler chart is in gimbal lock: yaw and
+#: roll then turn about the same axis and only their sum/difference is defined.
+GIMBAL_TOL = 1e-7
+
+#: Default tolerance (radians) of the Karcher-mean iteration: the length of
+#: the last correction step. The step is computed from logs accurate to
+#: ~1e-16, so 1e-12 is reached in a few iterations for any well-posed data.
+KARCHER_TOL = 1e-12
+KARCHER_MAXITER = 100
+
+
+# ------------------------------------------------------------------ kernels
+def _sinc(h: Array) -> Array:
+    """``sin(h)/h`` with the limit 1 at ``h = 0`` (accurate to a few ulp for all h)."""
+    return np.divide(np.sin(h), h, out=np.ones_like(h), where=h != 0)
+
+
+def _norm3(v: Array) -> Array:
+    """Euclidean norm over the last axis (length 3) by ``hypot``: no underflow
+    of the squares for vectors as small as 1e-300 (rotation vectors near 0)."""
+    return np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])
+
+
+def _swap(a: Array) -> Array:
+    """Transpose of the last two axes (a view)."""
+    return np.swapaxes(a, -1, -2)
+
+
+def _hat_so3(w: Array) -> Array:
+    """Skew matrices ``(..., 3, 3)`` of the vectors ``w`` ``(..., 3)`` (eq. 7)."""
+    W = np.zeros(w.shape[:-1] + (3, 3))
+    W[..., 0, 1], W[..., 0, 2], W[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    W[..., 1, 0], W[..., 2, 0], W[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return W
+
+
+def _vee_so3(X: Array) -> Array:
+    """Vectors ``(X21, X02, X10)`` of the skew matrices ``X`` (inverse of ``_hat_so3``)."""
+    return np.stack([X[..., 2, 1], X[..., 0, 2], X[..., 1, 0]], axis=-1)
+
+
+def _dispatch(one, many, x: Array, core: int) -> Array:
+    """Apply a kernel to ``x`` whose last ``core`` axes are one element.
+
+    One element or a small batch goes through ``one`` (plain Python floats:
+    ~1.5 µs an element here, where numpy costs ~0.5–2 µs per call on 3×3
+    arrays), a large batch through the vectorised ``many``. Measured on SO(3)
+    log: 6 matrices 11 µs looped vs 38 µs vectorised; 10,000 matrices 16 ms
+    looped vs 2.5 ms vectorised — hence the cut-over at :data:`_LOOP_MAX`.
+    """
+    if x.ndim == core:
+        return one(x)
+    batch = x.shape[:x.ndim - core]
+    if 0 < math.prod(batch) <= _LOOP_MAX:
+        out = np.array([one(e) for e in x.reshape((-1,) + x.shape[x.ndim - core:])])
+        return out.reshape(batch + out.shape[1:])
+    return many(x)
+
+
+#: Largest batch that :func:`_dispatch` loops over (see there for the timings).
+_LOOP_MAX = 32
+
+
+def _exp_so3_one(w: Array) -> Array:
+    x, y, z = w.tolist()
+    h = 0.5 * math.hypot(x, y, z)
+    sh = math.sin(h) / h if h else 1.0
+    a = sh * math.cos(h)                       # sin θ / θ
+    b = 0.5 * sh * sh                          # (1 − cos θ) / θ²
+    c = math.cos(2.0 * h)                      # cos θ
+    bx, by, bz = b * x, b * y, b * z
+    return np.array([[c + bx * x, bx * y - a * z, bx * z + a * y],
+                     [bx * y + a * z, c + by * y, by * z - a * x],
+                     [bx * z - a * y, by * z + a * x, c + bz * z]])
+
+
+def _exp_so3_many(w: Array) -> Array:
+    h = 0.5 * _norm3(w)
+    sh = _sinc(h)
+    a = (sh * np.cos(h))[..., None, None]
+    b = (0.5 * sh * sh)[..., None, None]
+    R = a * _hat_so3(w) + b * (w[..., :, None] * w[..., None, :])
+    c = np.cos(2.0 * h)
+    for i in range(3):
+        R[..., i, i] += c
+    return R
+
+
+def _exp_so3(w: ArrayLike) -> Array:
+    """Rodrigues' formula (4) in half-angle form, ``(..., 3)`` → ``(..., 3, 3)``.
+
+    ``exp(W) = cos θ I + a W + b w wᵀ``, ``a = sinc(θ/2) cos(θ/2)``,
+    ``b = sinc(θ/2)²/2`` (module docstring). The scalar and the vectorised
+    kernel evaluate the same expressions.
+    """
+    return _dispatch(_exp_so3_one, _exp_so3_many, np.asarray(w, dtype=float), 1)
+
+
+def _log_so3_one(R: Array) -> Array:
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    tr = r00 + r11 + r22
+    ax, ay, az = r21 - r12, r02 - r20, r10 - r01
+    pivots = (r00, r11, r22, tr)
+    k = pivots.index(max(pivots))
+    if k == 0:
+        q = (1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, ax)
+    elif k == 1:
+        q = (r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, ay)
+    elif k == 2:
+        q = (r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, az)
+    else:
+        q = (ax, ay, az, 1.0 + tr)
+    x, y, z, s = (-c for c in q) if q[3] < 0.0 else q
+    nv = math.hypot(x, y, z)
+    f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
+    return np.array([f * x, f * y, f * z])
+
+
+def _log_so3_many(R: Array) -> Array:
+    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
+    K = np.empty(R.shape[:-2] + (4, 4))
+    K[..., :3, :3] = R + _swap(R)
+    for i in range(3):
+        K[..., i, i] += 1.0 - tr
+    a = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                  R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    K[..., :3, 3] = a
+    K[..., 3, :3] = a
+    K[..., 3, 3] = 1.0 + tr
+    pivots = np.stack([R[..., 0, 0], R[..., 1, 1], R[..., 2, 2], tr], axis=-1)
+    k = np.argmax(pivots, axis=-1)
+    q = np.take_along_axis(K, k[..., None, None], axis=-1)[..., 0]
+    q = np.where(q[..., 3:] < 0.0, -q, q)
+    v = q[..., :3]
+    nv = _norm3(v)
+    f = np.divide(2.0 * np.arctan2(nv, q[..., 3]), nv, out=np.zeros_like(nv), where=nv > 0.0)
+    return f[..., None] * v
+
+
+def _log_so3(R: ArrayLike) -> Array:
+    """Rotation vectors ``(..., 3)`` of ``R`` ``(..., 3, 3)`` by the quaternion/atan2 route (5).
+
+    ``K = 4 q qᵀ`` (q = (x, y, z, s), scalar last) is linear in R; its column
+    with the largest diagonal entry (the first largest of R00, R11, R22, tr R)
+    is ``4 q_k q`` with ``|q_k| ≥ 1/2``, so the direction of q comes without
+    cancellation for every rotation. q and −q are the same rotation: the sign
+    with s ≥ 0 gives θ = 2·atan2(|v|, s) ∈ [0, π]; at θ = π (s = 0) the sign
+    stays the pivot's (positive), so the answer is deterministic.
+    ``θ/|v|`` is well-conditioned for every ``|v| > 0`` (atan2 is accurate for
+    tiny arguments); ``|v| = 0`` is the identity, where ``v = 0``.
+    """
+    return _dispatch(_log_so3_one, _log_so3_many, np.asarray(R, dtype=float), 2)
+
+
+def _exp_so2_one(theta: Array) -> Array:
+    t = float(theta[0])
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s], [s, c]])
+
+
+def _exp_so2_many(theta: Array) -> Array:
+    t = theta[..., 0]
+    c, s = np.cos(t), np.sin(t)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def _exp_so2(theta: ArrayLike) -> Array:
+    """Rotation matrices ``(..., 2, 2)`` of the angles ``theta`` ``(..., 1)``."""
+    return _dispatch(_exp_so2_one, _exp_so2_many, np.asarray(theta, dtype=float), 1)
+
+
+def _log_so2_one(R: Array) -> Array:
+    (r00, r01), (r10, r11) = R.tolist()
+    return np.array([math.atan2(0.5 * (r10 - r01) + 0.0, 0.5 * (r00 + r11))])
+
+
+def _log_so2_many(R: Array) -> Array:
+    return np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]) + 0.0,
+                      0.5 * (R[..., 0, 0] + R[..., 1, 1]))[..., None]
+
+
+def _log_so2(R: ArrayLike) -> Array:
+    """Angles ``(..., 1)`` in (−π, π] of ``R`` ``(..., 2, 2)``: atan2 of its rotation part.
+
+    ``+ 0.0`` turns a ``-0.0`` sine into ``+0.0`` so that θ = π (not −π) is
+    returned for the half turn.
+    """
+    return _dispatch(_log_so2_one, _log_so2_many, np.asarray(R, dtype=float), 2)
+
+
+def _hat_so2(theta: Array) -> Array:
+    t = theta[..., 0]
+    z = np.zeros_like(t)
+    return np.stack([np.stack([z, -t], -1), np.stack([t, z], -1)], -2)
+
+
+def _vee_so2(X: Array) -> Array:
+    return X[..., 1, 0][..., None]
+
+
+def _project_so(m: Array) -> Array:
+    """Nearest rotation(s) to ``m`` ``(..., n, n)`` in Frobenius norm (eq. 13).
+
+    ``U diag(1, …, 1, det(UVᵀ)) Vᵀ = UVᵀ − 2 uₙ vₙᵀ [if det(UVᵀ) < 0]`` with
+    ``m = U Σ Vᵀ``: orthogonal to rounding error (~1e-15) whatever ``m`` is.
+    """
+    U, _, Vt = np.linalg.svd(m)
+    R = U @ Vt
+    flip = np.linalg.det(R) < 0.0
+    if np.any(flip):
+        R = np.where(flip[..., None, None], R - 2.0 * U[..., :, -1:] * Vt[..., -1:, :], R)
+    return R
+
+
+def _rotation_defects(R: Array) -> tuple[Array, Array]:
+    """``‖RᵀR − I‖_F`` and ``det R`` of a batch of square matrices."""
+    n = R.shape[-1]
+    E = _swap(R) @ R - np.eye(n)
+    return np.sqrt(np.sum(E * E, axis=(-2, -1))), np.linalg.det(R)
+
+
+def _raise_if_not_rotation(name: str, R: Array, tol: float, what: str = "R") -> None:
+    """Raise :class:`NotInGroupError` naming ``name`` if any matrix of ``R`` is not a rotation."""
+    orth, det = _rotation_defects(R)
+    batch = R.ndim > 2
+
+    def where(i: int) -> str:
+        index = tuple(int(j) for j in np.unravel_index(i, orth.shape))
+        return f" (element {index} of the batch)" if batch else ""
+
+    i = int(np.argmax(orth))
+    if orth.flat[i] > tol:
+        raise NotInGroupError(
+            f"{name}: not a group element: ‖{what}ᵀ{what} − I‖_F = {orth.flat[i]:.3g} exceeds "
+            f"tolerance {tol:.1g}{where(i)}")
+    i = int(np.argmin(det))
+    if det.flat[i] < 0.0:
+        raise NotInGroupError(
+            f"{name}: not a group element: det {what} = {det.flat[i]:.3g} < 0, a reflection "
+            f"rather than a rotation{where(i)}")
+
+
+def _weights(weights: ArrayLike | None, N: int) -> Array:
+    """Normalised weights ``(N,)`` (uniform if ``None``), with a clear error."""
+    if weights is None:
+        return np.full(N, 1.0 / N)
+    w = np.asarray(weights, dtype=float)
+    if w.shape != (N,):
+        raise ValueError(f"weights must have shape ({N},) like the points, got {w.shape}")
+    if not np.all(np.isfinite(w)) or np.any(w < 0) or not np.sum(w) > 0:
+        raise ValueError(f"weights must be finite, non-negative and not all zero, got {w}")
+    return w / np.sum(w)
+
+
+def _check_kind(kind: str) -> None:
+    if kind not in ("extrinsic", "intrinsic"):
+        raise ValueError(f"kind must be 'extrinsic' or 'intrinsic', got {kind!r}")
+
+
+def _check_points(group: LieGroup, xs: ArrayLike) -> Array:
+    """``xs`` as a float array ``(N,) + group.shape`` with N ≥ 1, or raise."""
+    xs = group._check_shape(xs, "points")
+    if xs.ndim != len(group.shape) + 1 or len(xs) == 0:
+        raise NotInGroupError(f"{group.name}.mean needs points of shape (N, "
+                              f"{', '.join(map(str, group.shape))}) with N >= 1, got {xs.shape}")
+    return xs
+
+
+def _rotation_mean(group: _SpecialOrthogonal, Rs: Array, w: Array, kind: str,
+                   tol: float, maxiter: int) -> Array:
+    """Extrinsic (eq. 13) or Karcher mean of the rotations ``Rs`` ``(N, n, n)``, weights ``w``.
+
+    The Karcher iteration ``R ← R exp(Σ wᵢ log(Rᵀ Rᵢ))`` starts at the
+    extrinsic mean and stops when the step is shorter than ``tol``; after
+    ``maxiter`` steps it warns and returns the last iterate.
+    """
+    N, n = Rs.shape[0], Rs.shape[-1]
+    mean = _project_so((w @ Rs.reshape(N, n * n)).reshape(n, n))
+    if kind == "extrinsic":
+        return mean
+    size = np.inf
+    for _ in range(maxiter):
+        step = w @ group._log_kernel(_swap(mean) @ Rs)
+        mean = mean @ group._exp_kernel(step)
+        size = float(np.sqrt(step @ step))
+        if size <= tol:
+            return mean
+    warnings.warn(f"{group.name}.mean(kind='intrinsic'): the Karcher iteration did not "
+                  f"converge in {maxiter} steps (last step {size:.3g} rad > tol {tol:.1g}); "
+                  "the points may be spread too widely for a unique mean",
+                  RuntimeWarning, stacklevel=3)
+    return mean
+
+
+# ------------------------------------------------------------------- groups
+class _SpecialOrthogonal(LieGroup):
+    """What SO(2) and SO(3) share: the bi-invariant metric ``‖log(R1ᵀR2)‖_F``.
+
+    Subclasses set ``n``, ``dim``, ``charts`` and the four kernels.
+    """
+
+    n: int
+    _exp_kernel = staticmethod(_exp_so3)
+    _log_kernel = staticmethod(_log_so3)
+    _hat_kernel = staticmethod(_hat_so3)
+    _vee_kernel = staticmethod(_vee_so3)
+
+    def __init__(self) -> None:
+        self.shape = (self.n, self.n)
+        self.name = f"SO{self.n}"
+        #: Diagonal of the metric in coordinates: ‖hat(v)‖_F² = 2|v|².
+        self._metric = np.full(self.dim, 2.0)
+
+    # ----------------------------------------------------------------- algebra
+    def identity(self) -> Array:
+        return np.eye(self.n)
+
+    def compose(self, a: ArrayLike, b: ArrayLike) -> Array:
+        """Matrix product ``a @ b``, broadcasting over leading dimensions.
+
+        No re-projection: each product adds ~1e-16 to ``‖RᵀR − I‖``, so a chain
+        of k products drifts by about ``k·1e-16`` (10,000 products: ~1e-13).
+        Call :meth:`project` on the result of a long chain (every few thousand
+        products, or once at the end) to return to the group to ~1e-15; it
+        moves the matrix only by its own drift.
+        """
+        return np.matmul(a, b, dtype=float)
+
+    def inverse(self, a: ArrayLike) -> Array:
+        """Transpose ``aᵀ`` (a new array)."""
+        return np.ascontiguousarray(_swap(np.asarray(a, dtype=float)))
+
+    def hat(self, v: ArrayLike) -> Array:
+        """Skew matrix ``(..., n, n)`` of the coordinates ``v`` ``(..., dim)`` (eq. 7)."""
+        return self._hat_kernel(self._check_coords(v))
+
+    def vee(self, X: ArrayLike) -> Array:
+        """Coordinates ``(..., dim)`` of the skew matrix ``X`` (lower-triangle entries)."""
+        return self._vee_kernel(self._check_shape(X, "Lie-algebra matrix"))
+
+    def exp(self, v: ArrayLike) -> Array:
+        """Rotation(s) ``exp(hat(v))``, shape ``(..., n, n)`` (eq. 4)."""
+        return self._exp_kernel(self._check_coords(v))
+
+    def log(self, x: ArrayLike) -> Array:
+        """Coordinates ``(..., dim)`` of the principal logarithm, angle in [0, π] (eq. 5).
+
+        Validates ``x`` with :meth:`check` first.
+        """
+        return self._log_kernel(self.check(x))
+
+    # ---------------------------------------------------------------- geometry
+    def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
+        """``base · exp(v)`` — the geodesic step of the bi-invariant metric (eq. 9)."""
+        return np.matmul(base, self._exp_kernel(v))
+
+    def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
+        """``log(baseᵀ x)``, the inverse of :meth:`exp_at` (eqs. 8–9)."""
+        return self._log_kernel(np.matmul(_swap(np.asarray(base, dtype=float)), x))
+
+    def norm(self, v: ArrayLike) -> Array:
+        """``‖hat(v)‖_F = √2 |v|``: √2 times the rotation angle (eq. 6)."""
+        v = np.asarray(v, dtype=float)
+        return np.sqrt((v * v) @ self._metric)
+
+    def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
+        """Bi-invariant distance ``‖log(aᵀ b)‖_F = √2 · angle(aᵀ b)`` (eq. 6), in [0, √2 π]."""
+        return self.norm(self.log_at(a, b))
+
+    def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
+             kind: str = "extrinsic", *, tol: float = KARCHER_TOL,
+             maxiter: int = KARCHER_MAXITER) -> Array:
+        """Mean rotation of ``xs``, shape ``(N, n, n)``.
+
+        Parameters
+        ----------
+        xs : array, shape ``(N, n, n)``
+            Rotations (shape and finiteness are checked, membership is not).
+        weights : array, shape ``(N,)``, optional
+            Non-negative weights (uniform by default).
+        kind : {"extrinsic", "intrinsic"}
+            ``"extrinsic"``: Moakher's mean (eqs. 11–13), the projection of
+            ``Σ wᵢ Rᵢ`` onto SO(n), which minimises ``Σ wᵢ ‖R − Rᵢ‖_F²``
+            (equal to ``scipy``'s ``Rotation.mean``). Unique unless that sum
+            is rank-deficient (points spread over more than a half turn).
+            ``"intrinsic"``: the Karcher mean, minimiser of ``Σ wᵢ d(R, Rᵢ)²``,
+            by the fixed-point iteration ``R ← R exp(Σ wᵢ log(Rᵀ Rᵢ))``
+            started at the extrinsic mean (unique and convergent when the
+            points lie in a ball of radius π/2).
+        tol : float
+            Intrinsic only: stop when the correction step is shorter (radians).
+        maxiter : int
+            Intrinsic only: iteration cap; reaching it warns (RuntimeWarning)
+            and returns the last iterate.
+
+        Returns
+        -------
+        array, shape ``(n, n)``
+        """
+        _check_kind(kind)
+        xs = _check_points(self, xs)
+        return _rotation_mean(self, xs, _weights(weights, len(xs)), kind, tol, maxiter)
+
+    def project(self, m: ArrayLike) -> Array:
+        """Nearest rotation(s) to the matrices ``m`` ``(..., n, n)``, Frobenius norm (eq. 13)."""
+        return _project_so(self._check_shape(m, "matrix"))
+
+    def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        """Return ``x`` as a float array if it is a rotation (or a batch of them).
+
+        Raises
+        ------
+        NotInGroupError
+            Wrong shape, NaN/inf, ``‖RᵀR − I‖_F > tol``, or ``det R < 0``
+            (a reflection); the message names the defect and its size.
+        """
+        x = self._check_shape(x)
+        _raise_if_not_rotation(self.name, x, tol)
+        return x
+
+    def random(self, rng: int | np.random.Generator | None = None,
+               scale: float | None = 1.0, size: int | None = None) -> Array:
+        """Random rotation(s), shape ``(n, n)`` or ``(size, n, n)``.
+
+        ``scale`` finite: ``exp(scale · z)`` with standard normal coordinates
+        z (concentrated around the identity). ``scale=None`` or ``inf``: the
+        uniform (Haar) distribution, as the projection onto SO(n) of a matrix
+        with standard normal entries — Haar because that projection commutes
+        with left rotations and the Gaussian is rotation invariant.
+        """
+        rng = as_rng(rng)
+        if scale is not None and np.isfinite(scale):
+            return super().random(rng, scale, size)
+        shape = self.shape if size is None else (size,) + self.shape
+        return _project_so(rng.standard_normal(shape))
+
+
+class SO2(_SpecialOrthogonal):
+    """The planar rotations SO(2): 2×2 rotation matrices, one coordinate θ.
+
+    Coordinates have shape ``(..., 1)``: ``exp([θ]) = [[cos θ, −sin θ],
+    [sin θ, cos θ]]``; ``log`` returns θ ∈ (−π, π]. The chart ``"angle"`` is
+    the same θ. The distance is ``√2 |θ₂ − θ₁|`` (angle difference wrapped
+    to [0, π]), the Frobenius norm of ``log(R1ᵀR2)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liegeo import SO2
+    >>> g = SO2()
+    >>> float(g.log(g.exp([3.0]) @ g.exp([1.0]))[0])  # 4 rad wraps to 4 − 2π
+    -2.2831853071795867
+    """
+
+    n = 2
+    dim = 1
+    charts = ("angle",)
+    _exp_kernel = staticmethod(_exp_so2)
+    _log_kernel = staticmethod(_log_so2)
+    _hat_kernel = staticmethod(_hat_so2)
+    _vee_kernel = staticmethod(_vee_so2)
+
+    def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
+        """The angle θ ∈ (−π, π] of ``x``, shape ``(..., 1)``."""
+        self._chart(chart)
+        return _log_so2(self.check(x))
+
+    def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
+        """The rotation by the angle ``q`` ``(..., 1)`` (any real θ)."""
+        self._chart(chart)
+        return _exp_so2(self._check_coords(q))
+
+
+class SO3(_SpecialOrthogonal):
+    """The 3-D rotations SO(3): 3×3 rotation matrices, rotation-vector coordinates.
+
+    ``exp(w)`` rotates by ``|w|`` radians about ``w/|w|`` (Rodrigues, eq. 4);
+    ``log`` returns the rotation vector with angle in [0, π] (eq. 5), accurate
+    near the identity and near π (see the module docstring for how). The
+    distance ``‖log(R1ᵀR2)‖_F = √2·angle`` is bi-invariant (eq. 6).
+
+    Chart ``"euler-zyx"``: ``q = (ψ, θ, φ)`` with ``R = Rz(ψ) Ry(θ) Rx(φ)``
+    (yaw about z, then pitch about the new y, then roll about the newest x:
+    intrinsic z-y'-x'', scipy's ``Rotation.from_euler("ZYX", q)``), with
+    ψ, φ ∈ (−π, π] and θ ∈ [−π/2, π/2]. At θ = ±π/2 (gimbal lock) only
+    ψ ∓ φ is defined; :meth:`to_coords` then sets φ = 0 and warns.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liegeo import SO3
+    >>> g = SO3()
+    >>> R = g.exp([0.0, 0.0, np.pi / 2])          # quarter turn about z
+    >>> np.round(R @ [1.0, 0.0, 0.0], 12) + 0.0
+    array([0., 1., 0.])
+    >>> float(g.distance(g.identity(), R) / np.sqrt(2))  # the angle
+    1.5707963267948966
+    """
+
+    n = 3
+    dim = 3
+    charts = ("euler-zyx",)
+
+    def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
+        """ZYX Euler angles ``(ψ, θ, φ)`` of ``x``, shape ``(..., 3)``, radians.
+
+        Warns (UserWarning) at gimbal lock, ``cos θ < GIMBAL_TOL``, where φ is set to 0.
+        """
+        self._chart(chart)
+        R = self.check(x)
+        cos_pitch = np.hypot(R[..., 0, 0], R[..., 1, 0])
+        pitch = np.arctan2(-R[..., 2, 0], cos_pitch)
+        locked = cos_pitch < GIMBAL_TOL
+        yaw = np.where(locked, np.arctan2(-R[..., 0, 1], R[..., 1, 1]),
+                       np.arctan2(R[..., 1, 0], R[..., 0, 0]))
+        roll = np.where(locked, 0.0, np.arctan2(R[..., 2, 1], R[..., 2, 2]))
+        if np.any(locked):
+            warnings.warn("SO3 euler-zyx chart: gimbal lock (pitch = ±π/2): yaw and roll "
+                          "turn about the same axis, roll set to 0", UserWarning, stacklevel=2)
+        return np.stack([yaw, pitch, roll], axis=-1)
+
+    def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
+        """Rotation ``Rz(ψ) Ry(θ) Rx(φ)`` of the Euler angles ``q = (ψ, θ, φ)`` ``(..., 3)``."""
+        self._chart(chart)
+        q = self._check_coords(q)
+        cz, cy, cx = np.cos(q[..., 0]), np.cos(q[..., 1]), np.cos(q[..., 2])
+        sz, sy, sx = np.sin(q[..., 0]), np.sin(q[..., 1]), np.sin(q[..., 2])
+        R = np.empty(q.shape[:-1] + (3, 3))
+        R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cz * cy, cz * sy * sx - sz * cx, \
+            cz * sy * cx + sz * sx
+        R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = sz * cy, sz * sy * sx + cz * cx, \
+            sz * sy * cx - cz * sx
+        R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sy, cy * sx, cy * cx
+        return R
