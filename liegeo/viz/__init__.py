@@ -1,0 +1,107 @@
+"""Plots of Nelder–Mead runs on Lie groups and of image registrations (matplotlib).
+
+One fixed colour and marker per operation everywhere (:mod:`liegeo.viz.style`,
+Okabe–Ito palette). The simplex views draw one iteration of a run at a time
+and are updated in place, which is what :class:`liegeo.widgets.SimplexPlayer`
+steps through:
+
+=====================  ==============================================
+group of the run       view
+=====================  ==============================================
+``Rn(2)``              :class:`R2SimplexView` (contours of f)
+``SO2``, ``SE2``,      :class:`PlanarSimplexView` (unit squares and
+``SL2``                the chart)
+``SO3``, ``SE3``       :class:`RotationSimplexView` (rotation-vector
+                       ball and frames)
+=====================  ==============================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from liegeo.viz._base import SimplexView
+from liegeo.viz.convergence import best_values, plot_convergence
+from liegeo.viz.records import first_record, operation_counts
+from liegeo.viz.registration_plots import (
+    checkerboard,
+    color_blend,
+    mi_profile,
+    plot_joint_histogram,
+    plot_mi_profile,
+    plot_overlays,
+)
+from liegeo.viz.simplex_planar import PlanarSimplexView
+from liegeo.viz.simplex_r2 import R2SimplexView
+from liegeo.viz.simplex_so3 import RotationSimplexView
+from liegeo.viz.style import OPERATION_COLORS, OPERATION_LABELS, OPERATION_MARKERS
+
+_VIEWS: dict[str, type[SimplexView]] = {
+    "SO2": PlanarSimplexView, "SE2": PlanarSimplexView, "SL2": PlanarSimplexView,
+    "SO3": RotationSimplexView, "SE3": RotationSimplexView,
+}
+
+
+def view_class(group: Any) -> type[SimplexView]:
+    """The simplex view that draws runs on ``group`` (raises ValueError if none)."""
+    name = type(group).__name__
+    if name == "Rn" and group.dim == 2:
+        return R2SimplexView
+    if name not in _VIEWS:
+        raise ValueError(f"no simplex view for {group!r}; supported: Rn(2), "
+                         f"{', '.join(f'{k}()' for k in _VIEWS)}")
+    return _VIEWS[name]
+
+
+def simplex_view(result: Any, f: Callable[[np.ndarray], float] | None = None,
+                 fig: Figure | None = None) -> SimplexView:
+    """The view of ``result``'s group, showing iteration 0.
+
+    Parameters
+    ----------
+    result : NelderMeadResult
+    f : callable, optional
+        The objective; only the R² view uses it (contours).
+    fig : Figure, optional
+        Figure to draw into (size it with ``view_class(group).figsize``).
+    """
+    cls = view_class(result.group)
+    if cls is R2SimplexView:
+        return R2SimplexView(result, f=f, fig=fig)
+    return cls(result, fig=fig)
+
+
+def plot_iteration(result: Any, iteration: int = 0,
+                   f: Callable[[np.ndarray], float] | None = None) -> Figure:
+    """A figure of one iteration of ``result`` (see the table above)."""
+    view = simplex_view(result, f=f)
+    view.show(iteration)
+    return view.figure
+
+
+__all__ = [
+    "OPERATION_COLORS",
+    "OPERATION_LABELS",
+    "OPERATION_MARKERS",
+    "PlanarSimplexView",
+    "R2SimplexView",
+    "RotationSimplexView",
+    "SimplexView",
+    "best_values",
+    "checkerboard",
+    "color_blend",
+    "first_record",
+    "mi_profile",
+    "operation_counts",
+    "plot_convergence",
+    "plot_iteration",
+    "plot_joint_histogram",
+    "plot_mi_profile",
+    "plot_overlays",
+    "simplex_view",
+    "view_class",
+]

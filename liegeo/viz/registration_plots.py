@@ -1,0 +1,219 @@
+"""Registration pictures: overlays before/after, the joint histogram, MI along a parameter.
+
+Conventions as in :mod:`liegeo.warp`: a transform is the fixed→moving
+homogeneous matrix ``T`` and the registered moving image is ``moving(T x)``
+on the fixed grid. Volumes are shown by their middle slice along the last
+array axis.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
+
+from liegeo.image import Image
+from liegeo.mutual_information import mutual_information
+from liegeo.viz.style import OKABE_ITO
+from liegeo.warp import to_matrix, warp
+
+#: Percentiles mapped to black and white for display: robust to a few hot voxels.
+DISPLAY_PERCENTILES = (1.0, 99.0)
+
+
+def display_slice(image: Image | ArrayLike) -> NDArray[np.float64]:
+    """The 2-D picture shown of ``image``: itself, or a volume's middle last-axis slice."""
+    a = np.asarray(image.array if isinstance(image, Image) else image, dtype=float)
+    if a.ndim == 3:
+        a = a[:, :, a.shape[2] // 2]
+    if a.ndim != 2:
+        raise ValueError(f"expected a 2-D or 3-D image, got shape {a.shape}")
+    return a
+
+
+def _normalise(a: NDArray) -> NDArray[np.float64]:
+    lo, hi = np.percentile(a, DISPLAY_PERCENTILES)
+    return np.clip((a - lo) / (hi - lo if hi > lo else 1.0), 0.0, 1.0)
+
+
+def checkerboard(a: Image | ArrayLike, b: Image | ArrayLike, tiles: int = 8) -> NDArray:
+    """Alternate square tiles of ``a`` and ``b`` (each scaled to [0, 1]), shape of ``a``.
+
+    Edges that run straight across tile borders mean the images are aligned.
+    """
+    a, b = _normalise(display_slice(a)), _normalise(display_slice(b))
+    if a.shape != b.shape:
+        raise ValueError(f"images differ in shape: {a.shape} vs {b.shape}")
+    i, j = np.indices(a.shape)
+    side = max(1, int(np.ceil(max(a.shape) / tiles)))
+    return np.where(((i // side) + (j // side)) % 2 == 0, a, b)
+
+
+def color_blend(a: Image | ArrayLike, b: Image | ArrayLike) -> NDArray:
+    """RGB image ``(h, w, 3)``: ``a`` in magenta, ``b`` in green; aligned parts look grey.
+
+    Magenta/green is the pair that stays distinguishable for red–green
+    colour-blind readers.
+    """
+    a, b = _normalise(display_slice(a)), _normalise(display_slice(b))
+    if a.shape != b.shape:
+        raise ValueError(f"images differ in shape: {a.shape} vs {b.shape}")
+    return np.stack([a, b, a], axis=-1)
+
+
+def _extent(image: Image | ArrayLike) -> list[float] | None:
+    """imshow extent in mm (axis 1 across, axis 0 down), when the spacing is known."""
+    if not isinstance(image, Image):
+        return None
+    (n0, n1), (s0, s1) = image.shape[:2], image.spacing[:2]
+    return [-(n1 - 1) / 2 * s1, (n1 - 1) / 2 * s1, (n0 - 1) / 2 * s0, -(n0 - 1) / 2 * s0]
+
+
+def _image_axes(ax: Axes, image: Image | ArrayLike, title: str) -> None:
+    ax.set_title(title, fontsize=10)
+    if isinstance(image, Image):
+        ax.set_xlabel("axis 1 (mm)")
+        ax.set_ylabel("axis 0 (mm)")
+    else:
+        ax.set_xlabel("axis 1 (voxels)")
+        ax.set_ylabel("axis 0 (voxels)")
+
+
+def plot_joint_histogram(fixed: Image | ArrayLike, moving: Image | ArrayLike, bins: int = 32,
+                         mask: ArrayLike | None = None, ax: Axes | None = None) -> Axes:
+    """The joint intensity histogram of eqs. (44)–(47), log(1 + count) shaded.
+
+    Parameters
+    ----------
+    fixed, moving : Image or array, same shape
+        ``moving`` already resampled on the fixed grid.
+    bins : int
+        Bins per image (equal width over each image's range, as in
+        :func:`liegeo.mutual_information`).
+    mask : array of bool, optional
+        Voxels to use (e.g. the inside mask returned by :func:`liegeo.warp`).
+    ax : Axes, optional
+    """
+    a = np.asarray(fixed.array if isinstance(fixed, Image) else fixed, dtype=float)
+    b = np.asarray(moving.array if isinstance(moving, Image) else moving, dtype=float)
+    keep = np.ones(a.shape, bool) if mask is None else np.asarray(mask, bool)
+    keep &= np.isfinite(a) & np.isfinite(b)
+    if ax is None:
+        ax = Figure(figsize=(4.5, 4.0), layout="constrained").add_subplot()
+    h, xe, ye = np.histogram2d(a[keep], b[keep], bins=bins)
+    im = ax.imshow(np.log1p(h.T), origin="lower", aspect="auto", cmap="Greys",
+                   extent=[xe[0], xe[-1], ye[0], ye[-1]])
+    cb = ax.figure.colorbar(im, ax=ax, shrink=0.8)
+    cb.set_label("log(1 + voxel count)", fontsize=8)
+    mi = mutual_information(a, b, bins=bins, mask=keep)
+    ax.set_title(f"joint histogram, MI = {mi:.3f} nats", fontsize=10)
+    ax.set_xlabel("fixed intensity (image units)")
+    ax.set_ylabel("moving intensity (image units)")
+    return ax
+
+
+def plot_overlays(fixed: Image, moving: Image, transform: ArrayLike, bins: int = 32,
+                  tiles: int = 8, fig: Figure | None = None) -> Figure:
+    """Before (identity) and after (``transform``): checkerboard, colour blend, joint histogram.
+
+    Parameters
+    ----------
+    fixed, moving : Image
+    transform : array, shape ``(d+1, d+1)``
+        Fixed→moving matrix found by the registration (e.g. ``result.matrix``).
+    bins : int
+        Joint-histogram bins per image.
+    tiles : int
+        Checkerboard tiles along the longer side.
+    fig : Figure, optional
+
+    Returns
+    -------
+    Figure
+    """
+    fig = fig if fig is not None else Figure(figsize=(13.0, 8.0), layout="constrained")
+    axes = fig.subplots(2, 3)
+    d = fixed.ndim
+    for row, (name, matrix) in zip(axes, [("before (identity)", np.eye(d + 1)),
+                                          ("after registration", np.asarray(transform))],
+                                   strict=True):
+        warped, inside = warp(moving, matrix, order=1, reference=fixed)
+        extent = _extent(fixed)
+        row[0].imshow(checkerboard(fixed, warped, tiles), cmap="gray", extent=extent)
+        _image_axes(row[0], fixed, f"{name}: checkerboard fixed / moving")
+        row[1].imshow(color_blend(fixed, warped), extent=extent)
+        _image_axes(row[1], fixed, f"{name}: fixed magenta, moving green")
+        plot_joint_histogram(fixed, warped, bins=bins, mask=inside, ax=row[2])
+        row[2].set_title(f"{name}: " + row[2].get_title(), fontsize=10)
+    fig.suptitle(f"{fixed.name or 'fixed'} vs {moving.name or 'moving'}", fontsize=12)
+    return fig
+
+
+def mi_profile(fixed: Image, moving: Image, group: Any, element: ArrayLike, k: int,
+               offsets: Sequence[float], bins: int = 32, order: int = 1) -> NDArray:
+    """MI of ``fixed`` and the moving image at ``exp_at(element, s·e_k)`` for each offset s.
+
+    Parameters
+    ----------
+    fixed, moving : Image
+    group : LieGroup
+        ``SE2``/``SE3``/``SL2``/``SL3``/``SO2``/``SO3`` (see :func:`liegeo.warp.to_matrix`).
+    element : array, shape ``group.shape``
+        Where the line is centred (e.g. the true transform, or the result).
+    k : int
+        Lie-algebra coordinate varied, ``0 ≤ k < group.dim`` (SE(n): rotation
+        first, then translation in mm).
+    offsets : sequence of float
+        Values of that coordinate (rad, mm, or dimensionless for SL(n)).
+    bins : int
+    order : {1, 3}
+        Interpolation of the warp.
+
+    Returns
+    -------
+    ndarray, shape ``(len(offsets),)``
+        Mutual information in nats.
+    """
+    if not 0 <= k < group.dim:
+        raise ValueError(f"k must be in 0..{group.dim - 1} for {group.name}, got {k}")
+    e = np.zeros(group.dim)
+    e[k] = 1.0
+    out = []
+    for s in offsets:
+        x = group.exp_at(element, s * e)
+        warped, inside = warp(moving, to_matrix(group, x), order=order, reference=fixed)
+        out.append(mutual_information(fixed, warped, bins=bins, mask=inside))
+    return np.array(out)
+
+
+def plot_mi_profile(offsets: Sequence[float], mi: Sequence[float], xlabel: str,
+                    marks: dict[str, float] | None = None, ax: Axes | None = None) -> Axes:
+    """The MI landscape along one parameter, with optional marked positions.
+
+    Parameters
+    ----------
+    offsets, mi : sequences of the same length
+        From :func:`mi_profile`.
+    xlabel : str
+        The parameter and its unit, e.g. ``"θ offset (rad)"``.
+    marks : dict from label to offset, optional
+        Vertical lines, e.g. ``{"truth": 0.0, "found": 0.01}``.
+    ax : Axes, optional
+    """
+    if ax is None:
+        ax = Figure(figsize=(6.0, 4.0), layout="constrained").add_subplot()
+    ax.plot(offsets, mi, color=OKABE_ITO["blue"], lw=1.8, marker=".", label="MI")
+    colors = (OKABE_ITO["vermillion"], OKABE_ITO["bluish_green"], OKABE_ITO["orange"])
+    styles = ("--", ":", "-.")
+    for i, (name, at) in enumerate((marks or {}).items()):
+        ax.axvline(at, color=colors[i % 3], ls=styles[i % 3], lw=1.5, label=name)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("mutual information (nats)")
+    ax.set_title("MI along one parameter", fontsize=10)
+    ax.grid(True, lw=0.4, alpha=0.5)
+    ax.legend(fontsize=9)
+    return ax

@@ -1,0 +1,150 @@
+"""A Nelder–Mead iteration on SO(3) or SE(3): the rotation-vector ball and frames.
+
+Left: each rotation R drawn as its rotation vector ω = log R (MATH.md eq. 5),
+a point of the ball of radius π. Antipodal points of the boundary sphere are
+the same rotation (a half turn about a or about −a), so a geodesic that leaves
+the ball comes back in at the opposite point; it is cut there and both ends
+are marked with a hollow circle. Geodesics (eqs. 8–9) are drawn as curves:
+``group.geodesic`` is sampled and each sample's log is taken.
+
+Right, SO(3): the vertices before and after the step as coordinate frames
+(x, y, z axes coloured vermillion, green, blue). SE(3): the translation parts
+with the same simplex marks (the paper's product geometry moves them along
+straight lines) and each vertex's frame drawn at its position.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from liegeo.groups.rotations import SO3
+from liegeo.viz._base import (
+    Embedding,
+    Labels,
+    Polylines,
+    SimplexLayer,
+    SimplexView,
+    bounds,
+    record_points,
+    zoom_to,
+)
+from liegeo.viz.style import FRAME_COLORS, OKABE_ITO
+
+#: Spacing of the frames of SO(3) vertices along the x axis of the frame panel.
+FRAME_SPACING = 2.6
+
+
+def rotation_vectors(xs: np.ndarray) -> np.ndarray:
+    """Rotation vectors ``(m, 3)`` (rad) of rotations or rigid motions ``(m, 3|4, 3|4)``."""
+    xs = np.asarray(xs, dtype=float)
+    return np.asarray(SO3().log(xs[..., :3, :3])).reshape(-1, 3)
+
+
+class _Frames:
+    """Coordinate frames as three line artists (one per axis colour)."""
+
+    def __init__(self, ax: Axes):
+        self.axes = [Polylines(ax, 3, color=c, lw=2.2) for c in FRAME_COLORS]
+
+    def set(self, rotations: np.ndarray, origins: np.ndarray, length: float) -> None:
+        """Draw frame ``i`` with axes ``length · rotations[i][:, j]`` from ``origins[i]``."""
+        for j, artist in enumerate(self.axes):
+            artist.set([np.vstack([o, o + length * R[:3, j]])
+                        for R, o in zip(rotations, origins, strict=True)])
+
+
+def _label_axes3d(ax: Axes, names: tuple[str, str, str]) -> None:
+    for setlabel, name in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), names, strict=True):
+        setlabel(name, fontsize=9, labelpad=2)
+    ax.tick_params(labelsize=7, pad=0)
+
+
+class RotationSimplexView(SimplexView):
+    """One iteration on SO(3) or SE(3) in the rotation-vector ball, with frames.
+
+    Parameters
+    ----------
+    result : NelderMeadResult
+        A run on ``SO3()`` or ``SE3()``.
+    fig : Figure, optional
+    """
+
+    figsize = (14.0, 7.0)
+
+    def __init__(self, result: Any, fig: Figure | None = None):
+        super().__init__(result, fig)
+        if self.group.shape not in ((3, 3), (4, 4)) or self.group.dim not in (3, 6):
+            raise ValueError(f"RotationSimplexView needs SO3 or SE3, got {self.group!r}")
+        self.rigid = self.group.shape == (4, 4)
+        n1 = len(result.history[0].simplex_before)
+        self.ball = self.figure.add_subplot(1, 2, 1, projection="3d")
+        self._draw_ball()
+        self.layer = SimplexLayer(self.ball, Embedding(rotation_vectors, 3, ball_radius=np.pi),
+                                  self.group, self.chart, n1)
+        self.right = self.figure.add_subplot(1, 2, 2, projection="3d")
+        self.frames = _Frames(self.right)
+        if self.rigid:
+            self._setup_translation_panel(n1)
+        else:
+            self._setup_frame_panel(n1)
+        self.figure.legend(handles=self.layer.legend_handles(), loc="outside lower center",
+                           ncols=4, fontsize=8)
+        self.show(0)
+
+    def _draw_ball(self) -> None:
+        ax = self.ball
+        u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
+        ax.plot_wireframe(np.pi * np.cos(u) * np.sin(v), np.pi * np.sin(u) * np.sin(v),
+                          np.pi * np.cos(v), color=OKABE_ITO["grey"], lw=0.3, alpha=0.5)
+        for setlim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
+            setlim(-np.pi, np.pi)
+        ax.set_box_aspect((1, 1, 1))
+        _label_axes3d(ax, ("$ω_1$ (rad)", "$ω_2$ (rad)", "$ω_3$ (rad)"))
+        ax.set_title("rotations as rotation vectors ω = log R: the ball of radius π",
+                     fontsize=10)
+
+    def _setup_frame_panel(self, n1: int) -> None:
+        ax = self.right
+        self.origins = np.array([[FRAME_SPACING * i, 0.0, z] for z in (1.4, -1.4)
+                                 for i in range(n1)])
+        ax.set_xlim(-1.2, FRAME_SPACING * (n1 - 1) + 1.2)
+        ax.set_ylim(-1.2, 1.2)
+        ax.set_zlim(-2.6, 2.6)
+        ax.set_box_aspect((FRAME_SPACING * (n1 - 1) + 2.4, 2.4, 5.2))
+        ax.set_axis_off()
+        ax.set_title("vertices as frames: top row before the step, bottom row after",
+                     fontsize=10)
+        self.frame_labels = Labels(self.right, 3, 2 * n1, fontsize=8, ha="center", va="top")
+
+    def _setup_translation_panel(self, n1: int) -> None:
+        ax = self.right
+        _label_axes3d(ax, ("$t_1$ (length units)", "$t_2$ (length units)",
+                           "$t_3$ (length units)"))
+        ax.set_title("translations (straight-line part of the product geometry),\n"
+                     "each vertex's frame at its position (zoomed to this iteration)",
+                     fontsize=10)
+        self.translation_layer = SimplexLayer(
+            ax, Embedding(lambda x: np.asarray(x)[..., :3, 3].reshape(-1, 3), 3),
+            self.group, self.chart, n1)
+
+    def _draw(self, record: Any) -> None:
+        self.layer.show(record)
+        before = np.asarray(record.simplex_before)
+        if self.rigid:
+            self.translation_layer.show(record)
+            t = np.asarray(record_points(record))[:, :3, 3]
+            zoom_to(self.right, t)
+            lo, hi = bounds(t)
+            self.frames.set(before[:, :3, :3], before[:, :3, 3], 0.15 * float(np.max(hi - lo)))
+        else:
+            after = np.asarray(record.simplex)
+            self.frames.set(np.concatenate([before, after]), self.origins, 1.0)
+            fv = np.concatenate([record.fvals_before, record.fvals])
+            n1 = len(before)
+            names = [f"$x_{{{i % n1 + 1}}}$ f={f:.3g}" for i, f in enumerate(fv)]
+            self.frame_labels.set(self.origins - [0.0, 0.0, 1.05], names)
+        self.figure.suptitle(self.title(record), fontsize=12)
