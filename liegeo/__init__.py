@@ -9,14 +9,20 @@ from liegeo.errors import NoRealLogError, NotInGroupError
 from liegeo.groups import LieGroup, Rn
 
 # -- groups (more names are added here by each module as it lands) --
+from liegeo.history import IterationRecord, Trial
+from liegeo.nelder_mead import NelderMeadResult, nelder_mead
 from liegeo.groups.rotations import SO2, SO3
 
 __all__ = [
+    "IterationRecord",
     "LieGroup",
+    "NelderMeadResult",
     "NoRealLogError",
     "NotInGroupError",
     "Rn",
     "SO2",
     "SO3",
+    "Trial",
+    "nelder_mead",
 ]
 __version__ = "0.1.0"
