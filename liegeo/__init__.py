@@ -9,20 +9,27 @@ from liegeo.errors import NoRealLogError, NotInGroupError
 from liegeo.groups import LieGroup, Rn
 
 # -- groups (more names are added here by each module as it lands) --
+from liegeo.groups.injectivity import InjectivityResult, injectivity_study
+from liegeo.groups.special_linear import SL2, SL3, ShootingError
 from liegeo.history import IterationRecord, Trial
 from liegeo.nelder_mead import NelderMeadResult, nelder_mead
 from liegeo.groups.rotations import SO2, SO3
 
 __all__ = [
+    "InjectivityResult",
     "IterationRecord",
     "LieGroup",
     "NelderMeadResult",
     "NoRealLogError",
     "NotInGroupError",
     "Rn",
+    "SL2",
+    "SL3",
     "SO2",
     "SO3",
+    "ShootingError",
     "Trial",
+    "injectivity_study",
     "nelder_mead",
 ]
 __version__ = "0.1.0"

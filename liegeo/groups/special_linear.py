@@ -1,0 +1,765 @@
+"""The special linear groups SL(2) and SL(3) (MATH.md §2, paper eqs. (14)–(27)).
+
+SL(n) = {A : det A = 1} is the group of area- (volume-) preserving linear maps:
+the affine part of an image registration once rotation, stretch and shear are
+all allowed. Elements are ``(..., n, n)`` matrices.
+
+Lie-algebra coordinates
+-----------------------
+sl(n) is the space of traceless matrices. The basis is chosen so that each
+coordinate is one thing a student can see — a rotation, a stretch or a
+symmetric shear — and the Nelder–Mead start simplex (steps along the basis
+directions) moves along exactly those:
+
+* SL(2), ``v = (θ, a, b)``::
+
+      hat(v) = θ [[0, -1], [1, 0]]  +  a [[1, 0], [0, -1]]  +  b [[0, 1], [1, 0]]
+             = [[a, b - θ], [b + θ, -a]]
+
+  ``θ`` is a rotation angle in radians (``exp = Rot(θ)``), ``a`` a logarithmic
+  stretch (``exp = diag(eᵃ, e⁻ᵃ)``), ``b`` a symmetric shear (``exp`` stretches
+  by ``e^±b`` along the diagonals). The three basis matrices are orthogonal
+  with Frobenius norm √2, so ``norm(v) = ‖hat(v)‖_F = √2 ‖v‖``.
+* SL(3), ``v = (w1, w2, w3, a1, a2, s1, s2, s3)``::
+
+      hat(v) = hat_so3(w) + diag(a1, a2, -a1 - a2) + S(s),
+      S(s) = [[0, s1, s2], [s1, 0, s3], [s2, s3, 0]]
+
+  ``w`` is a rotation vector (radians, ``exp = exp_so3(w)``), ``a`` the
+  logarithmic stretches of the first two axes (the third takes up the
+  volume), ``s`` symmetric shears of the axis pairs (x,y), (x,z), (y,z).
+  The layout mirrors the Iwasawa chart (rotation, stretch, shear).
+
+Numerics
+--------
+* SL(2) ``exp``: the closed form (19) with ``X² = δ I``, ``δ = −det X``; the
+  cosh/cos coefficients switch to their Taylor series for ``|δ| < 1e-4``.
+* SL(2) ``log``: its analytic inverse with ``c = tr A / 2`` (MATH.md §2), the
+  coefficient ``s / sinh s`` (or ``s / sin s``) written as a function of
+  ``c − 1`` so that no digits cancel near the identity. For ``c ≤ −1`` there
+  is no real logarithm (exp is not surjective) and :class:`NoRealLogError` is
+  raised — except for ``A = −I`` (to ``MINUS_I_TOL``), which is ``exp`` of a
+  rotation by π: ``log(−I)`` returns ``(π, 0, 0)``, deterministically.
+* SL(3) ``exp``: scaling and squaring of a Taylor polynomial, vectorised
+  (:func:`_expm`; the tests compare with ``scipy.linalg.expm``). ``log``: the principal real
+  logarithm by inverse scaling and squaring (Higham): repeated square roots
+  (Denman–Beavers product iteration) until ``‖A − I‖_F ≤ 0.25``, then the
+  [8/8] Padé approximant of ``log(I + E)`` in its Gauss–Legendre partial
+  fraction form. It is vectorised over a batch and ~10× faster than
+  ``scipy.linalg.logm`` (2 ms a call here), which the tests use as the
+  reference. A matrix with a real eigenvalue ``≤ 0`` has no real principal
+  logarithm and raises :class:`NoRealLogError` (some of those, e.g. rotations
+  by π, have non-principal real logarithms; they are not returned).
+* ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly; see
+  :func:`_nearest_unimodular_diagonal`. ``method="normalize"`` is (24)–(25).
+
+Hot paths (``compose``, ``inverse``, ``exp_at``, ``log_at``, ``distance``,
+``norm``, ``geodesic``) do not validate their arguments; the public ``exp``,
+``log``, ``mean``, ``project``, ``to_coords``, ``from_coords`` and ``check`` do.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.optimize
+from numpy.typing import ArrayLike
+
+from liegeo.errors import NoRealLogError
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup
+from liegeo.groups.rotations import _exp_so3, _hat_so3, _log_so3, _vee_so3
+
+#: ``|δ|`` below which the SL(2) exp coefficients use their Taylor series; the
+#: first omitted term is ``δ⁴/8! < 3e-21``.
+EXP_SERIES_TOL = 1e-4
+#: ``|c − 1|`` below which the SL(2) log coefficient uses its Taylor series; the
+#: first omitted term is ``8u⁴/315 < 3e-22``.
+LOG_SERIES_TOL = 1e-5
+#: ``‖A + I‖_F`` within which an SL(2) matrix with ``tr A ≤ −2`` is taken to be
+#: ``−I`` (whose log is a rotation by π) instead of having no real log: a few
+#: hundred rounding errors of a matrix with entries of order one.
+MINUS_I_TOL = 1e-12
+#: Inverse scaling and squaring: square roots until ``‖A − I‖_F`` is below this;
+#: the [8/8] Padé approximant is then exact to rounding (relative error < 4e-16
+#: for scalars up to 0.35).
+ISS_RADIUS = 0.25
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+_GL_NODES, _GL_WEIGHTS = 0.5 * (_GL_NODES + 1.0), 0.5 * _GL_WEIGHTS
+#: Denman–Beavers iteration: once ``‖M − I‖_F`` is below this, one more step
+#: (M → I quadratically) brings the square root to rounding level.
+DB_TOL = 1e-9
+DB_MAXITER = 60
+#: Shooting for the Riemannian geodesic succeeds when ``‖A(1) − A2‖_F`` is below this.
+SHOOTING_TOL = 1e-10
+
+
+class ShootingError(ValueError):
+    """Shooting for the Riemannian geodesic (MATH.md §2) did not reach the end point.
+
+    Attributes
+    ----------
+    residual : float
+        ``‖A(1) − A2‖_F`` of the best initial velocity found.
+    """
+
+    def __init__(self, message: str, residual: float):
+        super().__init__(message)
+        self.residual = residual
+
+
+def _swap(a: Array) -> Array:
+    return np.swapaxes(a, -1, -2)
+
+
+def _fro(a: Array) -> Array:
+    return np.sqrt(np.sum(a * a, axis=(-2, -1)))
+
+
+# --------------------------------------------------------------- SL(2) kernels
+def _exp_sl2(X: Array) -> Array:
+    """Closed-form exponential (19) of traceless 2×2 matrices ``(..., 2, 2)``."""
+    d = -(X[..., 0, 0] * X[..., 1, 1] - X[..., 0, 1] * X[..., 1, 0])   # δ = −det X
+    small = np.abs(d) < EXP_SERIES_TOL
+    r = np.where(small, 1.0, np.sqrt(np.abs(d)))
+    pos = d > 0
+    C = np.where(pos, np.cosh(r), np.cos(r))
+    S = np.where(pos, np.sinh(r), np.sin(r)) / r
+    C = np.where(small, 1.0 + d * (1 / 2 + d * (1 / 24 + d / 720)), C)
+    S = np.where(small, 1.0 + d * (1 / 6 + d * (1 / 120 + d / 5040)), S)
+    out = S[..., None, None] * X
+    out[..., 0, 0] += C
+    out[..., 1, 1] += C
+    return out
+
+
+def _log_sl2(A: Array) -> tuple[Array, Array]:
+    """Analytic log of 2×2 matrices with det 1: ``(X, ok)``; ``ok`` False where none is real.
+
+    ``log A = f(c) (A − c I)`` with ``c = tr A / 2`` and ``f = s / sinh s``
+    (``cosh s = c > 1``) or ``s / sin s`` (``cos s = c ∈ (−1, 1)``); both are
+    the same analytic function ``1 − u/3 + 2u²/15 − 2u³/35 + …`` of ``u = c − 1``.
+    """
+    c = 0.5 * (A[..., 0, 0] + A[..., 1, 1])
+    u = c - 1.0                                   # exact for c in [0.5, 2] (Sterbenz)
+    hyper = u > 0
+    ch = np.maximum(c, 1.0)
+    ce = np.clip(c, -1.0, 1.0)
+    # sinh s = √((c−1)(c+1)), sin s = √((1−c)(1+c)): no cancellation in c² − 1.
+    den = np.sqrt(np.abs(u) * np.abs(c + 1.0))
+    series = np.abs(u) < LOG_SERIES_TOL
+    ok = c > -1.0
+    den = np.where(series | ~ok, 1.0, den)
+    f = np.where(hyper, np.arccosh(ch), np.arccos(ce)) / den
+    f = np.where(series, 1.0 + u * (-1 / 3 + u * (2 / 15 - u * 2 / 35)), f)
+    f = np.where(ok, f, 0.0)
+    X = f[..., None, None] * A
+    X[..., 0, 0] -= f * c
+    X[..., 1, 1] -= f * c
+    minus_identity = ~ok & (np.hypot(np.hypot(A[..., 0, 0] + 1.0, A[..., 1, 1] + 1.0),
+                                      np.hypot(A[..., 0, 1], A[..., 1, 0])) <= MINUS_I_TOL)
+    if np.any(minus_identity):
+        X[minus_identity] = [[0.0, -np.pi], [np.pi, 0.0]]
+        ok = ok | minus_identity
+    return X, ok
+
+
+# --------------------------------------------------------- general n kernels
+_TAYLOR = 1.0 / np.cumprod(np.concatenate([[1.0], np.arange(1.0, 17.0)]))   # 1/k!, k ≤ 16
+
+
+def _expm(X: Array) -> Array:
+    """Matrix exponential of ``(..., n, n)``, vectorised: scaling and squaring.
+
+    ``X / 2^s`` with ``‖X / 2^s‖_F ≤ 1/2`` per matrix, the Taylor polynomial of
+    degree 16 (remainder ``< 0.5^17 / 17! ≈ 2e-20``) by Paterson–Stockmeyer,
+    then ``s`` squarings. ``scipy.linalg.expm`` loops over a batch in Python
+    (~0.4 ms a matrix for the injectivity study); this is one pass.
+    """
+    n = X.shape[-1]
+    batch = X.shape[:-2]
+    Y = X.reshape(-1, n, n)
+    mant, e = np.frexp(2.0 * _fro(Y))
+    s = np.where(mant * 2.0 ** e > 1.0, e, 0)
+    Y = np.ldexp(Y, -s[:, None, None])
+    eye = np.eye(n)
+    Y2 = Y @ Y
+    Y3 = Y2 @ Y
+    Y4 = Y2 @ Y2
+    c = _TAYLOR
+    P = c[16] * eye
+    for j in (3, 2, 1, 0):
+        B = c[4 * j] * eye + c[4 * j + 1] * Y + c[4 * j + 2] * Y2 + c[4 * j + 3] * Y3
+        P = B + Y4 @ P
+    for r in range(int(s.max(initial=0))):
+        sq = s > r
+        P[sq] = P[sq] @ P[sq]
+    return P.reshape(batch + (n, n))
+
+
+def _inv_or_nan(M: Array) -> Array:
+    """Inverses of ``(B, n, n)``; NaN for the exactly singular ones instead of raising."""
+    try:
+        return np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        out = np.full_like(M, np.nan)
+        for i, m in enumerate(M):
+            try:
+                out[i] = np.linalg.inv(m)
+            except np.linalg.LinAlgError:
+                pass
+        return out
+
+
+def _sqrtm_db(A: Array) -> tuple[Array, Array]:
+    """Principal square roots of ``(B, n, n)`` by the Denman–Beavers product iteration.
+
+    Returns ``(Y, converged)``; an eigenvalue near the closed negative real axis
+    makes the iteration stall, which ``converged`` reports.
+    """
+    eye = np.eye(A.shape[-1])
+    M, Y = A, A
+    err = _fro(M - eye)
+    polished = False
+    for _ in range(DB_MAXITER):
+        if np.all(err <= DB_TOL):
+            if polished:
+                break
+            polished = True          # one more step: the error squares to rounding level
+        Minv = _inv_or_nan(M)
+        Y = Y @ (0.5 * (eye + Minv))
+        M = 0.5 * eye + 0.25 * (M + Minv)
+        err = _fro(M - eye)
+    return Y, np.isfinite(err) & (err <= DB_TOL)
+
+
+def _logm_real(A: Array) -> tuple[Array, Array]:
+    """Principal real logarithm of ``(..., n, n)`` matrices: ``(X, ok)``.
+
+    Inverse scaling and squaring (see the module docstring). ``ok`` is False
+    (and ``X`` zero) where a real eigenvalue is ≤ 0 — no real principal log —
+    or the square-root iteration did not converge.
+    """
+    n = A.shape[-1]
+    batch = A.shape[:-2]
+    R = A.reshape(-1, n, n).copy()
+    eye = np.eye(n)
+    lam = np.linalg.eigvals(R)
+    ok = ~np.any((lam.imag == 0.0) & (lam.real <= 0.0), axis=-1)
+    k = np.zeros(len(R))
+    todo = ok & (_fro(R - eye) > ISS_RADIUS)
+    while np.any(todo):
+        idx = np.flatnonzero(todo)
+        root, conv = _sqrtm_db(R[idx])
+        R[idx] = root
+        k[idx] += 1
+        ok[idx[~conv]] = False
+        todo[idx] = conv & (_fro(root - eye) > ISS_RADIUS) & (k[idx] < 64)
+        ok[idx[k[idx] >= 64]] = False
+    X = np.zeros_like(R)
+    if np.any(ok):
+        E = R[ok] - eye
+        lhs = eye + _GL_NODES[:, None, None, None] * E
+        Z = np.linalg.solve(lhs, np.broadcast_to(E, lhs.shape))
+        X[ok] = np.ldexp(np.tensordot(_GL_WEIGHTS, Z, axes=1), k[ok, None, None].astype(int))
+    return X.reshape(batch + (n, n)), ok.reshape(batch)
+
+
+def _nearest_unimodular_diagonal(sig: list[float], s_last: float) -> list[float]:
+    """Positive ``d`` with ``Π d = 1`` minimising ``Σ (σ_i − s_i d_i)²`` (Proposition 1).
+
+    ``σ`` is sorted decreasingly, ``s = (1, …, 1, s_last)``. The stationarity
+    conditions (21)–(23) ``d_i² − s_i σ_i d_i = λ`` define a curve; at a minimum
+    at most the smallest coordinate is on the lower root (the Hessian of the
+    Lagrangian must be positive on the constraint plane), so the curve is
+    parametrised by ``x = d_n``: ``λ = x² − s_n σ_n x`` and
+    ``d_j = (σ_j + √(σ_j² − σ_n² + (2x − s_n σ_n)²)) / 2``. The constraint
+    ``F(x) = log x + Σ log d_j = 0`` is solved for every root, and the root of
+    least cost is returned.
+
+    * ``F`` increases for ``x ≥ x* = max(0, s_n σ_n / 2)`` and ``F(1) ≥ 0``: one
+      root in ``[x*, 1]``, found by safeguarded Newton.
+    * On ``(0, x*)`` (only if ``s_n = +1``) ``F < log(Π σ / 2)``, so roots there
+      exist only if ``Π σ > 2`` (far from the group); they are bracketed on a
+      grid of 128 points and polished the same way. ``F`` may have three roots
+      (e.g. ``σ = (1.95, 1.95, 1.95)``), hence the comparison of costs.
+    """
+    last = sig[-1]
+    others = sig[:-1]
+    gaps = [s * s - last * last for s in others]
+
+    def curve(x: float) -> tuple[float, float, list[float]]:
+        dl = 2.0 * x - s_last * last
+        F, dF, ds = math.log(x), 1.0 / x, []
+        for s, g in zip(others, gaps, strict=True):
+            r = math.sqrt(g + dl * dl)
+            d = 0.5 * (s + r)
+            ds.append(d)
+            F += math.log(d)
+            if r > 0.0:
+                dF += dl / (r * d)
+        return F, dF, ds
+
+    def root(lo: float, hi: float, f_lo: float) -> float:
+        det = math.prod(sig)
+        x = min(max(last / det ** (1.0 / len(sig)), lo), hi) if det > 0.0 else lo
+        if not lo < x < hi:
+            x = 0.5 * (lo + hi)
+        for _ in range(200):
+            F, dF, _ = curve(x)
+            if (F < 0) == (f_lo < 0):
+                lo = x
+            else:
+                hi = x
+            step = F / dF if dF != 0.0 else 0.0
+            xn = x - step
+            if not lo < xn < hi:
+                xn = 0.5 * (lo + hi)
+            if abs(xn - x) <= 4e-16 * x or hi - lo <= 4e-16 * hi:
+                return xn
+            x = xn
+        return x
+
+    x_star = max(0.0, 0.5 * s_last * last)
+    candidates = []
+    if x_star < 1.0:
+        f_star = curve(x_star)[0] if x_star > 0.0 else -math.inf
+        if f_star < 0.0:
+            candidates.append(root(x_star, 1.0, f_star))
+        elif f_star == 0.0:
+            candidates.append(x_star)
+    if s_last > 0 and math.prod(sig) > 2.0 and x_star > 0.0:
+        grid = np.linspace(0.0, x_star, 129)[1:]
+        dl = 2.0 * grid - last
+        Fg = np.log(grid) + sum(np.log(0.5 * (s + np.sqrt(g + dl * dl)))
+                                for s, g in zip(others, gaps, strict=True))
+        Fg = np.concatenate([[-np.inf], Fg])
+        xs = np.concatenate([[0.0], grid])
+        for i in np.flatnonzero(np.sign(Fg[:-1]) != np.sign(Fg[1:])):
+            if Fg[i + 1] == 0.0:
+                candidates.append(float(xs[i + 1]))
+            else:
+                lo = float(xs[i])
+                candidates.append(root(lo, float(xs[i + 1]),
+                                       float(Fg[i]) if lo > 0.0 else -math.inf))
+    best, best_cost = None, math.inf
+    for x in candidates:
+        ds = curve(x)[2] + [x]
+        signs = [1.0] * len(others) + [s_last]
+        cost = sum((s - e * d) ** 2 for s, e, d in zip(sig, signs, ds, strict=True))
+        if cost < best_cost:
+            best, best_cost = ds, cost
+    # Exact unit product: distribute the rounding of Π d over all coordinates.
+    scale = math.prod(best) ** (-1.0 / len(best))
+    return [d * scale for d in best]
+
+
+# ------------------------------------------------------------------ the groups
+class _SpecialLinear(LieGroup):
+    """Shared implementation of SL(n); subclasses fix ``n`` and the sl(n) basis."""
+
+    charts = ("iwasawa",)
+    n: int
+
+    def __init__(self) -> None:
+        n = self.n
+        self.dim = n * n - 1
+        self.shape = (n, n)
+        self.name = f"SL{n}"
+
+    # ----------------------------------------------------------------- algebra
+    def identity(self) -> Array:
+        return np.eye(self.n)
+
+    def compose(self, a: ArrayLike, b: ArrayLike) -> Array:
+        return np.matmul(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+
+    def inverse(self, a: ArrayLike) -> Array:
+        return np.linalg.inv(np.asarray(a, dtype=float))
+
+    def hat(self, v: ArrayLike) -> Array:
+        """Traceless matrix ``(..., n, n)`` of the coordinates ``v`` (basis: module docstring)."""
+        return self._hat(self._check_coords(v))
+
+    def vee(self, X: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        """Coordinates ``(..., dim)`` of the traceless matrix ``X``.
+
+        Raises
+        ------
+        ValueError
+            If ``|tr X|`` exceeds ``tol · max(1, ‖X‖_F)``: ``X`` is not in sl(n).
+        """
+        X = self._check_shape(X, "Lie-algebra element")
+        tr = np.abs(np.trace(X, axis1=-2, axis2=-1))
+        if np.any(tr > tol * np.maximum(1.0, _fro(X))):
+            raise ValueError(f"{self.name}: not in sl({self.n}): |trace| = {np.max(tr):.3g} "
+                             f"exceeds tolerance {tol:.1g}")
+        return self._vee(X)
+
+    def exp(self, v: ArrayLike) -> Array:
+        """Group exponential of the coordinates ``v`` ``(..., dim)``: matrices ``(..., n, n)``."""
+        return self._exp(self._hat(self._check_coords(v)))
+
+    def log(self, x: ArrayLike) -> Array:
+        """Coordinates ``(..., dim)`` of the principal logarithm of ``x``.
+
+        Raises
+        ------
+        NotInGroupError
+            ``x`` has the wrong shape, non-finite entries or ``|det − 1| > CHECK_TOL``.
+        NoRealLogError
+            ``x`` has no real (principal) logarithm; the message says how many
+            of the batch and gives the first one's trace.
+        """
+        x = self.check(x)
+        return self._vee(self._log_or_raise(x))
+
+    def try_log(self, x: ArrayLike) -> tuple[Array, Array]:
+        """Logarithm that reports failures element by element instead of raising.
+
+        For studies over many matrices (:func:`liegeo.injectivity_study`).
+
+        Returns
+        -------
+        v : array ``(..., dim)``
+            Coordinates of ``log x``; NaN where there is no real logarithm.
+        ok : bool array ``(...)``
+            False exactly where ``v`` is NaN.
+        """
+        X, ok = self._log_matrix(self.check(x))
+        v = self._vee(X)
+        v[~ok] = np.nan
+        return v, ok
+
+    def _log_or_raise(self, A: Array) -> Array:
+        X, ok = self._log_matrix(A)
+        if not np.all(ok):
+            bad = np.flatnonzero(~np.asarray(ok).ravel())
+            first = A.reshape(-1, self.n, self.n)[bad[0]]
+            raise NoRealLogError(
+                f"{self.name}: {len(bad)} of {np.size(ok)} matrices have no real principal "
+                f"logarithm (first: index {bad[0]}, trace {np.trace(first):.6g}, eigenvalues "
+                f"{np.round(np.linalg.eigvals(first), 6)}); exp is not surjective on "
+                f"{self.name}" + (" (tr A ≤ −2, A ≠ −I)" if self.n == 2 else ""))
+        return X
+
+    # --------------------------------------------------------------- geometry
+    def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
+        """One-parameter-subgroup step ``base · exp(v)`` (the paper's SL(n) move)."""
+        return np.matmul(base, self._exp(self._hat(np.asarray(v, dtype=float))))
+
+    def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
+        """Direction ``log(base⁻¹ x)`` from ``base`` to ``x``; may raise NoRealLogError."""
+        return self._vee(self._log_or_raise(np.linalg.solve(base, np.asarray(x, dtype=float))))
+
+    def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
+        """``‖log(a⁻¹ b)‖_F`` (MATH.md §2, **choice**).
+
+        The length of the one-parameter-subgroup curve from ``a`` to ``b`` in the
+        left-invariant metric ``⟨X, Y⟩ = tr(XᵀY)``. It is symmetric and
+        left-invariant, but **not a true metric** far from the identity: the
+        triangle inequality can fail, and it is undefined (NoRealLogError) where
+        ``a⁻¹b`` has no real logarithm. The paper needs it only for the
+        Nelder–Mead stopping test, near the identity. The Riemannian distance
+        is :meth:`riemannian_distance`.
+        """
+        return _fro(self._log_or_raise(np.linalg.solve(a, np.asarray(b, dtype=float))))
+
+    def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike,
+                 kind: str = "subgroup") -> Array:
+        """Point(s) at ``t`` on a curve from ``a`` (t = 0) to ``b`` (t = 1).
+
+        Parameters
+        ----------
+        a, b : array ``(n, n)``
+        t : float or array ``(m,)``
+            Curve parameter; values outside [0, 1] extrapolate.
+        kind : {"subgroup", "riemannian"}
+            ``"subgroup"``: the paper's curve ``a · exp(t log(a⁻¹ b))`` (eqs. 17–18
+            near the identity). ``"riemannian"``: the geodesic of the
+            left-invariant metric, ``a · expm(t Xᵀ) · expm(t (X − Xᵀ))``, with the
+            initial velocity ``X`` found by shooting (:meth:`riemannian_log`).
+
+        Returns
+        -------
+        array ``(n, n)`` or ``(m, n, n)``
+        """
+        t = np.asarray(t, dtype=float)
+        a = np.asarray(a, dtype=float)
+        if kind == "subgroup":
+            X = self._log_or_raise(np.linalg.solve(a, np.asarray(b, dtype=float)))
+            return np.matmul(a, self._exp(t[..., None, None] * X))
+        if kind == "riemannian":
+            X = self.hat(self.riemannian_log(a, b))
+            return _riemannian_curve(a, X, t)
+        raise ValueError(f"kind must be 'subgroup' or 'riemannian', got {kind!r}")
+
+    def riemannian_log(self, a: ArrayLike, b: ArrayLike, tol: float = SHOOTING_TOL) -> Array:
+        """Initial velocity ``v`` (coordinates) of the Riemannian geodesic from ``a`` to ``b``.
+
+        Solves ``expm(Xᵀ) expm(X − Xᵀ) = a⁻¹ b`` for ``X = hat(v)`` by
+        Levenberg–Marquardt, started from the subgroup direction
+        ``log(a⁻¹ b)`` (or 0 if that has no real log). The geodesic found is
+        the one continued from the subgroup curve; the boundary-value problem
+        can have several solutions (appendix I) and this one is the minimal
+        one near the identity, not necessarily far from it.
+
+        Raises
+        ------
+        ShootingError
+            If ``‖A(1) − b‖_F > tol`` after the solve; carries the residual.
+        """
+        a = self.check(a)
+        b = self.check(b)
+        B = np.linalg.solve(a, b)
+        X0, ok = self._log_matrix(B)
+        v0 = self._vee(X0) if ok else np.zeros(self.dim)
+
+        def residual(v: Array) -> Array:
+            X = self._hat(v)
+            return (_expm(X.T) @ _expm(X - X.T) - B).ravel()
+
+        sol = scipy.optimize.least_squares(residual, v0, method="lm", xtol=1e-14,
+                                           ftol=1e-14, gtol=1e-14)
+        res = float(np.linalg.norm(residual(sol.x)))
+        if not res <= tol:
+            raise ShootingError(f"{self.name}: shooting for the Riemannian geodesic did not "
+                                f"converge: ‖A(1) − b‖_F = {res:.3g} > {tol:.1g}", res)
+        return sol.x
+
+    def riemannian_distance(self, a: ArrayLike, b: ArrayLike) -> float:
+        """Length ``‖X‖_F`` of the Riemannian geodesic found by :meth:`riemannian_log`.
+
+        The speed ``‖A⁻¹ Ȧ‖`` is constant along a geodesic, so the length is the
+        norm of its initial velocity. Raises :class:`ShootingError` like
+        :meth:`riemannian_log`.
+        """
+        return float(_fro(self.hat(self.riemannian_log(a, b))))
+
+    def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
+             kind: str = "extrinsic", method: str = "optimal") -> Array:
+        """Extrinsic mean (27): the projection of the weighted arithmetic mean.
+
+        Parameters
+        ----------
+        xs : array ``(N, n, n)``
+        weights : array ``(N,)``, optional
+            Non-negative, not all zero; normalised here.
+        kind : {"extrinsic"}
+            SL(n) has no bi-invariant metric; only the paper's extrinsic mean
+            is offered.
+        method : {"optimal", "normalize"}
+            Projection used, see :meth:`project`.
+
+        Notes
+        -----
+        The mean is equivariant under left translation by a rotation
+        (``mean(Q xs) = Q mean(xs)``, Q ∈ SO(n): the Frobenius distance is
+        invariant under rotations), but **not** under a general left
+        translation by ``g ∈ SL(n)``: ``g`` distorts the Frobenius distance.
+        """
+        if kind != "extrinsic":
+            raise ValueError(f"{self.name} offers only kind='extrinsic' (eq. 27), got {kind!r}")
+        xs = self._check_shape(xs, "elements")
+        if weights is None:
+            M = np.mean(xs, axis=0)
+        else:
+            w = np.asarray(weights, dtype=float)
+            if w.shape != xs.shape[:1] or np.any(w < 0) or not np.sum(w) > 0:
+                raise ValueError(f"{self.name}: weights must be {xs.shape[:1]} non-negative, "
+                                 f"not all zero; got {w}")
+            M = np.tensordot(w / np.sum(w), xs, axes=1)
+        return self._project(M, method)
+
+    def project(self, m: ArrayLike, method: str = "optimal") -> Array:
+        """Nearest element of SL(n) to the matrices ``m`` ``(..., n, n)``.
+
+        Parameters
+        ----------
+        m : array ``(..., n, n)``
+        method : {"optimal", "normalize"}
+            ``"optimal"``: Proposition 1 (20)–(23), the nearest matrix in
+            Frobenius norm, for any ``m`` (``det m`` of either sign, even 0):
+            ``U S D Vᵀ`` from the SVD ``m = U Σ Vᵀ``,
+            ``S = diag(1, …, 1, sign det(UVᵀ))``, D positive diagonal with
+            det 1 minimising ``Σ (σ_i − s_i d_i)²``. ~30 µs for 3×3.
+            ``"normalize"``: the cheap projection (24)–(25) ``m / det(m)^(1/n)``,
+            close to optimal only when ``det m ≈ 1``; needs ``det m > 0``.
+
+        Notes
+        -----
+        Products of elements drift off the group by rounding (``det`` by
+        ~1e-16 a product); projecting after each product, even with the cheap
+        ``"normalize"``, keeps ``|det − 1|`` at rounding level indefinitely
+        (tested over 10,000 chained products).
+
+        Raises
+        ------
+        ValueError
+            ``method="normalize"`` and ``det m ≤ 0``, or an unknown method.
+        """
+        return self._project(self._check_shape(m, "matrix"), method)
+
+    def _project(self, m: Array, method: str) -> Array:
+        if method == "normalize":
+            det = np.linalg.det(m)
+            if np.any(det <= 0):
+                raise ValueError(f"{self.name}: method='normalize' needs det > 0, got det = "
+                                 f"{np.min(det):.3g}; use method='optimal'")
+            return m / (det ** (1.0 / self.n))[..., None, None]
+        if method != "optimal":
+            raise ValueError(f"method must be 'optimal' or 'normalize', got {method!r}")
+        U, sig, Vt = np.linalg.svd(m)
+        s_last = np.where(np.linalg.det(U) * np.linalg.det(Vt) < 0, -1.0, 1.0)
+        D = np.empty_like(sig)
+        for i in np.ndindex(sig.shape[:-1]):
+            D[i] = _nearest_unimodular_diagonal(sig[i].tolist(), float(s_last[i]))
+        D[..., -1] *= s_last
+        return (U * D[..., None, :]) @ Vt
+
+    def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        """Validate ``x`` ``(..., n, n)``: shape, finite entries, ``|det x − 1| ≤ tol``."""
+        x = self._check_shape(x)
+        dev = np.abs(np.linalg.det(x) - 1.0)
+        if np.any(dev > tol):
+            self._fail("|det − 1|", float(np.max(dev)), tol)
+        return x
+
+    # -------------------------------------------------- per-n implementations
+    def _hat(self, v: Array) -> Array:
+        raise NotImplementedError
+
+    def _vee(self, X: Array) -> Array:
+        raise NotImplementedError
+
+    def _exp(self, X: Array) -> Array:
+        raise NotImplementedError
+
+    def _log_matrix(self, A: Array) -> tuple[Array, Array]:
+        raise NotImplementedError
+
+
+def _riemannian_curve(a: Array, X: Array, t: Array) -> Array:
+    """``a · expm(t Xᵀ) · expm(t (X − Xᵀ))`` (MATH.md §2, **beyond**) for ``t`` ``(...)``."""
+    tt = t[..., None, None]
+    return a @ _expm(tt * X.T) @ _expm(tt * (X - X.T))
+
+
+class SL2(_SpecialLinear):
+    """SL(2): area-preserving linear maps of the plane (dim 3).
+
+    Coordinates ``(θ, a, b)``: rotation (rad), log-stretch, symmetric shear; see
+    the module docstring. Chart ``"iwasawa"``:
+    ``A = Rot(θ) · diag(eᵃ, e⁻ᵃ) · [[1, b], [0, 1]]`` (eqs. 14–16).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liegeo import SL2
+    >>> g = SL2()
+    >>> np.round(g.exp([np.pi / 2, 0.0, 0.0]), 12) + 0.0
+    array([[ 0., -1.],
+           [ 1.,  0.]])
+    >>> g.log(-np.eye(2))
+    array([3.14159265, 0.        , 0.        ])
+    """
+
+    n = 2
+
+    def _hat(self, v: Array) -> Array:
+        th, a, b = v[..., 0], v[..., 1], v[..., 2]
+        X = np.empty(v.shape[:-1] + (2, 2))
+        X[..., 0, 0], X[..., 0, 1] = a, b - th
+        X[..., 1, 0], X[..., 1, 1] = b + th, -a
+        return X
+
+    def _vee(self, X: Array) -> Array:
+        return 0.5 * np.stack([X[..., 1, 0] - X[..., 0, 1], X[..., 0, 0] - X[..., 1, 1],
+                               X[..., 0, 1] + X[..., 1, 0]], axis=-1)
+
+    def _exp(self, X: Array) -> Array:
+        return _exp_sl2(X)
+
+    def _log_matrix(self, A: Array) -> tuple[Array, Array]:
+        return _log_sl2(A)
+
+    def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
+        """Iwasawa element ``Rot(θ) diag(eᵃ, e⁻ᵃ) [[1, b], [0, 1]]`` of ``q = (θ, a, b)``."""
+        self._chart(chart)
+        q = self._check_coords(q)
+        th, a, b = q[..., 0], q[..., 1], q[..., 2]
+        c, s, e = np.cos(th), np.sin(th), np.exp(a)
+        A = np.empty(q.shape[:-1] + (2, 2))
+        A[..., 0, 0], A[..., 1, 0] = c * e, s * e
+        A[..., 0, 1] = c * e * b - s / e
+        A[..., 1, 1] = s * e * b + c / e
+        return A
+
+    def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
+        """Iwasawa coordinates ``(θ, a, b)``, ``θ ∈ (−π, π]``, of ``x`` (QR, positive diagonal)."""
+        self._chart(chart)
+        x = self.check(x)
+        th = np.arctan2(x[..., 1, 0], x[..., 0, 0])
+        r11 = np.hypot(x[..., 0, 0], x[..., 1, 0])
+        r12 = np.cos(th) * x[..., 0, 1] + np.sin(th) * x[..., 1, 1]
+        return np.stack([th, np.log(r11), r12 / r11], axis=-1)
+
+
+class SL3(_SpecialLinear):
+    """SL(3): volume-preserving linear maps of space (dim 8).
+
+    Coordinates ``(w1, w2, w3, a1, a2, s1, s2, s3)``: rotation vector (rad),
+    log-stretches, symmetric shears; see the module docstring. Chart
+    ``"iwasawa"``: ``A = exp(hat_so3(w)) · diag(e^a1, e^a2, e^(−a1−a2)) · N(b)``,
+    ``N(b) = [[1, b1, b2], [0, 1, b3], [0, 0, 1]]``, coordinates
+    ``(w1, w2, w3, a1, a2, b1, b2, b3)``.
+    """
+
+    n = 3
+
+    def _hat(self, v: Array) -> Array:
+        X = _hat_so3(v[..., :3])
+        a1, a2 = v[..., 3], v[..., 4]
+        X[..., 0, 0], X[..., 1, 1], X[..., 2, 2] = a1, a2, -a1 - a2
+        for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+            X[..., i, j] += v[..., 5 + k]
+            X[..., j, i] += v[..., 5 + k]
+        return X
+
+    def _vee(self, X: Array) -> Array:
+        w = _vee_so3(0.5 * (X - _swap(X)))
+        tr3 = np.trace(X, axis1=-2, axis2=-1) / 3.0
+        return np.concatenate([w, np.stack([
+            X[..., 0, 0] - tr3, X[..., 1, 1] - tr3, 0.5 * (X[..., 0, 1] + X[..., 1, 0]),
+            0.5 * (X[..., 0, 2] + X[..., 2, 0]), 0.5 * (X[..., 1, 2] + X[..., 2, 1])],
+            axis=-1)], axis=-1)
+
+    def _exp(self, X: Array) -> Array:
+        return _expm(X)
+
+    def _log_matrix(self, A: Array) -> tuple[Array, Array]:
+        return _logm_real(A)
+
+    def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
+        """Iwasawa element ``K D N`` of ``q = (w1, w2, w3, a1, a2, b1, b2, b3)``."""
+        self._chart(chart)
+        q = self._check_coords(q)
+        K = _exp_so3(q[..., :3])
+        d = np.exp(np.stack([q[..., 3], q[..., 4], -q[..., 3] - q[..., 4]], axis=-1))
+        N = np.broadcast_to(np.eye(3), q.shape[:-1] + (3, 3)).copy()
+        N[..., 0, 1], N[..., 0, 2], N[..., 1, 2] = q[..., 5], q[..., 6], q[..., 7]
+        return K @ (d[..., :, None] * N)
+
+    def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
+        """Iwasawa coordinates of ``x``: QR with positive diagonal, K → rotation vector."""
+        self._chart(chart)
+        x = self.check(x)
+        Q, R = np.linalg.qr(x)
+        sgn = np.where(np.diagonal(R, axis1=-2, axis2=-1) < 0, -1.0, 1.0)
+        K = Q * sgn[..., None, :]
+        R = sgn[..., :, None] * R
+        r = np.diagonal(R, axis1=-2, axis2=-1)
+        w = _log_so3(K)
+        return np.concatenate([w, np.stack([
+            np.log(r[..., 0]), np.log(r[..., 1]), R[..., 0, 1] / r[..., 0],
+            R[..., 0, 2] / r[..., 0], R[..., 1, 2] / r[..., 1]], axis=-1)], axis=-1)
