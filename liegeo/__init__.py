@@ -9,6 +9,12 @@ from liegeo.errors import NoRealLogError, NotInGroupError
 from liegeo.groups import LieGroup, Rn
 
 # -- groups (more names are added here by each module as it lands) --
+from liegeo import data
+from liegeo.cases import make_case
+from liegeo.image import Image
+from liegeo.io import load
+from liegeo.mutual_information import mutual_information
+from liegeo.warp import warp
 from liegeo.groups.injectivity import InjectivityResult, injectivity_study
 from liegeo.groups.special_linear import SL2, SL3, ShootingError
 from liegeo.history import IterationRecord, Trial
@@ -16,6 +22,7 @@ from liegeo.nelder_mead import NelderMeadResult, nelder_mead
 from liegeo.groups.rotations import SO2, SO3
 
 __all__ = [
+    "Image",
     "InjectivityResult",
     "IterationRecord",
     "LieGroup",
@@ -29,7 +36,12 @@ __all__ = [
     "SO3",
     "ShootingError",
     "Trial",
+    "data",
     "injectivity_study",
+    "load",
+    "make_case",
+    "mutual_information",
     "nelder_mead",
+    "warp",
 ]
 __version__ = "0.1.0"

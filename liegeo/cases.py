@@ -21,8 +21,8 @@ def make_case(image: Image | ArrayLike,
               transform: ArrayLike | tuple[LieGroup, ArrayLike] | Sequence[tuple[LieGroup,
                                                                                   ArrayLike]],
               noise: float = 0.0, intensity_map: Callable[[NDArray], NDArray] | None = None,
-              seed: int = 0, order: int = 3,
-              spacing: float | Sequence[float] | None = None) -> tuple[Image, Image, NDArray]:
+              seed: int = 0, order: int = 3, spacing: float | Sequence[float] | None = None,
+              other: Image | None = None) -> tuple[Image, Image, NDArray]:
     """Build ``(fixed, moving, truth)`` with ``moving(truth · x) = fixed(x)``.
 
     ``fixed`` is ``image`` itself; ``moving`` is ``image`` resampled at
@@ -48,6 +48,10 @@ def make_case(image: Image | ArrayLike,
         Seed of the noise.
     order : {1, 3}
         Interpolation used to make the moving image.
+    other : Image, optional
+        Make the moving image from this image instead — another contrast of
+        the same anatomy on the same grid (e.g. :func:`liegeo.data.mri_tissue`
+        for ``image = mri_t1()``): a multimodal case with exact ground truth.
 
     Returns
     -------
@@ -68,17 +72,22 @@ def make_case(image: Image | ArrayLike,
         raise ValueError(f"a {d}-D image needs a {d + 1}×{d + 1} transform, got {truth.shape}")
     if noise < 0:
         raise ValueError(f"noise must be ≥ 0 (a fraction of the intensity range), got {noise!r}")
-    moving, _ = warp(img, np.linalg.inv(truth), order=order)
+    source = img
+    if other is not None:
+        source = as_image(other)
+        if source.shape != img.shape or not np.allclose(source.spacing, img.spacing):
+            raise ValueError(f"other must share the image's grid {img.shape} at {img.spacing} "
+                             f"mm, got {source.shape} at {source.spacing} mm")
+    moving, _ = warp(source, np.linalg.inv(truth), order=order)
     moving_array = np.array(moving.array)
     fixed_array = np.array(img.array)
     if noise > 0:
         rng = np.random.default_rng(seed)
-        lo, hi = img.intensity_range()
-        sigma = noise * (hi - lo)
-        fixed_array += rng.normal(0.0, sigma, fixed_array.shape).astype(np.float32)
-        moving_array += rng.normal(0.0, sigma, moving_array.shape).astype(np.float32)
+        for array, im in ((fixed_array, img), (moving_array, source)):
+            lo, hi = im.intensity_range()
+            array += rng.normal(0.0, noise * (hi - lo), array.shape).astype(np.float32)
     if intensity_map is not None:
         moving_array = np.asarray(intensity_map(moving_array), dtype=np.float32)
     fixed = Image(fixed_array, img.spacing, f"{img.name} fixed", valid=img.valid)
-    moving = Image(moving_array, img.spacing, f"{img.name} moving")
+    moving = Image(moving_array, img.spacing, f"{source.name} moving")
     return fixed, moving, truth

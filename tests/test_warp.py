@@ -1,0 +1,132 @@
+"""The coordinate convention of liegeo.warp, checked on exact voxel permutations."""
+
+import numpy as np
+import pytest
+
+from liegeo import data
+from liegeo.cases import make_case
+from liegeo.groups.euclidean import Rn
+from liegeo.groups.rigid import SE2, SE3
+from liegeo.groups.special_linear import SL2
+from liegeo.image import Image
+from liegeo.mutual_information import mutual_information
+from liegeo.warp import to_matrix, warp
+
+
+def translation(*t):
+    m = np.eye(len(t) + 1)
+    m[:-1, -1] = t
+    return m
+
+
+@pytest.fixture(scope="module")
+def img():
+    rng = np.random.default_rng(0)
+    return Image(rng.random((21, 21)), spacing=(0.5, 0.5), name="noise")
+
+
+@pytest.mark.parametrize("order", [1, 3])
+def test_identity_reproduces_the_image(img, order):
+    out, inside = warp(img, np.eye(3), order=order)
+    assert inside.all()
+    # float32 storage: ~1e-7 relative; the cubic spline interpolates its
+    # samples exactly, so only the prefilter's rounding (~1e-6) remains
+    np.testing.assert_allclose(out.array, img.array, atol=1e-5)
+
+
+def test_translation_by_one_voxel_along_axis_0_moves_content_up(img):
+    # T = +1 voxel (0.5 mm) along axis 0: warped(x) = img(x + e0), i.e.
+    # warped[i0, i1] = img[i0 + 1, i1] — as documented in liegeo.warp
+    out, inside = warp(img, translation(0.5, 0.0), order=1)
+    np.testing.assert_allclose(out.array[:-1], img.array[1:], atol=1e-6)
+    assert inside[:-1].all() and not inside[-1].any()
+    assert out.valid is not None and not out.valid[-1].any()
+
+
+def test_rotation_by_90_degrees_about_the_centre_is_a_voxel_permutation(img):
+    quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    out, inside = warp(img, quarter, order=3)
+    # warped(x0, x1) = img(-x1, x0): warped[i, j] = img[n-1-j, i] = rot90(img, -1)
+    assert inside.all()
+    np.testing.assert_allclose(out.array, np.rot90(img.array, -1), atol=1e-5)
+
+
+def test_composition_of_warps_is_the_matrix_product(img):
+    a = translation(1.0, -1.5)           # 2 and 3 voxels: exact with linear interpolation
+    b = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    once, in_once = warp(img, a @ b, order=1)
+    twice, in_twice = warp(warp(img, a, order=1)[0], b, order=1)
+    # warp(warp(I, A), B)(x) = warp(I, A)(B x) = I(A B x)
+    np.testing.assert_allclose(once.array[in_once], twice.array[in_once], atol=1e-6)
+    seq, in_seq = warp(img, [a, b], order=1)
+    np.testing.assert_array_equal(seq.array, once.array)
+    np.testing.assert_array_equal(in_seq, in_once)
+
+
+def test_outside_voxels_are_masked_not_zero_filled(img):
+    shift = translation(5 * 0.5, 0.0)                      # five rows leave the image
+    out, inside = warp(img, shift, order=1, fill=0.0)
+    assert inside.sum() == 16 * 21
+    # the warped image's own mask makes MI use only the inside rows
+    ref = img.array
+    assert mutual_information(ref, out, bins=8) == pytest.approx(
+        mutual_information(ref[:16], img.array[5:], bins=8), abs=1e-12)
+
+
+def test_non_uniform_spacing_and_a_different_reference_grid():
+    moving = Image(np.arange(6 * 8, dtype=float).reshape(6, 8), spacing=(2.0, 1.0))
+    ref = Image(np.zeros((3, 4)), spacing=(4.0, 2.0))
+    out, inside = warp(moving, np.eye(3), reference=ref)
+    # the reference's voxel centres sit at moving indices 0.5 + 2k (axis 0)
+    # and 0.5 + 2k (axis 1): bilinear means of 2×2 blocks
+    want = moving.array.reshape(3, 2, 4, 2).mean(axis=(1, 3))
+    assert inside.all()
+    np.testing.assert_allclose(out.array, want, atol=1e-5)
+
+
+def test_3d_translation_follows_the_axis_order():
+    rng = np.random.default_rng(2)
+    vol = Image(rng.random((6, 7, 8)), spacing=(1.0, 2.0, 3.0))
+    out, inside = warp(vol, translation(0.0, 0.0, 3.0))
+    np.testing.assert_allclose(out.array[:, :, :-1], vol.array[:, :, 1:], atol=1e-6)
+    assert not inside[:, :, -1].any()
+
+
+def test_bad_transforms_are_refused(img):
+    with pytest.raises(ValueError, match="3×3"):
+        warp(img, np.eye(4))
+    with pytest.raises(ValueError, match="NaN"):
+        warp(img, np.full((3, 3), np.nan))
+    with pytest.raises(ValueError, match="order"):
+        warp(img, np.eye(3), order=2)
+
+
+def test_make_case_moving_at_truth_equals_fixed():
+    ct = data.ct_head()
+    th = np.deg2rad(10.0)
+    truth = np.array([[np.cos(th), -np.sin(th), 8.0], [np.sin(th), np.cos(th), 0.0], [0, 0, 1]])
+    fixed, moving, t = make_case(ct, truth)
+    np.testing.assert_array_equal(t, truth)
+    back, inside = warp(moving, truth, order=3, reference=fixed)
+    # two cubic resamplings of a CT with sharp bone edges: the typical voxel
+    # agrees to a few HU, edges to ~100 HU; compare the median and the bulk
+    err = np.abs(back.array - fixed.array)[inside]
+    assert np.median(err) < 5.0
+    assert np.percentile(err, 90) < 60.0
+    # and the identity is clearly not aligned
+    assert np.median(np.abs(moving.array - fixed.array)) > 5 * np.median(err)
+
+
+def test_to_matrix_of_group_elements():
+    se2, sl2 = SE2(), SL2()
+    r = se2.exp([0.3, 2.0, -1.0])
+    a = sl2.exp([0.1, 0.2, -0.1])
+    np.testing.assert_allclose(to_matrix(se2, r), r, atol=0)
+    m = np.eye(3)
+    m[:2, :2] = a
+    np.testing.assert_allclose(to_matrix(sl2, a), m, atol=0)
+    np.testing.assert_allclose(to_matrix([(se2, r), (sl2, a)]), r @ m, atol=1e-15)
+    with pytest.raises(ValueError, match="dimensions"):
+        to_matrix([(se2, r), (SE3(), np.eye(4))])
+    with pytest.raises(ValueError, match="not image transforms"):
+        to_matrix(Rn(2), np.zeros(2))
