@@ -299,9 +299,15 @@ def all_points(result: Any) -> np.ndarray:
     return np.concatenate([record_points(rec) for rec in result.history])
 
 
+#: Smallest side of a zoomed box: below it the tick labels would need many digits.
+MIN_ZOOM_SPAN = 1e-3
+
+
 def zoom_to(ax: Axes, q: np.ndarray, pad: float = 0.15) -> None:
     """Set the limits of a 3-D ``ax`` to the box around the points ``q`` ``(m, 3)``."""
     lo, hi = bounds(q, pad)
+    mid, half = (lo + hi) / 2, np.maximum((hi - lo) / 2, MIN_ZOOM_SPAN / 2)
+    lo, hi = mid - half, mid + half
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])

@@ -65,7 +65,7 @@ def color_blend(a: Image | ArrayLike, b: Image | ArrayLike) -> NDArray:
     return np.stack([a, b, a], axis=-1)
 
 
-def _extent(image: Image | ArrayLike) -> list[float] | None:
+def image_extent(image: Image | ArrayLike) -> list[float] | None:
     """imshow extent in mm (axis 1 across, axis 0 down), when the spacing is known."""
     if not isinstance(image, Image):
         return None
@@ -73,7 +73,7 @@ def _extent(image: Image | ArrayLike) -> list[float] | None:
     return [-(n1 - 1) / 2 * s1, (n1 - 1) / 2 * s1, (n0 - 1) / 2 * s0, -(n0 - 1) / 2 * s0]
 
 
-def _image_axes(ax: Axes, image: Image | ArrayLike, title: str) -> None:
+def label_image_axes(ax: Axes, image: Image | ArrayLike, title: str) -> None:
     ax.set_title(title, fontsize=10)
     if isinstance(image, Image):
         ax.set_xlabel("axis 1 (mm)")
@@ -142,11 +142,11 @@ def plot_overlays(fixed: Image, moving: Image, transform: ArrayLike, bins: int =
                                           ("after registration", np.asarray(transform))],
                                    strict=True):
         warped, inside = warp(moving, matrix, order=1, reference=fixed)
-        extent = _extent(fixed)
+        extent = image_extent(fixed)
         row[0].imshow(checkerboard(fixed, warped, tiles), cmap="gray", extent=extent)
-        _image_axes(row[0], fixed, f"{name}: checkerboard fixed / moving")
+        label_image_axes(row[0], fixed, f"{name}: checkerboard fixed / moving")
         row[1].imshow(color_blend(fixed, warped), extent=extent)
-        _image_axes(row[1], fixed, f"{name}: fixed magenta, moving green")
+        label_image_axes(row[1], fixed, f"{name}: fixed magenta, moving green")
         plot_joint_histogram(fixed, warped, bins=bins, mask=inside, ax=row[2])
         row[2].set_title(f"{name}: " + row[2].get_title(), fontsize=10)
     fig.suptitle(f"{fixed.name or 'fixed'} vs {moving.name or 'moving'}", fontsize=12)

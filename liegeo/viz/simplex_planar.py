@@ -131,8 +131,6 @@ class PlanarSimplexView(SimplexView):
             ax.set_axis_off()
         lim = self._square_limits()
         self.squares = [_SquarePanel(ax, lim) for ax in axes[:n1 + 1]]
-        left.suptitle("each element acting on the unit square (grey dashed: identity)",
-                      fontsize=10)
         self.ax = right.add_subplot(projection=None if self.group.dim == 1 else "3d")
         self.layer = SimplexLayer(self.ax, self._embedding(), self.group, self.chart, n1)
         right.legend(handles=self.layer.legend_handles(), loc="outside lower center", ncols=2,
@@ -192,4 +190,6 @@ class PlanarSimplexView(SimplexView):
         self.layer.show(record)
         if self.group.dim > 1:
             zoom_to(self.ax, self._coords(record_points(record)))
-        self.figure.suptitle(self.title(record), fontsize=12)
+        self.figure.suptitle(f"{self.title(record)}\nleft: each element acting on the unit "
+                             "square (grey dashed: the identity); right: the same elements as "
+                             "points", fontsize=11)

@@ -1,0 +1,168 @@
+"""liegeo.widgets driven headlessly, as a student would: slider, buttons, play.
+
+``button.click()`` fires ``on_click`` synchronously and setting ``slider.value``
+fires the observers (PRACTICE.md), so every check reads widget state and the
+data of the figure's artists. The runs come from tests/test_viz.py; the drawn
+positions are checked against the same independent references.
+"""
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from test_viz import GROUPS, case, finite_rows, make_run, reference_coords  # noqa: F401
+
+from liegeo.groups.rigid import SE2
+from liegeo.registration import register
+from liegeo.viz import first_record
+from liegeo.widgets import (
+    NEXT_MOVES,
+    PredictStep,
+    RegistrationExplorer,
+    SimplexPlayer,
+    html_text,
+    move_after_reflection,
+    transforms_per_iteration,
+)
+
+
+def drawn_vertices(player):
+    return finite_rows(player.view.layer.vertices.data())
+
+
+@pytest.mark.parametrize("name", GROUPS)
+def test_player_steps_change_label_and_figure_without_new_figures(name):
+    result, f = make_run(name)
+    figures = plt.get_fignums()
+    player = SimplexPlayer(result, f=f)
+    assert player.slider.min == 0 and player.slider.max == len(result.history) - 1
+    history = result.history
+
+    def check_shows(i):
+        assert player.slider.value == i
+        assert history[i].decision in player.label.value
+        assert f"Iteration {i} of {len(history)}" in player.label.value
+        # 1e-9: independent references (QR, scipy Rotation) on the same matrices
+        np.testing.assert_allclose(drawn_vertices(player),
+                                   reference_coords(name, history[i].simplex_before), atol=1e-9)
+
+    check_shows(0)
+    png0 = player.canvas._image.value
+    player.step_button.click()
+    check_shows(1)
+    assert player.canvas._image.value != png0, "the picture must be re-rendered"
+    player.step_button.click()
+    check_shows(2)
+    player.back_button.click()
+    check_shows(1)
+    player.slider.value = len(history) - 1
+    check_shows(len(history) - 1)
+    player.step_button.click()                      # past the end: stays on the last one
+    check_shows(len(history) - 1)
+    player.slider.value = 0
+    player.back_button.click()                      # before the start: stays on 0
+    check_shows(0)
+    player.play.value = 3                           # the Play widget drives the slider
+    check_shows(3)
+    assert plt.get_fignums() == figures, "stepping must not create figures"
+
+
+def test_player_label_differs_between_iterations_with_different_operations():
+    result, f = make_run("SL2")
+    player = SimplexPlayer(result, f=f)
+    i = first_record(result, "shrink").iteration
+    j = first_record(result, "expand").iteration
+    player.slider.value = i
+    shrink_label = player.label.value
+    trial_artist = player.view.layer.trials["shrink"]
+    assert len(finite_rows(trial_artist.data())) == 3      # n = 3 shrunk vertices on SL(2)
+    player.slider.value = j
+    assert player.label.value != shrink_label
+    assert "expansion" in player.label.value and "shrink" in shrink_label
+    assert len(finite_rows(trial_artist.data())) == 0       # no shrink points drawn any more
+
+
+def test_player_works_in_chart_mode():
+    result, f = make_run("SO3", chart="euler-zyx")
+    assert result.chart == "euler-zyx"
+    player = SimplexPlayer(result, f=f)
+    player.step_button.click()
+    assert "local coordinates (euler-zyx)" in player.figure._suptitle.get_text()
+    np.testing.assert_allclose(drawn_vertices(player),
+                               reference_coords("SO3", result.history[1].simplex_before),
+                               atol=1e-9)   # independent reference, as above
+
+
+def test_player_refuses_an_unsupported_group_and_an_empty_history():
+    from liegeo import Rn, nelder_mead
+
+    r3 = nelder_mead(lambda x: float(np.sum(x ** 2)), np.ones(3), Rn(3), maxiter=3)
+    with pytest.raises(ValueError, match="no simplex view for Rn"):
+        SimplexPlayer(r3)
+    done = nelder_mead(lambda x: 0.0, np.zeros(2), Rn(2), maxiter=0)
+    with pytest.raises(ValueError, match="non-empty history"):
+        SimplexPlayer(done)
+
+
+def test_html_text_escapes_tags_but_keeps_spaced_inequalities_verbatim():
+    assert html_text("f(x_r)=0.8 < f(x_1)=0.9 & so") == "f(x_r)=0.8 < f(x_1)=0.9 &amp; so"
+    assert html_text("<script>") == "&lt;script>"
+
+
+def test_predict_step_checks_the_move_after_the_reflection():
+    result, _ = make_run("SL2")
+    for op in ("reflect", "expand", "contract_outside", "contract_inside", "shrink"):
+        rec = first_record(result, op)
+        exercise = PredictStep(rec)
+        fr, f1, fn, fw = (rec.trials[0].f, rec.fvals_before[0], rec.fvals_before[-2],
+                          rec.fvals_before[-1])
+        # the rules of MATH.md §3, written out here independently of the optimiser
+        expected = ("expand" if fr < f1 else "reflect" if fr < fn else
+                    "contract_outside" if fr < fw else "contract_inside")
+        assert move_after_reflection(rec) == expected
+        assert exercise.answer.value == ""
+        wrong = next(k for k in NEXT_MOVES if k != expected)
+        exercise.choice.value = wrong
+        exercise.check_button.click()
+        assert exercise.answer.value.startswith("<b>Not quite")
+        exercise.choice.value = expected
+        exercise.check_button.click()
+        assert exercise.answer.value.startswith("<b>Right")
+        assert rec.decision in exercise.answer.value
+
+
+@pytest.fixture(scope="module")
+def registration(case):  # noqa: F811 (the fixture imported from test_viz)
+    fixed, moving, g, truth, matrix = case
+    result = register(fixed, moving, "rigid+SL", progress=False, bins=24)
+    return fixed, moving, result
+
+
+def test_transforms_per_iteration_end_at_the_result_matrix(registration):
+    fixed, moving, result = registration
+    mats = transforms_per_iteration(result)
+    assert len(mats) == len(result.history) == len(result.mi)
+    # products of the same matrices in the same order: equal to rounding
+    np.testing.assert_allclose(mats[-1], result.matrix, atol=1e-9)
+    first_rigid = result.runs[0]["result"].history[0].simplex[0]
+    np.testing.assert_allclose(mats[0], result.to_mm(first_rigid), atol=1e-12)
+    assert isinstance(result.runs[0]["result"].group, SE2)
+
+
+def test_registration_explorer_slider_moves_image_marker_and_label(registration, png_dir):
+    fixed, moving, result = registration
+    figures = plt.get_fignums()
+    explorer = RegistrationExplorer(result, fixed, moving)
+    first_blend = explorer.blend.get_array().copy()
+    assert "MI = " in explorer.label.value
+    last = len(result.history) - 1
+    explorer.slider.value = last
+    assert explorer.marker.get_xdata()[0] == last
+    assert explorer.marker.get_ydata()[0] == result.mi[last]
+    assert f"Iteration {last} of" in explorer.label.value
+    assert f"{result.matrix[0, 2]:9.4f}" in explorer.label.value
+    assert not np.allclose(explorer.blend.get_array(), first_blend), "the overlay must change"
+    explorer.back_button.click()
+    assert explorer.slider.value == last - 1
+    assert plt.get_fignums() == figures
+    with open(png_dir / "widgets_registration_explorer.png", "wb") as fh:
+        fh.write(explorer.canvas._image.value)
