@@ -28,4 +28,6 @@ dependencies:
   - trame-vuetify>=2.7
   - pip
   - pip:
+      # pyvista's interactive trame backend (views3d.show) lives here since 0.49
+      - trame-pyvista[jupyter]
       - -e .

@@ -27,7 +27,7 @@ def test_conda_environment_has_the_core_and_notebook_packages():
     assert wanted <= conda, f"missing from environment.yml: {sorted(wanted - conda)}"
     assert "python=3.11" in env["dependencies"]
     pip = next(d["pip"] for d in env["dependencies"] if isinstance(d, dict))
-    assert pip == ["-e ."]
+    assert pip == ["trame-pyvista[jupyter]", "-e ."]
 
 
 def test_binder_installs_the_lock_and_the_proxy():
@@ -35,7 +35,8 @@ def test_binder_installs_the_lock_and_the_proxy():
              .splitlines() if line.strip() and not line.startswith("#")]
     assert "-r ../requirements.lock" in lines
     assert (REPO / "binder" / "../requirements.lock").resolve().exists()
-    assert any(_name(line) == "jupyter-server-proxy" for line in lines)
+    names = {_name(line) for line in lines}
+    assert {"jupyter-server-proxy", "trame-pyvista"} <= names
     assert (REPO / "binder" / "runtime.txt").read_text().strip() == "python-3.11"
     for script in ("postBuild", "start"):
         assert os.access(REPO / "binder" / script, os.X_OK), f"binder/{script} not executable"
