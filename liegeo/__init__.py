@@ -19,6 +19,7 @@ from liegeo.groups.injectivity import InjectivityResult, injectivity_study
 from liegeo.groups.special_linear import SL2, SL3, ShootingError
 from liegeo.history import IterationRecord, Trial
 from liegeo.nelder_mead import NelderMeadResult, nelder_mead
+from liegeo.groups.rigid import SE2, SE3
 from liegeo.groups.rotations import SO2, SO3
 
 __all__ = [
@@ -30,6 +31,8 @@ __all__ = [
     "NoRealLogError",
     "NotInGroupError",
     "Rn",
+    "SE2",
+    "SE3",
     "SL2",
     "SL3",
     "SO2",

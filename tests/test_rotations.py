@@ -359,6 +359,10 @@ def test_euler_gimbal_lock_warns_and_still_reconstructs_the_rotation():
 
 def test_so2_angle_chart():
     assert SO2_.to_coords(SO2_.from_coords([np.pi]))[0] == np.pi     # (−π, π]
+    # The exact half turn, even with a negative zero, is +π on both kernel paths.
+    half = np.array([[-1.0, 0.0], [-0.0, -1.0]])
+    assert SO2_.log(half)[0] == np.pi
+    np.testing.assert_array_equal(SO2_.log(np.stack([half] * 40)), np.pi)
     assert SO2_.to_coords(SO2_.from_coords([5.0]))[0] == pytest.approx(5.0 - 2 * np.pi,
                                                                          abs=1e-15)
     np.testing.assert_allclose(SO2_.from_coords([0.3]),

@@ -1,0 +1,387 @@
+"""The rigid motions SE(2) and SE(3) (MATH.md §1, paper eqs. (1), (9), (10), (13)).
+
+Elements are homogeneous matrices ``T = [[R, p], [0, 1]]``, shape
+``(..., n+1, n+1)``; Lie-algebra coordinates are ``(rotation…, translation…)``,
+rotation first (SE(2): ``(θ, tx, ty)``; SE(3): ``(w1, w2, w3, t1, t2, t3)``).
+
+Two different exponentials live here, and telling them apart is a teaching point:
+
+* :meth:`~_SpecialEuclidean.exp` / :meth:`~_SpecialEuclidean.log` are the
+  **group exponential** of SE(n) (twists): ``exp([[W, t], [0, 0]]) =
+  [[exp(W), V t], [0, 1]]`` with ``V = I + ((1−cos θ)/θ²) W + ((θ−sin θ)/θ³) W²``
+  (SE(3)); the curve ``exp(s·ξ)`` is a screw motion.
+* :meth:`~_SpecialEuclidean.exp_at` / :meth:`~_SpecialEuclidean.log_at`,
+  hence ``distance``, ``geodesic``, ``mean`` and the optimiser, use the
+  paper's **product geometry** (eq. 9): the rotation moves along its SO(n)
+  geodesic ``R_base exp(w)`` while the origin moves along the straight line
+  ``p_base + v_p`` (``v_p`` in the fixed frame). Its distance is eq. (10),
+  ``d(T1, T2)² = ‖log(R1ᵀR2)‖_F² + ‖p2 − p1‖²/L²``, with a length scale L (in
+  the units of p, e.g. mm) that converts translation into radians. It is
+  left-invariant, not right-invariant.
+
+The two curves from the identity agree only when the rotation or the
+translation is zero or when the translation lies along the rotation axis.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from liegeo.errors import NotInGroupError
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng
+from liegeo.groups.rotations import (
+    KARCHER_MAXITER,
+    KARCHER_TOL,
+    SO2,
+    SO3,
+    _check_kind,
+    _check_points,
+    _hat_so2,
+    _hat_so3,
+    _raise_if_not_rotation,
+    _rotation_mean,
+    _sinc,
+    _swap,
+    _vee_so2,
+    _vee_so3,
+    _weights,
+)
+
+#: Below this rotation angle (rad) the coefficients of ``V`` and ``V⁻¹`` that
+#: have a cancellation, ``(θ − sin θ)/θ³`` and ``(1 − (θ/2)cot(θ/2))/θ²``, are
+#: taken from their Taylor series to θ⁴; the first omitted term is below
+#: 1e-17 relative there. Above it, the cancellation costs ~eps/θ² in the
+#: coefficient, which multiplies W² ~ θ², so V is accurate to ~eps either way.
+TAYLOR_ANGLE = 1e-2
+
+
+def _assemble(R: Array, p: Array) -> Array:
+    """Homogeneous matrices ``[[R, p], [0, 1]]`` (broadcasting R and p)."""
+    n = p.shape[-1]
+    batch = R.shape[:-2]
+    if batch != p.shape[:-1]:
+        batch = np.broadcast_shapes(batch, p.shape[:-1])
+    T = np.zeros(batch + (n + 1, n + 1))
+    T[..., :n, :n] = R
+    T[..., :n, n] = p
+    T[..., n, n] = 1.0
+    return T
+
+
+def _series(theta2: Array, c0: float, c2: float, c4: float) -> Array:
+    return c0 + theta2 * (c2 + theta2 * c4)
+
+
+class _SpecialEuclidean(LieGroup):
+    """What SE(2) and SE(3) share: the product geometry SO(n) × Rⁿ of eq. (10)."""
+
+    rot: SO2 | SO3
+    n: int
+
+    def __init__(self, length_scale: float = 1.0) -> None:
+        L = float(length_scale)
+        if not (math.isfinite(L) and L > 0.0):
+            raise ValueError(f"{type(self).__name__}: length_scale must be a positive finite "
+                             f"length (units of the translation), got {length_scale!r}")
+        self.length_scale = L
+        self.dim = self.rot.dim + self.n
+        self.shape = (self.n + 1, self.n + 1)
+        self.name = f"SE{self.n}"
+        self.charts = self.rot.charts
+        #: Diagonal of the metric (10) in coordinates: 2 per rotation, 1/L² per translation.
+        self._metric = np.r_[np.full(self.rot.dim, 2.0), np.full(self.n, L ** -2)]
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(length_scale={self.length_scale!r})"
+
+    # ----------------------------------------------------------------- algebra
+    def identity(self) -> Array:
+        return np.eye(self.n + 1)
+
+    def compose(self, a: ArrayLike, b: ArrayLike) -> Array:
+        """Matrix product ``a @ b`` (apply ``b`` first), broadcasting.
+
+        As for SO(n), no re-projection: call :meth:`project` after long chains.
+        """
+        return np.matmul(a, b, dtype=float)
+
+    def inverse(self, a: ArrayLike) -> Array:
+        """``[[Rᵀ, −Rᵀp], [0, 1]]``."""
+        a = np.asarray(a, dtype=float)
+        n = self.n
+        Rt = _swap(a[..., :n, :n])
+        return _assemble(Rt, -(Rt @ a[..., :n, n, None])[..., 0])
+
+    def hat(self, v: ArrayLike) -> Array:
+        """Twist matrix ``[[hat(w), t], [0, 0]]`` ``(..., n+1, n+1)`` of ``v = (w, t)``."""
+        v = self._check_coords(v)
+        k, n = self.rot.dim, self.n
+        X = np.zeros(v.shape[:-1] + self.shape)
+        X[..., :n, :n] = self._hat_rot(v[..., :k])
+        X[..., :n, n] = v[..., k:]
+        return X
+
+    def vee(self, X: ArrayLike) -> Array:
+        """Coordinates ``(w, t)`` of the twist matrix ``X`` (inverse of :meth:`hat`)."""
+        X = self._check_shape(X, "Lie-algebra matrix")
+        n = self.n
+        return np.concatenate([self._vee_rot(X[..., :n, :n]), X[..., :n, n]], axis=-1)
+
+    def exp(self, v: ArrayLike) -> Array:
+        """Group exponential of the twist ``v = (w, t)``: ``[[exp(w), V(w) t], [0, 1]]``.
+
+        This is *not* the step :meth:`exp_at` the optimiser takes (module docstring).
+        """
+        v = self._check_coords(v)
+        k = self.rot.dim
+        w, t = v[..., :k], v[..., k:]
+        return _assemble(self.rot._exp_kernel(w), self._V(w, t))
+
+    def log(self, x: ArrayLike) -> Array:
+        """Inverse of :meth:`exp`: twist coordinates ``(w, V(w)⁻¹ p)``, angle in [0, π].
+
+        Validates ``x`` with :meth:`check` first.
+        """
+        x = self.check(x)
+        n = self.n
+        w = self.rot._log_kernel(x[..., :n, :n])
+        return np.concatenate([w, self._V_inv(w, x[..., :n, n])], axis=-1)
+
+    # ---------------------------------------------------------------- geometry
+    def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
+        """Product-geometry step (eq. 9): ``[[R_base exp(w), p_base + v_p], [0, 1]]``.
+
+        Differs from ``base @ exp(v)`` (the group exponential) unless w = 0:
+        the translation moves on a straight line in the fixed frame.
+        """
+        base = np.asarray(base, dtype=float)
+        v = np.asarray(v, dtype=float)
+        k, n = self.rot.dim, self.n
+        return _assemble(base[..., :n, :n] @ self.rot._exp_kernel(v[..., :k]),
+                         base[..., :n, n] + v[..., k:])
+
+    def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
+        """Inverse of :meth:`exp_at`: ``(log(R_baseᵀ R_x), p_x − p_base)``."""
+        base = np.asarray(base, dtype=float)
+        x = np.asarray(x, dtype=float)
+        n = self.n
+        w = self.rot._log_kernel(_swap(base[..., :n, :n]) @ x[..., :n, :n])
+        return np.concatenate([w, x[..., :n, n] - base[..., :n, n]], axis=-1)
+
+    def norm(self, v: ArrayLike) -> Array:
+        """``√(‖hat(w)‖_F² + ‖v_p‖²/L²) = √(2|w|² + |v_p|²/L²)`` (eq. 10)."""
+        v = np.asarray(v, dtype=float)
+        return np.sqrt((v * v) @ self._metric)
+
+    def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
+        """Left-invariant distance (10): ``√(‖log(R_aᵀR_b)‖_F² + ‖p_b − p_a‖²/L²)``."""
+        return self.norm(self.log_at(a, b))
+
+    def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
+             kind: str = "extrinsic", *, tol: float = KARCHER_TOL,
+             maxiter: int = KARCHER_MAXITER) -> Array:
+        """Mean of rigid motions: rotation mean × arithmetic translation mean (eq. 13).
+
+        Parameters
+        ----------
+        xs : array, shape ``(N, n+1, n+1)``
+        weights : array, shape ``(N,)``, optional
+        kind : {"extrinsic", "intrinsic"}
+            The kind of the rotation mean (see ``SO3.mean``). In the product
+            geometry the intrinsic (Karcher) mean splits into the rotations'
+            Karcher mean and the translations' arithmetic mean, so both kinds
+            share the translation part; L plays no role.
+        tol, maxiter
+            Of the intrinsic rotation mean (see ``SO3.mean``).
+
+        Returns
+        -------
+        array, shape ``(n+1, n+1)``
+        """
+        _check_kind(kind)
+        xs = _check_points(self, xs)
+        w = _weights(weights, len(xs))
+        n = self.n
+        R = _rotation_mean(self.rot, xs[:, :n, :n], w, kind,
+                           tol, maxiter)
+        return _assemble(R, w @ xs[:, :n, n])
+
+    def project(self, m: ArrayLike) -> Array:
+        """Nearest rotation of the rotation block (SVD, eq. 13), translation kept, last row
+        reset to ``[0, …, 0, 1]``."""
+        m = self._check_shape(m, "matrix")
+        n = self.n
+        return _assemble(self.rot.project(m[..., :n, :n]), m[..., :n, n])
+
+    def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        """Return ``x`` as a float array if it is a rigid motion (or a batch of them).
+
+        Raises
+        ------
+        NotInGroupError
+            Wrong shape, NaN/inf, last row not ``[0, …, 0, 1]`` (max deviation
+            > tol), or a rotation block that is not a rotation.
+        """
+        x = self._check_shape(x)
+        n = self.n
+        last = np.zeros(n + 1)
+        last[n] = 1.0
+        dev = np.max(np.abs(x[..., n, :] - last))
+        if dev > tol:
+            raise NotInGroupError(
+                f"{self.name}: not a group element: the last row deviates from "
+                f"{[0] * n + [1]} by {dev:.3g} (max), exceeding tolerance {tol:.1g}")
+        _raise_if_not_rotation(self.name, x[..., :n, :n], tol)
+        return x
+
+    def random(self, rng: int | np.random.Generator | None = None,
+               scale: float = 1.0, size: int | None = None) -> Array:
+        """Random motion(s): ``exp_at(I, scale·z)`` for standard normal z, i.e. rotation
+        ``exp(scale·z_w)`` and translation ``scale·L·z_t`` (isotropic in the metric (10))."""
+        if scale is None or not np.isfinite(scale):
+            raise ValueError(f"{self.name}.random needs a finite scale: translations have no "
+                             "uniform distribution")
+        rng = as_rng(rng)
+        shape = (self.dim,) if size is None else (size, self.dim)
+        z = scale * rng.standard_normal(shape)
+        z[..., self.rot.dim:] *= self.length_scale
+        return self.exp_at(self.identity(), z)
+
+    # ------------------------------------------------------ local coordinates
+    def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
+        """Rotation chart coordinates (see the rotation group) followed by the translation."""
+        chart = self._chart(chart)
+        x = self.check(x)
+        n = self.n
+        return np.concatenate([self.rot.to_coords(x[..., :n, :n], chart), x[..., :n, n]],
+                              axis=-1)
+
+    def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
+        """Inverse of :meth:`to_coords`."""
+        chart = self._chart(chart)
+        q = self._check_coords(q)
+        k = self.rot.dim
+        return _assemble(self.rot.from_coords(q[..., :k], chart), q[..., k:])
+
+    # ------------------------------------------------- group exponential's V
+    def _V(self, w: Array, t: Array) -> Array:
+        raise NotImplementedError
+
+    def _V_inv(self, w: Array, p: Array) -> Array:
+        raise NotImplementedError
+
+
+class SE2(_SpecialEuclidean):
+    """Planar rigid motions SE(2): 3×3 homogeneous matrices, coordinates ``(θ, tx, ty)``.
+
+    Chart ``"angle"``: ``(θ, tx, ty)`` with ``T = [[Rot(θ), (tx, ty)], [0, 1]]``,
+    θ ∈ (−π, π]. See the module docstring for the two exponentials and the
+    metric (10) with length scale ``length_scale``.
+
+    Parameters
+    ----------
+    length_scale : float
+        L of eq. (10), in the units of the translation: a shift by L is as far
+        as a rotation by 1/√2 rad (Frobenius norm 1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liegeo import SE2
+    >>> g = SE2(length_scale=10.0)
+    >>> a, b = g.identity(), g.from_coords([0.0, 30.0, 40.0])
+    >>> float(g.distance(a, b))      # 50 mm / 10 mm
+    5.0
+    """
+
+    rot = SO2()
+    n = 2
+    _hat_rot = staticmethod(_hat_so2)
+    _vee_rot = staticmethod(_vee_so2)
+
+    def _V(self, w: Array, t: Array) -> Array:
+        """``V t = (sin θ/θ) t + ((1 − cos θ)/θ) J t``, ``J = [[0, −1], [1, 0]]``."""
+        theta = w[..., 0]
+        h = 0.5 * theta
+        sh = _sinc(h)
+        a = (sh * np.cos(h))[..., None]
+        b = (h * sh * sh)[..., None]
+        Jt = np.stack([-t[..., 1], t[..., 0]], axis=-1)
+        return a * t + b * Jt
+
+    def _V_inv(self, w: Array, p: Array) -> Array:
+        """``V⁻¹ p = (θ/2) cot(θ/2) p − (θ/2) J p``."""
+        h = 0.5 * w[..., 0]
+        c = (np.cos(h) / _sinc(h))[..., None]
+        Jp = np.stack([-p[..., 1], p[..., 0]], axis=-1)
+        return c * p - h[..., None] * Jp
+
+
+class SE3(_SpecialEuclidean):
+    """Rigid motions SE(3): 4×4 homogeneous matrices, coordinates ``(w1, w2, w3, t1, t2, t3)``.
+
+    * ``exp`` / ``log``: the **group exponential** of SE(3) — the twist
+      ``(w, t)`` maps to ``[[exp(w), V t], [0, 1]]``, ``V = I + ((1−cos θ)/θ²) W
+      + ((θ−sin θ)/θ³) W²``, a screw motion.
+    * ``exp_at`` / ``log_at`` / ``geodesic`` / ``distance`` / ``mean``: the
+      paper's **product geometry** (eqs. 9–10) — rotation along its SO(3)
+      geodesic, translation along a straight line. This differs from the group
+      exponential: ``exp_at(I, v) != exp(v)`` whenever the rotation and the
+      translation are both non-zero (and not parallel). The paper's Nelder–Mead
+      uses the product geometry.
+    * Chart ``"euler-zyx"``: ``(ψ, θ, φ, t1, t2, t3)``, rotation ``Rz(ψ) Ry(θ) Rx(φ)``
+      as in ``SO3`` (scipy's ``from_euler("ZYX")``), then the translation.
+
+    Parameters
+    ----------
+    length_scale : float
+        L of eq. (10), in the units of the translation (mm for images).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from liegeo import SE3
+    >>> g = SE3()
+    >>> v = np.array([0.0, 0.0, np.pi / 2, 1.0, 0.0, 0.0])
+    >>> np.round(g.exp_at(g.identity(), v)[:3, 3], 12) + 0.0   # straight line
+    array([1., 0., 0.])
+    >>> np.round(g.exp(v)[:3, 3], 12) + 0.0                     # screw: V t
+    array([0.63661977, 0.63661977, 0.        ])
+    """
+
+    rot = SO3()
+    n = 3
+    _hat_rot = staticmethod(_hat_so3)
+    _vee_rot = staticmethod(_vee_so3)
+
+    def _V(self, w: Array, t: Array) -> Array:
+        """``V t = t + b (w × t) + c w × (w × t)``, b = (1−cos θ)/θ², c = (θ − sin θ)/θ³."""
+        th2 = np.sum(w * w, axis=-1)
+        theta = np.sqrt(th2)
+        sh = _sinc(0.5 * theta)
+        b = 0.5 * sh * sh
+        small = theta < TAYLOR_ANGLE
+        safe = np.where(small, 1.0, theta)
+        c = np.where(small, _series(th2, 1 / 6, -1 / 120, 1 / 5040),
+                     (safe - np.sin(safe)) / safe ** 3)
+        W = _hat_so3(w)
+        Wt = (W @ t[..., None])[..., 0]
+        WWt = (W @ Wt[..., None])[..., 0]
+        return t + b[..., None] * Wt + c[..., None] * WWt
+
+    def _V_inv(self, w: Array, p: Array) -> Array:
+        """``V⁻¹ p = p − ½ w × p + d w × (w × p)``, d = (1 − (θ/2)cot(θ/2))/θ²."""
+        th2 = np.sum(w * w, axis=-1)
+        theta = np.sqrt(th2)
+        small = theta < TAYLOR_ANGLE
+        safe = np.where(small, 1.0, theta)
+        h = 0.5 * safe
+        d = np.where(small, _series(th2, 1 / 12, 1 / 720, 1 / 30240),
+                     (1.0 - h * np.cos(h) / np.sin(h)) / safe ** 2)
+        W = _hat_so3(w)
+        Wp = (W @ p[..., None])[..., 0]
+        WWp = (W @ Wp[..., None])[..., 0]
+        return p - 0.5 * Wp + d[..., None] * WWp
