@@ -27,6 +27,8 @@ from numpy.typing import ArrayLike
 
 from liegeo._notebook_env import fast_mode
 from liegeo.groups.base import LieGroup
+from liegeo.groups.rotations import SO3
+from liegeo.groups.special_linear import SL3
 
 #: Okabe–Ito colours, in the order vertices and curves are coloured.
 PALETTE = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#D55E00", "#56B4E9",
@@ -90,9 +92,7 @@ def _labels(labels: Sequence[str] | None, k: int) -> list[str]:
 
 def _rotations(group: LieGroup | None, rotations: ArrayLike) -> tuple[LieGroup, np.ndarray]:
     """Resolve the group (default SO(3)) and validate a stack of rotations ``(k, 3, 3)``."""
-    if group is None:
-        from liegeo.groups.rotations import SO3
-        group = SO3()
+    group = SO3() if group is None else group
     R = group.check(rotations)
     if R.ndim == 2:
         R = R[None]
@@ -439,9 +439,7 @@ def sl3_cube(A: ArrayLike, *, group: LieGroup | None = None, plotter: pv.Plotter
     -------
     pyvista.Plotter
     """
-    if group is None:
-        from liegeo.groups.special_linear import SL3
-        group = SL3()
+    group = SL3() if group is None else group
     A = group.check(A)
     if A.shape != (3, 3):
         raise ValueError(f"sl3_cube draws one element of shape (3, 3), got {A.shape}")
