@@ -1,0 +1,192 @@
+"""The headless main job: ``python -m liegeo demo`` (``make demo``).
+
+Runs the paper's pipeline — rigid first, then SL(n) from the identity on the
+rigidly aligned image — on real images moved by known transforms (exact
+ground truth, since no real CT and MRI of one patient is available offline):
+
+1. the 201×201 head CT slice: SE(2) → SL(2), from 10°, 8 mm and a stretch/shear;
+2. the MRI volume (the paper-sized 128×128×70 crop of the MNI T1):
+   SE(3) → SL(3), from 5°, 5 mm and a stretch/shear;
+
+each with the geometric Nelder–Mead and with the paper's baseline (the
+classical algorithm on local coordinates), same start and tolerances. It
+prints a table (iterations, evaluations, seconds, error against the truth)
+and writes before/after overlays and convergence plots to ``demo-output/``.
+``LIEGEO_FAST=1`` runs the same steps on smaller problems (2 mm volume, fewer
+samples and passes) for the tests.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pathlib
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import expm
+from scipy.spatial.transform import Rotation
+
+from liegeo import data
+from liegeo._notebook_env import fast_mode
+from liegeo.cases import make_case
+from liegeo.image import Image
+from liegeo.registration import RegistrationResult, register
+
+#: Voxels brighter than this count as "the head" in the error measure:
+#: CT above −500 HU (air is −1000), MRI above 20 (background 0).
+HEAD_THRESHOLD = {"CT": -500.0, "MRI": 20.0}
+
+
+@dataclass
+class Case:
+    """One demo problem: images, the true fixed→moving matrix, registration options."""
+
+    name: str
+    modality: str
+    fixed: Image
+    moving: Image
+    truth: NDArray
+    options: dict
+
+
+def true_transform_2d(deg: float, mm: float, stretch_shear: NDArray) -> NDArray:
+    """``[[R(deg) · A, t], [0, 1]]`` with ``|t| = mm`` along a diagonal and ``A = expm(X)``."""
+    th = math.radians(deg)
+    t = np.eye(3)
+    t[:2, :2] = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]]) \
+        @ expm(stretch_shear)
+    t[:2, 2] = mm * np.array([math.cos(0.6), math.sin(0.6)])
+    return t
+
+
+def true_transform_3d(deg: float, mm: float, stretch_shear: NDArray) -> NDArray:
+    """Rotation by ``deg`` about (1, 2, 2)/3, translation ``mm`` along (2, −1, 2)/3, then SL(3)."""
+    t = np.eye(4)
+    t[:3, :3] = Rotation.from_rotvec(math.radians(deg) * np.array([1, 2, 2]) / 3).as_matrix() \
+        @ expm(stretch_shear)
+    t[:3, 3] = mm * np.array([2, -1, 2]) / 3
+    return t
+
+
+def cases(fast: bool) -> list[Case]:
+    """The two demo problems (smaller under ``fast``)."""
+    ct = data.ct_head()
+    x2 = np.array([[0.04, 0.05], [0.01, -0.04]])                       # traceless
+    f2, m2, t2 = make_case(ct, true_transform_2d(10.0, 8.0, x2))
+    volume = data.mri_t1("volume", 2) if fast else data.mri_t1("crop", 1)
+    x3 = np.array([[0.03, 0.04, 0.0], [0.0, -0.02, 0.03], [0.01, 0.0, -0.01]])
+    f3, m3, t3 = make_case(volume, true_transform_3d(5.0, 5.0, x3))
+    opts2 = dict(levels=(4, 2), rounds=2, maxiter=40) if fast else {}
+    opts3 = dict(sampling=4096, levels=(2,), rounds=1, maxiter=40) if fast else \
+        dict(sampling=2 ** 15)
+    return [Case("CT slice SE(2)→SL(2)", "CT", f2, m2, t2, opts2),
+            Case("MRI volume SE(3)→SL(3)", "MRI", f3, m3, t3, opts3)]
+
+
+def errors(estimate: NDArray, truth: NDArray, fixed: Image, threshold: float) -> dict:
+    """Errors of a fixed→moving matrix against the truth.
+
+    ``mean_mm``: mean ‖(estimate − truth) x‖ over the head voxels; ``max_mm``
+    its maximum; ``angle_deg``: the rotation angle of the polar (nearest
+    rotation) factor of the linear part of ``truth⁻¹ · estimate``;
+    ``translation_mm``: ‖t_est − t_true‖.
+    """
+    d = fixed.ndim
+    idx = np.argwhere(fixed.array > threshold)
+    x = (idx - (np.array(fixed.shape) - 1) / 2) * np.array(fixed.spacing)
+    diff = (estimate[:d, :d] - truth[:d, :d]) @ x.T + (estimate[:d, d] - truth[:d, d])[:, None]
+    dist = np.linalg.norm(diff, axis=0)
+    u, _, vt = np.linalg.svd((np.linalg.inv(truth) @ estimate)[:d, :d])
+    rot = u @ vt
+    angle = math.degrees(math.acos(np.clip((np.trace(rot) - (d - 2)) / 2, -1.0, 1.0)))
+    return {"mean_mm": float(dist.mean()), "max_mm": float(dist.max()), "angle_deg": angle,
+            "translation_mm": float(np.linalg.norm(estimate[:d, d] - truth[:d, d]))}
+
+
+def format_table(rows: list[dict]) -> str:
+    """The demo's results as a fixed-width text table."""
+    head = (f"{'case':<24} {'method':<10} {'iter':>5} {'evals':>6} {'seconds':>8} "
+            f"{'mean err mm':>11} {'max err mm':>10} {'angle deg':>9} {'transl mm':>9}")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['case']:<24} {r['method']:<10} {r['nit']:>5} {r['nfev']:>6} "
+                     f"{r['seconds']:>8.2f} {r['mean_mm']:>11.4f} {r['max_mm']:>10.4f} "
+                     f"{r['angle_deg']:>9.4f} {r['translation_mm']:>9.4f}")
+    return "\n".join(lines)
+
+
+def plot_convergence_pair(results: dict[str, RegistrationResult], title: str, path: pathlib.Path
+                          ) -> None:
+    """MI of the best vertex per iteration, geometric and local on one axes."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7, 4), layout="constrained")
+    ax = fig.add_subplot()
+    for k, (method, res) in enumerate(results.items()):
+        ax.plot(res.mi, color=f"C{k}", label=f"{method}: {res.nit} iterations, {res.nfev} evals")
+        edge = 0
+        for run in res.runs[:-1]:
+            edge += run["result"].nit
+            ax.axvline(edge - 0.5, color=f"C{k}", lw=0.6, ls=":")
+    ax.set_xlabel("iteration (dotted: next stage or level)")
+    ax.set_ylabel("mutual information (nats)")
+    ax.set_title(title)
+    ax.legend(loc="lower right")
+    fig.savefig(path, dpi=110)
+
+
+def run(out_dir: str | os.PathLike = "demo-output", fast: bool | None = None,
+        progress: bool = True) -> list[dict]:
+    """Run the demo, print the table, write the figures; return the table rows.
+
+    Parameters
+    ----------
+    out_dir : path
+        Folder for ``table.txt`` and the PNG figures (created if missing).
+    fast : bool, optional
+        Small problems; default from ``LIEGEO_FAST``.
+    progress : bool
+        Show the registrations' progress bars.
+    """
+    from liegeo.viz import plot_overlays
+
+    fast = fast_mode() if fast is None else fast
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for k, case in enumerate(cases(fast), start=1):
+        results = {}
+        for method in ("geometric", "local"):
+            res = register(case.fixed, case.moving, "rigid+SL", method=method,
+                           progress=progress, **case.options)
+            results[method] = res
+            rows.append({"case": case.name, "method": method, "nit": res.nit, "nfev": res.nfev,
+                         "seconds": res.seconds,
+                         **errors(res.matrix, case.truth, case.fixed,
+                                  HEAD_THRESHOLD[case.modality])})
+        fig = plot_overlays(case.fixed, case.moving, results["geometric"].matrix)
+        fig.suptitle(f"{case.name}: before and after (geometric Nelder–Mead)")
+        fig.savefig(out / f"case{k}_overlay.png", dpi=80)
+        plot_convergence_pair(results, case.name, out / f"case{k}_convergence.png")
+    table = format_table(rows)
+    print(table)
+    (out / "table.txt").write_text(table + "\n")
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: ``python -m liegeo demo [--out DIR] [--fast] [--quiet]``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m liegeo", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    demo = sub.add_parser("demo", help="run the headless registration demo")
+    demo.add_argument("--out", default="demo-output", help="output folder (default demo-output)")
+    demo.add_argument("--fast", action="store_true", default=None,
+                      help="small problems (also LIEGEO_FAST=1)")
+    demo.add_argument("--quiet", action="store_true", help="no progress bars")
+    args = parser.parse_args(argv)
+    run(args.out, fast=args.fast, progress=not args.quiet)
+    return 0
