@@ -14,6 +14,7 @@ from liegeo.cases import make_case
 from liegeo.image import Image
 from liegeo.io import load
 from liegeo.mutual_information import mutual_information
+from liegeo.registration import RegistrationResult, register
 from liegeo.warp import warp
 from liegeo.groups.injectivity import InjectivityResult, injectivity_study
 from liegeo.groups.special_linear import SL2, SL3, ShootingError
@@ -30,6 +31,7 @@ __all__ = [
     "NelderMeadResult",
     "NoRealLogError",
     "NotInGroupError",
+    "RegistrationResult",
     "Rn",
     "SE2",
     "SE3",
@@ -45,6 +47,7 @@ __all__ = [
     "make_case",
     "mutual_information",
     "nelder_mead",
+    "register",
     "warp",
 ]
 __version__ = "0.1.0"
