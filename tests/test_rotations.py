@@ -117,16 +117,16 @@ def test_scalar_and_vectorised_kernels_agree():
                         np.pi * unit_axes(4, seed=8)])
     R = Rotation.from_rotvec(w).as_matrix()
     R[-4:] = 2.0 * (w[-4:, :, None] * w[-4:, None, :]) / np.pi ** 2 - np.eye(3)  # exact π
-    one_log = np.array([rot._log_so3_one(r) for r in R])
-    one_exp = np.array([rot._exp_so3_one(v) for v in w])
+    one_log = np.array([rot._log_so3_one(r) for r in R.tolist()])
+    one_exp = np.array([rot._exp_so3_one(v) for v in w.tolist()])
     # Same expressions, numpy vs math library ufuncs: a few ulp apart.
     np.testing.assert_allclose(rot._log_so3_many(R), one_log, rtol=0, atol=1e-15)
     np.testing.assert_allclose(rot._exp_so3_many(w), one_exp, rtol=0, atol=1e-15)
     theta = np.linspace(-4.0, 4.0, 9)[:, None]
     np.testing.assert_allclose(rot._exp_so2_many(theta),
-                               [rot._exp_so2_one(t) for t in theta], rtol=0, atol=1e-16)
+                               [rot._exp_so2_one(t) for t in theta.tolist()], rtol=0, atol=1e-16)
     np.testing.assert_allclose(rot._log_so2_many(rot._exp_so2_many(theta)),
-                               [rot._log_so2_one(r) for r in rot._exp_so2_many(theta)],
+                               [rot._log_so2_one(r) for r in rot._exp_so2_many(theta).tolist()],
                                rtol=0, atol=1e-16)
 
 

@@ -26,6 +26,7 @@ translation is zero or when the translation lies along the rotation axis.
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -72,6 +73,7 @@ def _assemble(R: Array, p: Array) -> Array:
 
 
 def _series(theta2: Array, c0: float, c2: float, c4: float) -> Array:
+    """Even power series ``c0 + c2 θ² + c4 θ⁴`` in ``theta2 = θ²``."""
     return c0 + theta2 * (c2 + theta2 * c4)
 
 
@@ -267,11 +269,13 @@ class _SpecialEuclidean(LieGroup):
         return _assemble(self.rot.from_coords(q[..., :k], chart), q[..., k:])
 
     # ------------------------------------------------- group exponential's V
+    @abstractmethod
     def _V(self, w: Array, t: Array) -> Array:
-        raise NotImplementedError
+        """``V(w) t``: the translation of the group exponential of the twist ``(w, t)``."""
 
+    @abstractmethod
     def _V_inv(self, w: Array, p: Array) -> Array:
-        raise NotImplementedError
+        """``V(w)⁻¹ p``: the inverse of :meth:`_V` (angle ≤ π)."""
 
 
 class SE2(_SpecialEuclidean):

@@ -86,17 +86,18 @@ def _vee_so3(X: Array) -> Array:
 def _dispatch(one, many, x: Array, core: int) -> Array:
     """Apply a kernel to ``x`` whose last ``core`` axes are one element.
 
-    One element or a small batch goes through ``one`` (plain Python floats:
-    ~1.5 µs an element here, where numpy costs ~0.5–2 µs per call on 3×3
-    arrays), a large batch through the vectorised ``many``. Measured on SO(3)
-    log: 6 matrices 11 µs looped vs 38 µs vectorised; 10,000 matrices 16 ms
-    looped vs 2.5 ms vectorised — hence the cut-over at :data:`_LOOP_MAX`.
+    One element or a small batch goes through ``one``, which maps nested
+    lists of Python floats to nested lists (~1 µs an element here, where
+    numpy costs ~0.5–2 µs per call on 3×3 arrays); a large batch goes through
+    the vectorised ``many``. Measured on SO(3) log: 6 matrices 11 µs looped
+    vs 38 µs vectorised; 10,000 matrices 16 ms looped vs 2.5 ms vectorised —
+    hence the cut-over at :data:`_LOOP_MAX`.
     """
     if x.ndim == core:
-        return one(x)
+        return np.array(one(x.tolist()))
     batch = x.shape[:x.ndim - core]
     if 0 < math.prod(batch) <= _LOOP_MAX:
-        out = np.array([one(e) for e in x.reshape((-1,) + x.shape[x.ndim - core:])])
+        out = np.array([one(e) for e in x.reshape((-1,) + x.shape[x.ndim - core:]).tolist()])
         return out.reshape(batch + out.shape[1:])
     return many(x)
 
@@ -105,17 +106,17 @@ def _dispatch(one, many, x: Array, core: int) -> Array:
 _LOOP_MAX = 32
 
 
-def _exp_so3_one(w: Array) -> Array:
-    x, y, z = w.tolist()
+def _exp_so3_one(w: list) -> list:
+    x, y, z = w
     h = 0.5 * math.hypot(x, y, z)
     sh = math.sin(h) / h if h else 1.0
     a = sh * math.cos(h)                       # sin θ / θ
     b = 0.5 * sh * sh                          # (1 − cos θ) / θ²
     c = math.cos(2.0 * h)                      # cos θ
     bx, by, bz = b * x, b * y, b * z
-    return np.array([[c + bx * x, bx * y - a * z, bx * z + a * y],
-                     [bx * y + a * z, c + by * y, by * z - a * x],
-                     [bx * z - a * y, by * z + a * x, c + bz * z]])
+    return [[c + bx * x, bx * y - a * z, bx * z + a * y],
+            [bx * y + a * z, c + by * y, by * z - a * x],
+            [bx * z - a * y, by * z + a * x, c + bz * z]]
 
 
 def _exp_so3_many(w: Array) -> Array:
@@ -140,8 +141,8 @@ def _exp_so3(w: ArrayLike) -> Array:
     return _dispatch(_exp_so3_one, _exp_so3_many, np.asarray(w, dtype=float), 1)
 
 
-def _log_so3_one(R: Array) -> Array:
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+def _log_so3_one(R: list) -> list:
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
     tr = r00 + r11 + r22
     ax, ay, az = r21 - r12, r02 - r20, r10 - r01
     pivots = (r00, r11, r22, tr)
@@ -157,7 +158,7 @@ def _log_so3_one(R: Array) -> Array:
     x, y, z, s = (-c for c in q) if q[3] < 0.0 else q
     nv = math.hypot(x, y, z)
     f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
-    return np.array([f * x, f * y, f * z])
+    return [f * x, f * y, f * z]
 
 
 def _log_so3_many(R: Array) -> Array:
@@ -196,10 +197,9 @@ def _log_so3(R: ArrayLike) -> Array:
     return _dispatch(_log_so3_one, _log_so3_many, np.asarray(R, dtype=float), 2)
 
 
-def _exp_so2_one(theta: Array) -> Array:
-    t = float(theta[0])
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s], [s, c]])
+def _exp_so2_one(theta: list) -> list:
+    c, s = math.cos(theta[0]), math.sin(theta[0])
+    return [[c, -s], [s, c]]
 
 
 def _exp_so2_many(theta: Array) -> Array:
@@ -213,9 +213,9 @@ def _exp_so2(theta: ArrayLike) -> Array:
     return _dispatch(_exp_so2_one, _exp_so2_many, np.asarray(theta, dtype=float), 1)
 
 
-def _log_so2_one(R: Array) -> Array:
-    (r00, r01), (r10, r11) = R.tolist()
-    return np.array([math.atan2(0.5 * (r10 - r01) + 0.0, 0.5 * (r00 + r11))])
+def _log_so2_one(R: list) -> list:
+    (r00, r01), (r10, r11) = R
+    return [math.atan2(0.5 * (r10 - r01) + 0.0, 0.5 * (r00 + r11))]
 
 
 def _log_so2_many(R: Array) -> Array:
@@ -251,9 +251,9 @@ def _project_so(m: Array) -> Array:
     U, _, Vt = np.linalg.svd(m)
     R = U @ Vt
     flip = np.linalg.det(R) < 0.0
-    if np.any(flip):
-        R = np.where(flip[..., None, None], R - 2.0 * U[..., :, -1:] * Vt[..., -1:, :], R)
-    return R
+    if flip.ndim == 0:
+        return R - 2.0 * np.outer(U[:, -1], Vt[-1]) if flip else R
+    return np.where(flip[..., None, None], R - 2.0 * U[..., :, -1:] * Vt[..., -1:, :], R)
 
 
 def _rotation_defects(R: Array) -> tuple[Array, Array]:
