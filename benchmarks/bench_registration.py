@@ -1,0 +1,698 @@
+"""liegeo's registration hot path and whole registrations, against SimpleITK and dipy (issue 6).
+
+Run from the repository root (SimpleITK and dipy come from the ``bench`` extra)::
+
+    .venv/bin/python benchmarks/bench_registration.py          # full: writes docs/PERFORMANCE.md
+    .venv/bin/python benchmarks/bench_registration.py --quick  # short: fewer repeats, cases
+
+Parts
+-----
+1. **One MI evaluation** at the true pose, on a 256² head CT slice, the
+   128×128×70 MNI T1 crop and the MNI T1 volume at 2 mm: liegeo's
+   :class:`~liegeo.mutual_information.MutualInformation` call against
+   SimpleITK's Mattes MI inside its own loop (exhaustive optimiser, cost per
+   evaluation = slope over the number of evaluations, see
+   :class:`_peers.SitkMattes`) and dipy's dense Parzen MI. Same images, same
+   voxels (all of them, or exactly liegeo's 2¹⁵-voxel subset as a SimpleITK
+   fixed mask), same interpolation order, 32 bins.
+2. **A whole rigid registration** from a known (5°, 5 mm) offset: liegeo's
+   geometric Nelder–Mead (and the paper's chart baseline) against SimpleITK's
+   Amoeba with Mattes MI and ``scipy.optimize.minimize(method="Nelder-Mead")``
+   on liegeo's own MI, all on one level, the same 2¹⁵ voxels, cubic B-spline,
+   the same start simplex (0.08 rad and 0.08·L mm per parameter, L the RMS
+   voxel radius) and the same stopping diameter. liegeo's default pyramid is
+   reported too. Each run is a subprocess, so its peak memory (``ru_maxrss``)
+   is its own.
+3. **The 2-D ``rigid+SL`` pipeline** (liegeo's defaults) on the 256² CT slice
+   deformed by a known rigid motion and stretch/shear.
+4. **Where liegeo's evaluation spends its time**, and what measured
+   alternatives would save (float32 coordinates, float64 coefficients,
+   prefiltering every call, ``affine_transform`` on the whole grid, two
+   threads, a compiled kernel if numba is importable).
+
+Contenders alternate inside every repeat; each figure is the median over
+the repeats. The machine is shared: the load average is recorded with the
+numbers, and CPU seconds are given next to wall seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+from scipy.optimize import minimize
+from scipy.spatial.transform import Rotation
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from liegeo import data  # noqa: E402
+from liegeo.cases import make_case  # noqa: E402
+from liegeo.image import Image  # noqa: E402
+from liegeo.mutual_information import (  # noqa: E402
+    MutualInformation,
+    bin_index,
+    entropies_from_indices,
+)
+from liegeo.registration import DEFAULT_STEP, XTOL_MM, register, rms_radius  # noqa: E402
+from liegeo.warp import moving_indices  # noqa: E402
+
+BINS = 32
+#: Voxels per evaluation of liegeo's 3-D default (``register(sampling=None)`` in 3-D).
+SAMPLES_3D = 2 ** 15
+#: Seed liegeo's register uses for the finest level's subset (``seed + factor``, seed 0).
+SUBSET_SEED = 1
+#: Intensity above which a fixed voxel counts as "head" for the displacement error
+#: (fraction of the intensity range): excludes the air/background.
+HEAD_FRACTION = 0.1
+
+
+# ====================================================================== cases
+@dataclass
+class Case:
+    """A registration problem with exact ground truth: ``moving(truth · x) = fixed(x)``."""
+
+    name: str
+    fixed: Image
+    moving: Image
+    truth: NDArray
+    label: str
+
+    @property
+    def head(self) -> NDArray[np.bool_]:
+        lo, hi = self.fixed.intensity_range()
+        return self.fixed.array > lo + HEAD_FRACTION * (hi - lo)
+
+
+def rigid_matrix(d: int, degrees: float, mm: float) -> NDArray:
+    """Rotation by ``degrees`` about (1, 1, 1)/√3 (3-D) or in the plane, then ``mm`` of translation.
+
+    Built with scipy's Rotation, independently of liegeo's groups.
+    """
+    m = np.eye(d + 1)
+    if d == 3:
+        m[:3, :3] = Rotation.from_rotvec(np.deg2rad(degrees) * np.ones(3) / np.sqrt(3)).as_matrix()
+        direction = np.array([3.0, -2.0, 4.0])
+    else:
+        c, s = np.cos(np.deg2rad(degrees)), np.sin(np.deg2rad(degrees))
+        m[:2, :2] = [[c, -s], [s, c]]
+        direction = np.array([0.6, -0.8])
+    m[:d, d] = mm * direction / np.linalg.norm(direction)
+    return m
+
+
+def stretch_shear_2d(a: float, b: float) -> NDArray:
+    """The SL(2) element ``diag(eᵃ, e⁻ᵃ) · [[1, b], [0, 1]]`` embedded as a 3×3 matrix."""
+    m = np.eye(3)
+    m[:2, :2] = np.diag([np.exp(a), np.exp(-a)]) @ np.array([[1.0, b], [0.0, 1.0]])
+    return m
+
+
+def ct_slice_256() -> Image:
+    """The real head CT of :func:`liegeo.data.ct_head` at 256×256: 2×2 block means, 0.862 mm."""
+    raw = data.ct_head(full=True)
+    a = raw.array.reshape(256, 2, 256, 2).mean(axis=(1, 3))
+    return Image(a, tuple(2 * s for s in raw.spacing), "ct_head_256")
+
+
+def build_case(name: str) -> Case:
+    """The benchmark cases: 2-D rigid, 2-D rigid+SL, the 3-D crop and the 3-D 2 mm volume."""
+    if name == "ct256":
+        truth = rigid_matrix(2, 10.0, 8.0)
+        img, label = ct_slice_256(), "head CT 256×256, 0.862 mm; truth 10°, 8 mm"
+    elif name == "ct256_sl":
+        truth = rigid_matrix(2, 10.0, 8.0) @ stretch_shear_2d(0.04, 0.04)
+        img = ct_slice_256()
+        label = "head CT 256×256, 0.862 mm; truth 10°, 8 mm, then stretch e^0.04, shear 0.04"
+    elif name == "crop":
+        truth = rigid_matrix(3, 5.0, 5.0)
+        img, label = data.mri_t1("crop", 1), "MNI T1 crop 128×128×70, 1 mm; truth 5°, 5 mm"
+    elif name == "mni2mm":
+        truth = rigid_matrix(3, 5.0, 5.0)
+        img, label = data.mri_t1("volume", 2), "MNI T1 volume 98×116×94, 2 mm; truth 5°, 5 mm"
+    else:
+        raise KeyError(name)
+    fixed, moving, truth = make_case(img, truth)
+    return Case(name, fixed, moving, truth, label)
+
+
+def save_case(case: Case, directory: Path) -> Path:
+    path = directory / f"{case.name}.npz"
+    np.savez(path, fixed=case.fixed.array, moving=case.moving.array, truth=case.truth,
+             spacing=np.asarray(case.fixed.spacing), label=np.array(case.label))
+    return path
+
+
+def load_case(path: Path) -> Case:
+    with np.load(path, allow_pickle=False) as z:
+        spacing = tuple(z["spacing"])
+        return Case(path.stem, Image(z["fixed"], spacing, "fixed"),
+                    Image(z["moving"], spacing, "moving"), z["truth"], str(z["label"]))
+
+
+def displacement_error(case: Case, matrix: NDArray) -> float:
+    """Mean ‖(M − T) x‖ in mm over the head voxels x of the fixed image."""
+    d = case.fixed.ndim
+    x = case.fixed.physical_grid()[case.head]
+    diff = np.asarray(matrix) - case.truth
+    return float(np.linalg.norm(x @ diff[:d, :d].T + diff[:d, d], axis=1).mean())
+
+
+def subset_indices(mi: MutualInformation, fixed: Image) -> NDArray[np.intp]:
+    """Flat (C-order) fixed-voxel indices of a MutualInformation's sample."""
+    centre = (np.asarray(fixed.shape) - 1) / 2
+    idx = np.rint(mi.points / np.asarray(fixed.spacing)[:, None] + centre[:, None])
+    return np.ravel_multi_index(tuple(idx.astype(np.intp)), fixed.shape)
+
+
+# ============================================================ timing helpers
+def timed(fn: Callable[[], object]) -> tuple[float, float]:
+    """(wall seconds, CPU seconds of the whole process) of one call."""
+    w, c = time.perf_counter(), time.process_time()
+    fn()
+    return time.perf_counter() - w, time.process_time() - c
+
+
+def alternate(contenders: dict[str, Callable[[], tuple[float, float]]],
+              repeats: int) -> dict[str, dict[str, float]]:
+    """Run every contender once per repeat, in turn: median and minimum wall seconds, median CPU.
+
+    The minimum is the least disturbed run (other processes only ever add
+    time); on a shared machine it is the better estimate of the cost itself.
+    """
+    wall: dict[str, list[float]] = {k: [] for k in contenders}
+    cpu: dict[str, list[float]] = {k: [] for k in contenders}
+    for _ in range(repeats):
+        for name, fn in contenders.items():
+            w, c = fn()
+            wall[name].append(w)
+            cpu[name].append(c)
+    return {k: {"wall": statistics.median(wall[k]), "min": min(wall[k]),
+                "cpu": statistics.median(cpu[k]), "n": repeats} for k in contenders}
+
+
+def peers_available() -> bool:
+    import importlib.util
+
+    return all(importlib.util.find_spec(m) is not None for m in ("SimpleITK", "dipy"))
+
+
+# ============================================================ part 1: one MI
+def part1_mi(cases: list[Case], orders: tuple[int, ...], repeats: int,
+             peers: bool) -> list[dict]:
+    """One MI evaluation at the true pose: liegeo vs SimpleITK Mattes vs dipy."""
+    rows = []
+    for case in cases:
+        sampled = [None, SAMPLES_3D] if case.fixed.ndim == 3 else [None]
+        for order in orders:
+            for sampling in sampled:
+                rows.append(_mi_row(case, order, sampling, repeats, peers))
+                print(_mi_line(rows[-1]), flush=True)
+    return rows
+
+
+def _mi_row(case: Case, order: int, sampling: int | None, repeats: int, peers: bool) -> dict:
+    mi = MutualInformation(case.fixed, case.moving, bins=BINS, order=order, sampling=sampling,
+                           seed=SUBSET_SEED)
+    truth = case.truth
+    contenders: dict[str, Callable[[], tuple[float, float]]] = {
+        "liegeo": lambda: timed(lambda: mi(truth))}
+    values = {"liegeo": (mi(np.eye(len(truth))), mi(truth))}
+    if peers:
+        import _peers
+
+        sample = None if sampling is None else subset_indices(mi, case.fixed)
+        # In-loop evaluations per slope: fewer where one evaluation is slow.
+        k = 2 if (sampling is None and case.fixed.ndim == 3) else 8
+        peers_setups = [(None, sample, "SimpleITK"), (1, sample, "SimpleITK 1 thread")]
+        if sampling is not None:
+            peers_setups.append((None, sampling, "SimpleITK, own RANDOM points"))
+        for threads, smp, label in peers_setups:
+            s = _peers.SitkMattes(case.fixed, case.moving, BINS, order, threads, smp)
+            contenders[label] = _slope(s, truth, k)
+            values[label] = (s.value(np.eye(len(truth))), s.value(truth))
+        if order == 1 and sampling is None:
+            dp = _peers.DipyMI(case.fixed, case.moving, BINS)
+            contenders["dipy"] = lambda: timed(lambda: dp.value(truth))
+            values["dipy"] = (dp.value(np.eye(len(truth))), dp.value(truth))
+    for fn in contenders.values():   # warm-up (caches, first-call allocations)
+        fn()
+    res = alternate(contenders, repeats)
+    return {"case": case.name, "shape": case.fixed.shape, "order": order,
+            "voxels": mi.n_samples, "sampling": sampling, "results": res,
+            "values": {k: [float(v) for v in vals] for k, vals in values.items()}}
+
+
+def _slope(s, truth: NDArray, k: int) -> Callable[[], tuple[float, float]]:
+    """Wall and CPU seconds per in-loop evaluation: (t(2k+1 evaluations) − t(1)) / 2k."""
+    def run() -> tuple[float, float]:
+        w1, c1 = timed(lambda: s._exhaustive_seconds(truth, 0))
+        w2, c2 = timed(lambda: s._exhaustive_seconds(truth, k))
+        return (w2 - w1) / (2 * k), (c2 - c1) / (2 * k)
+    return run
+
+
+def _mi_line(row: dict) -> str:
+    r = row["results"]
+    base = r["liegeo"]["wall"]
+    parts = [f"{k} {v['wall'] * 1e3:.1f} ms" + ("" if k == "liegeo" else
+                                                f" (liegeo/{k} = {base / v['wall']:.2f})")
+             for k, v in r.items()]
+    return f"[MI] {row['case']} order {row['order']} {row['voxels']} voxels: " + "; ".join(parts)
+
+
+# ================================================== part 2/3: registrations
+#: Search-unit step and stopping diameter shared by every contender (see register()).
+STEP = DEFAULT_STEP
+
+
+def _search_scales(case: Case) -> tuple[NDArray, float]:
+    """Per-parameter steps (rad…, mm…) and the stopping tolerance in units of one step."""
+    d = case.fixed.ndim
+    L = rms_radius(case.fixed)
+    n_rot = 1 if d == 2 else 3
+    steps = np.array([STEP] * n_rot + [STEP * L] * d)
+    # register() stops at diameter xtol_mm / L in search units; a step is STEP search units.
+    return steps, (XTOL_MM / L) / STEP
+
+
+def run_contender(case: Case, contender: str) -> dict:
+    """One registration; returns matrix, seconds, nfev, error (mm)."""
+    d = case.fixed.ndim
+    group = f"SE{d}"
+    if contender in ("liegeo geometric", "liegeo local"):
+        method = contender.split()[1]
+        t = time.perf_counter()
+        r = register(case.fixed, case.moving, group, method=method, levels=(1,),
+                     sampling=SAMPLES_3D if d == 3 else None, order=3, bins=BINS,
+                     progress=False)
+        seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
+    elif contender == "liegeo geometric, default pyramid":
+        t = time.perf_counter()
+        r = register(case.fixed, case.moving, group, progress=False)
+        seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
+    elif contender.startswith("liegeo rigid+SL"):
+        method = contender.split()[-1]
+        t = time.perf_counter()
+        r = register(case.fixed, case.moving, "rigid+SL", method=method, progress=False)
+        seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
+    elif contender.startswith("SimpleITK Amoeba"):
+        import _peers
+
+        steps, xtol = _search_scales(case)
+        sample = None
+        if d == 3 and contender.endswith("own RANDOM points"):
+            sample = SAMPLES_3D
+        elif d == 3:
+            mi = MutualInformation(case.fixed, case.moving, bins=BINS, order=3,
+                                   sampling=SAMPLES_3D, seed=SUBSET_SEED)
+            sample = subset_indices(mi, case.fixed)
+        out = _peers.sitk_amoeba(case.fixed, case.moving, steps, bins=BINS, order=3,
+                                 sample=sample, xtol=xtol, ftol=1e-7)
+        seconds, matrix, nfev = out["seconds"], out["matrix"], out["nfev"]
+    elif contender == "scipy Nelder-Mead":
+        seconds, matrix, nfev = _scipy_nm(case)
+    else:
+        raise KeyError(contender)
+    return {"seconds": seconds, "nfev": int(nfev), "error_mm": displacement_error(case, matrix),
+            "matrix": np.asarray(matrix).tolist()}
+
+
+def _params_to_matrix(q: NDArray, d: int) -> NDArray:
+    """(angle | rotation vector, translation mm) → homogeneous matrix (scipy, not liegeo)."""
+    m = np.eye(d + 1)
+    if d == 3:
+        m[:3, :3] = Rotation.from_rotvec(q[:3]).as_matrix()
+    else:
+        c, s = np.cos(q[0]), np.sin(q[0])
+        m[:2, :2] = [[c, -s], [s, c]]
+    m[:d, d] = q[-d:]
+    return m
+
+
+def _scipy_nm(case: Case) -> tuple[float, NDArray, int]:
+    """scipy's Nelder–Mead on liegeo's MI, over parameters measured in steps (u = q / h)."""
+    d = case.fixed.ndim
+    steps, xtol = _search_scales(case)
+    mi = MutualInformation(case.fixed, case.moving, bins=BINS, order=3,
+                           sampling=SAMPLES_3D if d == 3 else None, seed=SUBSET_SEED)
+
+    def cost(u: NDArray) -> float:
+        value = mi(_params_to_matrix(u * steps, d))
+        return np.inf if np.isnan(value) else -value
+
+    n = len(steps)
+    simplex = np.vstack([np.zeros(n), np.eye(n)])
+    t = time.perf_counter()
+    res = minimize(cost, np.zeros(n), method="Nelder-Mead",
+                   options={"initial_simplex": simplex, "xatol": xtol, "fatol": 1e-7,
+                            "maxfev": 5000, "maxiter": 5000})
+    seconds = time.perf_counter() - t
+    return seconds, _params_to_matrix(res.x * steps, d), int(res.nfev)
+
+
+def _worker(spec: dict) -> None:
+    """Subprocess entry: one registration, its numbers and peak memory, as one JSON line."""
+    case = load_case(Path(spec["case"]))
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    out = run_contender(case, spec["contender"])
+    out["rss_before_mb"] = before / 1024
+    out["rss_peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print("RESULT " + json.dumps(out), flush=True)
+
+
+def in_subprocess(case_path: Path, contender: str) -> dict:
+    spec = json.dumps({"case": str(case_path), "contender": contender})
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", spec],
+                          capture_output=True, text=True, cwd=ROOT,
+                          env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    for line in proc.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[len("RESULT "):])
+    raise RuntimeError(f"worker {contender} on {case_path.name} failed:\n{proc.stderr[-3000:]}")
+
+
+def registrations(case_paths: dict[str, Path], plan: list[tuple[str, str]],
+                  repeats: int) -> list[dict]:
+    """Alternate the (case, contender) runs of ``plan``, each in its own subprocess."""
+    runs: dict[tuple[str, str], list[dict]] = {key: [] for key in plan}
+    for rep in range(repeats):
+        for case_name, contender in plan:
+            out = in_subprocess(case_paths[case_name], contender)
+            runs[(case_name, contender)].append(out)
+            print(f"[reg {rep + 1}/{repeats}] {case_name} {contender}: {out['seconds']:.2f} s, "
+                  f"{out['nfev']} evaluations, error {out['error_mm']:.4f} mm, "
+                  f"peak {out['rss_peak_mb']:.0f} MB", flush=True)
+    rows = []
+    for (case_name, contender), outs in runs.items():
+        med = {k: statistics.median(o[k] for o in outs)
+               for k in ("seconds", "nfev", "error_mm", "rss_before_mb", "rss_peak_mb")}
+        med["error_max_mm"] = max(o["error_mm"] for o in outs)
+        rows.append({"case": case_name, "contender": contender, "n": len(outs), **med})
+    return rows
+
+
+# ========================================================== part 4: profile
+def profile(case: Case, order: int, sampling: int | None, repeats: int) -> dict:
+    """Wall milliseconds of each stage of liegeo's evaluation, and of measured alternatives."""
+    mi = MutualInformation(case.fixed, case.moving, bins=BINS, order=order, sampling=sampling,
+                           seed=SUBSET_SEED)
+    m = case.truth
+    mv = mi.moving
+    j, inside = moving_indices(mi.points, m, mv.shape, mv.spacing)
+    ji = j[:, inside]
+    ji32 = ji.astype(np.float32)
+    vals = ndimage.map_coordinates(mi._coeffs, ji, order=order, mode="mirror", prefilter=False)
+    ib = bin_index(vals, *mi.moving_range, BINS)
+    ia = mi.fixed_bins[inside]
+    coeffs64 = mi._coeffs.astype(np.float64)
+
+    def interp(coords, coeffs=mi._coeffs):
+        return ndimage.map_coordinates(coeffs, coords, order=order, mode="mirror",
+                                       prefilter=False)
+
+    stages = {
+        "whole call": lambda: mi(m),
+        "transform points (moving_indices)": lambda: moving_indices(mi.points, m, mv.shape,
+                                                                    mv.spacing),
+        "select inside points (j[:, inside])": lambda: j[:, inside],
+        "interpolate (map_coordinates)": lambda: interp(ji),
+        "bin moving values": lambda: bin_index(vals, *mi.moving_range, BINS),
+        "select fixed bins": lambda: mi.fixed_bins[inside],
+        "joint histogram + entropies": lambda: entropies_from_indices(ia, ib, BINS),
+    }
+    variants = {
+        "interpolate, float32 coordinates": lambda: interp(ji32),
+        "interpolate, float64 coefficients": lambda: interp(ji, coeffs64),
+        "interpolate, 2 threads over halves": _threaded(interp, ji),
+    }
+    if order == 3:
+        variants["interpolate, prefilter every call"] = lambda: ndimage.map_coordinates(
+            mv.array, ji, order=3, mode="mirror", prefilter=True)
+    if sampling is None:
+        variants["affine_transform on the whole grid"] = _affine_variant(case, mi, order)
+    fused = _numba_variant(mi, m)
+    if fused is not None:
+        for threads in (1, 2):
+            variants[f"numba fused transform+interpolate+histogram, whole call, {threads} "
+                     f"thread{'s' if threads > 1 else ''}"] = _numba_threads(fused, threads)
+    timings = alternate({k: (lambda f=f: timed(f)) for k, f in {**stages, **variants}.items()},
+                        repeats)
+    return {"case": case.name, "order": order, "voxels": mi.n_samples,
+            "stages": {k: (timings[k]["wall"] * 1e3, timings[k]["min"] * 1e3) for k in stages},
+            "variants": {k: (timings[k]["wall"] * 1e3, timings[k]["min"] * 1e3)
+                         for k in variants}}
+
+
+def _threaded(interp, coords):
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = ThreadPoolExecutor(2)
+    half = coords.shape[1] // 2
+
+    def run():
+        parts = [pool.submit(interp, coords[:, :half]), pool.submit(interp, coords[:, half:])]
+        return np.concatenate([p.result() for p in parts])
+    return run
+
+
+def _affine_variant(case: Case, mi: MutualInformation, order: int):
+    """``ndimage.affine_transform`` of the coefficients onto the fixed grid (no point list)."""
+    d = case.fixed.ndim
+    fs, ms = np.asarray(case.fixed.spacing), np.asarray(case.moving.spacing)
+    cf, cm = (np.asarray(case.fixed.shape) - 1) / 2, (np.asarray(case.moving.shape) - 1) / 2
+    A = case.truth[:d, :d]
+    # fixed index i → physical (i − cf)·fs → moving physical A x + t → moving index / ms + cm
+    matrix = (A / ms[:, None]) * fs[None, :]
+    offset = (case.truth[:d, d] - A @ (cf * fs)) / ms + cm
+    out = np.empty(case.fixed.shape, np.float32)
+    return lambda: ndimage.affine_transform(mi._coeffs, matrix, offset, output=out, order=order,
+                                            mode="mirror", prefilter=False)
+
+
+def _numba_threads(fn, threads: int):
+    import numba
+
+    def run():
+        numba.set_num_threads(threads)
+        return fn()
+    return run
+
+
+def _numba_variant(mi: MutualInformation, matrix: NDArray):
+    """The fused compiled kernel of :mod:`_fused` (a measurement prototype), if numba imports."""
+    try:
+        import _fused
+    except ImportError:
+        return None
+    return _fused.make(mi, matrix)
+
+
+# ================================================================== report
+def machine() -> dict:
+    info = {"cores": os.cpu_count(), "python": platform.python_version(),
+            "platform": platform.platform()}
+    try:
+        cpu = Path("/proc/cpuinfo").read_text()
+        info["cpu"] = next(line.split(":", 1)[1].strip() for line in cpu.splitlines()
+                           if line.startswith("model name"))
+        mem = Path("/proc/meminfo").read_text().splitlines()[0].split()[1]
+        info["memory_gb"] = round(int(mem) / 1024 ** 2, 1)
+    except (OSError, StopIteration):
+        pass
+    import scipy
+
+    info["numpy"], info["scipy"] = np.__version__, scipy.__version__
+    if peers_available():
+        import dipy
+        import SimpleITK as sitk
+
+        info["SimpleITK"] = sitk.Version.VersionString()
+        info["dipy"] = dipy.__version__
+    try:
+        info["commit"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                                        capture_output=True, text=True).stdout.strip()
+    except OSError:
+        pass
+    return info
+
+
+def _load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
+           mi_rows: list[dict], reg_rows: list[dict], prof_rows: list[dict],
+           seconds: float) -> str:
+    """The Markdown of docs/PERFORMANCE.md."""
+    out = ["# Performance: liegeo against SimpleITK and dipy", "",
+           "Written by `benchmarks/bench_registration.py` (issue 6); do not edit by hand.", "",
+           f"Command: `{command}` — {seconds / 60:.1f} min.", "",
+           "Machine: " + ", ".join(f"{k} {v}" for k, v in info.items()) + ".",
+           f"Load average (1, 5, 15 min) at the start: {loads[0]}; at the end: {loads[1]} "
+           "(the machine is shared; wall times inflate with the load, CPU times less).", "",
+           "Cases (`moving(truth · x) = fixed(x)`, built by `liegeo.make_case`, cubic "
+           "B-spline):", ""]
+    out += [f"- `{c.name}`: {c.label}" for c in cases]
+    if mi_rows:
+        out += ["", "## 1. One MI evaluation at the true pose", "",
+                "Wall ms of one evaluation (median and minimum over the repeats; CPU ms: "
+                "median, all threads); ratio = liegeo time / peer time (≤ 0.5 meets the 3-D "
+                "target). 32 bins. SimpleITK: Mattes MI, "
+                "in-loop cost from its exhaustive optimiser (slope over the number of "
+                "evaluations, so set-up excluded); 'sampled' rows give SimpleITK exactly "
+                "liegeo's voxels as a fixed mask. dipy: dense Parzen MI, linear only, "
+                "zero-filling outside voxels. MI values (identity → truth) show each "
+                "peaks at the truth; the estimators differ (Parzen windows vs plain bins).", "",
+                "| case | order | voxels | contender | ms median | ms min | CPU ms | "
+                "liegeo/peer median (min) | MI identity → truth |",
+                "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for row in mi_rows:
+            base = row["results"]["liegeo"]
+            for k, v in row["results"].items():
+                ratio = "" if k == "liegeo" else (f"{base['wall'] / v['wall']:.2f} "
+                                                  f"({base['min'] / v['min']:.2f})")
+                mi0, mi1 = row["values"][k]
+                out.append(f"| {row['case']} | {row['order']} | {row['voxels']} | {k} | "
+                           f"{v['wall'] * 1e3:.1f} | {v['min'] * 1e3:.1f} | "
+                           f"{v['cpu'] * 1e3:.1f} | {ratio} | {mi0:.3f} → {mi1:.3f} |")
+    if reg_rows:
+        out += ["", "## 2–3. Whole registrations", "",
+                "Medians over the runs (each a fresh subprocess). Error: mean displacement "
+                f"‖(T_est − T_true) x‖ over the head voxels (intensity above {HEAD_FRACTION:.0%} "
+                "of the range). Peak RSS: `ru_maxrss` of the run's process (before = after "
+                "imports and loading the case). Rigid runs except the pyramid row: one level, "
+                f"cubic B-spline, 32 bins, the same {SAMPLES_3D} voxels in 3-D (all in 2-D), "
+                f"start simplex {STEP} rad and {STEP}·L mm per parameter, stopping diameter "
+                f"{XTOL_MM} mm-equivalent (SimpleITK and scipy: the same tolerance in units "
+                "of a step, function tolerance 1e-7). SimpleITK uses both cores; liegeo and "
+                "scipy one. Ratio = liegeo geometric time / contender time.", "",
+                "| case | contender | runs | s | evaluations | error mm (max) | peak MB "
+                "(before) | ratio |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+        base = {r["case"]: r["seconds"] for r in reg_rows if r["contender"] == "liegeo geometric"}
+        for r in reg_rows:
+            ratio = f"{base[r['case']] / r['seconds']:.2f}" if r["case"] in base else ""
+            out.append(f"| {r['case']} | {r['contender']} | {r['n']} | {r['seconds']:.2f} | "
+                       f"{r['nfev']:.0f} | {r['error_mm']:.4f} ({r['error_max_mm']:.4f}) | "
+                       f"{r['rss_peak_mb']:.0f} ({r['rss_before_mb']:.0f}) | {ratio} |")
+    if prof_rows:
+        out += ["", "## 4. Where liegeo's evaluation spends its time", "",
+                "Median wall ms of each stage of `MutualInformation.__call__` at the true "
+                "pose, then of alternatives to the interpolation stage (same points).", ""]
+        for p in prof_rows:
+            out += [f"**{p['case']}, order {p['order']}, {p['voxels']} voxels**", "",
+                    "| stage | median ms | min ms |", "| --- | --- | --- |"]
+            out += [f"| {k} | {v[0]:.2f} | {v[1]:.2f} |" for k, v in p["stages"].items()]
+            out += [f"| *alternative:* {k} | {v[0]:.2f} | {v[1]:.2f} |"
+                    for k, v in p["variants"].items()]
+            out.append("")
+    out += _targets(mi_rows, reg_rows)
+    return "\n".join(out).rstrip() + "\n"
+
+
+def _targets(mi_rows: list[dict], reg_rows: list[dict]) -> list[str]:
+    lines = ["", "## Targets (issue 6)", ""]
+    for row in mi_rows:
+        r = row["results"]
+        if row["case"] in ("crop", "mni2mm") and "SimpleITK" in r:
+            ratio = r["liegeo"]["wall"] / r["SimpleITK"]["wall"]
+            lines.append(f"- One 3-D MI evaluation ≤ 0.5× SimpleITK ({row['case']}, order "
+                         f"{row['order']}, {row['voxels']} voxels): {ratio:.2f}× — "
+                         f"{'met' if ratio <= 0.5 else 'not met'}.")
+    by = {(r["case"], r["contender"]): r for r in reg_rows}
+    for case in ("crop", "mni2mm"):
+        lg, sk = by.get((case, "liegeo geometric")), by.get((case, "SimpleITK Amoeba"))
+        if lg and sk:
+            ratio = lg["seconds"] / sk["seconds"]
+            ok = ratio <= 0.5 and lg["error_mm"] <= sk["error_mm"]
+            lines.append(f"- Whole 3-D rigid registration ≤ 0.5× SimpleITK Amoeba at equal or "
+                         f"better accuracy ({case}): {ratio:.2f}×, error {lg['error_mm']:.4f} "
+                         f"vs {sk['error_mm']:.4f} mm — {'met' if ok else 'not met'}.")
+    for method in ("geometric", "local"):
+        r = by.get(("ct256_sl", f"liegeo rigid+SL {method}"))
+        if r:
+            lines.append(f"- 2-D rigid+SL on 256² under 1 s ({method}): {r['seconds']:.2f} s, "
+                         f"error {r['error_mm']:.4f} mm — "
+                         f"{'met' if r['seconds'] < 1 else 'not met'}.")
+    return lines
+
+
+# ==================================================================== main
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true",
+                        help="2 repeats; order 3 only; no MNI 2 mm volume; 2-D registrations only")
+    parser.add_argument("--repeats", type=int, default=None, help="runs per figure (default 5)")
+    parser.add_argument("--no-peers", action="store_true",
+                        help="liegeo and scipy only (no SimpleITK/dipy)")
+    parser.add_argument("--parts", default="1234", help="which parts to run, e.g. 23")
+    parser.add_argument("--out", default=None,
+                        help="Markdown report (default docs/PERFORMANCE.md; 'none' to skip)")
+    parser.add_argument("--worker", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.worker:
+        _worker(json.loads(args.worker))
+        return
+    t_start, load_start = time.perf_counter(), _load()
+    repeats = args.repeats or (2 if args.quick else 5)
+    peers = not args.no_peers and peers_available()
+    if not args.no_peers and not peers:
+        print("SimpleITK/dipy not installed (pip install -e '.[bench]'): liegeo and scipy only")
+    names_3d = ["crop"] if args.quick else ["crop", "mni2mm"]
+    orders = (3,) if args.quick else (1, 3)
+    cases = {n: build_case(n) for n in ["ct256", "ct256_sl", *names_3d]}
+
+    mi_rows, reg_rows, prof_rows = [], [], []
+    if "1" in args.parts:
+        mi_rows = part1_mi([cases[n] for n in ["ct256", *names_3d]], orders, repeats, peers)
+    if "2" in args.parts or "3" in args.parts:
+        plan = []
+        if "2" in args.parts:
+            rigid = ["liegeo geometric", "liegeo local", "scipy Nelder-Mead"]
+            rigid += ["SimpleITK Amoeba"] if peers else []
+            # Whole registrations on the paper's volume only (a SimpleITK run takes a minute).
+            reg_3d = [] if args.quick else ["crop"]
+            plan += [(n, c) for n in ["ct256", *reg_3d] for c in rigid]
+            if peers:
+                plan += [(n, "SimpleITK Amoeba, own RANDOM points") for n in reg_3d]
+            plan += [(n, "liegeo geometric, default pyramid") for n in reg_3d]
+        if "3" in args.parts:
+            plan += [("ct256_sl", f"liegeo rigid+SL {m}") for m in ("geometric", "local")]
+        with tempfile.TemporaryDirectory() as tmp:
+            paths = {n: save_case(c, Path(tmp)) for n, c in cases.items()}
+            reg_rows = registrations(paths, plan, repeats)
+    if "4" in args.parts:
+        for name, order, sampling in [("ct256", 3, None), ("crop", 1, None), ("crop", 3, None),
+                                      ("crop", 3, SAMPLES_3D)]:
+            if args.quick and (order, sampling) == (1, None):
+                continue
+            prof_rows.append(profile(cases[name], order, sampling, repeats))
+            print("[profile]", json.dumps(prof_rows[-1]), flush=True)
+    command = ".venv/bin/python benchmarks/bench_registration.py" + (
+        " " + " ".join(argv if argv is not None else sys.argv[1:])).rstrip()
+    text = report(command, machine(), (load_start, _load()), list(cases.values()), mi_rows,
+                  reg_rows, prof_rows, time.perf_counter() - t_start)
+    print(text)
+    out = args.out or str(ROOT / "docs" / "PERFORMANCE.md")
+    if out != "none":
+        Path(out).write_text(text)
+        print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,87 @@
+"""Smoke run of benchmarks/bench_registration.py, liegeo side only (no SimpleITK, no dipy).
+
+The benchmark is a script, not a timed test: this only proves that its code
+paths run and produce sensible numbers on a small case — the MI evaluation
+timing, a whole registration in a subprocess with its peak memory, the
+scipy Nelder–Mead contender on liegeo's MI, the profile, and the report.
+SimpleITK and dipy are not installed by ``make test``, so nothing here may
+import them (checked at the end).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liegeo.image import Image
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_registration.py"
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location("bench_registration", BENCH)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module        # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    yield module
+    sys.modules.pop(spec.name, None)
+
+
+@pytest.fixture(scope="module")
+def case(bench):
+    """A 96×96 CT crop (0.862 mm) moved by 4° and 3 mm: small enough for seconds."""
+    img = bench.ct_slice_256()
+    small = Image(img.array[80:176, 80:176], img.spacing, "ct96")
+    fixed, moving, truth = bench.make_case(small, bench.rigid_matrix(2, 4.0, 3.0))
+    return bench.Case("ct96", fixed, moving, truth, "test crop")
+
+
+def test_truth_is_built_independently(bench):
+    # The truth matrices come from scipy's Rotation, not from the code measured.
+    m = bench.rigid_matrix(3, 5.0, 5.0)
+    angle = np.degrees(np.arccos((np.trace(m[:3, :3]) - 1) / 2))
+    assert angle == pytest.approx(5.0, abs=1e-12)  # float round-off of arccos near 1
+    assert np.linalg.norm(m[:3, 3]) == pytest.approx(5.0, abs=1e-12)  # round-off only
+    assert np.linalg.det(bench.stretch_shear_2d(0.04, 0.04)[:2, :2]) == pytest.approx(1.0)
+
+
+def test_displacement_error_against_a_translation(bench, case):
+    # A pure 0.5 mm translation error displaces every voxel by exactly 0.5 mm.
+    off = case.truth.copy()
+    off[:2, 2] += [0.3, 0.4]
+    assert bench.displacement_error(case, off) == pytest.approx(0.5, abs=1e-9)
+
+
+def test_mi_row_and_profile(bench, case):
+    row = bench._mi_row(case, order=1, sampling=None, repeats=2, peers=False)
+    assert set(row["results"]) == {"liegeo"}
+    mi_identity, mi_truth = row["values"]["liegeo"]
+    assert mi_truth > mi_identity + 0.2       # the evaluation peaks at the known pose
+    assert 0 < row["results"]["liegeo"]["min"] <= row["results"]["liegeo"]["wall"]
+    prof = bench.profile(case, order=3, sampling=None, repeats=1)
+    assert "interpolate (map_coordinates)" in prof["stages"]
+    assert "interpolate, prefilter every call" in prof["variants"]
+    assert all(v[0] > 0 for v in prof["stages"].values())
+
+
+def test_registrations_and_report(bench, case, tmp_path):
+    # scipy's Nelder–Mead on liegeo's MI, in this process.
+    scipy_run = bench.run_contender(case, "scipy Nelder-Mead")
+    assert scipy_run["error_mm"] < 0.1      # issue 4's 2-D accuracy target
+    # liegeo in a worker subprocess, as the benchmark runs it (peak memory included).
+    path = bench.save_case(case, tmp_path)
+    rows = bench.registrations({case.name: path}, [(case.name, "liegeo geometric")], repeats=1)
+    (row,) = rows
+    assert row["error_mm"] < 0.1            # issue 4's 2-D accuracy target
+    assert row["nfev"] > 10
+    assert row["rss_peak_mb"] >= row["rss_before_mb"] > 10
+    mi_rows = [bench._mi_row(case, order=3, sampling=None, repeats=1, peers=False)]
+    text = bench.report("cmd", {"cores": 2}, ("0", "0"), [case], mi_rows, rows, [], 1.0)
+    assert "| ct96 | liegeo geometric | 1 |" in text
+    assert "## 1. One MI evaluation" in text
+    assert "SimpleITK" not in sys.modules and "dipy" not in sys.modules
