@@ -15,7 +15,7 @@ $(STAMP): requirements.lock pyproject.toml
 ## make lab: set up and open the course in JupyterLab
 lab: $(STAMP)
 	@scripts/system-deps.sh gl
-	$(BIN)/jupyter lab notebooks/
+	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) notebooks/
 
 ## make test: set up and run the whole suite, lint included
 test: $(STAMP)
