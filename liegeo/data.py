@@ -6,7 +6,8 @@ nilearn wheel (located without importing nilearn, whose import is slow).
 No real CT and MRI of one patient is available offline, so multimodal demos
 use two contrasts of the same anatomy: the T1 template and a "tissue"
 contrast built from the grey- and white-matter probability maps on the same
-grid (exact ground truth: identity).
+grid, and the BrainWeb T1/PD slices shipped in ``liegeo/sample_data/``
+(Apache-2.0, from ITK's examples) — exact ground truth: identity.
 
 >>> from liegeo import data
 >>> [row["name"] for row in data.available()][:2]
@@ -190,6 +191,27 @@ def mri_tissue(kind: str = "volume", resolution: int = 2) -> Image:
     return _mri("tissue", kind, resolution)
 
 
+# --------------------------------------------------------- BrainWeb (ITK)
+_SAMPLE_DIR = pathlib.Path(__file__).resolve().parent / "sample_data"
+_ITK_LICENCE = ("Apache-2.0, © Insight Software Consortium / NumFOCUS "
+                "(liegeo/sample_data/LICENSE-ITK-Apache-2.0.txt)")
+
+
+def brainweb_t1() -> Image:
+    """BrainWeb simulated T1 MRI slice, 217×181 at 1 mm (ITK's ``BrainT1Slice.png``).
+
+    With :func:`brainweb_pd`, the classic multimodal mutual-information pair:
+    the same anatomy in two contrasts, aligned (true transform: identity).
+    Shipped in ``liegeo/sample_data/`` from Debian's insighttoolkit5-examples.
+    """
+    return load(_SAMPLE_DIR / "BrainT1Slice.png", spacing=1.0, name="brainweb_t1")
+
+
+def brainweb_pd() -> Image:
+    """BrainWeb simulated proton-density MRI slice aligned with :func:`brainweb_t1`."""
+    return load(_SAMPLE_DIR / "BrainProtonDensitySlice.png", spacing=1.0, name="brainweb_pd")
+
+
 # --------------------------------------------------------------- catalogue
 _CATALOGUE: tuple[dict[str, Any], ...] = (
     dict(name="ct_head", loader=lambda: ct_head(), modality="CT",
@@ -219,6 +241,12 @@ _CATALOGUE: tuple[dict[str, Any], ...] = (
     dict(name="mri_tissue_slice_1mm", loader=lambda: mri_tissue("slice", 1),
          modality="MR tissue contrast", shape=(197, 233), spacing=(1.0, 1.0),
          source="nilearn MNI152 2009a GM + 0.45 WM, z = +10 mm", licence=_MNI_LICENCE),
+    dict(name="brainweb_t1", loader=brainweb_t1, modality="MR T1 (simulated)",
+         shape=(217, 181), spacing=(1.0, 1.0),
+         source="BrainWeb via ITK examples, BrainT1Slice.png", licence=_ITK_LICENCE),
+    dict(name="brainweb_pd", loader=brainweb_pd, modality="MR PD (simulated)",
+         shape=(217, 181), spacing=(1.0, 1.0),
+         source="BrainWeb via ITK examples, BrainProtonDensitySlice.png", licence=_ITK_LICENCE),
 )
 
 

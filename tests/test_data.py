@@ -82,3 +82,18 @@ def test_bad_loader_arguments():
         data.mri_t1("crop", 2)
     with pytest.raises(KeyError, match="no sample"):
         data.sample("ct_knee")
+
+
+def test_brainweb_pair_is_shipped_with_its_licence_and_aligned():
+    t1, pd = data.brainweb_t1(), data.brainweb_pd()
+    assert t1.shape == pd.shape == (217, 181)
+    licence = (data._SAMPLE_DIR / "LICENSE-ITK-Apache-2.0.txt").read_text()
+    assert "Apache License" in licence and "Version 2.0" in licence
+    # the two contrasts are aligned: MI is highest at zero shift among ±3 voxel shifts
+    def shifted_mi(k):
+        if k == 0:
+            return mutual_information(t1, pd)
+        return mutual_information(t1.array[:, k:], pd.array[:, :-k]) if k > 0 else \
+            mutual_information(t1.array[:, :k], pd.array[:, -k:])
+    values = {k: shifted_mi(k) for k in range(-3, 4)}
+    assert max(values, key=values.get) == 0
