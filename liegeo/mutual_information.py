@@ -237,10 +237,12 @@ class MutualInformation:
     def _entropies(self, j: NDArray, inside: NDArray[np.bool_]) -> tuple[float, float, float]:
         from scipy.ndimage import map_coordinates
 
-        values = map_coordinates(self._coeffs, j[:, inside], order=self.order, mode="mirror",
-                                 prefilter=False)
+        everywhere = bool(inside.all())         # the common case: skip two copies
+        values = map_coordinates(self._coeffs, j if everywhere else j[:, inside],
+                                 order=self.order, mode="mirror", prefilter=False)
         ib = bin_index(values, *self.moving_range, self.bins)
-        return entropies_from_indices(self.fixed_bins[inside], ib, self.bins)
+        fixed_bins = self.fixed_bins if everywhere else self.fixed_bins[inside]
+        return entropies_from_indices(fixed_bins, ib, self.bins)
 
     def __call__(self, matrix: NDArray) -> float:
         j, inside = self._moving_indices(matrix)

@@ -130,3 +130,30 @@ def test_to_matrix_of_group_elements():
         to_matrix([(se2, r), (SE3(), np.eye(4))])
     with pytest.raises(ValueError, match="not image transforms"):
         to_matrix(Rn(2), np.zeros(2))
+
+
+def test_make_case_noise_intensity_map_and_other_contrast():
+    t1 = data.mri_t1("slice", 2)
+    shift = translation(4.0, -2.0)                    # whole voxels (2 mm spacing): exact
+    fixed, moving, truth = make_case(t1, shift, order=1)
+    # noise: independent Gaussian of the stated fraction of the intensity range
+    nf, nm, _ = make_case(t1, shift, noise=0.02, seed=3, order=1)
+    lo, hi = t1.intensity_range()
+    for clean, noisy in ((fixed, nf), (moving, nm)):
+        resid = (noisy.array - clean.array).ravel()
+        # 11 368 voxels: the sample std scatters by sigma/sqrt(2N) = 0.7 %, so 3 % is > 4 sigma
+        assert resid.std() == pytest.approx(0.02 * (hi - lo), rel=0.03)
+    assert abs(np.corrcoef((nf.array - fixed.array).ravel(),
+                           (nm.array - moving.array).ravel())[0, 1]) < 0.05
+    # intensity_map acts on the moving image only
+    _, inverted, _ = make_case(t1, shift, intensity_map=lambda v: 300.0 - v, order=1)
+    np.testing.assert_allclose(inverted.array, 300.0 - moving.array, atol=1e-4)
+    # other: the moving image comes from the second contrast, same geometry
+    tissue = data.mri_tissue("slice", 2)
+    _, other, _ = make_case(t1, shift, other=tissue, order=1)
+    back, inside = warp(other, truth, order=1)
+    np.testing.assert_allclose(back.array[inside], tissue.array[inside], atol=1e-3)
+    with pytest.raises(ValueError, match="grid"):
+        make_case(t1, shift, other=data.mri_tissue("slice", 1))
+    with pytest.raises(ValueError, match="3×3"):
+        make_case(t1, np.eye(4))
