@@ -18,10 +18,7 @@ from mpl_toolkits.mplot3d.proj3d import proj_transform
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
-from liegeo import Image, Rn, make_case, nelder_mead
-from liegeo.groups.rigid import SE2, SE3
-from liegeo.groups.rotations import SO2, SO3
-from liegeo.groups.special_linear import SL2
+from liegeo import SE2, SE3, SL2, SO2, SO3, Image, Rn, make_case, nelder_mead
 from liegeo.history import OPERATIONS
 from liegeo.viz import (
     checkerboard,

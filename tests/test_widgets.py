@@ -6,13 +6,17 @@ data of the figure's artists. The runs come from tests/test_viz.py; the drawn
 positions are checked against the same independent references.
 """
 
+import pathlib
+import subprocess
+import sys
+import textwrap
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from test_viz import GROUPS, case, finite_rows, make_run, reference_coords  # noqa: F401
 
-from liegeo.groups.rigid import SE2
-from liegeo.registration import register
+from liegeo import SE2, register
 from liegeo.viz import first_record
 from liegeo.widgets import (
     NEXT_MOVES,
@@ -101,6 +105,33 @@ def test_player_refuses_an_unsupported_group_and_an_empty_history():
     done = nelder_mead(lambda x: 0.0, np.zeros(2), Rn(2), maxiter=0)
     with pytest.raises(ValueError, match="non-empty history"):
         SimplexPlayer(done)
+
+
+def test_player_with_ipympl_shows_the_canvas_widget_and_keeps_one_figure():
+    # in a fresh interpreter: the backend is chosen before pyplot is imported
+    script = textwrap.dedent("""
+        import matplotlib
+        matplotlib.use("module://ipympl.backend_nbagg")
+        import matplotlib.pyplot as plt
+        from ipympl.backend_nbagg import Canvas
+        from test_viz import make_run
+        from liegeo.widgets import SimplexPlayer
+        result, _ = make_run("SO3")
+        player = SimplexPlayer(result)
+        assert isinstance(player.canvas.children[0], Canvas)
+        assert player.canvas.children[0] is player.figure.canvas
+        figures = plt.get_fignums()
+        before = player.view.layer.vertices.data().copy()
+        player.step_button.click()
+        assert plt.get_fignums() == figures == [player.figure.number]
+        assert result.history[1].decision in player.label.value
+        assert player.view.layer.vertices.data().shape != before.shape or not (
+            player.view.layer.vertices.data() == before).all()
+        print("ok")
+    """)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         cwd=pathlib.Path(__file__).parent, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
 
 
 def test_html_text_escapes_tags_but_keeps_spaced_inequalities_verbatim():

@@ -77,6 +77,8 @@ class _SquarePanel:
         ax.set_xlim(lim[0][0], lim[1][0])
         ax.set_ylim(lim[0][1], lim[1][1])
         ax.tick_params(labelsize=7)
+        ax.set_xlabel("x (plane units)", fontsize=7, labelpad=1)
+        ax.set_ylabel("y (plane units)", fontsize=7, labelpad=1)
         ref = Polylines(ax, 2, color=OKABE_ITO["grey"], lw=0.8, ls="--")
         ref.set([_square_lines()[0]])
         self.grid = Polylines(ax, 2, color=SIMPLEX_COLOR, lw=0.5, alpha=0.6)
