@@ -24,10 +24,12 @@ def test_conda_environment_has_the_core_and_notebook_packages():
     env = yaml.safe_load((REPO / "environment.yml").read_text())
     assert env["channels"] == ["conda-forge"]
     conda = {_name(d) for d in env["dependencies"] if isinstance(d, str)}
-    assert wanted <= conda, f"missing from environment.yml: {sorted(wanted - conda)}"
     assert "python=3.11" in env["dependencies"]
     pip = next(d["pip"] for d in env["dependencies"] if isinstance(d, dict))
     assert pip == ["trame-pyvista[jupyter]", "-e ."]
+    # trame-pyvista is not on conda-forge, so it comes through the pip section
+    have = conda | {_name(d) for d in pip}
+    assert wanted <= have, f"missing from environment.yml: {sorted(wanted - have)}"
 
 
 def test_binder_installs_the_lock_and_the_proxy():
@@ -35,7 +37,8 @@ def test_binder_installs_the_lock_and_the_proxy():
              .splitlines() if line.strip() and not line.startswith("#")]
     assert "-r ../requirements.lock" in lines
     assert (REPO / "binder" / "../requirements.lock").resolve().exists()
-    names = {_name(line) for line in lines}
+    lock = (REPO / "requirements.lock").read_text().splitlines()
+    names = {_name(line) for line in lock if line.strip() and not line.startswith("#")}
     assert {"jupyter-server-proxy", "trame-pyvista"} <= names
     assert (REPO / "binder" / "runtime.txt").read_text().strip() == "python-3.11"
     for script in ("postBuild", "start"):
