@@ -104,7 +104,7 @@ def downsample(image: Image, factor: int) -> Image:
     smoothing (σ = factor/2 voxels) avoids aliasing. A coarse voxel is valid
     when its nearest fine voxel is.
     """
-    from scipy.ndimage import gaussian_filter
+    from scipy.ndimage import gaussian_filter, map_coordinates
 
     if factor == 1:
         return image
@@ -113,8 +113,6 @@ def downsample(image: Image, factor: int) -> Image:
     smooth = gaussian_filter(image.array, sigma=factor / 2, mode="nearest")
     # starts are whole or half voxels; linear interpolation at half voxels
     # averages the two neighbours, which the smoothing has made nearly equal
-    from scipy.ndimage import map_coordinates
-
     grids = np.meshgrid(*[s + factor * np.arange(m) for s, m in zip(starts, shape, strict=True)],
                         indexing="ij")
     coarse = map_coordinates(smooth, grids, order=1, mode="nearest")
@@ -210,8 +208,13 @@ class RegistrationResult:
         return ax
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write ``path`` (.npz, no pickle) and one ``<path>.run<k>.npz`` per Nelder–Mead run."""
+        """Write ``path`` (.npz, no pickle) and one ``<path>.run<k>.npz`` per Nelder–Mead run.
+
+        ``path`` must end in ``.npz`` (so that :meth:`load` finds the same file).
+        """
         path = pathlib.Path(path)
+        if path.suffix != ".npz":
+            raise ValueError(f"save to a .npz path, got {str(path)!r}")
         meta = {"kind": "RegistrationResult", "groups": self.groups, "nit": self.nit,
                 "nfev": self.nfev, "seconds": self.seconds, "method": self.method,
                 "length_scale": self.length_scale,
@@ -243,8 +246,7 @@ class RegistrationResult:
 
 
 def _run_path(path: pathlib.Path, k: int) -> pathlib.Path:
-    stem = path.name[:-4] if path.name.endswith(".npz") else path.name
-    return path.with_name(f"{stem}.run{k}.npz")
+    return path.with_name(f"{path.stem}.run{k}.npz")
 
 
 def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | LieGroup, *,

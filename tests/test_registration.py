@@ -178,6 +178,8 @@ def test_save_load_and_plot(ct_case, tmp_path, png_dir):
     res = register(fixed, moving, "rigid+SL", progress=False, levels=(4,), maxiter=15, rounds=2)
     path = tmp_path / "reg.npz"
     res.save(path)
+    with pytest.raises(ValueError, match=".npz"):
+        res.save(tmp_path / "reg.bin")
     back = RegistrationResult.load(path)
     np.testing.assert_array_equal(back.matrix, res.matrix)
     np.testing.assert_array_equal(back.mi, res.mi)
