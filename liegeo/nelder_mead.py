@@ -291,7 +291,7 @@ def nelder_mead(
                              f"got {sim.shape}")
         vertices = sim if chart is None else np.stack([group.to_coords(v, chart) for v in sim])
         offsets = space.log_at(vertices[0], vertices[1:])
-    _, ratio = _shape_of(space, vertices)
+    _, ratio = _shape_of(space, space.log_at(vertices[0], vertices[1:]))
     if not ratio >= max(collapse_tol, np.finfo(float).eps):
         raise ValueError(f"the start simplex is degenerate: its edge vectors are affinely "
                          f"dependent (smallest/largest singular value {ratio:.3g})")
@@ -350,9 +350,12 @@ def _steps(space, steps):
     return h
 
 
-def _shape_of(space, vertices):
-    """Diameter ``max_i d(x_1, x_i)`` and singular-value ratio of the edge vectors at x_1."""
-    edges = space.log_at(vertices[0], vertices[1:])
+def _shape_of(space, edges):
+    """Diameter ``max_i ‖e_i‖`` and singular-value ratio of the edge vectors ``e_i``.
+
+    ``edges`` are the tangent coordinates ``log_at(x_1, x_i)``, i = 2 … n+1, so the
+    diameter is ``max_i d(x_1, x_i)`` in the metric of ``space.norm``.
+    """
     diameter = float(np.max(space.norm(edges)))
     sv = np.linalg.svd(edges, compute_uv=False)
     ratio = float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
@@ -440,7 +443,8 @@ class _Run:
         n = space.dim
         last = f"x_{n + 1}"
         second = f"x_{n}"
-        diameter, ratio = _shape_of(space, self.X)
+        edges = space.log_at(self.X[0], self.X[1:])
+        diameter, ratio = _shape_of(space, edges)
         since_restart = 0
         while True:
             X, E, F = self.X, self.E, self.F
@@ -471,7 +475,8 @@ class _Run:
                 self.X, self.E, self.F = Xn[order], En[order], Fn[order]
                 self.restarts += 1
                 since_restart = 0
-                diameter, ratio = _shape_of(space, self.X)
+                edges = space.log_at(self.X[0], self.X[1:])
+                diameter, ratio = _shape_of(space, edges)
                 continue
 
             try:
@@ -534,7 +539,13 @@ class _Run:
 
             order = np.argsort(Fn)
             Xn, En, Fn = Xn[order], En[order], Fn[order]
-            diameter, ratio = _shape_of(space, Xn)
+            if shrink or order[0] != 0:
+                edges = space.log_at(Xn[0], Xn[1:])
+            else:  # x_1 kept its place: only the edge to the new vertex is new
+                edges = np.concatenate([np.zeros((1, n)), edges[:-1],
+                                        space.log_at(X[0], new[0][None])])
+                edges = edges[order][1:]
+            diameter, ratio = _shape_of(space, edges)
             record = IterationRecord(
                 iteration=len(self.history), simplex_before=E, fvals_before=F,
                 centroid=self.to_element(centroid), operation=operation,

@@ -1,0 +1,99 @@
+"""Per-iteration overhead of liegeo.nelder_mead, next to scipy's Nelder–Mead on R².
+
+Run from the repository root::
+
+    .venv/bin/python benchmarks/bench_nelder_mead.py [--repeats 15] [--iterations 300]
+
+For each space the objective is trivial (the squared chordal distance to a
+fixed element, a few microseconds), so the time per iteration is the engine's
+own overhead: centroid, trial points, ordering, stopping quantities and the
+full history record (always on). Runs of the contenders alternate, and each
+figure is the median over the repeats of (wall time of a run) / (iterations).
+Stopping tests are switched off (``xtol=0``, ``collapse_tol=0``; scipy
+``xatol=fatol=-1``) so that every run does exactly ``--iterations`` steps.
+
+Targets (issue 3): R² no more than 3× scipy per iteration; SE(3) under 0.2 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+from scipy.optimize import minimize
+
+import liegeo
+from liegeo import Rn, nelder_mead
+
+
+def _spaces():
+    """(label, group) pairs; the matrix groups are included when liegeo provides them."""
+    out = [("R^2", Rn(2))]
+    for name in ("SO3", "SE3", "SL3"):
+        if hasattr(liegeo, name):
+            out.append((name[:2] + "(3)", getattr(liegeo, name)()))
+    return out
+
+
+def _time_liegeo(group, iterations, rng):
+    target = group.random(rng, scale=0.5)
+    x0 = group.identity()
+
+    def f(x):
+        d = x - target
+        return float(np.sum(d * d))
+
+    t = time.perf_counter()
+    res = nelder_mead(f, x0, group, steps=0.3, xtol=0.0, collapse_tol=0.0,
+                      maxiter=iterations, maxfev=10**9)
+    elapsed = time.perf_counter() - t
+    assert res.nit == iterations, res.message
+    return elapsed / res.nit
+
+
+def _time_scipy(iterations, rng):
+    target = rng.standard_normal(2) * 0.5
+
+    def f(x):
+        d = x - target
+        return float(np.sum(d * d))
+
+    sim = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.3]])
+    t = time.perf_counter()
+    res = minimize(f, np.zeros(2), method="Nelder-Mead",
+                   options={"initial_simplex": sim, "xatol": -1, "fatol": -1,
+                            "maxiter": iterations + 1, "maxfev": 10**9})
+    elapsed = time.perf_counter() - t
+    assert res.nit - 1 == iterations, res.message  # scipy's counter starts at 1
+    return elapsed / (res.nit - 1)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--iterations", type=int, default=300)
+    args = parser.parse_args()
+    spaces = _spaces()
+    times: dict[str, list[float]] = {"scipy R^2": []} | {label: [] for label, _ in spaces}
+    rng = np.random.default_rng(0)
+    for _ in range(args.repeats):  # alternate the contenders inside every repeat
+        times["scipy R^2"].append(_time_scipy(args.iterations, rng))
+        for label, group in spaces:
+            times[label].append(_time_liegeo(group, args.iterations, rng))
+    med = {label: statistics.median(v) for label, v in times.items()}
+    print(f"median time per iteration over {args.repeats} runs of {args.iterations} iterations")
+    print(f"{'space':<14}{'engine':<10}{'ms/iter':>10}{'vs scipy R^2':>15}")
+    print(f"{'R^2':<14}{'scipy':<10}{med['scipy R^2'] * 1e3:>10.4f}{1.0:>14.2f}x")
+    for label, _ in spaces:
+        print(f"{label:<14}{'liegeo':<10}{med[label] * 1e3:>10.4f}"
+              f"{med[label] / med['scipy R^2']:>14.2f}x")
+    ratio = med["R^2"] / med["scipy R^2"]
+    print(f"\nR^2 ratio liegeo/scipy = {ratio:.2f} (target <= 3)")
+    if "SE(3)" in med:
+        print(f"SE(3) = {med['SE(3)'] * 1e3:.3f} ms/iter (target < 0.2)")
+
+
+if __name__ == "__main__":
+    main()

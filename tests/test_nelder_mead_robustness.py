@@ -1,0 +1,174 @@
+"""What happens when things go wrong: NaN/inf values, f raising, a student pressing stop,
+a collapsed simplex, bad arguments; and saving a whole run without pickle."""
+
+import math
+
+import numpy as np
+import pytest
+
+from liegeo import SO3, NelderMeadResult, NotInGroupError, Rn, nelder_mead
+
+
+def bowl(x):
+    return float(np.sum((np.asarray(x) - 0.5) ** 2))
+
+
+def test_nan_and_inf_are_treated_as_plus_inf():
+    """f is NaN for x0 > 1.2 and -inf for x1 < 0.1 (the start simplex touches both):
+    those points must never be preferred (-inf is not a wonderful minimum)."""
+    bad = []
+
+    def f(x):
+        if x[0] > 1.2:
+            bad.append("nan")
+            return math.nan
+        if x[1] < 0.1:
+            bad.append("-inf")
+            return -math.inf
+        return bowl(x)
+
+    res = nelder_mead(f, np.array([1.0, 0.0]), Rn(2), steps=0.4, xtol=1e-8)
+    assert {"nan", "-inf"} <= set(bad)
+    assert res.converged
+    np.testing.assert_allclose(res.x, [0.5, 0.5], atol=1e-7)  # xtol 1e-8 on a smooth bowl
+    recorded = list(res.history[0].fvals_before) + [t.f for r in res.history for t in r.trials]
+    assert math.inf in recorded
+    assert all(v == math.inf or math.isfinite(v) for v in recorded)
+
+
+def test_f_raising_propagates_with_the_partial_result():
+    calls = []
+
+    def f(x):
+        calls.append(1)
+        if len(calls) == 30:
+            raise ZeroDivisionError("boom")
+        return bowl(x)
+
+    with pytest.raises(ZeroDivisionError, match="boom") as info:
+        nelder_mead(f, np.zeros(2), Rn(2), steps=0.3)
+    part = info.value.partial_result
+    assert isinstance(part, NelderMeadResult)
+    assert part.message == "error: ZeroDivisionError: boom"
+    assert part.nfev == 30  # the call that raised is counted
+    assert part.nit == len(part.history) > 0
+    # the partial result is the last completed iteration's simplex
+    np.testing.assert_array_equal(part.simplex, part.history[-1].simplex)
+    # it is consistent: 3 start calls + every trial recorded + the interrupted iteration's calls
+    assert 3 + sum(len(r.trials) for r in part.history) < 30
+
+
+def test_keyboard_interrupt_returns_best_so_far():
+    calls = []
+
+    def f(x):
+        calls.append(1)
+        if len(calls) == 25:
+            raise KeyboardInterrupt
+        return bowl(x)
+
+    res = nelder_mead(f, np.zeros(2), Rn(2), steps=0.3)
+    assert res.message == "interrupted" and not res.converged
+    assert res.nfev == 25 and res.nit == len(res.history) > 0
+    np.testing.assert_array_equal(res.x, res.history[-1].simplex[0])
+    assert res.fun == min(r.fvals[0] for r in res.history)
+
+
+def test_interrupt_from_callback_and_stop_iteration():
+    seen = []
+
+    def cb(rec):
+        seen.append(rec.iteration)
+        if rec.iteration == 4:
+            raise StopIteration("enough")
+
+    res = nelder_mead(bowl, np.zeros(2), Rn(2), steps=0.3, callback=cb)
+    assert seen == [0, 1, 2, 3, 4] and res.nit == 5
+    assert res.message == "callback: stopped after iteration 4 (enough)"
+
+
+def _ratio(simplex):
+    """Independent collapse measure: singular values of the edge matrix (Rⁿ)."""
+    sv = np.linalg.svd(simplex[1:] - simplex[0], compute_uv=False)
+    return sv[-1] / sv[0]
+
+
+def test_collapsed_simplex_is_detected_and_restart_rebuilds_it():
+    """f(x, y) = x² ignores y: the simplex flattens onto a segment parallel to the y axis
+    while its y extent stays, so its vertices become affinely dependent."""
+    def f(x):
+        return float(x[0] ** 2)
+
+    kw = dict(steps=0.5, xtol=1e-300, maxiter=400)
+    res = nelder_mead(f, np.array([1.0, 0.0]), Rn(2), **kw)
+    assert res.message.startswith("collapsed") and not res.converged
+    assert _ratio(res.simplex) < 1e-10 and res.history[-1].diameter > 1e-3
+    assert _ratio(res.history[-2].simplex) >= 1e-10  # it stopped at the first collapsed one
+
+    again = nelder_mead(f, np.array([1.0, 0.0]), Rn(2), restart=True, **kw)
+    assert again.restarts >= 1 and again.nit == 400 and again.message.startswith("maxiter")
+    assert again.message.endswith(f"(after {again.restarts} restarts)")
+    # Each restart evaluates the n = 2 rebuilt vertices: the count of calls adds up.
+    assert again.nfev == 3 + sum(len(r.trials) for r in again.history) + 2 * again.restarts
+    # Right after the first restart the simplex is x_1 + 0.5 e_k again (the original steps).
+    k = res.nit  # the first collapse happens at the same iteration as above
+    rebuilt = again.history[k].simplex_before
+    np.testing.assert_array_equal(again.history[k - 1].simplex[0], res.history[-1].simplex[0])
+    edges = np.sort(np.abs(rebuilt[1:] - rebuilt[0]).ravel())
+    assert _ratio(rebuilt) > 0.1 and edges[-2:].tolist() == [0.5, 0.5]
+
+
+def test_maxiter_and_maxfev_messages_and_defaults():
+    res = nelder_mead(bowl, np.zeros(3), Rn(3), steps=0.3, xtol=0.0, collapse_tol=0.0)
+    assert res.message.startswith(("maxiter", "maxfev"))  # defaults: 200·dim each, as scipy
+    assert res.nit <= 600 and res.nfev <= 600
+    assert nelder_mead(bowl, np.zeros(3), Rn(3), maxiter=7).nit == 7
+    capped = nelder_mead(bowl, np.zeros(3), Rn(3), maxfev=10, xtol=0.0)
+    assert capped.nfev == 10 and capped.message == "maxfev: 10 function evaluations reached"
+    ftol = nelder_mead(bowl, np.zeros(2), Rn(2), steps=0.3, ftol=1e-3)
+    assert ftol.converged and ftol.message.startswith("ftol")
+    assert ftol.fvals[-1] - ftol.fvals[0] < 1e-3
+
+
+@pytest.mark.parametrize("kwargs, error, match", [
+    (dict(alpha=0.0), ValueError, "alpha must be > 0"),
+    (dict(gamma=1.0), ValueError, "gamma must be > 1"),
+    (dict(beta=1.0), ValueError, r"beta must be in \(0, 1\)"),
+    (dict(delta=0.0), ValueError, r"delta must be in \(0, 1\)"),
+    (dict(adaptive=True, gamma=3.0), ValueError, "leave them at their defaults"),
+    (dict(steps=[0.1, 0.2]), ValueError, r"steps must be a scalar or have shape \(3,\)"),
+    (dict(steps=0.0), ValueError, "finite and non-zero"),
+    (dict(xtol=-1.0), ValueError, "xtol must be a non-negative"),
+    (dict(maxiter=2.5), ValueError, "maxiter must be a non-negative integer"),
+    (dict(callback=3), TypeError, "callback must be callable"),
+    (dict(chart="iwasawa"), ValueError, "no chart 'iwasawa'"),
+    (dict(initial_simplex=np.eye(3)), ValueError, r"initial_simplex must have shape \(4, 3\)"),
+    (dict(initial_simplex=np.zeros((4, 3))), ValueError, "degenerate"),
+])
+def test_bad_arguments_are_named(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        nelder_mead(bowl, np.zeros(3), Rn(3), **kwargs)
+
+
+def test_x0_must_be_in_the_group():
+    with pytest.raises(NotInGroupError, match="SO3"):
+        nelder_mead(bowl, 2.0 * np.eye(3), SO3())
+
+
+def test_save_load_round_trip(tmp_path):
+    group = SO3()
+    target = group.random(1, scale=0.5)
+    res = nelder_mead(lambda R: float(group.distance(R, target)) ** 2, group.identity(), group,
+                      steps=0.2, maxiter=60)
+    path = tmp_path / "run.npz"
+    res.save(path)
+    back = NelderMeadResult.load(path)  # np.load(..., allow_pickle=False) inside
+    assert back.group == group and back.chart is None
+    assert (back.nit, back.nfev, back.message, back.converged, back.fun) == \
+           (res.nit, res.nfev, res.message, res.converged, res.fun)
+    np.testing.assert_array_equal(back.simplex, res.simplex)
+    for a, b in zip(res.history, back.history, strict=True):
+        assert (a.operation, a.decision, a.diameter) == (b.operation, b.decision, b.diameter)
+        np.testing.assert_array_equal(a.simplex_before, b.simplex_before)
+        assert [(t.name, t.f, t.accepted) for t in a.trials] == \
+               [(t.name, t.f, t.accepted) for t in b.trials]
