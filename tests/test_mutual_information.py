@@ -71,11 +71,13 @@ def test_independent_images_mi_is_only_the_finite_sample_bias():
     n, bins = 256 * 256, 16
     a, b = rng.random(n), rng.random(n)
     mi = mutual_information(a, b, bins=bins)
-    # The plug-in estimate of MI of independent variables is biased upwards by
-    # (bins-1)^2 / (2N) nats (Miller–Madow) = 0.0017 here, with a standard
-    # deviation of about the same size; 4x the bias is a > 5-sigma bound.
+    # The plug-in estimate of MI of independent variables is 1/(2N) times a
+    # chi-square with (bins-1)^2 degrees of freedom: mean (bins-1)^2/(2N) =
+    # 0.0017 nats (the Miller–Madow bias), standard deviation
+    # (bins-1)·sqrt(2)/(2N) = 0.00016. Allow 5 standard deviations.
     bias = (bins - 1) ** 2 / (2 * n)
-    assert 0 <= mi < 4 * bias
+    sigma = (bins - 1) * math.sqrt(2) / (2 * n)
+    assert abs(mi - bias) < 5 * sigma
     nmi = mutual_information(a, b, bins=bins, normalized=True)
     # NMI = 1 + MI / H(A,B) with H(A,B) ≈ 2 log 16 = 5.5 nats
     assert nmi == pytest.approx(1 + mi / (2 * math.log(bins)), rel=1e-3)
