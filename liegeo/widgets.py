@@ -50,7 +50,7 @@ def html_text(text: str) -> str:
     texts of the optimiser write their inequalities as ``a < b`` with spaces,
     which HTML shows as written, so they stay verbatim substrings.
     """
-    return re.sub(r"<(?=\S)", "&lt;", re.sub(r"&(?!lt;)", "&amp;", text))
+    return re.sub(r"<(?=\S)", "&lt;", text.replace("&", "&amp;"))
 
 
 class FigureWidget(widgets.Box):

@@ -182,10 +182,23 @@ class SimplexLayer:
     trial points of a reflection/expansion/contraction lie, every trial point
     (coloured and marked by operation, labelled x_r, x_e, x_oc, x_ic), the
     shrink curves x₁ → xᵢ, and a ring around each accepted point.
+
+    Parameters
+    ----------
+    ax : Axes
+        2-D or 3-D, matching ``embedding.k``.
+    embedding : Embedding
+    group : LieGroup
+    chart : str or None
+        The run's chart (straight lines in it) or None (group geodesics).
+    n_vertices : int
+        n + 1, the size of the simplex (sizes the pool of text labels).
+    labels : bool
+        Write x₁ …, x_r, x_e, x_oc, x_ic, x_i' next to the points.
     """
 
     def __init__(self, ax: Axes, embedding: Embedding, group: Any, chart: str | None,
-                 n_vertices: int, label_vertices: bool = True):
+                 n_vertices: int, labels: bool = True):
         self.ax, self.emb, self.group, self.chart = ax, embedding, group, chart
         k = embedding.k
         self.s = np.linspace(0.0, 1.0, GEODESIC_SAMPLES)
@@ -207,7 +220,7 @@ class SimplexLayer:
         self.wraps = Polylines(ax, k, ls="none", marker="o", ms=7, mfc="white",
                                mec=OPERATION_COLORS["shrink"], mew=1.2,
                                label="boundary exit = re-entry (antipodes, same rotation)")
-        self.label_vertices = label_vertices
+        self.show_labels = labels
         n_labels = 2 * n_vertices + 4
         self.labels = Labels(ax, k, n_labels, fontsize=10, ha="left", va="bottom",
                              clip_on=True)
@@ -246,9 +259,8 @@ class SimplexLayer:
         self.centroid.set([self.emb.coords(c[None])])
         ray, shrink = [], []
         label_pos, label_txt = [], []
-        if self.label_vertices:
-            label_pos += list(qv)
-            label_txt += [f"$x_{{{i + 1}}}$" for i in range(n1)]
+        label_pos += list(qv)
+        label_txt += [f"$x_{{{i + 1}}}$" for i in range(n1)]
         points: dict[str, list[np.ndarray]] = {op: [] for op in OPERATIONS}
         accepted = []
         shrink_index = 1
@@ -276,7 +288,8 @@ class SimplexLayer:
             self.trials[op].set([np.array(points[op]).reshape(-1, self.emb.k)])
         self.accepted.set([np.array(accepted).reshape(-1, self.emb.k)])
         self.wraps.set([w for w in wraps])
-        self.labels.set(np.array(label_pos).reshape(-1, self.emb.k), label_txt)
+        if self.show_labels:
+            self.labels.set(np.array(label_pos).reshape(-1, self.emb.k), label_txt)
 
 
 def bounds(points: np.ndarray, pad: float = 0.08) -> tuple[np.ndarray, np.ndarray]:
