@@ -53,6 +53,11 @@ DEFAULT_STEP = 0.08
 #: below the 0.1 mm accuracy asked of the CT registration.
 XTOL_MM = 0.005
 
+#: Fixed voxels sampled per level by default (all of them if fewer): the MI
+#: of 2¹⁴ / 2¹⁵ voxels already locates the CT slice / the MRI volume to
+#: ~0.01–0.03 mm, at half (2-D) to a thirtieth (3-D) of the cost of all voxels.
+DEFAULT_SAMPLES = {2: 2 ** 14, 3: 2 ** 15}
+
 #: Coarse levels only need to hand the next level a start within a fraction of
 #: a voxel: they stop at this many (coarse) voxels.
 COARSE_XTOL_VOXELS = 0.05
@@ -282,8 +287,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | L
         :data:`COARSE_XTOL_VOXELS` of their voxel size.
     sampling : float or int, optional
         Fixed-voxel subset per level (fraction or count, see
-        :class:`~liegeo.mutual_information.MutualInformation`); default all
-        voxels in 2-D and 2¹⁵ voxels in 3-D.
+        :class:`~liegeo.mutual_information.MutualInformation`); default
+        :data:`DEFAULT_SAMPLES` (2¹⁴ in 2-D, 2¹⁵ in 3-D). ``1.0`` uses every voxel.
     init : array_like, shape ``(d+1, d+1)``, optional
         Start transform (mm) of the first stage; default the identity. For a
         rigid stage it must be a rigid motion, for SL(n) an SL(n) matrix.
@@ -338,8 +343,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | L
     levels = (2, 1) if levels is None else tuple(int(f) for f in levels)
     if not levels or min(levels) < 1:
         raise ValueError(f"levels must be positive downsampling factors, got {levels!r}")
-    if sampling is None and d == 3:
-        sampling = 2 ** 15
+    if sampling is None:
+        sampling = DEFAULT_SAMPLES[d]
     L = rms_radius(fixed)
     S, S_inv = _scale(d, L), _scale(d, 1.0 / L)
     if int(rounds) != rounds or rounds < 1:
