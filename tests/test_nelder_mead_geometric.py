@@ -35,7 +35,7 @@ CASES = {
     "SO3": (SO3(), 1.0, 0.3, False, "intrinsic"),
     "SE3": (SE3(length_scale=1.0), 0.3, 0.3, True, "intrinsic"),
     "SL2": (SL2(), 0.3, 0.3, False, "intrinsic"),
-    "SL3": (SL3(), 0.2, 0.2, True, "frobenius"),
+    "SL3": (SL3(), 0.1, 0.1, True, "frobenius"),
 }
 
 
