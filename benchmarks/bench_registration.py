@@ -21,7 +21,7 @@ Parts
    on liegeo's own MI, all on one level, the same 2¹⁵ voxels, cubic B-spline,
    the same start simplex (0.08 rad and 0.08·L mm per parameter, L the RMS
    voxel radius) and the same stopping diameter. liegeo's default pyramid is
-   reported too. Each run is a subprocess, so its peak memory (``ru_maxrss``)
+   reported too. Each run is a subprocess, so its peak memory (``VmHWM``)
    is its own.
 3. **The 2-D ``rigid+SL`` pipeline** (liegeo's defaults) on the 256² CT slice
    deformed by a known rigid motion and stretch/shear.
@@ -279,6 +279,12 @@ def _mi_line(row: dict) -> str:
 # ================================================== part 2/3: registrations
 #: Search-unit step and stopping diameter shared by every contender (see register()).
 STEP = DEFAULT_STEP
+#: Function tolerance of SimpleITK's Amoeba and scipy's Nelder–Mead (both their
+#: defaults); each also needs the x tolerance. Tighter (1e-5, 1e-7) only added
+#: evaluations to SimpleITK's runs, not accuracy (measured on the crop).
+FTOL = 1e-4
+#: 2-D voxel subset of the fast rigid+SL row (register's 2-D default is all voxels).
+SAMPLES_2D_FAST = 2 ** 13
 
 
 def _search_scales(case: Case) -> tuple[NDArray, float]:
@@ -307,9 +313,12 @@ def run_contender(case: Case, contender: str) -> dict:
         r = register(case.fixed, case.moving, group, progress=False)
         seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
     elif contender.startswith("liegeo rigid+SL"):
-        method = contender.split()[-1]
+        # "liegeo rigid+SL <method>[, sampling <n>]": the defaults, or a 2-D voxel subset.
+        head, _, tail = contender.partition(", sampling ")
+        method = head.split()[-1]
         t = time.perf_counter()
-        r = register(case.fixed, case.moving, "rigid+SL", method=method, progress=False)
+        r = register(case.fixed, case.moving, "rigid+SL", method=method, progress=False,
+                     sampling=int(tail) if tail else None)
         seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
     elif contender.startswith("SimpleITK Amoeba"):
         import _peers
@@ -323,7 +332,7 @@ def run_contender(case: Case, contender: str) -> dict:
                                    sampling=SAMPLES_3D, seed=SUBSET_SEED)
             sample = subset_indices(mi, case.fixed)
         out = _peers.sitk_amoeba(case.fixed, case.moving, steps, bins=BINS, order=3,
-                                 sample=sample, xtol=xtol, ftol=1e-7)
+                                 sample=sample, xtol=xtol, ftol=FTOL)
         seconds, matrix, nfev = out["seconds"], out["matrix"], out["nfev"]
     elif contender == "scipy Nelder-Mead":
         seconds, matrix, nfev = _scipy_nm(case)
@@ -360,19 +369,35 @@ def _scipy_nm(case: Case) -> tuple[float, NDArray, int]:
     simplex = np.vstack([np.zeros(n), np.eye(n)])
     t = time.perf_counter()
     res = minimize(cost, np.zeros(n), method="Nelder-Mead",
-                   options={"initial_simplex": simplex, "xatol": xtol, "fatol": 1e-7,
+                   options={"initial_simplex": simplex, "xatol": xtol, "fatol": FTOL,
                             "maxfev": 5000, "maxiter": 5000})
     seconds = time.perf_counter() - t
     return seconds, _params_to_matrix(res.x * steps, d), int(res.nfev)
 
 
+def peak_rss_mb() -> float:
+    """High-water resident memory of this process in MB (C++ allocations included).
+
+    Linux's ``VmHWM`` belongs to the process's own address space, so unlike
+    ``ru_maxrss`` (which survives ``execve`` and so starts at the forking
+    parent's size) it is the worker's own peak.
+    """
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def _worker(spec: dict) -> None:
     """Subprocess entry: one registration, its numbers and peak memory, as one JSON line."""
     case = load_case(Path(spec["case"]))
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    before = peak_rss_mb()
     out = run_contender(case, spec["contender"])
-    out["rss_before_mb"] = before / 1024
-    out["rss_peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    out["rss_before_mb"] = before
+    out["rss_peak_mb"] = peak_rss_mb()
     print("RESULT " + json.dumps(out), flush=True)
 
 
@@ -575,13 +600,15 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
         out += ["", "## 2–3. Whole registrations", "",
                 "Medians over the runs (each a fresh subprocess). Error: mean displacement "
                 f"‖(T_est − T_true) x‖ over the head voxels (intensity above {HEAD_FRACTION:.0%} "
-                "of the range). Peak RSS: `ru_maxrss` of the run's process (before = after "
+                "of the range). Peak RSS: `VmHWM` of the run's process (before = after "
                 "imports and loading the case). Rigid runs except the pyramid row: one level, "
                 f"cubic B-spline, 32 bins, the same {SAMPLES_3D} voxels in 3-D (all in 2-D), "
                 f"start simplex {STEP} rad and {STEP}·L mm per parameter, stopping diameter "
                 f"{XTOL_MM} mm-equivalent (SimpleITK and scipy: the same tolerance in units "
-                "of a step, function tolerance 1e-7). SimpleITK uses both cores; liegeo and "
-                "scipy one. Ratio = liegeo geometric time / contender time.", "",
+                f"of a step, function tolerance {FTOL:g}). SimpleITK uses both cores; liegeo and "
+                "scipy one. Ratio = liegeo geometric time / contender time. rigid+SL rows: "
+                "`register(..., \"rigid+SL\")` defaults (levels (2, 1), 3 rounds, every "
+                "voxel in 2-D) or with the 2-D voxel subset named.", "",
                 "| case | contender | runs | s | evaluations | error mm (max) | peak MB "
                 "(before) | ratio |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         base = {r["case"]: r["seconds"] for r in reg_rows if r["contender"] == "liegeo geometric"}
@@ -623,11 +650,10 @@ def _targets(mi_rows: list[dict], reg_rows: list[dict]) -> list[str]:
             lines.append(f"- Whole 3-D rigid registration ≤ 0.5× SimpleITK Amoeba at equal or "
                          f"better accuracy ({case}): {ratio:.2f}×, error {lg['error_mm']:.4f} "
                          f"vs {sk['error_mm']:.4f} mm — {'met' if ok else 'not met'}.")
-    for method in ("geometric", "local"):
-        r = by.get(("ct256_sl", f"liegeo rigid+SL {method}"))
-        if r:
-            lines.append(f"- 2-D rigid+SL on 256² under 1 s ({method}): {r['seconds']:.2f} s, "
-                         f"error {r['error_mm']:.4f} mm — "
+    for (case, contender), r in by.items():
+        if case == "ct256_sl":
+            lines.append(f"- 2-D rigid+SL on 256² under 1 s ({contender[16:]}): "
+                         f"{r['seconds']:.2f} s, error {r['error_mm']:.4f} mm — "
                          f"{'met' if r['seconds'] < 1 else 'not met'}.")
     return lines
 
@@ -672,13 +698,14 @@ def main(argv: list[str] | None = None) -> None:
                 plan += [(n, "SimpleITK Amoeba, own RANDOM points") for n in reg_3d]
             plan += [(n, "liegeo geometric, default pyramid") for n in reg_3d]
         if "3" in args.parts:
-            plan += [("ct256_sl", f"liegeo rigid+SL {m}") for m in ("geometric", "local")]
+            plan += [("ct256_sl", f"liegeo rigid+SL {m}{extra}") for m in ("geometric", "local")
+                     for extra in ("", f", sampling {SAMPLES_2D_FAST}")]
         with tempfile.TemporaryDirectory() as tmp:
             paths = {n: save_case(c, Path(tmp)) for n, c in cases.items()}
             reg_rows = registrations(paths, plan, repeats)
     if "4" in args.parts:
-        for name, order, sampling in [("ct256", 3, None), ("crop", 1, None), ("crop", 3, None),
-                                      ("crop", 3, SAMPLES_3D)]:
+        for name, order, sampling in [("ct256", 1, None), ("ct256", 3, None), ("crop", 1, None),
+                                      ("crop", 3, None), ("crop", 3, SAMPLES_3D)]:
             if args.quick and (order, sampling) == (1, None):
                 continue
             prof_rows.append(profile(cases[name], order, sampling, repeats))
