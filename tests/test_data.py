@@ -97,3 +97,14 @@ def test_brainweb_pair_is_shipped_with_its_licence_and_aligned():
             mutual_information(t1.array[:, :k], pd.array[:, -k:])
     values = {k: shifted_mi(k) for k in range(-3, 4)}
     assert max(values, key=values.get) == 0
+
+
+def test_mri_loaders_do_not_import_nilearn():
+    import subprocess
+    import sys
+
+    code = ("import sys; from liegeo import data; data.mri_t1('slice', 2); "
+            "data.mri_tissue('slice', 2); print('nilearn' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "False"
