@@ -2,28 +2,43 @@
 
 A teaching toolkit after Lee, Choi, Kim & Park, *Geometric Direct Search
 Algorithms for Image Registration* (IEEE TIP 16(9), 2007). Data flows
-group → optimiser → registration → plots/widgets → notebooks.
+group → optimiser → registration → plots/widgets → notebooks; see the
+README's architecture section. ``liegeo.viz``, ``liegeo.widgets`` and
+``liegeo.views3d`` are imported on demand (they load matplotlib,
+ipywidgets and pyvista).
 """
 
-from liegeo.errors import NoRealLogError, NotInGroupError
-from liegeo.groups import LieGroup, Rn
-
-# -- groups (more names are added here by each module as it lands) --
 from liegeo import data
 from liegeo.cases import make_case
+from liegeo.errors import NoRealLogError, NotInGroupError
+from liegeo.groups import (
+    SE2,
+    SE3,
+    SL2,
+    SL3,
+    SO2,
+    SO3,
+    InjectivityResult,
+    LieGroup,
+    Rn,
+    ShootingError,
+    injectivity_study,
+)
+from liegeo.history import IterationRecord, Trial
 from liegeo.image import Image
 from liegeo.io import load
 from liegeo.mutual_information import mutual_information
+from liegeo.nelder_mead import NelderMeadResult, nelder_mead
 from liegeo.registration import RegistrationResult, register
 from liegeo.warp import warp
-from liegeo.groups.injectivity import InjectivityResult, injectivity_study
-from liegeo.groups.special_linear import SL2, SL3, ShootingError
-from liegeo.history import IterationRecord, Trial
-from liegeo.nelder_mead import NelderMeadResult, nelder_mead
-from liegeo.groups.rigid import SE2, SE3
-from liegeo.groups.rotations import SO2, SO3
 
 __all__ = [
+    "SE2",
+    "SE3",
+    "SL2",
+    "SL3",
+    "SO2",
+    "SO3",
     "Image",
     "InjectivityResult",
     "IterationRecord",
@@ -33,12 +48,6 @@ __all__ = [
     "NotInGroupError",
     "RegistrationResult",
     "Rn",
-    "SE2",
-    "SE3",
-    "SL2",
-    "SL3",
-    "SO2",
-    "SO3",
     "ShootingError",
     "Trial",
     "data",
