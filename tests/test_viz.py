@@ -244,9 +244,9 @@ def test_first_record_finds_the_first_of_each_operation_and_explains_absence():
     later = first_record(result, "reflect", start=ops.index("reflect") + 1)
     assert later.iteration == ops.index("reflect", ops.index("reflect") + 1)
     r2, _ = make_run("R2")
-    if "shrink" not in [r.operation for r in r2.history]:
-        with pytest.raises(ValueError, match="no 'shrink'"):
-            first_record(r2, "shrink")
+    assert operation_counts(r2)["shrink"] == 0   # Rosenbrock is smooth: contractions succeed
+    with pytest.raises(ValueError, match="no 'shrink'"):
+        first_record(r2, "shrink")
     with pytest.raises(ValueError, match="unknown operation"):
         first_record(result, "reflection")
     assert sum(operation_counts(result).values()) == len(result.history)

@@ -170,6 +170,7 @@ class PlanarSimplexView(SimplexView):
                                   strict=True):
             setlabel(name, fontsize=9)
         ax.tick_params(labelsize=7)
+        ax.set_box_aspect(None, zoom=0.88)   # keeps the z-axis label in view
         ax.set_title(f"the vertices in the {self.group.charts[0]} chart "
                      "(zoomed to this iteration)", fontsize=10)
         return Embedding(self._coords, 3, periodic=(0,))

@@ -34,6 +34,9 @@ from liegeo.viz._base import (
 )
 from liegeo.viz.style import FRAME_COLORS, OKABE_ITO
 
+#: Size of the 3-D boxes inside their axes: below 1 so the z-axis label stays in view.
+BOX_ZOOM = 0.82
+
 #: Spacing of the frames of SO(3) vertices along the x axis of the frame panel.
 FRAME_SPACING = 2.6
 
@@ -73,7 +76,7 @@ class RotationSimplexView(SimplexView):
     fig : Figure, optional
     """
 
-    figsize = (14.0, 7.0)
+    figsize = (15.0, 6.4)
 
     def __init__(self, result: Any, fig: Figure | None = None):
         super().__init__(result, fig)
@@ -81,11 +84,18 @@ class RotationSimplexView(SimplexView):
             raise ValueError(f"RotationSimplexView needs SO3 or SE3, got {self.group!r}")
         self.rigid = self.group.shape == (4, 4)
         n1 = len(result.history[0].simplex_before)
-        self.ball = self.figure.add_subplot(1, 2, 1, projection="3d")
+        grid = self.figure.add_gridspec(1, 3, width_ratios=[1.0, 1.0, 0.9])
+        self.ball = self.figure.add_subplot(grid[0], projection="3d")
+        self.zoom = self.figure.add_subplot(grid[1], projection="3d")
+        self.right = self.figure.add_subplot(grid[2], projection="3d")
         self._draw_ball()
-        self.layer = SimplexLayer(self.ball, Embedding(rotation_vectors, 3, ball_radius=np.pi),
-                                  self.group, self.chart, n1)
-        self.right = self.figure.add_subplot(1, 2, 2, projection="3d")
+        ball = Embedding(rotation_vectors, 3, ball_radius=np.pi)
+        self.ball_layer = SimplexLayer(self.ball, ball, self.group, self.chart, n1,
+                                       labels=False)
+        self.layer = SimplexLayer(self.zoom, ball, self.group, self.chart, n1)
+        _label_axes3d(self.zoom, ("$ω_1$ (rad)", "$ω_2$ (rad)", "$ω_3$ (rad)"))
+        self.zoom.set_box_aspect(None, zoom=BOX_ZOOM)
+        self.zoom.set_title("zoom on this iteration", fontsize=10)
         self.frames = _Frames(self.right)
         if self.rigid:
             self._setup_translation_panel(n1)
@@ -102,10 +112,9 @@ class RotationSimplexView(SimplexView):
                           np.pi * np.cos(v), color=OKABE_ITO["grey"], lw=0.3, alpha=0.5)
         for setlim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
             setlim(-np.pi, np.pi)
-        ax.set_box_aspect((1, 1, 1))
+        ax.set_box_aspect((1, 1, 1), zoom=BOX_ZOOM)
         _label_axes3d(ax, ("$ω_1$ (rad)", "$ω_2$ (rad)", "$ω_3$ (rad)"))
-        ax.set_title("rotations as rotation vectors ω = log R: the ball of radius π",
-                     fontsize=10)
+        ax.set_title("rotation vectors ω = log R:\nthe ball of radius π", fontsize=10)
 
     def _setup_frame_panel(self, n1: int) -> None:
         ax = self.right
@@ -114,9 +123,9 @@ class RotationSimplexView(SimplexView):
         ax.set_xlim(-1.2, FRAME_SPACING * (n1 - 1) + 1.2)
         ax.set_ylim(-1.2, 1.2)
         ax.set_zlim(-2.6, 2.6)
-        ax.set_box_aspect((FRAME_SPACING * (n1 - 1) + 2.4, 2.4, 5.2))
+        ax.set_box_aspect((FRAME_SPACING * (n1 - 1) + 2.4, 2.4, 5.2), zoom=BOX_ZOOM)
         ax.set_axis_off()
-        ax.set_title("vertices as frames: top row before the step, bottom row after",
+        ax.set_title("vertices as frames:\ntop row before the step, bottom row after",
                      fontsize=10)
         self.frame_labels = Labels(self.right, 3, 2 * n1, fontsize=8, ha="center", va="top")
 
@@ -124,15 +133,17 @@ class RotationSimplexView(SimplexView):
         ax = self.right
         _label_axes3d(ax, ("$t_1$ (length units)", "$t_2$ (length units)",
                            "$t_3$ (length units)"))
-        ax.set_title("translations (straight-line part of the product geometry),\n"
-                     "each vertex's frame at its position (zoomed to this iteration)",
-                     fontsize=10)
+        ax.set_box_aspect(None, zoom=BOX_ZOOM)
+        ax.set_title("translations (straight lines of the product\ngeometry), "
+                     "each vertex's frame at its position", fontsize=10)
         self.translation_layer = SimplexLayer(
             ax, Embedding(lambda x: np.asarray(x)[..., :3, 3].reshape(-1, 3), 3),
             self.group, self.chart, n1)
 
     def _draw(self, record: Any) -> None:
+        self.ball_layer.show(record)
         self.layer.show(record)
+        zoom_to(self.zoom, rotation_vectors(record_points(record)))
         before = np.asarray(record.simplex_before)
         if self.rigid:
             self.translation_layer.show(record)
