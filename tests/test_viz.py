@@ -18,7 +18,7 @@ from mpl_toolkits.mplot3d.proj3d import proj_transform
 from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation
 
-from liegeo import SE2, SE3, SL2, SO2, SO3, Image, Rn, make_case, nelder_mead
+from liegeo import SE2, SE3, SL2, SO2, SO3, Image, Rn, make_case, nelder_mead, register
 from liegeo.history import OPERATIONS
 from liegeo.viz import (
     checkerboard,
@@ -284,8 +284,8 @@ def test_convergence_plot_draws_geometric_solid_and_local_dashed(png_dir):
     assert_not_clipped(fig)
 
 
-@pytest.fixture(scope="module")
-def case():
+@functools.cache
+def make_case_2d():
     """A smooth synthetic 2-D image and a copy moved by a known rigid motion."""
     y, x = np.mgrid[-40:40, -48:48] / 10.0
     a = np.exp(-((x - 1) ** 2 + y ** 2)) + 0.6 * np.exp(-((x + 2) ** 2 + (y - 1.5) ** 2) * 2)
@@ -295,6 +295,40 @@ def case():
     truth = g.from_coords([0.15, 3.0, -2.0])
     fixed, moving, matrix = make_case(img, (g, truth))
     return fixed, moving, g, truth, matrix
+
+
+@functools.cache
+def make_registration():
+    """The rigid+SL pipeline on that case (8 Nelder–Mead runs, about a second)."""
+    fixed, moving, *_ = make_case_2d()
+    return fixed, moving, register(fixed, moving, "rigid+SL", progress=False, bins=24)
+
+
+@pytest.fixture
+def case():
+    return make_case_2d()
+
+
+@pytest.fixture
+def registration():
+    return make_registration()
+
+
+def test_convergence_of_a_registration_counts_every_evaluation_of_every_run(registration,
+                                                                            png_dir):
+    fixed, moving, result = registration
+    it, ev, best = best_values(result)
+    assert len(it) == result.nit + len(result.runs)   # each run adds its start simplex
+    assert it[-1] == result.nit and ev[-1] == result.nfev
+    # after the last iteration of each run, -best is the MI the registration recorded
+    ends = np.cumsum([len(run["result"].history) for run in result.runs]) - 1
+    np.testing.assert_array_equal(-best[ends + np.arange(1, len(ends) + 1)], result.mi[ends])
+    fig = plot_convergence({"rigid+SL": result}, negate=True,
+                           ylabel="mutual information (nats)")
+    assert fig.axes[0].lines[0].get_label() == "rigid+SL (geometric)"
+    pixels = render(fig, png_dir / "viz_convergence_registration.png")
+    assert_not_blank(pixels)
+    assert_not_clipped(fig)
 
 
 def test_checkerboard_and_blend_take_the_right_tiles_and_channels():

@@ -14,9 +14,9 @@ import textwrap
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from test_viz import GROUPS, case, finite_rows, make_run, reference_coords  # noqa: F401
+from test_viz import GROUPS, finite_rows, make_registration, make_run, reference_coords
 
-from liegeo import SE2, register
+from liegeo import SE2
 from liegeo.viz import first_record
 from liegeo.widgets import (
     NEXT_MOVES,
@@ -161,15 +161,8 @@ def test_predict_step_checks_the_move_after_the_reflection():
         assert rec.decision in exercise.answer.value
 
 
-@pytest.fixture(scope="module")
-def registration(case):  # noqa: F811 (the fixture imported from test_viz)
-    fixed, moving, g, truth, matrix = case
-    result = register(fixed, moving, "rigid+SL", progress=False, bins=24)
-    return fixed, moving, result
-
-
-def test_transforms_per_iteration_end_at_the_result_matrix(registration):
-    fixed, moving, result = registration
+def test_transforms_per_iteration_end_at_the_result_matrix():
+    fixed, moving, result = make_registration()
     mats = transforms_per_iteration(result)
     assert len(mats) == len(result.history) == len(result.mi)
     # products of the same matrices in the same order: equal to rounding
@@ -179,8 +172,8 @@ def test_transforms_per_iteration_end_at_the_result_matrix(registration):
     assert isinstance(result.runs[0]["result"].group, SE2)
 
 
-def test_registration_explorer_slider_moves_image_marker_and_label(registration, png_dir):
-    fixed, moving, result = registration
+def test_registration_explorer_slider_moves_image_marker_and_label(png_dir):
+    fixed, moving, result = make_registration()
     figures = plt.get_fignums()
     explorer = RegistrationExplorer(result, fixed, moving)
     first_blend = explorer.blend.get_array().copy()

@@ -20,33 +20,46 @@ def best_values(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
     Parameters
     ----------
-    result : NelderMeadResult
-        Or any object whose ``history`` is a list of IterationRecord.
+    result : NelderMeadResult or RegistrationResult
+        A registration's Nelder–Mead runs (``result.runs``) are taken one
+        after another: each run's start simplex appears at the iteration
+        number where the previous run stopped.
 
     Returns
     -------
-    iterations : ndarray of int, shape ``(K + 1,)``
-        0 (the start simplex), 1, …, K.
-    evaluations : ndarray of int, shape ``(K + 1,)``
-        Function evaluations after each iteration: the n + 1 of the start
-        simplex, then one per trial point of each iteration.
-    best : ndarray, shape ``(K + 1,)``
-        f of the best vertex, ``fvals[0]``, after each iteration (the first
-        entry is the start simplex's best).
+    iterations : ndarray of int, shape ``(K + R,)``
+        For each of the R runs: the iteration count at its start, then after
+        each of its iterations (K iterations in all).
+    evaluations : ndarray of int, shape ``(K + R,)``
+        Function evaluations so far: n + 1 for a start simplex, then one per
+        trial point of each iteration.
+    best : ndarray, shape ``(K + R,)``
+        f of the best vertex (``fvals[0]``) at the same moments.
     """
-    history = result.history
-    if not history:
+    runs = [run["result"] for run in result.runs] if hasattr(result, "runs") else [result]
+    runs = [run for run in runs if run.history]
+    if not runs:
         raise ValueError("the result has no iteration history")
-    n1 = len(history[0].fvals_before)
-    iterations = np.arange(len(history) + 1)
-    evaluations = n1 + np.concatenate([[0], np.cumsum([len(r.trials) for r in history])])
-    best = np.array([history[0].fvals_before[0]] + [r.fvals[0] for r in history], dtype=float)
-    return iterations, evaluations, best
+    iterations, evaluations, best = [], [], []
+    done_it = done_ev = 0
+    for run in runs:
+        history = run.history
+        trials = np.cumsum([len(r.trials) for r in history])
+        evaluations.append(done_ev + len(history[0].fvals_before) + np.concatenate([[0], trials]))
+        iterations.append(done_it + np.arange(len(history) + 1))
+        best.append([history[0].fvals_before[0]] + [r.fvals[0] for r in history])
+        done_it, done_ev = iterations[-1][-1], evaluations[-1][-1]
+    return (np.concatenate(iterations), np.concatenate(evaluations),
+            np.concatenate(best).astype(float))
 
 
 def is_geometric(result: Any) -> bool:
-    """True for a run on the group itself, False for the local-coordinate baseline."""
-    return getattr(result, "chart", None) is None
+    """True for a run on the group itself, False for the local-coordinate baseline.
+
+    A NelderMeadResult in chart mode has ``chart`` set; a RegistrationResult
+    says ``method="local"``.
+    """
+    return getattr(result, "chart", None) is None and getattr(result, "method", None) != "local"
 
 
 def plot_convergence(runs: Mapping[str, Any], *, negate: bool = False,
@@ -59,11 +72,12 @@ def plot_convergence(runs: Mapping[str, Any], *, negate: bool = False,
 
     Parameters
     ----------
-    runs : mapping from label to NelderMeadResult
+    runs : mapping from label to NelderMeadResult or RegistrationResult
         Each run's curve gets the label in the legend.
     negate : bool
         Plot ``-f``: for mutual information, which the registration
-        maximises by minimising ``-MI``.
+        maximises by minimising ``-MI`` (then pass
+        ``ylabel="mutual information (nats)"``).
     ylabel : str
         Name and unit of the plotted value.
     fig : Figure, optional
@@ -83,8 +97,8 @@ def plot_convergence(runs: Mapping[str, Any], *, negate: bool = False,
         kind = "geometric" if is_geometric(result) else "local"
         style = {"color": RUN_COLORS[k % len(RUN_COLORS)], "ls": RUN_LINESTYLES[kind],
                  "lw": 1.8, "label": f"{label} ({kind})"}
-        ax_it.plot(it, best, **style)
-        ax_ev.plot(ev, best, **style)
+        ax_it.plot(it, best, drawstyle="steps-post", **style)
+        ax_ev.plot(ev, best, drawstyle="steps-post", **style)
         curves.append(best)
     values = np.concatenate(curves)
     if not negate and np.all(values > 0) and values.max() / values.min() > 100:
