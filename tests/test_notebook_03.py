@@ -1,30 +1,18 @@
-"""Notebook 03 (Nelder–Mead step by step) runs top to bottom (LIEGEO_FAST=1), shows widgets.
+"""Notebook 03 (Nelder–Mead step by step): objectives first, thin cells, players and exercises.
 
-Executed with nbclient in a fresh python3 kernel, working directory
-``notebooks/``; outputs are not written back (the notebook stays stored clean).
+The executed copy comes from tests/notebook_runner.py (one run per session).
 """
 
 import json
-import pathlib
 
-import nbformat
-from nbclient import NotebookClient
-
-NOTEBOOK = (pathlib.Path(__file__).resolve().parent.parent / "notebooks"
-            / "03_nelder_mead_step_by_step.ipynb")
-
-#: Seconds one cell may take before the run is declared hung: cells take at most a
-#: few seconds in fast mode; 300 s leaves room for a loaded 2-core machine.
-CELL_TIMEOUT = 300
+import pytest
+from notebook_runner import executed
 
 
-def test_notebook_03_runs_top_to_bottom(monkeypatch):
-    monkeypatch.setenv("LIEGEO_FAST", "1")
-    nb = nbformat.read(NOTEBOOK, as_version=4)
+@pytest.mark.slow
+def test_notebook_03_teaches_with_thin_cells_and_widgets():
+    nb = executed("03_nelder_mead_step_by_step.ipynb")
     assert nb.cells[0].cell_type == "markdown" and "What you will learn" in nb.cells[0].source
-    client = NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
-                            resources={"metadata": {"path": str(NOTEBOOK.parent)}})
-    client.execute()   # raises CellExecutionError, naming the cell, on any error
     code = [c for c in nb.cells if c.cell_type == "code"]
     assert all(c.execution_count for c in code), "some code cells were not executed"
     assert all(len(c.source.splitlines()) <= 15 for c in code), "cells are kept thin"

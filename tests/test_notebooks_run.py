@@ -1,23 +1,12 @@
 """Every course notebook runs top to bottom without an error (``LIEGEO_FAST=1`` sizes).
 
-One test per ``notebooks/*.ipynb``, executed with nbclient in a fresh kernel,
-working directory ``notebooks/``; outputs are not written back (the notebooks
-stay stored clean). A cell that raises fails the test with its traceback.
+One test per ``notebooks/*.ipynb`` (see tests/notebook_runner.py for how).
 """
 
-import pathlib
-import time
-
-import nbformat
 import pytest
-from nbclient import NotebookClient
+from notebook_runner import NOTEBOOK_DIR, executed
 
-NOTEBOOK_DIR = pathlib.Path(__file__).resolve().parent.parent / "notebooks"
-NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
-
-#: Seconds one cell may take before the run is declared hung. Cells in fast
-#: mode take seconds; 600 s leaves room for a loaded 2-core machine.
-CELL_TIMEOUT = 600
+NOTEBOOKS = sorted(p.name for p in NOTEBOOK_DIR.glob("*.ipynb"))
 
 
 def test_the_course_has_notebooks():
@@ -25,15 +14,11 @@ def test_the_course_has_notebooks():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_notebook_runs_top_to_bottom(path, monkeypatch):
-    monkeypatch.setenv("LIEGEO_FAST", "1")
-    nb = nbformat.read(path, as_version=4)
-    client = NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
-                            resources={"metadata": {"path": str(NOTEBOOK_DIR)}})
-    start = time.perf_counter()
-    client.execute()  # raises CellExecutionError, naming the cell, on any error
+@pytest.mark.parametrize("name", NOTEBOOKS)
+def test_notebook_runs_top_to_bottom(name):
+    nb = executed(name)
     code = [c for c in nb.cells if c.cell_type == "code" and c.source.strip()]
-    assert code, f"{path.name} has no code"
+    assert code, f"{name} has no code"
     assert all(c.execution_count for c in code), "some code cells were not executed"
-    print(f"{path.name}: {len(code)} code cells in {time.perf_counter() - start:.1f} s")
+    errors = [o for c in code for o in c.outputs if o.output_type == "error"]
+    assert not errors, errors
