@@ -1,0 +1,325 @@
+"""The paper's comparisons (section V, Table I): geometric Nelder–Mead against local coordinates.
+
+The same engine, :func:`liegeo.nelder_mead`, runs on the group (the geometric
+algorithm) and on the group's chart (``chart=``: the classical algorithm on
+Euler angles / Iwasawa coordinates, the paper's baseline), from the same
+start, with the same steps and tolerance. :func:`compare_methods` does this
+over many random synthetic problems, :func:`compare_registrations` over
+registrations of an image moved by known transforms; both return a
+:class:`Comparison` (one :class:`Outcome` per trial and method, medians, the
+percentage saved by the geometric method, a text table).
+
+:func:`principal_domain` restricts a chart to one period of its angle, as a
+chart must be to be injective (θ ∈ [0, 2π)); it reproduces the coordinate
+singularity of the paper's Fig. 3, which the unbounded chart of
+``nelder_mead(..., chart=...)`` does not have.
+
+Example
+-------
+>>> from liegeo import SL2
+>>> cmp = compare_methods(SL2(), distance_problem, n_trials=3, steps=0.1)
+>>> sorted(cmp.medians())
+['geometric', 'local']
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from liegeo.groups.base import LieGroup
+from liegeo.nelder_mead import nelder_mead
+
+#: The two methods compared, in table order.
+METHODS = ("geometric", "local")
+
+
+@dataclass
+class Outcome:
+    """One run of one method on one trial.
+
+    Attributes
+    ----------
+    trial : int
+        Index of the problem (both methods see the same problem).
+    method : {"geometric", "local"}
+    nit, nfev : int
+        Nelder–Mead iterations and objective evaluations (all runs of a registration).
+    seconds : float
+        Wall-clock time of the run.
+    error : float
+        Distance of the answer from the truth: ``‖x − x*‖_F`` for
+        :func:`compare_methods`, the mean displacement error (mm) over the
+        object's voxels for :func:`compare_registrations`.
+    success : bool
+        ``error`` below the comparison's ``success_tol``.
+    result : NelderMeadResult or RegistrationResult
+        The run itself (for convergence plots).
+    """
+
+    trial: int
+    method: str
+    nit: int
+    nfev: int
+    seconds: float
+    error: float
+    success: bool
+    result: Any = field(repr=False)
+
+
+@dataclass
+class Comparison:
+    """Outcomes of both methods over a set of trials.
+
+    Attributes
+    ----------
+    name : str
+        What was compared, e.g. ``"SL2 distance²"``.
+    outcomes : list of Outcome
+        Trial by trial, geometric then local.
+    error_unit : str
+        Unit of :attr:`Outcome.error` (for the table).
+    """
+
+    name: str
+    outcomes: list[Outcome]
+    error_unit: str = ""
+
+    def of(self, method: str) -> list[Outcome]:
+        """The outcomes of one method, in trial order."""
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        return [o for o in self.outcomes if o.method == method]
+
+    def medians(self) -> dict[str, dict[str, float]]:
+        """Per method: median ``nit``, ``nfev``, ``seconds``, ``error`` and the success rate."""
+        out = {}
+        for method in METHODS:
+            runs = self.of(method)
+            out[method] = {key: float(statistics.median(getattr(o, key) for o in runs))
+                           for key in ("nit", "nfev", "seconds", "error")}
+            out[method]["success"] = sum(o.success for o in runs) / len(runs)
+        return out
+
+    def saving(self, key: str) -> float:
+        """Percent of the local method's median ``key`` that the geometric method saves.
+
+        ``100 · (local − geometric) / local`` on the medians: positive when the
+        geometric method needs fewer iterations (``key="nit"``), evaluations
+        (``"nfev"``) or seconds (``"seconds"``) — the sense of the paper's
+        "x % faster", "x % fewer iterations" (Table I).
+        """
+        med = self.medians()
+        local = med["local"][key]
+        if local == 0:
+            raise ValueError(f"the local method's median {key} is 0: no saving to express")
+        return 100.0 * (local - med["geometric"][key]) / local
+
+    def table(self) -> str:
+        """Fixed-width text table of the medians and the savings."""
+        med = self.medians()
+        unit = f" ({self.error_unit})" if self.error_unit else ""
+        head = (f"{self.name} — medians over {len(self.of('geometric'))} trials\n"
+                f"{'method':<10} {'iterations':>10} {'evaluations':>11} {'seconds':>9} "
+                f"{'error' + unit:>14} {'success':>8}")
+        lines = [head]
+        for method in METHODS:
+            m = med[method]
+            lines.append(f"{method:<10} {m['nit']:>10.1f} {m['nfev']:>11.1f} "
+                         f"{m['seconds']:>9.4f} {m['error']:>14.2e} {m['success']:>8.0%}")
+        lines.append(f"geometric saves {self.saving('nit'):.1f} % of the iterations, "
+                     f"{self.saving('nfev'):.1f} % of the evaluations, "
+                     f"{self.saving('seconds'):.1f} % of the time")
+        return "\n".join(lines)
+
+    def runs(self, trial: int) -> dict[str, Any]:
+        """``{"geometric": result, "local": result}`` of one trial, for ``plot_convergence``."""
+        found = {o.method: o.result for o in self.outcomes if o.trial == trial}
+        if set(found) != set(METHODS):
+            raise ValueError(f"no trial {trial} in this comparison")
+        return found
+
+
+@dataclass
+class Problem:
+    """A synthetic minimisation: objective, start and the true minimiser.
+
+    Attributes
+    ----------
+    f : callable
+        ``f(x) -> float`` on group elements.
+    x0 : ndarray, shape ``group.shape``
+        Start element.
+    target : ndarray, shape ``group.shape``
+        The minimiser, against which errors are measured.
+    """
+
+    f: Callable[[NDArray], float]
+    x0: NDArray
+    target: NDArray
+
+
+def distance_problem(group: LieGroup, rng: np.random.Generator, scale: float = 0.3) -> Problem:
+    """``f(x) = ‖x − x*‖²_F`` (squared Frobenius distance) from the identity.
+
+    The target is ``group.random(rng, scale)`` (away from the chart's
+    singularities for small ``scale``). The extrinsic distance favours
+    neither method: it is not the metric the geometric method steps in.
+
+    Parameters
+    ----------
+    group : LieGroup
+    rng : numpy Generator
+    scale : float
+        Standard deviation of the target's Lie-algebra coordinates
+        (radians, translation in units of ``length_scale``, stretch, shear).
+    """
+    target = group.random(rng, scale=scale)
+
+    def f(x: NDArray) -> float:
+        return float(np.sum((x - target) ** 2))
+
+    return Problem(f, group.identity(), target)
+
+
+def compare_methods(group: LieGroup,
+                    make_problem: Callable[[LieGroup, np.random.Generator], Problem],
+                    n_trials: int, *, seed: int = 0, steps: float | ArrayLike = 0.1,
+                    success_tol: float = 1e-4, name: str | None = None,
+                    **options: Any) -> Comparison:
+    """Geometric Nelder–Mead against the classical algorithm on ``group.charts[0]``.
+
+    Trial ``k`` builds ``make_problem(group, numpy.random.default_rng(seed + k))``
+    and runs ``nelder_mead(f, x0, group, steps, chart=..., **options)`` with
+    ``chart=None`` (geometric) and ``chart=group.charts[0]`` (local), timing each.
+
+    Parameters
+    ----------
+    group : LieGroup
+    make_problem : callable
+        ``(group, rng) -> Problem``, e.g. :func:`distance_problem`.
+    n_trials : int
+    seed : int
+    steps : float or array, shape ``(group.dim,)``
+        Start-simplex steps, the same for both methods (the paper's h_k).
+    success_tol : float
+        A run succeeds when ``‖x − x*‖_F < success_tol``.
+    name : str, optional
+        For the table; default ``"<group> <make_problem>"``.
+    **options
+        Passed to :func:`liegeo.nelder_mead` (``xtol``, ``maxiter``, …).
+
+    Returns
+    -------
+    Comparison
+    """
+    if n_trials < 1:
+        raise ValueError(f"n_trials must be at least 1, got {n_trials!r}")
+    outcomes = []
+    for k in range(n_trials):
+        problem = make_problem(group, np.random.default_rng(seed + k))
+        for method in METHODS:
+            chart = None if method == "geometric" else group.charts[0]
+            start = time.perf_counter()
+            res = nelder_mead(problem.f, problem.x0, group, steps, chart=chart, **options)
+            seconds = time.perf_counter() - start
+            error = float(np.linalg.norm(res.x - problem.target))
+            outcomes.append(Outcome(k, method, res.nit, res.nfev, seconds, error,
+                                    error < success_tol, res))
+    return Comparison(name or f"{group.name} {getattr(make_problem, '__name__', 'problem')}",
+                      outcomes)
+
+
+def compare_registrations(image: Any, truths: Sequence[NDArray], group: str, *,
+                          threshold: float, success_mm: float, name: str | None = None,
+                          **options: Any) -> Comparison:
+    """Register ``image`` moved by each known transform, with both methods.
+
+    For each ``truth`` (fixed→moving, mm) :func:`liegeo.make_case` builds
+    ``(fixed, moving)`` and :func:`liegeo.register` runs with
+    ``method="geometric"`` and ``method="local"``, same options.
+
+    Parameters
+    ----------
+    image : Image
+        The real image moved (e.g. a downsampled CT slice).
+    truths : sequence of ndarray ``(d+1, d+1)``
+        The true transforms.
+    group : str
+        As in :func:`liegeo.register` (``"SE2"``, ``"SL2"``, ``"rigid+SL"``, …).
+    threshold : float
+        Voxels of ``image`` brighter than this are the object whose mean
+        displacement error (mm) is the :attr:`Outcome.error`
+        (:func:`liegeo.demo.errors`), e.g. −500 HU for a CT head.
+    success_mm : float
+        A registration succeeds when that mean error is below it.
+    name : str, optional
+    **options
+        Passed to :func:`liegeo.register` (``levels``, ``sampling``, ``maxiter``, …).
+
+    Returns
+    -------
+    Comparison
+        ``error`` in mm; ``nit``/``nfev`` of all levels and stages together.
+    """
+    from liegeo.cases import make_case
+    from liegeo.demo import errors
+    from liegeo.registration import register
+
+    options.setdefault("progress", False)
+    outcomes = []
+    for k, truth in enumerate(truths):
+        fixed, moving, truth = make_case(image, np.asarray(truth, dtype=float))
+        for method in METHODS:
+            res = register(fixed, moving, group, method=method, **options)
+            err = errors(res.matrix, truth, fixed, threshold)["mean_mm"]
+            outcomes.append(Outcome(k, method, res.nit, res.nfev, res.seconds, err,
+                                    err < success_mm, res))
+    return Comparison(name or f"{group} registration of {getattr(image, 'name', 'an image')}",
+                      outcomes, error_unit="mm")
+
+
+def principal_domain(f: Callable[[NDArray], float], group: LieGroup, chart: str, index: int,
+                     lower: float = 0.0, upper: float = 2 * math.pi) -> Callable[[NDArray], float]:
+    """``f`` on a chart whose coordinate ``index`` is kept in ``[lower, upper)``.
+
+    A chart is one-to-one only on one period of an angle; with θ ∈ [0, 2π)
+    (the paper's convention) the points θ = 0 and θ = 2π of the group are the
+    two ends of an interval, far apart in coordinates. The returned objective
+    on coordinates ``q`` (shape ``(group.dim,)``) is ``f(group.from_coords(q, chart))``
+    inside the domain and ``+inf`` outside (a point that is not in the chart),
+    so the classical algorithm, run on ``Rn(group.dim)`` with it, meets the
+    coordinate singularity of the paper's Fig. 3.
+
+    Parameters
+    ----------
+    f : callable
+        Objective on group elements.
+    group : LieGroup
+    chart : str
+        One of ``group.charts``.
+    index : int
+        The restricted coordinate (0: θ of SL(2)'s Iwasawa chart).
+    lower, upper : float
+        The domain of that coordinate.
+    """
+    if chart not in group.charts:
+        raise ValueError(f"{group.name} has no chart {chart!r}; choose one of {list(group.charts)}")
+    if not 0 <= index < group.dim:
+        raise ValueError(f"index must be in 0..{group.dim - 1} for {group.name}, got {index!r}")
+    if not lower < upper:
+        raise ValueError(f"need lower < upper, got [{lower}, {upper})")
+
+    def restricted(q: NDArray) -> float:
+        if not lower <= q[index] < upper:
+            return math.inf
+        return f(group.from_coords(q, chart))
+
+    return restricted
