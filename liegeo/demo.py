@@ -32,7 +32,7 @@ from liegeo import data
 from liegeo._notebook_env import fast_mode
 from liegeo.cases import make_case
 from liegeo.image import Image
-from liegeo.registration import RegistrationResult, register
+from liegeo.registration import register
 
 #: Voxels brighter than this count as "the head" in the error measure:
 #: CT above −500 HU (air is −1000), MRI above 20 (background 0).
@@ -117,26 +117,6 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def plot_convergence_pair(results: dict[str, RegistrationResult], title: str, path: pathlib.Path
-                          ) -> None:
-    """MI of the best vertex per iteration, geometric and local on one axes."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7, 4), layout="constrained")
-    ax = fig.add_subplot()
-    for k, (method, res) in enumerate(results.items()):
-        ax.plot(res.mi, color=f"C{k}", label=f"{method}: {res.nit} iterations, {res.nfev} evals")
-        edge = 0
-        for run in res.runs[:-1]:
-            edge += run["result"].nit
-            ax.axvline(edge - 0.5, color=f"C{k}", lw=0.6, ls=":")
-    ax.set_xlabel("iteration (dotted: next stage or level)")
-    ax.set_ylabel("mutual information (nats)")
-    ax.set_title(title)
-    ax.legend(loc="lower right")
-    fig.savefig(path, dpi=110)
-
-
 def run(out_dir: str | os.PathLike = "demo-output", fast: bool | None = None,
         progress: bool = True) -> list[dict]:
     """Run the demo, print the table, write the figures; return the table rows.
@@ -150,7 +130,7 @@ def run(out_dir: str | os.PathLike = "demo-output", fast: bool | None = None,
     progress : bool
         Show the registrations' progress bars.
     """
-    from liegeo.viz import plot_overlays
+    from liegeo.viz import plot_convergence, plot_overlays
 
     fast = fast_mode() if fast is None else fast
     out = pathlib.Path(out_dir)
@@ -169,7 +149,10 @@ def run(out_dir: str | os.PathLike = "demo-output", fast: bool | None = None,
         fig = plot_overlays(case.fixed, case.moving, results["geometric"].matrix)
         fig.suptitle(f"{case.name}: before and after (geometric Nelder–Mead)")
         fig.savefig(out / f"case{k}_overlay.png", dpi=80)
-        plot_convergence_pair(results, case.name, out / f"case{k}_convergence.png")
+        fig = plot_convergence(results, negate=True, ylabel="mutual information (nats)")
+        fig.suptitle(f"{case.name}: solid = geometric, dashed = local coordinates "
+                     "(MI drops where a finer level or the next stage starts)")
+        fig.savefig(out / f"case{k}_convergence.png", dpi=90)
     table = format_table(rows)
     print(table)
     (out / "table.txt").write_text(table + "\n")

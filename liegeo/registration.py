@@ -194,16 +194,19 @@ class RegistrationResult:
         """
         import matplotlib.pyplot as plt
 
+        from liegeo.viz.style import OKABE_ITO
+
+        mi_color, diameter_color = OKABE_ITO["blue"], OKABE_ITO["vermillion"]
         if ax is None:
             _, ax = plt.subplots(figsize=(6, 3.5))
         it = np.arange(len(self.mi))
-        ax.plot(it, self.mi, color="C0", label="MI of the best vertex")
+        ax.plot(it, self.mi, color=mi_color, label="MI of the best vertex")
         ax.set_xlabel("iteration")
-        ax.set_ylabel("mutual information (nats)", color="C0")
+        ax.set_ylabel("mutual information (nats)", color=mi_color)
         twin = ax.twinx()
-        twin.semilogy(it, [max(r.diameter, 1e-12) for r in self.history], color="C1",
+        twin.semilogy(it, [max(r.diameter, 1e-12) for r in self.history], color=diameter_color,
                       label="simplex diameter")
-        twin.set_ylabel("simplex diameter (search units)", color="C1")
+        twin.set_ylabel("simplex diameter (search units)", color=diameter_color)
         k = 0
         for run in self.runs[:-1]:
             k += run["result"].nit

@@ -96,7 +96,7 @@ def plot_convergence(runs: Mapping[str, Any], *, negate: bool = False,
         best = -best if negate else best
         kind = "geometric" if is_geometric(result) else "local"
         style = {"color": RUN_COLORS[k % len(RUN_COLORS)], "ls": RUN_LINESTYLES[kind],
-                 "lw": 1.8, "label": f"{label} ({kind})"}
+                 "lw": 1.8, "label": label if label == kind else f"{label} ({kind})"}
         ax_it.plot(it, best, drawstyle="steps-post", **style)
         ax_ev.plot(ev, best, drawstyle="steps-post", **style)
         curves.append(best)
