@@ -13,12 +13,13 @@ Parts
    SimpleITK's Mattes MI inside its own loop (exhaustive optimiser, cost per
    evaluation = slope over the number of evaluations, see
    :class:`_peers.SitkMattes`) and dipy's dense Parzen MI. Same images, same
-   voxels (all of them, or exactly liegeo's 2¹⁵-voxel subset as a SimpleITK
-   fixed mask), same interpolation order, 32 bins.
+   voxels (all of them, or exactly liegeo's default subset — 2¹⁴ voxels in
+   2-D, 2¹⁵ in 3-D — as a SimpleITK fixed mask), same interpolation order,
+   32 bins.
 2. **A whole rigid registration** from a known (5°, 5 mm) offset: liegeo's
    geometric Nelder–Mead (and the paper's chart baseline) against SimpleITK's
    Amoeba with Mattes MI and ``scipy.optimize.minimize(method="Nelder-Mead")``
-   on liegeo's own MI, all on one level, the same 2¹⁵ voxels, cubic B-spline,
+   on liegeo's own MI, all on one level, the same voxel subset, cubic B-spline,
    the same start simplex (0.08 rad and 0.08·L mm per parameter, L the RMS
    voxel radius) and the same stopping diameter. liegeo's default pyramid is
    reported too. Each run is a subprocess, so its peak memory (``VmHWM``)
@@ -69,12 +70,19 @@ from liegeo.mutual_information import (  # noqa: E402
     bin_index,
     entropies_from_indices,
 )
-from liegeo.registration import DEFAULT_STEP, XTOL_MM, register, rms_radius  # noqa: E402
+from liegeo.registration import (  # noqa: E402
+    DEFAULT_SAMPLES,
+    DEFAULT_STEP,
+    XTOL_MM,
+    register,
+    rms_radius,
+)
 from liegeo.warp import moving_indices  # noqa: E402
 
 BINS = 32
-#: Voxels per evaluation of liegeo's 3-D default (``register(sampling=None)`` in 3-D).
-SAMPLES_3D = 2 ** 15
+#: Fixed voxels per evaluation in liegeo's default, by dimension (2¹⁴ in 2-D, 2¹⁵ in 3-D):
+#: every contender of part 2 uses exactly this subset.
+SAMPLES = DEFAULT_SAMPLES
 #: Seed liegeo's register uses for the finest level's subset (``seed + factor``, seed 0).
 SUBSET_SEED = 1
 #: Intensity above which a fixed voxel counts as "head" for the displacement error
@@ -218,7 +226,7 @@ def part1_mi(cases: list[Case], orders: tuple[int, ...], repeats: int,
     """One MI evaluation at the true pose: liegeo vs SimpleITK Mattes vs dipy."""
     rows = []
     for case in cases:
-        sampled = [None, SAMPLES_3D] if case.fixed.ndim == 3 else [None]
+        sampled = [None, SAMPLES[case.fixed.ndim]]
         for order in orders:
             for sampling in sampled:
                 rows.append(_mi_row(case, order, sampling, repeats, peers))
@@ -237,14 +245,12 @@ def _mi_row(case: Case, order: int, sampling: int | None, repeats: int, peers: b
         import _peers
 
         sample = None if sampling is None else subset_indices(mi, case.fixed)
-        # In-loop evaluations per slope: fewer where one evaluation is slow.
-        k = 2 if (sampling is None and case.fixed.ndim == 3) else 8
         peers_setups = [(None, sample, "SimpleITK"), (1, sample, "SimpleITK 1 thread")]
         if sampling is not None:
             peers_setups.append((None, sampling, "SimpleITK, own RANDOM points"))
         for threads, smp, label in peers_setups:
             s = _peers.SitkMattes(case.fixed, case.moving, BINS, order, threads, smp)
-            contenders[label] = _slope(s, truth, k)
+            contenders[label] = _slope(s, truth, _slope_count(s, truth))
             values[label] = (s.value(np.eye(len(truth))), s.value(truth))
         if order == 1 and sampling is None:
             dp = _peers.DipyMI(case.fixed, case.moving, BINS)
@@ -256,6 +262,16 @@ def _mi_row(case: Case, order: int, sampling: int | None, repeats: int, peers: b
     return {"case": case.name, "shape": case.fixed.shape, "order": order,
             "voxels": mi.n_samples, "sampling": sampling, "results": res,
             "values": {k: [float(v) for v in vals] for k, vals in values.items()}}
+
+
+def _slope_count(s, truth: NDArray, seconds: float = 0.4) -> int:
+    """k such that the 2k extra evaluations of a slope take about ``seconds`` (2 ≤ k ≤ 50).
+
+    A slope over a short interval drowns in the machine's noise; over a
+    long one it costs minutes for the dense cubic 3-D cases.
+    """
+    per = max(s.seconds_per_evaluation(truth, 2), 1e-4)
+    return int(np.clip(seconds / per / 2, 2, 50))
 
 
 def _slope(s, truth: NDArray, k: int) -> Callable[[], tuple[float, float]]:
@@ -301,12 +317,12 @@ def run_contender(case: Case, contender: str) -> dict:
     """One registration; returns matrix, seconds, nfev, error (mm)."""
     d = case.fixed.ndim
     group = f"SE{d}"
-    if contender in ("liegeo geometric", "liegeo local"):
-        method = contender.split()[1]
+    if contender in ("liegeo geometric", "liegeo local", "liegeo geometric, order 1"):
+        method = contender.split()[1].rstrip(",")
         t = time.perf_counter()
         r = register(case.fixed, case.moving, group, method=method, levels=(1,),
-                     sampling=SAMPLES_3D if d == 3 else None, order=3, bins=BINS,
-                     progress=False)
+                     sampling=SAMPLES[d], bins=BINS, progress=False,
+                     order=1 if contender.endswith("order 1") else 3)
         seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
     elif contender == "liegeo geometric, default pyramid":
         t = time.perf_counter()
@@ -324,12 +340,11 @@ def run_contender(case: Case, contender: str) -> dict:
         import _peers
 
         steps, xtol = _search_scales(case)
-        sample = None
-        if d == 3 and contender.endswith("own RANDOM points"):
-            sample = SAMPLES_3D
-        elif d == 3:
+        if contender.endswith("own RANDOM points"):
+            sample = SAMPLES[d]
+        else:
             mi = MutualInformation(case.fixed, case.moving, bins=BINS, order=3,
-                                   sampling=SAMPLES_3D, seed=SUBSET_SEED)
+                                   sampling=SAMPLES[d], seed=SUBSET_SEED)
             sample = subset_indices(mi, case.fixed)
         out = _peers.sitk_amoeba(case.fixed, case.moving, steps, bins=BINS, order=3,
                                  sample=sample, xtol=xtol, ftol=FTOL)
@@ -359,7 +374,7 @@ def _scipy_nm(case: Case) -> tuple[float, NDArray, int]:
     d = case.fixed.ndim
     steps, xtol = _search_scales(case)
     mi = MutualInformation(case.fixed, case.moving, bins=BINS, order=3,
-                           sampling=SAMPLES_3D if d == 3 else None, seed=SUBSET_SEED)
+                           sampling=SAMPLES[d], seed=SUBSET_SEED)
 
     def cost(u: NDArray) -> float:
         value = mi(_params_to_matrix(u * steps, d))
@@ -465,6 +480,10 @@ def profile(case: Case, order: int, sampling: int | None, repeats: int) -> dict:
         "interpolate, float32 coordinates": lambda: interp(ji32),
         "interpolate, float64 coefficients": lambda: interp(ji, coeffs64),
         "interpolate, 2 threads over halves": _threaded(interp, ji),
+        # Interpolate at every point (mirror mode is defined outside too) and keep the
+        # inside values: an (N,) selection instead of the (d, N) coordinate copy.
+        "select+interpolate as: interpolate all points, then values[inside]":
+            lambda: interp(j)[inside],
     }
     if order == 3:
         variants["interpolate, prefilter every call"] = lambda: ndimage.map_coordinates(
@@ -550,6 +569,12 @@ def machine() -> dict:
         info["SimpleITK"] = sitk.Version.VersionString()
         info["dipy"] = dipy.__version__
     try:
+        import numba
+
+        info["numba (for the prototype rows only)"] = numba.__version__
+    except ImportError:
+        pass
+    try:
         info["commit"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                                         capture_output=True, text=True).stdout.strip()
     except OSError:
@@ -583,7 +608,10 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
                 "evaluations, so set-up excluded); 'sampled' rows give SimpleITK exactly "
                 "liegeo's voxels as a fixed mask. dipy: dense Parzen MI, linear only, "
                 "zero-filling outside voxels. MI values (identity → truth) show each "
-                "peaks at the truth; the estimators differ (Parzen windows vs plain bins).", "",
+                "peaks at the truth; the estimators differ (Parzen windows vs plain bins). "
+                "'own RANDOM points' rows: SimpleITK's RANDOM sampling of as many points "
+                "(its choice of points; `MetricEvaluate` ignores that sampling, so their MI "
+                "values are the dense ones).", "",
                 "| case | order | voxels | contender | ms median | ms min | CPU ms | "
                 "liegeo/peer median (min) | MI identity → truth |",
                 "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -602,13 +630,14 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
                 f"‖(T_est − T_true) x‖ over the head voxels (intensity above {HEAD_FRACTION:.0%} "
                 "of the range). Peak RSS: `VmHWM` of the run's process (before = after "
                 "imports and loading the case). Rigid runs except the pyramid row: one level, "
-                f"cubic B-spline, 32 bins, the same {SAMPLES_3D} voxels in 3-D (all in 2-D), "
+                f"cubic B-spline, 32 bins, exactly the same {SAMPLES[2]} (2-D) or {SAMPLES[3]} "
+                "(3-D) fixed voxels (liegeo's defaults; a fixed mask for SimpleITK), "
                 f"start simplex {STEP} rad and {STEP}·L mm per parameter, stopping diameter "
                 f"{XTOL_MM} mm-equivalent (SimpleITK and scipy: the same tolerance in units "
                 f"of a step, function tolerance {FTOL:g}). SimpleITK uses both cores; liegeo and "
                 "scipy one. Ratio = liegeo geometric time / contender time. rigid+SL rows: "
-                "`register(..., \"rigid+SL\")` defaults (levels (2, 1), 3 rounds, every "
-                "voxel in 2-D) or with the 2-D voxel subset named.", "",
+                "`register(..., \"rigid+SL\")` defaults (levels (2, 1), 3 rounds, "
+                f"{SAMPLES[2]} voxels in 2-D) or with the voxel subset named.", "",
                 "| case | contender | runs | s | evaluations | error mm (max) | peak MB "
                 "(before) | ratio |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         base = {r["case"]: r["seconds"] for r in reg_rows if r["contender"] == "liegeo geometric"}
@@ -695,8 +724,9 @@ def main(argv: list[str] | None = None) -> None:
             reg_3d = [] if args.quick else ["crop"]
             plan += [(n, c) for n in ["ct256", *reg_3d] for c in rigid]
             if peers:
-                plan += [(n, "SimpleITK Amoeba, own RANDOM points") for n in reg_3d]
-            plan += [(n, "liegeo geometric, default pyramid") for n in reg_3d]
+                plan += [(n, "SimpleITK Amoeba, own RANDOM points") for n in ["ct256", *reg_3d]]
+            plan += [(n, c) for n in reg_3d
+                     for c in ("liegeo geometric, default pyramid", "liegeo geometric, order 1")]
         if "3" in args.parts:
             plan += [("ct256_sl", f"liegeo rigid+SL {m}{extra}") for m in ("geometric", "local")
                      for extra in ("", f", sampling {SAMPLES_2D_FAST}")]
@@ -705,12 +735,13 @@ def main(argv: list[str] | None = None) -> None:
             reg_rows = registrations(paths, plan, repeats)
     if "4" in args.parts:
         for name, order, sampling in [("ct256", 1, None), ("ct256", 3, None), ("crop", 1, None),
-                                      ("crop", 3, None), ("crop", 3, SAMPLES_3D)]:
+                                      ("crop", 3, None), ("crop", 3, SAMPLES[3])]:
             if args.quick and (order, sampling) == (1, None):
                 continue
             prof_rows.append(profile(cases[name], order, sampling, repeats))
             print("[profile]", json.dumps(prof_rows[-1]), flush=True)
-    command = ".venv/bin/python benchmarks/bench_registration.py" + (
+    env = f"PYTHONPATH={os.environ['PYTHONPATH']} " if os.environ.get("PYTHONPATH") else ""
+    command = env + ".venv/bin/python benchmarks/bench_registration.py" + (
         " " + " ".join(argv if argv is not None else sys.argv[1:])).rstrip()
     text = report(command, machine(), (load_start, _load()), list(cases.values()), mi_rows,
                   reg_rows, prof_rows, time.perf_counter() - t_start)
