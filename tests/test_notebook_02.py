@@ -1,0 +1,122 @@
+"""Notebook 02 (geodesics, means, projections): objectives first, thin cells, its figures, and
+the numbers it prints checked against independent computations (scipy, the quartic (21)).
+
+The executed copy comes from tests/notebook_runner.py (one run per session).
+"""
+
+import re
+
+import numpy as np
+import pytest
+from notebook_runner import executed
+from scipy.linalg import logm
+from scipy.spatial.transform import Rotation
+
+NAME = "02_geodesics_means_projections.ipynb"
+
+
+def _code_cells():
+    return [c for c in executed(NAME).cells if c.cell_type == "code"]
+
+
+def _cell(marker: str):
+    cells = [c for c in _code_cells() if marker in c.source]
+    assert len(cells) == 1, f"{len(cells)} cells contain {marker!r}"
+    return cells[0]
+
+
+def _stdout(marker: str) -> str:
+    return "".join(o.get("text", "") for o in _cell(marker).outputs if o.output_type == "stream")
+
+
+def _after(text: str, label: str) -> float:
+    """The first number printed after ``label``."""
+    m = re.search(re.escape(label) + r"\s*([-+]?\d+\.?\d*(?:e[-+]?\d+)?)", text)
+    assert m, f"{label!r} not printed"
+    return float(m.group(1))
+
+
+def _images(cell) -> int:
+    return sum("image/png" in o.get("data", {}) for o in cell.outputs)
+
+
+def _iwasawa(th, a, b):
+    """Rot(θ) diag(eᵃ, e⁻ᵃ) [[1, b], [0, 1]], built by hand."""
+    K = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    return K @ np.diag([np.exp(a), np.exp(-a)]) @ np.array([[1.0, b], [0.0, 1.0]])
+
+
+@pytest.mark.slow
+def test_notebook_02_teaches_with_thin_cells_and_figures():
+    nb = executed(NAME)
+    assert nb.cells[0].cell_type == "markdown" and "What you will learn" in nb.cells[0].source
+    assert "What to remember" in nb.cells[-1].source
+    code = _code_cells()
+    assert all(c.execution_count for c in code), "some code cells were not executed"
+    assert all(len(c.source.splitlines()) <= 15 for c in code), "cells are kept thin"
+    assert not [o for c in code for o in c.outputs if o.output_type == "error"]
+    for marker in ("pl = so3_ball(", "ax.loglog(spreads, gap", "for ax, group, B in",
+                   'projection="3d"'):
+        assert _images(_cell(marker)) == 1, marker
+    assert "ShootingError:" in _stdout('kind="riemannian")\nexcept ShootingError')
+    assert "NoRealLogError:" in _stdout('kind="riemannian")\nexcept ShootingError')
+    assert "ValueError:" in _stdout('method="normalize")\nexcept ValueError')
+
+
+@pytest.mark.slow
+def test_notebook_02_so3_distance_and_constant_speed():
+    text = _stdout("Slerp([0.0, 1.0]")
+    u = np.array([0.8, 0.6, 0.0])
+    R1 = Rotation.from_rotvec(2.3 * u + [0, 0, 0.5])
+    R2 = Rotation.from_rotvec(-2.3 * u - [0, 0, 0.2])
+    d = np.sqrt(2) * (R1.inv() * R2).magnitude()
+    # printed with repr precision
+    assert _after(text, "d(R1, R2) =") == pytest.approx(d, abs=1e-12)
+    steps = [float(x) for x in text.split("steps, d(γ(t_k), γ(t_k+1)):")[1].split("[")[1]
+             .split("]")[0].split()]
+    # 8 equal steps, printed to 8 decimals
+    assert np.allclose(steps, d / 8, rtol=0, atol=1e-8)
+    assert _after(text, "max |liegeo − scipy Slerp| =") < 1e-12   # rounding of 3×3 products
+
+
+@pytest.mark.slow
+def test_notebook_02_extrinsic_mean_is_scipy_and_close_to_karcher():
+    text = _stdout("ax.loglog(spreads, gap")
+    # the same projection computed two ways (SVD, quaternion eigenvector): rounding only
+    assert _after(text, "over all spreads:") < 1e-12
+    costs = _stdout("def chordal(R)")
+    ext = [float(x) for x in re.findall(r"= (\d+\.\d+)", costs.splitlines()[0])]
+    kar = [float(x) for x in re.findall(r"= (\d+\.\d+)", costs.splitlines()[1])]
+    assert ext[0] < kar[0] and kar[1] < ext[1], "each mean minimises its own cost"
+
+
+@pytest.mark.slow
+def test_notebook_02_proposition_1_matches_the_quartic():
+    text = _stdout('"SLSQP"')
+    A = _iwasawa(0.3, 0.6, 0.8) @ np.diag([2.5, 1.0])
+    s1, s2 = np.linalg.svd(A, compute_uv=False)
+    # det A > 0: X = U diag(d, 1/d) Vᵀ with d a positive real root of (21)
+    roots = np.roots([1.0, -s1, 0.0, s2, -1.0])
+    d = roots[(abs(roots.imag) < 1e-12) & (roots.real > 0)].real
+    best = min((s1 - x) ** 2 + (s2 - 1 / x) ** 2 for x in d)
+    optimal = _after(text, "optimal  : ‖A − X‖² =")
+    assert optimal == pytest.approx(best, abs=1e-9)          # printed to 10 decimals
+    assert _after(text, "SLSQP    : ‖A − X‖² =") >= optimal - 1e-9
+    assert _after(text, "normalize: ‖A − X‖² =") > 10 * optimal
+
+
+@pytest.mark.slow
+def test_notebook_02_sl2_lengths():
+    text = _stdout('"Riemannian (shooting)": sl2.geodesic')
+    A2 = _iwasawa(1.0, 0.8, 0.5)
+    sub = _after(text, "sl2.distance (subgroup length):")
+    riem = _after(text, "sl2.riemannian_distance:")
+    # the subgroup curve exp(tX) has constant speed ‖X‖_F, X = logm(A2) (scipy)
+    assert sub == pytest.approx(np.linalg.norm(logm(A2).real), abs=1e-10)
+    assert riem < sub - 0.1, "the Riemannian geodesic is clearly shorter here"
+    measured = [float(x) for x in re.findall(r"measured length (\d+\.\d+)", text)]
+    # polylines of 101 samples: exact for the subgroup curve, O(h²) short for the other
+    assert measured[0] == pytest.approx(sub, abs=1e-4)
+    assert measured[1] == pytest.approx(riem, abs=1e-3)
+    ex = _stdout("A2_sym = sl2.exp(")
+    assert _after(ex, "subgroup:") == pytest.approx(_after(ex, "Riemannian:"), abs=1e-9)
