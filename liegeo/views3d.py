@@ -19,6 +19,11 @@ colour blindness.
 
 from __future__ import annotations
 
+import contextlib
+import io
+import os
+import pathlib
+import tempfile
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -68,7 +73,17 @@ def show(plotter: pv.Plotter, backend: str | None = None):
     """
     if backend is None:
         backend = "static" if fast_mode() else "trame"
-    return plotter.show(jupyter_backend=backend)
+    if backend == "static":
+        return plotter.show(jupyter_backend=backend)
+    # trame-pyvista loads trame-vtklocal, which downloads a VTK.wasm bundle at run
+    # time unless VTK_WASM_DIR_OVERRIDE names a folder. liegeo's views never render
+    # with VTK.wasm (server or vtk.js rendering), so an empty folder keeps them
+    # offline; the override's "Using wasm_dir" message is silenced.
+    wasm_dir = pathlib.Path(tempfile.gettempdir()) / "liegeo-no-vtk-wasm"
+    wasm_dir.mkdir(exist_ok=True)
+    os.environ.setdefault("VTK_WASM_DIR_OVERRIDE", str(wasm_dir))
+    with contextlib.redirect_stdout(io.StringIO()):
+        return plotter.show(jupyter_backend=backend)
 
 
 def _plotter(plotter: pv.Plotter | None) -> pv.Plotter:

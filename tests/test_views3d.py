@@ -1,6 +1,9 @@
 """The pyvista views: geometry they draw, checked against independent references,
 and each view rendered off screen to test-output/*.png, not blank and not clipped."""
 
+import os
+import pathlib
+
 import numpy as np
 import pytest
 import pyvista as pv
@@ -215,4 +218,20 @@ def test_show_is_static_in_fast_mode_and_trame_otherwise(monkeypatch):
     views3d.show(pl)
     views3d.show(pl, backend="client")
     assert seen == ["static", "trame", "client"]
+    pl.close()
+
+
+def test_interactive_show_keeps_trame_vtklocal_offline(monkeypatch):
+    # trame-vtklocal downloads a VTK.wasm bundle at run time unless
+    # VTK_WASM_DIR_OVERRIDE names an existing folder; show() must set one first.
+    monkeypatch.delenv("VTK_WASM_DIR_OVERRIDE", raising=False)
+    pl = views3d.new_plotter()
+    seen = []
+
+    def fake_show(jupyter_backend):
+        seen.append(os.environ.get("VTK_WASM_DIR_OVERRIDE"))
+
+    monkeypatch.setattr(pl, "show", fake_show)
+    views3d.show(pl, backend="trame")
+    assert seen[0] is not None and pathlib.Path(seen[0]).is_dir()
     pl.close()
