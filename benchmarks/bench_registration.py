@@ -50,6 +50,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -562,18 +563,13 @@ def machine() -> dict:
     import scipy
 
     info["numpy"], info["scipy"] = np.__version__, scipy.__version__
-    if peers_available():
-        import dipy
-        import SimpleITK as sitk
-
-        info["SimpleITK"] = sitk.Version.VersionString()
-        info["dipy"] = dipy.__version__
-    try:
-        import numba
-
-        info["numba (for the prototype rows only)"] = numba.__version__
-    except ImportError:
-        pass
+    # Versions from the installed metadata: nothing is imported for them.
+    for dist, label in (("SimpleITK", "SimpleITK"), ("dipy", "dipy"),
+                        ("numba", "numba (for the prototype rows only)")):
+        try:
+            info[label] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            pass
     try:
         info["commit"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
                                         capture_output=True, text=True).stdout.strip()
@@ -599,6 +595,7 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
            "Cases (`moving(truth · x) = fixed(x)`, built by `liegeo.make_case`, cubic "
            "B-spline):", ""]
     out += [f"- `{c.name}`: {c.label}" for c in cases]
+    out += _targets(mi_rows, reg_rows)
     if mi_rows:
         out += ["", "## 1. One MI evaluation at the true pose", "",
                 "Wall ms of one evaluation (median and minimum over the repeats; CPU ms: "
@@ -648,8 +645,13 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
                        f"{r['rss_peak_mb']:.0f} ({r['rss_before_mb']:.0f}) | {ratio} |")
     if prof_rows:
         out += ["", "## 4. Where liegeo's evaluation spends its time", "",
-                "Median wall ms of each stage of `MutualInformation.__call__` at the true "
-                "pose, then of alternatives to the interpolation stage (same points).", ""]
+                "Wall ms (median and minimum over the repeats) of each stage of "
+                "`MutualInformation.__call__` at the true pose, then of alternatives (same "
+                "points). `map_coordinates` releases the GIL (a Python thread keeps running "
+                "during a call), so two threads can halve the interpolation when the second "
+                "core is free: the minimum shows that case, the median this shared machine's "
+                "usual one. The numba rows are a prototype in `benchmarks/_fused.py` (checked "
+                "against liegeo's MI to 1e-4 nats), present only when numba is importable.", ""]
         for p in prof_rows:
             out += [f"**{p['case']}, order {p['order']}, {p['voxels']} voxels**", "",
                     "| stage | median ms | min ms |", "| --- | --- | --- |"]
@@ -657,7 +659,6 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
             out += [f"| *alternative:* {k} | {v[0]:.2f} | {v[1]:.2f} |"
                     for k, v in p["variants"].items()]
             out.append("")
-    out += _targets(mi_rows, reg_rows)
     return "\n".join(out).rstrip() + "\n"
 
 

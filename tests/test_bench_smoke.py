@@ -85,3 +85,12 @@ def test_registrations_and_report(bench, case, tmp_path):
     assert "| ct96 | liegeo geometric | 1 |" in text
     assert "## 1. One MI evaluation" in text
     assert "SimpleITK" not in sys.modules and "dipy" not in sys.modules
+
+
+def test_main_writes_the_report(bench, tmp_path):
+    # The command-line wiring: cases built, machine described, report written (no part run).
+    out = tmp_path / "PERFORMANCE.md"
+    bench.main(["--quick", "--no-peers", "--parts", "", "--out", str(out)])
+    text = out.read_text()
+    assert "Machine: cores" in text and "`crop`: MNI T1 crop 128×128×70" in text
+    assert "SimpleITK" not in sys.modules and "dipy" not in sys.modules
