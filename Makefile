@@ -7,6 +7,9 @@ STAMP  := $(VENV)/.installed
 .PHONY: lab test demo lint lock clean
 
 $(STAMP): requirements.lock pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
+	  { echo "liegeo: requirements.lock is resolved for Python >= 3.11; $(PYTHON) is older." \
+	         "Run 'make PYTHON=python3.11 ...' or use the conda route (README)." >&2; exit 1; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
