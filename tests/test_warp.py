@@ -157,3 +157,60 @@ def test_make_case_noise_intensity_map_and_other_contrast():
         make_case(t1, shift, other=data.mri_tissue("slice", 1))
     with pytest.raises(ValueError, match="3×3"):
         make_case(t1, np.eye(4))
+
+
+def _scipy_reference(moving, matrix, ref_shape, ref_spacing, order):
+    """warped(x) = moving(T x) by scipy.ndimage.affine_transform, in voxel indices.
+
+    Written from the convention alone: with x = (i − c_f)·s_f and
+    j = (A x + t)/s_m + c_m, the index map is j = M i + offset with
+    M = diag(1/s_m) A diag(s_f) and offset = diag(1/s_m)(t − A s_f c_f) + c_m.
+    """
+    from scipy.ndimage import affine_transform
+
+    d = len(ref_shape)
+    s_f, s_m = np.asarray(ref_spacing, float), np.asarray(moving.spacing, float)
+    c_f, c_m = (np.asarray(ref_shape) - 1) / 2, (np.asarray(moving.shape) - 1) / 2
+    A, t = matrix[:d, :d], matrix[:d, d]
+    M = np.diag(1 / s_m) @ A @ np.diag(s_f)
+    offset = (t - A @ (s_f * c_f)) / s_m + c_m
+    return affine_transform(np.asarray(moving.array, float), M, offset=offset,
+                            output_shape=tuple(ref_shape), order=order, mode="mirror")
+
+
+@pytest.mark.parametrize("order", [1, 3])
+def test_3d_rigid_times_sl3_matches_scipy_affine_transform(order):
+    from liegeo.groups.special_linear import SL3
+
+    rng = np.random.default_rng(4)
+    moving = Image(rng.random((14, 12, 10)), spacing=(1.0, 1.5, 2.0), name="noise3")
+    ref = Image(np.zeros((11, 13, 9)), spacing=(1.2, 1.1, 1.8))
+    se3, sl3 = SE3(), SL3()
+    rigid = se3.exp([0.2, -0.15, 0.3, 1.5, -2.0, 0.7])
+    deform = sl3.exp([0.1, -0.05, 0.08, 0.06, -0.04, 0.05, -0.03, 0.02])
+    matrix = to_matrix([(se3, rigid), (sl3, deform)])
+    out, inside = warp(moving, [to_matrix(se3, rigid), to_matrix(sl3, deform)], order=order,
+                       reference=ref)
+    want = _scipy_reference(moving, matrix, ref.shape, ref.spacing, order)
+    assert 0.3 < inside.mean() < 1.0          # a real mix of inside and outside voxels
+    # float32 storage of the image and of the spline coefficients: ~1e-6 relative
+    np.testing.assert_allclose(out.array[inside], want[inside], atol=1e-5)
+    # outside means T x beyond the moving voxel centres, computed here independently
+    j = np.stack(np.meshgrid(*[np.arange(n) for n in ref.shape], indexing="ij"), -1)
+    x = (j - (np.array(ref.shape) - 1) / 2) * np.array(ref.spacing)
+    y = x @ matrix[:3, :3].T + matrix[:3, 3]
+    idx = y / np.array(moving.spacing) + (np.array(moving.shape) - 1) / 2
+    np.testing.assert_array_equal(inside, np.all((idx >= 0) & (idx <= np.array(moving.shape)
+                                                               - 1), axis=-1))
+
+
+def test_2d_sl2_deformation_matches_scipy_affine_transform():
+    rng = np.random.default_rng(5)
+    moving = Image(rng.random((25, 19)), spacing=(0.8, 1.3), name="noise2")
+    sl2 = SL2()
+    matrix = to_matrix(sl2, sl2.from_coords([0.4, 0.2, -0.3]))
+    out, inside = warp(moving, matrix, order=3)
+    want = _scipy_reference(moving, matrix, moving.shape, moving.spacing, 3)
+    assert 0.3 < inside.mean() < 1.0
+    # float32 storage, as above
+    np.testing.assert_allclose(out.array[inside], want[inside], atol=1e-5)
