@@ -154,7 +154,10 @@ def _read_nifti(p: pathlib.Path) -> tuple[np.ndarray, tuple[float, ...]]:
 
     img = nibabel.load(p)
     array = img.get_fdata(dtype=np.float32)  # applies scl_slope / scl_inter
-    zooms = tuple(float(z) for z in img.header.get_zooms()[: np.squeeze(array).ndim])
+    # keep the voxel sizes of the axes that survive load()'s squeeze, wherever
+    # the singleton axes are (a (1, ny, nz) file is a 2-D image in y, z)
+    zooms = tuple(float(z) for n, z in zip(array.shape, img.header.get_zooms(), strict=False)
+                  if n != 1)
     return array, zooms
 
 

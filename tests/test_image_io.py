@@ -158,3 +158,14 @@ def test_dicom_without_extension_is_recognised(tmp_path):
     target = tmp_path / "IM0001"
     shutil.copy(CT_SMALL, target)
     assert load(target).shape == (128, 128)
+
+
+def test_load_nifti_with_a_leading_singleton_axis_keeps_the_right_spacing(tmp_path):
+    # a one-slice NIfTI stored as (1, ny, nz): the 2-D image's spacing is (y, z)
+    nii = nibabel.Nifti1Image(np.arange(12, dtype=np.float32).reshape(1, 3, 4),
+                              np.diag([5.0, 0.7, 0.9, 1.0]))
+    path = tmp_path / "one_slice.nii"
+    nibabel.save(nii, path)
+    img = load(path)
+    assert img.shape == (3, 4)
+    assert img.spacing == pytest.approx((0.7, 0.9))
