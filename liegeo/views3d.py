@@ -34,6 +34,7 @@ from liegeo._notebook_env import fast_mode
 from liegeo.groups.base import LieGroup
 from liegeo.groups.rotations import SO3
 from liegeo.groups.special_linear import SL3
+from liegeo.image import Image, as_image
 
 #: Okabe–Ito colours, in the order vertices and curves are coloured.
 PALETTE = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#D55E00", "#56B4E9",
@@ -314,14 +315,34 @@ def so3_frames(rotations: ArrayLike, *, group: LieGroup | None = None,
 
 
 # ------------------------------------------------------------------ volumes
-def _image_data(volume: np.ndarray, spacing: ArrayLike, what: str) -> pv.ImageData:
+def _volume(volume: Image | ArrayLike, spacing: ArrayLike | None,
+            what: str) -> tuple[np.ndarray, tuple[float, float, float]]:
+    """The intensities and spacing (mm) of an :class:`~liegeo.image.Image` or a plain array.
+
+    A plain array takes ``spacing`` (default 1 mm); an Image brings its own,
+    which ``spacing`` must then agree with (:func:`liegeo.image.as_image`).
+    """
+    if isinstance(volume, Image):
+        img = as_image(volume, spacing)
+        vol, sp = img.array, img.spacing
+    else:
+        vol = np.asarray(volume)
+        sp = (1.0, 1.0, 1.0) if spacing is None else spacing
+    if vol.ndim != 3:
+        raise ValueError(f"{what} must be a 3-D array (nx, ny, nz), got shape {vol.shape}")
+    sp = np.asarray(sp, dtype=float)
+    if sp.shape != (3,) or not np.all(sp > 0) or not np.all(np.isfinite(sp)):
+        raise ValueError(f"spacing must be three positive voxel sizes in mm, got {spacing!r}")
+    return vol, (float(sp[0]), float(sp[1]), float(sp[2]))
+
+
+def _image_data(volume: np.ndarray, spacing: tuple[float, float, float],
+                what: str) -> pv.ImageData:
+    """A pyvista grid in liegeo's physical coordinates: origin at the volume centre."""
     vol = np.asarray(volume)
     sp = np.asarray(spacing, dtype=float)
-    if vol.ndim not in (3, 4) or (vol.ndim == 4 and vol.shape[-1] != 3):
-        raise ValueError(f"{what} must be a 3-D array (nx, ny, nz), got shape {vol.shape}")
-    if sp.shape != (3,) or not np.all(sp > 0):
-        raise ValueError(f"spacing must be three positive voxel sizes in mm, got {spacing!r}")
-    grid = pv.ImageData(dimensions=vol.shape[:3], spacing=tuple(sp))
+    origin = -(np.asarray(vol.shape[:3]) - 1) / 2 * sp
+    grid = pv.ImageData(dimensions=vol.shape[:3], spacing=tuple(sp), origin=tuple(origin))
     flat = vol.reshape(-1, 3, order="F") if vol.ndim == 4 else vol.ravel(order="F")
     grid.point_data[what] = flat
     return grid
@@ -347,18 +368,21 @@ def _slice_labels(pl: pv.Plotter, grid: pv.ImageData, title: str | None) -> None
     pl.camera.zoom(0.85)
 
 
-def orthogonal_slices(volume: ArrayLike, spacing: ArrayLike = (1.0, 1.0, 1.0), *,
+def orthogonal_slices(volume: Image | ArrayLike, spacing: ArrayLike | None = None, *,
                       plotter: pv.Plotter | None = None, centre: ArrayLike | None = None,
                       cmap: str = "gray", percentiles: tuple[float, float] = (1.0, 99.0),
                       title: str | None = None) -> pv.Plotter:
     """Three orthogonal planes through a volume, in physical millimetres.
 
+    Coordinates are liegeo's (:mod:`liegeo.warp`): array axis 0, 1, 2 is drawn
+    along x, y, z, in mm, with the origin at the volume centre.
+
     Parameters
     ----------
-    volume : array, shape (nx, ny, nz)
-        Intensities; array axis 0, 1, 2 is drawn along x, y, z.
-    spacing : (3,) floats
-        Voxel size along each axis, mm.
+    volume : Image or array, shape (nx, ny, nz)
+        Intensities.
+    spacing : (3,) floats, optional
+        Voxel size along each axis, mm (default: the Image's own, or 1 mm).
     centre : (3,) floats, optional
         Voxel indices where the planes cross; default the middle.
     cmap : str
@@ -372,7 +396,7 @@ def orthogonal_slices(volume: ArrayLike, spacing: ArrayLike = (1.0, 1.0, 1.0), *
     -------
     pyvista.Plotter
     """
-    vol = np.asarray(volume)
+    vol, spacing = _volume(volume, spacing, "volume")
     grid = _image_data(_window(vol, percentiles), spacing, "intensity")
     pl = _plotter(plotter)
     x, y, z = _centre(vol.shape, spacing, centre)
@@ -385,11 +409,14 @@ def orthogonal_slices(volume: ArrayLike, spacing: ArrayLike = (1.0, 1.0, 1.0), *
 
 def _centre(shape: tuple[int, ...], spacing: ArrayLike,
             centre: ArrayLike | None) -> tuple[float, float, float]:
-    idx = (np.asarray(shape[:3]) - 1) / 2 if centre is None else np.asarray(centre, float)
-    return tuple(float(c) for c in idx * np.asarray(spacing, dtype=float))
+    """Physical position (mm, origin at the volume centre) of the voxel index ``centre``."""
+    middle = (np.asarray(shape[:3]) - 1) / 2
+    idx = middle if centre is None else np.asarray(centre, float)
+    return tuple(float(c) for c in (idx - middle) * np.asarray(spacing, dtype=float))
 
 
-def volume_overlay(fixed: ArrayLike, moving: ArrayLike, spacing: ArrayLike = (1.0, 1.0, 1.0),
+def volume_overlay(fixed: Image | ArrayLike, moving: Image | ArrayLike,
+                   spacing: ArrayLike | None = None,
                    *, plotter: pv.Plotter | None = None, centre: ArrayLike | None = None,
                    percentiles: tuple[float, float] = (1.0, 99.0),
                    title: str | None = "fixed (magenta) + moving (green)") -> pv.Plotter:
@@ -403,10 +430,10 @@ def volume_overlay(fixed: ArrayLike, moving: ArrayLike, spacing: ArrayLike = (1.
 
     Parameters
     ----------
-    fixed, moving : arrays, shape (nx, ny, nz)
+    fixed, moving : Image or arrays, shape (nx, ny, nz)
         Intensities on one grid (contrasts may differ; each is windowed alone).
-    spacing : (3,) floats
-        Voxel size, mm.
+    spacing : (3,) floats, optional
+        Voxel size, mm (default: the fixed Image's own, or 1 mm).
     centre, percentiles, plotter, title
         As in :func:`orthogonal_slices`.
 
@@ -414,9 +441,11 @@ def volume_overlay(fixed: ArrayLike, moving: ArrayLike, spacing: ArrayLike = (1.
     -------
     pyvista.Plotter
     """
-    f, m = np.asarray(fixed), np.asarray(moving)
-    if f.shape != m.shape:
-        raise ValueError(f"fixed and moving must share one grid: shapes {f.shape} and {m.shape}")
+    f, spacing = _volume(fixed, spacing, "fixed")
+    m, moving_spacing = _volume(moving, spacing, "moving")
+    if f.shape != m.shape or not np.allclose(moving_spacing, spacing):
+        raise ValueError(f"fixed and moving must share one grid: shapes {f.shape} and {m.shape}, "
+                         f"spacings {spacing} and {moving_spacing} mm")
     fw, mw = _window(f, percentiles), _window(m, percentiles)
     rgb = (255 * np.stack([fw, mw, fw], axis=-1)).astype(np.uint8)
     grid = _image_data(rgb, spacing, "rgb")

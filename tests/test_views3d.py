@@ -10,7 +10,7 @@ import pyvista as pv
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation, Slerp
 
-from liegeo import SL3, SO3, NotInGroupError, views3d
+from liegeo import SL3, SO3, Image, NotInGroupError, views3d
 
 pv.OFF_SCREEN = True
 
@@ -158,14 +158,34 @@ def sliced(pl: pv.Plotter) -> pv.UnstructuredGrid:
 def test_orthogonal_slices_png(png_dir):
     vol = _phantom()
     pl = views3d.orthogonal_slices(vol, spacing=(1.0, 0.8, 2.0), title="phantom volume")
-    # The slices span the physical extent (n - 1) · spacing in mm on each axis.
+    # The slices span the physical extent (n - 1) · spacing in mm on each axis,
+    # centred on the volume centre as in liegeo.warp's convention (40×48×30 voxels).
     mesh = sliced(pl)
-    np.testing.assert_allclose(mesh.bounds, [0, 39.0, 0, 37.6, 0, 58.0], atol=1e-6)  # float32
+    np.testing.assert_allclose(mesh.bounds, [-19.5, 19.5, -18.8, 18.8, -29.0, 29.0],
+                               atol=1e-6)  # float32
     # Windowed to [0, 1] between the 1st and 99th percentiles: the slices through
     # the centre hold the saturated brightest voxels and nearly black corners.
     values = mesh["intensity"]
     assert values.max() == 1.0 and 0.0 <= values.min() < 0.01
     render(pl, png_dir / "views3d_orthogonal_slices.png")
+
+
+def test_volumes_given_as_images_bring_their_spacing_and_centred_coordinates():
+    vol = _phantom((8, 9, 10))
+    img = Image(vol, spacing=(2.0, 1.0, 0.5), name="phantom")
+    pl = views3d.orthogonal_slices(img)
+    # voxel centres at (i - (n - 1)/2) · spacing, the convention of liegeo.warp
+    np.testing.assert_allclose(sliced(pl).bounds, [-7.0, 7.0, -4.0, 4.0, -2.25, 2.25],
+                               atol=1e-6)  # float32
+    pl.close()
+    pl = views3d.volume_overlay(img, vol)      # a plain moving array takes the fixed spacing
+    np.testing.assert_allclose(sliced(pl).bounds, [-7.0, 7.0, -4.0, 4.0, -2.25, 2.25],
+                               atol=1e-6)  # float32
+    pl.close()
+    with pytest.raises(ValueError, match="contradicts"):
+        views3d.orthogonal_slices(img, spacing=1.0)
+    with pytest.raises(ValueError, match="contradicts"):
+        views3d.volume_overlay(img, Image(vol, spacing=1.0))
 
 
 def test_volume_overlay_is_grey_where_aligned(png_dir):
