@@ -188,9 +188,18 @@ class RegistrationResult:
         return s @ e @ np.linalg.inv(s)
 
     def plot(self, ax=None):
-        """MI and simplex diameter per iteration; vertical lines separate the runs.
+        """MI (nats, left axis) and simplex diameter (search units, right axis, log scale)
+        per iteration; dashed vertical lines separate the Nelder–Mead runs.
 
-        Returns the matplotlib ``Axes`` of the MI curve.
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw (a twin axis is added for the diameter); default a new figure.
+
+        Returns
+        -------
+        matplotlib Axes
+            The axes of the MI curve.
         """
         import matplotlib.pyplot as plt
 
@@ -198,7 +207,8 @@ class RegistrationResult:
 
         mi_color, diameter_color = OKABE_ITO["blue"], OKABE_ITO["vermillion"]
         if ax is None:
-            _, ax = plt.subplots(figsize=(6, 3.5))
+            # constrained layout keeps the x label and the twin axis's label in the figure
+            _, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
         it = np.arange(len(self.mi))
         ax.plot(it, self.mi, color=mi_color, label="MI of the best vertex")
         ax.set_xlabel("iteration")

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
+from test_viz import assert_not_blank, assert_not_clipped, render
 
 from liegeo import data
 from liegeo.cases import make_case
@@ -195,4 +196,6 @@ def test_save_load_and_plot(ct_case, tmp_path, png_dir):
         warnings.simplefilter("error")
         ax = res.plot()
     assert len(ax.lines) == 1 + (len(res.runs) - 1)     # MI curve + one line per run boundary
-    ax.figure.savefig(png_dir / "registration_convergence.png")
+    pixels = render(ax.figure, png_dir / "registration_convergence.png")
+    assert_not_blank(pixels)
+    assert_not_clipped(ax.figure)
