@@ -14,7 +14,15 @@ import textwrap
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from test_viz import GROUPS, finite_rows, make_registration, make_run, reference_coords
+from test_viz import (
+    GROUPS,
+    assert_not_blank,
+    assert_not_clipped,
+    finite_rows,
+    make_registration,
+    make_run,
+    reference_coords,
+)
 
 from liegeo import SE2
 from liegeo.viz import first_record
@@ -31,6 +39,15 @@ from liegeo.widgets import (
 
 def drawn_vertices(player):
     return finite_rows(player.view.layer.vertices.data())
+
+
+def shown_pixels(player):
+    """RGB pixels in [0, 1] of the PNG the widget shows (the figure as last redrawn)."""
+    import io
+
+    import matplotlib.image
+
+    return matplotlib.image.imread(io.BytesIO(player.canvas._image.value), format="png")[..., :3]
 
 
 @pytest.mark.parametrize("name", GROUPS)
@@ -60,6 +77,9 @@ def test_player_steps_change_label_and_figure_without_new_figures(name):
     check_shows(1)
     player.slider.value = len(history) - 1
     check_shows(len(history) - 1)
+    # the layout is frozen at iteration 0: the last one must still fit and show something
+    assert_not_blank(shown_pixels(player))
+    assert_not_clipped(player.figure)
     player.step_button.click()                      # past the end: stays on the last one
     check_shows(len(history) - 1)
     player.slider.value = 0
@@ -188,5 +208,7 @@ def test_registration_explorer_slider_moves_image_marker_and_label(png_dir):
     explorer.back_button.click()
     assert explorer.slider.value == last - 1
     assert plt.get_fignums() == figures
+    assert_not_blank(shown_pixels(explorer))
+    assert_not_clipped(explorer.figure)
     with open(png_dir / "widgets_registration_explorer.png", "wb") as fh:
         fh.write(explorer.canvas._image.value)
