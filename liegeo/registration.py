@@ -340,7 +340,10 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | L
     ------
     ValueError
         Unknown group or method, group and image dimension disagree, images of
-        different dimension, a constant image.
+        different dimension, a constant image, a bad ``order``, ``levels``,
+        ``rounds``, ``sampling``, ``bins``, ``steps`` or ``mask``.
+    NotInGroupError
+        ``init`` is not an element of the first stage's group (or has NaN/inf).
     """
     fixed = as_image(fixed, spacing, "fixed")
     moving = as_image(moving, spacing, "moving")
@@ -349,6 +352,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | L
                          f"{moving.name!r} is {moving.ndim}-D")
     if method not in ("geometric", "local"):
         raise ValueError(f"method must be 'geometric' or 'local', got {method!r}")
+    if order not in (1, 3):                     # coarse levels use 1: check before any work
+        raise ValueError(f"order must be 1 (linear) or 3 (cubic B-spline), got {order!r}")
     d = fixed.ndim
     stage_names = _stages(group, d)
     fixed.intensity_range()                     # refuse constant images before any work

@@ -169,3 +169,10 @@ def test_load_nifti_with_a_leading_singleton_axis_keeps_the_right_spacing(tmp_pa
     img = load(path)
     assert img.shape == (3, 4)
     assert img.spacing == pytest.approx((0.7, 0.9))
+
+
+def test_load_refuses_a_4d_nifti_series(tmp_path):
+    nii = nibabel.Nifti1Image(np.zeros((4, 5, 6, 2), np.float32), np.eye(4))
+    nibabel.save(nii, tmp_path / "fmri.nii.gz")
+    with pytest.raises(NotAnImageError, match="expected a 2-D or 3-D"):
+        load(tmp_path / "fmri.nii.gz")

@@ -16,6 +16,7 @@ from test_viz import assert_not_blank, assert_not_clipped, render
 
 from liegeo import data
 from liegeo.cases import make_case
+from liegeo.errors import NotInGroupError
 from liegeo.image import Image, NonFiniteVoxelsWarning
 from liegeo.registration import RegistrationResult, register
 
@@ -162,6 +163,19 @@ def test_bad_input_is_refused(ct_case, mri_volume):
         register(fixed.array, moving.array, "SE2", spacing=0.0, progress=False)
     with pytest.raises(ValueError, match="levels"):
         register(fixed, moving, "SE2", levels=(0,), progress=False)
+    # refused before the coarse level runs (which interpolates linearly whatever order says)
+    with pytest.raises(ValueError, match="order must be 1"):
+        register(fixed, moving, "SE2", order=2, progress=False)
+    with pytest.raises(NotInGroupError, match="SE2"):
+        register(fixed, moving, "SE2", init=np.diag([2.0, 1.0, 1.0]), progress=False)
+    with pytest.raises(NotInGroupError, match="non-finite"):
+        register(fixed, moving, "SE2", init=np.full((3, 3), np.nan), progress=False)
+    with pytest.raises(ValueError, match="keeps no voxel"):
+        register(fixed, moving, "SE2", sampling=0, progress=False)
+    with pytest.raises(ValueError, match="mask has shape"):
+        register(fixed, moving, "SE2", mask=np.ones((3, 3), bool), progress=False)
+    with pytest.raises(ValueError, match="rounds"):
+        register(fixed, moving, "rigid+SL", rounds=0, progress=False)
 
 
 def test_progress_bar_shows_mi_and_diameter_and_can_be_silenced(ct_case, capsys):
