@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import matplotlib.image
 import numpy as np
 import pytest
 
@@ -44,6 +45,9 @@ def test_python_m_liegeo_demo_runs_everything(tmp_path):
             png = out / f"case{k}_{kind}.png"
             assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
             assert png.stat().st_size > 20_000           # a drawn figure, not an empty canvas
+            pixels = matplotlib.image.imread(png)[..., :3]
+            # not blank: the same bar as tests/test_viz.py (a few % ink, pixel std > 0.05)
+            assert np.mean(np.any(pixels < 0.9, axis=-1)) > 0.02 and pixels.std() > 0.05
 
 
 def test_quiet_flag_silences_the_progress_bars(tmp_path, monkeypatch):
