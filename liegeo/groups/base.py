@@ -107,8 +107,12 @@ class LieGroup(ABC):
         return np.sqrt(np.sum(X * X, axis=(-2, -1)))
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
-        """Distance ``‖log_at(a, b)‖`` in the metric of :meth:`norm`."""
-        return self.norm(self.log_at(a, b))
+        """Distance ``‖log_at(a, b)‖`` in the metric of :meth:`norm`.
+
+        NaN/inf or a wrong shape raise :class:`NotInGroupError`; membership
+        is not checked (see :meth:`_guarded`).
+        """
+        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
 
     def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:
         """Point(s) ``exp_at(a, t · log_at(a, b))`` on the curve from ``a`` to ``b``.
@@ -124,10 +128,15 @@ class LieGroup(ABC):
         Returns
         -------
         array, shape ``shape`` or ``(m,) + shape``
+
+        Raises
+        ------
+        NotInGroupError
+            ``a`` or ``b`` has the wrong shape or NaN/inf entries (membership
+            is not checked, see :meth:`_guarded`).
         """
-        v = self.log_at(a, b)
         t = np.asarray(t, dtype=float)
-        return self.exp_at(a, t[..., None] * v)
+        return self._guarded(lambda: self.exp_at(a, t[..., None] * self.log_at(a, b)), a, b)
 
     @abstractmethod
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
@@ -201,6 +210,32 @@ class LieGroup(ABC):
         if not np.all(np.isfinite(v)):
             raise ValueError(f"{self.name}: coordinates contain NaN or inf")
         return v
+
+    def _guarded(self, compute, *elements: ArrayLike) -> Array:
+        """``compute()`` for a method that does not run :meth:`check` on ``elements``.
+
+        ``distance`` and ``geodesic`` are called in every iteration of the
+        optimiser, so they skip the membership test (~25 µs for 4×4) and only
+        check shape and finiteness (~3 µs an element): a wrong shape or a
+        NaN/inf entry raises :class:`NotInGroupError` naming it instead of a
+        numpy error or a silent NaN. If ``compute`` still fails (``ValueError``,
+        ``LinAlgError``, e.g. a singular matrix), the elements are checked in
+        full so that a non-member is named; otherwise the error propagates
+        (e.g. :class:`NoRealLogError`). A non-finite result from valid elements
+        (a NaN/inf curve parameter) raises ``ValueError``.
+        """
+        for x in elements:
+            self._check_shape(x)
+        try:
+            out = compute()
+        except (ValueError, np.linalg.LinAlgError):
+            for x in elements:
+                self.check(x)
+            raise
+        if not np.all(np.isfinite(out)):
+            raise ValueError(f"{self.name}: NaN or inf from finite elements "
+                             "(is a curve parameter t NaN or inf?)")
+        return out
 
     def _fail(self, defect: str, size: float, tol: float) -> None:
         """Raise the standard :class:`NotInGroupError` for a violated equation."""

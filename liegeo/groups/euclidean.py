@@ -70,16 +70,19 @@ class Rn(LieGroup):
     def norm(self, v: ArrayLike) -> Array:
         return np.linalg.norm(np.asarray(v, dtype=float), axis=-1)
 
+    def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
+        """Euclidean distance ``‖b − a‖``; NaN/inf or a wrong shape raise NotInGroupError."""
+        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
+
     def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:
         """Straight line ``(1 - t) a + t b``.
 
         Written in scipy's arithmetic form so that the Nelder–Mead trial points
         on Rⁿ agree with ``scipy.optimize`` to the last bit.
         """
-        a = np.asarray(a, dtype=float)
-        b = np.asarray(b, dtype=float)
         t = np.asarray(t, dtype=float)[..., None]
-        return (1.0 - t) * a + t * b
+        return self._guarded(lambda: (1.0 - t) * np.asarray(a, dtype=float)
+                             + t * np.asarray(b, dtype=float), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic") -> Array:

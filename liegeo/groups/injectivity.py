@@ -199,14 +199,22 @@ def injectivity_study(group: str | _SpecialLinear, n_lines: int = 2000, extent: 
     g = _resolve(group)
     if n_points is None:
         n_points = 61 if g.n == 2 else 31
-    t = np.linspace(-extent, extent, n_points)
+    if not (int(n_points) == n_points and n_points >= 2):
+        raise ValueError(f"n_points must be an integer >= 2, got {n_points!r}")
+    if not (np.isfinite(extent) and extent > 0):
+        raise ValueError(f"extent must be a positive finite number, got {extent!r}")
+    t = np.linspace(-extent, extent, int(n_points))
     if directions is None:
-        u = as_rng(seed).standard_normal((n_lines, g.dim))
+        if not (int(n_lines) == n_lines and n_lines >= 1):
+            raise ValueError(f"n_lines must be a positive integer, got {n_lines!r}")
+        u = as_rng(seed).standard_normal((int(n_lines), g.dim))
         u /= np.linalg.norm(u, axis=1, keepdims=True)
     else:
         u = np.atleast_2d(np.asarray(directions, dtype=float))
-        if u.shape[1] != g.dim:
+        if u.ndim != 2 or u.shape[1] != g.dim:
             raise ValueError(f"directions must have shape (k, {g.dim}), got {u.shape}")
+        if not np.all(np.isfinite(u)) or np.any(np.linalg.norm(u, axis=1) == 0):
+            raise ValueError("directions must be finite and non-zero")
     q = t[None, :, None] * u[:, None, :]                   # (n_lines, n_points, dim)
 
     A = g.from_coords(q)

@@ -43,6 +43,7 @@ from liegeo.groups.rotations import (
     _hat_so2,
     _hat_so3,
     _raise_if_not_rotation,
+    _raise_if_not_skew,
     _rotation_mean,
     _sinc,
     _swap,
@@ -126,10 +127,22 @@ class _SpecialEuclidean(LieGroup):
         X[..., :n, n] = v[..., k:]
         return X
 
-    def vee(self, X: ArrayLike) -> Array:
-        """Coordinates ``(w, t)`` of the twist matrix ``X`` (inverse of :meth:`hat`)."""
+    def vee(self, X: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        """Coordinates ``(w, t)`` of the twist matrix ``X`` (inverse of :meth:`hat`).
+
+        Raises
+        ------
+        ValueError
+            The rotation block is not skew (see ``SO3.vee``) or the last row is
+            not zero (max entry > ``tol · max(1, ‖X‖_F)``).
+        """
         X = self._check_shape(X, "Lie-algebra matrix")
         n = self.n
+        _raise_if_not_skew(self.name, X[..., :n, :n], tol)
+        last = np.max(np.abs(X[..., n, :]))
+        if last > tol * max(1.0, float(np.max(np.sqrt(np.sum(X * X, axis=(-2, -1)))))):
+            raise ValueError(f"{self.name}: not in the Lie algebra: the last row of a twist "
+                             f"must be zero, got max |entry| = {last:.3g}")
         return np.concatenate([self._vee_rot(X[..., :n, :n]), X[..., :n, n]], axis=-1)
 
     def exp(self, v: ArrayLike) -> Array:
@@ -179,8 +192,12 @@ class _SpecialEuclidean(LieGroup):
         return np.sqrt((v * v) @ self._metric)
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
-        """Left-invariant distance (10): ``√(‖log(R_aᵀR_b)‖_F² + ‖p_b − p_a‖²/L²)``."""
-        return self.norm(self.log_at(a, b))
+        """Left-invariant distance (10): ``√(‖log(R_aᵀR_b)‖_F² + ‖p_b − p_a‖²/L²)``.
+
+        ``a``, ``b``: homogeneous ``(..., n+1, n+1)`` (broadcast); returns ``(...)``.
+        NaN/inf or a wrong shape raise NotInGroupError; membership is not checked.
+        """
+        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,

@@ -284,6 +284,16 @@ def _raise_if_not_rotation(name: str, R: Array, tol: float, what: str = "R") -> 
             f"rather than a rotation{where(i)}")
 
 
+def _raise_if_not_skew(name: str, W: Array, tol: float) -> None:
+    """Raise ValueError naming ``name`` if the square matrices ``W`` are not skew-symmetric."""
+    S = W + _swap(W)
+    sym = np.sqrt(np.sum(S * S, axis=(-2, -1)))
+    size = np.sqrt(np.sum(W * W, axis=(-2, -1)))
+    if np.any(sym > tol * np.maximum(1.0, size)):
+        raise ValueError(f"{name}: not in the Lie algebra: ‖X + Xᵀ‖_F = {np.max(sym):.3g} "
+                         f"exceeds tolerance {tol:.1g} (the rotation block must be skew)")
+
+
 def _weights(weights: ArrayLike | None, N: int) -> Array:
     """Normalised weights ``(N,)`` (uniform if ``None``), with a clear error."""
     if weights is None:
@@ -378,9 +388,17 @@ class _SpecialOrthogonal(LieGroup):
         """Skew matrix ``(..., n, n)`` of the coordinates ``v`` ``(..., dim)`` (eq. 7)."""
         return self._hat_kernel(self._check_coords(v))
 
-    def vee(self, X: ArrayLike) -> Array:
-        """Coordinates ``(..., dim)`` of the skew matrix ``X`` (lower-triangle entries)."""
-        return self._vee_kernel(self._check_shape(X, "Lie-algebra matrix"))
+    def vee(self, X: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        """Coordinates ``(..., dim)`` of the skew matrix ``X`` (lower-triangle entries).
+
+        Raises
+        ------
+        ValueError
+            If ``‖X + Xᵀ‖_F`` exceeds ``tol · max(1, ‖X‖_F)``: ``X`` is not in so(n).
+        """
+        X = self._check_shape(X, "Lie-algebra matrix")
+        _raise_if_not_skew(self.name, X, tol)
+        return self._vee_kernel(X)
 
     def exp(self, v: ArrayLike) -> Array:
         """Rotation(s) ``exp(hat(v))``, shape ``(..., n, n)`` (eq. 4)."""
@@ -408,8 +426,12 @@ class _SpecialOrthogonal(LieGroup):
         return np.sqrt((v * v) @ self._metric)
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
-        """Bi-invariant distance ``‖log(aᵀ b)‖_F = √2 · angle(aᵀ b)`` (eq. 6), in [0, √2 π]."""
-        return self.norm(self.log_at(a, b))
+        """Bi-invariant distance ``‖log(aᵀ b)‖_F = √2 · angle(aᵀ b)`` (eq. 6), in [0, √2 π].
+
+        ``a``, ``b``: rotations ``(..., n, n)`` (broadcast); returns ``(...)``, radians·√2.
+        NaN/inf or a wrong shape raise NotInGroupError; membership is not checked.
+        """
+        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,
@@ -473,6 +495,8 @@ class _SpecialOrthogonal(LieGroup):
         with left rotations and the Gaussian is rotation invariant.
         """
         rng = as_rng(rng)
+        if scale is not None and np.isnan(scale):
+            raise ValueError(f"{self.name}.random: scale must be a number, None or inf, got nan")
         if scale is not None and np.isfinite(scale):
             return super().random(rng, scale, size)
         shape = self.shape if size is None else (size,) + self.shape

@@ -68,7 +68,7 @@ from numpy.typing import ArrayLike
 
 from liegeo.errors import NoRealLogError
 from liegeo.groups.base import CHECK_TOL, Array, LieGroup
-from liegeo.groups.rotations import _exp_so3, _hat_so3, _log_so3, _vee_so3
+from liegeo.groups.rotations import _check_points, _exp_so3, _hat_so3, _log_so3, _vee_so3
 
 #: ``|δ|`` below which the SL(2) exp coefficients use their Taylor series; the
 #: first omitted term is ``δ⁴/8! < 3e-21``.
@@ -462,8 +462,12 @@ class _SpecialLinear(LieGroup):
         ``a⁻¹b`` has no real logarithm. The paper needs it only for the
         Nelder–Mead stopping test, near the identity. The Riemannian distance
         is :meth:`riemannian_distance`.
+
+        ``a``, ``b``: ``(..., n, n)``; returns ``(...)``. NaN/inf, a wrong shape
+        or a singular ``a`` raise NotInGroupError; det = 1 is not checked.
         """
-        return _fro(self._log_or_raise(np.linalg.solve(a, np.asarray(b, dtype=float))))
+        return self._guarded(lambda: _fro(self._log_or_raise(
+            np.linalg.solve(a, np.asarray(b, dtype=float)))), a, b)
 
     def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike,
                  kind: str = "subgroup") -> Array:
@@ -487,8 +491,10 @@ class _SpecialLinear(LieGroup):
         t = np.asarray(t, dtype=float)
         a = np.asarray(a, dtype=float)
         if kind == "subgroup":
-            X = self._log_or_raise(np.linalg.solve(a, np.asarray(b, dtype=float)))
-            return np.matmul(a, self._exp(t[..., None, None] * X))
+            def curve():
+                X = self._log_or_raise(np.linalg.solve(a, np.asarray(b, dtype=float)))
+                return np.matmul(a, self._exp(t[..., None, None] * X))
+            return self._guarded(curve, a, b)
         if kind == "riemannian":
             X = self.hat(self.riemannian_log(a, b))
             return _riemannian_curve(a, X, t)
@@ -560,7 +566,7 @@ class _SpecialLinear(LieGroup):
         """
         if kind != "extrinsic":
             raise ValueError(f"{self.name} offers only kind='extrinsic' (eq. 27), got {kind!r}")
-        xs = self._check_shape(xs, "elements")
+        xs = _check_points(self, xs)
         if weights is None:
             M = np.mean(xs, axis=0)
         else:
