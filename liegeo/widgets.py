@@ -28,6 +28,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from liegeo.image import as_image
 from liegeo.viz import checkerboard, color_blend, simplex_view, view_class
 from liegeo.viz.registration_plots import image_extent, label_image_axes
 from liegeo.viz.style import OKABE_ITO, OPERATION_COLORS, OPERATION_LABELS
@@ -261,11 +262,14 @@ class RegistrationExplorer(_IterationPlayer):
     ----------
     result : RegistrationResult
         From :func:`liegeo.register`.
-    fixed, moving : Image
+    fixed, moving : Image or array
         The images that were registered (volumes are shown by their middle
         slice along the last axis).
     interval : int
         Milliseconds between frames of the Play button.
+    spacing : float or sequence of float, optional
+        Voxel size (mm) of plain-array images — the one given to
+        :func:`liegeo.register`, since the matrices are in mm.
 
     Attributes
     ----------
@@ -275,9 +279,14 @@ class RegistrationExplorer(_IterationPlayer):
         The transform after each iteration (:func:`transforms_per_iteration`).
     """
 
-    def __init__(self, result: Any, fixed: Any, moving: Any, interval: int = 300):
+    def __init__(self, result: Any, fixed: Any, moving: Any, interval: int = 300,
+                 spacing: float | tuple[float, ...] | None = None):
         if not result.history:
             raise ValueError("RegistrationExplorer needs a result with a non-empty history")
+        fixed, moving = as_image(fixed, spacing, "fixed"), as_image(moving, spacing, "moving")
+        if fixed.ndim != len(result.matrix) - 1:
+            raise ValueError(f"the result maps {len(result.matrix) - 1}-D images but the fixed "
+                             f"image is {fixed.ndim}-D")
         self.result, self.fixed, self.moving = result, fixed, moving
         self.matrices = transforms_per_iteration(result)
         self.stages = [f"{run['group']} (downsampled ×{run['factor']})"

@@ -378,3 +378,22 @@ def test_overlays_before_and_after(case, png_dir):
     pixels = render(fig, png_dir / "viz_overlays.png")
     assert_not_blank(pixels)
     assert_not_clipped(fig)
+
+
+def test_registration_plots_take_plain_arrays_with_spacing(case):
+    fixed, moving, g, truth, matrix = case
+    anisotropic = (0.7, 1.3)   # not 1 mm: a plain array without it would be misplaced
+    f = Image(fixed.array, anisotropic, "f")
+    m = Image(moving.array, anisotropic, "m")
+    offsets = [-2.0, 0.0, 2.0]
+    np.testing.assert_array_equal(mi_profile(f.array, m.array, g, truth, 1, offsets, bins=24,
+                                             spacing=anisotropic),
+                                  mi_profile(f, m, g, truth, 1, offsets, bins=24))
+    by_image = plot_overlays(f, m, matrix, bins=24)
+    by_array = plot_overlays(f.array, m.array, matrix, bins=24, spacing=anisotropic)
+    for a, b in zip(by_image.axes, by_array.axes, strict=True):
+        assert a.get_title() == b.get_title()          # the MI values are in the titles
+    with pytest.raises(ValueError, match="differ in shape"):
+        plot_joint_histogram(f.array, m.array[:-1])
+    with pytest.raises(ValueError, match="mask has shape"):
+        plot_joint_histogram(f.array, m.array, mask=np.ones((2, 2), bool))

@@ -212,3 +212,14 @@ def test_registration_explorer_slider_moves_image_marker_and_label(png_dir):
     assert_not_clipped(explorer.figure)
     with open(png_dir / "widgets_registration_explorer.png", "wb") as fh:
         fh.write(explorer.canvas._image.value)
+
+
+def test_registration_explorer_takes_plain_arrays_with_spacing():
+    fixed, moving, result = make_registration()
+    by_image = RegistrationExplorer(result, fixed, moving)
+    by_array = RegistrationExplorer(result, fixed.array, moving.array, spacing=fixed.spacing)
+    for explorer in (by_image, by_array):
+        explorer.slider.value = len(result.history) - 1
+    np.testing.assert_array_equal(by_array.blend.get_array(), by_image.blend.get_array())
+    with pytest.raises(ValueError, match="2-D images but the fixed image is 3-D"):
+        RegistrationExplorer(result, np.zeros((4, 5, 6)), np.ones((4, 5, 6)))

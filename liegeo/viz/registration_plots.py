@@ -16,7 +16,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
-from liegeo.image import Image
+from liegeo.image import Image, as_image
 from liegeo.mutual_information import mutual_information
 from liegeo.viz.style import OKABE_ITO
 from liegeo.warp import to_matrix, warp
@@ -100,7 +100,12 @@ def plot_joint_histogram(fixed: Image | ArrayLike, moving: Image | ArrayLike, bi
     """
     a = np.asarray(fixed.array if isinstance(fixed, Image) else fixed, dtype=float)
     b = np.asarray(moving.array if isinstance(moving, Image) else moving, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"fixed and moving differ in shape: {a.shape} vs {b.shape} (resample "
+                         "the moving image on the fixed grid first, e.g. with liegeo.warp)")
     keep = np.ones(a.shape, bool) if mask is None else np.asarray(mask, bool)
+    if keep.shape != a.shape:
+        raise ValueError(f"mask has shape {keep.shape}, images have shape {a.shape}")
     keep &= np.isfinite(a) & np.isfinite(b)
     if ax is None:
         ax = Figure(figsize=(4.5, 4.0), layout="constrained").add_subplot()
@@ -116,25 +121,29 @@ def plot_joint_histogram(fixed: Image | ArrayLike, moving: Image | ArrayLike, bi
     return ax
 
 
-def plot_overlays(fixed: Image, moving: Image, transform: ArrayLike, bins: int = 32,
-                  tiles: int = 8, fig: Figure | None = None) -> Figure:
+def plot_overlays(fixed: Image | ArrayLike, moving: Image | ArrayLike, transform: ArrayLike,
+                  bins: int = 32, tiles: int = 8, fig: Figure | None = None,
+                  spacing: float | Sequence[float] | None = None) -> Figure:
     """Before (identity) and after (``transform``): checkerboard, colour blend, joint histogram.
 
     Parameters
     ----------
-    fixed, moving : Image
+    fixed, moving : Image or array, 2-D or 3-D (volumes: middle slice of the last axis)
     transform : array, shape ``(d+1, d+1)``
-        Fixed→moving matrix found by the registration (e.g. ``result.matrix``).
+        Fixed→moving matrix found by the registration (e.g. ``result.matrix``), mm.
     bins : int
         Joint-histogram bins per image.
     tiles : int
         Checkerboard tiles along the longer side.
     fig : Figure, optional
+    spacing : float or sequence of float, optional
+        Voxel size (mm) of plain-array images, as given to :func:`liegeo.register`.
 
     Returns
     -------
     Figure
     """
+    fixed, moving = as_image(fixed, spacing, "fixed"), as_image(moving, spacing, "moving")
     fig = fig if fig is not None else Figure(figsize=(13.0, 8.0), layout="constrained")
     axes = fig.subplots(2, 3)
     d = fixed.ndim
@@ -153,13 +162,14 @@ def plot_overlays(fixed: Image, moving: Image, transform: ArrayLike, bins: int =
     return fig
 
 
-def mi_profile(fixed: Image, moving: Image, group: Any, element: ArrayLike, k: int,
-               offsets: Sequence[float], bins: int = 32, order: int = 1) -> NDArray:
+def mi_profile(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: Any,
+               element: ArrayLike, k: int, offsets: Sequence[float], bins: int = 32,
+               order: int = 1, spacing: float | Sequence[float] | None = None) -> NDArray:
     """MI of ``fixed`` and the moving image at ``exp_at(element, s·e_k)`` for each offset s.
 
     Parameters
     ----------
-    fixed, moving : Image
+    fixed, moving : Image or array (plain arrays take ``spacing``, default 1 mm)
     group : LieGroup
         ``SE2``/``SE3``/``SL2``/``SL3``/``SO2``/``SO3`` (see :func:`liegeo.warp.to_matrix`).
     element : array, shape ``group.shape``
@@ -172,6 +182,8 @@ def mi_profile(fixed: Image, moving: Image, group: Any, element: ArrayLike, k: i
     bins : int
     order : {1, 3}
         Interpolation of the warp.
+    spacing : float or sequence of float, optional
+        Voxel size (mm) of plain-array images.
 
     Returns
     -------
@@ -180,6 +192,7 @@ def mi_profile(fixed: Image, moving: Image, group: Any, element: ArrayLike, k: i
     """
     if not 0 <= k < group.dim:
         raise ValueError(f"k must be in 0..{group.dim - 1} for {group.name}, got {k}")
+    fixed, moving = as_image(fixed, spacing, "fixed"), as_image(moving, spacing, "moving")
     e = np.zeros(group.dim)
     e[k] = 1.0
     out = []
