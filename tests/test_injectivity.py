@@ -77,3 +77,21 @@ def test_plot_renders_a_readable_figure(png_dir):
 def test_bad_group():
     with pytest.raises(ValueError, match="needs SL2"):
         injectivity_study("SO3")
+
+
+def test_the_study_detects_a_wrong_logarithm():
+    """The study must report a defect where there is one, so that its tiny numbers above
+    mean something (which matrices it builds is checked by the failure test above)."""
+    from liegeo import SL2
+
+    class SkewedLog(SL2):
+        """log off by the stretch 1e-6·diag(1, −1): exp(log A) is then off by ~1e-6·|A|."""
+
+        def _log_matrix(self, A):
+            X, ok = super()._log_matrix(A)
+            return X + 1e-6 * np.diag([1.0, -1.0]), ok
+
+    r = injectivity_study(SkewedLog(), n_lines=20, n_points=11, seed=4)
+    nonzero = r.t != 0
+    # ‖exp(X + E) − exp(X)‖ ≈ ‖A E‖ ≥ 1e-6·σ_min(A) ≥ 1e-6·e^-2.6 for these A.
+    assert np.all(r.mean_error[nonzero] > 5e-8) and np.all(r.max_error < 1e-4)

@@ -223,10 +223,9 @@ def test_ten_thousand_compositions_stay_on_the_group(method):
     rng = np.random.default_rng(1)
     z = rng.standard_normal((10_000, 8)) * np.r_[0.3, 0.3, 0.3, [1e-3] * 5]
     steps = g.exp(z)
-    n_steps = 10_000 if method == "normalize" else 2000         # optimal: ~40 µs a call
-    A = np.eye(3)
+    A = np.eye(3)                                               # optimal: ~60 µs a call
     worst = 0.0
-    for S in steps[:n_steps]:
+    for S in steps:
         A = g.project(A @ S, method=method)
         worst = max(worst, abs(np.linalg.det(A) - 1))
     assert worst <= 1e-12
