@@ -383,10 +383,12 @@ class _Run:
         if self.nfev >= self.maxfev:
             raise _BudgetExhausted
         self.nfev += 1
+        out = self.f(e.copy())       # whatever f raises propagates unchanged
         try:
-            value = float(self.f(e.copy()))
-        except TypeError as err:
-            raise ValueError(f"f must return a real number: {err}") from err
+            value = float(out)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"f must return a real number, got {type(out).__name__} "
+                             f"{out!r:.60}") from err
         return value if math.isfinite(value) else math.inf
 
     def evaluate(self, p):

@@ -172,3 +172,56 @@ def test_save_load_round_trip(tmp_path):
         np.testing.assert_array_equal(a.simplex_before, b.simplex_before)
         assert [(t.name, t.f, t.accepted) for t in a.trials] == \
                [(t.name, t.f, t.accepted) for t in b.trials]
+
+
+def test_f_errors_propagate_unchanged_and_bad_return_values_are_named():
+    def buggy(x):
+        raise TypeError("unsupported operand")   # a bug inside f, not a bad return value
+
+    with pytest.raises(TypeError, match="unsupported operand") as info:
+        nelder_mead(buggy, np.zeros(2), Rn(2))
+    assert info.value.partial_result.nfev == 1
+    for value, kind in (("a", "str"), (np.zeros(2), "ndarray"), (None, "NoneType")):
+        with pytest.raises(ValueError, match=f"f must return a real number, got {kind}"):
+            nelder_mead(lambda x, v=value: v, np.zeros(2), Rn(2))
+
+
+def test_keyboard_interrupt_while_evaluating_the_start_simplex():
+    calls = []
+
+    def f(x):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return bowl(x)
+
+    res = nelder_mead(f, np.ones(2), Rn(2), steps=0.3)
+    assert res.message == "interrupted" and res.nit == 0 and res.nfev == 2
+    # Only x0 was evaluated: it is the best so far; the others count as +inf.
+    np.testing.assert_array_equal(res.x, np.ones(2))
+    assert res.fun == bowl(np.ones(2)) and list(res.fvals[1:]) == [math.inf, math.inf]
+
+
+def test_chart_mode_iwasawa_and_its_saved_file(tmp_path):
+    """chart="iwasawa" on SL(2) is Rn(3) on f∘from_coords (same steps, same counts), and a
+    chart-mode result with a length-scaled group survives save/load."""
+    from liegeo import SE3, SL2
+
+    g = SL2()
+    target = g.random(1, scale=0.3)
+
+    def f(x):
+        return float(np.sum((x - target) ** 2))
+
+    res = nelder_mead(f, g.identity(), g, chart="iwasawa", maxiter=50)
+    ref = nelder_mead(lambda q: f(g.from_coords(q)), g.to_coords(g.identity()), Rn(3),
+                      maxiter=50)
+    assert (res.nit, res.nfev) == (ref.nit, ref.nfev)
+    np.testing.assert_array_equal(res.simplex, g.from_coords(ref.simplex))
+    se3 = SE3(length_scale=7.5)
+    run = nelder_mead(lambda x: float(np.sum((x - np.eye(4)) ** 2)), se3.random(0, 0.3), se3,
+                      chart="euler-zyx", maxiter=20)
+    run.save(tmp_path / "chart.npz")
+    back = NelderMeadResult.load(tmp_path / "chart.npz")
+    assert back.group == se3 and back.chart == "euler-zyx" and back.nit == 20
+    np.testing.assert_array_equal(back.history[-1].simplex, run.history[-1].simplex)
