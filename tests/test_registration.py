@@ -107,18 +107,31 @@ def test_mri_se3_from_5_degrees_5_mm(mri_volume, method):
     assert mean_displacement_error(res.matrix, truth, fixed, MRI_BRAIN) <= 0.2
 
 
-def test_multimodal_t1_against_tissue_contrast(mri_volume):
+@pytest.mark.parametrize("method", ["geometric", "local"])
+def test_multimodal_t1_against_tissue_contrast(mri_volume, method):
     truth = rigid_3d(5.0, [-1, 1, 2], 5.0, [1, 1, -1])
     fixed, moving, truth = make_case(mri_volume, truth, other=data.mri_tissue("volume", 2),
                                      noise=0.01)
-    res = register(fixed, moving, "SE3", progress=False)
+    res = register(fixed, moving, "SE3", method=method, progress=False)
     assert mean_displacement_error(res.matrix, truth, fixed, MRI_BRAIN) <= 0.3
 
 
-def test_multimodal_slice_local_method():
+@pytest.mark.parametrize("method", ["geometric", "local"])
+def test_multimodal_slice(method):
     fixed, moving, truth = make_case(data.mri_t1("slice", 1), rigid_2d(-8.0, 5.0, -4.0),
                                      other=data.mri_tissue("slice", 1), noise=0.01)
-    res = register(fixed, moving, "SE2", method="local", progress=False)
+    res = register(fixed, moving, "SE2", method=method, progress=False)
+    assert mean_displacement_error(res.matrix, truth, fixed, MRI_BRAIN) <= 0.3
+
+
+@pytest.mark.parametrize("method", ["geometric", "local"])
+def test_multimodal_brainweb_t1_against_pd(method):
+    # the classic MI pair (same anatomy, T1 and proton density), PD moved by 7° and 7.2 mm;
+    # the BrainWeb background is 0 like the MNI one, so the same head threshold applies
+    fixed, moving, truth = make_case(data.brainweb_t1(), rigid_2d(7.0, -4.0, 6.0),
+                                     other=data.brainweb_pd(), noise=0.01)
+    res = register(fixed, moving, "SE2", method=method, progress=False)
+    assert mean_displacement_error(np.eye(3), truth, fixed, MRI_BRAIN) > 5
     assert mean_displacement_error(res.matrix, truth, fixed, MRI_BRAIN) <= 0.3
 
 
