@@ -265,14 +265,14 @@ def _mi_row(case: Case, order: int, sampling: int | None, repeats: int, peers: b
             "values": {k: [float(v) for v in vals] for k, vals in values.items()}}
 
 
-def _slope_count(s, truth: NDArray, seconds: float = 0.4) -> int:
-    """k such that the 2k extra evaluations of a slope take about ``seconds`` (2 ≤ k ≤ 50).
+def _slope_count(s, truth: NDArray, seconds: float = 1.0) -> int:
+    """k such that the 2k extra evaluations of a slope take about ``seconds`` (2 ≤ k ≤ 500).
 
-    A slope over a short interval drowns in the machine's noise; over a
-    long one it costs minutes for the dense cubic 3-D cases.
+    A slope over a short interval drowns in the noise of SimpleITK's set-up
+    (tens of ms); over a long one it costs minutes for the dense cubic 3-D cases.
     """
-    per = max(s.seconds_per_evaluation(truth, 2), 1e-4)
-    return int(np.clip(seconds / per / 2, 2, 50))
+    per = max(s.seconds_per_evaluation(truth, 5), 1e-4)
+    return int(np.clip(seconds / per / 2, 2, 500))
 
 
 def _slope(s, truth: NDArray, k: int) -> Callable[[], tuple[float, float]]:
