@@ -214,3 +214,17 @@ def test_2d_sl2_deformation_matches_scipy_affine_transform():
     assert 0.3 < inside.mean() < 1.0
     # float32 storage, as above
     np.testing.assert_allclose(out.array[inside], want[inside], atol=1e-5)
+
+
+def test_make_case_refuses_bad_noise_and_non_group_transforms():
+    from liegeo.errors import NotInGroupError
+
+    img = Image(np.random.default_rng(6).random((12, 14)), spacing=1.0)
+    with pytest.raises(ValueError, match="noise must be ≥ 0"):
+        make_case(img, np.eye(3), noise=-0.1)
+    with pytest.raises(NotInGroupError, match="SE2"):
+        make_case(img, (SE2(), np.diag([2.0, 1.0, 1.0])))
+    with pytest.raises(NotInGroupError, match="SL2"):
+        make_case(img, [(SE2(), np.eye(3)), (SL2(), np.diag([2.0, 2.0]))])
+    with pytest.raises(ValueError, match="NaN"):
+        make_case(img, np.full((3, 3), np.nan))
