@@ -30,11 +30,15 @@ import pathlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from liegeo.groups.base import LieGroup
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 from liegeo.history import IterationRecord
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation
@@ -90,7 +94,19 @@ def _stages(group: str | LieGroup, ndim: int) -> list[str]:
 
 
 def rms_radius(image: Image) -> float:
-    """RMS distance (mm) of the voxel centres from the image centre: the search's length unit."""
+    """RMS distance (mm) of the voxel centres from the image centre: the search's length unit.
+
+    Parameters
+    ----------
+    image : Image
+        2-D or 3-D, spacing in mm.
+
+    Returns
+    -------
+    float
+        ``sqrt(Σ_axes (n² − 1)/12 · s²)`` in mm (the RMS of a uniform grid of ``n``
+        points ``s`` apart, summed over the axes).
+    """
     var = [((n * n - 1) / 12.0) * s * s for n, s in zip(image.shape, image.spacing, strict=True)]
     return float(math.sqrt(sum(var)))
 
@@ -108,6 +124,18 @@ def downsample(image: Image, factor: int) -> Image:
     counted from the centre), so physical coordinates are unchanged; the
     smoothing (σ = factor/2 voxels) avoids aliasing. A coarse voxel is valid
     when its nearest fine voxel is.
+
+    Parameters
+    ----------
+    image : Image
+        Shape ``(n0, n1[, n2])``, spacing ``s`` in mm.
+    factor : int
+        Downsampling factor ≥ 1 (1 returns ``image`` itself).
+
+    Returns
+    -------
+    Image
+        Shape ``((n − 1) // factor + 1)`` per axis, spacing ``factor · s`` mm.
     """
     from scipy.ndimage import gaussian_filter, map_coordinates
 
@@ -187,7 +215,7 @@ class RegistrationResult:
         s = _scale(d, self.length_scale)
         return s @ e @ np.linalg.inv(s)
 
-    def plot(self, ax=None):
+    def plot(self, ax: Axes | None = None) -> Axes:
         """MI (nats, left axis) and simplex diameter (search units, right axis, log scale)
         per iteration; dashed vertical lines separate the Nelder–Mead runs.
 

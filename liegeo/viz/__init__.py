@@ -77,7 +77,27 @@ def simplex_view(result: Any, f: Callable[[np.ndarray], float] | None = None,
 
 def plot_iteration(result: Any, iteration: int = 0,
                    f: Callable[[np.ndarray], float] | None = None) -> Figure:
-    """A figure of one iteration of ``result`` (see the table above)."""
+    """A figure of one iteration of ``result`` (see the table above for the view per group).
+
+    Parameters
+    ----------
+    result : NelderMeadResult
+        A run on ``Rn(2)``, ``SO2``, ``SE2``, ``SL2``, ``SO3`` or ``SE3``.
+    iteration : int
+        0-based index into ``result.history``.
+    f : callable, optional
+        The objective; only the R² view uses it (contours).
+
+    Returns
+    -------
+    Figure
+        Not attached to pyplot (no figure pile-up); display it or ``savefig`` it.
+
+    Raises
+    ------
+    ValueError
+        No view for the group. ``IndexError``: ``iteration`` outside the history.
+    """
     view = simplex_view(result, f=f)
     view.show(iteration)
     return view.figure

@@ -41,9 +41,20 @@ def _normalise(a: NDArray) -> NDArray[np.float64]:
 
 
 def checkerboard(a: Image | ArrayLike, b: Image | ArrayLike, tiles: int = 8) -> NDArray:
-    """Alternate square tiles of ``a`` and ``b`` (each scaled to [0, 1]), shape of ``a``.
+    """Alternate square tiles of ``a`` and ``b``: edges straight across tile borders = aligned.
 
-    Edges that run straight across tile borders mean the images are aligned.
+    Parameters
+    ----------
+    a, b : Image or array, same shape ``(n0, n1)`` (or volumes ``(n0, n1, n2)``, whose
+        middle slice along the last axis is used)
+        ``b`` already resampled on ``a``'s grid (e.g. by :func:`liegeo.warp`).
+    tiles : int
+        Tiles along the longer side.
+
+    Returns
+    -------
+    ndarray, shape ``(n0, n1)``
+        Grey values in [0, 1] (each image windowed to its 1st–99th percentiles).
     """
     a, b = _normalise(display_slice(a)), _normalise(display_slice(b))
     if a.shape != b.shape:
@@ -54,10 +65,20 @@ def checkerboard(a: Image | ArrayLike, b: Image | ArrayLike, tiles: int = 8) -> 
 
 
 def color_blend(a: Image | ArrayLike, b: Image | ArrayLike) -> NDArray:
-    """RGB image ``(h, w, 3)``: ``a`` in magenta, ``b`` in green; aligned parts look grey.
+    """``a`` in magenta, ``b`` in green: aligned structures look grey or white.
 
     Magenta/green is the pair that stays distinguishable for red–green
     colour-blind readers.
+
+    Parameters
+    ----------
+    a, b : Image or array, same shape ``(n0, n1)`` (volumes: middle slice of the last axis)
+
+    Returns
+    -------
+    ndarray, shape ``(n0, n1, 3)``
+        RGB in [0, 1]: red = blue = ``a``, green = ``b`` (each windowed to its
+        1st–99th percentiles).
     """
     a, b = _normalise(display_slice(a)), _normalise(display_slice(b))
     if a.shape != b.shape:
