@@ -397,3 +397,39 @@ def test_registration_plots_take_plain_arrays_with_spacing(case):
         plot_joint_histogram(f.array, m.array[:-1])
     with pytest.raises(ValueError, match="mask has shape"):
         plot_joint_histogram(f.array, m.array, mask=np.ones((2, 2), bool))
+
+
+SYMBOLS = {"reflect": "$x_r$", "expand": "$x_e$", "contract_outside": "$x_{oc}$",
+           "contract_inside": "$x_{ic}$"}
+
+
+@pytest.mark.parametrize("name", GROUPS)
+def test_vertices_and_trial_points_are_labelled_where_they_are_drawn(name):
+    result, f = make_run(name)
+    view = simplex_view(result, f=f)
+    for op in ("reflect", "shrink"):
+        counts = operation_counts(result)
+        if not counts[op]:
+            continue
+        rec = first_record(result, op)
+        view.show(rec.iteration)
+        shown = {}
+        for t in view.layer.labels.texts:
+            if t.get_visible():
+                pos = t.get_position_3d() if isinstance(t, Text3D) else t.get_position()
+                shown[t.get_text()] = np.asarray(pos, float)
+        want = {f"$x_{{{i + 1}}}$": q for i, q in
+                enumerate(reference_coords(name, rec.simplex_before))}
+        vertex = 1
+        for trial in rec.trials:
+            if trial.name == "shrink":
+                # the shrink trials move x_2, x_3, … towards x_1 in order (MATH.md §3 step 5)
+                vertex += 1
+                label = f"$x_{{{vertex}}}'$"
+            else:
+                label = SYMBOLS[trial.name]
+            want[label] = reference_coords(name, [trial.point])[0]
+        assert sorted(shown) == sorted(want), (op, sorted(shown))
+        for label, q in want.items():
+            # 1e-9: independent references on the same matrices, as above
+            np.testing.assert_allclose(shown[label], q, atol=1e-9, err_msg=label)
