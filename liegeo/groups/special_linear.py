@@ -397,11 +397,16 @@ class _SpecialLinear(LieGroup):
         return self._vee(X)
 
     def exp(self, v: ArrayLike) -> Array:
-        """Group exponential of the coordinates ``v`` ``(..., dim)``: matrices ``(..., n, n)``."""
+        """Group exponential of the coordinates ``v`` ``(..., dim)``: matrices ``(..., n, n)``.
+
+        SL(2): the closed form (19); SL(3): scaling and squaring (module docstring).
+        """
         return self._exp(self._hat(self._check_coords(v)))
 
     def log(self, x: ArrayLike) -> Array:
-        """Coordinates ``(..., dim)`` of the principal logarithm of ``x``.
+        """Coordinates ``(..., dim)`` of the principal logarithm of ``x`` ``(..., n, n)``.
+
+        SL(2): the analytic inverse of (19); SL(3): inverse scaling and squaring.
 
         Raises
         ------
