@@ -214,25 +214,28 @@ class LieGroup(ABC):
     def _guarded(self, compute, *elements: ArrayLike) -> Array:
         """``compute()`` for a method that does not run :meth:`check` on ``elements``.
 
-        ``distance`` and ``geodesic`` are called in every iteration of the
-        optimiser, so they skip the membership test (~25 µs for 4×4) and only
-        check shape and finiteness (~3 µs an element): a wrong shape or a
-        NaN/inf entry raises :class:`NotInGroupError` naming it instead of a
-        numpy error or a silent NaN. If ``compute`` still fails (``ValueError``,
-        ``LinAlgError``, e.g. a singular matrix), the elements are checked in
-        full so that a non-member is named; otherwise the error propagates
-        (e.g. :class:`NoRealLogError`). A non-finite result from valid elements
-        (a NaN/inf curve parameter) raises ``ValueError``.
+        ``distance`` and ``geodesic`` (called in every iteration of the
+        optimiser) skip the membership test (~25 µs for 4×4) and check only
+        the shape and finiteness of the elements (~1 µs an array): a wrong
+        shape or a NaN/inf entry raises :class:`NotInGroupError` naming it
+        instead of a numpy error or a silent NaN. If ``compute`` fails
+        (``ValueError``, ``LinAlgError``, e.g. a singular matrix) the elements
+        are checked in full so that a non-member is named; otherwise the error
+        propagates (e.g. :class:`NoRealLogError`). A non-finite result from
+        valid elements (a NaN/inf curve parameter) raises ``ValueError``.
         """
+        k = len(self.shape)
         for x in elements:
-            self._check_shape(x)
+            if not (type(x) is np.ndarray and x.shape[x.ndim - k:] == self.shape
+                    and np.isfinite(x).all()):
+                self._check_shape(x)
         try:
             out = compute()
         except (ValueError, np.linalg.LinAlgError):
             for x in elements:
                 self.check(x)
             raise
-        if not np.all(np.isfinite(out)):
+        if not np.isfinite(out).all():
             raise ValueError(f"{self.name}: NaN or inf from finite elements "
                              "(is a curve parameter t NaN or inf?)")
         return out
