@@ -125,8 +125,8 @@ class RotationSimplexView(SimplexView):
         ax.set_zlim(-2.6, 2.6)
         ax.set_box_aspect((FRAME_SPACING * (n1 - 1) + 2.4, 2.4, 5.2), zoom=BOX_ZOOM)
         ax.set_axis_off()
-        ax.set_title("vertices as frames:\ntop row before the step, bottom row after",
-                     fontsize=10)
+        ax.set_title("vertices as frames (axes x, y, z: vermillion, green, blue):\n"
+                     "top row before the step, bottom row after", fontsize=10)
         self.frame_labels = Labels(self.right, 3, 2 * n1, fontsize=8, ha="center", va="top")
 
     def _setup_translation_panel(self, n1: int) -> None:
@@ -135,7 +135,8 @@ class RotationSimplexView(SimplexView):
                            "$t_3$ (length units)"))
         ax.set_box_aspect(None, zoom=BOX_ZOOM)
         ax.set_title("translations (straight lines of the product\ngeometry), "
-                     "each vertex's frame at its position", fontsize=10)
+                     "each vertex's frame at its position\n"
+                     "(frame axes x, y, z: vermillion, green, blue)", fontsize=10)
         self.translation_layer = SimplexLayer(
             ax, Embedding(lambda x: np.asarray(x)[..., :3, 3].reshape(-1, 3), 3),
             self.group, self.chart, n1)
