@@ -176,3 +176,10 @@ def test_load_refuses_a_4d_nifti_series(tmp_path):
     nibabel.save(nii, tmp_path / "fmri.nii.gz")
     with pytest.raises(NotAnImageError, match="expected a 2-D or 3-D"):
         load(tmp_path / "fmri.nii.gz")
+
+
+def test_a_folder_with_one_dicom_file_loads_as_that_slice(tmp_path):
+    shutil.copy(CT_SMALL, tmp_path / "only.dcm")
+    img = load(tmp_path)
+    np.testing.assert_array_equal(img.array, load(CT_SMALL).array)
+    assert img.spacing == pytest.approx((0.661468, 0.661468))
