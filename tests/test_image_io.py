@@ -183,3 +183,21 @@ def test_a_folder_with_one_dicom_file_loads_as_that_slice(tmp_path):
     img = load(tmp_path)
     np.testing.assert_array_equal(img.array, load(CT_SMALL).array)
     assert img.spacing == pytest.approx((0.661468, 0.661468))
+
+
+def test_dicom_folders_mixing_series_or_repeating_a_slice_are_refused(tmp_path):
+    from pydicom.uid import generate_uid
+
+    mixed, repeated = tmp_path / "mixed", tmp_path / "repeated"
+    mixed.mkdir()
+    repeated.mkdir()
+    for k in range(2):
+        ds = pydicom.dcmread(CT_SMALL)
+        ds.ImagePositionPatient = [0.0, 0.0, 0.0]        # both at one position
+        ds.save_as(repeated / f"s{k}.dcm")
+        ds.SeriesInstanceUID = generate_uid()            # and each its own series
+        ds.save_as(mixed / f"s{k}.dcm")
+    with pytest.raises(NotAnImageError, match="mixes 2 DICOM series"):
+        load(mixed)
+    with pytest.raises(NotAnImageError, match="share a position"):
+        load(repeated)
