@@ -99,6 +99,41 @@ def to_matrix(group: LieGroup | Sequence[tuple[LieGroup, ArrayLike]],
                      "SO2 or SO3")
 
 
+def transform_matrix(transform, ndim: int) -> NDArray[np.float64]:
+    """The homogeneous fixed→moving matrix of any of the transform forms :func:`warp` takes.
+
+    Parameters
+    ----------
+    transform : one of
+        * a homogeneous matrix, shape ``(ndim+1, ndim+1)``;
+        * a linear map about the image centre, shape ``(ndim, ndim)`` (an
+          SL(n) or SO(n) element);
+        * a pair ``(group, element)`` or a sequence of such pairs (see
+          :func:`to_matrix`);
+        * a sequence of homogeneous matrices, multiplied in the order written.
+    ndim : int
+        The image dimension d.
+
+    Returns
+    -------
+    ndarray, shape ``(ndim+1, ndim+1)``
+    """
+    if isinstance(transform, tuple) and len(transform) == 2 and isinstance(transform[0], LieGroup):
+        return to_matrix(*transform)
+    if isinstance(transform, Sequence) and transform and all(
+            isinstance(t, tuple) and len(t) == 2 and isinstance(t[0], LieGroup) for t in transform):
+        return to_matrix(transform)
+    if isinstance(transform, Sequence) and transform and np.ndim(transform[0]) == 2:
+        mats = [transform_matrix(np.asarray(t, dtype=float), ndim) for t in transform]
+        return np.linalg.multi_dot(mats) if len(mats) > 1 else mats[0]
+    m = np.asarray(transform, dtype=float)
+    if m.shape == (ndim, ndim):
+        linear = np.eye(ndim + 1)
+        linear[:ndim, :ndim] = m
+        return linear
+    return m
+
+
 def spline_coefficients(array: NDArray, order: int) -> NDArray[np.float32]:
     """Interpolation coefficients of ``array`` for :func:`scipy.ndimage.map_coordinates`.
 
@@ -167,9 +202,11 @@ def warp(image: Image | ArrayLike, transform: ArrayLike | Sequence[ArrayLike], o
     ----------
     image : Image or array_like
         The moving image (a plain array needs ``spacing``, default 1 mm).
-    transform : array_like, shape ``(d+1, d+1)``, or a sequence of them
-        Fixed→moving homogeneous matrix (see :func:`to_matrix`); a sequence
-        is multiplied in the order written (the last acts first).
+    transform : array_like, shape ``(d+1, d+1)`` or ``(d, d)``, a ``(group, element)`` pair,
+        or a sequence of matrices or pairs
+        Fixed→moving transform (see :func:`transform_matrix`): a homogeneous
+        matrix, a linear map about the centre (an SL(n)/SO(n) element), or a
+        product, multiplied in the order written (the last acts first).
     order : {1, 3}
         Linear or cubic B-spline interpolation.
     spacing : float or sequence, optional
@@ -195,13 +232,7 @@ def warp(image: Image | ArrayLike, transform: ArrayLike | Sequence[ArrayLike], o
     ref = img if reference is None else as_image(reference)
     if ref.ndim != img.ndim:
         raise ValueError(f"reference grid is {ref.ndim}-D but the image is {img.ndim}-D")
-    if isinstance(transform, np.ndarray) and transform.ndim == 2:
-        matrix = transform
-    elif isinstance(transform, Sequence) and transform and np.ndim(transform[0]) == 2:
-        matrix = np.linalg.multi_dot([np.asarray(t, float) for t in transform]) \
-            if len(transform) > 1 else np.asarray(transform[0], float)
-    else:
-        matrix = np.asarray(transform, dtype=float)
+    matrix = transform_matrix(transform, img.ndim)
     points = voxel_points(ref.shape, ref.spacing)
     j, inside = moving_indices(points, matrix, img.shape, img.spacing)
     out = np.full(points.shape[1], img.array.min() if fill is None else fill, np.float32)

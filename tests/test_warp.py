@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from liegeo import data
+from liegeo import NotInGroupError, data
 from liegeo.cases import make_case
 from liegeo.groups.euclidean import Rn
 from liegeo.groups.rigid import SE2, SE3
@@ -228,3 +228,22 @@ def test_make_case_refuses_bad_noise_and_non_group_transforms():
         make_case(img, [(SE2(), np.eye(3)), (SL2(), np.diag([2.0, 2.0]))])
     with pytest.raises(ValueError, match="NaN"):
         make_case(img, np.full((3, 3), np.nan))
+
+
+def test_group_elements_pairs_and_compositions_are_accepted_directly(img):
+    # The SL(2) element as a 2×2 linear map, as a (group, element) pair and as its
+    # homogeneous matrix are the same warp; a chain of pairs is the matrix product
+    # (the reference is scipy's affine_transform of that product, as above).
+    sl2, se2 = SL2(), SE2()
+    A = sl2.from_coords([0.3, 0.1, -0.2])
+    R = se2.exp([0.2, 1.0, -0.5])
+    by_matrix, _ = warp(img, to_matrix(sl2, A))
+    for form in (A, (sl2, A), [to_matrix(sl2, A)]):
+        out, _ = warp(img, form)
+        np.testing.assert_array_equal(out.array, by_matrix.array)
+    chain, inside = warp(img, [(se2, R), (sl2, A)], order=3)
+    want = _scipy_reference(img, R @ to_matrix(sl2, A), img.shape, img.spacing, 3)
+    assert inside.mean() > 0.3
+    np.testing.assert_allclose(chain.array[inside], want[inside], atol=1e-5)  # float32 storage
+    with pytest.raises(NotInGroupError):
+        warp(img, (sl2, 2 * A))  # det 4: not in SL(2)
