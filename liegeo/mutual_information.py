@@ -22,12 +22,13 @@ voxels and counts.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liegeo.image import Image, as_image
+from liegeo.image import Image, NonFiniteVoxelsWarning, as_image
 
 
 def bin_index(values: NDArray, lo: float, hi: float, bins: int) -> NDArray[np.intp]:
@@ -66,6 +67,10 @@ def _pairs(a: Image | ArrayLike, b: Image | ArrayLike,
     if a_arr.shape != b_arr.shape:
         raise ValueError(f"images must have the same shape, got {a_arr.shape} and {b_arr.shape}")
     keep = np.isfinite(a_arr) & np.isfinite(b_arr)
+    if not keep.all():  # only plain arrays get here with NaN: an Image masks them itself
+        warnings.warn(f"{keep.size - int(keep.sum())} of {keep.size} voxel pairs are NaN or "
+                      "inf; they are left out of the histogram", NonFiniteVoxelsWarning,
+                      stacklevel=3)
     for img in (a, b):
         if isinstance(img, Image) and img.valid is not None:
             keep &= img.valid

@@ -7,7 +7,7 @@ import pytest
 
 from liegeo import data
 from liegeo.cases import make_case
-from liegeo.image import Image
+from liegeo.image import Image, NonFiniteVoxelsWarning
 from liegeo.mutual_information import MutualInformation, entropies, mutual_information
 from liegeo.warp import warp
 
@@ -115,7 +115,8 @@ def test_mask_and_non_finite_voxels_are_left_out(ct):
     want, _ = direct_mi(ct.array[mask], b[mask], 32)
     assert mutual_information(ct, b, mask=mask) == pytest.approx(want, rel=1e-10)
     b_nan = np.where(mask, b, np.nan)
-    assert mutual_information(ct, b_nan) == pytest.approx(want, rel=1e-10)
+    with pytest.warns(NonFiniteVoxelsWarning, match=f"{(~mask).sum()} of {mask.size}"):
+        assert mutual_information(ct, b_nan) == pytest.approx(want, rel=1e-10)
 
 
 def test_constant_image_and_bad_arguments_are_refused(ct):
