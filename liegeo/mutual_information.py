@@ -22,8 +22,10 @@ voxels and counts.
 
 from __future__ import annotations
 
+import os
 import warnings
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -50,13 +52,22 @@ def _entropy(counts: NDArray) -> float:
     return float(np.log(n) - np.dot(c, np.log(c)) / n)
 
 
+def joint_histogram(ia: NDArray[np.intp], ib: NDArray[np.intp], bins: int) -> NDArray[np.intp]:
+    """Joint histogram ``(bins, bins)`` of paired bin indices, one fused ``bincount``."""
+    return np.bincount(ia * bins + ib, minlength=bins * bins).reshape(bins, bins)
+
+
+def entropies_from_joint(joint: NDArray) -> tuple[float, float, float]:
+    """``(H(A), H(B), H(A, B))`` in nats, eq. (43), from a joint histogram of counts."""
+    if not joint.any():
+        raise ValueError("no voxel pairs to build a histogram from (empty overlap)")
+    return _entropy(joint.sum(axis=1)), _entropy(joint.sum(axis=0)), _entropy(joint)
+
+
 def entropies_from_indices(ia: NDArray[np.intp], ib: NDArray[np.intp],
                            bins: int) -> tuple[float, float, float]:
     """``(H(A), H(B), H(A, B))`` in nats from paired bin indices ``(N,)`` each."""
-    if ia.size == 0:
-        raise ValueError("no voxel pairs to build a histogram from (empty overlap)")
-    joint = np.bincount(ia * bins + ib, minlength=bins * bins).reshape(bins, bins)
-    return _entropy(joint.sum(axis=1)), _entropy(joint.sum(axis=0)), _entropy(joint)
+    return entropies_from_joint(joint_histogram(ia, ib, bins))
 
 
 def _pairs(a: Image | ArrayLike, b: Image | ArrayLike,
@@ -218,11 +229,13 @@ class MutualInformation:
         """Number of fixed voxels the histogram is built from."""
         return int(self.fixed_bins.size)
 
-    def _moving_indices(self, matrix: NDArray) -> tuple[NDArray, NDArray[np.bool_]]:
-        """Moving voxel indices ``(d, N)`` of the samples and which are usable."""
+    def _moving_indices(self, matrix: NDArray, part: slice = slice(None)
+                        ) -> tuple[NDArray, NDArray[np.bool_]]:
+        """Moving voxel indices ``(d, n)`` of the samples ``part`` and which are usable."""
         from liegeo.warp import moving_indices
 
-        j, inside = moving_indices(self.points, matrix, self.moving.shape, self.moving.spacing)
+        j, inside = moving_indices(self.points[:, part], matrix, self.moving.shape,
+                                   self.moving.spacing)
         if self.moving.valid is not None and inside.any():
             near = np.rint(j[:, inside]).astype(np.intp)
             inside[np.flatnonzero(inside)[~self.moving.valid[tuple(near)]]] = False
@@ -232,29 +245,55 @@ class MutualInformation:
         """Fraction of the sampled fixed voxels that ``matrix`` maps inside the moving image."""
         return float(self._moving_indices(matrix)[1].mean())
 
+    def _joint(self, matrix: NDArray, part: slice = slice(None)) -> NDArray[np.intp]:
+        """Joint histogram ``(bins, bins)`` of the samples ``part`` that map inside."""
+        from scipy.ndimage import map_coordinates
+
+        j, inside = self._moving_indices(matrix, part)
+        everywhere = bool(inside.all())         # the common case: skip two copies
+        values = map_coordinates(self._coeffs, j if everywhere else j[:, inside],
+                                 order=self.order, mode="mirror", prefilter=False)
+        ib = bin_index(values, *self.moving_range, self.bins)
+        fixed_bins = self.fixed_bins[part]
+        return joint_histogram(fixed_bins if everywhere else fixed_bins[inside], ib, self.bins)
+
+    def joint(self, matrix: NDArray) -> NDArray[np.intp]:
+        """Joint histogram ``(bins, bins)`` of fixed and moving∘T over the overlap.
+
+        Above :data:`THREADED_SAMPLES` samples the work (coordinates,
+        interpolation, binning) is split into one slab of samples per core,
+        run in threads (numpy and scipy release the GIL there), and the slabs'
+        histograms are added: the same counts. On 2 cores, for all 1.1 M voxels
+        of the 128×128×70 MRI crop, 228 → 182 ms (cubic) and 92 → 73 ms
+        (linear), medians of 9.
+        """
+        n, workers = self.n_samples, min(os.cpu_count() or 1, 8)
+        if n < THREADED_SAMPLES or workers == 1:
+            return self._joint(matrix)
+        edges = np.linspace(0, n, workers + 1).astype(int)
+        parts = [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+        with ThreadPoolExecutor(workers) as pool:
+            return sum(pool.map(lambda part: self._joint(matrix, part), parts))
+
     def entropies(self, matrix: NDArray) -> tuple[float, float, float]:
         """``(H(fixed), H(moving∘T), H(fixed, moving∘T))`` over the overlap, in nats.
 
         Raises ``ValueError`` when no sampled voxel maps inside the moving image.
         """
-        return self._entropies(*self._moving_indices(matrix))
-
-    def _entropies(self, j: NDArray, inside: NDArray[np.bool_]) -> tuple[float, float, float]:
-        from scipy.ndimage import map_coordinates
-
-        everywhere = bool(inside.all())         # the common case: skip two copies
-        values = map_coordinates(self._coeffs, j if everywhere else j[:, inside],
-                                 order=self.order, mode="mirror", prefilter=False)
-        ib = bin_index(values, *self.moving_range, self.bins)
-        fixed_bins = self.fixed_bins if everywhere else self.fixed_bins[inside]
-        return entropies_from_indices(fixed_bins, ib, self.bins)
+        return entropies_from_joint(self.joint(matrix))
 
     def __call__(self, matrix: NDArray) -> float:
-        j, inside = self._moving_indices(matrix)
-        if not inside.any():
+        joint = self.joint(matrix)
+        if not joint.any():
             return float("nan")
-        ha, hb, hab = self._entropies(j, inside)
+        ha, hb, hab = entropies_from_joint(joint)
         return ha + hb - hab
+
+
+#: Below this many samples one thread evaluates; above it the samples are split
+#: over the cores (see MutualInformation.joint). At 2¹⁵ samples (register's 3-D
+#: default) threads gained nothing measurable on 2 cores.
+THREADED_SAMPLES = 2 ** 17
 
 
 def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:

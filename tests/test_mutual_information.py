@@ -163,3 +163,24 @@ def test_evaluator_sampling_is_deterministic_and_zero_overlap_is_nan(ct):
     assert a.overlap(far) == 0.0
     with pytest.raises(ValueError, match="sampling"):
         MutualInformation(fixed, moving, sampling=1.5)
+
+
+def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
+    # Splitting the samples over threads must not change a single count.
+    import sys
+
+    from liegeo import SE2
+
+    module = sys.modules["liegeo.mutual_information"]
+    fixed, moving, truth = make_case(ct, SE2().exp([0.14, 3.0, -2.0]))
+    mi = MutualInformation(fixed, moving, bins=32, order=3)
+    serial, serial_mi = mi.joint(truth), mi(truth)
+    monkeypatch.setattr(module, "THREADED_SAMPLES", 1000)
+    monkeypatch.setattr(module.os, "cpu_count", lambda: 3)
+    slabs = []
+    one_slab = mi._joint
+    monkeypatch.setattr(mi, "_joint", lambda m, part=slice(None): slabs.append(part)
+                        or one_slab(m, part))
+    np.testing.assert_array_equal(mi.joint(truth), serial)
+    assert len(slabs) == 3 and sum(p.stop - p.start for p in slabs) == mi.n_samples
+    assert mi(truth) == serial_mi
