@@ -8,51 +8,36 @@ import re
 
 import numpy as np
 import pytest
-from notebook_runner import executed
+from notebook_runner import PNG, cell, code_cells, count, course_outputs, executed, text
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
 NAME = "01_groups_and_exponentials.ipynb"
 
 
-def _code_cells():
-    return [c for c in executed(NAME).cells if c.cell_type == "code"]
-
-
 def _cell(marker: str):
-    """The one executed code cell whose source contains ``marker``."""
-    cells = [c for c in _code_cells() if marker in c.source]
-    assert len(cells) == 1, f"{len(cells)} cells contain {marker!r}"
-    return cells[0]
+    return cell(executed(NAME), marker)
 
 
 def _stdout(marker: str) -> str:
-    return "".join(o.get("text", "") for o in _cell(marker).outputs if o.output_type == "stream")
+    return text(_cell(marker))
 
 
 def _numbers(text: str) -> list[float]:
     return [float(x) for x in re.findall(r"[-+]?\d+\.\d*(?:e[-+]?\d+)?|[-+]?\d+e[-+]?\d+", text)]
 
 
-def _images(cell) -> int:
-    return sum("image/png" in o.get("data", {}) for o in cell.outputs)
-
-
 @pytest.mark.slow
 def test_notebook_01_teaches_with_thin_cells_and_figures():
     nb = executed(NAME)
-    assert nb.cells[0].cell_type == "markdown" and "What you will learn" in nb.cells[0].source
-    assert "What to remember" in nb.cells[-1].source
-    code = _code_cells()
-    assert all(c.execution_count for c in code), "some code cells were not executed"
-    assert all(len(c.source.splitlines()) <= 15 for c in code), "cells are kept thin"
-    assert not [o for c in code for o in c.outputs if o.output_type == "error"]
+    course_outputs(nb)
+    code = code_cells(nb)
     # near-π error plot, SE(3) paths, no-log map, Fig. 1, out to 3, SL(3), Iwasawa, cube
-    assert sum(_images(c) for c in code) >= 8
-    assert _images(_cell("show(sl3_cube(")) == 1, "the SL(3) cube is shown as a picture"
+    assert sum(count(c, PNG) for c in code) >= 8
+    assert count(_cell("show(sl3_cube("), PNG) == 1, "the SL(3) cube is shown as a picture"
     for marker in ("naive_log_so3(R) for R in Rs", "screw[:, :3, 3].T", "paper_line.plot(",
                    "plot_iwasawa_factors(q)"):
-        assert _images(_cell(marker)) == 1, marker
+        assert count(_cell(marker), PNG) == 1, marker
     assert "NoRealLogError:" in _stdout("sl2.log(A)")
     assert "NotInGroupError:" in _stdout("so3.check(R1 + 1e-3)")
 

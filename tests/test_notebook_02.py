@@ -8,25 +8,19 @@ import re
 
 import numpy as np
 import pytest
-from notebook_runner import executed
+from notebook_runner import PNG, cell, count, course_outputs, executed, text
 from scipy.linalg import logm
 from scipy.spatial.transform import Rotation
 
 NAME = "02_geodesics_means_projections.ipynb"
 
 
-def _code_cells():
-    return [c for c in executed(NAME).cells if c.cell_type == "code"]
-
-
 def _cell(marker: str):
-    cells = [c for c in _code_cells() if marker in c.source]
-    assert len(cells) == 1, f"{len(cells)} cells contain {marker!r}"
-    return cells[0]
+    return cell(executed(NAME), marker)
 
 
 def _stdout(marker: str) -> str:
-    return "".join(o.get("text", "") for o in _cell(marker).outputs if o.output_type == "stream")
+    return text(_cell(marker))
 
 
 def _after(text: str, label: str) -> float:
@@ -34,10 +28,6 @@ def _after(text: str, label: str) -> float:
     m = re.search(re.escape(label) + r"\s*([-+]?\d+\.?\d*(?:e[-+]?\d+)?)", text)
     assert m, f"{label!r} not printed"
     return float(m.group(1))
-
-
-def _images(cell) -> int:
-    return sum("image/png" in o.get("data", {}) for o in cell.outputs)
 
 
 def _iwasawa(th, a, b):
@@ -48,16 +38,10 @@ def _iwasawa(th, a, b):
 
 @pytest.mark.slow
 def test_notebook_02_teaches_with_thin_cells_and_figures():
-    nb = executed(NAME)
-    assert nb.cells[0].cell_type == "markdown" and "What you will learn" in nb.cells[0].source
-    assert "What to remember" in nb.cells[-1].source
-    code = _code_cells()
-    assert all(c.execution_count for c in code), "some code cells were not executed"
-    assert all(len(c.source.splitlines()) <= 15 for c in code), "cells are kept thin"
-    assert not [o for c in code for o in c.outputs if o.output_type == "error"]
+    course_outputs(executed(NAME))
     for marker in ("pl = so3_ball(", "ax.loglog(spreads, gap", "for ax, group, B in",
                    'projection="3d"'):
-        assert _images(_cell(marker)) == 1, marker
+        assert count(_cell(marker), PNG) == 1, marker
     assert "ShootingError:" in _stdout('kind="riemannian")\nexcept ShootingError')
     assert "NoRealLogError:" in _stdout('kind="riemannian")\nexcept ShootingError')
     assert "ValueError:" in _stdout('method="normalize")\nexcept ValueError')

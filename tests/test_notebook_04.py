@@ -11,26 +11,20 @@ import re
 
 import numpy as np
 import pytest
-from notebook_runner import executed
+from notebook_runner import PNG, code_cells, count, course_outputs, executed, text
 
 
 def _text(nb):
-    return "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                     for o in c.outputs)
+    return text(code_cells(nb))
 
 
 @pytest.mark.slow
 def test_notebook_04_teaches_with_thin_cells_and_figures():
     nb = executed("04_geometric_vs_local.ipynb")
-    assert nb.cells[0].cell_type == "markdown" and "What you will learn" in nb.cells[0].source
-    assert "What to remember" in nb.cells[-1].source and "Exercises" in nb.cells[-1].source
-    code = [c for c in nb.cells if c.cell_type == "code"]
-    assert all(c.execution_count for c in code), "some code cells were not executed"
-    assert all(len(c.source.splitlines()) <= 15 for c in code), "cells are kept thin"
-    outputs = [o for c in code for o in c.outputs]
-    assert not [o for o in outputs if o.output_type == "error"]
-    images = [o for o in outputs if "image/png" in o.get("data", {})]
-    assert len(images) >= 4, f"expected 3 convergence plots and the gimbal curve: {len(images)}"
+    outputs = course_outputs(nb)
+    assert "Exercises" in nb.cells[-1].source
+    images = count(outputs, PNG)
+    assert images >= 4, f"expected 3 convergence plots and the gimbal curve: {images}"
     text = _text(nb)
     for paper in ("8.6%", "16.9%", "14.1%", "4.5%", "16.4%", "19.6%"):
         assert paper in text, f"the paper's Table I value {paper} is not printed"

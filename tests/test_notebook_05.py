@@ -10,15 +10,14 @@ import re
 
 import numpy as np
 import pytest
-from notebook_runner import executed
+from notebook_runner import PNG, WIDGET, code_cells, count, course_outputs, executed, text
 from scipy.linalg import expm
 
 NAME = "05_registration.ipynb"
 
 
 def _text(nb):
-    return "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                     for o in c.outputs)
+    return text(code_cells(nb))
 
 
 def _error_mm(text, label):
@@ -30,21 +29,15 @@ def _error_mm(text, label):
 @pytest.mark.slow
 def test_notebook_05_teaches_with_thin_cells_figures_and_an_explorer():
     nb = executed(NAME)
-    assert nb.cells[0].cell_type == "markdown" and "What you will learn" in nb.cells[0].source
-    assert "What to remember" in nb.cells[-1].source and "Exercises" in nb.cells[-1].source
+    outputs = course_outputs(nb)
+    assert "Exercises" in nb.cells[-1].source
     assert any("No real CT and MRI of the same patient" in c.source for c in nb.cells
                if c.cell_type == "markdown")
-    code = [c for c in nb.cells if c.cell_type == "code"]
-    assert all(c.execution_count for c in code), "some code cells were not executed"
-    assert all(len(c.source.splitlines()) <= 15 for c in code), "cells are kept thin"
-    outputs = [o for c in code for o in c.outputs]
-    assert not [o for o in outputs if o.output_type == "error"]
-    images = [o for o in outputs if "image/png" in o.get("data", {})]
+    images = count(outputs, PNG)
     # the four samples, two overlay figures, the MI profiles, two 3-D views
-    assert len(images) >= 6, f"expected at least 6 figures, got {len(images)}"
-    widgets = [o for o in outputs if "application/vnd.jupyter.widget-view+json"
-               in o.get("data", {})]
-    assert len(widgets) >= 1, "the RegistrationExplorer is shown"
+    assert images >= 6, f"expected at least 6 figures, got {images}"
+    widgets = count(outputs, WIDGET)
+    assert widgets >= 1, "the RegistrationExplorer is shown"
 
 
 @pytest.mark.slow

@@ -1,10 +1,11 @@
-"""Every course notebook runs top to bottom without an error (``LIEGEO_FAST=1`` sizes).
+"""Every course notebook runs top to bottom without an error (``LIEGEO_FAST=1`` sizes),
+and keeps the course's promises: objectives first, thin cells, "What to remember" last.
 
 One test per ``notebooks/*.ipynb`` (see tests/notebook_runner.py for how).
 """
 
 import pytest
-from notebook_runner import NOTEBOOK_DIR, executed
+from notebook_runner import NOTEBOOK_DIR, code_cells, course_outputs, executed
 
 NOTEBOOKS = sorted(p.name for p in NOTEBOOK_DIR.glob("*.ipynb"))
 
@@ -17,8 +18,5 @@ def test_the_course_has_notebooks():
 @pytest.mark.parametrize("name", NOTEBOOKS)
 def test_notebook_runs_top_to_bottom(name):
     nb = executed(name)
-    code = [c for c in nb.cells if c.cell_type == "code" and c.source.strip()]
-    assert code, f"{name} has no code"
-    assert all(c.execution_count for c in code), "some code cells were not executed"
-    errors = [o for c in code for o in c.outputs if o.output_type == "error"]
-    assert not errors, errors
+    assert [c for c in code_cells(nb) if c.source.strip()], f"{name} has no code"
+    course_outputs(nb)
