@@ -213,7 +213,7 @@ class SimplexPlayer(_IterationPlayer):
         """HTML of the label: iteration, operation (in its colour) and the decision."""
         record = self.result.history[i]
         op = record.operation
-        return (f"<b>Iteration {record.iteration} of {len(self.result.history)}: "
+        return (f"<b>Iteration {record.iteration} (of 0–{len(self.result.history) - 1}): "
                 f"<span style='color:{OPERATION_COLORS[op]}'>{OPERATION_LABELS[op]}</span></b>"
                 f" (simplex diameter after: {record.diameter:.3g})<br>"
                 f"Why: {html_text(record.decision)}")
@@ -328,7 +328,7 @@ class RegistrationExplorer(_IterationPlayer):
     def describe(self, i: int) -> str:
         """HTML of the label: iteration, stage, MI and the matrix."""
         rows = "\n".join("  ".join(f"{v:9.4f}" for v in row) for row in self.matrices[i])
-        return (f"<b>Iteration {i} of {len(self.result.history)}</b>, stage "
+        return (f"<b>Iteration {i} (of 0–{len(self.result.history) - 1})</b>, stage "
                 f"{self.stages[i]}: MI = {self.result.mi[i]:.4f} nats. "
                 f"Fixed→moving matrix (mm):<pre>{rows}</pre>")
 

@@ -61,7 +61,7 @@ def test_player_steps_change_label_and_figure_without_new_figures(name):
     def check_shows(i):
         assert player.slider.value == i
         assert history[i].decision in player.label.value
-        assert f"Iteration {i} of {len(history)}" in player.label.value
+        assert f"Iteration {i} (of 0–{len(history) - 1})" in player.label.value
         # 1e-9: independent references (QR, scipy Rotation) on the same matrices
         np.testing.assert_allclose(drawn_vertices(player),
                                    reference_coords(name, history[i].simplex_before), atol=1e-9)
@@ -202,7 +202,7 @@ def test_registration_explorer_slider_moves_image_marker_and_label(png_dir):
     explorer.slider.value = last
     assert explorer.marker.get_xdata()[0] == last
     assert explorer.marker.get_ydata()[0] == result.mi[last]
-    assert f"Iteration {last} of" in explorer.label.value
+    assert f"Iteration {last} (of 0–{last})" in explorer.label.value
     assert f"{result.matrix[0, 2]:9.4f}" in explorer.label.value
     assert not np.allclose(explorer.blend.get_array(), first_blend), "the overlay must change"
     explorer.back_button.click()
