@@ -95,3 +95,11 @@ def test_the_study_detects_a_wrong_logarithm():
     nonzero = r.t != 0
     # ‖exp(X + E) − exp(X)‖ ≈ ‖A E‖ ≥ 1e-6·σ_min(A) ≥ 1e-6·e^-2.6 for these A.
     assert np.all(r.mean_error[nonzero] > 5e-8) and np.all(r.max_error < 1e-4)
+
+
+def test_plot_names_the_direction_length_of_the_papers_diagonal_line():
+    # The paper's line from (−1.5,−1.5,−1.5) to (1.5,1.5,1.5) has u = (1, 1, 1), |u| = √3.
+    diagonal = injectivity_study("SL2", directions=[[1.0, 1.0, 1.0]], extent=1.5, n_points=5)
+    assert "|u| = 1.73" in diagonal.plot().get_xlabel()
+    random = injectivity_study("SL2", n_lines=3, n_points=5)
+    assert "|u| = 1)" in random.plot().get_xlabel()

@@ -125,7 +125,10 @@ class InjectivityResult:
             ax.scatter(ts, np.full(ts.shape, 10 * floor), marker="x", color="C3",
                        s=12 + 30 * counts / counts.max(),
                        label=f"no real log: {self.n_failures} of {self.failed.size} points")
-        ax.set_xlabel("line parameter t (Iwasawa coordinates t·u, |u| = 1)")
+        norms = np.linalg.norm(self.directions, axis=1)
+        unit = "|u| = 1" if np.allclose(norms, 1.0) else (
+            f"|u| = {norms[0]:.3g}" if np.allclose(norms, norms[0]) else "u as given")
+        ax.set_xlabel(f"line parameter t (Iwasawa coordinates t·u, {unit})")
         ax.set_ylabel("round-trip error (Frobenius)")
         n_lines = len(self.directions)
         ax.set_title(f"{self.group}: exp∘log and log∘exp along {n_lines} "
