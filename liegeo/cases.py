@@ -1,16 +1,22 @@
-"""Registration problems with exact ground truth: :func:`make_case`.
+"""Registration problems with exact ground truth, and how far an estimate is from it.
 
 No real CT and MRI of one patient is available offline, so — like the paper's
 own experiments — demos and tests move a real image by a known transform and
-recover it.
+recover it: :func:`make_case` builds the pair, :func:`true_transform_2d` /
+:func:`true_transform_3d` the known transforms used by the demo and the
+notebooks, and :func:`registration_errors` measures an estimate in mm and
+degrees.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import expm
+from scipy.spatial.transform import Rotation
 
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image, as_image
@@ -91,3 +97,47 @@ def make_case(image: Image | ArrayLike,
     fixed = Image(fixed_array, img.spacing, f"{img.name} fixed", valid=img.valid)
     moving = Image(moving_array, img.spacing, f"{source.name} moving")
     return fixed, moving, truth
+
+
+#: Voxels brighter than this count as "the head" in the error measure:
+#: CT above −500 HU (air is −1000), MRI above 20 (background 0).
+HEAD_THRESHOLD = {"CT": -500.0, "MRI": 20.0}
+
+
+def true_transform_2d(deg: float, mm: float, stretch_shear: NDArray) -> NDArray:
+    """``[[R(deg) · A, t], [0, 1]]`` with ``|t| = mm`` along a diagonal and ``A = expm(X)``."""
+    th = math.radians(deg)
+    t = np.eye(3)
+    t[:2, :2] = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]]) \
+        @ expm(stretch_shear)
+    t[:2, 2] = mm * np.array([math.cos(0.6), math.sin(0.6)])
+    return t
+
+
+def true_transform_3d(deg: float, mm: float, stretch_shear: NDArray) -> NDArray:
+    """Rotation by ``deg`` about (1, 2, 2)/3, translation ``mm`` along (2, −1, 2)/3, then SL(3)."""
+    t = np.eye(4)
+    t[:3, :3] = Rotation.from_rotvec(math.radians(deg) * np.array([1, 2, 2]) / 3).as_matrix() \
+        @ expm(stretch_shear)
+    t[:3, 3] = mm * np.array([2, -1, 2]) / 3
+    return t
+
+
+def registration_errors(estimate: NDArray, truth: NDArray, fixed: Image, threshold: float) -> dict:
+    """Errors of a fixed→moving matrix against the truth.
+
+    ``mean_mm``: mean ‖(estimate − truth) x‖ over the head voxels; ``max_mm``
+    its maximum; ``angle_deg``: the rotation angle of the polar (nearest
+    rotation) factor of the linear part of ``truth⁻¹ · estimate``;
+    ``translation_mm``: ‖t_est − t_true‖.
+    """
+    d = fixed.ndim
+    idx = np.argwhere(fixed.array > threshold)
+    x = (idx - (np.array(fixed.shape) - 1) / 2) * np.array(fixed.spacing)
+    diff = (estimate[:d, :d] - truth[:d, :d]) @ x.T + (estimate[:d, d] - truth[:d, d])[:, None]
+    dist = np.linalg.norm(diff, axis=0)
+    u, _, vt = np.linalg.svd((np.linalg.inv(truth) @ estimate)[:d, :d])
+    rot = u @ vt
+    angle = math.degrees(math.acos(np.clip((np.trace(rot) - (d - 2)) / 2, -1.0, 1.0)))
+    return {"mean_mm": float(dist.mean()), "max_mm": float(dist.max()), "angle_deg": angle,
+            "translation_mm": float(np.linalg.norm(estimate[:d, d] - truth[:d, d]))}

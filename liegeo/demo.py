@@ -18,25 +18,24 @@ samples and passes) for the tests.
 
 from __future__ import annotations
 
-import math
 import os
 import pathlib
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import expm
-from scipy.spatial.transform import Rotation
 
 from liegeo import data
 from liegeo._notebook_env import fast_mode
-from liegeo.cases import make_case
+from liegeo.cases import (
+    HEAD_THRESHOLD,
+    make_case,
+    registration_errors,
+    true_transform_2d,
+    true_transform_3d,
+)
 from liegeo.image import Image
 from liegeo.registration import register
-
-#: Voxels brighter than this count as "the head" in the error measure:
-#: CT above −500 HU (air is −1000), MRI above 20 (background 0).
-HEAD_THRESHOLD = {"CT": -500.0, "MRI": 20.0}
 
 
 @dataclass
@@ -49,25 +48,6 @@ class Case:
     moving: Image
     truth: NDArray
     options: dict
-
-
-def true_transform_2d(deg: float, mm: float, stretch_shear: NDArray) -> NDArray:
-    """``[[R(deg) · A, t], [0, 1]]`` with ``|t| = mm`` along a diagonal and ``A = expm(X)``."""
-    th = math.radians(deg)
-    t = np.eye(3)
-    t[:2, :2] = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]]) \
-        @ expm(stretch_shear)
-    t[:2, 2] = mm * np.array([math.cos(0.6), math.sin(0.6)])
-    return t
-
-
-def true_transform_3d(deg: float, mm: float, stretch_shear: NDArray) -> NDArray:
-    """Rotation by ``deg`` about (1, 2, 2)/3, translation ``mm`` along (2, −1, 2)/3, then SL(3)."""
-    t = np.eye(4)
-    t[:3, :3] = Rotation.from_rotvec(math.radians(deg) * np.array([1, 2, 2]) / 3).as_matrix() \
-        @ expm(stretch_shear)
-    t[:3, 3] = mm * np.array([2, -1, 2]) / 3
-    return t
 
 
 def cases(fast: bool) -> list[Case]:
@@ -83,26 +63,6 @@ def cases(fast: bool) -> list[Case]:
         dict(sampling=2 ** 15)
     return [Case("CT slice SE(2)→SL(2)", "CT", f2, m2, t2, opts2),
             Case("MRI volume SE(3)→SL(3)", "MRI", f3, m3, t3, opts3)]
-
-
-def errors(estimate: NDArray, truth: NDArray, fixed: Image, threshold: float) -> dict:
-    """Errors of a fixed→moving matrix against the truth.
-
-    ``mean_mm``: mean ‖(estimate − truth) x‖ over the head voxels; ``max_mm``
-    its maximum; ``angle_deg``: the rotation angle of the polar (nearest
-    rotation) factor of the linear part of ``truth⁻¹ · estimate``;
-    ``translation_mm``: ‖t_est − t_true‖.
-    """
-    d = fixed.ndim
-    idx = np.argwhere(fixed.array > threshold)
-    x = (idx - (np.array(fixed.shape) - 1) / 2) * np.array(fixed.spacing)
-    diff = (estimate[:d, :d] - truth[:d, :d]) @ x.T + (estimate[:d, d] - truth[:d, d])[:, None]
-    dist = np.linalg.norm(diff, axis=0)
-    u, _, vt = np.linalg.svd((np.linalg.inv(truth) @ estimate)[:d, :d])
-    rot = u @ vt
-    angle = math.degrees(math.acos(np.clip((np.trace(rot) - (d - 2)) / 2, -1.0, 1.0)))
-    return {"mean_mm": float(dist.mean()), "max_mm": float(dist.max()), "angle_deg": angle,
-            "translation_mm": float(np.linalg.norm(estimate[:d, d] - truth[:d, d]))}
 
 
 def format_table(rows: list[dict]) -> str:
@@ -144,7 +104,7 @@ def run(out_dir: str | os.PathLike = "demo-output", fast: bool | None = None,
             results[method] = res
             rows.append({"case": case.name, "method": method, "nit": res.nit, "nfev": res.nfev,
                          "seconds": res.seconds,
-                         **errors(res.matrix, case.truth, case.fixed,
+                         **registration_errors(res.matrix, case.truth, case.fixed,
                                   HEAD_THRESHOLD[case.modality])})
         fig = plot_overlays(case.fixed, case.moving, results["geometric"].matrix)
         fig.suptitle(f"{case.name}: before and after (geometric Nelder–Mead)")

@@ -257,7 +257,7 @@ def compare_registrations(image: Any, truths: Sequence[NDArray], group: str, *,
     threshold : float
         Voxels of ``image`` brighter than this are the object whose mean
         displacement error (mm) is the :attr:`Outcome.error`
-        (:func:`liegeo.demo.errors`), e.g. −500 HU for a CT head.
+        (:func:`liegeo.cases.registration_errors`), e.g. −500 HU for a CT head.
     success_mm : float
         A registration succeeds when that mean error is below it.
     name : str, optional
@@ -269,8 +269,7 @@ def compare_registrations(image: Any, truths: Sequence[NDArray], group: str, *,
     Comparison
         ``error`` in mm; ``nit``/``nfev`` of all levels and stages together.
     """
-    from liegeo.cases import make_case
-    from liegeo.demo import errors
+    from liegeo.cases import make_case, registration_errors
     from liegeo.registration import register
 
     options.setdefault("progress", False)
@@ -279,7 +278,7 @@ def compare_registrations(image: Any, truths: Sequence[NDArray], group: str, *,
         fixed, moving, truth = make_case(image, np.asarray(truth, dtype=float))
         for method in METHODS:
             res = register(fixed, moving, group, method=method, **options)
-            err = errors(res.matrix, truth, fixed, threshold)["mean_mm"]
+            err = registration_errors(res.matrix, truth, fixed, threshold)["mean_mm"]
             outcomes.append(Outcome(k, method, res.nit, res.nfev, res.seconds, err,
                                     err < success_mm, res))
     return Comparison(name or f"{group} registration of {getattr(image, 'name', 'an image')}",

@@ -9,7 +9,7 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from liegeo.demo import errors
+from liegeo.cases import registration_errors
 from liegeo.image import Image
 
 
@@ -67,14 +67,14 @@ def test_error_measures_on_known_differences():
     truth = np.eye(3)
     shifted = np.eye(3)
     shifted[:2, 2] = [0.3, -0.4]
-    e = errors(shifted, truth, fixed, threshold=0.0)
+    e = registration_errors(shifted, truth, fixed, threshold=0.0)
     # a pure translation moves every voxel by |t| = 0.5 mm
     assert e["mean_mm"] == pytest.approx(0.5) and e["max_mm"] == pytest.approx(0.5)
     assert e["translation_mm"] == pytest.approx(0.5) and e["angle_deg"] == pytest.approx(0.0)
     th = math.radians(1.0)
     rot = np.array([[math.cos(th), -math.sin(th), 0], [math.sin(th), math.cos(th), 0],
                     [0, 0, 1]])
-    e = errors(rot, truth, fixed, threshold=0.0)
+    e = registration_errors(rot, truth, fixed, threshold=0.0)
     assert e["angle_deg"] == pytest.approx(1.0, abs=1e-9)
     # the farthest voxel centre is at (2, 6) mm: displaced by 2 sin(th/2)·|x|
     assert e["max_mm"] == pytest.approx(2 * math.sin(th / 2) * math.hypot(2.0, 6.0))
