@@ -19,6 +19,7 @@ dependencies:
   - nibabel>=5
   - nilearn>=0.10
   - tqdm>=4.66
+  - numba>=0.60
   # notebooks
   - jupyterlab>=4
   - ipykernel>=6

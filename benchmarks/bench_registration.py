@@ -29,7 +29,7 @@ Parts
 4. **Where liegeo's evaluation spends its time**, and what measured
    alternatives would save (float32 coordinates, float64 coefficients,
    prefiltering every call, ``affine_transform`` on the whole grid, two
-   threads, a compiled kernel if numba is importable).
+   threads, and liegeo's compiled fused kernel, ``liegeo.fused_mi``).
 
 Contenders alternate inside every repeat; each figure is the median over
 the repeats. The machine is shared: the load average is recorded with the
@@ -450,9 +450,10 @@ def registrations(case_paths: dict[str, Path], plan: list[tuple[str, str]],
 
 # ========================================================== part 4: profile
 def profile(case: Case, order: int, sampling: int | None, repeats: int) -> dict:
-    """Wall milliseconds of each stage of liegeo's evaluation, and of measured alternatives."""
-    mi = MutualInformation(case.fixed, case.moving, bins=BINS, order=order, sampling=sampling,
-                           seed=SUBSET_SEED)
+    """Wall milliseconds of each stage of liegeo's numpy evaluation, and of alternatives."""
+    kw = dict(bins=BINS, order=order, sampling=sampling, seed=SUBSET_SEED)
+    mi = MutualInformation(case.fixed, case.moving, fast=False, **kw)   # the staged numpy path
+    mi_fused = MutualInformation(case.fixed, case.moving, fast=True, **kw)
     m = case.truth
     mv = mi.moving
     j, inside = moving_indices(mi.points, m, mv.shape, mv.spacing)
@@ -491,11 +492,8 @@ def profile(case: Case, order: int, sampling: int | None, repeats: int) -> dict:
             mv.array, ji, order=3, mode="mirror", prefilter=True)
     if sampling is None:
         variants["affine_transform on the whole grid"] = _affine_variant(case, mi, order)
-    fused = _numba_variant(mi, m)
-    if fused is not None:
-        for threads in (1, 2):
-            variants[f"numba fused transform+interpolate+histogram, whole call, {threads} "
-                     f"thread{'s' if threads > 1 else ''}"] = _numba_threads(fused, threads)
+    variants["liegeo.fused_mi (fast=True): fused transform+interpolate+histogram, whole "
+             "call, 1 thread"] = lambda: mi_fused(m)
     timings = alternate({k: (lambda f=f: timed(f)) for k, f in {**stages, **variants}.items()},
                         repeats)
     return {"case": case.name, "order": order, "voxels": mi.n_samples,
@@ -530,25 +528,6 @@ def _affine_variant(case: Case, mi: MutualInformation, order: int):
                                             mode="mirror", prefilter=False)
 
 
-def _numba_threads(fn, threads: int):
-    import numba
-
-    def run():
-        numba.set_num_threads(threads)
-        return fn()
-    return run
-
-
-def _numba_variant(mi: MutualInformation, matrix: NDArray):
-    """The fused compiled kernel of :mod:`_fused` (a measurement prototype), if numba imports."""
-    try:
-        import _fused
-    except ImportError:
-        return None
-    return _fused.make(mi, matrix)
-
-
-# ================================================================== report
 def machine() -> dict:
     info = {"cores": os.cpu_count(), "python": platform.python_version(),
             "platform": platform.platform()}
@@ -565,7 +544,7 @@ def machine() -> dict:
     info["numpy"], info["scipy"] = np.__version__, scipy.__version__
     # Versions from the installed metadata: nothing is imported for them.
     for dist, label in (("SimpleITK", "SimpleITK"), ("dipy", "dipy"),
-                        ("numba", "numba (for the prototype rows only)")):
+                        ("numba", "numba")):
         try:
             info[label] = metadata.version(dist)
         except metadata.PackageNotFoundError:
@@ -650,8 +629,9 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
                 "points). `map_coordinates` releases the GIL (a Python thread keeps running "
                 "during a call), so two threads can halve the interpolation when the second "
                 "core is free: the minimum shows that case, the median this shared machine's "
-                "usual one. The numba rows are a prototype in `benchmarks/_fused.py` (checked "
-                "against liegeo's MI to 1e-4 nats), present only when numba is importable.", ""]
+                "usual one. The stages are of the readable numpy path (`fast=False`); the "
+                "fused row is liegeo's compiled kernel (`liegeo.fused_mi`, the default from "
+                "2^12 samples on).", ""]
         for p in prof_rows:
             out += [f"**{p['case']}, order {p['order']}, {p['voxels']} voxels**", "",
                     "| stage | median ms | min ms |", "| --- | --- | --- |"]

@@ -164,7 +164,30 @@ class MutualInformation:
     Built once per registration level: the fixed image's voxel sample, their
     physical coordinates and bin indices, and the moving image's spline
     coefficients are computed here; each call then costs one matrix product,
-    one :func:`scipy.ndimage.map_coordinates` and one bincount.
+    one :func:`scipy.ndimage.map_coordinates` and one bincount (the readable
+    numpy path, :meth:`_joint`) — or, by default from :data:`FUSED_SAMPLES`
+    samples on, one pass of the compiled kernel of :mod:`liegeo.fused_mi`
+    that does all three per voxel without arrays of size N (issue 6).
+
+    Measured on the project's 2-core machine (medians, one MI call at the
+    benchmark's true pose, 32 bins, 128×128×70 MRI crop; numpy path vs fused
+    kernel on one thread):
+
+    ============  ===============  ================  =======
+    samples       cubic (order 3)  linear (order 1)  ratio
+    ============  ===============  ================  =======
+    2⁸            0.18 / 0.09 ms   0.08 / 0.05 ms    1.5–2.0
+    2¹²           1.07 / 0.43 ms   0.45 / 0.21 ms    2.2–2.5
+    2¹⁴           3.3 / 1.3 ms     1.3 / 0.6 ms      2.2–2.7
+    2¹⁶           13.7 / 5.0 ms    4.7 / 1.6 ms      2.8–2.9
+    1.1 M (all)   265 / 78 ms      135 / 23 ms       3.4–6.0
+    ============  ===============  ================  =======
+
+    (the 256² CT slice: 2.3× at 2¹², 2.8–3.1× at all 65 536 voxels). Below
+    2¹² the fixed per-call overhead of both paths dominates and the ratio
+    falls under 2, hence the threshold. The kernel runs on one thread: with
+    numba's ``parallel=True`` the two cores gave nothing stable on the dense
+    crop (70 → 77 ms cubic, 24 → 31 ms linear on a shared machine).
 
     Parameters
     ----------
@@ -183,6 +206,16 @@ class MutualInformation:
         Fixed-image voxels eligible for sampling.
     seed : int
         Seed of the voxel subset.
+    fast : bool or None
+        Which implementation counts the joint histogram — one public
+        behaviour, two implementations. ``False``: the readable numpy path
+        (:meth:`_joint`, the reference the notebooks show). ``True``: the
+        compiled fused kernel of :mod:`liegeo.fused_mi` (numba), tested against
+        the reference in ``tests/test_fused_mi.py`` (same counts except a
+        handful of voxels within float rounding of a bin or grid edge; MI
+        within 1e-4 nats). ``None`` (default): the fused kernel when
+        ``n_samples ≥`` :data:`FUSED_SAMPLES`, where it was measured ≥ 2×
+        faster, else the numpy path. See :attr:`uses_fused`.
 
     Calling ``mi(matrix)`` with a homogeneous ``(d+1, d+1)`` fixed→moving
     matrix returns I(fixed, moving∘T) over the sampled voxels whose image
@@ -192,7 +225,7 @@ class MutualInformation:
 
     def __init__(self, fixed: Image, moving: Image, bins: int = 32, order: int = 3,
                  sampling: float | int | None = None, mask: ArrayLike | None = None,
-                 seed: int = 0):
+                 seed: int = 0, fast: bool | None = None):
         from liegeo.warp import spline_coefficients
 
         fixed, moving = as_image(fixed), as_image(moving)
@@ -223,6 +256,16 @@ class MutualInformation:
         self.fixed_bins = bin_index(fixed.array.ravel()[flat], lo, hi, self.bins)
         self.moving_range = moving.intensity_range()
         self._coeffs = spline_coefficients(moving.array, order)
+        if fast not in (None, True, False):
+            raise ValueError(f"fast must be None, True or False, got {fast!r}")
+        #: Whether calls use the compiled fused kernel (see the ``fast`` parameter).
+        self.uses_fused = bool(fast) if fast is not None else self.n_samples >= FUSED_SAMPLES
+        if self.uses_fused:
+            from liegeo import fused_mi  # imports numba: only when the kernel is used
+
+            self._fused_joint = fused_mi.fused_joint
+            self._valid = (None if moving.valid is None
+                           else np.ascontiguousarray(moving.valid, dtype=bool))
 
     @property
     def n_samples(self) -> int:
@@ -260,13 +303,24 @@ class MutualInformation:
     def joint(self, matrix: NDArray) -> NDArray[np.intp]:
         """Joint histogram ``(bins, bins)`` of fixed and moving∘T over the overlap.
 
-        Above :data:`THREADED_SAMPLES` samples the work (coordinates,
+        With :attr:`uses_fused` (see the ``fast`` parameter) the compiled
+        kernel of :mod:`liegeo.fused_mi` counts it in one pass. Otherwise, the
+        numpy path: above :data:`THREADED_SAMPLES` samples the work (coordinates,
         interpolation, binning) is split into one slab of samples per core,
         run in threads (numpy and scipy release the GIL there), and the slabs'
         histograms are added: the same counts. On 2 cores, for all 1.1 M voxels
         of the 128×128×70 MRI crop, 228 → 182 ms (cubic) and 92 → 73 ms
         (linear), medians of 9.
         """
+        if self.uses_fused:
+            from liegeo.warp import moving_indices
+
+            # the same checks of the matrix as the numpy path (shape, finite)
+            m = np.asarray(matrix, dtype=float)
+            moving_indices(self.points[:, :0], m, self.moving.shape, self.moving.spacing)
+            return self._fused_joint(self._coeffs, self.points, self.fixed_bins, m,
+                                     self.moving.spacing, self._valid, self.order,
+                                     self.moving_range, self.bins)
         n, workers = self.n_samples, min(os.cpu_count() or 1, 8)
         if n < THREADED_SAMPLES or workers == 1:
             return self._joint(matrix)
@@ -294,6 +348,11 @@ class MutualInformation:
 #: over the cores (see MutualInformation.joint). At 2¹⁵ samples (register's 3-D
 #: default) threads gained nothing measurable on 2 cores.
 THREADED_SAMPLES = 2 ** 17
+
+
+#: With ``fast=None``, from this many samples on the compiled fused kernel is
+#: used (measured ≥ 2× faster than the numpy path there; see MutualInformation).
+FUSED_SAMPLES = 2 ** 12
 
 
 def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:

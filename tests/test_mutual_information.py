@@ -173,7 +173,7 @@ def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
 
     module = sys.modules["liegeo.mutual_information"]
     fixed, moving, truth = make_case(ct, SE2().exp([0.14, 3.0, -2.0]))
-    mi = MutualInformation(fixed, moving, bins=32, order=3)
+    mi = MutualInformation(fixed, moving, bins=32, order=3, fast=False)
     serial, serial_mi = mi.joint(truth), mi(truth)
     monkeypatch.setattr(module, "THREADED_SAMPLES", 1000)
     monkeypatch.setattr(module.os, "cpu_count", lambda: 3)

@@ -1,0 +1,221 @@
+"""A compiled fused warp + interpolate + histogram kernel for :class:`MutualInformation` (issue 6).
+
+The readable reference is the numpy path of
+:meth:`liegeo.mutual_information.MutualInformation.joint`: a matrix product
+for the moving voxel indices ``j``, :func:`scipy.ndimage.map_coordinates`
+for the values, :func:`~liegeo.mutual_information.bin_index` and one
+``bincount``. It allocates several arrays of size N per call. On a dense
+3-D volume that is 1.1–2.2× *slower* than SimpleITK's Mattes MI (see
+``docs/PERFORMANCE.md``); issue 6 allows a compiled kernel only if it buys
+≥ 2×, keeping the numpy path as the reference it is tested against
+(``tests/test_fused_mi.py``). This module is that kernel.
+
+One pass over the sampled fixed points, nothing of size N allocated:
+
+1. ``j = A p + b`` (the fixed→moving matrix in voxel units, as
+   :func:`liegeo.warp.moving_indices`);
+2. skip the point unless ``0 ≤ j ≤ shape − 1`` on every axis, and — when the
+   moving image has a ``valid`` mask — unless its nearest moving voxel
+   (``rint(j)``) is valid (as ``MutualInformation._moving_indices``);
+3. interpolate the spline coefficients: linear, or cubic B-spline with mirror
+   boundaries — what ``map_coordinates(order, mode="mirror", prefilter=False)``
+   computes — summed in float64 and rounded to float32 like
+   ``map_coordinates``' float32 output;
+4. bin in float32 arithmetic exactly as ``bin_index`` does on that float32
+   array (``(v − lo) · scale``, truncated, clipped) and count.
+
+The two paths therefore agree except where float64 summation order moves a
+value across a float32 rounding step that sits on a bin edge, or ``j`` lands
+within rounding of the edge of the moving grid (BLAS versus scalar
+arithmetic): a handful of voxels in a million, far below 1e-4 nats of MI.
+
+It runs on one thread: on the project's 2-core machine ``parallel=True``
+(numba's ``prange`` over chunks with per-chunk histograms) was measured no
+faster and less stable for the dense 3-D crop (see the table in
+:class:`~liegeo.mutual_information.MutualInformation`'s docstring). The
+compiled code is cached (``cache=True``) in ``__pycache__``, so the JIT cost
+(a few seconds) is paid once per machine, not once per session.
+
+numba is imported only when this module is, i.e. on the first fast call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+
+@njit(inline="always", cache=True)
+def _mirror(i, n):
+    """Index ``i`` reflected into ``0 … n − 1`` about the edge voxels (scipy's "mirror")."""
+    if 0 <= i < n:
+        return i
+    if n == 1:
+        return 0
+    period = 2 * (n - 1)
+    i = abs(i) % period
+    return period - i if i >= n else i
+
+
+@njit(inline="always", cache=True)
+def _weights(t, order, w):
+    """Interpolation weights at fraction ``t`` ∈ [0, 1): linear (2) or cubic B-spline (4)."""
+    if order == 1:
+        w[0] = 1.0 - t
+        w[1] = t
+    else:
+        s = 1.0 - t
+        w[0] = s * s * s / 6.0
+        w[1] = (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0
+        w[2] = (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0
+        w[3] = t * t * t / 6.0
+
+
+@njit(inline="always", cache=True)
+def _support(j, order, n, w, idx):
+    """Weights ``w`` and mirrored voxel indices ``idx`` of the ``order + 1`` taps around ``j``.
+
+    The cubic support starts one voxel before ``floor(j)``, the linear one at it.
+    """
+    f = int(np.floor(j))
+    _weights(j - f, order, w)
+    start = f if order == 1 else f - 1
+    if start >= 0 and start + order < n:       # interior: no reflection needed
+        for a in range(order + 1):
+            idx[a] = start + a
+    else:
+        for a in range(order + 1):
+            idx[a] = _mirror(start + a, n)
+
+
+@njit(inline="always", cache=True)
+def _sum_2d(coeffs, w0, w1, i0, i1, k):
+    """``Σ w0[a] w1[c] coeffs[i0[a], i1[c]]`` over the ``k × k`` taps, in float64."""
+    v = 0.0
+    for a in range(k):
+        for c in range(k):
+            v += w0[a] * w1[c] * coeffs[i0[a], i1[c]]
+    return v
+
+
+@njit(inline="always", cache=True)
+def _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, k):
+    """``Σ w0[a] w1[c] w2[e] coeffs[i0[a], i1[c], i2[e]]`` over the ``k³`` taps, in float64."""
+    v = 0.0
+    for a in range(k):
+        for c in range(k):
+            w01 = w0[a] * w1[c]
+            for e in range(k):
+                v += w01 * w2[e] * coeffs[i0[a], i1[c], i2[e]]
+    return v
+
+
+@njit(inline="always", cache=True)
+def _bin(v, lo, scale, bins):
+    """``bin_index`` of one value, in the same float32 arithmetic as on map_coordinates' output."""
+    x = (np.float32(v) - lo) * scale          # float32 − float32, × float32: as numpy does
+    if not x >= 0:                            # also catches NaN, which numpy's cast sends to 0
+        return 0
+    if x >= bins:
+        return bins - 1
+    return min(int(x), bins - 1)
+
+
+@njit(cache=True)
+def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins):
+    n0, n1 = coeffs.shape
+    hist = np.zeros(bins * bins, np.int64)
+    w0, w1 = np.empty(4), np.empty(4)
+    i0, i1 = np.empty(4, np.intp), np.empty(4, np.intp)
+    for p in range(points.shape[1]):
+        x, y = points[0, p], points[1, p]
+        j0 = A[0, 0] * x + A[0, 1] * y + b[0]
+        j1 = A[1, 0] * x + A[1, 1] * y + b[1]
+        if not (0.0 <= j0 <= n0 - 1 and 0.0 <= j1 <= n1 - 1):
+            continue
+        if use_valid and not valid[int(np.rint(j0)), int(np.rint(j1))]:
+            continue
+        _support(j0, order, n0, w0, i0)
+        _support(j1, order, n1, w1, i1)
+        if order == 3:
+            v = _sum_2d(coeffs, w0, w1, i0, i1, 4)
+        else:
+            v = _sum_2d(coeffs, w0, w1, i0, i1, 2)
+        hist[fixed_bins[p] * bins + _bin(v, lo, scale, bins)] += 1
+    return hist
+
+
+@njit(cache=True)
+def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins):
+    n0, n1, n2 = coeffs.shape
+    hist = np.zeros(bins * bins, np.int64)
+    w0, w1, w2 = np.empty(4), np.empty(4), np.empty(4)
+    i0, i1, i2 = np.empty(4, np.intp), np.empty(4, np.intp), np.empty(4, np.intp)
+    for p in range(points.shape[1]):
+        x, y, z = points[0, p], points[1, p], points[2, p]
+        j0 = A[0, 0] * x + A[0, 1] * y + A[0, 2] * z + b[0]
+        j1 = A[1, 0] * x + A[1, 1] * y + A[1, 2] * z + b[1]
+        j2 = A[2, 0] * x + A[2, 1] * y + A[2, 2] * z + b[2]
+        if not (0.0 <= j0 <= n0 - 1 and 0.0 <= j1 <= n1 - 1 and 0.0 <= j2 <= n2 - 1):
+            continue
+        if use_valid and not valid[int(np.rint(j0)), int(np.rint(j1)), int(np.rint(j2))]:
+            continue
+        _support(j0, order, n0, w0, i0)
+        _support(j1, order, n1, w1, i1)
+        _support(j2, order, n2, w2, i2)
+        # a constant tap count per branch lets LLVM unroll the loops
+        if order == 3:
+            v = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, 4)
+        else:
+            v = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, 2)
+        hist[fixed_bins[p] * bins + _bin(v, lo, scale, bins)] += 1
+    return hist
+
+
+def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
+                fixed_bins: NDArray[np.intp], matrix: NDArray, spacing, valid: NDArray | None,
+                order: int, moving_range: tuple[float, float], bins: int) -> NDArray[np.int64]:
+    """Joint histogram ``(bins, bins)`` of fixed bins and the warped moving image's bins.
+
+    Parameters
+    ----------
+    coeffs : ndarray of float32, the moving image's shape
+        Interpolation coefficients (:func:`liegeo.warp.spline_coefficients`).
+    points : ndarray, shape ``(d, N)``
+        Physical coordinates (mm) of the sampled fixed voxels.
+    fixed_bins : ndarray of int, shape ``(N,)``
+        Their fixed-image bins.
+    matrix : ndarray, shape ``(d+1, d+1)``
+        Fixed→moving homogeneous transform (already checked finite).
+    spacing : sequence of float
+        The moving image's voxel spacing.
+    valid : ndarray of bool or None
+        The moving image's valid mask; a sample whose nearest moving voxel is
+        invalid is left out.
+    order : {1, 3}
+    moving_range : (lo, hi)
+        The moving image's intensity range, binned into ``bins`` equal bins.
+    bins : int
+
+    Returns
+    -------
+    ndarray of int64, shape ``(bins, bins)``
+        Counts over the samples that map inside (all zero for zero overlap).
+    """
+    d = points.shape[0]
+    scale = 1.0 / np.asarray(spacing, dtype=float)
+    centre = (np.asarray(coeffs.shape) - 1) / 2
+    A = np.ascontiguousarray(matrix[:d, :d] * scale[:, None])
+    b = np.ascontiguousarray(matrix[:d, d] * scale + centre)
+    lo, hi = moving_range
+    use_valid = valid is not None
+    if valid is None:
+        valid = np.ones((1,) * d, np.bool_)
+    kernel = _joint_3d if d == 3 else _joint_2d
+    hist = kernel(coeffs, valid, use_valid, points, fixed_bins, A, b, int(order),
+                  np.float32(lo), np.float32(bins / (hi - lo)), int(bins))
+    return hist.reshape(bins, bins)
+
+
+__all__ = ["fused_joint"]

@@ -1,0 +1,133 @@
+"""The compiled fused MI kernel (liegeo.fused_mi, issue 6) against the readable numpy path.
+
+The numpy path of ``MutualInformation`` (``fast=False``) is the reference. The
+kernel bins in the same float32 arithmetic on the same float32-rounded value,
+so the two joint histograms are expected to be *identical*; they may differ
+only where a different float64 summation order (or BLAS versus scalar
+arithmetic for ``j = A p + b``) moves a value by ~1e-16 relative across a
+float32 rounding step that sits on a bin edge, or moves ``j`` across the edge
+of the moving grid. Such a voxel is ~1e-7 likely, so on these ~10⁴-voxel
+cases at most one voxel may land elsewhere: an L1 difference of the counts ≤ 2
+(one count out of a cell, one into another) and totals differing by ≤ 1. One
+voxel out of N ≥ 9 000 in a neighbouring cell moves MI by about
+|log(c₁/c₂)|/N ≲ 1e-4 nats, hence that tolerance on MI.
+"""
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter
+
+from liegeo.image import Image
+from liegeo.mutual_information import FUSED_SAMPLES, MutualInformation
+
+
+def _smooth(shape, seed):
+    rng = np.random.default_rng(seed)
+    return gaussian_filter(rng.random(shape), 1.5) * 1000.0
+
+
+def _images(d):
+    """Fixed and moving images with different grids and spacings, and a moving valid mask."""
+    if d == 2:
+        fixed = Image(_smooth((96, 96), 0), spacing=(1.0, 1.2))
+        arr = _smooth((90, 100), 1)
+    else:
+        fixed = Image(_smooth((24, 22, 20), 0), spacing=(1.0, 1.1, 1.3))
+        arr = _smooth((23, 24, 19), 1)
+    moving = Image(arr, spacing=(1.1,) * d)
+    valid = np.ones(arr.shape, bool)
+    valid[tuple(slice(2, 9) for _ in range(d))] = False      # a block of invalid voxels
+    masked = Image(arr, spacing=(1.1,) * d, valid=valid)
+    return fixed, moving, masked
+
+
+def _rigid(d, angle, shift):
+    m = np.eye(d + 1)
+    c, s = np.cos(angle), np.sin(angle)
+    m[:2, :2] = [[c, -s], [s, c]]
+    m[:d, d] = shift
+    return m
+
+
+def _pair(fixed, moving, **kw):
+    return (MutualInformation(fixed, moving, bins=32, fast=False, **kw),
+            MutualInformation(fixed, moving, bins=32, fast=True, **kw))
+
+
+def _agree(ref, fu, matrix):
+    a, b = ref.joint(matrix), fu.joint(matrix)
+    assert a.shape == b.shape == (32, 32)
+    assert int(np.abs(a.astype(np.int64) - b).sum()) <= 2
+    assert abs(int(a.sum()) - int(b.sum())) <= 1
+    return a, b
+
+
+@pytest.mark.parametrize("d", [2, 3])
+@pytest.mark.parametrize("order", [1, 3])
+def test_fused_joint_histogram_equals_the_numpy_one(d, order):
+    fixed, moving, masked = _images(d)
+    for mov in (moving, masked):
+        ref, fu = _pair(fixed, mov, order=order)
+        assert not ref.uses_fused and fu.uses_fused
+        for matrix in (np.eye(d + 1),                                 # borders: mirror taps
+                       _rigid(d, 0.15, [1.5] * d),                   # small motion
+                       _rigid(d, 0.3, [9.0] + [0.0] * (d - 1))):     # partial overlap
+            a, _ = _agree(ref, fu, matrix)
+            assert a.sum() > 0
+            assert abs(ref(matrix) - fu(matrix)) <= 1e-4
+        if mov is masked:        # the valid mask really left voxels out of both
+            part = _rigid(d, 0.0, [0.0] * d)
+            full = MutualInformation(fixed, moving, bins=32, order=order, fast=True)
+            assert fu.joint(part).sum() < full.joint(part).sum()
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_partial_overlap_and_sampling(d):
+    fixed, moving, _ = _images(d)
+    ref, fu = _pair(fixed, moving, order=3, sampling=0.5, seed=3)
+    matrix = _rigid(d, -0.2, [-12.0] + [4.0] * (d - 1))
+    assert 0.1 < ref.overlap(matrix) < 0.9
+    _agree(ref, fu, matrix)
+    assert abs(ref(matrix) - fu(matrix)) <= 1e-4
+
+
+@pytest.mark.parametrize("d", [2, 3])
+@pytest.mark.parametrize("order", [1, 3])
+def test_zero_overlap_gives_nan_on_both_paths(d, order):
+    fixed, moving, _ = _images(d)
+    ref, fu = _pair(fixed, moving, order=order)
+    far = _rigid(d, 0.0, [500.0] * d)
+    assert fu.joint(far).sum() == 0 == ref.joint(far).sum()
+    assert np.isnan(fu(far)) and np.isnan(ref(far))
+    with pytest.raises(ValueError, match="empty overlap"):
+        fu.entropies(far)
+
+
+def test_mirror_boundary_on_a_two_voxel_axis():
+    # cubic taps reach two voxels past a 2-voxel axis: the general reflection
+    fixed = Image(_smooth((40, 40), 4))
+    moving = Image(_smooth((2, 40), 5), spacing=(19.5, 1.0))
+    ref, fu = _pair(fixed, moving, order=3)
+    for matrix in (np.eye(3), _rigid(2, 0.05, [0.3, -0.7])):
+        _agree(ref, fu, matrix)
+
+
+def test_bad_matrices_are_refused_by_the_fast_path_too():
+    fixed, moving, _ = _images(2)
+    fu = MutualInformation(fixed, moving, fast=True)
+    with pytest.raises(ValueError, match="NaN or inf"):
+        fu(np.full((3, 3), np.nan))
+    with pytest.raises(ValueError, match="homogeneous"):
+        fu(np.eye(4))
+
+
+def test_fast_none_picks_the_fused_kernel_from_the_documented_threshold():
+    assert FUSED_SAMPLES == 2 ** 12                       # the number the docstring gives
+    fixed, moving, _ = _images(2)                         # 9 216 fixed voxels
+    assert MutualInformation(fixed, moving).uses_fused
+    assert MutualInformation(fixed, moving, sampling=FUSED_SAMPLES).uses_fused
+    assert not MutualInformation(fixed, moving, sampling=FUSED_SAMPLES - 1).uses_fused
+    assert MutualInformation(fixed, moving, sampling=100, fast=True).uses_fused
+    assert not MutualInformation(fixed, moving, fast=False).uses_fused
+    with pytest.raises(ValueError, match="fast must be"):
+        MutualInformation(fixed, moving, fast="yes")
