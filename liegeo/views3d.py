@@ -35,12 +35,13 @@ from liegeo.groups.base import LieGroup
 from liegeo.groups.rotations import SO3
 from liegeo.groups.special_linear import SL3
 from liegeo.image import Image, as_image
+from liegeo.viz.style import FRAME_COLORS, OKABE_ITO
 
-#: Okabe–Ito colours, in the order vertices and curves are coloured.
-PALETTE = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#D55E00", "#56B4E9",
-           "#F0E442", "#000000")
-#: Colours of the x, y and z axes of a coordinate frame (vermillion, green, blue).
-AXIS_COLOURS = ("#D55E00", "#009E73", "#0072B2")
+#: Okabe–Ito colours (liegeo.viz.style), in the order vertices and curves are coloured.
+PALETTE = tuple(OKABE_ITO[k] for k in ("blue", "orange", "bluish_green", "reddish_purple",
+                                       "vermillion", "sky_blue", "black"))
+#: Colours of the x, y and z axes of a coordinate frame, as in the matplotlib views.
+AXIS_COLOURS = FRAME_COLORS
 
 __all__ = ["new_plotter", "orthogonal_slices", "show", "sl3_cube", "so3_ball",
            "so3_frames", "volume_overlay"]
