@@ -29,10 +29,11 @@ value across a float32 rounding step that sits on a bin edge, or ``j`` lands
 within rounding of the edge of the moving grid (BLAS versus scalar
 arithmetic): a handful of voxels in a million, far below 1e-4 nats of MI.
 
-It runs on one thread: on the project's 2-core machine ``parallel=True``
-(numba's ``prange`` over chunks with per-chunk histograms) was measured no
-faster and less stable for the dense 3-D crop (see the table in
-:class:`~liegeo.mutual_information.MutualInformation`'s docstring). The
+Each call runs on one thread and releases the GIL (``nogil=True``), so
+:class:`~liegeo.mutual_information.MutualInformation` runs large sample sets
+as one slab per core in Python threads and adds the histograms. numba's own
+``parallel=True`` (``prange`` over chunks) was measured slower on the
+project's 2-core machine for the dense 3-D crop (24 → 31 ms, linear). The
 compiled code is cached (``cache=True``) in ``__pycache__``, so the JIT cost
 (a few seconds) is paid once per machine, not once per session.
 
@@ -122,7 +123,7 @@ def _bin(v, lo, scale, bins):
     return min(int(x), bins - 1)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins):
     n0, n1 = coeffs.shape
     hist = np.zeros(bins * bins, np.int64)
@@ -146,7 +147,7 @@ def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
     return hist
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins):
     n0, n1, n2 = coeffs.shape
     hist = np.zeros(bins * bins, np.int64)

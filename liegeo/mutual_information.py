@@ -185,9 +185,12 @@ class MutualInformation:
 
     (the 256² CT slice: 2.3× at 2¹², 2.8–3.1× at all 65 536 voxels). Below
     2¹² the fixed per-call overhead of both paths dominates and the ratio
-    falls under 2, hence the threshold. The kernel runs on one thread: with
-    numba's ``parallel=True`` the two cores gave nothing stable on the dense
-    crop (70 → 77 ms cubic, 24 → 31 ms linear on a shared machine).
+    falls under 2, hence the threshold. Each kernel call runs on one thread
+    and releases the GIL; from :data:`THREADED_SAMPLES` samples on, the samples
+    are split into one contiguous slab per core, run in Python threads, and
+    the histograms added (same counts): on the dense crop 84 → 49 ms cubic and
+    34 → 18 ms linear with 2 slabs (medians of 9). numba's own
+    ``parallel=True`` was slower there (24 → 31 ms linear).
 
     Parameters
     ----------
@@ -266,6 +269,10 @@ class MutualInformation:
             self._fused_joint = fused_mi.fused_joint
             self._valid = (None if moving.valid is None
                            else np.ascontiguousarray(moving.valid, dtype=bool))
+            #: The samples as one contiguous slab per core (one slab below
+            #: THREADED_SAMPLES), evaluated in threads by the GIL-free kernel.
+            self._slabs = [(np.ascontiguousarray(self.points[:, part]), self.fixed_bins[part])
+                           for part in _slab_parts(self.n_samples)]
 
     @property
     def n_samples(self) -> int:
@@ -318,16 +325,11 @@ class MutualInformation:
             # the same checks of the matrix as the numpy path (shape, finite)
             m = np.asarray(matrix, dtype=float)
             moving_indices(self.points[:, :0], m, self.moving.shape, self.moving.spacing)
-            return self._fused_joint(self._coeffs, self.points, self.fixed_bins, m,
-                                     self.moving.spacing, self._valid, self.order,
-                                     self.moving_range, self.bins)
-        n, workers = self.n_samples, min(os.cpu_count() or 1, 8)
-        if n < THREADED_SAMPLES or workers == 1:
-            return self._joint(matrix)
-        edges = np.linspace(0, n, workers + 1).astype(int)
-        parts = [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
-        with ThreadPoolExecutor(workers) as pool:
-            return sum(pool.map(lambda part: self._joint(matrix, part), parts))
+            return _sum_in_threads(lambda slab: self._fused_joint(
+                self._coeffs, slab[0], slab[1], m, self.moving.spacing, self._valid,
+                self.order, self.moving_range, self.bins), self._slabs)
+        return _sum_in_threads(lambda part: self._joint(matrix, part),
+                               _slab_parts(self.n_samples))
 
     def entropies(self, matrix: NDArray) -> tuple[float, float, float]:
         """``(H(fixed), H(moving∘T), H(fixed, moving∘T))`` over the overlap, in nats.
@@ -353,6 +355,23 @@ THREADED_SAMPLES = 2 ** 17
 #: With ``fast=None``, from this many samples on the compiled fused kernel is
 #: used (measured ≥ 2× faster than the numpy path there; see MutualInformation).
 FUSED_SAMPLES = 2 ** 12
+
+
+def _slab_parts(n: int) -> list[slice]:
+    """One slice of the ``n`` samples per core, or a single one below THREADED_SAMPLES."""
+    workers = min(os.cpu_count() or 1, 8)
+    if n < THREADED_SAMPLES or workers == 1:
+        return [slice(0, n)]
+    edges = np.linspace(0, n, workers + 1).astype(int)
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+
+
+def _sum_in_threads(histogram, parts: list) -> NDArray[np.intp]:
+    """``sum(histogram(p) for p in parts)``, the parts run in threads when there are several."""
+    if len(parts) == 1:
+        return histogram(parts[0])
+    with ThreadPoolExecutor(len(parts)) as pool:
+        return sum(pool.map(histogram, parts))
 
 
 def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:

@@ -131,3 +131,21 @@ def test_fast_none_picks_the_fused_kernel_from_the_documented_threshold():
     assert not MutualInformation(fixed, moving, fast=False).uses_fused
     with pytest.raises(ValueError, match="fast must be"):
         MutualInformation(fixed, moving, fast="yes")
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_threaded_slabs_of_the_fused_kernel_count_the_same(d, monkeypatch):
+    # Large sample sets run as one slab per core in threads; the counts must be those of
+    # one pass (integer histograms: exactly equal), with the moving valid mask honoured.
+    import sys
+
+    module = sys.modules["liegeo.mutual_information"]
+    fixed, _, masked = _images(d)
+    one = MutualInformation(fixed, masked, bins=32, order=3, fast=True)
+    monkeypatch.setattr(module, "THREADED_SAMPLES", 1000)
+    monkeypatch.setattr(module.os, "cpu_count", lambda: 3)
+    slabs = MutualInformation(fixed, masked, bins=32, order=3, fast=True)
+    assert len(one._slabs) == 1 and len(slabs._slabs) == 3
+    assert sum(p.shape[1] for p, _ in slabs._slabs) == slabs.n_samples
+    for matrix in (np.eye(d + 1), _rigid(d, 0.3, [9.0] + [0.0] * (d - 1))):
+        np.testing.assert_array_equal(slabs.joint(matrix), one.joint(matrix))
