@@ -7,6 +7,7 @@ inequality that decided it (as text, with the numbers), and the simplex after
 the step. All points are group elements (also in chart mode), so a plot of the
 history never needs to know how the run was made.
 
+:func:`explain` writes that inequality from the record's own numbers.
 The helpers :func:`pack_history` / :func:`unpack_history` turn a history into
 plain numpy arrays and back, and :func:`write_npz` / :func:`read_npz` store such
 arrays with a JSON header in one ``.npz`` file that is read back with
@@ -99,6 +100,58 @@ class IterationRecord:
     simplex: Array | None = None
     fvals: Array | None = None
     diameter: float = float("nan")
+
+
+def _g(value: float) -> str:
+    return f"{value:.6g}"
+
+
+def explain(fvals_before: Array, trials: list[Trial], operation: str) -> str:
+    """The sentence that says why an iteration made its move, with the numbers.
+
+    It is rebuilt from what the iteration recorded — the ordered values before
+    the step, the trials in evaluation order and the chosen operation — by the
+    rules of MATH.md §3 (the order of the tests is scipy's).
+
+    Parameters
+    ----------
+    fvals_before : array, shape ``(n + 1,)``
+        f(x_1) ≤ … ≤ f(x_{n+1}) at the start of the iteration.
+    trials : list of Trial
+        The reflection first, then the expansion or a contraction if one was
+        tried, then the shrunk vertices if any.
+    operation : str
+        One of :data:`OPERATIONS`.
+
+    Examples
+    --------
+    >>> explain(np.array([0.0, 2.0, 3.0]), [Trial("reflect", np.zeros(2), 1.5, True)],
+    ...         "reflect")
+    'f(x_1)=0 ≤ f(x_r)=1.5 < f(x_2)=2: accept the reflection'
+    """
+    m = len(fvals_before)
+    f1, fn, fw = (_g(float(fvals_before[i])) for i in (0, -2, -1))
+    x_n, x_w = f"x_{m - 1}", f"x_{m}"
+    fr = _g(trials[0].f)
+    if len(trials) == 1:
+        return f"f(x_1)={f1} ≤ f(x_r)={fr} < f({x_n})={fn}: accept the reflection"
+    second = trials[1]
+    fc = _g(second.f)
+    if second.name == "expand":
+        head = (f"f(x_r)={fr} < f(x_1)={f1}: the reflection beats the best vertex, "
+                f"so try expanding; ")
+        if operation == "expand":
+            return head + f"f(x_e)={fc} < f(x_r)={fr}: accept x_e"
+        return head + f"f(x_e)={fc} ≥ f(x_r)={fr}: keep x_r"
+    if second.name == "contract_outside":
+        head = f"f({x_n})={fn} ≤ f(x_r)={fr} < f({x_w})={fw}: contract outside; "
+        if operation == "contract_outside":
+            return head + f"f(x_oc)={fc} ≤ f(x_r)={fr}: accept x_oc"
+        return head + f"f(x_oc)={fc} > f(x_r)={fr}: shrink"
+    head = f"f(x_r)={fr} ≥ f({x_w})={fw}: contract inside; "
+    if operation == "contract_inside":
+        return head + f"f(x_ic)={fc} < f({x_w})={fw}: accept x_ic"
+    return head + f"f(x_ic)={fc} ≥ f({x_w})={fw}: shrink"
 
 
 _STACKED = ("simplex_before", "fvals_before", "centroid", "simplex", "fvals")

@@ -22,18 +22,21 @@ from __future__ import annotations
 
 import ast
 import math
+import numbers
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from liegeo.groups import GROUPS, Rn, by_name
 from liegeo.groups.base import Array, LieGroup
-from liegeo.groups.euclidean import Rn
 from liegeo.history import (
     IterationRecord,
     Trial,
+    explain,
     pack_history,
     read_npz,
     unpack_history,
@@ -60,12 +63,14 @@ class NelderMeadResult:
     nfev : int
         Number of calls of ``f``, the n + 1 start vertices included.
     converged : bool
-        True when ``xtol`` or ``ftol`` stopped the run.
+        True when ``xtol`` or ``ftol`` stopped the run at a finite f(x_1).
     message : str
         Why the run stopped. It starts with the name of what fired:
         ``"xtol"``, ``"ftol"``, ``"maxiter"``, ``"maxfev"``, ``"collapsed"``,
-        ``"callback"``, ``"interrupted"`` (exactly), or ``"error"`` on the
-        partial result attached to an exception.
+        ``"callback"``, ``"interrupted"`` (exactly), ``"nonfinite"`` (the
+        simplex met xtol or ftol but f was never finite: nothing was
+        minimised), or ``"error"`` on the partial result attached to an
+        exception.
     simplex : array, shape ``(n + 1,) + group.shape``
         Final vertices, best first.
     fvals : array, shape ``(n + 1,)``
@@ -113,8 +118,9 @@ class NelderMeadResult:
         """Read a result written by :meth:`save` (``np.load(..., allow_pickle=False)``).
 
         The group is rebuilt from its ``repr`` (e.g. ``"SE3(length_scale=10.0)"``)
-        by looking the class name up among the subclasses of ``LieGroup`` and
-        passing it literal arguments only; nothing in the file is executed.
+        by looking the name up in the registry :data:`liegeo.groups.GROUPS` (or
+        ``Rn``) and passing it the repr's literal arguments only; nothing in the
+        file is executed.
         """
         arrays, meta = read_npz(path)
         if meta.get("kind") != "NelderMeadResult":
@@ -126,8 +132,17 @@ class NelderMeadResult:
                    chart=meta["chart"], restarts=meta["restarts"])
 
 
+#: The groups a saved file can name: the registry, plus Rn, which needs its dimension.
+_LOADABLE: dict[str, Callable[..., LieGroup]] = {**GROUPS, "Rn": Rn}
+
+
 def _group_from_repr(text: str) -> LieGroup:
-    """Rebuild a group from ``repr(group)`` without evaluating code."""
+    """Rebuild a group from ``repr(group)`` without evaluating code.
+
+    The name is looked up in :data:`liegeo.groups.GROUPS` (or is ``Rn``) and
+    called with the repr's literal arguments (``Rn(3)``,
+    ``SE3(length_scale=10.0)``), read by :func:`ast.literal_eval`.
+    """
     try:
         call = ast.parse(text, mode="eval").body
         if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Name)):
@@ -136,17 +151,106 @@ def _group_from_repr(text: str) -> LieGroup:
         kwargs = {k.arg: ast.literal_eval(k.value) for k in call.keywords}
     except (SyntaxError, ValueError) as err:
         raise ValueError(f"cannot rebuild a group from {text!r}") from err
-    classes, todo = {}, [LieGroup]
-    while todo:
-        for sub in todo.pop().__subclasses__():
-            classes.setdefault(sub.__name__, sub)
-            todo.append(sub)
-    if call.func.id not in classes:
-        raise ValueError(f"no LieGroup subclass named {call.func.id!r} (from {text!r})")
-    group = classes[call.func.id](*args, **kwargs)
+    if call.func.id not in _LOADABLE:
+        raise ValueError(f"no group named {call.func.id!r} (from {text!r}); liegeo knows "
+                         f"{sorted(_LOADABLE)}")
+    try:
+        group = _LOADABLE[call.func.id](*args, **kwargs)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"cannot rebuild a group from {text!r}: {err}") from err
     if repr(group) != text:
         raise ValueError(f"rebuilding {text!r} gave {group!r}")
     return group
+
+
+def _number(name: str, value: object) -> float:
+    """``value`` as a float, refusing what is not a real number (bools included)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__} {value!r:.40}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class NelderMeadOptions:
+    """Every setting of one :func:`nelder_mead` run, in one place, validated once.
+
+    Build it with :meth:`for_dimension` (which applies scipy's default caps and
+    Gao–Han's adaptive coefficients); constructing it directly validates too.
+
+    Attributes
+    ----------
+    alpha, gamma, beta, delta : float
+        Reflection α > 0, expansion γ > 1, contraction 0 < β < 1, shrink
+        0 < δ < 1 (scipy's ρ, χ, ψ, σ).
+    xtol, ftol : float
+        Stop when ``max_i d(x_1, x_i) < xtol`` or ``f(x_{n+1}) − f(x_1) < ftol``.
+    maxiter, maxfev : int or math.inf
+        Caps on iterations and on calls of f.
+    restart : bool
+        Rebuild a collapsed simplex instead of stopping.
+    collapse_tol : float
+        Singular-value ratio below which the simplex counts as collapsed.
+    """
+
+    alpha: float = 1.0
+    gamma: float = 2.0
+    beta: float = 0.5
+    delta: float = 0.5
+    xtol: float = 1e-6
+    ftol: float = 0.0
+    maxiter: float = math.inf
+    maxfev: float = math.inf
+    restart: bool = False
+    collapse_tol: float = 1e-10
+
+    def __post_init__(self) -> None:
+        a, g, b, d = (_number(k, getattr(self, k)) for k in ("alpha", "gamma", "beta", "delta"))
+        for name, ok, rule in (("alpha", a > 0, "> 0"), ("gamma", g > 1, "> 1"),
+                               ("beta", 0 < b < 1, "in (0, 1)"),
+                               ("delta", 0 < d < 1, "in (0, 1)")):
+            if not ok:
+                raise ValueError(f"{name} must be {rule}, got {getattr(self, name)!r}")
+        for name in ("xtol", "ftol", "collapse_tol"):
+            if not _number(name, getattr(self, name)) >= 0:
+                raise ValueError(f"{name} must be a non-negative number, "
+                                 f"got {getattr(self, name)!r}")
+        for name in ("maxiter", "maxfev"):
+            value = getattr(self, name)
+            if value != math.inf and not (isinstance(value, numbers.Integral) or (
+                    isinstance(value, float) and value.is_integer())) or not value >= 0:
+                raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+
+    @classmethod
+    def for_dimension(cls, n: int, *, adaptive: bool = False, maxiter: int | None = None,
+                      maxfev: int | None = None, **options) -> NelderMeadOptions:
+        """Options for an n-dimensional search with scipy's rules for the defaults.
+
+        Caps: both ``200·n`` if neither is given, else the missing one unlimited.
+        ``adaptive=True`` sets Gao & Han's (2012) α = 1, γ = 1 + 2/n,
+        β = 3/4 − 1/(2n), δ = 1 − 1/n; the four coefficients must then be left out
+        (or at their defaults).
+        """
+        if adaptive:
+            if any(options.pop(k, v) != v for k, v in (("alpha", 1.0), ("gamma", 2.0),
+                                                         ("beta", 0.5), ("delta", 0.5))):
+                raise ValueError("adaptive=True sets alpha, gamma, beta, delta itself; "
+                                 "leave them at their defaults")
+            dim = float(n)
+            options.update(alpha=1.0, gamma=1 + 2 / dim, beta=0.75 - 1 / (2 * dim),
+                           delta=1 - 1 / dim)
+        if maxiter is None and maxfev is None:
+            maxiter = maxfev = 200 * n
+        return cls(maxiter=math.inf if maxiter is None else maxiter,
+                   maxfev=math.inf if maxfev is None else maxfev, **options)
+
+    @property
+    def trial_parameters(self) -> Array:
+        """``t`` of x_r, x_e, x_oc, x_ic on ``geodesic(c, x_w, t)`` = p(−t).
+
+        p(α), p(αγ), p(αβ), p(−β) of MATH.md §3 (scipy's xr, xe, xc, xcc).
+        """
+        a, g, b = self.alpha, self.gamma, self.beta
+        return np.array([-a, -(a * g), -(a * b), b])
 
 
 class _BudgetExhausted(Exception):
@@ -156,7 +260,7 @@ class _BudgetExhausted(Exception):
 def nelder_mead(
     f: Callable[[Array], float],
     x0: ArrayLike,
-    group: LieGroup,
+    group: LieGroup | str | type[LieGroup],
     steps: ArrayLike | None = None,
     *,
     chart: str | None = None,
@@ -181,23 +285,31 @@ def nelder_mead(
     (the group's extrinsic mean, eqs. (13), (27)); evaluate trial points on
     the geodesic from c away from the worst vertex,
     ``p(t) = group.geodesic(c, x_{n+1}, -t)`` = c·exp(−t·log(c⁻¹x_{n+1})) —
-    reflection p(α), expansion p(αγ), outside contraction p(αβ), inside
-    contraction p(−β) — and accept one by the classical rules; otherwise
-    shrink, ``x_i ← exp_at(x_1, δ·log_at(x_1, x_i))`` (the geodesic from x_1
-    towards x_i at δ). The comparisons, the tie-breaking of the ordering
-    (``np.argsort``) and the counting of evaluations are those of scipy's
-    ``_minimize_neldermead``, so on ``Rn`` both take the same steps to the bit.
+    reflection x_r = p(α), expansion x_e = p(αγ), outside contraction
+    x_oc = p(αβ), inside contraction x_ic = p(−β) — and accept one by the
+    classical rules; otherwise shrink, ``x_i ← exp_at(x_1, δ·log_at(x_1, x_i))``
+    (the geodesic from x_1 towards x_i at δ). The comparisons, the
+    tie-breaking of the ordering (``np.argsort``) and the counting of
+    evaluations are those of scipy's ``_minimize_neldermead``, so on ``Rn``
+    both take the same steps to the bit.
 
     Parameters
     ----------
     f : callable
         ``f(x) -> float`` for a group element ``x`` of shape ``group.shape``
-        (it receives a copy). NaN and ±inf are treated as ``+inf`` (a point
-        where f is undefined is never preferred) and recorded as ``+inf``.
+        (it receives a copy). It must return one real number: a Python
+        ``float`` or ``int``, a numpy real scalar, or a real array of size 1.
+        Anything else — ``str``, ``bytes``, ``None``, ``bool``, ``complex``,
+        arrays of another size — is refused with a ``TypeError`` naming the
+        returned type (a ``bool`` is refused too: a comparison returned where a
+        cost was meant). NaN and ±inf are treated as ``+inf`` (a point where f
+        is undefined is never preferred) and recorded as ``+inf``.
     x0 : array, shape ``group.shape``
         Start element, validated by ``group.check``.
-    group : LieGroup
-        The group searched (``Rn(n)`` gives the classical algorithm).
+    group : LieGroup, group class or str
+        The group searched (``Rn(n)`` gives the classical algorithm). A class
+        (``SO3``) or a name (``"SO3"``) of :data:`liegeo.groups.GROUPS` is
+        made with its defaults by :func:`liegeo.groups.by_name`.
     steps : float or array of shape ``(group.dim,)``, optional
         Start-simplex steps h_k, one per Lie-algebra coordinate (radians,
         millimetres, stretch, shear; in chart mode, one per chart coordinate).
@@ -248,33 +360,61 @@ def nelder_mead(
     NelderMeadResult
         With ``message="interrupted"`` when a KeyboardInterrupt (a student
         pressing stop in Jupyter) arrived: the best simplex of the last
-        completed iteration is returned instead of raising.
+        completed iteration is returned instead of raising. When f was never
+        finite the run is not ``converged`` (message ``"nonfinite: ..."``).
 
     Raises
     ------
     NotInGroupError
         ``x0`` or a vertex of ``initial_simplex`` is not in the group.
+    TypeError
+        ``group`` is not a group, a group class or a group's name; ``f`` or
+        ``callback`` is not callable; ``f`` returned something that is not one
+        real number.
     ValueError
-        Bad steps, coefficients, tolerances, caps or chart; a degenerate start
-        simplex.
+        An unknown group name; bad steps, coefficients, tolerances, caps or
+        chart; a degenerate start simplex.
     Exception
         Whatever ``f`` (or ``callback``) raised, unchanged, with the result so
         far attached as ``err.partial_result`` (a :class:`NelderMeadResult`
         whose message starts with ``"error"``).
     """
-    n = group.dim
+    group = _as_group(group)
+    if not callable(f):
+        raise TypeError(f"f must be callable (the objective), got {type(f).__name__}")
+    if callback is not None and not callable(callback):
+        raise TypeError(f"callback must be callable, got {type(callback).__name__}")
     if chart is not None and chart not in group.charts:
         raise ValueError(f"{group.name} has no chart {chart!r}; choose one of "
                          f"{list(group.charts)} (or chart=None for the geometric search)")
-    space = group if chart is None else Rn(n)
-    alpha, gamma, beta, delta = _coefficients(n, alpha, gamma, beta, delta, adaptive)
-    for name, value in (("xtol", xtol), ("ftol", ftol), ("collapse_tol", collapse_tol)):
-        if not value >= 0:
-            raise ValueError(f"{name} must be a non-negative number, got {value!r}")
-    maxiter, maxfev = _caps(n, maxiter, maxfev)
-    if callback is not None and not callable(callback):
-        raise TypeError(f"callback must be callable, got {type(callback).__name__}")
+    options = NelderMeadOptions.for_dimension(
+        group.dim, adaptive=adaptive, maxiter=maxiter, maxfev=maxfev, alpha=alpha,
+        gamma=gamma, beta=beta, delta=delta, xtol=xtol, ftol=ftol, restart=bool(restart),
+        collapse_tol=collapse_tol)
+    space = group if chart is None else Rn(group.dim)
+    vertices, offsets = _start_simplex(group, space, chart, x0, steps, initial_simplex,
+                                       options.collapse_tol)
+    return _Run(f, group, space, chart, options, callback).search(vertices, offsets)
 
+
+def _as_group(group: object) -> LieGroup:
+    """``group`` as a LieGroup instance; a class or a name goes through the registry."""
+    try:
+        return by_name(group)
+    except (TypeError, ValueError) as err:
+        if isinstance(group, type) and issubclass(group, LieGroup):
+            why = (f"the class {group.__name__} cannot be made without arguments ({err}); "
+                   f"pass an instance such as Rn(2)")
+        else:
+            why = str(err)
+        raise type(err)(f"nelder_mead: group must be a LieGroup such as SO3() or Rn(2), a group "
+                        f"class such as SO3, or a name such as 'SO3'; got {group!r:.60}: "
+                        f"{why}") from err
+
+
+def _start_simplex(group, space, chart, x0, steps, initial_simplex, collapse_tol):
+    """Start vertices (working points of ``space``) and their offsets ``log_at(v_0, v_k)``."""
+    n = group.dim
     x0 = group.check(x0)
     if x0.shape != group.shape:
         raise ValueError(f"x0 must be one element of shape {group.shape}, got {x0.shape}")
@@ -295,45 +435,7 @@ def nelder_mead(
     if not ratio >= max(collapse_tol, np.finfo(float).eps):
         raise ValueError(f"the start simplex is degenerate: its edge vectors are affinely "
                          f"dependent (smallest/largest singular value {ratio:.3g})")
-
-    if chart is None:
-        def to_element(p):
-            return p
-    else:
-        def to_element(p):
-            return group.from_coords(p, chart)
-
-    run = _Run(f, space, group, chart, to_element, maxfev)
-    return run.search(vertices, offsets, (alpha, gamma, beta, delta), xtol, ftol, maxiter,
-                      callback, restart, collapse_tol)
-
-
-def _coefficients(n, alpha, gamma, beta, delta, adaptive):
-    """Validated (α, γ, β, δ); Gao–Han's when ``adaptive``."""
-    if adaptive:
-        if (alpha, gamma, beta, delta) != (1.0, 2.0, 0.5, 0.5):
-            raise ValueError("adaptive=True sets alpha, gamma, beta, delta itself; "
-                             "leave them at their defaults")
-        dim = float(n)
-        return 1.0, 1 + 2 / dim, 0.75 - 1 / (2 * dim), 1 - 1 / dim
-    checks = (("alpha", alpha, alpha > 0, "> 0"), ("gamma", gamma, gamma > 1, "> 1"),
-              ("beta", beta, 0 < beta < 1, "in (0, 1)"),
-              ("delta", delta, 0 < delta < 1, "in (0, 1)"))
-    for name, value, ok, rule in checks:
-        if not ok:
-            raise ValueError(f"{name} must be {rule}, got {value!r}")
-    return float(alpha), float(gamma), float(beta), float(delta)
-
-
-def _caps(n, maxiter, maxfev):
-    """scipy's defaults: both 200·n if neither is given, else the missing one unlimited."""
-    if maxiter is None and maxfev is None:
-        return 200 * n, 200 * n
-    for name, value in (("maxiter", maxiter), ("maxfev", maxfev)):
-        if value is not None and not (int(value) == value and value >= 0):
-            raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
-    return (math.inf if maxiter is None else int(maxiter),
-            math.inf if maxfev is None else int(maxfev))
+    return vertices, offsets
 
 
 def _steps(space, steps):
@@ -362,43 +464,113 @@ def _shape_of(space, edges):
     return diameter, ratio
 
 
-def _g(value: float) -> str:
-    return f"{value:.6g}"
+def _real(out: object) -> float:
+    """f's return value as a float; what is not one real number is refused by its type."""
+    if type(out) is float:                          # the hot path
+        return out
+    if isinstance(out, numbers.Real) and not isinstance(out, (bool, np.bool_)):
+        return float(out)                           # int, np.float64, np.int64, Fraction …
+    if isinstance(out, np.ndarray) and out.size == 1 and out.dtype.kind in "iuf":
+        return float(out.reshape(()))
+    hint = {str: "convert it with float(...) if it holds a number",
+            bytes: "convert it with float(...) if it holds a number",
+            type(None): "did f forget to return its value?",
+            bool: "a comparison was returned where a cost was meant",
+            np.bool_: "a comparison was returned where a cost was meant",
+            complex: "take .real or abs(...) of it",
+            np.ndarray: "return one number, e.g. float(np.sum(...))"}
+    kind = next((v for k, v in hint.items() if isinstance(out, k)),
+                "return one real number, e.g. a float")
+    shape = f" of shape {out.shape}, dtype {out.dtype}" if isinstance(out, np.ndarray) else ""
+    raise TypeError(f"f must return a real number, got {type(out).__name__}{shape} "
+                    f"{out!r:.60} ({kind})")
+
+
+class _Stop(NamedTuple):
+    """Why a run stops: the test that fired, the message, whether it converged."""
+
+    name: str
+    message: str
+    converged: bool
+
+
+def _stop_test(o: NelderMeadOptions, diameter: float, ratio: float, fvals: Array, nfev: int,
+               nit: int) -> _Stop | None:
+    """The stop tests (MATH.md §3 step 6) on the sorted simplex, first to fire wins; None: go on.
+
+    xtol and ftol are convergence only where f(x_1) is finite: the best vertex
+    is the best value ever seen, so an infinite f(x_1) means f was never finite
+    (NaN and ±inf count as +inf) and the simplex merely shrank.
+    """
+    spread = float(fvals[-1]) - float(fvals[0])
+    if diameter < o.xtol:
+        stop = _Stop("xtol", f"xtol: max_i d(x_1, x_i) = {diameter:.3g} < xtol = {o.xtol:.3g}",
+                     True)
+    elif spread < o.ftol:
+        stop = _Stop("ftol", f"ftol: f(x_{len(fvals)}) - f(x_1) = {spread:.3g} < "
+                     f"ftol = {o.ftol:.3g}", True)
+    elif nfev >= o.maxfev:
+        stop = _Stop("maxfev", _maxfev_message(nfev), False)
+    elif nit >= o.maxiter:
+        stop = _Stop("maxiter", f"maxiter: {nit} iterations reached", False)
+    elif ratio < o.collapse_tol:
+        stop = _Stop("collapsed", f"collapsed: the vertices are affinely dependent "
+                     f"(smallest/largest singular value of log_at(x_1, x_i) = {ratio:.3g} < "
+                     f"collapse_tol = {o.collapse_tol:.3g})", False)
+    else:
+        return None
+    if math.isfinite(fvals[0]) or nfev == 0:
+        return stop
+    never = f"f was never finite: all {nfev} values were NaN or ±inf"
+    if stop.converged:
+        return _Stop("nonfinite", f"nonfinite: {never}, so nothing was minimised (the simplex "
+                     f"shrank until {stop.message})", False)
+    return stop._replace(message=f"{stop.message}; {never}")
+
+
+def _maxfev_message(nfev: int) -> str:
+    return f"maxfev: {nfev} function evaluations reached"
 
 
 class _Run:
-    """State of one search; the hot path lives in :meth:`search`."""
+    """State of one search: the sorted simplex, the counts, the history.
 
-    def __init__(self, f, space, group, chart, to_element, maxfev):
-        self.f, self.space, self.group, self.chart = f, space, group, chart
-        self.to_element, self.maxfev = to_element, maxfev
-        self.nfev = 0
+    The simplex is held three ways, sorted best first: ``X`` the working points
+    (group elements, or chart coordinates in chart mode), ``E`` the group
+    elements, ``F`` the values. Every call of the searched space in the inner
+    loop goes through the one attribute :attr:`g`; chart mode also calls
+    ``group.from_coords`` (coordinates in, an element out).
+    """
+
+    def __init__(self, f, group, space, chart, options, callback):
+        self.f, self.group, self.chart, self.o, self.callback = f, group, chart, options, callback
+        self.g = space
+        self.t = options.trial_parameters
+        self.nfev, self.restarts = 0, 0
         self.history: list[IterationRecord] = []
-        self.restarts = 0
-        # The last consistent state (sorted), read by result() at any moment.
-        self.X = self.E = self.F = None
+        self.X = self.E = self.F = self.edges = None     # read by result() at any moment
+        self.diameter, self.ratio = math.inf, 1.0
 
     def value(self, e):
         """f at the group element ``e`` as the algorithm uses it; counts the call."""
-        if self.nfev >= self.maxfev:
+        if self.nfev >= self.o.maxfev:
             raise _BudgetExhausted
         self.nfev += 1
-        out = self.f(e.copy())       # whatever f raises propagates unchanged
-        try:
-            value = float(out)
-        except (TypeError, ValueError) as err:
-            raise ValueError(f"f must return a real number, got {type(out).__name__} "
-                             f"{out!r:.60}") from err
+        value = _real(self.f(e.copy()))      # whatever f raises propagates unchanged
         return value if math.isfinite(value) else math.inf
+
+    def element(self, p):
+        """The group element of the working point ``p``."""
+        return p if self.chart is None else self.group.from_coords(p, self.chart)
 
     def evaluate(self, p):
         """(f value, group element) of the working point ``p``."""
-        e = self.to_element(p)
+        e = self.element(p)
         return self.value(e), e
 
     def evaluate_all(self, points):
         """f values and elements of several working points, evaluated in order."""
-        E = np.stack([self.to_element(p) for p in points])
+        E = np.stack([self.element(p) for p in points])
         return np.array([self.value(e) for e in E]), E
 
     def result(self, message, converged=False):
@@ -407,9 +579,16 @@ class _Run:
             converged=converged, message=message, simplex=self.E, fvals=self.F,
             history=self.history, group=self.group, chart=self.chart, restarts=self.restarts)
 
+    def set_simplex(self, X, E, F, order=None, edges=None):
+        """Sort by f (``np.argsort``, scipy's ties) and measure; ``edges`` if already known."""
+        order = np.argsort(F) if order is None else order
+        self.X, self.E, self.F = X[order], E[order], F[order]
+        self.edges = self.g.log_at(self.X[0], self.X[1:]) if edges is None else edges
+        self.diameter, self.ratio = _shape_of(self.g, self.edges)
+
     def start(self, vertices):
         """Evaluate and sort the start vertices (unevaluated ones keep f = inf)."""
-        E = np.stack([self.to_element(v) for v in vertices])
+        E = np.stack([self.element(v) for v in vertices])
         F = np.full(len(vertices), math.inf)
         self.X, self.E, self.F = vertices, E, F
         try:
@@ -418,15 +597,13 @@ class _Run:
         except _BudgetExhausted:
             pass
         finally:
-            order = np.argsort(F)
-            self.X, self.E, self.F = vertices[order], E[order], F[order]
+            self.set_simplex(vertices, E, F)
 
-    def search(self, vertices, offsets, coefs, xtol, ftol, maxiter, callback, restart,
-               collapse_tol):
+    def search(self, vertices, offsets):
+        """The whole run; the result, also after an interrupt; f's errors carry it."""
         try:
             self.start(vertices)
-            message, converged = self.loop(offsets, coefs, xtol, ftol, maxiter, callback,
-                                           restart, collapse_tol)
+            message, converged = self.loop(offsets)
         except KeyboardInterrupt:
             message, converged = "interrupted", False
         except Exception as err:
@@ -436,130 +613,101 @@ class _Run:
             message += f" (after {self.restarts} restart{'s' if self.restarts > 1 else ''})"
         return self.result(message, converged)
 
-    def loop(self, offsets, coefs, xtol, ftol, maxiter, callback, restart, collapse_tol):
-        space, evaluate = self.space, self.evaluate
-        alpha, gamma, beta, delta = coefs
-        # Trial parameters of p(t) = geodesic(c, x_w, t): reflection, expansion,
-        # outside and inside contraction (scipy's xr, xe, xc, xcc).
-        t_trials = np.array([-alpha, -(alpha * gamma), -(alpha * beta), beta])
-        n = space.dim
-        last = f"x_{n + 1}"
-        second = f"x_{n}"
-        edges = space.log_at(self.X[0], self.X[1:])
-        diameter, ratio = _shape_of(space, edges)
+    def loop(self, offsets):
+        """Iterate until a stop test fires: (message, converged)."""
         since_restart = 0
         while True:
-            X, E, F = self.X, self.E, self.F
-            if diameter < xtol:
-                return (f"xtol: max_i d(x_1, x_i) = {diameter:.3g} < xtol = {xtol:.3g}", True)
-            spread = float(F[-1]) - float(F[0])
-            if spread < ftol:
-                return f"ftol: f({last}) - f(x_1) = {spread:.3g} < ftol = {ftol:.3g}", True
-            if self.nfev >= self.maxfev:
-                return f"maxfev: {self.nfev} function evaluations reached", False
-            if len(self.history) >= maxiter:
-                return f"maxiter: {len(self.history)} iterations reached", False
-            if ratio < collapse_tol:
-                why = (f"collapsed: the vertices are affinely dependent (smallest/largest "
-                       f"singular value of log_at(x_1, x_i) = {ratio:.3g} < collapse_tol = "
-                       f"{collapse_tol:.3g})")
-                if not restart or since_restart == 0:
-                    return why, False
-                rebuilt = space.exp_at(X[0], offsets)
-                try:
-                    Fs, Es = self.evaluate_all(rebuilt)
-                except _BudgetExhausted:
-                    return f"maxfev: {self.nfev} function evaluations reached", False
-                Xn = np.concatenate([X[:1], rebuilt])
-                Fn = np.concatenate([F[:1], Fs])
-                En = np.concatenate([E[:1], Es])
-                order = np.argsort(Fn)
-                self.X, self.E, self.F = Xn[order], En[order], Fn[order]
-                self.restarts += 1
-                since_restart = 0
-                edges = space.log_at(self.X[0], self.X[1:])
-                diameter, ratio = _shape_of(space, edges)
-                continue
-
+            stop = _stop_test(self.o, self.diameter, self.ratio, self.F, self.nfev,
+                              len(self.history))
+            restart = (stop is not None and stop.name == "collapsed" and self.o.restart
+                       and since_restart > 0)
+            if stop is not None and not restart:
+                return stop.message, stop.converged
             try:
-                centroid = space.mean(X[:-1])
-                P = space.geodesic(centroid, X[-1], t_trials)
-                f1, fn, fw = float(F[0]), float(F[-2]), float(F[-1])
-                fr, er = evaluate(P[0])
-                trials = [("reflect", er, fr)]
-                shrink = False
-                if fr < f1:
-                    fe, ee = evaluate(P[1])
-                    trials.append(("expand", ee, fe))
-                    head = (f"f(x_r)={_g(fr)} < f(x_1)={_g(f1)}: the reflection beats the best "
-                            f"vertex, so try expanding; ")
-                    if fe < fr:
-                        operation, accepted, new = "expand", 1, (P[1], ee, fe)
-                        decision = head + f"f(x_e)={_g(fe)} < f(x_r)={_g(fr)}: accept x_e"
-                    else:
-                        operation, accepted, new = "reflect", 0, (P[0], er, fr)
-                        decision = head + f"f(x_e)={_g(fe)} ≥ f(x_r)={_g(fr)}: keep x_r"
-                elif fr < fn:
-                    operation, accepted, new = "reflect", 0, (P[0], er, fr)
-                    decision = (f"f(x_1)={_g(f1)} ≤ f(x_r)={_g(fr)} < f({second})={_g(fn)}: "
-                                f"accept the reflection")
-                elif fr < fw:
-                    fc, ec = evaluate(P[2])
-                    trials.append(("contract_outside", ec, fc))
-                    head = (f"f({second})={_g(fn)} ≤ f(x_r)={_g(fr)} < f({last})={_g(fw)}: "
-                            f"contract outside; ")
-                    if fc <= fr:
-                        operation, accepted, new = "contract_outside", 1, (P[2], ec, fc)
-                        decision = head + f"f(x_oc)={_g(fc)} ≤ f(x_r)={_g(fr)}: accept x_oc"
-                    else:
-                        shrink = True
-                        decision = head + f"f(x_oc)={_g(fc)} > f(x_r)={_g(fr)}: shrink"
-                else:
-                    fc, ec = evaluate(P[3])
-                    trials.append(("contract_inside", ec, fc))
-                    head = f"f(x_r)={_g(fr)} ≥ f({last})={_g(fw)}: contract inside; "
-                    if fc < fw:
-                        operation, accepted, new = "contract_inside", 1, (P[3], ec, fc)
-                        decision = head + f"f(x_ic)={_g(fc)} < f({last})={_g(fw)}: accept x_ic"
-                    else:
-                        shrink = True
-                        decision = head + f"f(x_ic)={_g(fc)} ≥ f({last})={_g(fw)}: shrink"
-
-                if shrink:
-                    operation, accepted = "shrink", None
-                    shrunk = space.exp_at(X[0], delta * space.log_at(X[0], X[1:]))
-                    Fs, Es = self.evaluate_all(shrunk)
-                    trials.extend(("shrink", Es[i], float(Fs[i])) for i in range(n))
-                    Xn = np.concatenate([X[:1], shrunk])
-                    Fn = np.concatenate([F[:1], Fs])
-                    En = np.concatenate([E[:1], Es])
-                else:
-                    Xn, Fn, En = X.copy(), F.copy(), E.copy()
-                    Xn[-1], En[-1], Fn[-1] = new
+                if restart:                   # rebuild around x_1 and go on
+                    self.restart(offsets)
+                    since_restart = 0
+                    continue
+                record = self.step()
             except _BudgetExhausted:
-                return f"maxfev: {self.nfev} function evaluations reached", False
-
-            order = np.argsort(Fn)
-            Xn, En, Fn = Xn[order], En[order], Fn[order]
-            if shrink or order[0] != 0:
-                edges = space.log_at(Xn[0], Xn[1:])
-            else:  # x_1 kept its place: only the edge to the new vertex is new
-                edges = np.concatenate([np.zeros((1, n)), edges[:-1],
-                                        space.log_at(X[0], new[0][None])])
-                edges = edges[order][1:]
-            diameter, ratio = _shape_of(space, edges)
-            record = IterationRecord(
-                iteration=len(self.history), simplex_before=E, fvals_before=F,
-                centroid=self.to_element(centroid), operation=operation,
-                trials=[Trial(name, point, value, i == accepted or name == "shrink")
-                        for i, (name, point, value) in enumerate(trials)],
-                decision=decision, simplex=En, fvals=Fn, diameter=diameter)
-            self.X, self.E, self.F = Xn, En, Fn
+                return _maxfev_message(self.nfev), False
             self.history.append(record)
             since_restart += 1
-            if callback is not None:
+            if self.callback is not None:
                 try:
-                    callback(record)
+                    self.callback(record)
                 except StopIteration as stop:
                     return f"callback: stopped after iteration {record.iteration}" + (
                         f" ({stop})" if str(stop) else ""), False
+
+    def restart(self, offsets):
+        """Replace x_2 … x_{n+1} by ``exp_at(x_1, offsets)``: the start simplex's shape."""
+        X, E, F = self.X, self.E, self.F
+        rebuilt = self.g.exp_at(X[0], offsets)
+        F_s, E_s = self.evaluate_all(rebuilt)
+        self.set_simplex(np.concatenate([X[:1], rebuilt]), np.concatenate([E[:1], E_s]),
+                         np.concatenate([F[:1], F_s]))
+        self.restarts += 1
+
+    def step(self):
+        """One iteration, MATH.md §3 steps 2–5, written as scipy's ``_minimize_neldermead``."""
+        g, X, E, F = self.g, self.X, self.E, self.F
+        f_1, f_n, f_w = F[0], F[-2], F[-1]
+        c = g.mean(X[:-1])                                    # centroid of the n best
+        x_r, x_e, x_oc, x_ic = g.geodesic(c, X[-1], self.t)   # p(α), p(αγ), p(αβ), p(−β)
+        f_r, e_r = self.evaluate(x_r)
+        trials = [("reflect", e_r, f_r)]
+        new = None                          # (point, element, value) replacing x_w
+        if f_r < f_1:
+            f_e, e_e = self.evaluate(x_e)
+            trials.append(("expand", e_e, f_e))
+            if f_e < f_r:
+                operation, new = "expand", (x_e, e_e, f_e)
+            else:
+                operation, new = "reflect", (x_r, e_r, f_r)
+        elif f_r < f_n:
+            operation, new = "reflect", (x_r, e_r, f_r)
+        elif f_r < f_w:
+            f_oc, e_oc = self.evaluate(x_oc)
+            trials.append(("contract_outside", e_oc, f_oc))
+            if f_oc <= f_r:
+                operation, new = "contract_outside", (x_oc, e_oc, f_oc)
+            else:
+                operation = "shrink"
+        else:
+            f_ic, e_ic = self.evaluate(x_ic)
+            trials.append(("contract_inside", e_ic, f_ic))
+            if f_ic < f_w:
+                operation, new = "contract_inside", (x_ic, e_ic, f_ic)
+            else:
+                operation = "shrink"
+
+        if new is None:                     # shrink towards the best vertex
+            shrunk = g.exp_at(X[0], self.o.delta * g.log_at(X[0], X[1:]))
+            F_s, E_s = self.evaluate_all(shrunk)
+            trials += [("shrink", e, float(v)) for e, v in zip(E_s, F_s, strict=True)]
+            self.set_simplex(np.concatenate([X[:1], shrunk]), np.concatenate([E[:1], E_s]),
+                             np.concatenate([F[:1], F_s]))
+        else:
+            self.replace_worst(*new)
+        trials = [Trial(name, e, v, name == operation) for name, e, v in trials]
+        return IterationRecord(
+            iteration=len(self.history), simplex_before=E, fvals_before=F,
+            centroid=self.element(c), operation=operation, trials=trials,
+            decision=explain(F, trials, operation), simplex=self.E, fvals=self.F,
+            diameter=self.diameter)
+
+    def replace_worst(self, x, e, v):
+        """Put the accepted trial point in x_w's place and re-sort.
+
+        When x_1 keeps its place only the edge to the new vertex is new, so the
+        other tangent coordinates ``log_at(x_1, x_i)`` are reused.
+        """
+        X, E, F = self.X.copy(), self.E.copy(), self.F.copy()
+        X[-1], E[-1], F[-1] = x, e, v
+        order = np.argsort(F)
+        edges = None
+        if order[0] == 0:
+            edges = np.concatenate([np.zeros((1, self.g.dim)), self.edges[:-1],
+                                    self.g.log_at(X[0], x[None])])[order][1:]
+        self.set_simplex(X, E, F, order, edges)

@@ -2,6 +2,7 @@
 a collapsed simplex, bad arguments; and saving a whole run without pickle."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -181,9 +182,103 @@ def test_f_errors_propagate_unchanged_and_bad_return_values_are_named():
     with pytest.raises(TypeError, match="unsupported operand") as info:
         nelder_mead(buggy, np.zeros(2), Rn(2))
     assert info.value.partial_result.nfev == 1
-    for value, kind in (("a", "str"), (np.zeros(2), "ndarray"), (None, "NoneType")):
-        with pytest.raises(ValueError, match=f"f must return a real number, got {kind}"):
-            nelder_mead(lambda x, v=value: v, np.zeros(2), Rn(2))
+
+
+#: What f may not return, with the type name the refusal must give. A bool is refused on
+#: purpose: True/False as a cost is a comparison returned where a value was meant.
+NOT_NUMBERS = [("1.0", "str"), (b"1.0", "bytes"), (None, "NoneType"), (1 + 0j, "complex"),
+               (np.complex128(1.0), "complex128"), (np.zeros(2), "ndarray of shape (2,)"),
+               (np.zeros((1, 2)), "ndarray of shape (1, 2)"), (np.array("1.0"), "ndarray"),
+               (np.array([1 + 0j]), "ndarray"), (True, "bool"), (np.bool_(False), "bool"),
+               ([1.0], "list"), (object(), "object")]
+
+
+@pytest.mark.parametrize("value, kind", NOT_NUMBERS, ids=[k for _, k in NOT_NUMBERS])
+def test_f_returning_a_non_number_is_refused_by_type(value, kind):
+    """Issue 14: "1.0" used to be read as 1.0 and the run reported "converged"."""
+    with pytest.raises(TypeError, match=re.escape(f"f must return a real number, got {kind}")) \
+            as info:
+        nelder_mead(lambda x, v=value: v, np.zeros(2), Rn(2))
+    assert info.value.partial_result.nfev == 1   # refused at the first call
+
+
+@pytest.mark.parametrize("wrap", [int, float, np.float32, np.float64, np.int64,
+                                  np.array, lambda v: np.array([v])],
+                         ids=["int", "float", "float32", "float64", "int64", "0-d", "size-1"])
+def test_real_numbers_of_every_common_type_are_accepted(wrap):
+    """f = the integer-valued ⌊4‖x‖²⌋ wrapped in each type: the same run as with floats."""
+    def f(x):
+        return wrap(math.floor(4.0 * float(x @ x)))
+
+    ref = nelder_mead(lambda x: float(math.floor(4.0 * float(x @ x))), np.ones(2), Rn(2),
+                      steps=0.5, maxiter=30)
+    res = nelder_mead(f, np.ones(2), Rn(2), steps=0.5, maxiter=30)
+    assert (res.nfev, res.message) == (ref.nfev, ref.message)
+    np.testing.assert_array_equal(res.simplex, ref.simplex)
+    assert all(type(v) is float for r in res.history for v in [t.f for t in r.trials])
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf], ids=["nan", "inf", "-inf"])
+def test_an_objective_never_finite_is_a_failure(bad):
+    """NaN everywhere used to end "converged" by xtol after 17 shrinks (scipy: success=False).
+    The simplex still shrinks, but the run must say that nothing was minimised."""
+    res = nelder_mead(lambda x: bad, np.zeros(2), Rn(2))
+    assert not res.converged
+    assert res.message.startswith("nonfinite: f was never finite")
+    assert f"all {res.nfev} values were NaN or ±inf" in res.message
+    assert "xtol" in res.message                 # what made the simplex stop
+    assert res.fun == math.inf and np.all(res.fvals == math.inf)
+    # Under an iteration cap the cap is named, and the note is added.
+    capped = nelder_mead(lambda x: bad, np.zeros(2), Rn(2), maxiter=5)
+    assert not capped.converged and capped.message.startswith("maxiter: 5 iterations")
+    assert capped.message.endswith(f"f was never finite: all {capped.nfev} values were NaN "
+                                   "or ±inf")
+
+
+def test_one_finite_value_is_enough_to_converge():
+    """f finite only on the half-plane y < -0.05, which the start simplex (0,0), (0.1,0),
+    (0,0.1) misses but its first reflection (0.1,-0.1) reaches: the run converges there, as
+    it should (the nonfinite rule must not fire)."""
+    def f(x):
+        return float(np.sum((x - [0.5, -0.5]) ** 2)) if x[1] < -0.05 else math.nan
+
+    res = nelder_mead(f, np.zeros(2), Rn(2), steps=0.1, xtol=1e-8)
+    assert res.history[0].fvals_before.tolist() == [math.inf] * 3
+    assert math.isfinite(res.history[0].trials[0].f)
+    assert res.converged and res.message.startswith("xtol")
+    np.testing.assert_allclose(res.x, [0.5, -0.5], atol=1e-7)  # xtol 1e-8 on a smooth bowl
+
+
+def test_group_as_a_class_or_a_name_is_made_by_the_registry():
+    """Issue 14: SO3 (the class) and "SO3" ended in TypeError/AttributeError inside."""
+    target = SO3().random(4, scale=0.5)
+
+    def f(R):
+        return float(np.sum((R - target) ** 2))
+
+    ref = nelder_mead(f, np.eye(3), SO3(), maxiter=20)
+    for spelling in (SO3, "SO3"):
+        res = nelder_mead(f, np.eye(3), spelling, maxiter=20)
+        assert res.group == SO3()
+        np.testing.assert_array_equal(res.simplex, ref.simplex)
+
+
+@pytest.mark.parametrize("group, error, match", [
+    (Rn, TypeError, r"group must be .*the class Rn cannot be made without arguments.*Rn\(2\)"),
+    ("SO4", ValueError, r"group must be .*no group named 'SO4'"),
+    ("Rn", ValueError, r"group must be .*no group named 'Rn'.*Rn\(2\)"),
+    (3, TypeError, r"group must be a LieGroup such as SO3\(\).*got 3"),
+    (None, TypeError, "group must be"),
+    (np.eye(3), TypeError, "group must be"),
+])
+def test_what_is_not_a_group_is_named(group, error, match):
+    with pytest.raises(error, match=match):
+        nelder_mead(bowl, np.zeros(3), group)
+
+
+def test_f_must_be_callable():
+    with pytest.raises(TypeError, match="f must be callable"):
+        nelder_mead(1.0, np.zeros(2), Rn(2))
 
 
 def test_keyboard_interrupt_while_evaluating_the_start_simplex():
