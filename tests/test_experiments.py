@@ -45,12 +45,22 @@ def test_medians_and_savings_are_those_of_the_outcomes():
 
 
 def test_on_rn_both_methods_are_the_classical_algorithm():
-    # Rn's chart is the identity map, so the two runs must be identical step for step.
-    cmp = compare_methods(Rn(3), distance_problem, n_trials=3, steps=0.2)
+    """On Rn both methods must be scipy's Nelder–Mead itself, run from the same simplex
+    (x0 and x0 + 0.2 e_k) for the same 60 iterations (scipy counts from 1: maxiter 61)."""
+    cmp = compare_methods(Rn(3), distance_problem, n_trials=3, steps=0.2, xtol=0.0,
+                          maxiter=60, collapse_tol=0.0)
     for k in range(3):
-        runs = cmp.runs(k)
-        assert runs["geometric"].nfev == runs["local"].nfev
-        np.testing.assert_array_equal(runs["geometric"].x, runs["local"].x)
+        problem = distance_problem(Rn(3), np.random.default_rng(k))
+        sim = np.vstack([problem.x0, problem.x0 + 0.2 * np.eye(3)])
+        ref = minimize(problem.f, problem.x0, method="Nelder-Mead",
+                       options={"initial_simplex": sim, "maxiter": 61, "xatol": -1.0,
+                                "fatol": -1.0})
+        assert ref.nit == 61
+        for method, run in cmp.runs(k).items():
+            assert run.nfev == ref.nfev, method
+            # same arithmetic form for every trial point: equal to the bit
+            np.testing.assert_array_equal(run.simplex, ref.final_simplex[0], err_msg=method)
+            np.testing.assert_array_equal(run.fvals, ref.final_simplex[1], err_msg=method)
 
 
 def test_local_method_takes_scipys_steps_on_the_chart():
