@@ -131,11 +131,12 @@ def test_a_run_with_restarts_survives_the_file_field_by_field(tmp_path):
     times. Every field — restarts, message, fvals with +inf, simplices, centroids, trials —
     must come back identical, with its type."""
     def f(x):
-        return float(x[0] ** 2) if x[1] < 3.0 else math.nan   # +inf values in the file too
+        return float(x[0] ** 2) if x[1] < 0.6 else math.nan   # +inf values in the file too
 
     res = nelder_mead(f, np.array([1.0, 0.0]), Rn(2), steps=0.5, xtol=1e-300, maxiter=400,
                       restart=True)
     assert res.restarts >= 2 and "restarts" in res.message     # the case is what it claims
+    assert math.inf in [t.f for r in res.history for t in r.trials]
     path = tmp_path / "restarts.npz"
     res.save(path)
     _assert_same_run(res, NelderMeadResult.load(path))
