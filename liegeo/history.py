@@ -130,28 +130,28 @@ def explain(fvals_before: Array, trials: list[Trial], operation: str) -> str:
     'f(x_1)=0 ≤ f(x_r)=1.5 < f(x_2)=2: accept the reflection'
     """
     m = len(fvals_before)
-    f1, fn, fw = (_g(float(fvals_before[i])) for i in (0, -2, -1))
-    x_n, x_w = f"x_{m - 1}", f"x_{m}"
     fr = _g(trials[0].f)
     if len(trials) == 1:
-        return f"f(x_1)={f1} ≤ f(x_r)={fr} < f({x_n})={fn}: accept the reflection"
-    second = trials[1]
-    fc = _g(second.f)
-    if second.name == "expand":
-        head = (f"f(x_r)={fr} < f(x_1)={f1}: the reflection beats the best vertex, "
-                f"so try expanding; ")
+        return (f"f(x_1)={_g(fvals_before[0])} ≤ f(x_r)={fr} < "
+                f"f(x_{m - 1})={_g(fvals_before[-2])}: accept the reflection")
+    name, fc = trials[1].name, _g(trials[1].f)
+    if name == "expand":
+        head = (f"f(x_r)={fr} < f(x_1)={_g(fvals_before[0])}: the reflection beats the best "
+                f"vertex, so try expanding; ")
         if operation == "expand":
             return head + f"f(x_e)={fc} < f(x_r)={fr}: accept x_e"
         return head + f"f(x_e)={fc} ≥ f(x_r)={fr}: keep x_r"
-    if second.name == "contract_outside":
-        head = f"f({x_n})={fn} ≤ f(x_r)={fr} < f({x_w})={fw}: contract outside; "
+    fw = _g(fvals_before[-1])
+    if name == "contract_outside":
+        head = (f"f(x_{m - 1})={_g(fvals_before[-2])} ≤ f(x_r)={fr} < f(x_{m})={fw}: "
+                f"contract outside; ")
         if operation == "contract_outside":
             return head + f"f(x_oc)={fc} ≤ f(x_r)={fr}: accept x_oc"
         return head + f"f(x_oc)={fc} > f(x_r)={fr}: shrink"
-    head = f"f(x_r)={fr} ≥ f({x_w})={fw}: contract inside; "
+    head = f"f(x_r)={fr} ≥ f(x_{m})={fw}: contract inside; "
     if operation == "contract_inside":
-        return head + f"f(x_ic)={fc} < f({x_w})={fw}: accept x_ic"
-    return head + f"f(x_ic)={fc} ≥ f({x_w})={fw}: shrink"
+        return head + f"f(x_ic)={fc} < f(x_{m})={fw}: accept x_ic"
+    return head + f"f(x_ic)={fc} ≥ f(x_{m})={fw}: shrink"
 
 
 _STACKED = ("simplex_before", "fvals_before", "centroid", "simplex", "fvals")

@@ -545,6 +545,8 @@ class _Run:
     def __init__(self, f, group, space, chart, options, callback):
         self.f, self.group, self.chart, self.o, self.callback = f, group, chart, options, callback
         self.g = space
+        if chart is not None:
+            self.element = self._from_chart
         self.t = options.trial_parameters
         self.nfev, self.restarts = 0, 0
         self.history: list[IterationRecord] = []
@@ -560,8 +562,11 @@ class _Run:
         return value if math.isfinite(value) else math.inf
 
     def element(self, p):
-        """The group element of the working point ``p``."""
-        return p if self.chart is None else self.group.from_coords(p, self.chart)
+        """The group element of the working point ``p`` (replaced in chart mode, see init)."""
+        return p
+
+    def _from_chart(self, p):
+        return self.group.from_coords(p, self.chart)
 
     def evaluate(self, p):
         """(f value, group element) of the working point ``p``."""
@@ -652,7 +657,7 @@ class _Run:
     def step(self):
         """One iteration, MATH.md §3 steps 2–5, written as scipy's ``_minimize_neldermead``."""
         g, X, E, F = self.g, self.X, self.E, self.F
-        f_1, f_n, f_w = F[0], F[-2], F[-1]
+        f_1, f_n, f_w = float(F[0]), float(F[-2]), float(F[-1])
         c = g.mean(X[:-1])                                    # centroid of the n best
         x_r, x_e, x_oc, x_ic = g.geodesic(c, X[-1], self.t)   # p(α), p(αγ), p(αβ), p(−β)
         f_r, e_r = self.evaluate(x_r)
