@@ -9,6 +9,13 @@ classical algorithm of ``scipy.optimize.minimize(method="Nelder-Mead")`` and
 takes exactly its steps; with ``chart=...`` the same engine runs on ``Rn(dim)``
 over a chart's coordinates, which is the paper's baseline.
 
+Reading the code: :func:`nelder_mead` validates its arguments into one
+:class:`NelderMeadOptions` and builds the start simplex; ``_Run.loop`` asks
+:func:`_stop_test` whether to stop, then calls ``_Run.step`` — one iteration as
+scipy's ``_minimize_neldermead`` writes it, with the trial points named
+``x_r, x_e, x_oc, x_ic`` — and keeps its :class:`~liegeo.history.IterationRecord`,
+whose sentence :func:`liegeo.history.explain` writes from the record's numbers.
+
 Example
 -------
 >>> import numpy as np
@@ -216,8 +223,9 @@ class NelderMeadOptions:
                                  f"got {getattr(self, name)!r}")
         for name in ("maxiter", "maxfev"):
             value = getattr(self, name)
-            if value != math.inf and not (isinstance(value, numbers.Integral) or (
-                    isinstance(value, float) and value.is_integer())) or not value >= 0:
+            whole = (isinstance(value, numbers.Integral) and not isinstance(value, bool)
+                     or isinstance(value, float) and (value.is_integer() or value == math.inf))
+            if not (whole and value >= 0):
                 raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
 
     @classmethod
@@ -624,12 +632,12 @@ class _Run:
         while True:
             stop = _stop_test(self.o, self.diameter, self.ratio, self.F, self.nfev,
                               len(self.history))
-            restart = (stop is not None and stop.name == "collapsed" and self.o.restart
+            rebuild = (stop is not None and stop.name == "collapsed" and self.o.restart
                        and since_restart > 0)
-            if stop is not None and not restart:
+            if stop is not None and not rebuild:
                 return stop.message, stop.converged
             try:
-                if restart:                   # rebuild around x_1 and go on
+                if rebuild:                   # collapsed: rebuild around x_1 and go on
                     self.restart(offsets)
                     since_restart = 0
                     continue

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from liegeo import SO3, NelderMeadResult, NotInGroupError, Rn, nelder_mead
+from liegeo.nelder_mead import NelderMeadOptions
 
 
 def bowl(x):
@@ -320,3 +321,24 @@ def test_chart_mode_iwasawa_and_its_saved_file(tmp_path):
     back = NelderMeadResult.load(tmp_path / "chart.npz")
     assert back.group == se3 and back.chart == "euler-zyx" and back.nit == 20
     np.testing.assert_array_equal(back.history[-1].simplex, run.history[-1].simplex)
+
+
+def test_options_live_in_one_frozen_place():
+    """NelderMeadOptions: scipy's cap rule, Gao–Han's coefficients (n = 5: γ = 1.4,
+    β = 0.65, δ = 0.8), the trial parameters −α, −αγ, −αβ, β, and validation by name."""
+    o = NelderMeadOptions.for_dimension(5)
+    assert (o.maxiter, o.maxfev) == (1000, 1000)
+    only = NelderMeadOptions.for_dimension(5, maxfev=40)
+    assert (only.maxiter, only.maxfev) == (math.inf, 40)
+    ad = NelderMeadOptions.for_dimension(5, adaptive=True)
+    assert (ad.alpha, ad.gamma, ad.beta, ad.delta) == pytest.approx((1.0, 1.4, 0.65, 0.8),
+                                                                    rel=1e-15)
+    odd = NelderMeadOptions(alpha=1.5, gamma=2.5, beta=0.3)
+    np.testing.assert_allclose(odd.trial_parameters, [-1.5, -3.75, -0.45, 0.3], rtol=1e-15)
+    with pytest.raises(AttributeError):
+        o.xtol = 1.0                                   # frozen: one run, one set of options
+    with pytest.raises(TypeError, match="alpha must be a real number, got str"):
+        NelderMeadOptions(alpha="1")
+    for bad in (True, -1, 2.5, math.nan, "5"):
+        with pytest.raises(ValueError, match="maxiter must be a non-negative integer"):
+            NelderMeadOptions(maxiter=bad)
