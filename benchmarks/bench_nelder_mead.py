@@ -12,6 +12,12 @@ figure is the median over the repeats of (wall time of a run) / (iterations).
 Stopping tests are switched off (``xtol=0``, ``collapse_tol=0``; scipy
 ``xatol=fatol=-1``) so that every run does exactly ``--iterations`` steps.
 
+``--clock cpu`` measures the process's CPU time instead of wall time: on a
+loaded machine (here 2 cores shared by several jobs) wall times of the same
+code vary by ±30 % between runs while CPU times vary by a few per cent, so
+compare versions with ``OPENBLAS_NUM_THREADS=1 ... --clock cpu`` (OpenBLAS
+threads spinning on a busy machine also slow tiny LAPACK calls down).
+
 Targets (issue 3): R² no more than 3× scipy per iteration; SE(3) under 0.2 ms.
 """
 
@@ -37,6 +43,10 @@ def _spaces():
     return out
 
 
+#: The clock of the timings, set from ``--clock``.
+CLOCK = time.perf_counter
+
+
 def _time_liegeo(group, iterations, rng):
     target = group.random(rng, scale=0.5)
     x0 = group.identity()
@@ -45,10 +55,10 @@ def _time_liegeo(group, iterations, rng):
         d = x - target
         return float(np.sum(d * d))
 
-    t = time.perf_counter()
+    t = CLOCK()
     res = nelder_mead(f, x0, group, steps=0.3, xtol=0.0, collapse_tol=0.0,
                       maxiter=iterations, maxfev=10**9)
-    elapsed = time.perf_counter() - t
+    elapsed = CLOCK() - t
     assert res.nit == iterations, res.message
     return elapsed / res.nit
 
@@ -61,11 +71,11 @@ def _time_scipy(iterations, rng):
         return float(np.sum(d * d))
 
     sim = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.3]])
-    t = time.perf_counter()
+    t = CLOCK()
     res = minimize(f, np.zeros(2), method="Nelder-Mead",
                    options={"initial_simplex": sim, "xatol": -1, "fatol": -1,
                             "maxiter": iterations + 1, "maxfev": 10**9})
-    elapsed = time.perf_counter() - t
+    elapsed = CLOCK() - t
     assert res.nit - 1 == iterations, res.message  # scipy's counter starts at 1
     return elapsed / (res.nit - 1)
 
@@ -74,7 +84,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--iterations", type=int, default=300)
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="wall time (default) or this process's CPU time")
     args = parser.parse_args()
+    global CLOCK
+    CLOCK = time.process_time if args.clock == "cpu" else time.perf_counter
     spaces = _spaces()
     times: dict[str, list[float]] = {"scipy R^2": []} | {label: [] for label, _ in spaces}
     rng = np.random.default_rng(0)
@@ -83,7 +97,8 @@ def main() -> None:
         for label, group in spaces:
             times[label].append(_time_liegeo(group, args.iterations, rng))
     med = {label: statistics.median(v) for label, v in times.items()}
-    print(f"median time per iteration over {args.repeats} runs of {args.iterations} iterations")
+    print(f"median {args.clock} time per iteration over {args.repeats} runs of "
+          f"{args.iterations} iterations")
     print(f"{'space':<14}{'engine':<10}{'ms/iter':>10}{'vs scipy R^2':>15}")
     print(f"{'R^2':<14}{'scipy':<10}{med['scipy R^2'] * 1e3:>10.4f}{1.0:>14.2f}x")
     for label, _ in spaces:
