@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from liegeo.groups import GROUPS, by_name
 from liegeo.groups.base import LieGroup
 
 if TYPE_CHECKING:
@@ -43,10 +44,11 @@ from liegeo.history import IterationRecord
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation
 from liegeo.nelder_mead import NelderMeadResult, nelder_mead
-from liegeo.warp import to_matrix
 
-#: Group names :func:`register` accepts, with the image dimension each needs.
-GROUPS = {"SE2": 2, "SL2": 2, "SE3": 3, "SL3": 3, "rigid+SL": None}
+#: Pipelines :func:`register` runs by name: the group names of their stages,
+#: in order, per image dimension (any single group of :data:`liegeo.groups.GROUPS`
+#: whose ``space_dim`` is the image dimension is accepted too).
+PIPELINES = {"rigid+SL": {2: ("SE2", "SL2"), 3: ("SE3", "SL3")}}
 
 #: Default start-simplex step per coordinate (search units: 0.08 rad ≈ 4.6°,
 #: 0.08·L of translation, 8 % stretch or shear) — about the size of the
@@ -70,27 +72,31 @@ COARSE_XTOL_VOXELS = 0.05
 REFINE_STEP = 0.25
 
 
-def _make_group(name: str) -> LieGroup:
-    from liegeo.groups.rigid import SE2, SE3
-    from liegeo.groups.special_linear import SL2, SL3
+def _stages(group: str | LieGroup | type[LieGroup], ndim: int) -> list[LieGroup]:
+    """The groups to run in order, checked against the image dimension ``ndim``."""
+    if isinstance(group, str) and group in PIPELINES:
+        return [by_name(name) for name in PIPELINES[group][ndim]]
+    try:
+        g = by_name(group)
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"unknown registration group {group!r}; choose a group acting on "
+                         f"{ndim}-D images ({', '.join(_image_groups(ndim))}) or a pipeline "
+                         f"({', '.join(PIPELINES)})") from err
+    if g.space_dim is None:
+        raise ValueError(f"{g.name} does not act on images (space_dim is None); choose one of "
+                         f"{', '.join(_image_groups(ndim))}")
+    if g.space_dim != ndim:
+        raise ValueError(f"group {g.name} acts on {g.space_dim}-D images but the images are "
+                         f"{ndim}-D; use one of {', '.join(_image_groups(ndim))}")
+    if g.name in GROUPS and g != by_name(g.name):
+        raise ValueError(f"pass the group by name ({g.name!r}): register() sets its own length "
+                         "scale (see 'Units of the search')")
+    return [g]
 
-    return {"SE2": SE2, "SE3": SE3, "SL2": SL2, "SL3": SL3}[name]()
 
-
-def _stages(group: str | LieGroup, ndim: int) -> list[str]:
-    """The list of group names to run in order, checked against the image dimension."""
-    name = group if isinstance(group, str) else type(group).__name__
-    if name not in GROUPS:
-        raise ValueError(f"unknown registration group {group!r}; choose one of {list(GROUPS)}")
-    if not isinstance(group, str) and getattr(group, "length_scale", 1.0) != 1.0:
-        raise ValueError("pass the group by name: register() sets its own length scale "
-                         "(see 'Units of the search')")
-    if name == "rigid+SL":
-        return [f"SE{ndim}", f"SL{ndim}"]
-    if GROUPS[name] != ndim:
-        raise ValueError(f"group {name} acts on {GROUPS[name]}-D images but the images are "
-                         f"{ndim}-D; use {name[:2]}{ndim} (or 'rigid+SL')")
-    return [name]
+def _image_groups(ndim: int) -> list[str]:
+    """Names of the registered groups acting on ``ndim``-D images."""
+    return [name for name, cls in GROUPS.items() if cls.space_dim == ndim]
 
 
 def rms_radius(image: Image) -> float:
@@ -199,21 +205,31 @@ class RegistrationResult:
     method: str
     length_scale: float
 
-    def to_mm(self, element: ArrayLike) -> NDArray:
+    def to_mm(self, element: ArrayLike, stage: int | None = None) -> NDArray:
         """Homogeneous matrix (mm) of a stage's group element in search units (e.g. from
-        ``history``): an SE(d) element ``(d+1, d+1)`` has its translation scaled by L, an
-        SL(d) element ``(d, d)`` is embedded."""
+        ``history``): ``S · matrix(element) · S⁻¹`` with ``S = diag(L, …, L, 1)``, so a
+        translation is scaled by L and a linear map is only embedded.
+
+        Parameters
+        ----------
+        element : array_like
+            An element of the group of stage ``stage``, in search units.
+        stage : int, optional
+            Index into :attr:`groups`; default the first stage whose elements
+            have the shape of ``element``.
+        """
         e = np.asarray(element, dtype=float)
+        groups = [by_name(name) for name in self.groups]
+        if stage is None:
+            shaped = [g for g in groups if g.shape == e.shape]
+            if not shaped:
+                raise ValueError(f"element of shape {e.shape} belongs to no stage; the stages' "
+                                 f"elements have shapes {[g.shape for g in groups]}")
+            g = shaped[0]
+        else:
+            g = groups[stage]
         d = len(self.matrix) - 1
-        if e.shape == (d, d):
-            m = np.eye(d + 1)
-            m[:d, :d] = e
-            return m
-        if e.shape != (d + 1, d + 1):
-            raise ValueError(f"expected an element of shape ({d}, {d}) or ({d + 1}, {d + 1}), "
-                             f"got {e.shape}")
-        s = _scale(d, self.length_scale)
-        return s @ e @ np.linalg.inv(s)
+        return _scale(d, self.length_scale) @ g.matrix(e) @ _scale(d, 1.0 / self.length_scale)
 
     def plot(self, ax: Axes | None = None) -> Axes:
         """MI (nats, left axis) and simplex diameter (search units, right axis, log scale)
@@ -383,7 +399,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | L
     if order not in (1, 3):                     # coarse levels use 1: check before any work
         raise ValueError(f"order must be 1 (linear) or 3 (cubic B-spline), got {order!r}")
     d = fixed.ndim
-    stage_names = _stages(group, d)
+    groups = _stages(group, d)
+    stage_names = [g.name for g in groups]
     fixed.intensity_range()                     # refuse constant images before any work
     moving.intensity_range()
     levels = (2, 1) if levels is None else tuple(int(f) for f in levels)
@@ -397,10 +414,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | L
         raise ValueError(f"rounds must be a positive integer, got {rounds!r}")
 
     start = time.perf_counter()
-    groups = [_make_group(name) for name in stage_names]
     x = [g.identity() for g in groups]                       # search units
     if init is not None:
-        x[0] = _to_search_units(groups[0], np.asarray(init, dtype=float), S_inv, S, d)
+        x[0] = _to_search_units(groups[0], np.asarray(init, dtype=float), S_inv, S)
     # The plan: every stage coarse to fine; then, for a pipeline, `rounds - 1`
     # more passes over the stages at the finest level with smaller steps, each
     # stage with the others held fixed (the SL stage cannot move the rigid
@@ -422,8 +438,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | L
                     sampling=sampling,
                     mask=_downsample_mask(mask, fixed, factor), seed=seed + factor)
             mi = evaluators[factor]
-            mats = [to_matrix(g, _from_search_units(g, e, S, S_inv)) for g, e in zip(groups, x,
-                                                                                    strict=True)]
+            mats = [S @ g.matrix(e) @ S_inv for g, e in zip(groups, x, strict=True)]
             left = functools.reduce(np.matmul, mats[:k], np.eye(d + 1))
             right = functools.reduce(np.matmul, mats[k + 1:], np.eye(d + 1))
             g = groups[k]
@@ -439,7 +454,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | L
         if bar is not None:
             bar.close()
     transforms = [_from_search_units(g, e, S, S_inv) for g, e in zip(groups, x, strict=True)]
-    matrix = to_matrix(list(zip(groups, transforms, strict=True)))
+    matrix = functools.reduce(np.matmul, [g.matrix(e) for g, e in zip(groups, transforms,
+                                                                       strict=True)])
     history = [rec for run in runs for rec in run["result"].history]
     return RegistrationResult(
         matrix=matrix, transform=transforms, groups=stage_names,
@@ -458,37 +474,26 @@ def _xtol(xtol_mm: float, factor: int, levels: tuple[int, ...],
 
 def _cost(mi: MutualInformation, g: LieGroup, left: NDArray, right: NDArray, S: NDArray,
           S_inv: NDArray):
-    """``x ↦ −MI(left · T(x) · right)``, ``T(x)`` the element ``x`` (search units) in mm."""
-    homogeneous = type(g).__name__.startswith("SE")
-    d = len(left) - 1
+    """``x ↦ −MI(left · T(x) · right)``, ``T(x) = S · matrix(x) · S⁻¹`` the element in mm."""
 
     def cost(x: NDArray) -> float:
-        if homogeneous:
-            m = S @ x @ S_inv
-        else:
-            m = np.eye(d + 1)
-            m[:d, :d] = x
-        value = mi(left @ m @ right)
+        value = mi(left @ (S @ g.matrix(x) @ S_inv) @ right)
         return math.inf if math.isnan(value) else -value
 
     return cost
 
 
-def _to_search_units(g: LieGroup, init: NDArray, S_inv: NDArray, S: NDArray, d: int) -> NDArray:
-    if type(g).__name__.startswith("SE"):
-        if init.shape != (d + 1, d + 1):
-            raise ValueError(f"init must be a homogeneous {d + 1}×{d + 1} matrix, "
-                             f"got shape {init.shape}")
-        return g.check(S_inv @ init @ S)
+def _to_search_units(g: LieGroup, init: NDArray, S_inv: NDArray, S: NDArray) -> NDArray:
+    """The element of ``g`` (search units) whose map in mm is ``init`` (homogeneous)."""
+    d = len(S) - 1
     if init.shape == (d + 1, d + 1):
-        if not np.allclose(init[:d, d], 0) or not np.allclose(init[d, :d], 0):
-            raise ValueError("init for an SL(n) registration must have no translation")
-        init = init[:d, :d]
-    return g.check(init)
+        init = S_inv @ init @ S
+    return g.from_matrix(init)
 
 
 def _from_search_units(g: LieGroup, x: NDArray, S: NDArray, S_inv: NDArray) -> NDArray:
-    return S @ x @ S_inv if type(g).__name__.startswith("SE") else np.array(x)
+    """The element of ``g`` in mm of the element ``x`` in search units."""
+    return g.from_matrix(S @ g.matrix(x) @ S_inv)
 
 
 def _downsample_mask(mask: ArrayLike | None, fixed: Image, factor: int) -> NDArray | None:

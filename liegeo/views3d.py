@@ -31,9 +31,8 @@ import pyvista as pv
 from numpy.typing import ArrayLike
 
 from liegeo._notebook_env import fast_mode
+from liegeo.groups import by_name
 from liegeo.groups.base import LieGroup
-from liegeo.groups.rotations import SO3
-from liegeo.groups.special_linear import SL3
 from liegeo.image import Image, as_image
 from liegeo.viz.style import FRAME_COLORS, OKABE_ITO
 
@@ -109,7 +108,7 @@ def _labels(labels: Sequence[str] | None, k: int) -> list[str]:
 
 def _rotations(group: LieGroup | None, rotations: ArrayLike) -> tuple[LieGroup, np.ndarray]:
     """Resolve the group (default SO(3)) and validate a stack of rotations ``(k, 3, 3)``."""
-    group = SO3() if group is None else group
+    group = by_name("SO3") if group is None else group
     R = group.check(rotations)
     if R.ndim == 2:
         R = R[None]
@@ -484,7 +483,7 @@ def sl3_cube(A: ArrayLike, *, group: LieGroup | None = None, plotter: pv.Plotter
     -------
     pyvista.Plotter
     """
-    group = SL3() if group is None else group
+    group = by_name("SL3") if group is None else group
     A = group.check(A)
     if A.shape != (3, 3):
         raise ValueError(f"sl3_cube draws one element of shape (3, 3), got {A.shape}")

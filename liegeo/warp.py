@@ -40,11 +40,6 @@ from numpy.typing import ArrayLike, NDArray
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image, as_image
 
-#: Group class names whose elements are homogeneous (d+1)×(d+1) matrices,
-#: and those whose elements are linear d×d maps about the centre.
-_HOMOGENEOUS = {"SE2": 2, "SE3": 3}
-_LINEAR = {"SL2": 2, "SL3": 3, "SO2": 2, "SO3": 3}
-
 
 def to_matrix(group: LieGroup | Sequence[tuple[LieGroup, ArrayLike]],
               element: ArrayLike | None = None) -> NDArray[np.float64]:
@@ -53,10 +48,10 @@ def to_matrix(group: LieGroup | Sequence[tuple[LieGroup, ArrayLike]],
     Parameters
     ----------
     group : LieGroup or sequence of (LieGroup, element)
-        ``SE2``/``SE3`` (elements already homogeneous), ``SL2``/``SL3`` or
-        ``SO2``/``SO3`` (a linear map about the image centre, no translation).
-        A sequence is composed as the product in the order written (the last
-        one acts first), see the module docstring.
+        Any group acting on space (:attr:`~liegeo.groups.base.LieGroup.space_dim`);
+        the matrix is :meth:`~liegeo.groups.base.LieGroup.matrix`. A sequence
+        is composed as the product in the order written (the last one acts
+        first), see the module docstring.
     element : array_like
         The group element (omit when ``group`` is a sequence).
 
@@ -72,31 +67,21 @@ def to_matrix(group: LieGroup | Sequence[tuple[LieGroup, ArrayLike]],
            [0. , 0.5, 0. ],
            [0. , 0. , 1. ]])
     """
-    if not isinstance(group, LieGroup):
-        if element is not None:
-            raise TypeError("pass either (group, element) or a sequence of (group, element)")
-        pairs = list(group)
-        if not pairs:
-            raise ValueError("to_matrix needs at least one (group, element) pair")
-        mats = [to_matrix(g, x) for g, x in pairs]
-        if len({m.shape for m in mats}) != 1:
-            raise ValueError(f"cannot compose transforms of different dimensions: "
-                             f"{[m.shape for m in mats]}")
-        out = mats[0]
-        for m in mats[1:]:
-            out = out @ m
-        return out
-    kind = type(group).__name__
-    x = group.check(element)
-    if kind in _HOMOGENEOUS:
-        return np.array(x, dtype=float)
-    if kind in _LINEAR:
-        d = _LINEAR[kind]
-        m = np.eye(d + 1)
-        m[:d, :d] = x
-        return m
-    raise ValueError(f"{group.name} elements are not image transforms; use SE2, SE3, SL2, SL3, "
-                     "SO2 or SO3")
+    if isinstance(group, LieGroup):
+        return group.matrix(element)
+    if element is not None:
+        raise TypeError("pass either (group, element) or a sequence of (group, element)")
+    pairs = list(group)
+    if not pairs:
+        raise ValueError("to_matrix needs at least one (group, element) pair")
+    mats = [g.matrix(x) for g, x in pairs]
+    if len({m.shape for m in mats}) != 1:
+        raise ValueError(f"cannot compose transforms of different dimensions: "
+                         f"{[m.shape for m in mats]}")
+    out = mats[0]
+    for m in mats[1:]:
+        out = out @ m
+    return out
 
 
 def transform_matrix(transform, ndim: int) -> NDArray[np.float64]:

@@ -17,6 +17,7 @@ from test_viz import assert_not_blank, assert_not_clipped, render
 from liegeo import data
 from liegeo.cases import make_case
 from liegeo.errors import NotInGroupError
+from liegeo.groups import SE2, SO2, Rn
 from liegeo.image import Image, NonFiniteVoxelsWarning
 from liegeo.registration import RegistrationResult, register
 
@@ -86,6 +87,16 @@ def test_ct_rigid_plus_sl_with_stretch_and_shear(method):
     composed = res.transform[0].copy()
     composed[:2, :2] = composed[:2, :2] @ res.transform[1]
     np.testing.assert_allclose(res.matrix, composed, atol=1e-12)
+
+
+def test_any_registered_group_of_the_image_dimension_is_accepted_by_name_or_instance():
+    # SO(2) has no special case in registration.py: it is found in the registry and
+    # handled through its vocabulary (space_dim, matrix, from_matrix) only
+    fixed, moving, truth = make_case(data.ct_head(), rigid_2d(4.0, 0.0, 0.0))
+    for group in ("SO2", SO2(), SO2):
+        res = register(fixed, moving, group, progress=False, levels=(2, 1))
+        assert res.groups == ["SO2"] and res.transform[0].shape == (2, 2)
+        assert mean_displacement_error(res.matrix, truth, fixed, HU_HEAD) <= 0.1
 
 
 def test_sl2_alone_recovers_a_pure_deformation():
@@ -166,8 +177,14 @@ def test_bad_input_is_refused(ct_case, mri_volume):
         register(fixed, mri_volume, "SE2", progress=False)
     with pytest.raises(ValueError, match="SE3 acts on 3-D images but the images are 2-D"):
         register(fixed, moving, "SE3", progress=False)
-    with pytest.raises(ValueError, match="unknown registration group"):
-        register(fixed, moving, "Sim2", progress=False)
+    with pytest.raises(ValueError, match="unknown registration group 'Sim9'.*SE2.*rigid"):
+        register(fixed, moving, "Sim9", progress=False)
+    with pytest.raises(ValueError, match="R2 does not act on images"):
+        register(fixed, moving, Rn(2), progress=False)
+    with pytest.raises(ValueError, match="pass the group by name"):
+        register(fixed, moving, SE2(length_scale=5.0), progress=False)
+    with pytest.raises(NotInGroupError, match="SL2 has no translation part"):
+        register(fixed, moving, "SL2", init=rigid_2d(0.0, 1.0, 0.0), progress=False)
     with pytest.raises(ValueError, match="method"):
         register(fixed, moving, "SE2", method="powell", progress=False)
     with pytest.raises(ValueError, match="constant"):

@@ -128,7 +128,7 @@ def test_to_matrix_of_group_elements():
     np.testing.assert_allclose(to_matrix([(se2, r), (sl2, a)]), r @ m, atol=1e-15)
     with pytest.raises(ValueError, match="dimensions"):
         to_matrix([(se2, r), (SE3(), np.eye(4))])
-    with pytest.raises(ValueError, match="not image transforms"):
+    with pytest.raises(ValueError, match="R2 elements do not act on space"):
         to_matrix(Rn(2), np.zeros(2))
 
 

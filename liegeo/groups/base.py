@@ -50,6 +50,17 @@ class LieGroup(ABC):
     shape: tuple[int, ...]
     #: Names of the local-coordinate charts, the first is the default.
     charts: tuple[str, ...] = ()
+    #: Dimension d of the space the elements act on as image transforms (2 or 3);
+    #: ``None`` for a group that is not a group of image transforms (Rⁿ).
+    space_dim: int | None = None
+    #: Whether an element moves points by a translation too (then an element is
+    #: its own ``(d+1, d+1)`` homogeneous matrix; otherwise it is a ``(d, d)``
+    #: linear map about the image centre).
+    has_translation: bool = False
+    #: Which simplex picture draws a run on the group (:func:`liegeo.viz.view_class`):
+    #: ``"planar"`` (unit squares and a 3-D chart), ``"rotation"`` (rotation-vector
+    #: ball), ``"r2"`` (contours in the plane), or ``None`` (no picture).
+    view: str | None = None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
@@ -173,6 +184,88 @@ class LieGroup(ABC):
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         """Element of the local coordinates ``q`` in ``chart``."""
         raise NotImplementedError(f"{self.name} has no local-coordinate chart")
+
+    def coord_names(self, chart: str | None = None) -> tuple[str, ...]:
+        """Labels, with units, of the coordinates of ``chart`` (length :attr:`dim`).
+
+        The default numbers them ``q1, q2, …`` (no units); groups with a
+        chart override it.
+        """
+        self._chart(chart)
+        return tuple(f"q{k + 1}" for k in range(self.dim))
+
+    # ------------------------------------------------------ acting on space
+    def matrix(self, x: ArrayLike) -> Array:
+        """Homogeneous matrix of the element(s) ``x`` acting on space, ``(..., d+1, d+1)``.
+
+        ``d`` is :attr:`space_dim`. An element with a translation part
+        (:attr:`has_translation`) is its own homogeneous matrix; a linear
+        element ``(..., d, d)`` is embedded as ``[[x, 0], [0, 1]]`` (a map
+        about the image centre). This is the only place in liegeo that turns
+        a group element into an image transform.
+
+        Raises
+        ------
+        NotInGroupError
+            ``x`` is not an element (see :meth:`check`).
+        ValueError
+            The group does not act on space (:attr:`space_dim` is ``None``).
+        """
+        d = self._space_dim()
+        x = self.check(x)
+        if self.has_translation:
+            return np.array(x, dtype=float)
+        m = np.zeros(x.shape[:-2] + (d + 1, d + 1))
+        m[..., :d, :d] = x
+        m[..., d, d] = 1.0
+        return m
+
+    def from_matrix(self, m: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        """The element(s) whose :meth:`matrix` is ``m``, shape ``(..., d+1, d+1)``.
+
+        A group without translation also accepts its own ``(..., d, d)``
+        elements. ``tol`` bounds the homogeneous row and, for a group without
+        translation, the translation column (absolute, in the units of ``m``).
+
+        Raises
+        ------
+        NotInGroupError
+            ``m`` has the wrong shape, a last row other than ``(0, …, 0, 1)``,
+            a translation the group does not have, or its linear part is not
+            in the group; the message names the defect.
+        ValueError
+            The group does not act on space (:attr:`space_dim` is ``None``).
+        """
+        d = self._space_dim()
+        m = np.asarray(m, dtype=float)
+        if not self.has_translation and m.shape[-2:] == (d, d):
+            return self.check(m)
+        if m.ndim < 2 or m.shape[-2:] != (d + 1, d + 1):
+            raise NotInGroupError(f"{self.name}: expected a homogeneous matrix of shape "
+                                  f"(..., {d + 1}, {d + 1}), got {m.shape}")
+        if not np.all(np.isfinite(m)):
+            bad = int(np.count_nonzero(~np.isfinite(m)))
+            raise NotInGroupError(f"{self.name}: matrix has {bad} non-finite entr"
+                                  f"{'y' if bad == 1 else 'ies'} (NaN or inf)")
+        last = np.zeros(d + 1)
+        last[d] = 1.0
+        row = float(np.max(np.abs(m[..., d, :] - last), initial=0.0))
+        if not row <= tol:
+            self._fail("deviation of the last row from (0, …, 0, 1)", row, tol)
+        if self.has_translation:
+            return self.check(m)
+        t = float(np.max(np.linalg.norm(m[..., :d, d], axis=-1), initial=0.0))
+        if not t <= tol:
+            raise NotInGroupError(f"{self.name} has no translation part, but the matrix "
+                                  f"translates by {t:.3g} (tolerance {tol:.1g}); use a group "
+                                  "with translations (e.g. the rigid motions)")
+        return self.check(m[..., :d, :d])
+
+    def _space_dim(self) -> int:
+        if self.space_dim is None:
+            raise ValueError(f"{self.name} elements do not act on space as image transforms "
+                             "(space_dim is None)")
+        return self.space_dim
 
     def _chart(self, chart: str | None) -> str:
         """Resolve ``chart`` to one of :attr:`charts`, with a clear error."""

@@ -107,3 +107,13 @@ class Rn(LieGroup):
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         self._chart(chart)
         return self._check_shape(q).copy()
+
+    @property
+    def view(self) -> str | None:
+        """``"r2"`` (contours in the plane) for Rn(2), else ``None``."""
+        return "r2" if self.dim == 2 else None
+
+    def coord_names(self, chart: str | None = None) -> tuple[str, ...]:
+        """``("$x_1$", …, "$x_n$")`` (no units: those of the problem)."""
+        self._chart(chart)
+        return tuple(f"$x_{{{k + 1}}}$" for k in range(self.dim))

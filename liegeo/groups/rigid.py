@@ -83,6 +83,7 @@ class _SpecialEuclidean(LieGroup):
 
     rot: SO2 | SO3
     n: int
+    has_translation = True
 
     def __init__(self, length_scale: float = 1.0) -> None:
         L = float(length_scale)
@@ -285,6 +286,11 @@ class _SpecialEuclidean(LieGroup):
         k = self.rot.dim
         return _assemble(self.rot.from_coords(q[..., :k], chart), q[..., k:])
 
+    def coord_names(self, chart: str | None = None) -> tuple[str, ...]:
+        """The rotation chart's names, then ``t_x, t_y[, t_z]`` in length units."""
+        return self.rot.coord_names(self._chart(chart)) + tuple(
+            f"$t_{a}$ (length units)" for a in "xyz"[:self.n])
+
     # ------------------------------------------------- group exponential's V
     @abstractmethod
     def _V(self, w: Array, t: Array) -> Array:
@@ -320,6 +326,8 @@ class SE2(_SpecialEuclidean):
 
     rot = SO2()
     n = 2
+    space_dim = 2
+    view = "planar"
     _hat_rot = staticmethod(_hat_so2)
     _vee_rot = staticmethod(_vee_so2)
 
@@ -375,6 +383,8 @@ class SE3(_SpecialEuclidean):
 
     rot = SO3()
     n = 3
+    space_dim = 3
+    view = "rotation"
     _hat_rot = staticmethod(_hat_so3)
     _vee_rot = staticmethod(_vee_so3)
 

@@ -523,6 +523,8 @@ class SO2(_SpecialOrthogonal):
     n = 2
     dim = 1
     charts = ("angle",)
+    space_dim = 2
+    view = "planar"
     _exp_kernel = staticmethod(_exp_so2)
     _log_kernel = staticmethod(_log_so2)
     _hat_kernel = staticmethod(_hat_so2)
@@ -537,6 +539,11 @@ class SO2(_SpecialOrthogonal):
         """The rotation by the angle ``q`` ``(..., 1)`` (any real θ)."""
         self._chart(chart)
         return _exp_so2(self._check_coords(q))
+
+    def coord_names(self, chart: str | None = None) -> tuple[str, ...]:
+        """``("θ (rad)",)``."""
+        self._chart(chart)
+        return ("θ (rad)",)
 
 
 class SO3(_SpecialOrthogonal):
@@ -568,6 +575,8 @@ class SO3(_SpecialOrthogonal):
     n = 3
     dim = 3
     charts = ("euler-zyx",)
+    space_dim = 3
+    view = "rotation"
 
     def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
         """ZYX Euler angles ``(ψ, θ, φ)`` of ``x``, shape ``(..., 3)``, radians.
@@ -600,3 +609,8 @@ class SO3(_SpecialOrthogonal):
             sz * sy * cx - cz * sx
         R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -sy, cy * sx, cy * cx
         return R
+
+    def coord_names(self, chart: str | None = None) -> tuple[str, ...]:
+        """``("ψ (rad)", "θ (rad)", "φ (rad)")``: yaw, pitch and roll of the ZYX chart."""
+        self._chart(chart)
+        return ("ψ (rad)", "θ (rad)", "φ (rad)")

@@ -676,6 +676,8 @@ class SL2(_SpecialLinear):
     """
 
     n = 2
+    space_dim = 2
+    view = "planar"
 
     def _hat(self, v: Array) -> Array:
         th, a, b = v[..., 0], v[..., 1], v[..., 2]
@@ -715,6 +717,11 @@ class SL2(_SpecialLinear):
         r12 = np.cos(th) * x[..., 0, 1] + np.sin(th) * x[..., 1, 1]
         return np.stack([th, np.log(r11), r12 / r11], axis=-1)
 
+    def coord_names(self, chart: str | None = None) -> tuple[str, ...]:
+        """``("θ (rad)", "a (log-stretch)", "b (shear)")`` of the Iwasawa chart."""
+        self._chart(chart)
+        return ("θ (rad)", "a (log-stretch)", "b (shear)")
+
 
 class SL3(_SpecialLinear):
     """SL(3): volume-preserving linear maps of space (dim 8).
@@ -727,6 +734,7 @@ class SL3(_SpecialLinear):
     """
 
     n = 3
+    space_dim = 3
 
     def _hat(self, v: Array) -> Array:
         X = _hat_so3(v[..., :3])
@@ -774,3 +782,9 @@ class SL3(_SpecialLinear):
         return np.concatenate([w, np.stack([
             np.log(r[..., 0]), np.log(r[..., 1]), R[..., 0, 1] / r[..., 0],
             R[..., 0, 2] / r[..., 0], R[..., 1, 2] / r[..., 1]], axis=-1)], axis=-1)
+
+    def coord_names(self, chart: str | None = None) -> tuple[str, ...]:
+        """Rotation vector (rad), two log-stretches, three shears of the Iwasawa chart."""
+        self._chart(chart)
+        return ("$w_1$ (rad)", "$w_2$ (rad)", "$w_3$ (rad)", "$a_1$ (log-stretch)",
+                "$a_2$ (log-stretch)", "$b_1$ (shear)", "$b_2$ (shear)", "$b_3$ (shear)")

@@ -5,15 +5,17 @@ Okabe–Ito palette). The simplex views draw one iteration of a run at a time
 and are updated in place, which is what :class:`liegeo.widgets.SimplexPlayer`
 steps through:
 
-=====================  ==============================================
-group of the run       view
-=====================  ==============================================
-``Rn(2)``              :class:`R2SimplexView` (contours of f)
-``SO2``, ``SE2``,      :class:`PlanarSimplexView` (unit squares and
-``SL2``                the chart)
-``SO3``, ``SE3``       :class:`RotationSimplexView` (rotation-vector
-                       ball and frames)
-=====================  ==============================================
+=============  ==========================  ==========================================
+``group.view``  groups today                view
+=============  ==========================  ==========================================
+``"r2"``       ``Rn(2)``                   :class:`R2SimplexView` (contours of f)
+``"planar"``   ``SO2``, ``SE2``, ``SL2``   :class:`PlanarSimplexView` (unit squares
+                                           and the chart)
+``"rotation"`` ``SO3``, ``SE3``            :class:`RotationSimplexView` (rotation-
+                                           vector ball and frames)
+=============  ==========================  ==========================================
+
+A new group chooses its picture by setting ``view``; nothing here changes.
 """
 
 from __future__ import annotations
@@ -40,21 +42,26 @@ from liegeo.viz.simplex_r2 import R2SimplexView
 from liegeo.viz.simplex_so3 import RotationSimplexView
 from liegeo.viz.style import OPERATION_COLORS, OPERATION_LABELS, OPERATION_MARKERS
 
-_VIEWS: dict[str, type[SimplexView]] = {
-    "SO2": PlanarSimplexView, "SE2": PlanarSimplexView, "SL2": PlanarSimplexView,
-    "SO3": RotationSimplexView, "SE3": RotationSimplexView,
+#: The simplex view of each value of a group's ``view`` attribute.
+VIEWS: dict[str, type[SimplexView]] = {
+    "planar": PlanarSimplexView, "rotation": RotationSimplexView, "r2": R2SimplexView,
 }
 
 
 def view_class(group: Any) -> type[SimplexView]:
-    """The simplex view that draws runs on ``group`` (raises ValueError if none)."""
-    name = type(group).__name__
-    if name == "Rn" and group.dim == 2:
-        return R2SimplexView
-    if name not in _VIEWS:
-        raise ValueError(f"no simplex view for {group!r}; supported: Rn(2), "
-                         f"{', '.join(f'{k}()' for k in _VIEWS)}")
-    return _VIEWS[name]
+    """The simplex view that draws runs on ``group``: the one its ``view`` attribute names.
+
+    Raises
+    ------
+    ValueError
+        The group has no picture (``view`` is ``None`` or not a key of :data:`VIEWS`).
+    """
+    kind = getattr(group, "view", None)
+    if kind not in VIEWS:
+        raise ValueError(f"no simplex view for {group!r} (its view is {kind!r}); views exist "
+                         f"for groups whose view is one of {sorted(VIEWS)}, e.g. Rn(2), SE2(), "
+                         "SL2(), SO3()")
+    return VIEWS[kind]
 
 
 def simplex_view(result: Any, f: Callable[[np.ndarray], float] | None = None,
@@ -70,8 +77,8 @@ def simplex_view(result: Any, f: Callable[[np.ndarray], float] | None = None,
         Figure to draw into (size it with ``view_class(group).figsize``).
     """
     cls = view_class(result.group)
-    if cls is R2SimplexView:
-        return R2SimplexView(result, f=f, fig=fig)
+    if cls.uses_objective:
+        return cls(result, f=f, fig=fig)
     return cls(result, fig=fig)
 
 
@@ -111,6 +118,7 @@ __all__ = [
     "R2SimplexView",
     "RotationSimplexView",
     "SimplexView",
+    "VIEWS",
     "best_values",
     "checkerboard",
     "color_blend",

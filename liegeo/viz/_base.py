@@ -345,6 +345,8 @@ class SimplexView(ABC):
 
     #: Figure size in inches when the view makes its own figure.
     figsize: tuple[float, float] = (9.0, 6.0)
+    #: Whether the view takes the objective ``f`` (to draw its contours).
+    uses_objective: bool = False
 
     def __init__(self, result: Any, fig: Figure | None = None):
         if not result.history:

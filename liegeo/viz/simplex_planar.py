@@ -35,12 +35,6 @@ from liegeo.viz.style import (
     SIMPLEX_COLOR,
 )
 
-#: Axis names (with units) of the default chart of each planar group.
-CHART_AXES = {
-    "SE2": ("θ (rad)", "$t_x$ (length units)", "$t_y$ (length units)"),
-    "SL2": ("θ (rad)", "a (log-stretch)", "b (shear)"),
-}
-
 #: Grid lines per direction drawn inside the unit square.
 GRID_LINES = 5
 
@@ -59,13 +53,10 @@ def _square_lines() -> list[np.ndarray]:
 HAND = np.array([[0.0, 0.0], [0.5, 0.0]])
 
 
-def act(x: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Apply the planar element ``x`` (2×2 linear or 3×3 homogeneous) to ``pts`` ``(m, 2)``."""
-    x = np.asarray(x, dtype=float)
-    out = pts @ x[:2, :2].T
-    if x.shape == (3, 3):
-        out = out + x[:2, 2]
-    return out
+def act(m: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Apply the homogeneous 3×3 matrix ``m`` (``group.matrix(x)``) to ``pts`` ``(k, 2)``."""
+    m = np.asarray(m, dtype=float)
+    return pts @ m[:2, :2].T + m[:2, 2]
 
 
 class _SquarePanel:
@@ -89,7 +80,10 @@ class _SquarePanel:
                                    *OPERATION_COLORS.items()]}
 
     def set(self, items: list[tuple[str, np.ndarray]], grid: list[np.ndarray]) -> None:
-        """Draw the outline and hand of each ``(kind, element)``; the grid of ``grid``."""
+        """Draw the outline and hand of each ``(kind, matrix)``; the grid of each of ``grid``.
+
+        The matrices are homogeneous 3×3 (``group.matrix`` of the elements).
+        """
         lines = _square_lines()
         for kind in self.outline:
             xs = [x for k, x in items if k == kind]
@@ -120,10 +114,9 @@ class PlanarSimplexView(SimplexView):
 
     def __init__(self, result: Any, fig: Figure | None = None):
         super().__init__(result, fig)
-        kind = type(self.group).__name__
-        if self.group.shape not in ((2, 2), (3, 3)) or (self.group.dim != 1
-                                                         and kind not in CHART_AXES):
-            raise ValueError(f"PlanarSimplexView needs SO2, SE2 or SL2, got {self.group!r}")
+        if self.group.space_dim != 2 or self.group.dim not in (1, 3):
+            raise ValueError(f"PlanarSimplexView needs a group of plane transforms with 1 or 3 "
+                             f"coordinates (SO2, SE2, SL2), got {self.group!r}")
         n1 = len(result.history[0].simplex_before)
         left, right = self.figure.subfigures(1, 2, width_ratios=[1.15, 1.0])
         ncols = min(3, n1 + 1)
@@ -141,7 +134,7 @@ class PlanarSimplexView(SimplexView):
 
     def _square_limits(self) -> tuple[np.ndarray, np.ndarray]:
         lines = np.concatenate(_square_lines())
-        pts = np.concatenate([act(x, lines) for x in all_points(self.result)])
+        pts = np.concatenate([act(m, lines) for m in self.group.matrix(all_points(self.result))])
         lo, hi = bounds(pts, pad=0.05)
         c, r = (lo + hi) / 2, np.max(hi - lo) / 2
         return c - r, c + r
@@ -165,7 +158,7 @@ class PlanarSimplexView(SimplexView):
             ax.set_ylabel("sin θ")
             ax.set_title("SO(2) is a circle: vertices at angle θ (rad)", fontsize=10)
             return Embedding(self._coords, 2)
-        names = CHART_AXES[type(self.group).__name__]
+        names = self.group.coord_names(self.chart)
         for setlabel, name in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), names,
                                   strict=True):
             setlabel(name, fontsize=9)
@@ -178,13 +171,14 @@ class PlanarSimplexView(SimplexView):
     def _draw(self, record: Any) -> None:
         xs = np.asarray(record.simplex_before)
         fv = np.asarray(record.fvals_before)
-        for i, (panel, x) in enumerate(zip(self.squares[:-1], xs, strict=True)):
-            panel.set([("vertex", x)], [x])
+        for i, (panel, m) in enumerate(zip(self.squares[:-1], self.group.matrix(xs),
+                                           strict=True)):
+            panel.set([("vertex", m)], [m])
             rank = " (best)" if i == 0 else " (worst)" if i == len(xs) - 1 else ""
             panel.ax.set_title(f"$x_{{{i + 1}}}${rank}: f = {fv[i]:.4g}", fontsize=9)
         trial_panel = self.squares[-1]
-        items = [(t.name, np.asarray(t.point)) for t in record.trials]
-        accepted = [np.asarray(t.point) for t in record.trials if t.accepted]
+        items = [(t.name, self.group.matrix(t.point)) for t in record.trials]
+        accepted = [self.group.matrix(t.point) for t in record.trials if t.accepted]
         trial_panel.set(items, accepted)
         names = ", ".join(OPERATION_LABELS[op] for op in OPERATIONS
                           if any(t.name == op for t in record.trials))

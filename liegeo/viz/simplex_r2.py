@@ -63,6 +63,7 @@ class R2SimplexView(SimplexView):
     """
 
     figsize = (13.0, 6.0)
+    uses_objective = True
 
     def __init__(self, result: Any, f: Callable[[np.ndarray], float] | None = None,
                  fig: Figure | None = None, grid: int = 60):

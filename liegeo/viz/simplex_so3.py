@@ -21,7 +21,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from liegeo.groups.rotations import SO3
+from liegeo.groups import by_name
 from liegeo.viz._base import (
     Embedding,
     Labels,
@@ -41,10 +41,10 @@ BOX_ZOOM = 0.82
 FRAME_SPACING = 2.6
 
 
-def rotation_vectors(xs: np.ndarray) -> np.ndarray:
-    """Rotation vectors ``(m, 3)`` (rad) of rotations or rigid motions ``(m, 3|4, 3|4)``."""
-    xs = np.asarray(xs, dtype=float)
-    return np.asarray(SO3().log(xs[..., :3, :3])).reshape(-1, 3)
+def rotation_vectors(ms: np.ndarray) -> np.ndarray:
+    """Rotation vectors ``(m, 3)`` (rad) of the rotation blocks of homogeneous ``(m, 4, 4)``."""
+    ms = np.asarray(ms, dtype=float)
+    return np.asarray(by_name("SO3").log(ms[..., :3, :3])).reshape(-1, 3)
 
 
 class _Frames:
@@ -80,16 +80,17 @@ class RotationSimplexView(SimplexView):
 
     def __init__(self, result: Any, fig: Figure | None = None):
         super().__init__(result, fig)
-        if self.group.shape not in ((3, 3), (4, 4)) or self.group.dim not in (3, 6):
-            raise ValueError(f"RotationSimplexView needs SO3 or SE3, got {self.group!r}")
-        self.rigid = self.group.shape == (4, 4)
+        if self.group.space_dim != 3:
+            raise ValueError(f"RotationSimplexView needs a group of rotations of space "
+                             f"(SO3, SE3), got {self.group!r}")
+        self.rigid = self.group.has_translation
         n1 = len(result.history[0].simplex_before)
         grid = self.figure.add_gridspec(1, 3, width_ratios=[1.0, 1.0, 0.9])
         self.ball = self.figure.add_subplot(grid[0], projection="3d")
         self.zoom = self.figure.add_subplot(grid[1], projection="3d")
         self.right = self.figure.add_subplot(grid[2], projection="3d")
         self._draw_ball()
-        ball = Embedding(rotation_vectors, 3, ball_radius=np.pi)
+        ball = Embedding(self._rotation_vectors, 3, ball_radius=np.pi)
         self.ball_layer = SimplexLayer(self.ball, ball, self.group, self.chart, n1,
                                        labels=False)
         self.layer = SimplexLayer(self.zoom, ball, self.group, self.chart, n1)
@@ -104,6 +105,12 @@ class RotationSimplexView(SimplexView):
         self.figure.legend(handles=self.layer.legend_handles(), loc="outside lower center",
                            ncols=4, fontsize=8)
         self.show(0)
+
+    def _rotation_vectors(self, xs: np.ndarray) -> np.ndarray:
+        return rotation_vectors(self.group.matrix(np.asarray(xs)))
+
+    def _translations(self, xs: np.ndarray) -> np.ndarray:
+        return self.group.matrix(np.asarray(xs))[..., :3, 3].reshape(-1, 3)
 
     def _draw_ball(self) -> None:
         ax = self.ball
@@ -138,22 +145,22 @@ class RotationSimplexView(SimplexView):
                      "each vertex's frame at its position\n"
                      "(frame axes x, y, z: vermillion, green, blue)", fontsize=10)
         self.translation_layer = SimplexLayer(
-            ax, Embedding(lambda x: np.asarray(x)[..., :3, 3].reshape(-1, 3), 3),
+            ax, Embedding(self._translations, 3),
             self.group, self.chart, n1)
 
     def _draw(self, record: Any) -> None:
         self.ball_layer.show(record)
         self.layer.show(record)
-        zoom_to(self.zoom, rotation_vectors(record_points(record)))
-        before = np.asarray(record.simplex_before)
+        zoom_to(self.zoom, self._rotation_vectors(record_points(record)))
+        before = self.group.matrix(np.asarray(record.simplex_before))
         if self.rigid:
             self.translation_layer.show(record)
-            t = np.asarray(record_points(record))[:, :3, 3]
+            t = self._translations(record_points(record))
             zoom_to(self.right, t)
             lo, hi = bounds(t)
             self.frames.set(before[:, :3, :3], before[:, :3, 3], 0.15 * float(np.max(hi - lo)))
         else:
-            after = np.asarray(record.simplex)
+            after = self.group.matrix(np.asarray(record.simplex))
             self.frames.set(np.concatenate([before, after]), self.origins, 1.0)
             fv = np.concatenate([record.fvals_before, record.fvals])
             n1 = len(before)
