@@ -14,7 +14,8 @@ One pass over the sampled fixed points, nothing of size N allocated:
 
 1. ``j = A p + b`` (the fixed→moving matrix in voxel units, as
    :func:`liegeo.warp.moving_indices`);
-2. skip the point unless ``0 ≤ j ≤ shape − 1`` on every axis, and — when the
+2. skip the point unless ``0 ≤ j ≤ shape − 1`` on every axis (up to
+   :data:`liegeo.warp.EDGE_TOL`, then clamped into the grid), and — when the
    moving image has a ``valid`` mask — unless its nearest moving voxel
    (``rint(j)``) is valid (as ``MutualInformation._moving_indices``);
 3. interpolate the spline coefficients: linear, or cubic B-spline with mirror
@@ -45,6 +46,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from liegeo.warp import EDGE_TOL
 
 
 @njit(inline="always", cache=True)
@@ -113,6 +116,12 @@ def _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, k):
 
 
 @njit(inline="always", cache=True)
+def _clamp(j, n):
+    """``j`` clamped to ``[0, n − 1]`` (as ``np.clip`` in :func:`liegeo.warp.moving_indices`)."""
+    return min(max(j, 0.0), n - 1.0)
+
+
+@njit(inline="always", cache=True)
 def _bin(v, lo, scale, bins):
     """``bin_index`` of one value, in the same float32 arithmetic as on map_coordinates' output."""
     x = (np.float32(v) - lo) * scale          # float32 − float32, × float32: as numpy does
@@ -124,7 +133,8 @@ def _bin(v, lo, scale, bins):
 
 
 @njit(cache=True, nogil=True)
-def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins):
+def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
+              tol):
     n0, n1 = coeffs.shape
     hist = np.zeros(bins * bins, np.int64)
     w0, w1 = np.empty(4), np.empty(4)
@@ -133,8 +143,9 @@ def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
         x, y = points[0, p], points[1, p]
         j0 = A[0, 0] * x + A[0, 1] * y + b[0]
         j1 = A[1, 0] * x + A[1, 1] * y + b[1]
-        if not (0.0 <= j0 <= n0 - 1 and 0.0 <= j1 <= n1 - 1):
+        if not (-tol <= j0 <= n0 - 1 + tol and -tol <= j1 <= n1 - 1 + tol):
             continue
+        j0, j1 = _clamp(j0, n0), _clamp(j1, n1)
         if use_valid and not valid[int(np.rint(j0)), int(np.rint(j1))]:
             continue
         _support(j0, order, n0, w0, i0)
@@ -148,7 +159,8 @@ def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
 
 
 @njit(cache=True, nogil=True)
-def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins):
+def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
+              tol):
     n0, n1, n2 = coeffs.shape
     hist = np.zeros(bins * bins, np.int64)
     w0, w1, w2 = np.empty(4), np.empty(4), np.empty(4)
@@ -158,8 +170,10 @@ def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
         j0 = A[0, 0] * x + A[0, 1] * y + A[0, 2] * z + b[0]
         j1 = A[1, 0] * x + A[1, 1] * y + A[1, 2] * z + b[1]
         j2 = A[2, 0] * x + A[2, 1] * y + A[2, 2] * z + b[2]
-        if not (0.0 <= j0 <= n0 - 1 and 0.0 <= j1 <= n1 - 1 and 0.0 <= j2 <= n2 - 1):
+        if not (-tol <= j0 <= n0 - 1 + tol and -tol <= j1 <= n1 - 1 + tol
+                and -tol <= j2 <= n2 - 1 + tol):
             continue
+        j0, j1, j2 = _clamp(j0, n0), _clamp(j1, n1), _clamp(j2, n2)
         if use_valid and not valid[int(np.rint(j0)), int(np.rint(j1)), int(np.rint(j2))]:
             continue
         _support(j0, order, n0, w0, i0)
@@ -215,7 +229,7 @@ def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
         valid = np.ones((1,) * d, np.bool_)
     kernel = _joint_3d if d == 3 else _joint_2d
     hist = kernel(coeffs, valid, use_valid, points, fixed_bins, A, b, int(order),
-                  np.float32(lo), np.float32(bins / (hi - lo)), int(bins))
+                  np.float32(lo), np.float32(bins / (hi - lo)), int(bins), EDGE_TOL)
     return hist.reshape(bins, bins)
 
 

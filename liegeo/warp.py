@@ -16,8 +16,9 @@ Convention (stated once, here; every other module refers to it)
   ``warped[i0, i1] = moving[i0 + 1, i1]``: the content moves *up* one row
   (towards index 0).
 * Grid points ``x`` whose image ``T x`` falls outside the moving image's
-  voxel centres (``0 ≤ j ≤ shape − 1`` in moving indices) are **outside**:
-  returned as a mask and left out of every histogram, never filled with 0.
+  voxel centres (``0 ≤ j ≤ shape − 1`` in moving indices, up to
+  :data:`EDGE_TOL`) are **outside**: returned as a mask and left out of every
+  histogram, never filled with 0.
 * Composition: ``T1 @ T2`` applies ``T2`` first. :func:`to_matrix` accepts a
   list ``[(group, element), ...]`` and multiplies the matrices in the order
   written, so ``[(SE2(), R), (SL2(), A)]`` is ``R @ A``: the SL(2) deformation
@@ -39,6 +40,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image, as_image
+
+#: Tolerance (voxels) of the inside test ``0 ≤ j ≤ shape − 1``. ``(i − c)·s·(1/s) + c``
+#: is not exactly ``i`` in floating point (−1.8e-15 for s = 0.8 at i = 0), so with no
+#: tolerance the identity dropped a boundary face of the grid for spacings such as
+#: 0.8, 0.9 or 1.1; 1e-9 voxel is 10⁴× that rounding for grids of 10⁴ voxels a side
+#: and far below any physical displacement. Indices within it are clamped to the grid.
+EDGE_TOL = 1e-9
 
 
 def to_matrix(group: LieGroup | Sequence[tuple[LieGroup, ArrayLike]],
@@ -159,9 +167,11 @@ def moving_indices(points: NDArray, matrix: ArrayLike, shape: Sequence[int],
     Returns
     -------
     j : ndarray, shape ``(d, N)``
-        Fractional voxel indices ``T x / spacing + (shape − 1)/2``.
+        Fractional voxel indices ``T x / spacing + (shape − 1)/2``, clamped to
+        ``[0, shape − 1]`` (only points within :data:`EDGE_TOL` of the grid
+        are inside, so the clamp moves an inside point by at most that).
     inside : ndarray of bool, shape ``(N,)``
-        ``0 ≤ j ≤ shape − 1`` on every axis.
+        ``−EDGE_TOL ≤ j ≤ shape − 1 + EDGE_TOL`` on every axis.
     """
     m = np.asarray(matrix, dtype=float)
     d = points.shape[0]
@@ -173,8 +183,9 @@ def moving_indices(points: NDArray, matrix: ArrayLike, shape: Sequence[int],
     scale = 1.0 / np.asarray(spacing, dtype=float)
     centre = (np.asarray(shape) - 1) / 2
     j = (m[:d, :d] * scale[:, None]) @ points + (m[:d, d] * scale + centre)[:, None]
-    upper = np.asarray(shape)[:, None] - 1
-    inside = np.all((j >= 0) & (j <= upper), axis=0)
+    upper = np.asarray(shape)[:, None] - 1.0
+    inside = np.all((j >= -EDGE_TOL) & (j <= upper + EDGE_TOL), axis=0)
+    np.clip(j, 0.0, upper, out=j)
     return j, inside
 
 

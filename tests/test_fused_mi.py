@@ -149,3 +149,29 @@ def test_threaded_slabs_of_the_fused_kernel_count_the_same(d, monkeypatch):
     assert sum(p.shape[1] for p, _ in slabs._slabs) == slabs.n_samples
     for matrix in (np.eye(d + 1), _rigid(d, 0.3, [9.0] + [0.0] * (d - 1))):
         np.testing.assert_array_equal(slabs.joint(matrix), one.joint(matrix))
+
+
+@pytest.mark.parametrize("spacing", [0.7, 0.8, 0.9, 1.1])
+@pytest.mark.parametrize("shape", [(64, 64), (201, 201), (30, 31, 32)])
+@pytest.mark.parametrize("order", [1, 3])
+def test_the_identity_keeps_every_voxel_on_both_paths(shape, spacing, order):
+    # issue 11: (i − c)·s·(1/s) + c is −1.8e-15 for s = 0.8, which dropped a boundary
+    # face of the grid at the identity. Independent count: every voxel maps to itself,
+    # so the joint histogram holds all voxels, and moving = fixed puts each one on the
+    # diagonal, in the bin counted here by numpy's histogram of the fixed image alone.
+    a = np.random.default_rng(1).random(shape).astype(np.float32)
+    img = Image(a, tuple(spacing * (1 + 0.1 * k) for k in range(len(shape))))
+    bins = 16
+    expected = np.histogram(a, bins=bins, range=(float(a.min()), float(a.max())))[0]
+    joints = []
+    for fast in (False, True):
+        mi = MutualInformation(img, img, bins=bins, order=order, fast=fast)
+        joint = mi.joint(np.eye(len(shape) + 1))
+        assert joint.sum() == a.size
+        assert mi.overlap(np.eye(len(shape) + 1)) == 1.0
+        joints.append(joint)
+    np.testing.assert_array_equal(joints[0], joints[1])          # count for count
+    # np.histogram's edges and bin_index differ by rounding at bin edges only: a handful
+    np.testing.assert_allclose(joints[0].sum(axis=1), expected, atol=3)
+    off_diagonal = joints[0].sum() - np.trace(joints[0])
+    assert off_diagonal <= (3 if order == 3 else 0)   # cubic: float32 rounding at bin edges
