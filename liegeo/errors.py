@@ -24,3 +24,8 @@ class NoRealLogError(ValueError):
     On SL(2) this happens for ``tr A <= -2`` with ``A != -I``: the exponential
     map is not surjective (MATH.md §2).
     """
+
+
+class BlindObjectiveWarning(UserWarning):
+    """A registration's objective cannot see the alignment (no overlap, or MI the same
+    at every vertex of the start simplex); the result says ``converged=False``."""

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from liegeo.image import Image, NonFiniteVoxelsWarning, as_image
+from liegeo.validation import check_bins, check_mask, check_order, check_same_ndim, check_sampling
 
 
 def bin_index(values: NDArray, lo: float, hi: float, bins: int) -> NDArray[np.intp]:
@@ -85,10 +86,8 @@ def _pairs(a: Image | ArrayLike, b: Image | ArrayLike,
     for img in (a, b):
         if isinstance(img, Image) and img.valid is not None:
             keep &= img.valid
+    mask = check_mask(mask, a_arr.shape, "images have shape")
     if mask is not None:
-        mask = np.asarray(mask, dtype=bool)
-        if mask.shape != a_arr.shape:
-            raise ValueError(f"mask has shape {mask.shape}, images have shape {a_arr.shape}")
         keep &= mask
     if not keep.any():
         raise ValueError("no voxel is valid in both images (and the mask)")
@@ -122,8 +121,7 @@ def entropies(a: Image | ArrayLike, b: Image | ArrayLike, bins: int = 32,
     ValueError
         Different shapes, no voxel left, or an image constant on the voxels used.
     """
-    if int(bins) != bins or bins < 2:
-        raise ValueError(f"bins must be an integer ≥ 2, got {bins!r}")
+    bins = check_bins(bins)
     va, vb = _pairs(a, b, mask)
     ia = bin_index(va, *_range(va, "A"), bins)
     ib = bin_index(vb, *_range(vb, "B"), bins)
@@ -163,34 +161,14 @@ class MutualInformation:
 
     Built once per registration level: the fixed image's voxel sample, their
     physical coordinates and bin indices, and the moving image's spline
-    coefficients are computed here; each call then costs one matrix product,
-    one :func:`scipy.ndimage.map_coordinates` and one bincount (the readable
-    numpy path, :meth:`_joint`) — or, by default from :data:`FUSED_SAMPLES`
-    samples on, one pass of the compiled kernel of :mod:`liegeo.fused_mi`
-    that does all three per voxel without arrays of size N (issue 6).
-
-    Measured on the project's 2-core machine (medians, one MI call at the
-    benchmark's true pose, 32 bins, 128×128×70 MRI crop; numpy path vs fused
-    kernel on one thread):
-
-    ============  ===============  ================  =======
-    samples       cubic (order 3)  linear (order 1)  ratio
-    ============  ===============  ================  =======
-    2⁸            0.18 / 0.09 ms   0.08 / 0.05 ms    1.5–2.0
-    2¹²           1.07 / 0.43 ms   0.45 / 0.21 ms    2.2–2.5
-    2¹⁴           3.3 / 1.3 ms     1.3 / 0.6 ms      2.2–2.7
-    2¹⁶           13.7 / 5.0 ms    4.7 / 1.6 ms      2.8–2.9
-    1.1 M (all)   265 / 78 ms      135 / 23 ms       3.4–6.0
-    ============  ===============  ================  =======
-
-    (the 256² CT slice: 2.3× at 2¹², 2.8–3.1× at all 65 536 voxels). Below
-    2¹² the fixed per-call overhead of both paths dominates and the ratio
-    falls under 2, hence the threshold. Each kernel call runs on one thread
-    and releases the GIL; from :data:`THREADED_SAMPLES` samples on, the samples
-    are split into one contiguous slab per core, run in Python threads, and
-    the histograms added (same counts): on the dense crop 84 → 49 ms cubic and
-    34 → 18 ms linear with 2 slabs (medians of 9). numba's own
-    ``parallel=True`` was slower there (24 → 31 ms linear).
+    coefficients are computed here, and the backend that counts the joint
+    histogram is chosen here, once (as scipy's ``Rotation`` picks its backend
+    once and delegates): the readable numpy reference (:class:`NumpyJoint`:
+    one matrix product, one :func:`scipy.ndimage.map_coordinates`, one
+    bincount) or the compiled kernel of :mod:`liegeo.fused_mi`
+    (:class:`FusedJoint`), which does all three per voxel in one pass. Both
+    sit behind :meth:`joint`; their timings are in ``docs/PERFORMANCE.md``
+    ("MI backends").
 
     Parameters
     ----------
@@ -198,7 +176,8 @@ class MutualInformation:
         Same dimension; spacings and shapes may differ.
     bins : int
         Equal-width bins over each *whole* image's valid intensity range (not
-        the overlap's), so the binning does not change with the transform.
+        the overlap's), so the binning does not change with the transform;
+        2 … :data:`liegeo.validation.MAX_BINS`.
     order : {1, 3}
         Interpolation of the moving image: linear or cubic B-spline.
     sampling : float or int or None
@@ -210,15 +189,19 @@ class MutualInformation:
     seed : int
         Seed of the voxel subset.
     fast : bool or None
-        Which implementation counts the joint histogram — one public
-        behaviour, two implementations. ``False``: the readable numpy path
-        (:meth:`_joint`, the reference the notebooks show). ``True``: the
-        compiled fused kernel of :mod:`liegeo.fused_mi` (numba), tested against
-        the reference in ``tests/test_fused_mi.py`` (same counts except a
-        handful of voxels within float rounding of a bin or grid edge; MI
-        within 1e-4 nats). ``None`` (default): the fused kernel when
-        ``n_samples ≥`` :data:`FUSED_SAMPLES`, where it was measured ≥ 2×
-        faster, else the numpy path. See :attr:`uses_fused`.
+        The backend. ``False``: the numpy reference. ``True``: the fused
+        kernel (numba), tested against the reference in
+        ``tests/test_fused_mi.py`` (same counts except a handful of voxels
+        within float rounding of a bin edge; MI within 1e-4 nats). ``None``
+        (default): the fused kernel from :data:`FUSED_SAMPLES` samples on,
+        where it was measured ≥ 2× faster, else the numpy path.
+
+    Attributes
+    ----------
+    backend : str
+        ``"numpy"`` or ``"fused"``: the one chosen.
+    uses_fused : bool
+        ``backend == "fused"``.
 
     Calling ``mi(matrix)`` with a homogeneous ``(d+1, d+1)`` fixed→moving
     matrix returns I(fixed, moving∘T) over the sampled voxels whose image
@@ -232,56 +215,46 @@ class MutualInformation:
         from liegeo.warp import spline_coefficients
 
         fixed, moving = as_image(fixed), as_image(moving)
-        if fixed.ndim != moving.ndim:
-            raise ValueError(f"fixed image {fixed.name!r} is {fixed.ndim}-D but moving image "
-                             f"{moving.name!r} is {moving.ndim}-D")
-        if int(bins) != bins or bins < 2:
-            raise ValueError(f"bins must be an integer ≥ 2, got {bins!r}")
-        if order not in (1, 3):
-            raise ValueError(f"order must be 1 (linear) or 3 (cubic B-spline), got {order!r}")
-        self.fixed, self.moving, self.bins, self.order = fixed, moving, int(bins), order
-        self.ndim = fixed.ndim
+        self.ndim = check_same_ndim(fixed, moving)
+        self.bins, self.order = check_bins(bins), check_order(order)
+        if fast not in (None, True, False):
+            raise ValueError(f"fast must be None, True or False, got {fast!r}")
+        self.fixed, self.moving = fixed, moving
         keep = np.ones(fixed.shape, bool) if fixed.valid is None else fixed.valid.copy()
+        mask = check_mask(mask, fixed.shape)
         if mask is not None:
-            mask = np.asarray(mask, dtype=bool)
-            if mask.shape != fixed.shape:
-                raise ValueError(f"mask has shape {mask.shape}, fixed image {fixed.shape}")
             keep &= mask
-        flat = np.flatnonzero(keep)
-        flat = _subset(flat, sampling, seed)
+        flat = _subset(np.flatnonzero(keep), sampling, seed)
         if flat.size == 0:
             raise ValueError("no fixed voxel to sample (mask or sampling left none)")
         idx = np.stack(np.unravel_index(flat, fixed.shape))          # (d, N) voxel indices
         centre_f = (np.asarray(fixed.shape) - 1) / 2
         #: Physical coordinates (mm) of the sampled fixed voxels, shape (d, N).
         self.points = (idx - centre_f[:, None]) * np.asarray(fixed.spacing)[:, None]
-        lo, hi = fixed.intensity_range()
-        self.fixed_bins = bin_index(fixed.array.ravel()[flat], lo, hi, self.bins)
+        self.fixed_bins = bin_index(fixed.array.ravel()[flat], *fixed.intensity_range(),
+                                    self.bins)
         self.moving_range = moving.intensity_range()
-        self._coeffs = spline_coefficients(moving.array, order)
-        if fast not in (None, True, False):
-            raise ValueError(f"fast must be None, True or False, got {fast!r}")
-        #: Whether calls use the compiled fused kernel (see the ``fast`` parameter).
-        self.uses_fused = bool(fast) if fast is not None else self.n_samples >= FUSED_SAMPLES
-        if self.uses_fused:
-            from liegeo import fused_mi  # imports numba: only when the kernel is used
+        self._coeffs = spline_coefficients(moving.array, self.order)
+        fused = bool(fast) if fast is not None else self.n_samples >= FUSED_SAMPLES
+        self._backend = FusedJoint(self) if fused else NumpyJoint(self)
+        self.backend = self._backend.name
 
-            self._fused_joint = fused_mi.fused_joint
-            self._valid = (None if moving.valid is None
-                           else np.ascontiguousarray(moving.valid, dtype=bool))
-            #: The samples as one contiguous slab per core (one slab below
-            #: THREADED_SAMPLES), evaluated in threads by the GIL-free kernel.
-            self._slabs = [(np.ascontiguousarray(self.points[:, part]), self.fixed_bins[part])
-                           for part in _slab_parts(self.n_samples)]
+    @property
+    def uses_fused(self) -> bool:
+        """Whether calls use the compiled fused kernel (see the ``fast`` parameter)."""
+        return self.backend == "fused"
 
     @property
     def n_samples(self) -> int:
         """Number of fixed voxels the histogram is built from."""
         return int(self.fixed_bins.size)
 
-    def _moving_indices(self, matrix: NDArray, part: slice = slice(None)
-                        ) -> tuple[NDArray, NDArray[np.bool_]]:
-        """Moving voxel indices ``(d, n)`` of the samples ``part`` and which are usable."""
+    def moving_indices(self, matrix: NDArray, part: slice = slice(None)
+                       ) -> tuple[NDArray, NDArray[np.bool_]]:
+        """Moving voxel indices ``(d, n)`` of the samples ``part`` and which are usable.
+
+        Usable: inside the moving grid and, with a ``valid`` mask, nearest a valid voxel.
+        """
         from liegeo.warp import moving_indices
 
         j, inside = moving_indices(self.points[:, part], matrix, self.moving.shape,
@@ -293,43 +266,22 @@ class MutualInformation:
 
     def overlap(self, matrix: NDArray) -> float:
         """Fraction of the sampled fixed voxels that ``matrix`` maps inside the moving image."""
-        return float(self._moving_indices(matrix)[1].mean())
-
-    def _joint(self, matrix: NDArray, part: slice = slice(None)) -> NDArray[np.intp]:
-        """Joint histogram ``(bins, bins)`` of the samples ``part`` that map inside."""
-        from scipy.ndimage import map_coordinates
-
-        j, inside = self._moving_indices(matrix, part)
-        everywhere = bool(inside.all())         # the common case: skip two copies
-        values = map_coordinates(self._coeffs, j if everywhere else j[:, inside],
-                                 order=self.order, mode="mirror", prefilter=False)
-        ib = bin_index(values, *self.moving_range, self.bins)
-        fixed_bins = self.fixed_bins[part]
-        return joint_histogram(fixed_bins if everywhere else fixed_bins[inside], ib, self.bins)
+        return float(self.moving_indices(matrix)[1].mean())
 
     def joint(self, matrix: NDArray) -> NDArray[np.intp]:
         """Joint histogram ``(bins, bins)`` of fixed and moving∘T over the overlap.
 
-        With :attr:`uses_fused` (see the ``fast`` parameter) the compiled
-        kernel of :mod:`liegeo.fused_mi` counts it in one pass. Otherwise, the
-        numpy path: above :data:`THREADED_SAMPLES` samples the work (coordinates,
-        interpolation, binning) is split into one slab of samples per core,
-        run in threads (numpy and scipy release the GIL there), and the slabs'
-        histograms are added: the same counts. On 2 cores, for all 1.1 M voxels
-        of the 128×128×70 MRI crop, 228 → 182 ms (cubic) and 92 → 73 ms
-        (linear), medians of 9.
+        The matrix is checked (shape ``(d+1, d+1)``, finite) once, then the
+        backend chosen at construction counts.
         """
-        if self.uses_fused:
-            from liegeo.warp import moving_indices
-
-            # the same checks of the matrix as the numpy path (shape, finite)
-            m = np.asarray(matrix, dtype=float)
-            moving_indices(self.points[:, :0], m, self.moving.shape, self.moving.spacing)
-            return _sum_in_threads(lambda slab: self._fused_joint(
-                self._coeffs, slab[0], slab[1], m, self.moving.spacing, self._valid,
-                self.order, self.moving_range, self.bins), self._slabs)
-        return _sum_in_threads(lambda part: self._joint(matrix, part),
-                               _slab_parts(self.n_samples))
+        m = np.asarray(matrix, dtype=float)
+        d = self.ndim
+        if m.shape != (d + 1, d + 1):
+            raise ValueError(f"expected a homogeneous {d + 1}×{d + 1} matrix for a {d}-D "
+                             f"image, got shape {m.shape}")
+        if not np.all(np.isfinite(m)):
+            raise ValueError("the transform matrix contains NaN or inf")
+        return self._backend.joint(m)
 
     def entropies(self, matrix: NDArray) -> tuple[float, float, float]:
         """``(H(fixed), H(moving∘T), H(fixed, moving∘T))`` over the overlap, in nats.
@@ -344,6 +296,69 @@ class MutualInformation:
             return float("nan")
         ha, hb, hab = entropies_from_joint(joint)
         return ha + hb - hab
+
+
+class NumpyJoint:
+    """The readable reference backend of :meth:`MutualInformation.joint`.
+
+    Per slab of samples: moving indices (one matrix product), values
+    (:func:`scipy.ndimage.map_coordinates`), bins and one ``bincount``. Above
+    :data:`THREADED_SAMPLES` samples there is one slab per core, run in
+    threads (numpy and scipy release the GIL there), and the slabs'
+    histograms are added: the same counts.
+    """
+
+    name = "numpy"
+
+    def __init__(self, mi: MutualInformation):
+        self.mi = mi
+        #: The sample slices, one per core above THREADED_SAMPLES.
+        self.parts = _slab_parts(mi.n_samples)
+
+    def joint(self, matrix: NDArray) -> NDArray[np.intp]:
+        """Joint histogram ``(bins, bins)`` of all samples (matrix already checked)."""
+        return _sum_in_threads(lambda part: self.slab(matrix, part), self.parts)
+
+    def slab(self, matrix: NDArray, part: slice) -> NDArray[np.intp]:
+        """Joint histogram ``(bins, bins)`` of the samples ``part`` that map inside."""
+        from scipy.ndimage import map_coordinates
+
+        mi = self.mi
+        j, inside = mi.moving_indices(matrix, part)
+        everywhere = bool(inside.all())         # the common case: skip two copies
+        values = map_coordinates(mi._coeffs, j if everywhere else j[:, inside],
+                                 order=mi.order, mode="mirror", prefilter=False)
+        ib = bin_index(values, *mi.moving_range, mi.bins)
+        fixed_bins = mi.fixed_bins[part]
+        return joint_histogram(fixed_bins if everywhere else fixed_bins[inside], ib, mi.bins)
+
+
+class FusedJoint:
+    """The compiled backend of :meth:`MutualInformation.joint` (:mod:`liegeo.fused_mi`).
+
+    The samples are cut once into one contiguous slab per core (one slab below
+    :data:`THREADED_SAMPLES`); each slab is one GIL-free kernel call in a
+    thread and the histograms are added.
+    """
+
+    name = "fused"
+
+    def __init__(self, mi: MutualInformation):
+        from liegeo import fused_mi  # imports numba: only when the kernel is used
+
+        self.mi, self._kernel = mi, fused_mi.fused_joint
+        self._valid = (None if mi.moving.valid is None
+                       else np.ascontiguousarray(mi.moving.valid, dtype=bool))
+        #: ``(points (d, n), fixed_bins (n,))`` of each slab.
+        self.slabs = [(np.ascontiguousarray(mi.points[:, part]), mi.fixed_bins[part])
+                      for part in _slab_parts(mi.n_samples)]
+
+    def joint(self, matrix: NDArray) -> NDArray[np.intp]:
+        """Joint histogram ``(bins, bins)`` of all samples (matrix already checked)."""
+        mi = self.mi
+        return _sum_in_threads(lambda slab: self._kernel(
+            mi._coeffs, slab[0], slab[1], matrix, mi.moving.spacing, self._valid, mi.order,
+            mi.moving_range, mi.bins), self.slabs)
 
 
 #: Below this many samples one thread evaluates; above it the samples are split
@@ -376,17 +391,10 @@ def _sum_in_threads(histogram, parts: list) -> NDArray[np.intp]:
 
 def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:
     """A fixed, sorted random subset of the voxel list ``flat`` (see MutualInformation)."""
+    sampling = check_sampling(sampling)
     if sampling is None:
         return flat
-    if isinstance(sampling, (bool, np.bool_)) or not np.isscalar(sampling):
-        raise ValueError(f"sampling must be None, a fraction in (0, 1] or a count, "
-                         f"got {sampling!r}")
-    if isinstance(sampling, (int, np.integer)):
-        n = int(sampling)
-    else:
-        if not 0 < sampling <= 1:
-            raise ValueError(f"a sampling fraction must be in (0, 1], got {sampling!r}")
-        n = int(round(sampling * flat.size))
+    n = sampling if isinstance(sampling, int) else int(round(sampling * flat.size))
     if n < 1:
         raise ValueError(f"sampling={sampling!r} keeps no voxel")
     if n >= flat.size:
@@ -395,5 +403,5 @@ def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> 
     return np.sort(rng.choice(flat, size=n, replace=False))
 
 
-__all__: Sequence[str] = ["MutualInformation", "bin_index", "entropies",
+__all__: Sequence[str] = ["FusedJoint", "MutualInformation", "NumpyJoint", "bin_index", "entropies",
                           "entropies_from_indices", "mutual_information"]

@@ -27,7 +27,9 @@ import json
 import math
 import os
 import pathlib
+import sys
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -35,15 +37,24 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from liegeo.errors import BlindObjectiveWarning
 from liegeo.groups import GROUPS, by_name
 from liegeo.groups.base import LieGroup
-
-if TYPE_CHECKING:
-    from matplotlib.axes import Axes
 from liegeo.history import IterationRecord
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation
 from liegeo.nelder_mead import NelderMeadResult, nelder_mead
+from liegeo.validation import (
+    check_bins,
+    check_levels,
+    check_mask,
+    check_order,
+    check_same_ndim,
+    check_sampling,
+)
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 #: Pipelines :func:`register` runs by name: the group names of their stages,
 #: in order, per image dimension (any single group of :data:`liegeo.groups.GROUPS`
@@ -163,6 +174,98 @@ def downsample(image: Image, factor: int) -> Image:
 
 
 @dataclass
+class Step:
+    """One entry of a registration plan: run stage ``stage`` at downsampling ``factor``.
+
+    Attributes
+    ----------
+    stage : int
+        Index of the group in the pipeline (0 for a single group).
+    factor : int
+        Downsampling factor of the images (1: full resolution).
+    steps : float or ndarray ``(dim,)``
+        Start-simplex steps in search units.
+    finest : bool
+        Whether this is the finest level (cubic interpolation if asked,
+        ``xtol_mm``); coarse levels interpolate linearly and stop at
+        :data:`COARSE_XTOL_VOXELS` of their voxel.
+    """
+
+    stage: int
+    factor: int
+    steps: float | NDArray
+    finest: bool
+
+
+def make_plan(n_stages: int, levels: Sequence[int], steps: float | NDArray,
+              rounds: int = 1) -> list[Step]:
+    """The runs of a registration, in order: every stage coarse to fine, then refinements.
+
+    Each level starts from the previous level's answer, its steps scaled by
+    ``factor / levels[0]``. For a pipeline (``n_stages > 1``), ``rounds − 1``
+    more passes run every stage at the finest level with steps ×
+    :data:`REFINE_STEP`, the other stages held fixed: the SL stage cannot
+    move the rigid stage's translation, so the paper's single pass leaves its
+    error in place (0.40 mm on the CT slice with a 5 % stretch; 0.021 mm after
+    two passes, 0.023 mm after three — more passes change little).
+
+    Examples
+    --------
+    >>> [(s.stage, s.factor) for s in make_plan(2, (2, 1), 0.08, rounds=2)]
+    [(0, 2), (0, 1), (1, 2), (1, 1), (0, 1), (1, 1)]
+    """
+    finest = levels[-1]
+    plan = [Step(k, f, steps * f / levels[0], f == finest) for k in range(n_stages)
+            for f in levels]
+    if n_stages > 1:
+        plan += [Step(k, finest, steps * REFINE_STEP, True) for _ in range(rounds - 1)
+                 for k in range(n_stages)]
+    return plan
+
+
+@dataclass
+class Run:
+    """One Nelder–Mead run of a registration: one stage at one pyramid level.
+
+    Attributes
+    ----------
+    group : str
+        Name of the stage's group.
+    stage : int
+        Index of the stage in :attr:`RegistrationResult.groups`.
+    factor : int
+        Downsampling factor of the level.
+    result : NelderMeadResult
+        The run (search units).
+    n_samples : int
+        Fixed voxels the MI was computed from.
+    seconds : float
+        Wall-clock time of the run.
+    first : int
+        Index in :attr:`RegistrationResult.history` (and ``mi``) of the run's
+        first iteration.
+    """
+
+    group: str
+    stage: int
+    factor: int
+    result: NelderMeadResult
+    n_samples: int
+    seconds: float
+    first: int = 0
+
+    @property
+    def nit(self) -> int:
+        """Iterations of the run (its records in the history)."""
+        return len(self.result.history)
+
+    def meta(self) -> dict:
+        """The run without its Nelder–Mead result, as JSON-able values."""
+        return {"group": self.group, "stage": self.stage, "factor": self.factor,
+                "n_samples": self.n_samples, "seconds": self.seconds, "first": self.first}
+
+
+@dataclass
 class RegistrationResult:
     """Outcome of :func:`register`.
 
@@ -172,7 +275,8 @@ class RegistrationResult:
         The whole fixed→moving map (mm): ``moving(matrix · x) ≈ fixed(x)``.
     transform : list of ndarray
         The group element of each stage, in mm (one for "SE2" etc., rigid then
-        SL for "rigid+SL"); ``matrix`` is their product in that order.
+        SL for "rigid+SL"); ``matrix`` is the product of their ``matrix()`` in
+        that order.
     groups : list of str
         Group name of each stage.
     mi : ndarray, shape ``(nit,)``
@@ -183,14 +287,17 @@ class RegistrationResult:
         Iterations and MI evaluations, all runs together.
     history : list of IterationRecord
         The Nelder–Mead records of all runs in order (search units).
-    runs : list of dict
-        One per (stage, level): ``group``, ``factor`` (downsampling),
-        ``result`` (:class:`~liegeo.NelderMeadResult`), ``n_samples``, ``seconds``.
+    runs : list of Run
+        One per (stage, level), in the order run.
     seconds : float
         Wall-clock time of the whole registration.
     method : str
     length_scale : float
         L in mm (see 'Units of the search').
+    converged : bool
+        Every run converged and the objective was not blind (see :func:`register`).
+    message : str
+        Why not, when ``converged`` is False (else the last run's message).
     """
 
     matrix: NDArray
@@ -200,10 +307,23 @@ class RegistrationResult:
     nit: int
     nfev: int
     history: list[IterationRecord]
-    runs: list[dict] = field(repr=False)
+    runs: list[Run] = field(repr=False)
     seconds: float
     method: str
     length_scale: float
+    converged: bool = True
+    message: str = ""
+
+    def boundaries(self) -> list[int]:
+        """Iteration indices (into :attr:`history`) where a new run starts (not the first)."""
+        return [run.first for run in self.runs[1:]]
+
+    def stage_group(self, stage: int) -> LieGroup:
+        """The group of stage ``stage`` (the one its runs searched)."""
+        for run in self.runs:
+            if run.stage == stage:
+                return run.result.group
+        return by_name(self.groups[stage])
 
     def to_mm(self, element: ArrayLike, stage: int | None = None) -> NDArray:
         """Homogeneous matrix (mm) of a stage's group element in search units (e.g. from
@@ -219,17 +339,15 @@ class RegistrationResult:
             have the shape of ``element``.
         """
         e = np.asarray(element, dtype=float)
-        groups = [by_name(name) for name in self.groups]
         if stage is None:
-            shaped = [g for g in groups if g.shape == e.shape]
+            shaped = [k for k in range(len(self.groups)) if self.stage_group(k).shape == e.shape]
             if not shaped:
-                raise ValueError(f"element of shape {e.shape} belongs to no stage; the stages' "
-                                 f"elements have shapes {[g.shape for g in groups]}")
-            g = shaped[0]
-        else:
-            g = groups[stage]
+                raise ValueError(f"element of shape {e.shape} belongs to no stage of "
+                                 f"{self.groups}")
+            stage = shaped[0]
         d = len(self.matrix) - 1
-        return _scale(d, self.length_scale) @ g.matrix(e) @ _scale(d, 1.0 / self.length_scale)
+        return (_scale(d, self.length_scale) @ self.stage_group(stage).matrix(e)
+                @ _scale(d, 1.0 / self.length_scale))
 
     def plot(self, ax: Axes | None = None) -> Axes:
         """MI (nats, left axis) and simplex diameter (search units, right axis, log scale)
@@ -261,9 +379,7 @@ class RegistrationResult:
         twin.semilogy(it, [max(r.diameter, 1e-12) for r in self.history], color=diameter_color,
                       label="simplex diameter")
         twin.set_ylabel("simplex diameter (search units)", color=diameter_color)
-        k = 0
-        for run in self.runs[:-1]:
-            k += run["result"].nit
+        for k in self.boundaries():
             ax.axvline(k - 0.5, color="0.6", lw=0.8, ls="--")
         ax.set_title(f"{'+'.join(self.groups)} ({self.method}): {self.nit} iterations, "
                      f"{self.nfev} evaluations")
@@ -279,13 +395,13 @@ class RegistrationResult:
             raise ValueError(f"save to a .npz path, got {str(path)!r}")
         meta = {"kind": "RegistrationResult", "groups": self.groups, "nit": self.nit,
                 "nfev": self.nfev, "seconds": self.seconds, "method": self.method,
-                "length_scale": self.length_scale,
-                "runs": [{k: v for k, v in r.items() if k != "result"} for r in self.runs]}
+                "length_scale": self.length_scale, "converged": self.converged,
+                "message": self.message, "runs": [run.meta() for run in self.runs]}
         arrays = {"matrix": self.matrix, "mi": self.mi,
                   **{f"transform{k}": t for k, t in enumerate(self.transform)}}
         np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
         for k, run in enumerate(self.runs):
-            run["result"].save(_run_path(path, k))
+            run.result.save(_run_path(path, k))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> RegistrationResult:
@@ -297,21 +413,72 @@ class RegistrationResult:
                 raise ValueError(f"{str(path)!r} does not hold a RegistrationResult")
             matrix, mi = z["matrix"], z["mi"]
             transform = [z[f"transform{k}"] for k in range(len(meta["groups"]))]
-        runs = []
+        runs, first = [], 0
         for k, run in enumerate(meta["runs"]):
-            runs.append({**run, "result": NelderMeadResult.load(_run_path(path, k))})
-        history = [rec for run in runs for rec in run["result"].history]
+            stage = run.get("stage", meta["groups"].index(run["group"]))  # older files
+            runs.append(Run(run["group"], stage, run["factor"],
+                            NelderMeadResult.load(_run_path(path, k)), run["n_samples"],
+                            run["seconds"], first))
+            first += runs[-1].nit
+        history = [rec for run in runs for rec in run.result.history]
         return cls(matrix=matrix, transform=transform, groups=meta["groups"], mi=mi,
                    nit=meta["nit"], nfev=meta["nfev"], history=history, runs=runs,
                    seconds=meta["seconds"], method=meta["method"],
-                   length_scale=meta["length_scale"])
+                   length_scale=meta["length_scale"], converged=meta.get("converged", True),
+                   message=meta.get("message", ""))
 
 
 def _run_path(path: pathlib.Path, k: int) -> pathlib.Path:
     return path.with_name(f"{path.stem}.run{k}.npz")
 
 
-def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | LieGroup, *,
+@dataclass
+class _Problem:
+    """What every level's solve needs: the images, the stages, the units and the options."""
+
+    fixed: Image
+    moving: Image
+    groups: list[LieGroup]
+    method: str
+    bins: int
+    order: int
+    sampling: float | int
+    mask: NDArray | None
+    seed: int
+    xtol_mm: float
+    maxiter: int | None
+    L: float
+    evaluators: dict[int, MutualInformation] = field(default_factory=dict)
+
+    @property
+    def S(self) -> NDArray:
+        """``diag(L, …, L, 1)``: search units → mm (``S · matrix(x) · S⁻¹``)."""
+        return _scale(self.fixed.ndim, self.L)
+
+    def to_mm(self, k: int, x: NDArray) -> NDArray:
+        """Homogeneous matrix (mm) of the element ``x`` (search units) of stage ``k``."""
+        return self.S @ self.groups[k].matrix(x) @ _scale(self.fixed.ndim, 1.0 / self.L)
+
+    def from_mm(self, k: int, m: NDArray) -> NDArray:
+        """The element (search units) of stage ``k`` whose matrix in mm is ``m``."""
+        d = self.fixed.ndim
+        if m.shape == (d + 1, d + 1):
+            m = _scale(d, 1.0 / self.L) @ m @ self.S
+        return self.groups[k].from_matrix(m)
+
+    def evaluator(self, step: Step) -> MutualInformation:
+        """The MI of the level ``step.factor`` (built once per factor)."""
+        f = step.factor
+        if f not in self.evaluators:
+            self.evaluators[f] = MutualInformation(
+                downsample(self.fixed, f), downsample(self.moving, f), bins=self.bins,
+                order=self.order if step.finest else 1, sampling=self.sampling,
+                mask=_downsample_mask(self.mask, self.fixed, f), seed=self.seed + f)
+        return self.evaluators[f]
+
+
+def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
+             group: str | LieGroup | type[LieGroup], *,
              method: str = "geometric", spacing: float | Sequence[float] | None = None,
              bins: int = 32, order: int = 3, levels: Sequence[int] | None = None,
              sampling: float | int | None = None, init: ArrayLike | None = None,
@@ -323,206 +490,253 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: str | L
     Parameters
     ----------
     fixed, moving : Image or array_like
-        Images of the same dimension (2-D or 3-D); plain arrays take ``spacing``.
-    group : {"SE2", "SE3", "SL2", "SL3", "rigid+SL"}
-        The transforms searched. ``"rigid+SL"`` is the paper's pipeline: SE(n)
-        first, then SL(n) from the identity on the rigidly aligned image — the
-        total map is ``rigid @ A``, evaluated without resampling twice.
-    method : {"geometric", "local"}
-        Nelder–Mead on the group, or the classical algorithm on its chart
-        (``euler-zyx`` / ``angle`` + translation, ``iwasawa``): the paper's baseline.
+        Images of the same dimension (2-D or 3-D).
     spacing : float or sequence, optional
         Voxel size (mm) of plain-array images.
+    group : str, LieGroup or LieGroup class
+        A group of :data:`liegeo.groups.GROUPS` acting on images of this
+        dimension ("SE2", "SL3", "Sim3", …) or a pipeline of :data:`PIPELINES`:
+        ``"rigid+SL"`` runs SE(n), then SL(n); the total map is ``rigid @ A``.
+    method : {"geometric", "local"}
+        Nelder–Mead on the group, or the paper's baseline: the classical
+        algorithm on the group's first chart (Euler angles, Iwasawa, …).
     bins : int
-        Histogram bins per image.
+        Histogram bins per image, 2 … :data:`liegeo.validation.MAX_BINS`.
     order : {1, 3}
-        Interpolation of the moving image (3: cubic B-spline, as the paper's kernel).
+        Interpolation of the moving image at the finest level (3: cubic B-spline).
     levels : sequence of int, optional
-        Downsampling factors, coarse to fine, each level starting from the
-        previous level's answer with steps scaled by ``factor / levels[0]``.
-        Default ``(2, 1)``. Coarse levels interpolate linearly and stop at
-        :data:`COARSE_XTOL_VOXELS` of their voxel size.
-    sampling : float or int, optional
-        Fixed-voxel subset per level (fraction or count, see
-        :class:`~liegeo.mutual_information.MutualInformation`); default
-        :data:`DEFAULT_SAMPLES` (2¹⁴ in 2-D, 2¹⁵ in 3-D). ``1.0`` uses every voxel.
+        Downsampling factors, coarse to fine (default ``(2, 1)``; see
+        :func:`make_plan`), each leaving ≥ :data:`liegeo.validation.MIN_LEVEL_VOXELS`
+        voxels per axis.
+    sampling, seed : float or int, optional; int
+        Fixed voxels per level (fraction or count; default :data:`DEFAULT_SAMPLES`)
+        and the seed of their subsets.
     init : array_like, shape ``(d+1, d+1)``, optional
-        Start transform (mm) of the first stage; default the identity. For a
-        rigid stage it must be a rigid motion, for SL(n) an SL(n) matrix.
+        Start (mm) of the first stage: the matrix of one of its elements.
     steps : float or array of shape ``(dim,)``, optional
-        Start-simplex steps in search units (default :data:`DEFAULT_STEP`).
-    seed : int
-        Seed of the voxel subsets.
+        Start-simplex steps, search units (default :data:`DEFAULT_STEP`).
     progress : bool
-        Show a tqdm bar (notebook-aware) with iteration, MI and diameter.
+        A tqdm bar on a terminal or in a notebook; one line per run otherwise.
     xtol_mm : float
-        Stop the finest level's runs when the simplex diameter is below
-        ``xtol_mm / L``.
+        The finest level stops at a simplex diameter of ``xtol_mm / L``.
     maxiter : int, optional
         Iteration cap per run (default: the optimiser's ``200·dim``).
     rounds : int
-        Passes over the stages of ``"rigid+SL"``: after the first (coarse to
-        fine), each further pass re-runs every stage at the finest level with
-        steps × :data:`REFINE_STEP`, the other stage held fixed. The SL stage
-        has no translation, so with one pass (the paper's) the rigid stage's
-        translation error — about 1.5 mm on the CT slice with a 5 % stretch —
-        stays; three passes bring it below 0.02 mm. Ignored for one group.
+        Passes over the stages of a pipeline (:func:`make_plan`).
     mask : array_like of bool, optional
-        Fixed-image voxels used for MI (finest level; coarse levels use its
-        nearest-voxel subsampling).
+        Fixed voxels used for MI (coarse levels subsample it).
 
     Returns
     -------
     RegistrationResult
-
-    Notes
-    -----
-    A trial transform under which no sampled voxel lands inside the moving
-    image has no MI: it costs ``+inf`` and the search goes on.
+        ``converged=False``, the reason in ``message`` and a
+        :class:`~liegeo.errors.BlindObjectiveWarning` if a run was blind at its
+        start simplex (no overlap at any vertex, or the same MI at all, e.g.
+        spacings 0.01 against 100 mm): the runs stop there.
 
     Raises
     ------
     ValueError
-        Unknown group or method, group and image dimension disagree, images of
-        different dimension, a constant image, a bad ``order``, ``levels``,
-        ``rounds``, ``sampling``, ``bins``, ``steps`` or ``mask``.
-    NotInGroupError
-        ``init`` is not an element of the first stage's group (or has NaN/inf).
+        Before any work, naming the argument: an unknown group or method, a
+        group or image of another dimension, a constant image, bad ``order``,
+        ``levels``, ``rounds``, ``sampling``, ``bins``, ``xtol_mm``, ``maxiter``,
+        ``mask``; ``NotInGroupError`` for an ``init`` outside the group.
     """
+    start = time.perf_counter()
+    problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
+                                sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask)
+    runs: list[Run] = []
+    reason = None
+    with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
+        for step in plan:
+            run = _solve(problem, step, x, bar, first=sum(r.nit for r in runs))
+            runs.append(run)
+            x[step.stage] = run.result.x
+            reason = _blind(run, problem)
+            if reason is not None:
+                warnings.warn(reason, BlindObjectiveWarning, stacklevel=2)
+                break
+    return _result(problem, runs, x, time.perf_counter() - start, reason)
+
+
+def _prepare(fixed, moving, group, method, spacing, bins, order, levels, sampling, init,
+             steps, seed, xtol_mm, maxiter, rounds, mask
+             ) -> tuple[_Problem, list[Step], list[NDArray]]:
+    """Check every argument of :func:`register` by name, before any work; build the plan."""
     fixed = as_image(fixed, spacing, "fixed")
     moving = as_image(moving, spacing, "moving")
-    if fixed.ndim != moving.ndim:
-        raise ValueError(f"fixed image {fixed.name!r} is {fixed.ndim}-D but moving image "
-                         f"{moving.name!r} is {moving.ndim}-D")
+    d = check_same_ndim(fixed, moving)
     if method not in ("geometric", "local"):
         raise ValueError(f"method must be 'geometric' or 'local', got {method!r}")
-    if order not in (1, 3):                     # coarse levels use 1: check before any work
-        raise ValueError(f"order must be 1 (linear) or 3 (cubic B-spline), got {order!r}")
-    d = fixed.ndim
+    order = check_order(order)                  # coarse levels use 1: check before any work
+    bins = check_bins(bins)
     groups = _stages(group, d)
-    stage_names = [g.name for g in groups]
     fixed.intensity_range()                     # refuse constant images before any work
     moving.intensity_range()
-    levels = (2, 1) if levels is None else tuple(int(f) for f in levels)
-    if not levels or min(levels) < 1:
-        raise ValueError(f"levels must be positive downsampling factors, got {levels!r}")
-    if sampling is None:
-        sampling = DEFAULT_SAMPLES[d]
-    L = rms_radius(fixed)
-    S, S_inv = _scale(d, L), _scale(d, 1.0 / L)
-    if int(rounds) != rounds or rounds < 1:
+    levels = check_levels(levels, [fixed.shape, moving.shape])
+    if isinstance(rounds, bool) or int(rounds) != rounds or rounds < 1:
         raise ValueError(f"rounds must be a positive integer, got {rounds!r}")
-
-    start = time.perf_counter()
+    if not (isinstance(xtol_mm, (int, float)) and math.isfinite(xtol_mm) and xtol_mm > 0):
+        raise ValueError(f"xtol_mm must be a positive length in mm, got {xtol_mm!r}")
+    if maxiter is not None and (isinstance(maxiter, bool) or int(maxiter) != maxiter
+                                or maxiter < 0):
+        raise ValueError(f"maxiter must be None or an integer ≥ 0, got {maxiter!r}")
+    sampling = DEFAULT_SAMPLES[d] if sampling is None else sampling
+    check_sampling(sampling)
+    problem = _Problem(fixed, moving, groups, method, bins, order, sampling,
+                       check_mask(mask, fixed.shape), seed, float(xtol_mm), maxiter,
+                       rms_radius(fixed))
     x = [g.identity() for g in groups]                       # search units
     if init is not None:
-        x[0] = _to_search_units(groups[0], np.asarray(init, dtype=float), S_inv, S)
-    # The plan: every stage coarse to fine; then, for a pipeline, `rounds - 1`
-    # more passes over the stages at the finest level with smaller steps, each
-    # stage with the others held fixed (the SL stage cannot move the rigid
-    # stage's translation, so one pass leaves its error in place).
+        x[0] = problem.from_mm(0, np.asarray(init, dtype=float))
     h0 = DEFAULT_STEP if steps is None else np.asarray(steps, dtype=float)
-    plan = [(k, f, h0 * f / levels[0]) for k in range(len(groups)) for f in levels]
-    if len(groups) > 1:
-        plan += [(k, levels[-1], h0 * REFINE_STEP) for _ in range(rounds - 1)
-                 for k in range(len(groups))]
-    runs = []
-    evaluators: dict[int, MutualInformation] = {}
-    bar = _progress_bar(progress, f"{'+'.join(stage_names)} {method}")
-    try:
-        for k, factor, h in plan:
-            if factor not in evaluators:
-                f_img, m_img = downsample(fixed, factor), downsample(moving, factor)
-                evaluators[factor] = MutualInformation(
-                    f_img, m_img, bins=bins, order=order if factor == levels[-1] else 1,
-                    sampling=sampling,
-                    mask=_downsample_mask(mask, fixed, factor), seed=seed + factor)
-            mi = evaluators[factor]
-            mats = [S @ g.matrix(e) @ S_inv for g, e in zip(groups, x, strict=True)]
-            left = functools.reduce(np.matmul, mats[:k], np.eye(d + 1))
-            right = functools.reduce(np.matmul, mats[k + 1:], np.eye(d + 1))
-            g = groups[k]
-            t0 = time.perf_counter()
-            res = nelder_mead(_cost(mi, g, left, right, S, S_inv), x[k], g, h,
-                              chart=g.charts[0] if method == "local" else None,
-                              xtol=_xtol(xtol_mm, factor, levels, mi) / L, maxiter=maxiter,
-                              callback=_bar_callback(bar, stage_names[k], factor))
-            runs.append({"group": stage_names[k], "factor": factor, "result": res,
-                         "n_samples": mi.n_samples, "seconds": time.perf_counter() - t0})
-            x[k] = res.x
-    finally:
-        if bar is not None:
-            bar.close()
-    transforms = [_from_search_units(g, e, S, S_inv) for g, e in zip(groups, x, strict=True)]
-    matrix = functools.reduce(np.matmul, [g.matrix(e) for g, e in zip(groups, transforms,
-                                                                       strict=True)])
-    history = [rec for run in runs for rec in run["result"].history]
-    return RegistrationResult(
-        matrix=matrix, transform=transforms, groups=stage_names,
-        mi=np.array([-rec.fvals[0] for rec in history]), nit=len(history),
-        nfev=sum(run["result"].nfev for run in runs), history=history, runs=runs,
-        seconds=time.perf_counter() - start, method=method, length_scale=L)
+    return problem, make_plan(len(groups), levels, h0, int(rounds)), x
 
 
-def _xtol(xtol_mm: float, factor: int, levels: tuple[int, ...],
-          mi: MutualInformation) -> float:
-    """Stopping diameter (mm) of a level: ``xtol_mm`` at the finest, else a fraction of a voxel."""
-    if factor == levels[-1]:
-        return xtol_mm
-    return max(xtol_mm, COARSE_XTOL_VOXELS * min(mi.fixed.spacing))
+def _solve(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress,
+           first: int) -> Run:
+    """Run Nelder–Mead on stage ``step.stage`` at level ``step.factor``, the others fixed."""
+    mi = problem.evaluator(step)
+    k = step.stage
+    mats = [problem.to_mm(i, e) for i, e in enumerate(x)]
+    left = functools.reduce(np.matmul, mats[:k], np.eye(len(mats[0])))
+    right = functools.reduce(np.matmul, mats[k + 1:], np.eye(len(mats[0])))
+    g = problem.groups[k]
+    xtol = problem.xtol_mm if step.finest else max(problem.xtol_mm,
+                                                   COARSE_XTOL_VOXELS * min(mi.fixed.spacing))
+    t0 = time.perf_counter()
+    res = nelder_mead(_cost(mi, problem, k, left, right), x[k], g, step.steps,
+                      chart=g.charts[0] if problem.method == "local" else None,
+                      xtol=xtol / problem.L, maxiter=problem.maxiter,
+                      callback=bar.callback(g.name, step.factor))
+    run = Run(g.name, k, step.factor, res, mi.n_samples, time.perf_counter() - t0, first)
+    bar.run_done(run)
+    return run
 
 
-def _cost(mi: MutualInformation, g: LieGroup, left: NDArray, right: NDArray, S: NDArray,
-          S_inv: NDArray):
-    """``x ↦ −MI(left · T(x) · right)``, ``T(x) = S · matrix(x) · S⁻¹`` the element in mm."""
+def _cost(mi: MutualInformation, problem: _Problem, k: int, left: NDArray, right: NDArray):
+    """``x ↦ −MI(left · T(x) · right)``, ``T(x)`` the element ``x`` of stage ``k`` in mm."""
 
     def cost(x: NDArray) -> float:
-        value = mi(left @ (S @ g.matrix(x) @ S_inv) @ right)
+        value = mi(left @ problem.to_mm(k, x) @ right)
         return math.inf if math.isnan(value) else -value
 
     return cost
 
 
-def _to_search_units(g: LieGroup, init: NDArray, S_inv: NDArray, S: NDArray) -> NDArray:
-    """The element of ``g`` (search units) whose map in mm is ``init`` (homogeneous)."""
-    d = len(S) - 1
-    if init.shape == (d + 1, d + 1):
-        init = S_inv @ init @ S
-    return g.from_matrix(init)
+#: MI values (nats) closer than this across a whole start simplex count as "the same":
+#: a blind objective (values at a blind start are exactly equal; a real start simplex
+#: of 0.08 search units moves MI by 1e-3 nats or more).
+BLIND_MI_TOL = 1e-9
 
 
-def _from_search_units(g: LieGroup, x: NDArray, S: NDArray, S_inv: NDArray) -> NDArray:
-    """The element of ``g`` in mm of the element ``x`` in search units."""
-    return g.from_matrix(S @ g.matrix(x) @ S_inv)
+def _blind(run: Run, problem: _Problem) -> str | None:
+    """Why the run's objective cannot see the alignment at its start, or None."""
+    res = run.result                 # no iteration: its start simplex is its final one
+    fv = np.asarray(res.history[0].fvals_before if res.history else res.fvals, dtype=float)
+    where = (f"{run.group} at downsampling ×{run.factor}: fixed spacing "
+             f"{_mm(problem.fixed.spacing)} mm, moving {_mm(problem.moving.spacing)} mm")
+    if not np.isfinite(fv).any():
+        return (f"blind objective ({where}): no sampled fixed voxel maps into the moving "
+                "image at any vertex of the start simplex (no overlap); check init, the "
+                "spacings and the fields of view")
+    finite = fv[np.isfinite(fv)]
+    if np.ptp(finite) <= BLIND_MI_TOL:
+        return (f"blind objective ({where}): MI is {-finite[0]:.3g} nats at every vertex of "
+                "the start simplex, so the search cannot tell transforms apart; check the "
+                "spacings (are both in mm?), the overlap and the intensity ranges")
+    return None
 
 
-def _downsample_mask(mask: ArrayLike | None, fixed: Image, factor: int) -> NDArray | None:
+def _mm(spacing: Sequence[float]) -> str:
+    return "×".join(f"{s:g}" for s in spacing)
+
+
+def _result(problem: _Problem, runs: list[Run], x: list[NDArray], seconds: float,
+            reason: str | None) -> RegistrationResult:
+    """The :class:`RegistrationResult` of the finished runs."""
+    matrices = [problem.to_mm(k, e) for k, e in enumerate(x)]
+    transforms = [g.from_matrix(m) for g, m in zip(problem.groups, matrices, strict=True)]
+    history = [rec for run in runs for rec in run.result.history]
+    failed = [run for run in runs if not run.result.converged]
+    if reason is None and failed:
+        reason = f"{failed[0].group} ×{failed[0].factor}: {failed[0].result.message}"
+    return RegistrationResult(
+        matrix=functools.reduce(np.matmul, matrices), transform=transforms,
+        groups=[g.name for g in problem.groups],
+        mi=np.array([-rec.fvals[0] for rec in history]), nit=len(history),
+        nfev=sum(run.result.nfev for run in runs), history=history, runs=runs,
+        seconds=seconds, method=problem.method, length_scale=problem.L,
+        converged=reason is None, message=reason or runs[-1].result.message)
+
+
+def _downsample_mask(mask: NDArray | None, fixed: Image, factor: int) -> NDArray | None:
     if mask is None:
         return None
-    mask = np.asarray(mask, dtype=bool)
-    if mask.shape != fixed.shape:
-        raise ValueError(f"mask has shape {mask.shape}, fixed image {fixed.shape}")
     if factor == 1:
         return mask
     coarse = downsample(Image(mask.astype(np.float32), fixed.spacing), factor)
     return coarse.array > 0.5
 
 
-def _progress_bar(progress: bool, desc: str):
-    if not progress:
-        return None
-    from tqdm.auto import tqdm
+class _Progress:
+    """Progress of :func:`register` (issue 13): a tqdm bar on a terminal or in a notebook,
+    one plain line per run elsewhere (a log file or a pipe gets no bar redraws)."""
 
-    return tqdm(desc=desc, unit="it", leave=True)
+    def __init__(self, enabled: bool, desc: str, stream=None):
+        self.desc, self.bar, self.lines = desc, None, None
+        if not enabled:
+            return
+        stream = sys.stderr if stream is None else stream
+        if _interactive(stream):
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(desc=desc, unit="it", leave=True, file=stream)
+        else:
+            self.lines = stream
+
+    def __enter__(self) -> _Progress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+    def callback(self, name: str, factor: int):
+        """The per-iteration callback of a run (None without a bar)."""
+        if self.bar is None:
+            return None
+        bar = self.bar
+
+        def callback(record: IterationRecord) -> None:
+            bar.update(1)
+            bar.set_postfix_str(f"{name} /{factor} it {record.iteration} "
+                                f"MI {-record.fvals[0]:.4f} diam {record.diameter:.2e}",
+                                refresh=False)
+
+        return callback
+
+    def run_done(self, run: Run) -> None:
+        """One line for the finished run when there is no bar."""
+        if self.lines is None:
+            return
+        res = run.result
+        self.lines.write(f"{self.desc}: {run.group} /{run.factor}: {run.nit} it, "
+                         f"{res.nfev} evaluations, MI {-res.fun:.4f}, "
+                         f"diam {res.history[-1].diameter if res.history else 0.0:.2e}, "
+                         f"{run.seconds:.1f} s, {res.message.split(':')[0]}\n")
+        self.lines.flush()
 
 
-def _bar_callback(bar, name: str, factor: int):
-    if bar is None:
-        return None
-
-    def callback(record: IterationRecord) -> None:
-        bar.update(1)
-        bar.set_postfix_str(f"{name} /{factor} it {record.iteration} MI {-record.fvals[0]:.4f} "
-                            f"diam {record.diameter:.2e}", refresh=False)
-
-    return callback
+def _interactive(stream) -> bool:
+    """Whether ``stream`` redraws a bar in place: a terminal, or a Jupyter kernel's output."""
+    try:
+        if stream.isatty():
+            return True
+    except (AttributeError, ValueError):
+        return False
+    shell = sys.modules.get("IPython")
+    if shell is None:
+        return False
+    ip = shell.get_ipython()
+    return ip is not None and "IPKernelApp" in getattr(ip, "config", {})

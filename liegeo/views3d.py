@@ -169,6 +169,43 @@ def _join(first: np.ndarray | None, middle: np.ndarray, last: np.ndarray | None)
     return np.array(rows)
 
 
+def _ball_edges(pl: pv.Plotter, group: LieGroup, R: np.ndarray, n_samples: int,
+               legend: list[tuple[str, str]]) -> list[tuple[str, str]]:
+    """Draw the geodesic between every pair of ``R`` (cut at the sphere); the new legend."""
+    crossed = False
+    for i in range(len(R)):
+        for j in range(i + 1, len(R)):
+            pieces, exits = _geodesic_pieces(group, R[i], R[j], n_samples)
+            for piece in pieces:
+                pl.add_mesh(pv.lines_from_points(piece), color="#555555", line_width=3)
+            for e in exits:
+                crossed = True
+                pl.add_mesh(pv.PolyData(np.array([e, -e])), color="#D55E00", point_size=11,
+                            render_points_as_spheres=False)
+    legend = [("grey lines: geodesic edges, Eq. (9)", "#555555"), *legend]
+    if crossed:
+        legend.append(("orange squares: an edge leaves the ball and re-enters "
+                       "opposite (one rotation)", "#D55E00"))
+    return legend
+
+
+def _ball_vertices(pl: pv.Plotter, w: np.ndarray, names: list[str],
+                   near_boundary: float) -> None:
+    """Draw each rotation vector, and a faded twin across the sphere when near it."""
+    for k, (wk, name) in enumerate(zip(w, names, strict=True)):
+        colour = PALETTE[k % len(PALETTE)]
+        pl.add_mesh(pv.Sphere(radius=0.12, center=wk), color=colour, smooth_shading=True)
+        pl.add_point_labels(wk[None], [name], font_size=18, text_color=colour, shape=None,
+                            show_points=False, always_visible=True)
+        theta = np.linalg.norm(wk)
+        if theta > np.pi - near_boundary:
+            twin = wk - 2 * np.pi * wk / theta
+            pl.add_mesh(pv.Sphere(radius=0.09, center=twin), color=colour, opacity=0.45)
+            pl.add_point_labels(twin[None], [f"{name} (same rotation)"], font_size=14,
+                                text_color=colour, shape=None, show_points=False,
+                                always_visible=True)
+
+
 def so3_ball(rotations: ArrayLike, *, group: LieGroup | None = None,
              plotter: pv.Plotter | None = None, labels: Sequence[str] | None = None,
              points: Mapping[str, ArrayLike] | None = None, edges: bool = True,
@@ -222,32 +259,8 @@ def so3_ball(rotations: ArrayLike, *, group: LieGroup | None = None,
                 color="#999999", opacity=0.25, line_width=1)
     legend = [("spheres: vertices at their rotation vectors", "#333333")]
     if edges:
-        crossed = False
-        for i in range(len(R)):
-            for j in range(i + 1, len(R)):
-                pieces, exits = _geodesic_pieces(group, R[i], R[j], n_samples)
-                for piece in pieces:
-                    pl.add_mesh(pv.lines_from_points(piece), color="#555555", line_width=3)
-                for e in exits:
-                    crossed = True
-                    pl.add_mesh(pv.PolyData(np.array([e, -e])), color="#D55E00", point_size=11,
-                                render_points_as_spheres=False)
-        legend.insert(0, ("grey lines: geodesic edges, Eq. (9)", "#555555"))
-        if crossed:
-            legend.append(("orange squares: an edge leaves the ball and re-enters "
-                           "opposite (one rotation)", "#D55E00"))
-    for k, (wk, name) in enumerate(zip(w, names, strict=True)):
-        colour = PALETTE[k % len(PALETTE)]
-        pl.add_mesh(pv.Sphere(radius=0.12, center=wk), color=colour, smooth_shading=True)
-        pl.add_point_labels(wk[None], [name], font_size=18, text_color=colour, shape=None,
-                            show_points=False, always_visible=True)
-        theta = np.linalg.norm(wk)
-        if theta > np.pi - near_boundary:
-            twin = wk - 2 * np.pi * wk / theta
-            pl.add_mesh(pv.Sphere(radius=0.09, center=twin), color=colour, opacity=0.45)
-            pl.add_point_labels(twin[None], [f"{name} (same rotation)"], font_size=14,
-                                text_color=colour, shape=None, show_points=False,
-                                always_visible=True)
+        legend = _ball_edges(pl, group, R, n_samples, legend)
+    _ball_vertices(pl, w, names, near_boundary)
     for name, rot in (points or {}).items():
         wk = group.log(group.check(rot))
         pl.add_mesh(pv.Sphere(radius=0.09, center=wk), color="black")

@@ -222,7 +222,7 @@ class SimplexPlayer(_IterationPlayer):
 def transforms_per_iteration(result: Any) -> list[np.ndarray]:
     """The whole fixed→moving matrix (mm) after every iteration of a registration.
 
-    For each Nelder–Mead run of ``result.runs`` (in order), the running stage
+    For each :class:`~liegeo.registration.Run` of ``result.runs`` (in order), the running stage
     takes its best vertex after the iteration and every other stage its
     latest answer (the identity before its first run), multiplied in the
     order of ``result.groups`` — as :func:`liegeo.register` composes them.
@@ -236,16 +236,14 @@ def transforms_per_iteration(result: Any) -> list[np.ndarray]:
     list of ndarray ``(d+1, d+1)``, one per entry of ``result.history``
     """
     d = len(result.matrix) - 1
-    stage = {name: k for k, name in enumerate(result.groups)}
     current = [np.eye(d + 1) for _ in result.groups]
     out = []
     for run in result.runs:
-        k = stage[run["group"]]
-        for record in run["result"].history:
+        for record in run.result.history:
             mats = list(current)
-            mats[k] = result.to_mm(record.simplex[0])
+            mats[run.stage] = result.to_mm(record.simplex[0], run.stage)
             out.append(functools.reduce(np.matmul, mats))
-        current[k] = result.to_mm(run["result"].x)
+        current[run.stage] = result.to_mm(run.result.x, run.stage)
     return out
 
 
@@ -289,8 +287,8 @@ class RegistrationExplorer(_IterationPlayer):
                              f"image is {fixed.ndim}-D")
         self.result, self.fixed, self.moving = result, fixed, moving
         self.matrices = transforms_per_iteration(result)
-        self.stages = [f"{run['group']} (downsampled ×{run['factor']})"
-                       for run in result.runs for _ in run["result"].history]
+        self.stages = [f"{run.group} (downsampled ×{run.factor})"
+                       for run in result.runs for _ in range(run.nit)]
         super().__init__(len(result.history), (13.0, 4.6), interval)
         ax_blend, ax_board, ax_mi = self.figure.subplots(
             1, 3, gridspec_kw={"width_ratios": [1, 1, 1.25]})
@@ -302,9 +300,7 @@ class RegistrationExplorer(_IterationPlayer):
         label_image_axes(ax_board, fixed, "checkerboard fixed / moving")
         it = np.arange(len(result.mi))
         ax_mi.plot(it, result.mi, color=OKABE_ITO["blue"], lw=1.5, label="MI of the best vertex")
-        k = 0
-        for run in result.runs[:-1]:
-            k += len(run["result"].history)
+        for k in result.boundaries():
             ax_mi.axvline(k - 0.5, color=OKABE_ITO["grey"], lw=0.8, ls="--")
         (self.marker,) = ax_mi.plot([0], [result.mi[0]], "o", ms=9, color=OKABE_ITO["vermillion"],
                                     label="shown iteration")

@@ -145,8 +145,8 @@ def test_threaded_slabs_of_the_fused_kernel_count_the_same(d, monkeypatch):
     monkeypatch.setattr(module, "THREADED_SAMPLES", 1000)
     monkeypatch.setattr(module.os, "cpu_count", lambda: 3)
     slabs = MutualInformation(fixed, masked, bins=32, order=3, fast=True)
-    assert len(one._slabs) == 1 and len(slabs._slabs) == 3
-    assert sum(p.shape[1] for p, _ in slabs._slabs) == slabs.n_samples
+    assert len(one._backend.slabs) == 1 and len(slabs._backend.slabs) == 3
+    assert sum(p.shape[1] for p, _ in slabs._backend.slabs) == slabs.n_samples
     for matrix in (np.eye(d + 1), _rigid(d, 0.3, [9.0] + [0.0] * (d - 1))):
         np.testing.assert_array_equal(slabs.joint(matrix), one.joint(matrix))
 

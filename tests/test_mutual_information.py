@@ -173,13 +173,15 @@ def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
 
     module = sys.modules["liegeo.mutual_information"]
     fixed, moving, truth = make_case(ct, SE2().exp([0.14, 3.0, -2.0]))
-    mi = MutualInformation(fixed, moving, bins=32, order=3, fast=False)
-    serial, serial_mi = mi.joint(truth), mi(truth)
+    serial_eval = MutualInformation(fixed, moving, bins=32, order=3, fast=False)
+    serial, serial_mi = serial_eval.joint(truth), serial_eval(truth)
     monkeypatch.setattr(module, "THREADED_SAMPLES", 1000)
     monkeypatch.setattr(module.os, "cpu_count", lambda: 3)
+    mi = MutualInformation(fixed, moving, bins=32, order=3, fast=False)  # backend cut here
+    assert len(serial_eval._backend.parts) == 1
     slabs = []
-    one_slab = mi._joint
-    monkeypatch.setattr(mi, "_joint", lambda m, part=slice(None): slabs.append(part)
+    one_slab = mi._backend.slab
+    monkeypatch.setattr(mi._backend, "slab", lambda m, part: slabs.append(part)
                         or one_slab(m, part))
     np.testing.assert_array_equal(mi.joint(truth), serial)
     assert len(slabs) == 3 and sum(p.stop - p.start for p in slabs) == mi.n_samples

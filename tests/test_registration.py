@@ -5,7 +5,9 @@ a threshold) of ‖T_est x − T_true x‖ in mm, computed here from the voxel g
 independently of the library.
 """
 
+import io
 import math
+import sys
 import warnings
 
 import numpy as np
@@ -16,10 +18,17 @@ from test_viz import assert_not_blank, assert_not_clipped, render
 
 from liegeo import data
 from liegeo.cases import make_case
-from liegeo.errors import NotInGroupError
+from liegeo.errors import BlindObjectiveWarning, NotInGroupError
 from liegeo.groups import SE2, SO2, Rn
 from liegeo.image import Image, NonFiniteVoxelsWarning
-from liegeo.registration import RegistrationResult, register
+from liegeo.registration import (
+    REFINE_STEP,
+    RegistrationResult,
+    downsample,
+    make_plan,
+    register,
+    rms_radius,
+)
 
 
 def mean_displacement_error(est, truth, fixed, threshold):
@@ -81,7 +90,14 @@ def test_ct_rigid_plus_sl_with_stretch_and_shear(method):
     fixed, moving, truth = make_case(data.ct_head(), truth)
     res = register(fixed, moving, "rigid+SL", method=method, progress=False)
     assert res.groups == ["SE2", "SL2"]
-    assert mean_displacement_error(res.matrix, truth, fixed, HU_HEAD) <= 0.2
+    # measured: 0.40 (geometric) / 0.64 mm (local) after one pass, 0.021–0.025 mm after
+    # two or three; 0.1 mm tells one pass from more, not two from three (same accuracy):
+    assert mean_displacement_error(res.matrix, truth, fixed, HU_HEAD) <= 0.1
+    # so the plan is counted: 2 stages × 2 levels, then 2 refinement passes of both
+    # stages at the finest level with a quarter of the step (rounds=3 by default)
+    assert [(r.group, r.factor) for r in res.runs] == [
+        ("SE2", 2), ("SE2", 1), ("SL2", 2), ("SL2", 1)] + [("SE2", 1), ("SL2", 1)] * 2
+    assert res.converged
     # the SL(2) factor has det 1 and the whole map is rigid @ SL
     assert np.linalg.det(res.transform[1]) == pytest.approx(1.0, abs=1e-9)
     composed = res.transform[0].copy()
@@ -114,7 +130,7 @@ def test_mri_se3_from_5_degrees_5_mm(mri_volume, method):
     truth = rigid_3d(5.0, [1, 2, 2], 5.0, [2, -1, 2])
     fixed, moving, truth = make_case(mri_volume, truth)
     res = register(fixed, moving, "SE3", method=method, progress=False, sampling=2 ** 15)
-    assert res.runs[-1]["n_samples"] == 2 ** 15
+    assert res.runs[-1].n_samples == 2 ** 15
     assert mean_displacement_error(res.matrix, truth, fixed, MRI_BRAIN) <= 0.2
 
 
@@ -233,7 +249,7 @@ def test_save_load_and_plot(ct_case, tmp_path, png_dir):
     assert len(back.history) == res.nit
     np.testing.assert_array_equal(back.history[-1].simplex, res.history[-1].simplex)
     # history is in search units; to_mm converts a stage's element back
-    np.testing.assert_allclose(res.to_mm(res.runs[0]["result"].x), res.runs[0]["result"].x
+    np.testing.assert_allclose(res.to_mm(res.runs[0].result.x), res.runs[0].result.x
                                * np.array([[1, 1, res.length_scale]] * 2 + [[1, 1, 1]]),
                                atol=1e-12)
     with warnings.catch_warnings():
@@ -243,3 +259,144 @@ def test_save_load_and_plot(ct_case, tmp_path, png_dir):
     pixels = render(ax.figure, png_dir / "registration_convergence.png")
     assert_not_blank(pixels)
     assert_not_clipped(ax.figure)
+
+
+def test_make_plan_orders_stages_levels_and_refinements():
+    plan = make_plan(2, (4, 2, 1), 0.08, rounds=3)
+    assert [(p.stage, p.factor, p.finest) for p in plan] == [
+        (0, 4, False), (0, 2, False), (0, 1, True), (1, 4, False), (1, 2, False),
+        (1, 1, True), (0, 1, True), (1, 1, True), (0, 1, True), (1, 1, True)]
+    # coarse steps scale with factor / levels[0]; refinements take REFINE_STEP of the step
+    np.testing.assert_allclose([p.steps for p in plan],
+                               [0.08, 0.04, 0.02] * 2 + [0.08 * REFINE_STEP] * 4)
+    assert [(p.stage, p.factor) for p in make_plan(1, (2, 1), 0.1, rounds=3)] == [(0, 2),
+                                                                                (0, 1)]
+
+
+def test_rms_radius_against_brute_force_over_voxel_centres():
+    for shape, spacing in [((7, 10), (0.8, 1.3)), ((4, 5, 6), (2.0, 0.5, 1.1)),
+                           ((201, 201), (0.86, 0.86))]:
+        img = Image(np.random.default_rng(0).random(shape), spacing)
+        # every voxel centre in mm from the array centre, independently of liegeo
+        axes = [(np.arange(n) - (n - 1) / 2) * s for n, s in zip(shape, spacing, strict=True)]
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(shape))
+        brute = math.sqrt(np.mean(np.sum(grid ** 2, axis=1)))
+        assert rms_radius(img) == pytest.approx(brute, rel=1e-12)
+
+
+@pytest.mark.parametrize("shape,factor", [((40, 42), 2), ((39, 30), 3), ((24, 26, 28), 2),
+                                          ((48, 33), 4)])
+def test_downsample_puts_coarse_centres_on_fine_centres(shape, factor):
+    # An image whose value is the physical coordinate (mm) along one axis: linear, so the
+    # Gaussian smoothing keeps it away from the edges and linear interpolation is exact.
+    # Each coarse voxel centre, at its position in liegeo's centred convention with the
+    # coarse spacing, must read its own position — for even sizes too, where the coarse
+    # centres fall halfway between fine ones (a half-voxel shift would be caught: 0.35 mm).
+    spacing = tuple(0.7 + 0.2 * k for k in range(len(shape)))
+    coarse_shape = tuple((n - 1) // factor + 1 for n in shape)
+    for axis in range(len(shape)):
+        n, s = shape[axis], spacing[axis]
+        ramp = (np.arange(n) - (n - 1) / 2) * s
+        a = np.broadcast_to(ramp.reshape([-1 if k == axis else 1 for k in range(len(shape))]),
+                            shape).astype(np.float64)
+        small = downsample(Image(a, spacing), factor)
+        assert small.shape == coarse_shape
+        assert small.spacing == pytest.approx(tuple(factor * t for t in spacing))
+        m = coarse_shape[axis]
+        expected = (np.arange(m) - (m - 1) / 2) * factor * s       # coarse centres, mm
+        line = np.moveaxis(small.array, axis, 0)[(slice(None),) + (0,) * (len(shape) - 1)]
+        # the smoothing (σ = factor/2 voxels, truncated at 4σ) pads with the edge value:
+        # compare coarse voxels more than 2·factor + 1 fine voxels from either end
+        fine = expected / s + (n - 1) / 2
+        interior = (fine > 2 * factor + 1) & (fine < n - 2 - 2 * factor)
+        assert interior.sum() >= 3
+        # float32 storage of values up to ~30 mm: 1e-5 mm
+        np.testing.assert_allclose(line[interior], expected[interior], rtol=0, atol=1e-5)
+
+
+def test_bins_and_levels_are_refused_by_name_before_any_work(ct_case):
+    fixed, moving, _ = ct_case
+    with pytest.raises(ValueError, match=r"bins must be an integer from 2 to 1024.*1000000"):
+        register(fixed, moving, "SE2", bins=10 ** 6, progress=False)
+    with pytest.raises(ValueError, match="bins must be an integer"):
+        register(fixed, moving, "SE2", bins=2.5, progress=False)
+    small = Image(fixed.array[:16, :16], fixed.spacing)
+    with pytest.raises(ValueError, match=r"levels=\(8,\): factor 8 leaves fewer than 8 voxels"
+                                         r".*largest usable factor is 2"):
+        register(small, small, "SE2", levels=(8,), progress=False)
+    with pytest.raises(ValueError, match="levels must be positive"):
+        register(fixed, moving, "SE2", levels=(2, 1.5), progress=False)
+    with pytest.raises(ValueError, match="xtol_mm"):
+        register(fixed, moving, "SE2", xtol_mm=0.0, progress=False)
+    with pytest.raises(ValueError, match="maxiter"):
+        register(fixed, moving, "SE2", maxiter=-1, progress=False)
+
+
+def _blind(fixed, moving, **kw):
+    with pytest.warns(BlindObjectiveWarning) as caught:
+        res = register(fixed, moving, "SE2", progress=False, **kw)
+    assert not res.converged and "blind objective" in res.message
+    assert str(caught[0].message) == res.message
+    return res
+
+
+def test_spacings_that_cannot_be_compared_are_reported_not_converged():
+    a = data.ct_head().array
+    res = _blind(Image(a, (0.01, 0.01)), Image(a, (100.0, 100.0)))
+    assert "0.01×0.01 mm" in res.message and "100×100 mm" in res.message
+    assert "MI is 0 nats at every vertex" in res.message
+    assert len(res.runs) == 1                         # it stopped at the blind run
+
+
+def test_no_overlap_at_the_start_simplex_is_reported_not_converged():
+    ct = data.ct_head()
+    far = rigid_2d(0.0, 1000.0, 0.0)                  # 1 m away: the image is 173 mm tall
+    res = _blind(ct, ct, init=far)
+    assert "no sampled fixed voxel maps into the moving image" in res.message
+    assert not np.isfinite(res.history[0].fvals_before).any()
+
+
+def test_mi_constant_across_the_start_simplex_is_reported_not_converged():
+    # the moving image is two flat halves; the start simplex moves voxels by ≤ 0.015 voxel
+    # (5e-4 search units, L ≈ 26 mm), so with linear interpolation every moving value stays
+    # within 0.015 of 0 or 1 and no sampled voxel changes bin (bin width 1/32)
+    # (the moving grid is larger, so no fixed voxel leaves it either)
+    rng = np.random.default_rng(0)
+    fixed = Image(rng.random((64, 64)), (1.0, 1.0))
+    halves = np.zeros((80, 80))
+    halves[40:] = 1.0
+    res = _blind(fixed, Image(halves, (1.0, 1.0)), steps=5e-4, levels=(1,), order=1)
+    assert res.nit > 0
+    assert "MI is" in res.message and "at every vertex" in res.message
+
+
+def test_a_comparable_pair_is_not_called_blind(ct_case):
+    fixed, moving, _ = ct_case
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", BlindObjectiveWarning)
+        res = register(fixed, moving, "SE2", progress=False, levels=(4,), maxiter=10)
+    assert "blind" not in res.message
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_is_one_line_per_run_off_a_terminal_and_a_bar_on_one(ct_case, monkeypatch,
+                                                                      capsys):
+    fixed, moving, _ = ct_case
+    res = register(fixed, moving, "rigid+SL", progress=True, levels=(4, 2), maxiter=8,
+                   rounds=2)
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == len(res.runs) == 6
+    for line, run in zip(lines, res.runs, strict=True):
+        assert line.startswith(f"SE2+SL2 geometric: {run.group} /{run.factor}: "
+                               f"{run.nit} it,") and "MI" in line and "\r" not in line
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    res = register(fixed, moving, "SE2", progress=True, levels=(4,), maxiter=8)
+    out = terminal.getvalue()
+    # tqdm redraws in place (rate-limited to 10 a second) and ends on the total
+    assert out.count("\r") >= 2 and f"{res.nit}it" in out and out.count("\n") == 1
+    assert "MI" in out and "diam" in out and "SE2 /4" in out

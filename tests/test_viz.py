@@ -321,7 +321,7 @@ def test_convergence_of_a_registration_counts_every_evaluation_of_every_run(regi
     assert len(it) == result.nit + len(result.runs)   # each run adds its start simplex
     assert it[-1] == result.nit and ev[-1] == result.nfev
     # after the last iteration of each run, -best is the MI the registration recorded
-    ends = np.cumsum([len(run["result"].history) for run in result.runs]) - 1
+    ends = np.cumsum([len(run.result.history) for run in result.runs]) - 1
     np.testing.assert_array_equal(-best[ends + np.arange(1, len(ends) + 1)], result.mi[ends])
     fig = plot_convergence({"rigid+SL": result}, negate=True,
                            ylabel="mutual information (nats)")

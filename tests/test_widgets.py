@@ -187,9 +187,9 @@ def test_transforms_per_iteration_end_at_the_result_matrix():
     assert len(mats) == len(result.history) == len(result.mi)
     # products of the same matrices in the same order: equal to rounding
     np.testing.assert_allclose(mats[-1], result.matrix, atol=1e-9)
-    first_rigid = result.runs[0]["result"].history[0].simplex[0]
+    first_rigid = result.runs[0].result.history[0].simplex[0]
     np.testing.assert_allclose(mats[0], result.to_mm(first_rigid), atol=1e-12)
-    assert isinstance(result.runs[0]["result"].group, SE2)
+    assert isinstance(result.runs[0].result.group, SE2)
 
 
 def test_registration_explorer_slider_moves_image_marker_and_label(png_dir):

@@ -36,7 +36,7 @@ def best_values(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     best : ndarray, shape ``(K + R,)``
         f of the best vertex (``fvals[0]``) at the same moments.
     """
-    runs = [run["result"] for run in result.runs] if hasattr(result, "runs") else [result]
+    runs = [run.result for run in result.runs] if hasattr(result, "runs") else [result]
     runs = [run for run in runs if run.history]
     if not runs:
         raise ValueError("the result has no iteration history")
