@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image, as_image
+from liegeo.validation import check_order
 
 #: Tolerance (voxels) of the inside test ``0 ≤ j ≤ shape − 1``. ``(i − c)·s·(1/s) + c``
 #: is not exactly ``i`` in floating point (−1.8e-15 for s = 0.8 at i = 0), so with no
@@ -137,12 +138,10 @@ def spline_coefficients(array: NDArray, order: int) -> NDArray[np.float32]:
     """
     from scipy.ndimage import spline_filter
 
-    if order == 1:
+    if check_order(order) == 1:
         return np.ascontiguousarray(array, dtype=np.float32)
-    if order == 3:
-        return spline_filter(np.asarray(array, dtype=np.float32), order=3, mode="mirror",
-                             output=np.float32)
-    raise ValueError(f"order must be 1 (linear) or 3 (cubic B-spline), got {order!r}")
+    return spline_filter(np.asarray(array, dtype=np.float32), order=3, mode="mirror",
+                         output=np.float32)
 
 
 def voxel_points(shape: Sequence[int], spacing: Sequence[float]) -> NDArray[np.float64]:
@@ -224,6 +223,7 @@ def warp(image: Image | ArrayLike, transform: ArrayLike | Sequence[ArrayLike], o
     """
     from scipy.ndimage import map_coordinates
 
+    order = check_order(order)
     img = as_image(image, spacing)
     ref = img if reference is None else as_image(reference)
     if ref.ndim != img.ndim:

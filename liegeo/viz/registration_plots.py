@@ -18,8 +18,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import mutual_information
+from liegeo.validation import check_bins, check_mask, check_order
 from liegeo.viz.style import OKABE_ITO
-from liegeo.warp import to_matrix, warp
+from liegeo.warp import warp
 
 #: Percentiles mapped to black and white for display: robust to a few hot voxels.
 DISPLAY_PERCENTILES = (1.0, 99.0)
@@ -124,9 +125,9 @@ def plot_joint_histogram(fixed: Image | ArrayLike, moving: Image | ArrayLike, bi
     if a.shape != b.shape:
         raise ValueError(f"fixed and moving differ in shape: {a.shape} vs {b.shape} (resample "
                          "the moving image on the fixed grid first, e.g. with liegeo.warp)")
-    keep = np.ones(a.shape, bool) if mask is None else np.asarray(mask, bool)
-    if keep.shape != a.shape:
-        raise ValueError(f"mask has shape {keep.shape}, images have shape {a.shape}")
+    bins = check_bins(bins)
+    keep = check_mask(mask, a.shape, "images have shape")
+    keep = np.ones(a.shape, bool) if keep is None else keep.copy()
     keep &= np.isfinite(a) & np.isfinite(b)
     if ax is None:
         ax = Figure(figsize=(4.5, 4.0), layout="constrained").add_subplot()
@@ -192,7 +193,7 @@ def mi_profile(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: Any,
     ----------
     fixed, moving : Image or array (plain arrays take ``spacing``, default 1 mm)
     group : LieGroup
-        ``SE2``/``SE3``/``SL2``/``SL3``/``SO2``/``SO3`` (see :func:`liegeo.warp.to_matrix`).
+        Any group acting on images (``space_dim`` set; its ``matrix`` is the warp).
     element : array, shape ``group.shape``
         Where the line is centred (e.g. the true transform, or the result).
     k : int
@@ -213,13 +214,14 @@ def mi_profile(fixed: Image | ArrayLike, moving: Image | ArrayLike, group: Any,
     """
     if not 0 <= k < group.dim:
         raise ValueError(f"k must be in 0..{group.dim - 1} for {group.name}, got {k}")
+    bins, order = check_bins(bins), check_order(order)
     fixed, moving = as_image(fixed, spacing, "fixed"), as_image(moving, spacing, "moving")
     e = np.zeros(group.dim)
     e[k] = 1.0
     out = []
     for s in offsets:
         x = group.exp_at(element, s * e)
-        warped, inside = warp(moving, to_matrix(group, x), order=order, reference=fixed)
+        warped, inside = warp(moving, group.matrix(x), order=order, reference=fixed)
         out.append(mutual_information(fixed, warped, bins=bins, mask=inside))
     return np.array(out)
 
