@@ -455,9 +455,10 @@ class _Problem:
         """``diag(L, …, L, 1)``: search units → mm (``S · matrix(x) · S⁻¹``)."""
         return _scale(self.fixed.ndim, self.L)
 
-    def to_mm(self, k: int, x: NDArray) -> NDArray:
+    def to_mm(self, k: int, x: NDArray, check: bool = True) -> NDArray:
         """Homogeneous matrix (mm) of the element ``x`` (search units) of stage ``k``."""
-        return self.S @ self.groups[k].matrix(x) @ _scale(self.fixed.ndim, 1.0 / self.L)
+        return (self.S @ self.groups[k].matrix(x, check=check)
+                @ _scale(self.fixed.ndim, 1.0 / self.L))
 
     def from_mm(self, k: int, m: NDArray) -> NDArray:
         """The element (search units) of stage ``k`` whose matrix in mm is ``m``."""
@@ -618,7 +619,8 @@ def _cost(mi: MutualInformation, problem: _Problem, k: int, left: NDArray, right
     """``x ↦ −MI(left · T(x) · right)``, ``T(x)`` the element ``x`` of stage ``k`` in mm."""
 
     def cost(x: NDArray) -> float:
-        value = mi(left @ problem.to_mm(k, x) @ right)
+        # x comes from the group's own operations in the optimiser: no membership test
+        value = mi(left @ problem.to_mm(k, x, check=False) @ right)
         return math.inf if math.isnan(value) else -value
 
     return cost

@@ -116,3 +116,16 @@ def test_non_finite_matrices_are_named(name):
     m[0, 0] = np.nan
     with pytest.raises(NotInGroupError, match=f"{g.name}: matrix has 1 non-finite entry"):
         g.from_matrix(m)
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_matrix_without_the_membership_test_is_the_same_matrix(name):
+    g = by_name(name)
+    x = g.random(5, scale=0.4)
+    np.testing.assert_array_equal(g.matrix(x, check=False), g.matrix(x))
+    d = g.space_dim
+    off = np.eye(d + 1) * 2.0 if g.has_translation else np.eye(d) * 2.0
+    off[-1, -1] = 1.0 if g.has_translation else 2.0
+    with pytest.raises(NotInGroupError):
+        g.matrix(off)                                   # checked by default
+    g.matrix(off, check=False)                          # trusted when told to

@@ -195,7 +195,7 @@ class LieGroup(ABC):
         return tuple(f"q{k + 1}" for k in range(self.dim))
 
     # ------------------------------------------------------ acting on space
-    def matrix(self, x: ArrayLike) -> Array:
+    def matrix(self, x: ArrayLike, check: bool = True) -> Array:
         """Homogeneous matrix of the element(s) ``x`` acting on space, ``(..., d+1, d+1)``.
 
         ``d`` is :attr:`space_dim`. An element with a translation part
@@ -203,6 +203,10 @@ class LieGroup(ABC):
         element ``(..., d, d)`` is embedded as ``[[x, 0], [0, 1]]`` (a map
         about the image centre). This is the only place in liegeo that turns
         a group element into an image transform.
+
+        ``check=False`` skips the membership test (~40–90 µs) for callers whose
+        elements come out of the group's own operations, such as the
+        registration cost evaluated thousands of times per run.
 
         Raises
         ------
@@ -212,7 +216,7 @@ class LieGroup(ABC):
             The group does not act on space (:attr:`space_dim` is ``None``).
         """
         d = self._space_dim()
-        x = self.check(x)
+        x = self.check(x) if check else np.asarray(x, dtype=float)
         if self.has_translation:
             return np.array(x, dtype=float)
         m = np.zeros(x.shape[:-2] + (d + 1, d + 1))
