@@ -124,8 +124,8 @@ def test_matrix_without_the_membership_test_is_the_same_matrix(name):
     x = g.random(5, scale=0.4)
     np.testing.assert_array_equal(g.matrix(x, check=False), g.matrix(x))
     d = g.space_dim
-    off = np.eye(d + 1) * 2.0 if g.has_translation else np.eye(d) * 2.0
-    off[-1, -1] = 1.0 if g.has_translation else 2.0
+    off = np.eye(d + 1) if g.has_translation else np.eye(d)
+    off[0, 0] = 2.0                        # an anisotropic stretch: in none of the groups
     with pytest.raises(NotInGroupError):
         g.matrix(off)                                   # checked by default
     g.matrix(off, check=False)                          # trusted when told to
