@@ -1,22 +1,41 @@
 # liegeo — every target works on a fresh machine that has only python3.
+#
+# One source of truth: pyproject.toml declares the dependencies (core and the
+# extras "notebooks", "test", "bench") and the minimum Python; requirements.lock
+# pins the exact versions of core + notebooks + test for that Python, and
+# requirements-lab.lock is the subset of its lines that core + notebooks need
+# (what `make lab` installs: no test tools). tests/test_environment_files.py
+# checks every other file (this one, environment.yml, binder/, README) against them.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
+# MIN_PYTHON must equal pyproject.toml's requires-python (tested).
+MIN_PYTHON := 3.11
+LAB    := $(VENV)/.installed-lab
 STAMP  := $(VENV)/.installed
+PIP    := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: lab test demo lint lock clean
+.PHONY: lab test demo lint lock lab-lock clean
 
-$(STAMP): requirements.lock pyproject.toml
-	@test -x $(BIN)/python || $(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
-	  { echo "liegeo: requirements.lock is resolved for Python >= 3.11; $(PYTHON) is older." \
-	         "Run 'make PYTHON=python3.11 ...' or use the conda route (README)." >&2; exit 1; }
+# The course's packages (core + notebooks) and liegeo itself, editable.
+$(LAB): requirements-lab.lock pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -c 'import sys; sys.exit(sys.version_info < ($(subst .,$(comma) ,$(MIN_PYTHON))))' || \
+	  { echo "liegeo: requirements.lock is resolved for Python >= $(MIN_PYTHON); $(PYTHON) is older." \
+	         "Run 'make PYTHON=python$(MIN_PYTHON) ...' or use the conda route (README)." >&2; exit 1; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -e .
+	$(PIP) -r requirements-lab.lock
+	$(PIP) --no-deps -e .
 	@touch $@
 
-## make lab: set up and open the course in JupyterLab
-lab: $(STAMP)
+# Everything `make test` needs: the lab set plus the test tools (the whole lock).
+$(STAMP): $(LAB) requirements.lock
+	$(PIP) -r requirements.lock
+	@touch $@
+
+comma := ,
+
+## make lab: set up and open the course in JupyterLab (no test tools installed)
+lab: $(LAB)
 	@scripts/system-deps.sh gl
 	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) notebooks/
 
@@ -28,20 +47,26 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 ## make demo: the headless main job; figures go to demo-output/
-demo: $(STAMP)
+demo: $(LAB)
 	@scripts/system-deps.sh gl
 	$(BIN)/python -m liegeo demo
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-## make lock: re-resolve requirements.lock from pyproject.toml (needs PyPI)
+## make lock: re-resolve requirements.lock from pyproject.toml (needs PyPI), then the lab subset
 lock:
 	rm -rf .lock-venv && $(PYTHON) -m venv .lock-venv
 	.lock-venv/bin/python -m pip install --quiet --upgrade pip
 	.lock-venv/bin/python -m pip install --quiet ".[notebooks,test]"
 	.lock-venv/bin/python -m pip freeze --exclude liegeo > requirements.lock
+	.lock-venv/bin/python scripts/lab_lock.py > requirements-lab.lock
 	rm -rf .lock-venv
+
+## make lab-lock: rewrite requirements-lab.lock from requirements.lock (offline; after appending pins)
+lab-lock: $(STAMP)
+	$(BIN)/python scripts/lab_lock.py > requirements-lab.lock.new
+	mv requirements-lab.lock.new requirements-lab.lock
 
 clean:
 	rm -rf $(VENV) demo-output .pytest_cache .hypothesis
