@@ -1,0 +1,330 @@
+"""Start transforms for :func:`liegeo.register`: centres, centres of mass, moments.
+
+Nelder–Mead refines a start; it does not find a pose far away from it. Two
+images of the same anatomy taken with different fields of view (an
+off-centre crop, a larger scan) or turned by a large angle put the truth
+outside the simplex's reach from the identity, and the search then ends,
+silently, in a wrong optimum. :func:`initial_transform` gives a start near
+the truth from the images alone, the way ITK's ``CenteredTransformInitializer``
+(``GEOMETRY`` / ``MOMENTS``) and elastix's ``AutomaticTransformInitialization``
+do.
+
+Conventions are those of :mod:`liegeo.warp`: physical coordinates in mm along
+the array axes with the origin at each image's array centre, and the returned
+matrix ``T`` maps **fixed** coordinates to **moving** ones, so that
+``warp(moving, T, reference=fixed)`` is the moving image brought onto the
+fixed one and ``register(fixed, moving, "SE2", init=T)`` starts from it.
+
+Moments
+-------
+With intensity weights ``w(x) ≥ 0`` (the intensity above the image's
+minimum), the centre of mass is ``c = Σ w x / Σ w`` and the second moments
+``C = Σ w (x − c)(x − c)ᵀ / Σ w = U Λ Uᵀ`` (``U`` the principal axes). If the
+moving image is the fixed one turned by ``R`` and moved, ``C_m = R C_f Rᵀ``,
+so ``R = U_m S U_fᵀ`` for a diagonal ``S`` of signs ±1 — the axes' directions
+are not fixed by the moments. Of the ``2^d`` sign choices, the ``2^(d−1)``
+with ``det R = +1`` are proper rotations (2 in 2-D, 4 in 3-D); each is tried,
+together with ``R = I`` (the centre of mass alone, the safe choice when the
+axes are ill-defined because two moments are nearly equal), and the one of
+highest (normalised) mutual information is kept.
+
+Fields of view
+--------------
+Moments see only what is in the field of view: when the moving image is a
+crop of the anatomy the fixed image shows whole, its centre of mass is that
+of the part cropped, tens of mm from the anatomy's. ``how="search"`` does
+not rely on it: it ranks a grid of rotations and translations by normalised
+MI. Measured (24 random off-centre crops, 55–85 % of the size, of the CT and
+MRI slices; success = registration error < 1 mm and 0.5°,
+``benchmarks/bench_initialise.py``): no init 14/24, ``"moments"`` 12/24,
+``"search"`` 24/24. With the whole anatomy in both images and large
+rotations, ``"moments"`` suffices (60–90° in 2-D and 3-D).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from numpy.typing import NDArray
+
+from liegeo.image import Image, as_image
+from liegeo.mutual_information import MutualInformation
+
+#: The ways :func:`initial_transform` knows, in increasing order of work.
+HOW = ("identity", "centre", "centre-of-mass", "moments", "search")
+
+#: Fixed voxels sampled to compare candidate starts: the candidates differ by
+#: tens of degrees or mm, which 4096 voxels tell apart (the registration itself
+#: uses 2¹⁴–2¹⁵), at well under a millisecond a candidate.
+CANDIDATE_SAMPLES = 4096
+
+#: Histogram bins of that comparison: half of :func:`liegeo.register`'s 32, so
+#: that the ~2000 voxels of a half-overlapping candidate still fill the
+#: 16×16 joint histogram (an estimate from few voxels per bin is biased up).
+CANDIDATE_BINS = 16
+
+#: Candidates whose overlap with the moving image is below this fraction of the
+#: best candidate's are not ranked: MI over a sliver of the image can be high
+#: by chance.
+MIN_OVERLAP = 0.5
+
+#: ``how="search"``: rotations kept from the first pass for the translation grid.
+SEARCH_KEEP = 3
+
+#: ``how="search"``: the translation grid has ``2k+1`` points per axis, ``L / k``
+#: apart (``L`` the fixed RMS radius): k = 8 in 2-D (289 points, ≈ 9 mm apart
+#: on the 200×200 CT slice), k = 3 in 3-D (343 points). Measured for the whole
+#: search: 0.3–0.5 s on 2-D slices, 3–4 s on a 122×140×118 volume.
+SEARCH_STEPS = {2: 8, 3: 3}
+
+#: ``how="search"`` ranks on images downsampled (and smoothed) by this factor.
+SEARCH_FACTOR = 2
+
+#: ``how="search"`` in 2-D: rotations every 360/36 = 10° about the centres of
+#: mass. Half the spacing, 5°, is well inside the registration's capture range.
+SEARCH_ANGLES_2D = 36
+
+#: ``how="search"`` in 3-D: this many rotations, the 24 of the cube's symmetry
+#: group and the rest uniformly random (seeded), about the centres of mass.
+#: Measured: for 400 random rotations the nearest of these 1000 is a median
+#: 14°, at most 30°, away (95 % within 23°) — inside the registration's
+#: capture range — at about a second for the whole first pass.
+SEARCH_ROTATIONS_3D = 1000
+
+
+def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDArray[np.float64]:
+    """A fixed→moving start transform for :func:`liegeo.register`, from the images alone.
+
+    Parameters
+    ----------
+    fixed, moving : Image
+        2-D or 3-D images of the same dimension ``d`` (shapes and spacings may
+        differ). Intensities are used as mass above each image's minimum, so
+        the background should be the darkest tissue (air in CT, MRI).
+    how : {"identity", "centre", "centre-of-mass", "moments", "search"}
+        * ``"identity"``: ``I``.
+        * ``"centre"``: align the array centres — what :func:`register` does
+          with no ``init``. In liegeo's coordinates (origin at each array's
+          centre) this *is* the identity; the name is kept for readers coming
+          from ITK, where the two differ.
+        * ``"centre-of-mass"``: the translation taking the fixed image's
+          centre of mass to the moving image's.
+        * ``"moments"``: centre of mass plus the rotation taking the fixed
+          principal axes to the moving ones; the sign ambiguity of the axes
+          (2 proper choices in 2-D, 4 in 3-D) and the no-rotation choice are
+          decided by the highest mutual information (module docstring).
+        * ``"search"``: the moments' candidates plus a coarse grid of
+          rotations about the centres of mass (every 10° in 2-D,
+          :data:`SEARCH_ROTATIONS_3D` rotations in 3-D), the best MI kept —
+          for images whose principal axes say nothing (round anatomy) or
+          mislead (other fields of view).
+
+    Returns
+    -------
+    ndarray, shape ``(d+1, d+1)``
+        Homogeneous rigid motion ``[[R, t], [0, 1]]``, ``R`` a proper rotation,
+        ``t`` in mm, mapping fixed physical coordinates to moving ones
+        (:mod:`liegeo.warp`): pass it as ``register(..., init=T)``.
+
+    Raises
+    ------
+    ValueError
+        Unknown ``how``, images of different dimension, or an image with no
+        mass (constant on its valid voxels).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a = np.zeros((40, 40)); a[5:15, 10:30] = 1.0
+    >>> b = np.zeros((40, 50)); b[20:30, 12:32] = 1.0
+    >>> initial_transform(Image(a), Image(b), "centre-of-mass")[:2, 2]
+    array([15., -3.])
+    """
+    if how not in HOW:
+        raise ValueError(f"how must be one of {list(HOW)}, got {how!r}")
+    fixed, moving = as_image(fixed, name="fixed"), as_image(moving, name="moving")
+    if fixed.ndim != moving.ndim:
+        raise ValueError(f"fixed image {fixed.name!r} is {fixed.ndim}-D but moving image "
+                         f"{moving.name!r} is {moving.ndim}-D")
+    d = fixed.ndim
+    if how in ("identity", "centre"):
+        return np.eye(d + 1)
+    c_f, cov_f = image_moments(fixed)
+    c_m, cov_m = image_moments(moving)
+    if how == "centre-of-mass":
+        return _rigid(np.eye(d), c_f, c_m)
+    rotations = [np.eye(d), *principal_axis_rotations(cov_f, cov_m)]
+    if how == "moments":
+        return _best_by_mi(fixed, moving, [_rigid(R, c_f, c_m) for R in rotations])
+    return coarse_search(fixed, moving, rotations, _rotation_grid(d), c_f, c_m)
+
+
+def image_moments(image: Image) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Centre of mass and second central moments of an image, intensity-weighted.
+
+    Parameters
+    ----------
+    image : Image
+        Weights are ``intensity − min`` over the valid voxels (invalid ones weigh 0).
+
+    Returns
+    -------
+    centre : ndarray, shape ``(d,)``
+        mm, in the image's physical coordinates (:mod:`liegeo.warp`).
+    covariance : ndarray, shape ``(d, d)``
+        mm², ``Σ w (x − c)(x − c)ᵀ / Σ w``.
+
+    Raises
+    ------
+    ValueError
+        The image is constant on its valid voxels (no mass).
+    """
+    lo, _ = image.intensity_range()                  # refuses a constant image, by name
+    w = np.asarray(image.array, dtype=np.float64) - lo
+    if image.valid is not None:
+        w = np.where(image.valid, w, 0.0)
+    axes = [(np.arange(n) - (n - 1) / 2) * s for n, s in zip(image.shape, image.spacing,
+                                                                strict=True)]
+    total = w.sum()
+    # Marginal sums per axis give the centre; the covariance needs the full grid.
+    centre = np.array([np.tensordot(w.sum(axis=tuple(a for a in range(image.ndim) if a != k)),
+                                    axes[k], 1) for k in range(image.ndim)]) / total
+    grid = np.meshgrid(*[ax - c for ax, c in zip(axes, centre, strict=True)], indexing="ij")
+    flat = np.stack([g.ravel() for g in grid])                       # (d, N)
+    covariance = (flat * w.ravel()) @ flat.T / total
+    return centre, covariance
+
+
+def principal_axis_rotations(cov_fixed: NDArray, cov_moving: NDArray) -> list[NDArray]:
+    """The proper rotations ``R = U_m S U_fᵀ`` taking fixed principal axes to moving ones.
+
+    Parameters
+    ----------
+    cov_fixed, cov_moving : ndarray, shape ``(d, d)``
+        Second central moments (symmetric, mm²).
+
+    Returns
+    -------
+    list of ndarray, shape ``(d, d)``
+        The ``2^(d−1)`` sign choices ``S`` with ``det R = +1`` (2 in 2-D, 4 in 3-D).
+    """
+    _, u_f = np.linalg.eigh(cov_fixed)              # ascending eigenvalues: axes paired
+    _, u_m = np.linalg.eigh(cov_moving)
+    d = len(cov_fixed)
+    out = []
+    for signs in itertools.product((1.0, -1.0), repeat=d):
+        R = u_m @ np.diag(signs) @ u_f.T
+        if np.linalg.det(R) > 0:
+            out.append(R)
+    return out
+
+
+def _rigid(R: NDArray, c_fixed: NDArray, c_moving: NDArray) -> NDArray[np.float64]:
+    """``x ↦ R (x − c_fixed) + c_moving`` as a homogeneous matrix."""
+    d = len(R)
+    T = np.eye(d + 1)
+    T[:d, :d] = R
+    T[:d, d] = c_moving - R @ c_fixed
+    return T
+
+
+def _rotation_grid(d: int) -> list[NDArray]:
+    """The coarse rotations of ``how="search"`` (see :data:`SEARCH_ANGLES_2D`, ``..._3D``)."""
+    if d == 2:
+        out = []
+        for a in 2 * np.pi * np.arange(1, SEARCH_ANGLES_2D) / SEARCH_ANGLES_2D:
+            c, s = np.cos(a), np.sin(a)
+            out.append(np.array([[c, -s], [s, c]]))
+        return out
+    from scipy.spatial.transform import Rotation
+
+    cube = Rotation.create_group("O").as_matrix()
+    rest = Rotation.random(SEARCH_ROTATIONS_3D - len(cube), random_state=0).as_matrix()
+    return list(cube) + list(rest)
+
+
+def _candidate_mi(fixed: Image, moving: Image) -> MutualInformation:
+    """The cheap MI used to rank candidate starts (see :data:`CANDIDATE_SAMPLES`)."""
+    return MutualInformation(fixed, moving, bins=CANDIDATE_BINS, order=1,
+                             sampling=CANDIDATE_SAMPLES, seed=0, fast=False)
+
+
+def _scores(mi: MutualInformation, candidates: list[NDArray]) -> NDArray[np.float64]:
+    """Normalised MI ``(H(F) + H(M)) / H(F, M)`` of each candidate (Studholme et al. 1999).
+
+    Candidates overlap the moving image by different amounts, and plain MI
+    estimated from fewer voxels is biased upwards, so it favours small
+    overlaps; the normalised form is far less sensitive to the overlap.
+    Candidates overlapping less than :data:`MIN_OVERLAP` of the largest
+    overlap among them score ``−inf``.
+    """
+    overlap = np.array([mi.overlap(T) for T in candidates])
+    keep = overlap >= MIN_OVERLAP * overlap.max()
+    out = np.full(len(candidates), -np.inf)
+    for i in np.flatnonzero(keep):
+        ha, hb, hab = mi.entropies(candidates[i])
+        out[i] = (ha + hb) / hab
+    return out
+
+
+def _best_by_mi(fixed: Image, moving: Image, candidates: list[NDArray]) -> NDArray[np.float64]:
+    """The candidate fixed→moving matrix of highest MI."""
+    scores = _scores(_candidate_mi(fixed, moving), candidates)
+    return np.array(candidates[int(np.argmax(scores))])
+
+
+def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: list[NDArray],
+                  c_fixed: NDArray, c_moving: NDArray) -> NDArray[np.float64]:
+    """Best-MI rigid motion over rotations about the centres of mass and a translation grid.
+
+    1. Every rotation ``R`` of ``grid`` as ``x ↦ R (x − c_fixed) + c_moving``;
+       the :data:`SEARCH_KEEP` best by MI are kept, with all of ``rotations``
+       (the identity and the moments' choices).
+    2. For each kept rotation, its translation moved over a grid of
+       :data:`SEARCH_STEPS` ``(2k+1)^d`` points spaced ``L / k`` on each side
+       (``L`` the fixed image's RMS radius, mm) — the centres of mass of two
+       fields of view of the same anatomy can be tens of mm apart.
+    3. All rotations again about the best point found, the best kept.
+
+    MI is that of :data:`CANDIDATE_SAMPLES` voxels of both images smoothed and
+    downsampled by :data:`SEARCH_FACTOR` (a coarse grid needs a wide basin).
+
+    Parameters
+    ----------
+    fixed, moving : Image
+    rotations : list of ndarray, shape ``(d, d)``
+        Rotations that always get the translation grid.
+    grid : list of ndarray, shape ``(d, d)``
+        Rotations ranked first, the best :data:`SEARCH_KEEP` getting the grid.
+    c_fixed, c_moving : ndarray, shape ``(d,)``
+        The centres of mass (mm), as :func:`image_moments` gives them.
+
+    Returns
+    -------
+    ndarray, shape ``(d+1, d+1)``
+        Fixed→moving rigid motion (mm).
+    """
+    from liegeo.registration import downsample, rms_radius
+
+    d = fixed.ndim
+    mi = _candidate_mi(downsample(fixed, SEARCH_FACTOR), downsample(moving, SEARCH_FACTOR))
+    first = [_rigid(R, c_fixed, c_moving) for R in grid]
+    kept = [_rigid(R, c_fixed, c_moving) for R in rotations]
+    kept += [first[i] for i in np.argsort(_scores(mi, first))[::-1][:SEARCH_KEEP]]
+    k = SEARCH_STEPS[d]
+    offsets = np.array(list(itertools.product(range(-k, k + 1), repeat=d))) * rms_radius(fixed) / k
+    moved = []
+    for start in kept:
+        for o in offsets:
+            T = start.copy()
+            T[:d, d] += o
+            moved.append(T)
+    best = moved[int(np.argmax(_scores(mi, moved)))]
+    # the point of the moving image the best motion takes the fixed centre of mass to
+    c_best = best[:d, :d] @ c_fixed + best[:d, d]
+    last = [best] + [_rigid(R, c_fixed, c_best) for R in rotations + grid]
+    return np.array(last[int(np.argmax(_scores(mi, last)))])
+
+
+__all__ = ["HOW", "image_moments", "initial_transform", "principal_axis_rotations"]

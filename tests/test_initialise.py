@@ -1,0 +1,218 @@
+"""Start transforms from the images alone (liegeo.initialise), checked against known truth.
+
+Every expected value here is built from how the test images were made
+(known placements, known crops, known rotations), or from
+``scipy.ndimage.center_of_mass`` — never from the code under test.
+"""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+from scipy.spatial.transform import Rotation
+
+from liegeo import data, register, warp
+from liegeo.data import _block_mean
+from liegeo.image import Image
+from liegeo.initialise import HOW, image_moments, initial_transform, principal_axis_rotations
+
+#: Accuracy asked of a registration that was captured: its own stopping
+#: diameter is 0.005 mm and the CT/MRI cases here end within ~0.04 mm and
+#: ~0.04°; a wrong optimum is tens of mm or degrees away, so these bounds
+#: tell the two apart by orders of magnitude without being tight.
+TRANSLATION_TOL_MM = 0.25
+ANGLE_TOL_DEG = 0.25
+
+
+def _rigid(R, t):
+    d = len(R)
+    T = np.eye(d + 1)
+    T[:d, :d], T[:d, d] = R, t
+    return T
+
+
+def _rot2(deg):
+    a = np.radians(deg)
+    return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+
+
+def _errors(found, truth):
+    """(rotation angle in degrees, translation norm in mm) of ``truth⁻¹ · found``."""
+    E = np.linalg.inv(truth) @ found
+    d = len(E) - 1
+    angle = (np.degrees(abs(np.arctan2(E[1, 0], E[0, 0]))) if d == 2
+             else np.degrees(Rotation.from_matrix(E[:3, :3]).magnitude()))
+    return angle, float(np.linalg.norm(E[:d, d]))
+
+
+def _blob(shape, rng):
+    """A lopsided positive object (no symmetry), zero background."""
+    a = np.zeros(shape)
+    a[tuple(slice(2, n - 2) for n in shape)] = rng.random(tuple(n - 4 for n in shape)) + 0.5
+    a[(slice(2, 5),) * len(shape)] += 3.0                   # a bright corner
+    return a
+
+
+# --------------------------------------------------------------- centres of mass
+@pytest.mark.parametrize("spacing", [(1.0, 1.0), (0.5, 2.0), (0.7, 1.3, 2.0)])
+def test_centre_of_mass_recovers_a_known_placement_exactly(spacing):
+    rng = np.random.default_rng(3)
+    d = len(spacing)
+    obj = _blob((7, 9, 5)[:d], rng)
+    fixed_shape, moving_shape = (40, 36, 30)[:d], (31, 44, 25)[:d]
+    at_f, at_m = (3, 20, 11)[:d], (17, 6, 14)[:d]           # where the object sits (voxels)
+    f, m = np.zeros(fixed_shape), np.zeros(moving_shape)
+    f[tuple(slice(a, a + n) for a, n in zip(at_f, obj.shape, strict=True))] = obj
+    m[tuple(slice(a, a + n) for a, n in zip(at_m, obj.shape, strict=True))] = obj
+    F, M = Image(f, spacing), Image(m, spacing)
+    T = initial_transform(F, M, "centre-of-mass")
+    # fixed voxel i ↔ moving voxel i − at_f + at_m; in centred mm coordinates:
+    truth = np.asarray(spacing) * (np.subtract(at_m, at_f) + (np.subtract(fixed_shape, 1)
+                                                            - np.subtract(moving_shape, 1)) / 2)
+    np.testing.assert_allclose(T[:d, :d], np.eye(d), atol=0)
+    np.testing.assert_allclose(T[:d, d], truth, atol=1e-9)
+    # the centre itself, against scipy's centre of mass (array indices → centred mm)
+    c, _ = image_moments(F)
+    ref = (np.array(ndimage.center_of_mass(f)) - (np.array(fixed_shape) - 1) / 2) * spacing
+    np.testing.assert_allclose(c, ref, atol=1e-9)
+
+
+def test_the_start_has_register_s_direction_warping_moving_onto_fixed():
+    # warp(moving, T, reference=fixed) must give back the fixed image (liegeo.warp's convention)
+    rng = np.random.default_rng(4)
+    obj = _blob((9, 12), rng)
+    f, m = np.zeros((40, 40)), np.zeros((50, 46))
+    f[5:14, 20:32] = obj
+    m[30:39, 4:16] = obj
+    F, M = Image(f, (1.0, 2.0)), Image(m, (1.0, 2.0))
+    T = initial_transform(F, M, "centre-of-mass")
+    back, inside = warp(M, T, reference=F, fill=0.0)
+    assert inside[5:14, 20:32].all()                          # the object lands inside
+    np.testing.assert_allclose(back.array[inside], f[inside], atol=1e-5)  # whole voxels: exact
+    wrong, _ = warp(M, np.linalg.inv(T), reference=F, fill=0.0)   # the other direction
+    assert np.abs(wrong.array[7:12, 22:30] - obj[2:-2, 2:-2]).min() > 0.4   # misses it
+
+
+def test_identity_and_centre_are_register_s_own_start():
+    F = Image(np.random.default_rng(0).random((20, 30)), (1.0, 0.5))
+    M = Image(np.random.default_rng(1).random((25, 18)), 2.0)
+    for how in ("identity", "centre"):
+        np.testing.assert_array_equal(initial_transform(F, M, how), np.eye(3))
+
+
+# --------------------------------------------------------------- principal axes
+@pytest.mark.parametrize("d", [2, 3])
+def test_principal_axis_rotations_are_the_proper_sign_choices_and_contain_the_truth(d):
+    A = np.diag([9.0, 4.0, 1.0][:d])                             # distinct moments
+    R = Rotation.random(random_state=2).as_matrix() if d == 3 else _rot2(70)
+    out = principal_axis_rotations(A, R @ A @ R.T)
+    assert len(out) == 2 ** (d - 1)
+    for Q in out:
+        np.testing.assert_allclose(Q @ Q.T, np.eye(d), atol=1e-12)
+        assert np.linalg.det(Q) == pytest.approx(1.0)
+    assert min(np.abs(Q - R).max() for Q in out) < 1e-9
+
+
+def _mri_slice_padded():
+    img = data.mri_t1("slice", 2)
+    return Image(np.pad(img.array, 20), img.spacing, "fixed")
+
+
+@pytest.mark.parametrize("deg", [60, 75, 90, -80])
+def test_moments_start_recovers_large_rotations_in_2d(deg):
+    F = _mri_slice_padded()
+    truth = _rigid(_rot2(deg), [6.0, -9.0])
+    M = Image(warp(F, np.linalg.inv(truth), fill=0.0)[0].array, F.spacing, "moving")
+    T0 = initial_transform(F, M, "moments")
+    assert _errors(T0, truth)[0] < 10.0                       # the moments alone: close
+    res = register(F, M, "SE2", init=T0, progress=False)
+    angle, shift = _errors(res.matrix, truth)
+    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
+
+
+def test_plain_register_misses_the_minus_80_degree_case_the_moments_start_catches():
+    F = _mri_slice_padded()
+    truth = _rigid(_rot2(-80), [6.0, -9.0])
+    M = Image(warp(F, np.linalg.inv(truth), fill=0.0)[0].array, F.spacing, "moving")
+    angle, _ = _errors(register(F, M, "SE2", progress=False).matrix, truth)
+    assert angle > 30.0                                       # measured: 87.7° off
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("deg, seed", [(60, 0), (90, 1)])
+def test_moments_start_recovers_large_rotations_in_3d(deg, seed):
+    img = data.mri_t1("volume", 2)
+    F = Image(np.pad(img.array, 12), img.spacing, "fixed")
+    axis = np.random.default_rng(seed).normal(size=3)
+    R = Rotation.from_rotvec(np.radians(deg) * axis / np.linalg.norm(axis)).as_matrix()
+    truth = _rigid(R, [5.0, -4.0, 3.0])
+    M = Image(warp(F, np.linalg.inv(truth), fill=0.0)[0].array, F.spacing, "moving")
+    T0 = initial_transform(F, M, "moments")
+    assert _errors(T0, truth)[0] < 15.0
+    res = register(F, M, "SE3", init=T0, progress=False)
+    angle, shift = _errors(res.matrix, truth)
+    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
+
+
+# --------------------------------------------------------------- fields of view
+def _ct_256():
+    raw = data.ct_head(full=True)
+    return _block_mean(raw.array, 2), 2 * raw.spacing[0]
+
+
+def _crop_case(a, s, start, size):
+    """Fixed: the array less a 20-voxel border; moving: the crop ``start``/``size``; truth."""
+    fs, fz = (20, 20), tuple(n - 40 for n in a.shape)
+    F = Image(a[20:20 + fz[0], 20:20 + fz[1]], s, "fixed")
+    M = Image(a[start[0]:start[0] + size[0], start[1]:start[1] + size[1]], s, "moving crop")
+    t = s * (np.subtract(fs, start) + (np.subtract(fz, 1) - np.subtract(size, 1)) / 2)
+    return F, M, _rigid(np.eye(2), t)
+
+
+def test_off_centre_crop_plain_register_lands_wrong_and_the_moments_start_recovers_it():
+    a, s = _ct_256()
+    F, M, truth = _crop_case(a, s, (103, 72), (150, 157))    # truth (−43.1, −19.4) mm
+    assert _errors(register(F, M, "SE2", progress=False).matrix, truth)[1] > 5.0  # 19.5 mm
+    res = register(F, M, "SE2", init=initial_transform(F, M, "moments"), progress=False)
+    angle, shift = _errors(res.matrix, truth)
+    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
+
+
+# (source, crop start, crop size): the moments' centre of mass is biased by the
+# crop in the first two (measured 24 and 11 mm off after registration), plain
+# register fails on the last three; the search recovers all.
+CROPS = [("ct", (8, 2), (138, 120)), ("mri", (2, 42), (90, 156)),
+         ("mri", (0, 15), (104, 107)), ("mri", (52, 2), (104, 155)),
+         ("ct", (103, 72), (150, 157))]
+
+
+@pytest.mark.parametrize("source, start, size", CROPS)
+def test_search_start_recovers_off_centre_crops(source, start, size):
+    a, s = _ct_256() if source == "ct" else (data.mri_t1("slice", 1).array, 1.0)
+    F, M, truth = _crop_case(a, s, start, size)
+    res = register(F, M, "SE2", init=initial_transform(F, M, "search"), progress=False)
+    angle, shift = _errors(res.matrix, truth)
+    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
+
+
+def test_search_start_recovers_a_rotated_off_centre_crop():
+    a, s = data.mri_t1("slice", 1).array, 1.0
+    F, M0, crop = _crop_case(a, s, (30, 20), (130, 150))
+    turn = _rigid(_rot2(70), [0.0, 0.0])                      # and turn the crop by 70°
+    big = Image(np.pad(M0.array, 30), s)
+    M = Image(warp(big, np.linalg.inv(turn), fill=0.0)[0].array, s, "turned crop")
+    truth = turn @ crop
+    res = register(F, M, "SE2", init=initial_transform(F, M, "search"), progress=False)
+    angle, shift = _errors(res.matrix, truth)
+    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
+
+
+# --------------------------------------------------------------- bad input
+def test_bad_input_is_refused_by_name():
+    F = Image(np.random.default_rng(0).random((10, 10)))
+    with pytest.raises(ValueError, match=r"how must be one of .*'moments'.*got 'pca'"):
+        initial_transform(F, F, "pca")
+    with pytest.raises(ValueError, match="2-D but moving image .* 3-D"):
+        initial_transform(F, Image(np.ones((4, 4, 4)) + np.arange(4)), "moments")
+    with pytest.raises(ValueError, match="constant"):
+        initial_transform(F, Image(np.full((8, 8), 3.0), name="flat"), "centre-of-mass")
+    assert set(HOW) == {"identity", "centre", "centre-of-mass", "moments", "search"}
