@@ -1,0 +1,126 @@
+"""Hand-written mutants: realistic bugs, one line each, and the tests that should catch them.
+
+Each mutant is ``(id, file, original, mutated, tests, note)``: ``original`` must
+occur exactly once in ``file`` (else the mutant is reported "stale" and not
+counted — the code moved on); ``tests`` are the test files run against it.
+``ISSUE_14`` marks the survivors listed in issue 14 (other helpers add the
+tests that catch them).
+"""
+
+# test_nelder_mead_geometric.py is left out: 140 s a run on 2 shared cores
+NM = ["tests/test_nelder_mead_trial_points.py", "tests/test_nelder_mead_scipy_parity.py"]
+GROUPS3 = ["tests/test_rotations.py", "tests/test_group_properties_rigid.py"]
+RIGID = ["tests/test_rigid.py", "tests/test_group_properties_rigid.py"]
+SL = ["tests/test_special_linear.py", "tests/test_group_properties_sl.py"]
+MI = ["tests/test_mutual_information.py", "tests/test_image_io.py"]
+IO = ["tests/test_image_io.py"]
+WARP = ["tests/test_warp.py"]
+REG = ["tests/test_registration.py"]
+HIST = ["tests/test_history.py", "tests/test_nelder_mead_robustness.py"]
+
+#: Ids of the survivors named in issue 14.
+ISSUE_14 = {"nm-expand-alpha", "nm-outside-contraction-alpha", "nm-inside-contraction-alpha",
+            "dicom-row-col-swapped", "rms-radius-n2", "downsample-even-floor",
+            "save-drops-restarts", "load-centroid-from-simplex", "intensity-range-ignores-valid",
+            "mi-moving-valid-ignored"}
+
+MUTANTS = [
+    # ------------------------------------------------------------ Nelder–Mead
+    ("nm-expand-alpha", "liegeo/nelder_mead.py",
+     "-(alpha * gamma)", "-gamma", NM, "expansion point ignores α (α = 1 hides it)"),
+    ("nm-outside-contraction-alpha", "liegeo/nelder_mead.py",
+     "-(alpha * beta), beta]", "-beta, beta]", NM, "outside contraction ignores α"),
+    ("nm-inside-contraction-alpha", "liegeo/nelder_mead.py",
+     "-(alpha * beta), beta]", "-(alpha * beta), alpha * beta]", NM,
+     "inside contraction scaled by α"),
+    ("nm-shrink-dropped", "liegeo/nelder_mead.py",
+     "space.exp_at(X[0], delta * space.log_at(X[0], X[1:]))",
+     "space.exp_at(X[0], space.log_at(X[0], X[1:]))", NM, "shrink leaves the simplex as is"),
+    ("nm-outside-accept-strict", "liegeo/nelder_mead.py",
+     "if fc <= fr:", "if fc < fr:", NM, "outside contraction: tie goes to shrink"),
+    ("nm-expand-accept-tie", "liegeo/nelder_mead.py",
+     "if fe < fr:", "if fe <= fr:", NM, "expansion accepted on a tie"),
+    ("nm-reflect-accept-tie", "liegeo/nelder_mead.py",
+     "elif fr < fn:", "elif fr <= fn:", NM, "reflection accepted on a tie with x_n"),
+    ("nm-inside-accept-tie", "liegeo/nelder_mead.py",
+     "if fc < fw:", "if fc <= fw:", NM, "inside contraction accepted on a tie"),
+    ("nm-centroid-all-vertices", "liegeo/nelder_mead.py",
+     "centroid = space.mean(X[:-1])", "centroid = space.mean(X)", NM,
+     "centroid includes the worst vertex"),
+    ("nm-restart-not-counted", "liegeo/nelder_mead.py",
+     "self.restarts += 1", "self.restarts += 0", HIST, "restarts happen but are not counted"),
+    # ------------------------------------------------------------ history files
+    ("save-drops-restarts", "liegeo/nelder_mead.py",
+     '"restarts": int(self.restarts)}', '"restarts": 0}', HIST,
+     "save/load loses the restart count"),
+    ("load-centroid-from-simplex", "liegeo/history.py",
+     'centroid=arrays["history_centroid"][k],', 'centroid=arrays["history_simplex"][k][0],',
+     HIST, "load puts the best vertex where the centroid was"),
+    ("load-trials-all-accepted", "liegeo/history.py",
+     "float(f), bool(accepted)))", "float(f), True))", HIST, "load marks every trial accepted"),
+    # ------------------------------------------------------------ groups
+    ("so3-log-sign-branch-one", "liegeo/groups/rotations.py",
+     "x, y, z, s = (-c for c in q) if q[3] < 0.0 else q", "x, y, z, s = q", GROUPS3,
+     "single-matrix log keeps q with s < 0 (angle > π)"),
+    ("so3-log-sign-branch-many", "liegeo/groups/rotations.py",
+     "q = np.where(q[..., 3:] < 0.0, -q, q)", "q = np.where(q[..., 3:] > 0.0, -q, q)",
+     GROUPS3, "batched log takes the wrong quaternion sign"),
+    ("so2-log-half-turn", "liegeo/groups/rotations.py",
+     "math.atan2(0.5 * (r10 - r01) + 0.0,", "math.atan2(0.5 * (r10 - r01),", GROUPS3,
+     "half turn may come out as −π instead of π"),
+    ("se2-vinv-sign", "liegeo/groups/rigid.py",
+     "return c * p - h[..., None] * Jp", "return c * p + h[..., None] * Jp", RIGID,
+     "SE(2) log: wrong sign of the J term"),
+    ("se-inverse-translation", "liegeo/groups/rigid.py",
+     "_assemble(Rt, -(Rt @ a[..., :n, n, None])[..., 0])",
+     "_assemble(Rt, -(a[..., :n, n, None])[..., 0])", RIGID, "inverse forgets to rotate −p"),
+    ("sl2-exp-series-coefficient", "liegeo/groups/special_linear.py",
+     "1.0 + d * (1 / 2 + d * (1 / 24 + d / 720))", "1.0 + d * (1 / 2 + d * (1 / 12 + d / 720))",
+     SL, "Taylor series of cosh: wrong 4th-order coefficient"),
+    ("sl2-log-series-sign", "liegeo/groups/special_linear.py",
+     "u * (-1 / 3 + u * (2 / 15 - u * 2 / 35))", "u * (-1 / 3 + u * (2 / 15 + u * 2 / 35))",
+     SL, "log series: wrong sign of the cubic term"),
+    # ------------------------------------------------------------ images, MI
+    ("mi-bin-scale", "liegeo/mutual_information.py",
+     "scale = bins / (hi - lo)", "scale = (bins - 1) / (hi - lo)", MI,
+     "last bin holds only the maximum"),
+    ("mi-entropy-normaliser", "liegeo/mutual_information.py",
+     "np.dot(c, np.log(c)) / n)", "np.dot(c, np.log(c)) / c.size)", MI,
+     "entropy divides by the number of bins"),
+    ("intensity-range-ignores-valid", "liegeo/image.py",
+     "values = self.array if self.valid is None else self.array[self.valid]",
+     "values = self.array", MI, "range taken over invalid voxels too"),
+    ("mi-moving-valid-ignored", "liegeo/mutual_information.py",
+     "if self.moving.valid is not None and inside.any():", "if False:", MI,
+     "invalid moving voxels enter the histogram"),
+    # ------------------------------------------------------------ loading
+    ("dicom-row-col-swapped", "liegeo/io.py",
+     "        return array, (row, col)\n", "        return array, (col, row)\n", IO,
+     "2-D DICOM: row and column spacing swapped"),
+    ("dicom-series-row-col-swapped", "liegeo/io.py",
+     "(float(np.median(steps)), row, col)", "(float(np.median(steps)), col, row)", IO,
+     "DICOM series: row and column spacing swapped"),
+    ("dicom-thickness-first", "liegeo/io.py",
+     'ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1.0))',
+     'ds.get("SliceThickness", 1.0)', IO, "multi-frame DICOM: thickness used as spacing"),
+    # ------------------------------------------------------------ warp, registration
+    ("warp-translation-not-scaled", "liegeo/warp.py",
+     "(m[:d, d] * scale + centre)[:, None]", "(m[:d, d] + centre)[:, None]", WARP,
+     "translation in mm used as voxels"),
+    ("warp-inside-open-upper", "liegeo/warp.py",
+     "inside = np.all((j >= 0) & (j <= upper), axis=0)",
+     "inside = np.all((j >= 0) & (j < upper), axis=0)", WARP,
+     "last row/column counted outside"),
+    ("to-matrix-order", "liegeo/warp.py",
+     "            out = out @ m\n", "            out = m @ out\n", WARP,
+     "chain composed in the wrong order"),
+    ("rms-radius-n2", "liegeo/registration.py",
+     "((n * n - 1) / 12.0) * s * s", "((n * n) / 12.0) * s * s", REG,
+     "RMS radius of a continuum, not of the voxel centres"),
+    ("downsample-even-floor", "liegeo/registration.py",
+     "starts = [((n - 1) - (m - 1) * factor) / 2", "starts = [((n - 1) - (m - 1) * factor) // 2",
+     REG, "coarse centres off by half a voxel on even sizes"),
+    ("register-init-not-scaled", "liegeo/registration.py",
+     "return g.check(S_inv @ init @ S)", "return g.check(init)", REG,
+     "init translation taken in search units"),
+]
