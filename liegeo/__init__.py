@@ -22,6 +22,8 @@ from liegeo.groups import (
     LieGroup,
     Rn,
     ShootingError,
+    Sim2,
+    Sim3,
     injectivity_study,
 )
 from liegeo.history import IterationRecord, Trial
@@ -49,6 +51,8 @@ __all__ = [
     "RegistrationResult",
     "Rn",
     "ShootingError",
+    "Sim2",
+    "Sim3",
     "Trial",
     "data",
     "injectivity_study",

@@ -1,4 +1,4 @@
-"""The groups: SO(2), SE(2), SO(3), SE(3), SL(2), SL(3) and Rⁿ, and the injectivity study.
+"""The groups: SO(2), SE(2), SO(3), SE(3), SL(2), SL(3), Sim(2), Sim(3) and Rⁿ; injectivity study.
 
 Layers above this package find a group by its name through :func:`by_name`
 (never by importing a concrete class), so a new group is registered here,
@@ -12,10 +12,12 @@ from liegeo.groups.euclidean import Rn
 from liegeo.groups.injectivity import InjectivityResult, injectivity_study
 from liegeo.groups.rigid import SE2, SE3
 from liegeo.groups.rotations import SO2, SO3
+from liegeo.groups.similarity import Sim2, Sim3
 from liegeo.groups.special_linear import SL2, SL3, ShootingError
 
 #: Every group that can be made by name without arguments, by its name.
-GROUPS: dict[str, type[LieGroup]] = {cls.__name__: cls for cls in (SO2, SE2, SO3, SE3, SL2, SL3)}
+GROUPS: dict[str, type[LieGroup]] = {cls.__name__: cls for cls in (SO2, SE2, SO3, SE3, SL2, SL3,
+                                                                 Sim2, Sim3)}
 
 
 def by_name(name: str | LieGroup | type[LieGroup]) -> LieGroup:
@@ -46,4 +48,4 @@ def by_name(name: str | LieGroup | type[LieGroup]) -> LieGroup:
 
 
 __all__ = ["GROUPS", "SE2", "SE3", "SL2", "SL3", "SO2", "SO3", "InjectivityResult", "LieGroup",
-           "Rn", "ShootingError", "by_name", "injectivity_study"]
+           "Rn", "ShootingError", "Sim2", "Sim3", "by_name", "injectivity_study"]
