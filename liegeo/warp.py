@@ -16,8 +16,9 @@ Convention (stated once, here; every other module refers to it)
   ``warped[i0, i1] = moving[i0 + 1, i1]``: the content moves *up* one row
   (towards index 0).
 * Grid points ``x`` whose image ``T x`` falls outside the moving image's
-  voxel centres (``0 ≤ j ≤ shape − 1`` in moving indices) are **outside**:
-  returned as a mask and left out of every histogram, never filled with 0.
+  voxel centres (``0 ≤ j ≤ shape − 1`` in moving indices, up to
+  :data:`EDGE_TOL`) are **outside**: returned as a mask and left out of every
+  histogram, never filled with 0.
 * Composition: ``T1 @ T2`` applies ``T2`` first. :func:`to_matrix` accepts a
   list ``[(group, element), ...]`` and multiplies the matrices in the order
   written, so ``[(SE2(), R), (SL2(), A)]`` is ``R @ A``: the SL(2) deformation
@@ -40,10 +41,12 @@ from numpy.typing import ArrayLike, NDArray
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image, as_image
 
-#: Group class names whose elements are homogeneous (d+1)×(d+1) matrices,
-#: and those whose elements are linear d×d maps about the centre.
-_HOMOGENEOUS = {"SE2": 2, "SE3": 3}
-_LINEAR = {"SL2": 2, "SL3": 3, "SO2": 2, "SO3": 3}
+#: Tolerance (voxels) of the inside test ``0 ≤ j ≤ shape − 1``. ``(i − c)·s·(1/s) + c``
+#: is not exactly ``i`` in floating point (−1.8e-15 for s = 0.8 at i = 0), so with no
+#: tolerance the identity dropped a boundary face of the grid for spacings such as
+#: 0.8, 0.9 or 1.1; 1e-9 voxel is 10⁴× that rounding for grids of 10⁴ voxels a side
+#: and far below any physical displacement. Indices within it are clamped to the grid.
+EDGE_TOL = 1e-9
 
 
 def to_matrix(group: LieGroup | Sequence[tuple[LieGroup, ArrayLike]],
@@ -53,10 +56,10 @@ def to_matrix(group: LieGroup | Sequence[tuple[LieGroup, ArrayLike]],
     Parameters
     ----------
     group : LieGroup or sequence of (LieGroup, element)
-        ``SE2``/``SE3`` (elements already homogeneous), ``SL2``/``SL3`` or
-        ``SO2``/``SO3`` (a linear map about the image centre, no translation).
-        A sequence is composed as the product in the order written (the last
-        one acts first), see the module docstring.
+        Any group acting on space (:attr:`~liegeo.groups.base.LieGroup.space_dim`);
+        the matrix is :meth:`~liegeo.groups.base.LieGroup.matrix`. A sequence
+        is composed as the product in the order written (the last one acts
+        first), see the module docstring.
     element : array_like
         The group element (omit when ``group`` is a sequence).
 
@@ -72,31 +75,21 @@ def to_matrix(group: LieGroup | Sequence[tuple[LieGroup, ArrayLike]],
            [0. , 0.5, 0. ],
            [0. , 0. , 1. ]])
     """
-    if not isinstance(group, LieGroup):
-        if element is not None:
-            raise TypeError("pass either (group, element) or a sequence of (group, element)")
-        pairs = list(group)
-        if not pairs:
-            raise ValueError("to_matrix needs at least one (group, element) pair")
-        mats = [to_matrix(g, x) for g, x in pairs]
-        if len({m.shape for m in mats}) != 1:
-            raise ValueError(f"cannot compose transforms of different dimensions: "
-                             f"{[m.shape for m in mats]}")
-        out = mats[0]
-        for m in mats[1:]:
-            out = out @ m
-        return out
-    kind = type(group).__name__
-    x = group.check(element)
-    if kind in _HOMOGENEOUS:
-        return np.array(x, dtype=float)
-    if kind in _LINEAR:
-        d = _LINEAR[kind]
-        m = np.eye(d + 1)
-        m[:d, :d] = x
-        return m
-    raise ValueError(f"{group.name} elements are not image transforms; use SE2, SE3, SL2, SL3, "
-                     "SO2 or SO3")
+    if isinstance(group, LieGroup):
+        return group.matrix(element)
+    if element is not None:
+        raise TypeError("pass either (group, element) or a sequence of (group, element)")
+    pairs = list(group)
+    if not pairs:
+        raise ValueError("to_matrix needs at least one (group, element) pair")
+    mats = [g.matrix(x) for g, x in pairs]
+    if len({m.shape for m in mats}) != 1:
+        raise ValueError(f"cannot compose transforms of different dimensions: "
+                         f"{[m.shape for m in mats]}")
+    out = mats[0]
+    for m in mats[1:]:
+        out = out @ m
+    return out
 
 
 def transform_matrix(transform, ndim: int) -> NDArray[np.float64]:
@@ -174,9 +167,11 @@ def moving_indices(points: NDArray, matrix: ArrayLike, shape: Sequence[int],
     Returns
     -------
     j : ndarray, shape ``(d, N)``
-        Fractional voxel indices ``T x / spacing + (shape − 1)/2``.
+        Fractional voxel indices ``T x / spacing + (shape − 1)/2``, clamped to
+        ``[0, shape − 1]`` (only points within :data:`EDGE_TOL` of the grid
+        are inside, so the clamp moves an inside point by at most that).
     inside : ndarray of bool, shape ``(N,)``
-        ``0 ≤ j ≤ shape − 1`` on every axis.
+        ``−EDGE_TOL ≤ j ≤ shape − 1 + EDGE_TOL`` on every axis.
     """
     m = np.asarray(matrix, dtype=float)
     d = points.shape[0]
@@ -188,8 +183,9 @@ def moving_indices(points: NDArray, matrix: ArrayLike, shape: Sequence[int],
     scale = 1.0 / np.asarray(spacing, dtype=float)
     centre = (np.asarray(shape) - 1) / 2
     j = (m[:d, :d] * scale[:, None]) @ points + (m[:d, d] * scale + centre)[:, None]
-    upper = np.asarray(shape)[:, None] - 1
-    inside = np.all((j >= 0) & (j <= upper), axis=0)
+    upper = np.asarray(shape)[:, None] - 1.0
+    inside = np.all((j >= -EDGE_TOL) & (j <= upper + EDGE_TOL), axis=0)
+    np.clip(j, 0.0, upper, out=j)
     return j, inside
 
 
