@@ -14,10 +14,12 @@ from liegeo import (
     NoRealLogError,
     NotInGroupError,
     Rn,
+    Sim2,
+    Sim3,
     injectivity_study,
 )
 
-GROUPS = [SO2(), SO3(), SE2(), SE3(), SL2(), SL3(), Rn(3)]
+GROUPS = [SO2(), SO3(), SE2(), SE3(), SL2(), SL3(), Rn(3), Sim2(), Sim3()]
 IDS = [g.name for g in GROUPS]
 
 

@@ -323,7 +323,10 @@ def test_riemannian_shooting_failure_is_reported():
     a, b = np.eye(2), g.exp([0.3, 0.4, -0.2])
     with pytest.raises(ShootingError, match="did not converge") as err:
         g.riemannian_log(a, b, tol=0.0)
-    assert err.value.residual >= 0.0
+    # tol = 0 cannot be met: the error carries the (rounding-level, positive) residual
+    # that its message prints
+    assert 0.0 < err.value.residual < 1e-12
+    assert f"{err.value.residual:.3g}" in str(err.value)
 
 
 def test_subgroup_geodesic_reflection_and_shape():
