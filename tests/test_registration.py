@@ -10,9 +10,9 @@ import warnings
 
 import numpy as np
 import pytest
+from helpers import assert_not_blank, assert_not_clipped, render
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
-from test_viz import assert_not_blank, assert_not_clipped, render
 
 from liegeo import data
 from liegeo.cases import make_case

@@ -2,7 +2,7 @@
 
 ``button.click()`` fires ``on_click`` synchronously and setting ``slider.value``
 fires the observers (PRACTICE.md), so every check reads widget state and the
-data of the figure's artists. The runs come from tests/test_viz.py; the drawn
+data of the figure's artists. The runs come from tests/helpers.py; the drawn
 positions are checked against the same independent references.
 """
 
@@ -14,7 +14,7 @@ import textwrap
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from test_viz import (
+from helpers import (
     GROUPS,
     assert_not_blank,
     assert_not_clipped,
@@ -134,7 +134,7 @@ def test_player_with_ipympl_shows_the_canvas_widget_and_keeps_one_figure():
         matplotlib.use("module://ipympl.backend_nbagg")
         import matplotlib.pyplot as plt
         from ipympl.backend_nbagg import Canvas
-        from test_viz import make_run
+        from helpers import make_run
         from liegeo.widgets import SimplexPlayer
         result, _ = make_run("SO3")
         player = SimplexPlayer(result)
