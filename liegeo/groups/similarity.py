@@ -66,7 +66,7 @@ from liegeo.groups.rotations import (
 #: Below this modulus of ``λ = σ + iθ`` the coefficients A, B, C of V come
 #: from their power series (no 0/0 at σ = 0 or θ = 0, no cancellation near
 #: λ = 0). Above it the closed forms lose at most a few ulp (checked against
-#: 50-digit arithmetic on a grid of σ ∈ [−30, 30], θ ∈ [0, π]: MATH.md §6).
+#: 80-digit arithmetic on a grid of σ ∈ [−30, 30], θ ∈ [0, π]: MATH.md §6).
 SERIES_RADIUS = 1.0
 
 #: Terms of the power series used for ``|λ| ≤`` :data:`SERIES_RADIUS`: the
