@@ -18,6 +18,7 @@ samples and passes) for the tests.
 
 from __future__ import annotations
 
+import argparse
 import os
 import pathlib
 from dataclasses import dataclass
@@ -119,17 +120,29 @@ def run(out_dir: str | os.PathLike = "demo-output", fast: bool | None = None,
     return rows
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Command line: ``python -m liegeo demo [--out DIR] [--fast] [--quiet]``."""
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m liegeo", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="run the headless registration demo")
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``demo`` subcommand to an ``argparse`` subparsers object."""
+    demo = subparsers.add_parser(
+        "demo", help="run the headless registration demo",
+        description="Run the paper's pipeline (rigid, then SL) with both Nelder-Mead methods on "
+                    "a real CT slice and an MRI volume moved by known transforms; print a table "
+                    "of errors against the truth and write overlays and convergence plots.")
     demo.add_argument("--out", default="demo-output", help="output folder (default demo-output)")
     demo.add_argument("--fast", action="store_true", default=None,
                       help="small problems (also LIEGEO_FAST=1)")
     demo.add_argument("--quiet", action="store_true", help="no progress bars")
-    args = parser.parse_args(argv)
+    return demo
+
+
+def main(args: argparse.Namespace | list[str] | None = None) -> int:
+    """Command line: ``python -m liegeo demo [--out DIR] [--fast] [--quiet]``.
+
+    ``args`` is what :func:`add_parser`'s parser produced, or (the older entry
+    point) an argument list such as ``["demo", "--fast"]``.
+    """
+    if args is None or isinstance(args, list):
+        parser = argparse.ArgumentParser(prog="python -m liegeo")
+        add_parser(parser.add_subparsers(dest="command", required=True))
+        args = parser.parse_args(args)
     run(args.out, fast=args.fast, progress=not args.quiet)
     return 0

@@ -1,9 +1,11 @@
-"""The :class:`Image` type: a 2-D or 3-D array with its voxel spacing and a name.
+"""The :class:`Image` type: a 2-D or 3-D array with its voxel spacing, placement and a name.
 
 Every image function in liegeo accepts either an :class:`Image` or a plain
 numpy array together with ``spacing=`` (:func:`as_image` does the conversion).
 Physical coordinates and the direction of transforms are documented once, in
-:mod:`liegeo.warp`.
+:mod:`liegeo.warp`; the image's placement in the scanner's world frame
+(``direction``, ``origin``) and every conversion to and from it, in
+:mod:`liegeo.world`.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ class NonFiniteVoxelsWarning(UserWarning):
 
 @dataclass(frozen=True, eq=False)
 class Image:
-    """A 2-D or 3-D image: intensities, voxel spacing in millimetres, a name.
+    """A 2-D or 3-D image: intensities, voxel spacing (mm), placement in the world, a name.
 
     Parameters
     ----------
@@ -36,12 +38,25 @@ class Image:
         axis). Must be positive and finite.
     name : str, default ""
         Shown in plots, tables and error messages.
+    valid : array_like of bool, optional
+        ``False`` at voxels to leave out of every histogram.
+    direction : array_like, shape ``(d, d)``, optional
+        World direction of each array axis, as columns (unit vectors; the
+        voxel size is ``spacing``). Default the identity: array axis k along
+        world axis k. For volumes the world frame is LPS (see
+        :mod:`liegeo.world`).
+    origin : sequence of float, optional
+        World position (mm) of the centre of voxel ``(0, …, 0)``; default 0.
 
     Attributes
     ----------
     valid : ndarray of bool, same shape as ``array``, or None
         ``False`` where the input voxel was not finite; ``None`` when every
         voxel is finite (the common case, so no mask is carried around).
+    direction : ndarray, shape ``(d, d)``, read-only
+    origin : tuple of float
+
+    ``world = origin + direction · (spacing · index)`` (:func:`liegeo.world.index_to_world`).
 
     Examples
     --------
@@ -54,6 +69,8 @@ class Image:
     spacing: tuple[float, ...] = 1.0
     name: str = ""
     valid: NDArray[np.bool_] | None = field(default=None, repr=False)
+    direction: NDArray[np.float64] | None = field(default=None, repr=False)
+    origin: tuple[float, ...] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         try:
@@ -86,6 +103,9 @@ class Image:
         if valid is not None and valid.all():
             valid = None
         a.setflags(write=False)
+        direction, origin = _check_placement(self.direction, self.origin, a.ndim, self.name)
+        object.__setattr__(self, "direction", direction)
+        object.__setattr__(self, "origin", origin)
         object.__setattr__(self, "array", a)
         object.__setattr__(self, "spacing", spacing)
         object.__setattr__(self, "valid", valid)
@@ -132,8 +152,48 @@ class Image:
         return lo, hi
 
     def with_array(self, array: ArrayLike, name: str | None = None) -> Image:
-        """A new image with the same spacing (and ``name`` unless given)."""
-        return Image(array, self.spacing, self.name if name is None else name)
+        """A new image on the same grid: same spacing, direction and origin (and ``name``
+        unless given); ``array`` must have the same shape."""
+        if np.shape(array) != self.shape:
+            raise ValueError(f"image {self.name!r}: with_array needs shape {self.shape}, "
+                             f"got {np.shape(array)}")
+        return Image(array, self.spacing, self.name if name is None else name,
+                     direction=self.direction, origin=self.origin)
+
+
+#: Tolerance on the length of a direction column: NIfTI's qform is stored in
+#: float32 (about 1e-7 relative), DICOM cosines with ~6 decimals; a column
+#: further than this from unit length means the caller mixed spacing into it.
+UNIT_TOLERANCE = 1e-3
+
+
+def _check_placement(direction: ArrayLike | None, origin: Sequence[float] | None, ndim: int,
+                     name: str) -> tuple[NDArray[np.float64], tuple[float, ...]]:
+    """Validate direction cosines and origin; return a read-only matrix and a tuple."""
+    if direction is None:
+        m = np.eye(ndim)
+    else:
+        m = np.array(direction, dtype=float)
+        if m.shape != (ndim, ndim) or not np.all(np.isfinite(m)):
+            raise ValueError(f"image {name!r}: direction must be a finite {ndim}×{ndim} matrix "
+                             f"(unit columns), got {np.asarray(direction).tolist()}")
+        norms = np.linalg.norm(m, axis=0)
+        if np.any(np.abs(norms - 1) > UNIT_TOLERANCE):
+            raise ValueError(f"image {name!r}: direction columns must be unit vectors (the "
+                             f"voxel size goes in spacing), got lengths {norms.tolist()}")
+        m = m / norms
+        if abs(np.linalg.det(m)) < 1e-6:
+            raise ValueError(f"image {name!r}: direction is singular (two array axes along "
+                             f"one line): {m.tolist()}")
+    m.setflags(write=False)
+    try:
+        o = np.broadcast_to(np.asarray(0.0 if origin is None else origin, dtype=float), (ndim,))
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"image {name!r}: origin must be {ndim} numbers (mm), "
+                         f"got {origin!r}") from err
+    if not np.all(np.isfinite(o)):
+        raise ValueError(f"image {name!r}: origin must be finite, got {origin!r}")
+    return m, tuple(float(v) for v in o)
 
 
 def _check_spacing(spacing: float | Sequence[float], ndim: int, name: str) -> tuple[float, ...]:

@@ -3,14 +3,24 @@
 Supported: a DICOM file or a folder holding one DICOM series (pydicom; rescale
 slope/intercept applied, so CT comes out in Hounsfield units), NIfTI
 (``.nii``/``.nii.gz``, nibabel), PNG/TIFF (pillow; colour is converted to
-grey) and NPY (``allow_pickle=False``). Arrays keep the file's axis order;
-the spacing in mm comes from the file where the format has one (1 mm for
-PNG/TIFF/NPY unless ``spacing=`` is given).
+grey with a warning) and NPY (``allow_pickle=False``). Arrays keep the file's
+axis order; the spacing in mm comes from the file where the format has one
+(1 mm for PNG/TIFF/NPY unless ``spacing=`` is given).
+
+The image's placement in the scanner's frame (:mod:`liegeo.world`) comes from
+the file too: the NIfTI affine (sform or qform, as nibabel resolves them)
+turned from RAS into LPS; a DICOM series' ImagePositionPatient and
+ImageOrientationPatient. PNG/TIFF take ITK's convention (world x along the
+columns, y along the rows, origin 0), so that a transform written for them
+means the same in SimpleITK and 3D Slicer; NPY and single DICOM slices are
+axis-aligned (array axis k along world axis k) at origin 0.
 """
 
 from __future__ import annotations
 
+import os
 import pathlib
+import warnings
 from collections.abc import Sequence
 
 import numpy as np
@@ -26,9 +36,20 @@ class NotAnImageError(ValueError):
     """The path is not an image file of a format :func:`load` reads."""
 
 
+class ColourImageWarning(UserWarning):
+    """A colour PNG/TIFF was converted to grey (luminance) before registration."""
+
+
+#: What each reader expects, for the messages when a file does not decode.
+_EXPECTED = {"dicom": "a DICOM image file (the 'DICM' marker at byte 128, then the data set)",
+             "nifti": "a complete NIfTI-1 or NIfTI-2 file (a 348- or 540-byte header, then "
+                      "the voxels; .nii.gz gzip-compressed)",
+             "pillow": "a PNG or TIFF image", "npy": "a numpy .npy array of numbers"}
+
+
 def load(path: str | pathlib.Path, spacing: float | Sequence[float] | None = None,
          name: str | None = None) -> Image:
-    """Read a 2-D or 3-D image from ``path``.
+    """Read a 2-D or 3-D image from ``path``, with its placement in the scanner's frame.
 
     Parameters
     ----------
@@ -37,53 +58,78 @@ def load(path: str | pathlib.Path, spacing: float | Sequence[float] | None = Non
         NPY file.
     spacing : float or sequence of float, optional
         Voxel size in mm, overriding the file's (required knowledge for
-        PNG/TIFF/NPY, which carry none; they default to 1 mm).
+        PNG/TIFF/NPY, which carry none; they default to 1 mm). The file's
+        direction and origin are kept.
     name : str, optional
         Defaults to the file name.
 
     Returns
     -------
     Image
-        float32 intensities (DICOM: ``stored * RescaleSlope + RescaleIntercept``).
+        float32 intensities (DICOM: ``stored * RescaleSlope + RescaleIntercept``),
+        ``spacing``, ``direction`` and ``origin`` (LPS for volumes, see
+        :mod:`liegeo.world`).
 
     Raises
     ------
     FileNotFoundError
         Nothing at ``path``.
     NotAnImageError
-        Unknown extension, or the file does not decode as the format its
-        extension claims; the message lists what is expected.
+        Unknown extension, an empty or damaged file, or a file that does not
+        decode as the format its extension claims; the message says what was
+        expected and what was found.
+
+    Warns
+    -----
+    ColourImageWarning
+        A colour PNG/TIFF (RGB, palette, or RGBA opaque everywhere) is
+        converted to its luminance.
     """
     p = pathlib.Path(path)
     if not p.exists():
         raise FileNotFoundError(f"no file or folder at {str(p)!r}")
     label = name if name is not None else p.name
     lower = p.name.lower()
+    if p.is_file() and p.stat().st_size == 0:
+        raise NotAnImageError(f"{str(p)!r} is empty (0 bytes); expected an image file: "
+                              f"{', '.join(SUPPORTED)}")
+    if p.is_dir():
+        kind, reader = "dicom", _read_dicom_series
+    elif lower.endswith((".nii", ".nii.gz")):
+        kind, reader = "nifti", _read_nifti
+    elif lower.endswith((".png", ".tif", ".tiff")):
+        kind, reader = "pillow", _read_pillow
+    elif lower.endswith(".npy"):
+        kind, reader = "npy", _read_npy
+    elif lower.endswith(".dcm") or _has_dicom_preamble(p):
+        kind, reader = "dicom", _read_dicom_file
+    else:
+        raise NotAnImageError(f"{str(p)!r} is not an image liegeo can read; "
+                              f"expected one of {', '.join(SUPPORTED)}")
     try:
-        if p.is_dir():
-            array, file_spacing = _read_dicom_series(p)
-        elif lower.endswith((".nii", ".nii.gz")):
-            array, file_spacing = _read_nifti(p)
-        elif lower.endswith((".png", ".tif", ".tiff")):
-            array, file_spacing = _read_pillow(p)
-        elif lower.endswith(".npy"):
-            array, file_spacing = np.load(p, allow_pickle=False), None
-        elif lower.endswith(".dcm") or _has_dicom_preamble(p):
-            array, file_spacing = _read_dicom_file(p)
-        else:
-            raise NotAnImageError(f"{str(p)!r} is not an image liegeo can read; "
-                                  f"expected one of {', '.join(SUPPORTED)}")
+        array, geometry = reader(p)
     except NotAnImageError:
         raise
     except Exception as err:  # the readers raise many types; report them uniformly
-        raise NotAnImageError(f"{str(p)!r} could not be read as an image ({type(err).__name__}: "
-                              f"{err}); expected one of {', '.join(SUPPORTED)}") from err
+        raise NotAnImageError(f"{str(p)!r} could not be read: expected {_EXPECTED[kind]}, "
+                              f"found {_what_went_wrong(err)}") from err
     array = np.squeeze(np.asarray(array))
     if array.ndim not in (2, 3) or not np.issubdtype(array.dtype, np.number):
         raise NotAnImageError(f"{str(p)!r} holds a {array.dtype} array of shape {array.shape}; "
                               "expected a 2-D or 3-D numeric image")
-    use = spacing if spacing is not None else (file_spacing if file_spacing is not None else 1.0)
-    return Image(array, use, label)
+    # a reader's geometry for axes that the squeeze removed does not apply
+    geometry = {k: v for k, v in geometry.items() if len(v) == array.ndim}
+    if spacing is not None:
+        geometry["spacing"] = spacing
+    return Image(array, name=label, **{"spacing": 1.0, **geometry})
+
+
+def _what_went_wrong(err: Exception) -> str:
+    """The reader's complaint, without advice that does not apply to :func:`load`."""
+    text = str(err).replace("Use force=True to force reading.", "").strip()
+    if isinstance(err, EOFError) or "end-of-stream" in text or "truncated" in text.lower():
+        return f"a file that ends too early, truncated or damaged ({type(err).__name__}: {text})"
+    return f"{type(err).__name__}: {text}"
 
 
 def _has_dicom_preamble(p: pathlib.Path) -> bool:
@@ -100,23 +146,34 @@ def _dicom_hu(ds) -> np.ndarray:
     return np.asarray(apply_rescale(ds.pixel_array, ds), dtype=np.float32)
 
 
-def _read_dicom_file(p: pathlib.Path) -> tuple[np.ndarray, tuple[float, ...] | None]:
+def _pixel_spacing(ds) -> tuple[float, float]:
+    """(row spacing, column spacing) in mm: DICOM's PixelSpacing is [between rows, between
+    columns], i.e. (array axis 0, array axis 1) — the order liegeo's spacing uses."""
+    row, col = (float(v) for v in ds.get("PixelSpacing", (1.0, 1.0)))
+    return row, col
+
+
+def _read_dicom_file(p: pathlib.Path) -> tuple[np.ndarray, dict]:
     import pydicom
 
     ds = pydicom.dcmread(p)
     array = _dicom_hu(ds)
-    row, col = (float(v) for v in ds.get("PixelSpacing", (1.0, 1.0)))
+    row, col = _pixel_spacing(ds)
     if array.ndim == 2:
-        return array, (row, col)
+        return array, {"spacing": (row, col)}
     slice_mm = float(ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1.0)))
-    return array, (slice_mm, row, col)
+    return array, {"spacing": (slice_mm, row, col)}
 
 
-def _read_dicom_series(folder: pathlib.Path) -> tuple[np.ndarray, tuple[float, ...]]:
+def _read_dicom_series(folder: pathlib.Path) -> tuple[np.ndarray, dict]:
     """Stack the slices of one series, sorted along the slice normal.
 
-    The array axes are (slice, row, column); the slice spacing is the median
-    distance between consecutive slice positions.
+    The array axes are (slice, row, column). World (LPS) geometry: array axis 2
+    (along a row, column index growing) points along the first triple of
+    ImageOrientationPatient, axis 1 (down the rows) along the second, axis 0
+    along their cross product (the slice normal); the origin is the first
+    slice's ImagePositionPatient. The slice spacing is the median distance
+    between consecutive slice positions along the normal.
     """
     import pydicom
 
@@ -137,34 +194,108 @@ def _read_dicom_series(folder: pathlib.Path) -> tuple[np.ndarray, tuple[float, .
     if len(datasets) == 1:
         return _read_dicom_file(pathlib.Path(datasets[0].filename))
     orient = np.asarray(datasets[0].get("ImageOrientationPatient", [1, 0, 0, 0, 1, 0]), float)
-    normal = np.cross(orient[:3], orient[3:])
-    pos = np.array([float(np.dot(normal, ds.get("ImagePositionPatient", [0, 0, i])))
-                    for i, ds in enumerate(datasets)])
+    along_row, down_column = orient[:3], orient[3:]
+    normal = np.cross(along_row, down_column)
+    positions = np.array([[float(v) for v in ds.get("ImagePositionPatient", [0, 0, i])]
+                          for i, ds in enumerate(datasets)])
+    pos = positions @ normal
     order = np.argsort(pos)
     array = np.stack([_dicom_hu(datasets[i]) for i in order])
     steps = np.diff(pos[order])
     if np.any(steps <= 0):
         raise NotAnImageError(f"folder {str(folder)!r}: two slices share a position")
-    row, col = (float(v) for v in datasets[0].get("PixelSpacing", (1.0, 1.0)))
-    return array, (float(np.median(steps)), row, col)
+    row, col = _pixel_spacing(datasets[0])
+    direction = np.column_stack([normal, down_column, along_row])
+    return array, {"spacing": (float(np.median(steps)), row, col), "direction": direction,
+                   "origin": tuple(positions[order[0]])}
 
 
-def _read_nifti(p: pathlib.Path) -> tuple[np.ndarray, tuple[float, ...]]:
+def _read_nifti(p: pathlib.Path) -> tuple[np.ndarray, dict]:
     import nibabel
+
+    from liegeo.world import RAS_TO_LPS, geometry_from_affine
 
     img = nibabel.load(p)
     array = img.get_fdata(dtype=np.float32)  # applies scl_slope / scl_inter
+    if array.ndim == 3 and 1 not in array.shape:
+        # img.affine: the sform if its code is set, else the qform (nibabel's choice)
+        return array, geometry_from_affine(RAS_TO_LPS @ img.affine)
     # keep the voxel sizes of the axes that survive load()'s squeeze, wherever
-    # the singleton axes are (a (1, ny, nz) file is a 2-D image in y, z)
+    # the singleton axes are (a (1, ny, nz) file is a 2-D image in y, z); its
+    # 3-D placement has no 2-D equivalent, so it is axis-aligned
     zooms = tuple(float(z) for n, z in zip(array.shape, img.header.get_zooms(), strict=False)
                   if n != 1)
-    return array, zooms
+    return array, {"spacing": zooms}
 
 
-def _read_pillow(p: pathlib.Path) -> tuple[np.ndarray, None]:
+def _read_npy(p: pathlib.Path) -> tuple[np.ndarray, dict]:
+    return np.load(p, allow_pickle=False), {}
+
+
+#: ITK's placement of a PNG/TIFF in (row, column) array order: world x along
+#: the columns (array axis 1), world y down the rows (array axis 0).
+_PLANE_DIRECTION = np.array([[0.0, 1.0], [1.0, 0.0]])
+
+
+def _read_pillow(p: pathlib.Path) -> tuple[np.ndarray, dict]:
     from PIL import Image as PILImage
 
     with PILImage.open(p) as im:
-        if im.mode in ("RGB", "RGBA", "P", "LA", "CMYK"):
+        if "A" in im.getbands():
+            alpha = np.asarray(im.getchannel("A"))
+            if alpha.min() < alpha.max() or alpha.min() == 0:
+                raise NotAnImageError(
+                    f"{str(p)!r} is {im.mode} with transparency ({int((alpha < 255).sum())} "
+                    f"of {alpha.size} pixels not opaque); expected a grey-level image. What "
+                    "lies under transparent pixels is unknown, so liegeo will not guess: save "
+                    "the image without its alpha channel")
+        if im.mode == "LA":                                  # grey, opaque alpha: no loss
             im = im.convert("L")
-        return np.asarray(im), None
+        if im.mode in ("RGB", "RGBA", "P", "PA", "CMYK", "YCbCr"):
+            warnings.warn(f"{str(p)!r} is a {im.mode} colour image; registering its luminance "
+                          "(0.299 R + 0.587 G + 0.114 B)" +
+                          (", the alpha channel is opaque everywhere" if "A" in im.getbands()
+                           else ""), ColourImageWarning, stacklevel=4)
+            im = im.convert("L")
+        array = np.asarray(im)
+    return array, {"direction": _PLANE_DIRECTION} if array.ndim == 2 else {}
+
+
+def save(image: Image, path: str | os.PathLike) -> pathlib.Path:
+    """Write ``image`` where other tools read it with its placement: NIfTI or PNG.
+
+    Parameters
+    ----------
+    image : Image
+    path : path ending in ``.nii``/``.nii.gz`` (3-D: float32 voxels, the affine of
+        :func:`liegeo.world.nifti_affine` as both sform and qform, code "scanner")
+        or ``.png`` (2-D: intensities scaled linearly from the image's range to
+        0–255, 8 bits; the placement is not stored, as PNG has none).
+
+    Returns
+    -------
+    Path
+    """
+    p = pathlib.Path(path)
+    lower = p.name.lower()
+    if lower.endswith((".nii", ".nii.gz")):
+        import nibabel
+
+        from liegeo.world import nifti_affine
+
+        affine = nifti_affine(image)
+        nii = nibabel.Nifti1Image(np.asarray(image.array, dtype=np.float32), affine)
+        nii.set_sform(affine, code="scanner")
+        nii.set_qform(affine, code="scanner")
+        nibabel.save(nii, p)
+    elif lower.endswith(".png"):
+        from PIL import Image as PILImage
+
+        if image.ndim != 2:
+            raise ValueError(f"a PNG holds a 2-D image; {image.name!r} is {image.ndim}-D")
+        lo, hi = float(image.array.min()), float(image.array.max())
+        scaled = (image.array - lo) / (hi - lo) * 255 if hi > lo else np.zeros(image.shape)
+        PILImage.fromarray(np.rint(scaled).astype(np.uint8)).save(p)
+    else:
+        raise ValueError(f"save writes .nii, .nii.gz or .png, got {str(p)!r}")
+    return p

@@ -290,6 +290,21 @@ class RegistrationResult:
                    seconds=meta["seconds"], method=meta["method"],
                    length_scale=meta["length_scale"])
 
+    def to_world(self, fixed: Image, moving: Image) -> NDArray:
+        """:attr:`matrix` as a map of fixed world points to moving world points (mm; LPS
+        for volumes), ``fixed``/``moving`` the images registered: see
+        :func:`liegeo.world.world_transform`."""
+        from liegeo.world import world_transform
+
+        return world_transform(self.matrix, fixed, moving)
+
+    def save_itk(self, path: str | os.PathLike, fixed: Image, moving: Image) -> pathlib.Path:
+        """Write :meth:`to_world` as an ITK ``.tfm`` file (SimpleITK, 3D Slicer): see
+        :func:`liegeo.world.write_itk_transform`."""
+        from liegeo.world import write_itk_transform
+
+        return write_itk_transform(path, self.to_world(fixed, moving))
+
 
 def _run_path(path: pathlib.Path, k: int) -> pathlib.Path:
     return path.with_name(f"{path.stem}.run{k}.npz")

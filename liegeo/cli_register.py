@@ -1,0 +1,289 @@
+"""``python -m liegeo register FIXED MOVING``: register two of your own scans.
+
+Reads both images with :func:`liegeo.load` (a DICOM series folder, NIfTI,
+PNG/TIFF, NPY), puts the moving image's array axes in the fixed image's order
+(:func:`liegeo.world.reorient_like`; voxel positions in the scanner frame
+unchanged), starts from ``--init``, runs :func:`liegeo.register`, and writes
+into ``--out`` (all at once: a failed run leaves nothing behind):
+
+* ``transform.tfm`` — the fixed→moving map of world points (LPS), ITK text
+  format, for SimpleITK, ITK and 3D Slicer;
+* ``transform.json`` — that matrix in world coordinates (LPS and RAS) and in
+  liegeo's centred coordinates, the options, MI, iterations and versions;
+* ``moving_resampled.nii.gz`` (``.png`` for 2-D images) — the moving image
+  resampled onto the fixed grid, with the fixed image's affine;
+* ``overlay.png`` — before/after checkerboard, colour blend, joint histogram;
+* ``history.npz`` (and ``history.run<k>.npz``) — the Nelder–Mead history
+  (:meth:`liegeo.RegistrationResult.load`, ``SimplexPlayer``).
+
+Every anticipated failure (no such file, an unreadable file, images of
+different dimension, no overlap, options the registration refuses) ends with
+one line on standard error and exit status 1; usage errors exit with 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import json
+import os
+import pathlib
+import platform
+import shutil
+import sys
+import tempfile
+import time
+from importlib import metadata
+
+import numpy as np
+
+from liegeo.image import Image
+
+#: Where the results go without ``--out``.
+DEFAULT_OUT = "registration-output"
+
+#: The ``--init`` choices (see :func:`_start_transform`).
+INITS = ("centre", "identity", "moments")
+
+#: Files a run writes (history.run<k>.npz besides).
+OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz or .png", "overlay.png",
+           "history.npz")
+
+_DESCRIPTION = """\
+Register MOVING to FIXED by maximising mutual information with Nelder-Mead on a
+Lie group, and write the answer in the scanner's coordinates, for 3D Slicer,
+ITK-SNAP, SimpleITK and nibabel.
+
+FIXED and MOVING are anything liegeo.load reads: a folder holding one DICOM
+series, a DICOM file, NIfTI (.nii, .nii.gz), PNG, TIFF or NPY. Both must be
+2-D or both 3-D; their voxel sizes, sizes and orientations may differ."""
+
+_EPILOG = """\
+written into DIR (all at once; a failed run leaves DIR as it was):
+  transform.tfm            fixed-to-moving map of world points in LPS (ITK text
+                           format): SimpleITK.ReadTransform, 3D Slicer
+  transform.json           the same matrix in LPS and RAS, liegeo's own matrix,
+                           group, method, options, MI, iterations, versions
+  moving_resampled.nii.gz  MOVING resampled onto FIXED's grid with FIXED's affine
+                           (moving_resampled.png for 2-D images)
+  overlay.png              before/after checkerboard, colour blend, joint histogram
+  history.npz              the optimiser's history (RegistrationResult.load)
+
+In 3D Slicer: load FIXED, MOVING and transform.tfm, make MOVING a child of the
+transform (Data module, drag it under), and it is shown aligned with FIXED.
+
+exit status: 0 success, 1 the run failed (one line on standard error), 2 usage."""
+
+
+class CommandError(Exception):
+    """A failure the user can fix, reported as one line (no traceback)."""
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``register`` subcommand to an ``argparse`` subparsers object."""
+    p = subparsers.add_parser(
+        "register", help="register two of your own images and write the transform for "
+        "3D Slicer / SimpleITK", description=_DESCRIPTION, epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("fixed", metavar="FIXED", help="the reference image (its grid is kept)")
+    p.add_argument("moving", metavar="MOVING", help="the image that is moved onto FIXED")
+    p.add_argument("--group", metavar="NAME", default=None,
+                   help="transforms searched: SE3 or SE2 (rigid: rotation and translation; "
+                        "the default, for the images' dimension), SL3 or SL2 (volume-preserving "
+                        "linear maps about the centre), rigid+SL (rigid, then SL, as in the "
+                        "paper), or any other group name liegeo.register accepts")
+    p.add_argument("--method", choices=("geometric", "local"), default="geometric",
+                   help="geometric: Nelder-Mead on the group (default); local: the classical "
+                        "algorithm on the group's local coordinates (the paper's baseline)")
+    p.add_argument("--levels", metavar="FACTOR", type=int, nargs="+", default=None,
+                   help="downsampling factors, coarse to fine, e.g. --levels 4 2 1 "
+                        "(default 2 1)")
+    p.add_argument("--bins", type=int, default=32,
+                   help="intensity bins per image for mutual information (default 32)")
+    p.add_argument("--init", choices=INITS, default="centre",
+                   help="start: centre (default) puts the two image centres together, axes as "
+                        "the files orient them; identity trusts the scanner coordinates as "
+                        "they are; moments aligns the centres of mass and principal axes "
+                        "(needs liegeo.initialise)")
+    p.add_argument("--samples", metavar="N", type=int, default=None,
+                   help="fixed voxels sampled per level (default 16384 in 2-D, 32768 in 3-D)")
+    p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
+                   help=f"output folder, created if missing (default {DEFAULT_OUT})")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    return p
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run ``register`` for parsed arguments; return the exit status."""
+    try:
+        summary = run(args)
+    except CommandError as err:
+        print(f"liegeo register: error: {err}", file=sys.stderr)
+        return 1
+    print(summary)
+    return 0
+
+
+def run(args: argparse.Namespace) -> str:
+    """Load, register, write the outputs; return the summary text.
+
+    Raises
+    ------
+    CommandError
+        Any failure the user can act on, with a one-line message.
+    """
+    from liegeo.errors import NotInGroupError
+    from liegeo.registration import register
+    from liegeo.world import reorient_like
+
+    out = pathlib.Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"--out {str(out)!r} is a file; expected a folder (new or existing)")
+    fixed, moving = _load(args.fixed, "FIXED"), _load(args.moving, "MOVING")
+    if fixed.ndim != moving.ndim:
+        raise CommandError(f"FIXED is {fixed.ndim}-D {fixed.shape} but MOVING is {moving.ndim}-D "
+                           f"{moving.shape}; both must be 2-D or both 3-D")
+    group = args.group if args.group is not None else f"SE{fixed.ndim}"
+    moving_reoriented, axes, signs = reorient_like(moving, fixed)
+    start = _start_transform(fixed, moving_reoriented, args.init)
+    mi_before = _mi(fixed, moving_reoriented, start, args.bins)
+    if not np.isfinite(mi_before):
+        raise CommandError(f"the images do not overlap at the start (--init {args.init}): no "
+                           "voxel of FIXED maps inside MOVING; try another --init")
+    t0 = time.perf_counter()
+    try:
+        result = register(fixed, moving_reoriented, group, method=args.method, bins=args.bins,
+                          levels=args.levels, init=start, sampling=args.samples,
+                          progress=not args.quiet)
+    except (ValueError, NotInGroupError) as err:
+        raise CommandError(_one_line(err)) from err
+    seconds = time.perf_counter() - t0
+    mi_after = _mi(fixed, moving_reoriented, result.matrix, args.bins)
+    if not np.isfinite(mi_after):
+        raise CommandError("the registration ended where the images no longer overlap")
+    record = {"group": group, "method": args.method, "init": args.init,
+              "levels": list(args.levels) if args.levels else None, "bins": args.bins,
+              "samples": args.samples, "mi_before": mi_before, "mi_after": mi_after,
+              "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,
+              "moving_axes": {"axes": list(axes), "signs": list(signs)}}
+    with _staging(out) as tmp:
+        _write_outputs(tmp, result, fixed, moving_reoriented, args, record)
+    return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
+            f"({group}, {args.method}): MI {mi_before:.4f} -> {mi_after:.4f} nats, "
+            f"{result.nit} iterations, {result.nfev} evaluations, {seconds:.1f} s\n"
+            f"wrote {', '.join(OUTPUTS)} to {out}")
+
+
+def _one_line(err: BaseException) -> str:
+    return " ".join(str(err).split())
+
+
+def _load(path: str, role: str) -> Image:
+    from liegeo.io import NotAnImageError, load
+
+    try:
+        return load(path)
+    except FileNotFoundError as err:
+        raise CommandError(f"{role}: {err}") from err
+    except (NotAnImageError, ValueError, OSError) as err:
+        raise CommandError(f"{role}: {_one_line(err)}") from err
+
+
+def _start_transform(fixed: Image, moving: Image, how: str) -> np.ndarray:
+    """The start matrix (centred coordinates) for ``--init``."""
+    from liegeo.world import initial_transform
+
+    if how != "moments":
+        return initial_transform(fixed, moving, how)
+    try:
+        initialise = importlib.import_module("liegeo.initialise")
+    except ModuleNotFoundError as err:
+        raise CommandError("--init moments needs the module liegeo.initialise, which this "
+                           "installation of liegeo does not have; use --init centre or "
+                           "--init identity") from err
+    try:
+        return np.asarray(initialise.initial_transform(fixed, moving, how), dtype=float)
+    except ValueError as err:
+        raise CommandError(f"--init moments: {_one_line(err)}") from err
+
+
+def _mi(fixed: Image, moving: Image, matrix: np.ndarray, bins: int) -> float:
+    """MI (nats) over every fixed voxel that maps inside the moving image; nan if none."""
+    from liegeo.mutual_information import MutualInformation
+
+    try:
+        return float(MutualInformation(fixed, moving, bins=bins, order=3)(matrix))
+    except ValueError as err:
+        raise CommandError(_one_line(err)) from err
+
+
+@contextlib.contextmanager
+def _staging(out: pathlib.Path):
+    """A temporary folder next to ``out`` whose files move into ``out`` only on success."""
+    parent = out.resolve().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = pathlib.Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)               # mkdtemp's 0700 would become DIR's mode
+    except OSError as err:
+        raise CommandError(f"cannot write to {str(parent)!r}: {err.strerror}") from err
+    try:
+        yield tmp
+        if not out.exists():
+            os.replace(tmp, out)
+        else:
+            for f in sorted(tmp.iterdir()):
+                os.replace(f, out / f.name)
+    except OSError as err:
+        raise CommandError(f"cannot write the results to {str(out)!r}: {err}") from err
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
+                   args: argparse.Namespace, record: dict) -> None:
+    """Every output file, into ``tmp``."""
+    from liegeo.io import save
+    from liegeo.viz import plot_overlays
+    from liegeo.warp import warp
+    from liegeo.world import RAS_TO_LPS
+
+    world = result.to_world(fixed, moving)
+    result.save_itk(tmp / "transform.tfm", fixed, moving)
+    record = {**record,
+              "fixed": _describe(args.fixed, fixed), "moving": _describe(args.moving, moving),
+              "world_matrix_lps": world.tolist(),
+              "world_matrix_ras": (RAS_TO_LPS @ world @ RAS_TO_LPS).tolist()
+              if fixed.ndim == 3 else None,
+              "liegeo_matrix": np.asarray(result.matrix).tolist(),
+              "conventions": "world_matrix_*: fixed world point -> moving world point (mm); "
+                             "liegeo_matrix: fixed -> moving in centred array coordinates (mm) "
+                             "of FIXED and of MOVING after reordering its axes by moving_axes "
+                             "(see liegeo.warp, liegeo.world)",
+              "versions": _versions()}
+    (tmp / "transform.json").write_text(json.dumps(record, indent=2) + "\n")
+    warped, _ = warp(moving, result.matrix, order=3, reference=fixed)
+    save(fixed.with_array(warped.array, name="moving resampled"),
+         tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
+    fig = plot_overlays(fixed, moving, result.matrix, bins=args.bins)
+    fig.savefig(tmp / "overlay.png", dpi=80)
+    result.save(tmp / "history.npz")
+
+
+def _describe(path: str, image: Image) -> dict:
+    return {"path": str(pathlib.Path(path).resolve()), "shape": list(image.shape),
+            "spacing": list(image.spacing), "direction": image.direction.tolist(),
+            "origin": list(image.origin)}
+
+
+def _versions() -> dict:
+    out = {"python": platform.python_version()}
+    for package in ("liegeo", "numpy", "scipy", "nibabel", "pydicom"):
+        try:
+            out[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            out[package] = None
+    return out
