@@ -151,6 +151,21 @@ class Image:
                              "mutual information carries no information about its alignment")
         return lo, hi
 
+    def interpolation_array(self) -> NDArray[np.float32]:
+        """The intensities to interpolate: invalid voxels set to the smallest valid intensity.
+
+        Interpolation near an invalid voxel mixes its value into valid
+        neighbours (a cubic B-spline's prefilter, into every voxel a little),
+        so whatever an invalid voxel holds would leak into mutual information.
+        Filling it with a value computed from the valid voxels alone makes
+        every result independent of it. Without invalid voxels: :attr:`array`.
+        """
+        if self.valid is None:
+            return self.array
+        filled = np.where(self.valid, self.array, self.array[self.valid].min())
+        filled.setflags(write=False)
+        return filled
+
     def with_array(self, array: ArrayLike, name: str | None = None) -> Image:
         """A new image on the same grid: same spacing, direction and origin (and ``name``
         unless given); ``array`` must have the same shape."""

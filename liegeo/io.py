@@ -90,9 +90,6 @@ def load(path: str | pathlib.Path, spacing: float | Sequence[float] | None = Non
         raise FileNotFoundError(f"no file or folder at {str(p)!r}")
     label = name if name is not None else p.name
     lower = p.name.lower()
-    if p.is_file() and p.stat().st_size == 0:
-        raise NotAnImageError(f"{str(p)!r} is empty (0 bytes); expected an image file: "
-                              f"{', '.join(SUPPORTED)}")
     if p.is_dir():
         kind, reader = "dicom", _read_dicom_series
     elif lower.endswith((".nii", ".nii.gz")):
@@ -106,6 +103,8 @@ def load(path: str | pathlib.Path, spacing: float | Sequence[float] | None = Non
     else:
         raise NotAnImageError(f"{str(p)!r} is not an image liegeo can read; "
                               f"expected one of {', '.join(SUPPORTED)}")
+    if p.is_file() and p.stat().st_size == 0:
+        raise NotAnImageError(f"{str(p)!r} is empty (0 bytes); expected {_EXPECTED[kind]}")
     try:
         array, geometry = reader(p)
     except NotAnImageError:

@@ -258,7 +258,7 @@ class MutualInformation:
         lo, hi = fixed.intensity_range()
         self.fixed_bins = bin_index(fixed.array.ravel()[flat], lo, hi, self.bins)
         self.moving_range = moving.intensity_range()
-        self._coeffs = spline_coefficients(moving.array, order)
+        self._coeffs = spline_coefficients(moving.interpolation_array(), order)
         if fast not in (None, True, False):
             raise ValueError(f"fast must be None, True or False, got {fast!r}")
         #: Whether calls use the compiled fused kernel (see the ``fast`` parameter).

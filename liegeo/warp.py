@@ -236,8 +236,9 @@ def warp(image: Image | ArrayLike, transform: ArrayLike | Sequence[ArrayLike], o
     points = voxel_points(ref.shape, ref.spacing)
     j, inside = moving_indices(points, matrix, img.shape, img.spacing)
     out = np.full(points.shape[1], img.array.min() if fill is None else fill, np.float32)
-    out[inside] = map_coordinates(spline_coefficients(img.array, order), j[:, inside],
-                                  order=order, mode="mirror", prefilter=False)
+    coeffs = spline_coefficients(img.interpolation_array(), order)   # invalid voxels filled
+    out[inside] = map_coordinates(coeffs, j[:, inside], order=order, mode="mirror",
+                                  prefilter=False)
     if img.valid is not None:
         near = np.rint(j[:, inside]).astype(np.intp)
         inside[np.flatnonzero(inside)[~img.valid[tuple(near)]]] = False

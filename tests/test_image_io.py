@@ -8,8 +8,10 @@ import pydicom
 import pytest
 from PIL import Image as PILImage
 
+from liegeo import data
 from liegeo.image import Image, NonFiniteVoxelsWarning, as_image
-from liegeo.io import NotAnImageError, load
+from liegeo.io import ColourImageWarning, NotAnImageError, load
+from liegeo.mutual_information import MutualInformation, mutual_information
 
 CT_SMALL = pydicom.data.get_testdata_file("CT_small.dcm")
 
@@ -118,8 +120,10 @@ def test_load_png_and_tiff(tmp_path, suffix):
     assert img.spacing == (0.8, 0.9)
     rgb = tmp_path / f"rgb{suffix}"
     PILImage.fromarray(np.stack([a, a, a], -1)).save(rgb)
-    np.testing.assert_array_equal(load(rgb).array, a)     # grey of a grey RGB image
-    assert load(rgb).spacing == (1.0, 1.0)
+    with pytest.warns(ColourImageWarning, match="RGB colour image; registering its luminance"):
+        grey = load(rgb)
+    np.testing.assert_array_equal(grey.array, a)          # grey of a grey RGB image
+    assert grey.spacing == (1.0, 1.0)
 
 
 def test_load_npy_without_pickle(tmp_path):
@@ -201,3 +205,117 @@ def test_dicom_folders_mixing_series_or_repeating_a_slice_are_refused(tmp_path):
         load(mixed)
     with pytest.raises(NotAnImageError, match="share a position"):
         load(repeated)
+
+
+# ------------------------------------------- placement in the world frame
+def test_image_placement_defaults_and_validation():
+    img = Image(np.zeros((3, 4, 5)), (1.0, 2.0, 3.0))      # the old two-argument call
+    np.testing.assert_array_equal(img.direction, np.eye(3))
+    assert img.origin == (0.0, 0.0, 0.0)
+    assert not img.direction.flags.writeable
+    turned = Image(np.zeros((3, 4)), direction=[[0, 1], [1, 0]], origin=(5.0, -2.0))
+    assert turned.origin == (5.0, -2.0)
+    copy = turned.with_array(np.ones((3, 4)))
+    np.testing.assert_array_equal(copy.direction, turned.direction)
+    assert copy.origin == turned.origin
+    with pytest.raises(ValueError, match="unit vectors"):
+        Image(np.zeros((3, 4)), direction=[[2.0, 0.0], [0.0, 1.0]])
+    with pytest.raises(ValueError, match="singular"):
+        Image(np.zeros((3, 4)), direction=[[1.0, 1.0], [0.0, 0.0]])
+    with pytest.raises(ValueError, match="direction must be a finite 2×2"):
+        Image(np.zeros((3, 4)), direction=np.eye(3))
+    with pytest.raises(ValueError, match="origin"):
+        Image(np.zeros((3, 4)), origin=(1.0, 2.0, 3.0))
+    with pytest.raises(ValueError, match="with_array needs shape"):
+        turned.with_array(np.ones((4, 3)))
+
+
+def test_png_is_placed_as_itk_places_it(tmp_path):
+    sitk = pytest.importorskip("SimpleITK")
+    from liegeo.world import index_to_world
+
+    a = (np.arange(6 * 9) % 200).astype(np.uint8).reshape(6, 9)
+    path = tmp_path / "plane.png"
+    PILImage.fromarray(a).save(path)
+    img = load(path)
+    ref = sitk.ReadImage(str(path))                  # ITK's index is (column, row)
+    for row, col in [(0, 0), (5, 0), (0, 8), (3, 4)]:
+        ours = index_to_world(img) @ [row, col, 1.0]
+        np.testing.assert_allclose(ours[:2], ref.TransformIndexToPhysicalPoint((col, row)))
+
+
+# ------------------------------------- invalid voxels holding extreme values
+def _masked_ct(fill: float) -> Image:
+    ct = data.ct_head()
+    a = ct.array.copy()
+    valid = np.ones(a.shape, bool)
+    valid[90:100, 95:105] = False                    # a block inside the head
+    a[~valid] = fill
+    return Image(a, ct.spacing, "masked", valid=valid)
+
+
+def test_invalid_voxels_do_not_change_the_intensity_range():
+    ct = data.ct_head()
+    want = _masked_ct(0.0)
+    valid_values = ct.array[want.valid]
+    for fill in (1e6, -1e6):
+        assert _masked_ct(fill).intensity_range() == (float(valid_values.min()),
+                                                      float(valid_values.max()))
+
+
+@pytest.mark.parametrize("order", [1, 3])
+def test_invalid_voxels_holding_extremes_do_not_change_mi(order):
+    ct = data.ct_head()
+    shift = np.eye(3)
+    shift[:2, 2] = [0.3, -0.45]                      # off the grid: interpolation matters
+    ordinary, extreme = _masked_ct(0.0), _masked_ct(1e6)
+    # as the moving image (interpolated) and as the fixed image (sampled)
+    for fixed_a, fixed_b, moving_a, moving_b in [(ct, ct, ordinary, extreme),
+                                                 (ordinary, extreme, ct, ct)]:
+        mi_a = MutualInformation(fixed_a, moving_a, order=order, sampling=None)(shift)
+        mi_b = MutualInformation(fixed_b, moving_b, order=order, sampling=None)(shift)
+        assert mi_a == pytest.approx(mi_b, abs=1e-9)
+    # the plain function too (no interpolation: the mask alone decides)
+    assert mutual_information(ct, ordinary) == pytest.approx(mutual_information(ct, extreme),
+                                                             abs=1e-12)
+
+
+# ------------------------------------------------------------ messages
+def test_an_empty_dicom_file_says_it_is_empty_without_pydicom_advice(tmp_path):
+    empty = tmp_path / "empty.dcm"
+    empty.write_bytes(b"")
+    with pytest.raises(NotAnImageError, match=r"is empty \(0 bytes\); expected") as info:
+        load(empty)
+    assert "force" not in str(info.value)
+    junk = tmp_path / "junk.dcm"
+    junk.write_bytes(b"not a dicom file at all" * 10)
+    with pytest.raises(NotAnImageError, match="expected a DICOM image file") as info:
+        load(junk)
+    assert "force" not in str(info.value)
+
+
+def test_a_truncated_nifti_says_truncated_not_wrong_extension(tmp_path):
+    good = tmp_path / "good.nii.gz"
+    nibabel.save(nibabel.Nifti1Image(np.random.default_rng(0).random((20, 20, 20)),
+                                     np.eye(4)), good)
+    cut = tmp_path / "cut.nii.gz"
+    cut.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with pytest.raises(NotAnImageError) as info:
+        load(cut)
+    message = str(info.value)
+    assert "expected a complete NIfTI" in message and "truncated" in message
+    assert "expected one of" not in message
+
+
+def test_rgba_png_opaque_is_converted_with_a_warning_transparent_is_refused(tmp_path):
+    a = (np.arange(20 * 30) % 250).astype(np.uint8).reshape(20, 30)
+    rgba = np.stack([a, a, a, np.full_like(a, 255)], -1)
+    opaque = tmp_path / "opaque.png"
+    PILImage.fromarray(rgba, "RGBA").save(opaque)
+    with pytest.warns(ColourImageWarning, match="alpha channel is opaque everywhere"):
+        np.testing.assert_array_equal(load(opaque).array, a)
+    rgba[:5, :5, 3] = 0
+    holes = tmp_path / "holes.png"
+    PILImage.fromarray(rgba, "RGBA").save(holes)
+    with pytest.raises(NotAnImageError, match=r"RGBA with transparency \(25 of 600 pixels"):
+        load(holes)
