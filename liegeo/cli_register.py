@@ -34,6 +34,7 @@ import shutil
 import sys
 import tempfile
 import time
+import warnings
 from importlib import metadata
 
 import numpy as np
@@ -45,10 +46,6 @@ DEFAULT_OUT = "registration-output"
 
 #: The ``--init`` choices (see :func:`_start_transform`).
 INITS = ("centre", "identity", "moments")
-
-#: Files a run writes (history.run<k>.npz besides).
-OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz or .png", "overlay.png",
-           "history.npz")
 
 _DESCRIPTION = """\
 Register MOVING to FIXED by maximising mutual information with Nelder-Mead on a
@@ -117,7 +114,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def main(args: argparse.Namespace) -> int:
     """Run ``register`` for parsed arguments; return the exit status."""
     try:
-        summary = run(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            summary = run(args)
     except CommandError as err:
         print(f"liegeo register: error: {err}", file=sys.stderr)
         return 1
@@ -169,10 +168,16 @@ def run(args: argparse.Namespace) -> str:
               "moving_axes": {"axes": list(axes), "signs": list(signs)}}
     with _staging(out) as tmp:
         _write_outputs(tmp, result, fixed, moving_reoriented, args, record)
+        written = sorted(f.name for f in tmp.iterdir() if ".run" not in f.name)
     return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
-            f"({group}, {args.method}): MI {mi_before:.4f} -> {mi_after:.4f} nats, "
+            f"({group}, {args.method}): MI {mi_before:.4f} -> {mi_after:.4f} nats (all voxels), "
             f"{result.nit} iterations, {result.nfev} evaluations, {seconds:.1f} s\n"
-            f"wrote {', '.join(OUTPUTS)} to {out}")
+            f"wrote {', '.join(written)} to {out}")
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line, without the source line Python would print under it."""
+    print(f"liegeo register: warning: {_one_line(message)}", file=sys.stderr)
 
 
 def _one_line(err: BaseException) -> str:

@@ -82,8 +82,9 @@ def load(path: str | pathlib.Path, spacing: float | Sequence[float] | None = Non
     Warns
     -----
     ColourImageWarning
-        A colour PNG/TIFF (RGB, palette, or RGBA opaque everywhere) is
-        converted to its luminance.
+        A colour PNG/TIFF (RGB, palette, or RGBA opaque everywhere) whose
+        channels differ is converted to its luminance (grey stored as colour
+        is converted silently: nothing is lost).
     """
     p = pathlib.Path(path)
     if not p.exists():
@@ -251,10 +252,14 @@ def _read_pillow(p: pathlib.Path) -> tuple[np.ndarray, dict]:
         if im.mode == "LA":                                  # grey, opaque alpha: no loss
             im = im.convert("L")
         if im.mode in ("RGB", "RGBA", "P", "PA", "CMYK", "YCbCr"):
-            warnings.warn(f"{str(p)!r} is a {im.mode} colour image; registering its luminance "
-                          "(0.299 R + 0.587 G + 0.114 B)" +
-                          (", the alpha channel is opaque everywhere" if "A" in im.getbands()
-                           else ""), ColourImageWarning, stacklevel=4)
+            rgb = np.asarray(im.convert("RGB"))
+            if not (np.array_equal(rgb[..., 0], rgb[..., 1])
+                    and np.array_equal(rgb[..., 1], rgb[..., 2])):   # grey stored as colour
+                warnings.warn(f"{str(p)!r} is a {im.mode} colour image; registering its "
+                              "luminance (0.299 R + 0.587 G + 0.114 B)" +
+                              (", the alpha channel is opaque everywhere"
+                               if "A" in im.getbands() else ""), ColourImageWarning,
+                              stacklevel=4)
             im = im.convert("L")
         array = np.asarray(im)
     return array, {"direction": _PLANE_DIRECTION} if array.ndim == 2 else {}

@@ -1,6 +1,7 @@
 """The Image type's validation and liegeo.load on every supported format."""
 
 import shutil
+import warnings
 
 import nibabel
 import numpy as np
@@ -120,10 +121,17 @@ def test_load_png_and_tiff(tmp_path, suffix):
     assert img.spacing == (0.8, 0.9)
     rgb = tmp_path / f"rgb{suffix}"
     PILImage.fromarray(np.stack([a, a, a], -1)).save(rgb)
-    with pytest.warns(ColourImageWarning, match="RGB colour image; registering its luminance"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                     # grey stored as RGB: nothing lost
         grey = load(rgb)
-    np.testing.assert_array_equal(grey.array, a)          # grey of a grey RGB image
+    np.testing.assert_array_equal(grey.array, a)
     assert grey.spacing == (1.0, 1.0)
+    colour = tmp_path / f"colour{suffix}"
+    PILImage.fromarray(np.stack([a, a // 2, a // 3], -1)).save(colour)
+    with pytest.warns(ColourImageWarning, match="RGB colour image; registering its luminance"):
+        lum = load(colour)
+    np.testing.assert_allclose(lum.array, 0.299 * a + 0.587 * (a // 2) + 0.114 * (a // 3),
+                               atol=1.0)                   # pillow rounds to 8 bits
 
 
 def test_load_npy_without_pickle(tmp_path):
@@ -309,11 +317,12 @@ def test_a_truncated_nifti_says_truncated_not_wrong_extension(tmp_path):
 
 def test_rgba_png_opaque_is_converted_with_a_warning_transparent_is_refused(tmp_path):
     a = (np.arange(20 * 30) % 250).astype(np.uint8).reshape(20, 30)
-    rgba = np.stack([a, a, a, np.full_like(a, 255)], -1)
+    rgba = np.stack([a, a // 2, a, np.full_like(a, 255)], -1)
     opaque = tmp_path / "opaque.png"
     PILImage.fromarray(rgba, "RGBA").save(opaque)
     with pytest.warns(ColourImageWarning, match="alpha channel is opaque everywhere"):
-        np.testing.assert_array_equal(load(opaque).array, a)
+        np.testing.assert_array_equal(load(opaque).array,
+                                      np.asarray(PILImage.open(opaque).convert("L")))
     rgba[:5, :5, 3] = 0
     holes = tmp_path / "holes.png"
     PILImage.fromarray(rgba, "RGBA").save(holes)

@@ -1,0 +1,316 @@
+"""``python -m liegeo register``: own scans in, files other tools open out.
+
+The reference is SimpleITK (reading the images, the .tfm and resampling with
+it) and a pair of NIfTI files built here with scipy alone: the MNI T1 head of
+liegeo.data sampled on two grids with different oblique orientations, voxel
+sizes and origins, the moving one showing the head moved by a known rigid map
+of world (scanner) coordinates.
+"""
+
+import json
+import subprocess
+import sys
+
+import nibabel
+import numpy as np
+import pytest
+import SimpleITK as sitk
+from PIL import Image as PILImage
+from scipy.ndimage import map_coordinates
+from scipy.spatial.transform import Rotation
+
+from liegeo import data
+from liegeo.__main__ import build_parser, main
+from liegeo.registration import RegistrationResult
+
+#: NIfTI's RAS and ITK's LPS: x and y change sign.
+F = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+#: The issue's bar for the registration: mean error over the head.
+MEAN_ERROR_MM = 0.2
+
+#: MNI T1 intensities (0-255) above this are head, not background.
+HEAD = 30.0
+
+
+def oblique_affine(rotvec_deg, spacing, shape, centre):
+    """RAS voxel→world affine of a grid of ``shape`` whose centre is at ``centre`` (mm)."""
+    a = np.eye(4)
+    a[:3, :3] = Rotation.from_rotvec(np.deg2rad(rotvec_deg)).as_matrix() * np.asarray(spacing)
+    a[:3, 3] = np.asarray(centre) - a[:3, :3] @ ((np.asarray(shape) - 1) / 2)
+    return a
+
+
+def resample(src, src_affine, voxel_to_world, shape):
+    """``src`` (RAS affine ``src_affine``) at the world points of a grid, cubic, 0 outside."""
+    idx = np.indices(shape).reshape(3, -1)
+    world = voxel_to_world[:3, :3] @ idx + voxel_to_world[:3, 3:]
+    j = np.linalg.solve(src_affine[:3, :3], world - src_affine[:3, 3:])
+    return map_coordinates(src, j, order=3, mode="constant").reshape(shape).astype(np.float32)
+
+
+def write_nifti(path, array, affine):
+    nii = nibabel.Nifti1Image(array, affine)
+    nii.set_sform(affine, code="scanner")
+    nii.set_qform(affine, code="scanner")
+    nibabel.save(nii, path)
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def oblique_pair(tmp_path_factory):
+    """Fixed and moving NIfTI files and the true fixed→moving world map (RAS)."""
+    folder = tmp_path_factory.mktemp("pair")
+    src = data.mri_t1("volume", 2).array                       # whole head, 2 mm
+    src_affine = np.diag([2.0, 2.0, 2.0, 1.0])
+    src_affine[:3, 3] = -(np.asarray(src.shape) - 1)            # centred on the array
+    head = np.array([0.0, 5.0, 0.0])
+    truth = np.eye(4)                                           # 5.4° about the head, 7.7 mm
+    truth[:3, :3] = Rotation.from_rotvec(np.deg2rad([3.0, -4.0, 2.0])).as_matrix()
+    truth[:3, 3] = head - truth[:3, :3] @ head + [4.0, -3.0, 5.0]
+    fixed_shape, moving_shape = (62, 74, 64), (68, 70, 62)
+    fixed_affine = oblique_affine([10.0, 0.0, 5.0], (3.0, 3.0, 3.0), fixed_shape,
+                                  head + [3.0, -2.0, 1.0])
+    moving_affine = oblique_affine([-8.0, 12.0, 0.0], (2.8, 3.2, 3.0), moving_shape,
+                                   head + [-5.0, 4.0, 2.0])
+    fixed = resample(src, src_affine, fixed_affine, fixed_shape)
+    # the head moved by `truth`: the moving voxel at world q shows the anatomy at truth⁻¹ q
+    moving = resample(src, src_affine, np.linalg.inv(truth) @ moving_affine, moving_shape)
+    return (write_nifti(folder / "fixed.nii.gz", fixed, fixed_affine),
+            write_nifti(folder / "moving.nii.gz", moving, moving_affine), truth)
+
+
+@pytest.fixture(scope="module")
+def registered(oblique_pair, tmp_path_factory):
+    fixed, moving, truth = oblique_pair
+    out = tmp_path_factory.mktemp("run") / "result"
+    import contextlib
+    import io
+
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        status = main(["register", fixed, moving, "--out", str(out), "--quiet"])
+    return status, stdout.getvalue(), out, fixed, moving, F @ truth @ F
+
+
+def head_points_lps(fixed_path):
+    """LPS positions of the fixed image's head voxels (every 5th), by SimpleITK."""
+    img = sitk.ReadImage(fixed_path)
+    kji = np.argwhere(sitk.GetArrayFromImage(img) > HEAD)[::5]
+    return np.array([img.TransformIndexToPhysicalPoint([int(v) for v in p[::-1]])
+                     for p in kji])
+
+
+def test_the_tfm_maps_fixed_lps_points_as_the_true_map_does(registered):
+    status, stdout, out, fixed, _, truth_lps = registered
+    assert status == 0
+    tfm = sitk.ReadTransform(str(out / "transform.tfm"))
+    p = head_points_lps(fixed)
+    assert len(p) > 5000
+    got = np.array([tfm.TransformPoint(x.tolist()) for x in p])
+    err = np.linalg.norm(got - (p @ truth_lps[:3, :3].T + truth_lps[:3, 3]), axis=1)
+    assert err.mean() <= MEAN_ERROR_MM, (err.mean(), err.max())
+    assert "MI" in stdout and "iterations" in stdout and "transform.tfm" in stdout
+
+
+def test_simpleitk_resampling_with_the_tfm_lines_up_as_the_truth_does(registered):
+    _, _, out, fixed, moving, truth_lps = registered
+    f, m = sitk.ReadImage(fixed, sitk.sitkFloat32), sitk.ReadImage(moving, sitk.sitkFloat32)
+    true_tfm = sitk.AffineTransform(3)
+    true_tfm.SetMatrix(truth_lps[:3, :3].ravel().tolist())
+    true_tfm.SetTranslation(truth_lps[:3, 3].tolist())
+    ours = sitk.ReadTransform(str(out / "transform.tfm"))
+    a = sitk.GetArrayFromImage(f)
+    head = a > HEAD
+
+    def mismatch(tfm):
+        r = sitk.GetArrayFromImage(sitk.Resample(m, f, tfm, sitk.sitkLinear, 0.0))
+        return float(np.mean(np.abs(r[head] - a[head])))
+
+    with_truth, with_ours = mismatch(true_tfm), mismatch(ours)
+    unregistered = mismatch(sitk.AffineTransform(3))
+    # the residual with the truth is interpolation (the pair was resampled from one
+    # source); ours within 1 % of it (measured 6.367 vs 6.365, 38.6 unregistered)
+    assert with_ours <= 1.01 * with_truth, (with_ours, with_truth, unregistered)
+    assert unregistered > 3 * with_truth                  # so the comparison means something
+
+
+def test_the_other_outputs_open_in_other_tools(registered):
+    _, _, out, fixed, _, truth_lps = registered
+    assert sorted(f.name for f in out.iterdir() if ".run" not in f.name) == [
+        "history.npz", "moving_resampled.nii.gz", "overlay.png", "transform.json",
+        "transform.tfm"]
+    record = json.loads((out / "transform.json").read_text())
+    assert record["group"] == "SE3" and record["method"] == "geometric"
+    assert record["mi_after"] > record["mi_before"]
+    assert record["versions"]["liegeo"] and record["versions"]["numpy"]
+    lps, ras = np.array(record["world_matrix_lps"]), np.array(record["world_matrix_ras"])
+    np.testing.assert_allclose(ras, F @ lps @ F)
+    tfm = sitk.AffineTransform(sitk.ReadTransform(str(out / "transform.tfm")))
+    np.testing.assert_allclose(np.reshape(tfm.GetMatrix(), (3, 3)), lps[:3, :3], atol=1e-12)
+    # the resampled moving image has the fixed image's grid and lines up with it
+    res, ref = nibabel.load(out / "moving_resampled.nii.gz"), nibabel.load(fixed)
+    np.testing.assert_allclose(res.affine, ref.affine, atol=1e-4)
+    a, b = ref.get_fdata(), res.get_fdata()
+    head = a > HEAD
+    assert np.corrcoef(a[head], b[head])[0, 1] > 0.98
+    loaded = RegistrationResult.load(out / "history.npz")
+    assert loaded.nit == record["iterations"]
+    with PILImage.open(out / "overlay.png") as png:
+        assert png.size[0] > 500 and png.size[1] > 300
+    assert not list(out.parent.glob(".result.partial-*"))          # no staging left
+
+
+# ------------------------------------------------------------------ 2-D
+@pytest.fixture(scope="module")
+def png_pair(tmp_path_factory):
+    """BrainWeb T1 and PD slices; the PD moved by 4° and (3, −2) mm in ITK's plane."""
+    folder = tmp_path_factory.mktemp("png")
+    t1, pd = data.brainweb_t1(), data.brainweb_pd()
+    truth = np.eye(3)                                     # on (x, y) = (column, row), mm
+    c = (np.array(pd.shape[::-1]) - 1) / 2
+    truth[:2, :2] = Rotation.from_euler("z", 4, degrees=True).as_matrix()[:2, :2]
+    truth[:2, 2] = c - truth[:2, :2] @ c + [3.0, -2.0]
+    rows, cols = np.indices(pd.shape).reshape(2, -1)
+    # moving pixel at q shows the anatomy at truth⁻¹ q
+    x = np.linalg.inv(truth) @ np.vstack([cols, rows, np.ones_like(rows)])
+    moved = map_coordinates(pd.array, [x[1], x[0]], order=3, mode="constant").reshape(pd.shape)
+    PILImage.fromarray(t1.array.astype(np.uint8)).save(folder / "t1.png")
+    PILImage.fromarray(np.clip(np.rint(moved), 0, 255).astype(np.uint8)).save(folder / "pd.png")
+    return str(folder / "t1.png"), str(folder / "pd.png"), truth
+
+
+def test_two_pngs_register_and_the_2d_tfm_maps_as_itk_sees_them(png_pair, tmp_path, capsys):
+    fixed, moving, truth = png_pair
+    out = tmp_path / "r2"
+    assert main(["register", fixed, moving, "--out", str(out), "--quiet"]) == 0
+    tfm = sitk.ReadTransform(str(out / "transform.tfm"))
+    img = sitk.ReadImage(fixed)
+    yx = np.argwhere(sitk.GetArrayFromImage(img) > HEAD)[::5]
+    p = np.array([img.TransformIndexToPhysicalPoint([int(v) for v in q[::-1]]) for q in yx])
+    got = np.array([tfm.TransformPoint(q.tolist()) for q in p])
+    err = np.linalg.norm(got - (p @ truth[:2, :2].T + truth[:2, 2]), axis=1)
+    # the issue's bar for volumes also holds on 1 mm pixels (measured 0.085 mm)
+    assert err.mean() <= MEAN_ERROR_MM, err.mean()
+    with PILImage.open(out / "moving_resampled.png") as png:
+        assert png.size == PILImage.open(fixed).size
+
+
+# ----------------------------------------------------------- failures
+def run_failing(argv, capsys):
+    status = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    return status, err
+
+
+def test_a_missing_file_is_one_line_and_status_1(tmp_path, capsys, png_pair):
+    status, err = run_failing(["register", str(tmp_path / "nope.nii.gz"), png_pair[1],
+                               "--out", str(tmp_path / "o"), "--quiet"], capsys)
+    assert status == 1 and len(err) == 1
+    assert err[0].startswith("liegeo register: error: FIXED: no file or folder at")
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_unreadable_file_is_one_line_and_status_1(tmp_path, capsys, png_pair):
+    bad = tmp_path / "bad.nii.gz"
+    bad.write_bytes(b"\x1f\x8b garbage, not a NIfTI")
+    status, err = run_failing(["register", png_pair[0], str(bad), "--out", str(tmp_path / "o"),
+                               "--quiet"], capsys)
+    assert status == 1 and len(err) == 1
+    assert "MOVING:" in err[0] and "expected a complete NIfTI" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_images_of_different_dimension_are_refused(tmp_path, capsys, png_pair, oblique_pair):
+    status, err = run_failing(["register", oblique_pair[0], png_pair[1], "--out",
+                               str(tmp_path / "o"), "--quiet"], capsys)
+    assert status == 1 and len(err) == 1
+    assert "FIXED is 3-D (62, 74, 64) but MOVING is 2-D" in err[0]
+
+
+def test_images_that_do_not_overlap_are_refused(tmp_path, capsys, oblique_pair):
+    far = tmp_path / "far.nii.gz"
+    img = nibabel.load(oblique_pair[1])
+    shifted = img.affine.copy()
+    shifted[:3, 3] += [5000.0, 0.0, 0.0]                   # 5 m away in the scanner
+    write_nifti(far, np.asarray(img.dataobj, dtype=np.float32), shifted)
+    status, err = run_failing(["register", oblique_pair[0], str(far), "--init", "identity",
+                               "--out", str(tmp_path / "o"), "--quiet"], capsys)
+    assert status == 1 and len(err) == 1
+    assert "do not overlap at the start (--init identity)" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("option, message", [
+    (["--group", "NoSuchGroup"], "unknown registration group"),
+    (["--bins", "1"], "bins must be an integer"),
+    (["--levels", "0"], "levels must be positive"),
+])
+def test_options_register_refuses_are_one_line(tmp_path, capsys, png_pair, option, message):
+    status, err = run_failing(["register", *png_pair[:2], *option, "--out",
+                               str(tmp_path / "o"), "--quiet"], capsys)
+    assert status == 1 and len(err) == 1 and message in err[0], err
+
+
+def test_moments_without_its_module_says_so(tmp_path, capsys, png_pair, monkeypatch):
+    args = build_parser().parse_args(["register", "a", "b", "--init", "moments"])
+    assert args.init == "moments"
+    monkeypatch.setitem(sys.modules, "liegeo.initialise", None)     # as if not installed
+    status, err = run_failing(["register", *png_pair[:2], "--init", "moments", "--out",
+                               str(tmp_path / "o"), "--quiet"], capsys)
+    assert status == 1 and len(err) == 1
+    assert "--init moments needs the module liegeo.initialise" in err[0]
+    with pytest.raises(SystemExit) as info:
+        build_parser().parse_args(["register", "a", "b", "--init", "sideways"])
+    assert info.value.code == 2
+
+
+def test_a_failure_while_writing_leaves_the_output_folder_as_it_was(tmp_path, capsys,
+                                                                   png_pair, monkeypatch):
+    import liegeo.io
+
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+
+    def disk_full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(liegeo.io, "save", disk_full)
+    status, err = run_failing(["register", *png_pair[:2], "--out", str(out), "--quiet"],
+                              capsys)
+    assert status == 1 and len(err) == 1 and "No space left on device" in err[0]
+    assert sorted(f.name for f in out.iterdir()) == ["keep.txt"]
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["o"]       # no staging folder left
+    file_out = tmp_path / "o" / "keep.txt"
+    status, err = run_failing(["register", *png_pair[:2], "--out", str(file_out), "--quiet"],
+                              capsys)
+    assert status == 1 and "is a file; expected a folder" in err[0]
+
+
+# ------------------------------------------------------------- help
+def test_version_and_help_explain_every_option_without_markup():
+    version = subprocess.run([sys.executable, "-m", "liegeo", "--version"], capture_output=True,
+                             text=True, check=True)
+    from liegeo import __version__
+
+    assert version.stdout.strip() == f"liegeo {__version__}"
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    texts = [parser.format_help()]
+    for name, command in sub.choices.items():
+        texts.append(command.format_help())
+        for action in command._actions:
+            assert action.help, f"{name}: {action.dest} has no help"
+    for text in texts:
+        assert "``" not in text and "`" not in text and ":mod:" not in text
+    register_help = sub.choices["register"].format_help()
+    for option in ("--group", "--method", "--levels", "--bins", "--init", "--out", "--samples",
+                   "--quiet", "transform.tfm", "3D Slicer"):
+        assert option in register_help
+
+
+def test_a_usage_error_exits_2_from_the_command_line():
+    run = subprocess.run([sys.executable, "-m", "liegeo", "register", "only-one"],
+                         capture_output=True, text=True)
+    assert run.returncode == 2 and "MOVING" in run.stderr
