@@ -314,3 +314,59 @@ def test_a_usage_error_exits_2_from_the_command_line():
     run = subprocess.run([sys.executable, "-m", "liegeo", "register", "only-one"],
                          capture_output=True, text=True)
     assert run.returncode == 2 and "MOVING" in run.stderr
+
+
+# ------------------------------------------- a DICOM series against a NIfTI
+def write_as_dicom_series(nifti_path, folder):
+    """A NIfTI volume as a DICOM series: columns along i, rows along j, one slice per k.
+
+    The series' array order (slice, row, column) = (k, j, i) is the NIfTI's reversed,
+    so the registration must reorder the axes; intensities as int16 × RescaleSlope 0.1.
+    """
+    import pydicom
+    from pydicom.uid import ExplicitVRLittleEndian, generate_uid
+
+    folder.mkdir()
+    nii = nibabel.load(nifti_path)
+    vol = np.asarray(nii.dataobj, dtype=np.float32)
+    lps = F @ nii.affine                                       # voxel (i, j, k) → LPS
+    spacing = np.linalg.norm(lps[:3, :3], axis=0)
+    along_row, down_column = lps[:3, 0] / spacing[0], lps[:3, 1] / spacing[1]
+    series = generate_uid()
+    for k in range(vol.shape[2]):
+        ds = pydicom.dcmread(pydicom.data.get_testdata_file("CT_small.dcm"))
+        ds.file_meta.TransferSyntaxUID = ExplicitVRLittleEndian
+        ds.SeriesInstanceUID, ds.SOPInstanceUID = series, generate_uid()
+        pixels = np.rint(vol[:, :, k].T * 10).astype(np.int16)    # (rows j, columns i)
+        ds.Rows, ds.Columns = pixels.shape
+        ds.BitsAllocated, ds.BitsStored, ds.HighBit, ds.PixelRepresentation = 16, 16, 15, 1
+        ds.RescaleSlope, ds.RescaleIntercept = 0.1, 0.0
+        ds.PixelSpacing = [float(spacing[1]), float(spacing[0])]   # [row, column] spacing
+        ds.SliceThickness = float(spacing[2])
+        ds.ImageOrientationPatient = [float(v) for v in (*along_row, *down_column)]
+        ds.ImagePositionPatient = [float(v) for v in lps[:3, :3] @ [0, 0, k] + lps[:3, 3]]
+        ds.InstanceNumber = k + 1
+        ds.PixelData = pixels.tobytes()
+        ds.save_as(folder / f"{(k * 37) % 101:03d}.dcm", enforce_file_format=True)
+    return str(folder)
+
+
+def test_a_dicom_series_registers_to_a_nifti_in_scanner_space(oblique_pair, tmp_path):
+    fixed, moving, truth = oblique_pair
+    series = write_as_dicom_series(moving, tmp_path / "series")
+    reader = sitk.ImageSeriesReader()
+    reader.SetFileNames(reader.GetGDCMSeriesFileNames(series))
+    ref, nii = reader.Execute(), sitk.ReadImage(moving)        # the same scanner geometry
+    for index in [(0, 0, 0), (67, 69, 61), (10, 50, 30)]:
+        np.testing.assert_allclose(ref.TransformIndexToPhysicalPoint(index),
+                                   nii.TransformIndexToPhysicalPoint(index), atol=1e-3)
+    out = tmp_path / "r"
+    assert main(["register", fixed, series, "--out", str(out), "--quiet"]) == 0
+    record = json.loads((out / "transform.json").read_text())
+    assert record["moving_axes"]["axes"] == [2, 1, 0]          # the series' order reversed
+    tfm = sitk.ReadTransform(str(out / "transform.tfm"))
+    p = head_points_lps(fixed)
+    truth_lps = F @ truth @ F
+    got = np.array([tfm.TransformPoint(x.tolist()) for x in p])
+    err = np.linalg.norm(got - (p @ truth_lps[:3, :3].T + truth_lps[:3, 3]), axis=1)
+    assert err.mean() <= MEAN_ERROR_MM, err.mean()
