@@ -172,7 +172,10 @@ def run(args: argparse.Namespace) -> str:
     return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
             f"({group}, {args.method}): MI {mi_before:.4f} -> {mi_after:.4f} nats (all voxels), "
             f"{result.nit} iterations, {result.nfev} evaluations, {seconds:.1f} s\n"
-            f"wrote {', '.join(written)} to {out}")
+            f"wrote {', '.join(written)} to {out}" +
+            ("" if moving_reoriented is moving else
+             f"\n(MOVING's array axes were taken in the order {axes}, flipped where "
+             f"{signs} is -1, to match FIXED's; its voxels stay where the scanner put them)"))
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -240,6 +243,9 @@ def _staging(out: pathlib.Path):
         if not out.exists():
             os.replace(tmp, out)
         else:
+            for stale in out.glob("history.run*.npz"):     # an earlier run's, not ours
+                if not (tmp / stale.name).exists():
+                    stale.unlink()
             for f in sorted(tmp.iterdir()):
                 os.replace(f, out / f.name)
     except OSError as err:

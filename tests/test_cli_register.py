@@ -370,3 +370,14 @@ def test_a_dicom_series_registers_to_a_nifti_in_scanner_space(oblique_pair, tmp_
     got = np.array([tfm.TransformPoint(x.tolist()) for x in p])
     err = np.linalg.norm(got - (p @ truth_lps[:3, :3].T + truth_lps[:3, 3]), axis=1)
     assert err.mean() <= MEAN_ERROR_MM, err.mean()
+
+
+def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, png_pair, capsys):
+    out = tmp_path / "o"
+    assert main(["register", *png_pair[:2], "--levels", "4", "2", "1", "--out", str(out),
+                 "--quiet"]) == 0
+    assert len(list(out.glob("history.run*.npz"))) == 3
+    assert main(["register", *png_pair[:2], "--levels", "2", "--out", str(out), "--quiet"]) == 0
+    assert [f.name for f in out.glob("history.run*.npz")] == ["history.run0.npz"]
+    assert RegistrationResult.load(out / "history.npz").runs[0]["factor"] == 2
+    assert json.loads((out / "transform.json").read_text())["levels"] == [2]
