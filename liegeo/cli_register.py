@@ -203,7 +203,10 @@ def _start_transform(fixed: Image, moving: Image, how: str) -> np.ndarray:
     from liegeo.world import initial_transform
 
     if how != "moments":
-        return initial_transform(fixed, moving, how)
+        try:
+            return initial_transform(fixed, moving, how)
+        except ValueError as err:
+            raise CommandError(f"--init {how}: {_one_line(err)}") from err
     try:
         initialise = importlib.import_module("liegeo.initialise")
     except ModuleNotFoundError as err:

@@ -243,5 +243,6 @@ def warp(image: Image | ArrayLike, transform: ArrayLike | Sequence[ArrayLike], o
         near = np.rint(j[:, inside]).astype(np.intp)
         inside[np.flatnonzero(inside)[~img.valid[tuple(near)]]] = False
     inside = inside.reshape(ref.shape)
-    warped = Image(out.reshape(ref.shape), ref.spacing, f"{img.name} warped", valid=inside)
+    warped = Image(out.reshape(ref.shape), ref.spacing, f"{img.name} warped", valid=inside,
+                   direction=ref.direction, origin=ref.origin)     # on the reference's grid
     return warped, inside

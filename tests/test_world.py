@@ -252,3 +252,11 @@ def test_initial_transforms_centre_and_identity():
     np.testing.assert_array_equal(initial_transform(a, b, "centre"), np.eye(3))
     with pytest.raises(ValueError, match="how must be"):
         initial_transform(a, b, "moments")
+
+
+def test_a_warped_image_sits_on_the_reference_grid_in_the_world():
+    from liegeo.warp import warp
+
+    fixed, moving = two_oblique_images()
+    warped, _ = warp(moving, np.eye(4), reference=fixed)
+    np.testing.assert_array_equal(index_to_world(warped), index_to_world(fixed))
