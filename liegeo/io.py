@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import re
 import warnings
 from collections.abc import Sequence
 
@@ -126,8 +127,9 @@ def load(path: str | pathlib.Path, spacing: float | Sequence[float] | None = Non
 
 def _what_went_wrong(err: Exception) -> str:
     """The reader's complaint, without advice that does not apply to :func:`load`."""
-    text = str(err).replace("Use force=True to force reading.", "").strip()
-    if isinstance(err, EOFError) or "end-of-stream" in text or "truncated" in text.lower():
+    text = " ".join(str(err).replace("Use force=True to force reading.", "").split())
+    short = re.search(r"expected \d+ bytes, got \d+", text.lower())   # nibabel, uncompressed
+    if isinstance(err, EOFError) or short or "end-of-stream" in text or "truncated" in text.lower():
         return f"a file that ends too early, truncated or damaged ({type(err).__name__}: {text})"
     return f"{type(err).__name__}: {text}"
 

@@ -313,6 +313,13 @@ def test_a_truncated_nifti_says_truncated_not_wrong_extension(tmp_path):
     message = str(info.value)
     assert "expected a complete NIfTI" in message and "truncated" in message
     assert "expected one of" not in message
+    raw = tmp_path / "good.nii"                                # uncompressed, cut short
+    nibabel.save(nibabel.load(good), raw)
+    cut = tmp_path / "cut.nii"
+    cut.write_bytes(raw.read_bytes()[: raw.stat().st_size // 2])
+    with pytest.raises(NotAnImageError, match="truncated") as info:
+        load(cut)
+    assert "\n" not in str(info.value)                        # one line
 
 
 def test_rgba_png_opaque_is_converted_with_a_warning_transparent_is_refused(tmp_path):
