@@ -174,8 +174,8 @@ def run(args: argparse.Namespace) -> str:
             f"{result.nit} iterations, {result.nfev} evaluations, {seconds:.1f} s\n"
             f"wrote {', '.join(written)} to {out}" +
             ("" if moving_reoriented is moving else
-             f"\n(MOVING's array axes were taken in the order {axes}, flipped where "
-             f"{signs} is -1, to match FIXED's; its voxels stay where the scanner put them)"))
+             f"\nMOVING's array axes were reordered {axes} with signs {signs} to lie along "
+             "FIXED's (no voxel moved in the scanner's frame)"))
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -210,6 +210,8 @@ def _start_transform(fixed: Image, moving: Image, how: str) -> np.ndarray:
     try:
         initialise = importlib.import_module("liegeo.initialise")
     except ModuleNotFoundError as err:
+        if err.name != "liegeo.initialise":          # it exists but lacks a dependency
+            raise CommandError(f"--init moments: {_one_line(err)}") from err
         raise CommandError("--init moments needs the module liegeo.initialise, which this "
                            "installation of liegeo does not have; use --init centre or "
                            "--init identity") from err
