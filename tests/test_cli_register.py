@@ -101,6 +101,7 @@ def head_points_lps(fixed_path):
                      for p in kji])
 
 
+@pytest.mark.slow
 def test_the_tfm_maps_fixed_lps_points_as_the_true_map_does(registered):
     status, stdout, out, fixed, _, truth_lps = registered
     assert status == 0
@@ -113,6 +114,7 @@ def test_the_tfm_maps_fixed_lps_points_as_the_true_map_does(registered):
     assert "MI" in stdout and "iterations" in stdout and "transform.tfm" in stdout
 
 
+@pytest.mark.slow
 def test_simpleitk_resampling_with_the_tfm_lines_up_as_the_truth_does(registered):
     _, _, out, fixed, moving, truth_lps = registered
     f, m = sitk.ReadImage(fixed, sitk.sitkFloat32), sitk.ReadImage(moving, sitk.sitkFloat32)
@@ -135,6 +137,7 @@ def test_simpleitk_resampling_with_the_tfm_lines_up_as_the_truth_does(registered
     assert unregistered > 3 * with_truth                  # so the comparison means something
 
 
+@pytest.mark.slow
 def test_the_other_outputs_open_in_other_tools(registered):
     _, _, out, fixed, _, truth_lps = registered
     assert sorted(f.name for f in out.iterdir() if ".run" not in f.name) == [
@@ -351,6 +354,7 @@ def write_as_dicom_series(nifti_path, folder):
     return str(folder)
 
 
+@pytest.mark.slow
 def test_a_dicom_series_registers_to_a_nifti_in_scanner_space(oblique_pair, tmp_path):
     fixed, moving, truth = oblique_pair
     series = write_as_dicom_series(moving, tmp_path / "series")
@@ -372,6 +376,7 @@ def test_a_dicom_series_registers_to_a_nifti_in_scanner_space(oblique_pair, tmp_
     assert err.mean() <= MEAN_ERROR_MM, err.mean()
 
 
+@pytest.mark.slow
 def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, png_pair, capsys):
     out = tmp_path / "o"
     assert main(["register", *png_pair[:2], "--levels", "4", "2", "1", "--out", str(out),
