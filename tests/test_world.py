@@ -238,15 +238,28 @@ def test_reorienting_keeps_every_voxel_where_it_was_in_the_world():
 
 def test_initial_transforms_centre_and_identity():
     fixed, moving = two_oblique_images()
-    # identity: the world identity, so every fixed voxel maps to its own world point
-    t = initial_transform(fixed, moving, "identity")
-    np.testing.assert_allclose(world_transform(t, fixed, moving), np.eye(4), atol=1e-9)
-    # centre: the array centres coincide (the moving image's centre is where the fixed
-    # centre goes), and no rotation relative to the world frames
-    t = initial_transform(fixed, moving, "centre")
-    np.testing.assert_allclose(t[:3, 3], 0.0, atol=1e-12)
-    w = world_transform(t, fixed, moving)
-    np.testing.assert_allclose(w[:3, :3], np.eye(3), atol=1e-9)
+    f_ref, m_ref = sitk_image(fixed), sitk_image(moving)
+    centre_f = (np.asarray(fixed.shape) - 1) / 2
+    # fixed points: the centre and one voxel along each axis from it (continuous indices)
+    idx = np.vstack([centre_f, centre_f + np.eye(3)])
+    p = np.array([f_ref.TransformContinuousIndexToPhysicalPoint(i.tolist()) for i in idx])
+    centred = ((idx - centre_f) * np.asarray(fixed.spacing)).T
+
+    def moving_world(t):
+        j, _ = moving_indices(centred, t, moving.shape, moving.spacing)
+        return np.array([m_ref.TransformContinuousIndexToPhysicalPoint(c.tolist())
+                         for c in j.T])
+
+    # identity: every fixed point lands on its own world position (SimpleITK's geometry)
+    np.testing.assert_allclose(moving_world(initial_transform(fixed, moving, "identity")), p,
+                               atol=1e-9)
+    # centre: the fixed centre lands on the moving centre, and the world steps are kept
+    # (a pure translation in the scanner's frame)
+    q = moving_world(initial_transform(fixed, moving, "centre"))
+    centre_m = (np.asarray(moving.shape) - 1) / 2
+    np.testing.assert_allclose(q[0], m_ref.TransformContinuousIndexToPhysicalPoint(
+        centre_m.tolist()), atol=1e-9)
+    np.testing.assert_allclose(q[1:] - q[0], p[1:] - p[0], atol=1e-9)
     # two axis-aligned images: the identity, register's own default start
     a, b = Image(np.zeros((4, 5))), Image(np.zeros((6, 3)), 2.0, origin=(7.0, 1.0))
     np.testing.assert_array_equal(initial_transform(a, b, "centre"), np.eye(3))
