@@ -40,6 +40,7 @@ from importlib import metadata
 import numpy as np
 
 from liegeo.image import Image
+from liegeo.registration import DEFAULT_SAMPLES
 
 #: Where the results go without ``--out``.
 DEFAULT_OUT = "registration-output"
@@ -104,7 +105,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "they are; moments aligns the centres of mass and principal axes "
                         "(needs liegeo.initialise)")
     p.add_argument("--samples", metavar="N", type=int, default=None,
-                   help="fixed voxels sampled per level (default 16384 in 2-D, 32768 in 3-D)")
+                   help="fixed voxels sampled per level (default "
+                        f"{DEFAULT_SAMPLES[2]} in 2-D, {DEFAULT_SAMPLES[3]} in 3-D)")
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
                    help=f"output folder, created if missing (default {DEFAULT_OUT})")
     p.add_argument("--quiet", action="store_true", help="no progress display")
