@@ -45,6 +45,15 @@ from liegeo.registration import DEFAULT_SAMPLES
 #: Where the results go without ``--out``.
 DEFAULT_OUT = "registration-output"
 
+#: Fixed voxels over which the summary's MI before and after is measured (all if
+#: fewer): 2²⁰ pin MI down to ~1e-3 nats, at a fraction of the time and memory
+#: of all 8.7 M voxels of a 1 mm head (measured 9 s per evaluator built on all).
+SUMMARY_SAMPLES = 2 ** 20
+
+#: Largest block of fixed voxels resampled or plotted at once: warping keeps
+#: about 100 bytes per voxel, so 2²³ voxels stay under 1 GB.
+SLAB_VOXELS = 2 ** 23
+
 #: The ``--init`` choices (see :func:`_start_transform`).
 INITS = ("centre", "identity", "moments")
 
@@ -148,7 +157,8 @@ def run(args: argparse.Namespace) -> str:
     group = args.group if args.group is not None else f"SE{fixed.ndim}"
     moving_reoriented, axes, signs = reorient_like(moving, fixed)
     start = _start_transform(fixed, moving_reoriented, args.init)
-    mi_before = _mi(fixed, moving_reoriented, start, args.bins)
+    mi = _evaluator(fixed, moving_reoriented, args.bins)
+    mi_before = float(mi(start))
     if not np.isfinite(mi_before):
         raise CommandError(f"the images do not overlap at the start (--init {args.init}): no "
                            "voxel of FIXED maps inside MOVING; try another --init")
@@ -160,7 +170,7 @@ def run(args: argparse.Namespace) -> str:
     except (ValueError, NotInGroupError) as err:
         raise CommandError(_one_line(err)) from err
     seconds = time.perf_counter() - t0
-    mi_after = _mi(fixed, moving_reoriented, result.matrix, args.bins)
+    mi_after = float(mi(result.matrix))
     if not np.isfinite(mi_after):
         raise CommandError("the registration ended where the images no longer overlap")
     record = {"group": group, "method": args.method, "init": args.init,
@@ -172,7 +182,7 @@ def run(args: argparse.Namespace) -> str:
         _write_outputs(tmp, result, fixed, moving_reoriented, args, record)
         written = sorted(f.name for f in tmp.iterdir() if ".run" not in f.name)
     return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
-            f"({group}, {args.method}): MI {mi_before:.4f} -> {mi_after:.4f} nats (all voxels), "
+            f"({group}, {args.method}): MI {mi_before:.4f} -> {mi_after:.4f} nats, "
             f"{result.nit} iterations, {result.nfev} evaluations, {seconds:.1f} s\n"
             f"wrote {', '.join(written)} to {out}" +
             ("" if moving_reoriented is moving else
@@ -223,14 +233,51 @@ def _start_transform(fixed: Image, moving: Image, how: str) -> np.ndarray:
         raise CommandError(f"--init moments: {_one_line(err)}") from err
 
 
-def _mi(fixed: Image, moving: Image, matrix: np.ndarray, bins: int) -> float:
-    """MI (nats) over every fixed voxel that maps inside the moving image; nan if none."""
+def _evaluator(fixed: Image, moving: Image, bins: int):
+    """MI (nats) of a matrix over :data:`SUMMARY_SAMPLES` fixed voxels (cubic; nan: no overlap)."""
     from liegeo.mutual_information import MutualInformation
 
     try:
-        return float(MutualInformation(fixed, moving, bins=bins, order=3)(matrix))
+        return MutualInformation(fixed, moving, bins=bins, order=3, sampling=SUMMARY_SAMPLES)
     except ValueError as err:
         raise CommandError(_one_line(err)) from err
+
+
+def _resample(moving: Image, matrix: np.ndarray, fixed: Image) -> np.ndarray:
+    """``moving ∘ matrix`` on the fixed grid (cubic), slab by slab along axis 0.
+
+    A slab of fixed rows ``[a, b)`` is an image of its own, centred elsewhere:
+    its centred coordinates are the full image's minus ``shift`` (mm, axis 0), so
+    it is warped by ``matrix · translation(shift)``.
+    """
+    from liegeo.warp import warp
+
+    rows = max(2, SLAB_VOXELS // int(np.prod(fixed.shape[1:])))    # an Image needs 2
+    out = np.empty(fixed.shape, np.float32)
+    n0, d = fixed.shape[0], fixed.ndim
+    edges = list(range(0, n0, rows)) + [n0]
+    if len(edges) > 2 and edges[-1] - edges[-2] < 2:                # no 1-row last slab
+        del edges[-2]
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        shift = np.eye(d + 1)
+        shift[0, d] = ((a + b - 1) / 2 - (n0 - 1) / 2) * fixed.spacing[0]
+        slab = Image(np.zeros((b - a, *fixed.shape[1:]), np.float32), fixed.spacing)
+        out[a:b] = warp(moving, np.asarray(matrix) @ shift, order=3, reference=slab)[0].array
+    return out
+
+
+def _overlay_images(fixed: Image) -> tuple[Image, str]:
+    """The fixed image for the overlay figure: all of it, or for a large volume the few
+    middle slices of its last axis the figure shows (cropped symmetrically, so its centre
+    and therefore every matrix stay the same)."""
+    if fixed.ndim == 2 or fixed.array.size <= SLAB_VOXELS:
+        return fixed, ""
+    n = fixed.shape[2]
+    k = 3 if n % 2 else 4
+    lo = (n - k) // 2
+    crop = Image(fixed.array[:, :, lo:lo + k], fixed.spacing, fixed.name,
+                 valid=None if fixed.valid is None else fixed.valid[:, :, lo:lo + k])
+    return crop, "\nlarge volume: middle slices only, joint histograms of those slices"
 
 
 @contextlib.contextmanager
@@ -266,7 +313,6 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     """Every output file, into ``tmp``."""
     from liegeo.io import save
     from liegeo.viz import plot_overlays
-    from liegeo.warp import warp
     from liegeo.world import RAS_TO_LPS
 
     world = result.to_world(fixed, moving)
@@ -283,10 +329,12 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
                              "(see liegeo.warp, liegeo.world)",
               "versions": _versions()}
     (tmp / "transform.json").write_text(json.dumps(record, indent=2) + "\n")
-    warped, _ = warp(moving, result.matrix, order=3, reference=fixed)
-    save(fixed.with_array(warped.array, name="moving resampled"),
+    save(fixed.with_array(_resample(moving, result.matrix, fixed), name="moving resampled"),
          tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
-    fig = plot_overlays(fixed, moving, result.matrix, bins=args.bins)
+    shown, note = _overlay_images(fixed)
+    fig = plot_overlays(shown, moving, result.matrix, bins=args.bins)
+    fig.suptitle(f"{pathlib.Path(args.fixed).name} (fixed) vs {pathlib.Path(args.moving).name} "
+                 f"(moving){note}", fontsize=12)
     fig.savefig(tmp / "overlay.png", dpi=80)
     result.save(tmp / "history.npz")
 

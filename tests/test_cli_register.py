@@ -386,3 +386,42 @@ def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, png_pair
     assert [f.name for f in out.glob("history.run*.npz")] == ["history.run0.npz"]
     assert RegistrationResult.load(out / "history.npz").runs[0]["factor"] == 2
     assert json.loads((out / "transform.json").read_text())["levels"] == [2]
+
+
+# ------------------------------------------------ large volumes, in pieces
+def test_resampling_slab_by_slab_equals_one_warp(monkeypatch):
+    from liegeo import cli_register
+    from liegeo.image import Image
+    from liegeo.warp import warp
+
+    rng = np.random.default_rng(0)
+    fixed = Image(np.zeros((11, 6, 5)), (1.5, 1.0, 2.0))
+    moving = Image(rng.random((9, 8, 7)), (1.2, 0.9, 1.7))
+    t = np.eye(4)
+    t[:3, :3] = Rotation.from_rotvec([0.1, -0.2, 0.15]).as_matrix()
+    t[:3, 3] = [0.7, -1.1, 0.4]
+    whole = warp(moving, t, order=3, reference=fixed)[0].array
+    monkeypatch.setattr(cli_register, "SLAB_VOXELS", 2 * 6 * 5)      # slabs of 2 rows (+1)
+    np.testing.assert_allclose(cli_register._resample(moving, t, fixed), whole, atol=1e-5)
+
+
+def test_the_overlay_of_a_large_volume_shows_its_own_middle_slice(monkeypatch):
+    from liegeo import cli_register
+    from liegeo.image import Image
+    from liegeo.warp import warp
+
+    rng = np.random.default_rng(1)
+    moving = Image(rng.random((7, 8, 9)), (1.0, 1.1, 1.3))
+    t = np.eye(4)
+    t[:3, 3] = [0.3, 0.2, -0.4]
+    monkeypatch.setattr(cli_register, "SLAB_VOXELS", 10)
+    for n in (9, 10):                                   # odd and even last axes
+        fixed = Image(rng.random((6, 7, n)), (1.2, 1.0, 1.1))
+        shown, note = cli_register._overlay_images(fixed)
+        assert "middle slices" in note
+        np.testing.assert_array_equal(shown.array[:, :, shown.shape[2] // 2],
+                                      fixed.array[:, :, n // 2])
+        for m in (np.eye(4), t):                        # "before" and "after" panels alike
+            full = warp(moving, m, reference=fixed)[0].array[:, :, n // 2]
+            part = warp(moving, m, reference=shown)[0].array[:, :, shown.shape[2] // 2]
+            np.testing.assert_allclose(part, full, atol=1e-6)
