@@ -174,8 +174,10 @@ def run(args: argparse.Namespace) -> str:
     if not np.isfinite(mi_after):
         raise CommandError("the registration ended where the images no longer overlap")
     record = {"group": group, "method": args.method, "init": args.init,
-              "levels": list(args.levels) if args.levels else None, "bins": args.bins,
-              "samples": args.samples, "mi_before": mi_before, "mi_after": mi_after,
+              "levels": list(dict.fromkeys(run["factor"] for run in result.runs)),
+              "bins": args.bins, "samples_per_run": [run["n_samples"] for run in result.runs],
+              "mi_before": mi_before, "mi_after": mi_after,
+              "mi_measured_on": f"up to {SUMMARY_SAMPLES} fixed voxels, cubic interpolation",
               "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,
               "moving_axes": {"axes": list(axes), "signs": list(signs)}}
     with _staging(out) as tmp:
