@@ -239,7 +239,8 @@ def test_image_placement_defaults_and_validation():
 
 
 def test_png_is_placed_as_itk_places_it(tmp_path):
-    sitk = pytest.importorskip("SimpleITK")
+    import SimpleITK as sitk
+
     from liegeo.world import index_to_world
 
     a = (np.arange(6 * 9) % 200).astype(np.uint8).reshape(6, 9)
