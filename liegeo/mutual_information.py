@@ -234,7 +234,7 @@ class MutualInformation:
         self.fixed_bins = bin_index(fixed.array.ravel()[flat], *fixed.intensity_range(),
                                     self.bins)
         self.moving_range = moving.intensity_range()
-        self._coeffs = spline_coefficients(moving.array, self.order)
+        self._coeffs = spline_coefficients(moving.interpolation_array(), self.order)
         fused = bool(fast) if fast is not None else self.n_samples >= FUSED_SAMPLES
         self._backend = FusedJoint(self) if fused else NumpyJoint(self)
         self.backend = self._backend.name
