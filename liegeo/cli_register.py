@@ -174,8 +174,8 @@ def run(args: argparse.Namespace) -> str:
     if not np.isfinite(mi_after):
         raise CommandError("the registration ended where the images no longer overlap")
     record = {"group": group, "method": args.method, "init": args.init,
-              "levels": list(dict.fromkeys(run["factor"] for run in result.runs)),
-              "bins": args.bins, "samples_per_run": [run["n_samples"] for run in result.runs],
+              "levels": list(dict.fromkeys(run.factor for run in result.runs)),
+              "bins": args.bins, "samples_per_run": [run.n_samples for run in result.runs],
               "mi_before": mi_before, "mi_after": mi_after,
               "mi_measured_on": f"up to {SUMMARY_SAMPLES} fixed voxels, cubic interpolation",
               "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,

@@ -166,9 +166,10 @@ def moving_indices(points: NDArray, matrix: ArrayLike, shape: Sequence[int],
     Returns
     -------
     j : ndarray, shape ``(d, N)``
-        Fractional voxel indices ``T x / spacing + (shape − 1)/2``, clamped to
-        ``[0, shape − 1]`` (only points within :data:`EDGE_TOL` of the grid
-        are inside, so the clamp moves an inside point by at most that).
+        Fractional voxel indices ``T x / spacing + (shape − 1)/2``; inside
+        points are clamped to ``[0, shape − 1]`` (they lie within
+        :data:`EDGE_TOL` of it, so the clamp moves them by at most that),
+        outside points are left where they map.
     inside : ndarray of bool, shape ``(N,)``
         ``−EDGE_TOL ≤ j ≤ shape − 1 + EDGE_TOL`` on every axis.
     """
@@ -184,7 +185,7 @@ def moving_indices(points: NDArray, matrix: ArrayLike, shape: Sequence[int],
     j = (m[:d, :d] * scale[:, None]) @ points + (m[:d, d] * scale + centre)[:, None]
     upper = np.asarray(shape)[:, None] - 1.0
     inside = np.all((j >= -EDGE_TOL) & (j <= upper + EDGE_TOL), axis=0)
-    np.clip(j, 0.0, upper, out=j)
+    j[:, inside] = np.clip(j[:, inside], 0.0, upper)
     return j, inside
 
 

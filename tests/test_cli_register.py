@@ -384,7 +384,7 @@ def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, png_pair
     assert len(list(out.glob("history.run*.npz"))) == 3
     assert main(["register", *png_pair[:2], "--levels", "2", "--out", str(out), "--quiet"]) == 0
     assert [f.name for f in out.glob("history.run*.npz")] == ["history.run0.npz"]
-    assert RegistrationResult.load(out / "history.npz").runs[0]["factor"] == 2
+    assert RegistrationResult.load(out / "history.npz").runs[0].factor == 2
     assert json.loads((out / "transform.json").read_text())["levels"] == [2]
 
 
