@@ -246,6 +246,10 @@ def test_save_load_and_plot(ct_case, tmp_path, png_dir):
     np.testing.assert_array_equal(back.mi, res.mi)
     assert back.groups == res.groups and back.nit == res.nit and back.nfev == res.nfev
     assert len(back.runs) == len(res.runs) == 4
+    assert [r.meta() for r in back.runs] == [r.meta() for r in res.runs]
+    assert back.boundaries() == res.boundaries() == [sum(r.nit for r in res.runs[:k])
+                                                      for k in range(1, 4)]
+    assert (back.converged, back.message) == (res.converged, res.message)
     assert len(back.history) == res.nit
     np.testing.assert_array_equal(back.history[-1].simplex, res.history[-1].simplex)
     # history is in search units; to_mm converts a stage's element back
