@@ -84,6 +84,8 @@ def draw_unit_square(ax: Axes, A: ArrayLike, color: str = "#0072B2", label: str 
         image outline (its data are ``SQUARE @ A[:2, :2].T``).
     """
     A = np.asarray(A, dtype=float)
+    if A.shape == (2, 2):                      # a linear map: act() takes homogeneous 3×3
+        A = np.block([[A, np.zeros((2, 1))], [np.zeros((1, 2)), np.ones((1, 1))]])
     ax.plot(SQUARE[:, 0], SQUARE[:, 1], color="0.6", lw=0.9, ls="--")
     out = act(A, SQUARE)
     ax.plot(out[:, 0], out[:, 1], color=color, lw=1.8, label=label)
