@@ -11,6 +11,7 @@ import them (checked at the end).
 from __future__ import annotations
 
 import importlib.util
+import subprocess
 import sys
 from pathlib import Path
 
@@ -84,7 +85,6 @@ def test_registrations_and_report(bench, case, tmp_path):
     text = bench.report("cmd", {"cores": 2}, ("0", "0"), [case], mi_rows, rows, [], 1.0)
     assert "| ct96 | liegeo geometric | 1 |" in text
     assert "## 1. One MI evaluation" in text
-    assert "SimpleITK" not in sys.modules and "dipy" not in sys.modules
 
 
 def test_main_writes_the_report(bench, tmp_path):
@@ -93,4 +93,16 @@ def test_main_writes_the_report(bench, tmp_path):
     bench.main(["--quick", "--no-peers", "--parts", "", "--out", str(out)])
     text = out.read_text()
     assert "Machine: cores" in text and "`crop`: MNI T1 crop 128×128×70" in text
-    assert "SimpleITK" not in sys.modules and "dipy" not in sys.modules
+
+
+def test_the_liegeo_side_imports_no_peer():
+    # Checked in a fresh interpreter: this test process may hold SimpleITK already (the
+    # world-coordinate tests use it as their independent reference).
+    code = (f"import importlib.util, sys; spec = importlib.util.spec_from_file_location("
+            f"'bench_registration', {str(BENCH)!r}); m = importlib.util.module_from_spec(spec); "
+            "sys.modules[spec.name] = m; spec.loader.exec_module(m); "
+            "m.main(['--quick', '--no-peers', '--parts', '', '--out', sys.argv[1]]); "
+            "print(sorted(p for p in ('SimpleITK', 'dipy', 'itk', 'ants') if p in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code, "/dev/null"], capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
