@@ -30,7 +30,7 @@ import numpy as np
 import pyvista as pv
 from numpy.typing import ArrayLike
 
-from liegeo._notebook_env import fast_mode
+from liegeo._notebook_env import backend_3d
 from liegeo.groups.base import LieGroup
 from liegeo.groups.rotations import SO3
 from liegeo.groups.special_linear import SL3
@@ -69,12 +69,13 @@ def new_plotter(shape: tuple[int, int] = (1, 1), off_screen: bool | None = None,
 def show(plotter: pv.Plotter, backend: str | None = None):
     """Show ``plotter`` in a notebook: ``"trame"`` (interactive) or ``"static"``.
 
-    The default is ``"static"`` under ``LIEGEO_FAST=1`` and ``"trame"`` otherwise.
+    The default is ``"static"`` under ``LIEGEO_FAST=1`` or when trame is not
+    installed, and ``"trame"`` otherwise (``liegeo._notebook_env.backend_3d``).
     On Binder or JupyterHub the trame view goes through jupyter-server-proxy;
     ``binder/start`` sets ``PYVISTA_TRAME_SERVER_PROXY_PREFIX`` for that.
     """
     if backend is None:
-        backend = "static" if fast_mode() else "trame"
+        backend = backend_3d()[0]
     if backend == "static":
         return plotter.show(jupyter_backend=backend)
     # trame-pyvista loads trame-vtklocal, which downloads a VTK.wasm bundle at run
