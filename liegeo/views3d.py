@@ -222,7 +222,10 @@ def so3_ball(rotations: ArrayLike, *, group: LieGroup | None = None,
                 color="#BBBBBB", opacity=0.12, smooth_shading=True)
     pl.add_mesh(pv.Sphere(radius=np.pi, theta_resolution=12, phi_resolution=12).extract_all_edges(),
                 color="#999999", opacity=0.25, line_width=1)
-    legend = [("spheres: vertices at their rotation vectors", "#333333")]
+    # Two elements are the ends of one curve, more are a simplex: the key says which.
+    curve = len(R) == 2
+    legend = [("spheres: the two ends at their rotation vectors" if curve
+               else "spheres: vertices at their rotation vectors", "#333333")]
     if edges:
         crossed = False
         for i in range(len(R)):
@@ -234,10 +237,11 @@ def so3_ball(rotations: ArrayLike, *, group: LieGroup | None = None,
                     crossed = True
                     pl.add_mesh(pv.PolyData(np.array([e, -e])), color="#D55E00", point_size=11,
                                 render_points_as_spheres=False)
-        legend.insert(0, ("grey lines: geodesic edges, Eq. (9)", "#555555"))
+        legend.insert(0, ("grey line: the geodesic, Eq. (9)" if curve
+                          else "grey lines: geodesic edges, Eq. (9)", "#555555"))
         if crossed:
-            legend.append(("orange squares: an edge leaves the ball and re-enters "
-                           "opposite (one rotation)", "#D55E00"))
+            legend.append((f"orange squares: {'the geodesic' if curve else 'an edge'} leaves "
+                           "the ball and re-enters opposite (one rotation)", "#D55E00"))
     for k, (wk, name) in enumerate(zip(w, names, strict=True)):
         colour = PALETTE[k % len(PALETTE)]
         pl.add_mesh(pv.Sphere(radius=0.12, center=wk), color=colour, smooth_shading=True)
@@ -253,10 +257,12 @@ def so3_ball(rotations: ArrayLike, *, group: LieGroup | None = None,
     for name, rot in (points or {}).items():
         wk = group.log(group.check(rot))
         pl.add_mesh(pv.Sphere(radius=0.09, center=wk), color="black")
-        pl.add_point_labels(wk[None], [name], font_size=16, text_color="black", shape=None,
-                            show_points=False, always_visible=True)
+        # the label sits a little above its point, clear of a vertex's label at the same place
+        pl.add_point_labels((wk + [0.0, 0.0, 0.45])[None], [name], font_size=16,
+                            text_color="black", shape=None, show_points=False,
+                            always_visible=True)
     if points:
-        legend.append(("black: other points", "black"))
+        legend.append(("black: the labelled points", "black"))
     pl.show_grid(xtitle="w1 (rad)", ytitle="w2 (rad)", ztitle="w3 (rad)", font_size=12,
                  color="#444444", bounds=[-np.pi, np.pi] * 3)
     _key(pl, legend, top=True)

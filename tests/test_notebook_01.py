@@ -35,7 +35,7 @@ def test_notebook_01_teaches_with_thin_cells_and_figures():
     # near-π error plot, SE(3) paths, no-log map, Fig. 1, out to 3, SL(3), Iwasawa, cube
     assert sum(count(c, PNG) for c in code) >= 8
     assert count(_cell("show(sl3_cube("), PNG) == 1, "the SL(3) cube is shown as a picture"
-    for marker in ("naive_log_so3(R) for R in Rs", "screw[:, :3, 3].T", "paper_line.plot(",
+    for marker in ("eps / gaps**2", "screw[:, :3, 3].T", "paper_line.plot(",
                    "plot_iwasawa_factors(q)"):
         assert count(_cell(marker), PNG) == 1, marker
     assert "NoRealLogError:" in _stdout("sl2.log(A)")
@@ -103,3 +103,27 @@ def test_notebook_01_exercise_verdicts_follow_the_determinant():
         det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
         inside = abs(det - 1) <= 1e-8            # CHECK_TOL, the tolerance of check()
         assert line.split(name, 1)[1].strip().startswith("in SL(2)" if inside else "not"), line
+
+
+@pytest.mark.slow
+def test_notebook_01_textbook_log_error_has_the_slope_the_text_states():
+    text = _stdout("slope = np.polyfit(")
+    slope = float(re.search(r"with p = (-?\d+\.\d+)", text).group(1))
+    # independently: scipy's rotation matrices, the textbook formula (5) written here
+    axis = np.array([1.0, 2.0, -0.5]) / np.linalg.norm([1.0, 2.0, -0.5])
+    gaps = np.logspace(-1, -12, 45)
+    fit = (gaps > 1e-7) & (gaps < 1e-3)
+    errs = []
+    for g in gaps[fit]:
+        R = Rotation.from_rotvec((np.pi - g) * axis).as_matrix()
+        th = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+        w = th / (2 * np.sin(th)) * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0],
+                                              R[1, 0] - R[0, 1]])
+        errs.append(np.linalg.norm(w - (np.pi - g) * axis))
+    ref = np.polyfit(np.log(gaps[fit]), np.log(errs), 1)[0]
+    # rounding errors scatter the points by a factor of a few: a fitted slope over 4 decades
+    # moves by ~0.1 between two implementations; the theory says −2 (the text)
+    assert slope == pytest.approx(ref, abs=0.15)
+    assert slope == pytest.approx(-2.0, abs=0.2)
+    assert "largest liegeo error" in text
+    assert float(re.search(r"largest liegeo error: (\S+) rad", text).group(1)) < 1e-14

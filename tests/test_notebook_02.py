@@ -51,8 +51,8 @@ def test_notebook_02_teaches_with_thin_cells_and_figures():
 def test_notebook_02_so3_distance_and_constant_speed():
     text = _stdout("Slerp([0.0, 1.0]")
     u = np.array([0.8, 0.6, 0.0])
-    R1 = Rotation.from_rotvec(2.3 * u + [0, 0, 0.5])
-    R2 = Rotation.from_rotvec(-2.3 * u - [0, 0, 0.2])
+    R1 = Rotation.from_rotvec(1.6 * u + [0, 0, 0.6])
+    R2 = Rotation.from_rotvec(-2.3 * u - [0, 0, 0.4])
     d = np.sqrt(2) * (R1.inv() * R2).magnitude()
     # printed with repr precision
     assert _after(text, "d(R1, R2) =") == pytest.approx(d, abs=1e-12)
@@ -104,3 +104,18 @@ def test_notebook_02_sl2_lengths():
     assert measured[1] == pytest.approx(riem, abs=1e-3)
     ex = _stdout("A2_sym = sl2.exp(")
     assert _after(ex, "subgroup:") == pytest.approx(_after(ex, "Riemannian:"), abs=1e-9)
+
+
+def test_notebook_02_geodesic_crosses_a_half_turn_between_the_marked_points():
+    """The text: the geodesic from R1 to R2 passes through a half turn, t = 0.3 before it
+    and t = 0.85 after it. Checked with scipy's Slerp on the notebook's R1, R2."""
+    from scipy.spatial.transform import Slerp
+
+    u = np.array([0.8, 0.6, 0.0])
+    ends = Rotation.from_rotvec([1.6 * u + [0, 0, 0.6], -2.3 * u - [0, 0, 0.4]])
+    t = np.linspace(0.0, 1.0, 2001)
+    angle = Slerp([0.0, 1.0], ends)(t).magnitude()
+    top = t[np.argmax(angle)]
+    # 2000 steps along a curve that turns by 2.27 rad (d/√2): samples 1.1e-3 rad apart
+    assert angle.max() == pytest.approx(np.pi, abs=1.2e-3)
+    assert 0.3 < top < 0.85

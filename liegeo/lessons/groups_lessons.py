@@ -27,10 +27,12 @@ HAND = np.array([[0.0, 0.0], [0.5, 0.0]])
 def naive_log_so3(R: ArrayLike) -> NDArray[np.float64]:
     """Rotation vector of ``R`` by the textbook formula (5), *without* care near π.
 
-    ``θ = arccos((tr R − 1)/2)``, ``w = θ/(2 sin θ) · vee(R − Rᵀ)``. The
-    difference ``R − Rᵀ`` is of size ``sin θ`` and is computed from entries of
-    size 1, so near θ = π its relative error is about ``ε / (π − θ)``; at
-    θ = π it is 0/0. Compare with ``SO3().log`` (quaternion route).
+    ``θ = arccos((tr R − 1)/2)``, ``w = θ/(2 sin θ) · vee(R − Rᵀ)``. Near
+    θ = π, arccos is ill-conditioned (θ off by about ``ε / (π − θ)``), so
+    ``sin θ ≈ π − θ`` has relative error about ``ε / (π − θ)²`` and the whole
+    rotation vector with it; ``R − Rᵀ`` (size ``2 sin θ`` from entries of
+    size 1) adds a smaller ``ε / (π − θ)``. At θ = π it is 0/0. Compare with
+    ``SO3().log`` (quaternion route).
 
     Parameters
     ----------

@@ -88,10 +88,10 @@ class Labels:
     def __init__(self, ax: Axes, k: int, size: int, **style: Any):
         self.k = k
         origin = (0.0,) * k
-        if k == 2:
-            # a few points up and right of the marker, whatever the data scale
-            style.setdefault("transform", ax.transData + ScaledTranslation(
-                5 / 72, 4 / 72, ax.figure.dpi_scale_trans))
+        # a few points up and right of the marker, whatever the data scale (in 3-D too:
+        # a label drawn on its point hid the centroid's marker behind it)
+        style.setdefault("transform", ax.transData + ScaledTranslation(
+            5 / 72, 4 / 72, ax.figure.dpi_scale_trans))
         self.texts = [ax.text(*origin, "", **style) for _ in range(size)]
 
     def set(self, positions: np.ndarray, strings: Sequence[str]) -> None:

@@ -88,6 +88,10 @@ class RotationSimplexView(SimplexView):
         self.ball = self.figure.add_subplot(grid[0], projection="3d")
         self.zoom = self.figure.add_subplot(grid[1], projection="3d")
         self.right = self.figure.add_subplot(grid[2], projection="3d")
+        for ax in (self.ball, self.zoom):
+            # draw in the order added (centroid and trials after the vertices), not by
+            # depth: mplot3d's depth sort hid the centroid behind a vertex
+            ax.computed_zorder = False
         self._draw_ball()
         ball = Embedding(rotation_vectors, 3, ball_radius=np.pi)
         self.ball_layer = SimplexLayer(self.ball, ball, self.group, self.chart, n1,
