@@ -365,9 +365,34 @@ def _window(volume: np.ndarray, percentiles: tuple[float, float]) -> np.ndarray:
     return np.clip((v - lo) / (hi - lo if hi > lo else 1.0), 0.0, 1.0)
 
 
+#: A windowed intensity (0–1) that suits ``background=`` for MRI: the air around a head
+#: is 0, tissue well above 0.02.
+BACKGROUND = 0.02
+
+
+def _slices(grid: pv.ImageData, x: float, y: float, z: float, level: str | None,
+            background: float | None) -> pv.MultiBlock:
+    """Three orthogonal slices; with ``background``, each without the cells whose ``level``
+    (a point array, 0–1; for RGB the brightest channel) is below it, so that the black
+    air around a head does not hide the other planes."""
+    slices = grid.slice_orthogonal(x=x, y=y, z=z)
+    if background is None:
+        return slices
+    kept = pv.MultiBlock()
+    for block in slices:
+        values = np.asarray(block.point_data[level], dtype=float)
+        block.point_data["tissue"] = values.max(axis=1) / 255.0 if values.ndim == 2 else values
+        cut = block.threshold(background, scalars="tissue", all_scalars=True)
+        kept.append(cut if cut.n_cells else block)
+    return kept
+
+
 def _slice_labels(pl: pv.Plotter, grid: pv.ImageData, title: str | None) -> None:
+    # three labels an axis, whole millimetres, on the furthest edges: the default five on
+    # the outer edges overlapped at the corners
     pl.show_grid(xtitle="x (mm)", ytitle="y (mm)", ztitle="z (mm)", font_size=11,
-                 color="#444444")
+                 color="#444444", n_xlabels=3, n_ylabels=3, n_zlabels=3, fmt="%.0f",
+                 location="furthest")
     if title:
         pl.add_text(title, position="upper_edge", font_size=12)
     pl.camera_position = "iso"
@@ -379,7 +404,7 @@ def _slice_labels(pl: pv.Plotter, grid: pv.ImageData, title: str | None) -> None
 def orthogonal_slices(volume: Image | ArrayLike, spacing: ArrayLike | None = None, *,
                       plotter: pv.Plotter | None = None, centre: ArrayLike | None = None,
                       cmap: str = "gray", percentiles: tuple[float, float] = (1.0, 99.0),
-                      title: str | None = None) -> pv.Plotter:
+                      title: str | None = None, background: float | None = None) -> pv.Plotter:
     """Three orthogonal planes through a volume, in physical millimetres.
 
     Coordinates are liegeo's (:mod:`liegeo.warp`): array axis 0, 1, 2 is drawn
@@ -399,6 +424,10 @@ def orthogonal_slices(volume: Image | ArrayLike, spacing: ArrayLike | None = Non
         Display window: intensities below/above these percentiles saturate.
     plotter, title
         As in :func:`so3_ball`.
+    background : float, optional
+        Leave out the slices' cells whose windowed intensity (0–1) is below this
+        (e.g. :data:`BACKGROUND`), so that air does not hide the other planes;
+        default: draw the full planes.
 
     Returns
     -------
@@ -408,8 +437,8 @@ def orthogonal_slices(volume: Image | ArrayLike, spacing: ArrayLike | None = Non
     grid = _image_data(_window(vol, percentiles), spacing, "intensity")
     pl = _plotter(plotter)
     x, y, z = _centre(vol.shape, spacing, centre)
-    pl.add_mesh(grid.slice_orthogonal(x=x, y=y, z=z), cmap=cmap, clim=(0.0, 1.0),
-                show_scalar_bar=False, lighting=False)
+    pl.add_mesh(_slices(grid, x, y, z, "intensity", background), scalars="intensity",
+                cmap=cmap, clim=(0.0, 1.0), show_scalar_bar=False, lighting=False)
     pl.add_mesh(grid.outline(), color="#444444")
     _slice_labels(pl, grid, title)
     return pl
@@ -427,7 +456,8 @@ def volume_overlay(fixed: Image | ArrayLike, moving: Image | ArrayLike,
                    spacing: ArrayLike | None = None,
                    *, plotter: pv.Plotter | None = None, centre: ArrayLike | None = None,
                    percentiles: tuple[float, float] = (1.0, 99.0),
-                   title: str | None = "fixed (magenta) + moving (green)") -> pv.Plotter:
+                   title: str | None = "fixed (magenta) + moving (green)",
+                   background: float | None = None) -> pv.Plotter:
     """Orthogonal slices of two volumes blended in colour: where aligned they turn grey.
 
     The fixed volume goes into the red and blue channels (magenta), the
@@ -442,8 +472,8 @@ def volume_overlay(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Intensities on one grid (contrasts may differ; each is windowed alone).
     spacing : (3,) floats, optional
         Voxel size, mm (default: the fixed Image's own, or 1 mm).
-    centre, percentiles, plotter, title
-        As in :func:`orthogonal_slices`.
+    centre, percentiles, plotter, title, background
+        As in :func:`orthogonal_slices` (``background``: of the brighter volume).
 
     Returns
     -------
@@ -459,7 +489,8 @@ def volume_overlay(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     grid = _image_data(rgb, spacing, "rgb")
     pl = _plotter(plotter)
     x, y, z = _centre(f.shape, spacing, centre)
-    pl.add_mesh(grid.slice_orthogonal(x=x, y=y, z=z), scalars="rgb", rgb=True, lighting=False)
+    pl.add_mesh(_slices(grid, x, y, z, "rgb", background), scalars="rgb", rgb=True,
+                lighting=False)
     pl.add_mesh(grid.outline(), color="#444444")
     _slice_labels(pl, grid, title)
     return pl

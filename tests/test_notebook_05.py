@@ -84,3 +84,23 @@ def test_notebook_05_errors_in_mm():
     assert _error_mm(text, "SE(2) → SL(2)") < 0.1              # an eighth of a voxel
     assert _error_mm(text, "SE(3) → SL(3)") < 0.5              # a quarter of a 2 mm voxel
     assert _error_mm(text, "T1 ← PD, SE(2)") < 0.2             # a fifth of a 1 mm voxel
+
+
+def test_3d_views_of_notebook_05_leave_the_air_out():
+    """The notebook's 3-D views pass background=BACKGROUND: no drawn point is air (both
+    volumes below the threshold), while the full planes are mostly air around a head."""
+    import pyvista as pv
+
+    from liegeo import views3d
+    from liegeo.views3d import BACKGROUND
+
+    x, y, z = np.meshgrid(*[np.linspace(-1, 1, n) for n in (20, 22, 18)], indexing="ij")
+    head = ((x**2 + y**2 + z**2) < 0.5) * (1.0 + x)            # a ball of tissue in air
+    for background, air in ((None, True), (BACKGROUND, False)):
+        pl = views3d.volume_overlay(head, head, spacing=(1.0, 1.0, 1.0), background=background)
+        data = [a.mapper.dataset for a in pl.renderer.actors.values()
+                if getattr(a, "mapper", None) is not None and hasattr(a.mapper, "dataset")]
+        blocks = [b for d in data if isinstance(d, pv.MultiBlock) for b in d]
+        rgb = np.concatenate([np.asarray(b.point_data["rgb"]) for b in blocks])
+        assert np.any(rgb.max(axis=1) < BACKGROUND * 255) == air, background
+        pl.close()

@@ -144,7 +144,8 @@ def plot_joint_histogram(fixed: Image | ArrayLike, moving: Image | ArrayLike, bi
 
 def plot_overlays(fixed: Image | ArrayLike, moving: Image | ArrayLike, transform: ArrayLike,
                   bins: int = 32, tiles: int = 8, fig: Figure | None = None,
-                  spacing: float | Sequence[float] | None = None) -> Figure:
+                  spacing: float | Sequence[float] | None = None,
+                  after: str = "after registration") -> Figure:
     """Before (identity) and after (``transform``): checkerboard, colour blend, joint histogram.
 
     Parameters
@@ -159,6 +160,9 @@ def plot_overlays(fixed: Image | ArrayLike, moving: Image | ArrayLike, transform
     fig : Figure, optional
     spacing : float or sequence of float, optional
         Voxel size (mm) of plain-array images, as given to :func:`liegeo.register`.
+    after : str
+        What the second row shows: say "moved by the true transform" when
+        ``transform`` is the truth rather than a registration's result.
 
     Returns
     -------
@@ -169,7 +173,7 @@ def plot_overlays(fixed: Image | ArrayLike, moving: Image | ArrayLike, transform
     axes = fig.subplots(2, 3)
     d = fixed.ndim
     for row, (name, matrix) in zip(axes, [("before (identity)", np.eye(d + 1)),
-                                          ("after registration", np.asarray(transform))],
+                                          (after, np.asarray(transform))],
                                    strict=True):
         warped, inside = warp(moving, matrix, order=1, reference=fixed)
         extent = image_extent(fixed)
