@@ -361,12 +361,17 @@ class PredictStep(widgets.VBox):
     the value at the reflected point, chooses one of the four moves of
     :data:`NEXT_MOVES`, and presses "check": the answer says right or wrong,
     quotes the deciding inequality and names the operation the iteration
-    finally did.
+    finally did. With ``stage="final"`` the question also gives f at the
+    second trial point (the expansion or contraction tried) and asks which of
+    the five operations the iteration did in the end — the only way to ask
+    for a shrink. The "Why:" line stays hidden until "check" is pressed.
 
     Parameters
     ----------
     record : IterationRecord
         The iteration to predict.
+    stage : {"next", "final"}
+        Ask for the move after the reflection, or for the operation done.
 
     Attributes
     ----------
@@ -377,16 +382,25 @@ class PredictStep(widgets.VBox):
         Empty until "check" is pressed.
     """
 
-    def __init__(self, record: Any):
-        self.record = record
-        self.correct = move_after_reflection(record)
+    def __init__(self, record: Any, stage: str = "next"):
+        if stage not in ("next", "final"):
+            raise ValueError(f"stage must be 'next' or 'final', got {stage!r}")
+        self.record, self.stage = record, stage
+        self.correct = move_after_reflection(record) if stage == "next" else record.operation
         fv = ", ".join(f"f(x<sub>{i + 1}</sub>) = {v:.4g}"
                        for i, v in enumerate(record.fvals_before))
+        ask = "What does the algorithm do next?"
+        moves = NEXT_MOVES
+        if stage == "final":
+            second = record.trials[1] if len(record.trials) > 1 else None
+            ask = ((f"It then tried the {OPERATION_LABELS[second.name]}: f = {second.f:.4g}. "
+                    if second is not None else "It tried nothing else. ")
+                   + "Which operation did the iteration do in the end?")
+            moves = OPERATION_LABELS
         self.question = widgets.HTML(
             f"<b>Iteration {record.iteration}.</b> Ordered vertices: {fv}.<br>"
-            f"The reflected point has f(x<sub>r</sub>) = {record.trials[0].f:.4g}. "
-            "What does the algorithm do next?")
-        self.choice = widgets.Dropdown(options=[(text, key) for key, text in NEXT_MOVES.items()],
+            f"The reflected point has f(x<sub>r</sub>) = {record.trials[0].f:.4g}. {ask}")
+        self.choice = widgets.Dropdown(options=[(text, key) for key, text in moves.items()],
                                        description="next move", style={"description_width":
                                                                        "initial"})
         self.check_button = widgets.Button(description="check", icon="check")
@@ -397,7 +411,8 @@ class PredictStep(widgets.VBox):
 
     def _check(self, _: Any) -> None:
         verdict = "Right" if self.choice.value == self.correct else "Not quite"
-        self.answer.value = (f"<b>{verdict}:</b> it does <i>{NEXT_MOVES[self.correct]}</i>. "
+        did = (NEXT_MOVES if self.stage == "next" else OPERATION_LABELS)[self.correct]
+        self.answer.value = (f"<b>{verdict}:</b> it does <i>{did}</i>. "
                              f"Why: {html_text(self.record.decision)}.<br>"
                              f"In the end this iteration was a "
                              f"<b>{OPERATION_LABELS[self.record.operation]}</b>.")

@@ -8,8 +8,11 @@ drawn and answers the keyboard (its readout changes), and a matplotlib figure
 (or other image) is drawn. Screenshots go to ``test-output/browser_lab_*.png``.
 
 The notebooks driven: ``tests/data/lab_smoke.ipynb`` (widget, inline
-matplotlib, static pyvista view) and the course's step-by-step notebook
-``notebooks/03_nelder_mead_step_by_step.ipynb`` (its SimplexPlayer).
+matplotlib, static pyvista view), the course's ``notebooks/00_start_here.ipynb``
+(its setup check: a slider, a figure, a pyvista view that must not be blank)
+and ``notebooks/03_nelder_mead_step_by_step.ipynb``, whose SimplexPlayer's
+"step forward" button is clicked: the operation label's text and the figure's
+image must both change.
 
 Without Chromium the test fails when ``CI`` is set and skips otherwise, naming
 the install command.
@@ -36,6 +39,7 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-
                  "--disable-background-networking", "--disable-component-update",
                  "--disable-sync", "--disable-dev-shm-usage"]
 NOTEBOOKS = [REPO / "tests" / "data" / "lab_smoke.ipynb",
+             REPO / "notebooks" / "00_start_here.ipynb",
              REPO / "notebooks" / "03_nelder_mead_step_by_step.ipynb"]
 #: Figures each notebook must show at least (smoke: matplotlib + pyvista PNG).
 MIN_FIGURES = {"lab_smoke": 2}
@@ -189,7 +193,56 @@ def test_notebook_runs_in_jupyterlab(lab, browser, notebook, png_dir):
 
         shown, wanted = page.evaluate(FIGURES), MIN_FIGURES.get(notebook.stem, 1)
         assert shown >= wanted, f"{notebook.name}: {shown} figures rendered, expected {wanted}+"
+        if notebook.stem.startswith("00_"):
+            _check_pyvista_view_is_not_blank(page, panel, png_dir / "browser_lab_00_pyvista.png")
+        if notebook.stem.startswith("03_"):
+            _check_step_button_changes_label_and_figure(page, png_dir)
         print(f"{notebook.name}: opened and ran in {ran:.1f} s "
               f"(whole check {time.perf_counter() - start:.1f} s)")
     finally:
         page.close()
+
+
+#: The first SimplexPlayer: its operation label's text and its figure's image source.
+PLAYER_STATE = """() => {
+  const node = window.jupyterapp.shell.currentWidget.node;
+  const button = [...node.querySelectorAll('button')]
+      .find(b => b.innerText.includes('step forward'));
+  const player = button.closest('.widget-vbox');
+  const label = player.querySelector('.widget-html-content');
+  const img = player.querySelector('img');
+  return [label ? label.innerText : null, img ? img.src : null];
+}"""
+
+#: A screenshot region counts as a picture when its grey levels vary this much (0–255):
+#: a blank (uniform) canvas has standard deviation 0, a rendered view tens.
+MIN_PIXEL_STD = 8.0
+
+
+def _check_step_button_changes_label_and_figure(page, png_dir) -> None:
+    before = page.evaluate(PLAYER_STATE)
+    assert before[0] and before[1], f"player label or image not found: {before}"
+    button = page.locator(".jp-NotebookPanel:visible button:has-text('step forward')").first
+    button.scroll_into_view_if_needed()
+    page.screenshot(path=str(png_dir / "browser_lab_03_player_before.png"))
+    button.click()
+    page.wait_for_function(
+        "([label, src]) => { const s = (" + PLAYER_STATE + ")();"
+        " return s[0] !== label && s[1] !== src; }", arg=before, timeout=30_000)
+    after = page.evaluate(PLAYER_STATE)
+    page.screenshot(path=str(png_dir / "browser_lab_03_player_after.png"))
+    assert "Iteration 1" in after[0] and "Iteration 0" in before[0], (before[0], after[0])
+
+
+def _check_pyvista_view_is_not_blank(page, panel, path) -> None:
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    cell = panel.locator(".jp-Cell:has(.jp-OutputArea-output:has-text('3-D views:'))").first
+    img = cell.locator(".jp-OutputArea-output img").first
+    img.scroll_into_view_if_needed()
+    grey = np.asarray(Image.open(io.BytesIO(img.screenshot(path=str(path)))).convert("L"), float)
+    assert grey.shape[0] > 100 and grey.shape[1] > 100, grey.shape
+    assert grey.std() > MIN_PIXEL_STD, f"the pyvista view looks blank (std {grey.std():.1f})"

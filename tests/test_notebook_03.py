@@ -25,3 +25,64 @@ def test_notebook_03_teaches_with_thin_cells_and_widgets():
                     and f"first_record({group}, op)" in c.source and "print(" in c.source)
         for op in OPERATIONS:
             assert f"{op:17s} first at iteration" in text(cell), (group, op)
+
+
+def _cell03(marker):
+    from notebook_runner import cell
+    return cell(executed("03_nelder_mead_step_by_step.ipynb"), marker)
+
+
+def _num(s, label):
+    import re
+    m = re.search(re.escape(label) + r"\s*([-+]?\d+\.?\d*(?:e[-+]?\d+)?)", s)
+    assert m, (label, s)
+    return float(m.group(1))
+
+
+@pytest.mark.slow
+def test_notebook_03_shrinks_are_real_decisions():
+    out = text(_cell03("shrink_runs = {}"))
+    for group in ("R2", "SO3"):
+        line = next(ln for ln in out.splitlines() if ln.startswith(f"{group}: "))
+        values = out.split(line, 1)[1].splitlines()[1]
+        assert line.startswith(f"{group}: shrink — ") and line.endswith(": shrink")
+        fw, foc, fic = (_num(values, k) for k in ("f(x_w) =", "f(x_oc) =", "f(x_ic) ="))
+        # both contractions worse than the worst vertex: no tie decided it (4 decimals)
+        assert foc > fw + 0.01 and fic > fw + 0.01, values
+    assert count(_cell03("for run in shrink_runs.values()"), PNG) == 2
+
+
+@pytest.mark.slow
+def test_notebook_03_xtol_stop_above_the_minimum_and_the_restart():
+    import numpy as np
+    out = text(_cell03("stalled = nelder_mead("))
+    assert out.startswith("xtol: ") and "| converged: True" in out
+    assert _num(out, "f(x_1) =") > 0, "collapsed on a step above the minimum f = 0"
+    off = float(out.split("f(x_1) = ")[1].split(", ")[1].split("°")[0])
+    within = _num(out, "f = 0 everywhere within")
+    assert within == pytest.approx(np.degrees(0.5), abs=0.05)     # d² < 1/2, d = √2·angle
+    assert off > within
+    assert "'shrink', 'shrink'" in out
+    out = text(_cell03("restarted = nelder_mead("))
+    assert _num(out, "f(x_1) =") == 0.0
+    assert float(out.split("f(x_1) = 0.0, ")[1].split("°")[0]) < np.degrees(0.5)
+
+
+@pytest.mark.slow
+def test_notebook_03_se3_reflection_is_the_product_geodesic():
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+    out = text(_cell03("on_geodesic = np.allclose("))
+    rows = {}
+    for name in ("c  ", "x_w", "x_r"):
+        line = next(ln for ln in out.splitlines() if ln.startswith(name + ":"))
+        w, t = line.split("rotation vector [")[1].split("] rad, translation [")
+        rows[name.strip()] = (np.array(w.split(), float), np.array(t.split("]")[0].split(), float))
+    (wc, tc), (ww, tw), (wr, tr) = rows["c"], rows["x_w"], rows["x_r"]
+    # printed to 6 decimals
+    np.testing.assert_allclose(tr, 2 * tc - tw, atol=3e-6)
+    Rc, Rw = Rotation.from_rotvec(wc), Rotation.from_rotvec(ww)
+    expected = Rc * (Rc.inv() * Rw).inv()          # c · exp(−log(c⁻¹ x_w)) by scipy
+    np.testing.assert_allclose(wr, expected.as_rotvec(), atol=1e-5)
+    assert "on the SO(3) geodesic: True" in out and "(straight line): True" in out
+    assert count(_cell03("plot_iteration(result_se3"), PNG) == 1

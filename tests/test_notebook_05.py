@@ -30,7 +30,8 @@ def _error_mm(text, label):
 def test_notebook_05_teaches_with_thin_cells_figures_and_an_explorer():
     nb = executed(NAME)
     outputs = course_outputs(nb)
-    assert "Exercises" in nb.cells[-1].source
+    assert any("## Exercises" in c.source for c in nb.cells if c.cell_type == "markdown")
+    assert "## References" in nb.cells[-1].source
     assert any("No real CT and MRI of the same patient" in c.source for c in nb.cells
                if c.cell_type == "markdown")
     images = count(outputs, PNG)

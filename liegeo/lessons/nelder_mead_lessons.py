@@ -19,13 +19,14 @@ __all__ = ["SHRINK_SIMPLICES", "both_contractions", "double_well", "first_bounda
            "shrink_start"]
 
 #: Start simplices, in Lie-algebra coordinates (vertex k is ``group.exp(v_k)``; on Rⁿ the
-#: point ``v_k``), whose first iteration on :func:`double_well` is a shrink with every
-#: value apart by more than 0.05: no tie decides it. Found by a seeded random search
-#: (numpy default_rng(0), normal(0, 0.6) coordinates); the decision is checked again, by
-#: hand, in tests/test_lessons_nelder_mead.py. The R² one stops at an outside
-#: contraction, the 3-dimensional one at an inside contraction.
+#: point ``v_k``), whose first iteration on :func:`double_well` is a shrink: the vertex
+#: values are more than 0.05 apart and *both* contractions are worse than the worst
+#: vertex by more than 0.05, so no tie decides it. Found by a seeded random search
+#: (numpy default_rng(0), normal(0, 0.6) coordinates rounded to 0.01); the 3-dimensional
+#: one serves SO(3) and SL(2). The decisions are checked again, by hand with scipy, in
+#: tests/test_lessons_nelder_mead.py.
 SHRINK_SIMPLICES = {
-    2: np.array([[-0.46, 0.11], [-0.26, 0.46], [0.61, -0.09]]),
+    2: np.array([[-0.68, -0.09], [0.65, -0.56], [1.17, -0.54]]),
     3: np.array([[0.47, 0.51, 0.05], [-0.86, -0.08, -0.46], [-0.85, 0.16, -0.34],
                  [-0.62, -0.63, 0.16]]),
 }

@@ -1,0 +1,252 @@
+"""The worked solutions (notebooks/solutions/NN_solutions.ipynb): one for every course notebook
+that sets exercises, each runs top to bottom with thin cells and nothing on stderr, and the
+numbers each prints are checked here against independent computations (numpy, scipy's expm,
+logm and Rotation, the Nelder–Mead rules written out again).
+
+Executed by tests/notebook_runner.py (one run per session, ``LIEGEO_FAST=1``).
+"""
+
+import re
+
+import nbformat
+import numpy as np
+import pytest
+from notebook_runner import (
+    NOTEBOOK_DIR,
+    PNG,
+    SOLUTION_DIR,
+    cell,
+    checked_outputs,
+    count,
+    executed,
+    text,
+)
+from scipy.linalg import expm, logm
+from scipy.spatial.transform import Rotation
+
+#: Course notebooks whose exercises are solved here (04 is rebuilt elsewhere; its exercises
+#: are listed in the report, not solved yet).
+SOLVED = {"01": "01_groups_and_exponentials", "02": "02_geodesics_means_projections",
+          "03": "03_nelder_mead_step_by_step", "05": "05_registration"}
+
+
+def _run(nn: str) -> nbformat.NotebookNode:
+    return executed(f"solutions/{nn}_solutions.ipynb")
+
+
+def _out(nn: str, marker: str) -> str:
+    return text(cell(_run(nn), marker))
+
+
+def _after(s: str, label: str) -> float:
+    m = re.search(re.escape(label) + r"\s*([-+]?\d+\.?\d*(?:e[-+]?\d+)?)", s)
+    assert m, f"{label!r} not printed in:\n{s}"
+    return float(m.group(1))
+
+
+def _floats(s: str) -> list[float]:
+    return [float(x) for x in re.findall(r"[-+]?\d+\.\d*(?:e[-+]?\d+)?", s)]
+
+
+def test_every_notebook_with_exercises_has_a_solution_notebook_that_links_back():
+    for path in sorted(NOTEBOOK_DIR.glob("[0-9][0-9]_*.ipynb")):
+        nb = nbformat.read(path, as_version=4)
+        sets_exercises = any("Exercise" in c.source for c in nb.cells if c.cell_type == "markdown")
+        nn = path.name[:2]
+        if not sets_exercises or nn == "04":
+            continue
+        solution = SOLUTION_DIR / f"{nn}_solutions.ipynb"
+        assert solution.exists(), f"{path.name} sets exercises but {solution.name} is missing"
+        first = nbformat.read(solution, as_version=4).cells[0].source
+        assert f"(../{path.name})" in first, f"{solution.name} does not link to {path.name}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("nn", sorted(SOLVED))
+def test_solution_notebook_runs_cleanly(nn):
+    nb = _run(nn)
+    checked_outputs(nb)
+
+
+# ------------------------------------------------------------------------------ 01
+CANDIDATES = {"rotation by 1 rad": [[np.cos(1), -np.sin(1)], [np.sin(1), np.cos(1)]],
+              "diag(2, 0.5)": [[2, 0], [0, 0.5]], "reflection diag(1, −1)": [[1, 0], [0, -1]],
+              "−I": [[-1, 0], [0, -1]], "[[1, 1], [1, 1]]": [[1, 1], [1, 1]],
+              "[[2, 1], [1, 1]]": [[2, 1], [1, 1]], "shear [[1, 0.3], [0, 1]]": [[1, 0.3], [0, 1]]}
+
+
+def _line(s: str, start: str) -> str:
+    return next(ln for ln in s.splitlines() if ln.startswith(start + " "))
+
+
+@pytest.mark.slow
+def test_01_membership_and_real_logs():
+    out = _out("01", "verdict = \"in SL(2)\"")
+    for name, m in CANDIDATES.items():
+        line = _line(out, name)
+        det = np.linalg.det(m)
+        assert _after(line, "det =") == pytest.approx(det, abs=5e-5)      # 4 decimals
+        assert line.endswith("not in SL(2)") != (abs(det - 1) <= 1e-8), line
+    out = _out("01", "sl2.try_log(np.stack(")
+    for name, m in CANDIDATES.items():
+        m = np.array(m, float)
+        if abs(np.linalg.det(m) - 1) > 1e-8:
+            continue
+        line = _line(out, name)
+        # independent: −I = expm(π J), J the rotation generator; otherwise scipy's logm real
+        real = (np.allclose(m, -np.eye(2)) and np.allclose(expm(np.pi * np.array(
+            [[0.0, -1.0], [1.0, 0.0]])), m)) or np.abs(np.imag(logm(m))).max() < 1e-12
+        assert ("real log: True" in line) == real, line
+        assert _after(line, "tr =") == pytest.approx(np.trace(m), abs=5e-5)
+    assert "−diag(2, 0.5): tr = −2.5, real log: False" in out
+
+
+@pytest.mark.slow
+def test_01_screw_and_line_agree_only_along_the_axis():
+    out = _out("01", "translation across the axis")
+
+    def twist(v):
+        X = np.zeros((4, 4))
+        w = np.array(v[:3])
+        X[:3, :3] = [[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]]
+        X[:3, 3] = v[3:]
+        return X
+
+    for name, v in (("translation along the axis", [0, 0, np.pi / 2, 0, 0, 10.0]),
+                    ("no rotation", [0, 0, 0, 40.0, 0, 10.0]),
+                    ("translation across the axis", [0, 0, np.pi / 2, 40.0, 0, 10.0])):
+        straight = np.eye(4)
+        straight[:3, :3] = Rotation.from_rotvec(v[:3]).as_matrix()
+        straight[:3, 3] = v[3:]
+        gap = np.linalg.norm(expm(twist(v)) - straight)
+        printed = _after(_line(out, name), "=")
+        # printed to 4 significant digits; expm and liegeo's closed form differ by rounding
+        assert printed == pytest.approx(gap, rel=1e-3, abs=1e-12), name
+
+
+@pytest.mark.slow
+def test_01_log_of_a_turn_by_2pi_minus_0_1():
+    out = _out("01", "2 * np.pi - 0.1")
+    w = _floats(out.split("log R =")[1].split("angle")[0])
+    np.testing.assert_allclose(w, Rotation.from_rotvec([0, 0, 2 * np.pi - 0.1]).as_rotvec(),
+                               atol=5e-9)                    # numpy's 8 printed decimals
+    assert _after(out, "angle =") == pytest.approx(0.1, abs=1e-12)
+    assert "same matrix as 0.1 rad about −z: True" in out
+
+
+# ------------------------------------------------------------------------------ 02
+def _dist_sl2(A, B):
+    """‖logm(A⁻¹B)‖_F with scipy (the length of the subgroup curve)."""
+    return np.linalg.norm(np.real(logm(np.linalg.solve(A, B))))
+
+
+def _iwasawa(th, a, b):
+    K = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    return K @ np.diag([np.exp(a), np.exp(-a)]) @ np.array([[1.0, b], [0.0, 1.0]])
+
+
+@pytest.mark.slow
+def test_02_normal_generators_and_invariances():
+    out = _out("02", "A2_sym = sl2.exp(")
+    norm = np.sqrt(2 * (0.8**2 + 0.3**2))
+    assert _after(out, "subgroup  :") == pytest.approx(norm, abs=1e-12)
+    # shooting converges to the same curve; its length to the solver's tolerance
+    assert _after(out, "Riemannian:") == pytest.approx(norm, abs=1e-8)
+    out = _out("02", "d(A1 G, A2 G) =")
+    A1, A2, G = np.eye(2), _iwasawa(1.0, 0.8, 0.5), _iwasawa(0.2, 0.7, -0.4)
+    K = _iwasawa(0.9, 0.0, 0.0)
+    assert _after(out, "d(A1, A2)     =") == pytest.approx(_dist_sl2(A1, A2), abs=1e-10)
+    assert _after(out, "d(G A1, G A2) =") == pytest.approx(_dist_sl2(A1, A2), abs=1e-10)
+    right = _after(out, "d(A1 G, A2 G) =")
+    assert right == pytest.approx(_dist_sl2(A1 @ G, A2 @ G), abs=1e-10)
+    assert abs(right - _dist_sl2(A1, A2)) > 0.05, "the text: not right-invariant"
+    assert _after(out, "d(A1 K, A2 K) =") == pytest.approx(_dist_sl2(A1 @ K, A2 @ K), abs=1e-10)
+    assert _dist_sl2(A1 @ K, A2 @ K) == pytest.approx(_dist_sl2(A1, A2), abs=1e-10)
+
+
+@pytest.mark.slow
+def test_02_uniform_cloud_means_are_far_apart():
+    out = _out("02", "catch_warnings")
+    assert _after(out, "‖M‖_F of the arithmetic mean:") < np.sqrt(3) / 2
+    assert _after(out, "d(extrinsic, Karcher) =") > 0.1     # not the spread³-small gap
+    # the Karcher mean satisfies its own condition (the iteration's tolerance)
+    assert _after(out, "at the Karcher mean =") < 1e-6
+
+
+@pytest.mark.slow
+def test_02_normalisation_gives_back_b_but_is_not_the_nearest():
+    out = _out("02", "normalize(cB) − B")
+    assert _after(out, "‖normalize(cB) − B‖ =") < 1e-12
+    to_b, to_opt = _after(out, "‖A − B‖²       ="), _after(out, "‖A − optimal‖² =")
+    assert to_opt < to_b - 1e-3, "Proposition 1 finds a nearer element"
+    assert _after(out, "det(optimal) =") == pytest.approx(1.0, abs=1e-12)
+
+
+# ------------------------------------------------------------------------------ 03
+def _rule(fv, fr, second):
+    """The Nelder–Mead decision (MATH.md §3), written out again: (next move, operation)."""
+    f1, fn, fw = fv[0], fv[-2], fv[-1]
+    if fr < f1:
+        return "expand", "expand" if second < fr else "reflect"
+    if fr < fn:
+        return "reflect", "reflect"
+    if fr < fw:
+        return "contract_outside", "contract_outside" if second <= fr else "shrink"
+    return "contract_inside", "contract_inside" if second < fw else "shrink"
+
+
+@pytest.mark.slow
+def test_03_every_answer_follows_from_the_printed_numbers():
+    nb = _run("03")
+    out = text([c for c in nb.cells if c.cell_type == "code" and "explain(" in c.source
+                and "def explain" not in c.source])
+    blocks = re.split(r"\n(?=\S)", out.strip())
+    assert len(blocks) == 5, out
+    operations = set()
+    for block in blocks:
+        fv = _floats(block.split("f(x_1..x_w) =")[1].split("]")[0])
+        fr = _after(block, "f(x_r) =")
+        second = _after(block, ": f =") if "then tried" in block else None
+        move, op = _rule(fv, fr, second)
+        assert f"move after the reflection: {move};" in block, block
+        assert f"the iteration did: {op}" in block, block
+        operations.add(op)
+    assert "shrink" in operations
+
+
+# ------------------------------------------------------------------------------ 05
+@pytest.mark.slow
+def test_05_bins_trade_smoothness_for_a_sharp_peak():
+    out = _out("05", "for bins in (8, 32, 128)")
+    rows = {int(m.group(1)): (float(m.group(2)), float(m.group(3)), float(m.group(4)))
+            for m in re.finditer(r"(\d+) bins: peak at s = ([-+]\d\.\d+) rad, MI = (\d\.\d+)"
+                                 r" nats, roughness (\d\.\d+)", out)}
+    assert sorted(rows) == [8, 32, 128]
+    for bins, (peak, mi, _) in rows.items():
+        assert peak == 0.0, "the peak is at the truth"
+        assert mi <= np.log(bins) + 1e-4, "MI ≤ H ≤ log(bins)"
+    assert rows[128][2] > rows[8][2], "more bins, rougher"
+    assert rows[128][1] > rows[8][1], "more bins, higher peak"
+
+
+@pytest.mark.slow
+def test_05_a_40_degree_truth_is_not_found_from_the_identity():
+    out = _out("05", "far_truth = true_transform_2d(40.0")
+    assert _after(out, "error mean") > 10.0, "the head's size, not a fraction of a voxel"
+    peaks = _floats(out.split("local maxima of MI along θ (rad):")[1].split("highest")[0])
+    assert any(abs(p) < 0.06 for p in peaks), "a local maximum at the identity"
+    assert _after(out, "highest:") == pytest.approx(np.radians(40.0), abs=0.1)  # 0.05 grid
+
+
+@pytest.mark.slow
+def test_05_fewer_samples_larger_error_and_inverted_contrast_registers():
+    out = _out("05", "for sampling in (512, 2**15)")
+    few = _after(out.split("sampling=512:")[1], "error mean")
+    many = _after(out.split("sampling=32768:")[1], "error mean")
+    assert few > many
+    out = _out("05", "intensity_map=lambda a: 255 - a")
+    assert _after(out, "error mean") < 0.2          # a fifth of a 1 mm voxel, as T1/PD
+    at_truth = _after(out, "mean squared difference at the truth:")
+    around = [_after(out, f"mean squared difference at the truth {s} 0.1 rad:") for s in "−+"]
+    assert min(around) < at_truth, "the truth is not a minimum of the SSD"
+    assert count(cell(_run("05"), "intensity_map=lambda a: 255 - a"), PNG) == 1
