@@ -22,6 +22,7 @@ import contextlib
 import json
 import os
 import pathlib
+import re
 import secrets
 import shutil
 import socket
@@ -231,7 +232,9 @@ def _check_step_button_changes_label_and_figure(page, png_dir) -> None:
         " return s[0] !== label && s[1] !== src; }", arg=before, timeout=30_000)
     after = page.evaluate(PLAYER_STATE)
     page.screenshot(path=str(png_dir / "browser_lab_03_player_after.png"))
-    assert "Iteration 1" in after[0] and "Iteration 0" in before[0], (before[0], after[0])
+    # one iteration on (the slider check above may already have moved this player)
+    first, then = (int(re.match(r"Iteration (\d+)", t).group(1)) for t in (before[0], after[0]))
+    assert then == first + 1, (before[0], after[0])
 
 
 def _check_pyvista_view_is_not_blank(page, panel, path) -> None:
