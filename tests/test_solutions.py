@@ -201,7 +201,7 @@ def test_03_every_answer_follows_from_the_printed_numbers():
     out = text([c for c in nb.cells if c.cell_type == "code" and "explain(" in c.source
                 and "def explain" not in c.source])
     blocks = re.split(r"\n(?=\S)", out.strip())
-    assert len(blocks) == 5, out
+    assert len(blocks) == 6, out
     operations = set()
     for block in blocks:
         fv = _floats(block.split("f(x_1..x_w) =")[1].split("]")[0])
