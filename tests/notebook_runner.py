@@ -8,7 +8,8 @@ fresh python3 kernel, working directory the notebook's folder, ``LIEGEO_FAST=1``
 so the stored notebooks stay clean.
 
 The kernel gets the environment a student's kernel would: conftest.py's
-``VTK_DEFAULT_OPENGL_WINDOW`` is removed, so a notebook that does not choose
+``VTK_DEFAULT_OPENGL_WINDOW`` and pytest's ``PYTEST_CURRENT_TEST`` are removed
+(see TEST_ONLY_ENV), so a notebook that does not choose
 its own off-screen window (``liegeo._notebook_env``) prints VTK's "bad X server
 connection" into its outputs, and :func:`course_outputs` fails on it.
 """
@@ -22,8 +23,11 @@ from nbclient import NotebookClient
 
 NOTEBOOK_DIR = pathlib.Path(__file__).resolve().parent.parent / "notebooks"
 SOLUTION_DIR = NOTEBOOK_DIR / "solutions"
-#: Set by the test session only; a student's kernel does not have them.
-TEST_ONLY_ENV = ("VTK_DEFAULT_OPENGL_WINDOW",)
+#: Set by the test session only; a student's kernel does not have them. With
+#: PYTEST_CURRENT_TEST set, ipykernel does not forward what C libraries write to the
+#: process's stderr (VTK's warnings among them) into the notebook, so the check below
+#: would be blind to them.
+TEST_ONLY_ENV = ("VTK_DEFAULT_OPENGL_WINDOW", "PYTEST_CURRENT_TEST")
 
 #: Seconds one cell may take before the run is declared hung. Cells in fast
 #: mode take seconds; 600 s leaves room for a loaded 2-core machine.
@@ -39,10 +43,14 @@ def executed(name: str) -> nbformat.NotebookNode:
     ``CellExecutionError``, naming the cell, on any error.
     """
     path = NOTEBOOK_DIR / name
-    nb = nbformat.read(path, as_version=4)
+    return run(nbformat.read(path, as_version=4), path.parent)
+
+
+def run(nb: nbformat.NotebookNode, folder: pathlib.Path) -> nbformat.NotebookNode:
+    """Execute ``nb`` in place in a student's environment (no TEST_ONLY_ENV), cwd ``folder``."""
     env = {k: v for k, v in os.environ.items() if k not in TEST_ONLY_ENV}
     NotebookClient(nb, timeout=CELL_TIMEOUT, kernel_name="python3",
-                   resources={"metadata": {"path": str(path.parent)}}).execute(env=env)
+                   resources={"metadata": {"path": str(folder)}}).execute(env=env)
     return nb
 
 

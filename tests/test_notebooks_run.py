@@ -53,3 +53,19 @@ def test_notebook_links_resolve(name):
     targets = [t for t in LINK.findall(text) if not re.match(r"[a-z]+:", t)]
     missing = [t for t in targets if not (path.parent / t).exists()]
     assert not missing, f"{name} links to files the repository does not contain: {missing}"
+
+
+@pytest.mark.slow
+def test_the_stderr_check_catches_vtk_s_x_warning(tmp_path):
+    """Without liegeo's off-screen choice a render prints VTK's X warning into the page, and
+    the runner's check fails on it; importing liegeo.views3d first keeps the page clean."""
+    from notebook_runner import checked_outputs, run
+
+    render = ("import pyvista as pv\npl = pv.Plotter(off_screen=True)\n"
+              "pl.add_mesh(pv.Sphere())\n_ = pl.screenshot()")
+    bare = run(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(render)]), tmp_path)
+    with pytest.raises(AssertionError, match="bad X server connection"):
+        checked_outputs(bare)
+    fixed = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
+        "import liegeo.views3d\n" + render)])
+    checked_outputs(run(fixed, tmp_path))
