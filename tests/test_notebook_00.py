@@ -91,3 +91,35 @@ def test_notebook_00_primer_numbers():
     ab = Rotation.from_rotvec([0.5, 0, 0]) * Rotation.from_rotvec([0, 0, 0.5])
     logab = _numbers(out.split("log(A B)      :")[1].splitlines()[0])
     np.testing.assert_allclose(logab, ab.as_rotvec(), atol=5e-5)   # printed to 4 decimals
+
+
+def test_3d_backend_falls_back_to_static_when_trame_is_missing(monkeypatch):
+    import importlib.util
+
+    from liegeo import _notebook_env as env
+
+    monkeypatch.setenv("LIEGEO_FAST", "1")
+    assert env.backend_3d()[0] == "static"
+    monkeypatch.setenv("LIEGEO_FAST", "0")
+    installed = all(importlib.util.find_spec(m) for m in env.TRAME_MODULES)
+    assert env.backend_3d()[0] == ("trame" if installed else "static")
+    monkeypatch.setattr(env, "TRAME_MODULES", env.TRAME_MODULES + ("no_such_trame_module",))
+    backend, why = env.backend_3d()
+    assert backend == "static" and "no_such_trame_module" in why
+
+
+def test_offscreen_vtk_window_is_chosen_only_without_a_display(monkeypatch):
+    import ctypes.util
+
+    from liegeo import _notebook_env as env
+
+    monkeypatch.setattr(env.sys, "platform", "linux")
+    monkeypatch.delenv("VTK_DEFAULT_OPENGL_WINDOW", raising=False)
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert env.configure_offscreen_vtk() is None
+    monkeypatch.delenv("DISPLAY")
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    expected = next((w for w, lib in env.OFFSCREEN_WINDOWS if ctypes.util.find_library(lib)), None)
+    assert env.configure_offscreen_vtk() == expected
+    monkeypatch.setenv("VTK_DEFAULT_OPENGL_WINDOW", "vtkOSOpenGLRenderWindow")   # the user's
+    assert env.configure_offscreen_vtk() == "vtkOSOpenGLRenderWindow"
