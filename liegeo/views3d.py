@@ -30,7 +30,7 @@ import numpy as np
 import pyvista as pv
 from numpy.typing import ArrayLike
 
-from liegeo._notebook_env import fast_mode
+from liegeo._notebook_env import backend_3d
 from liegeo.groups import by_name
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image, as_image
@@ -68,12 +68,13 @@ def new_plotter(shape: tuple[int, int] = (1, 1), off_screen: bool | None = None,
 def show(plotter: pv.Plotter, backend: str | None = None):
     """Show ``plotter`` in a notebook: ``"trame"`` (interactive) or ``"static"``.
 
-    The default is ``"static"`` under ``LIEGEO_FAST=1`` and ``"trame"`` otherwise.
+    The default is ``"static"`` under ``LIEGEO_FAST=1`` or when trame is not
+    installed, and ``"trame"`` otherwise (``liegeo._notebook_env.backend_3d``).
     On Binder or JupyterHub the trame view goes through jupyter-server-proxy;
     ``binder/start`` sets ``PYVISTA_TRAME_SERVER_PROXY_PREFIX`` for that.
     """
     if backend is None:
-        backend = "static" if fast_mode() else "trame"
+        backend = backend_3d()[0]
     if backend == "static":
         return plotter.show(jupyter_backend=backend)
     # trame-pyvista loads trame-vtklocal, which downloads a VTK.wasm bundle at run
@@ -170,8 +171,12 @@ def _join(first: np.ndarray | None, middle: np.ndarray, last: np.ndarray | None)
 
 
 def _ball_edges(pl: pv.Plotter, group: LieGroup, R: np.ndarray, n_samples: int,
-               legend: list[tuple[str, str]]) -> list[tuple[str, str]]:
-    """Draw the geodesic between every pair of ``R`` (cut at the sphere); the new legend."""
+               legend: list[tuple[str, str]], curve: bool) -> list[tuple[str, str]]:
+    """Draw the geodesic between every pair of ``R`` (cut at the sphere); the new legend.
+
+    ``curve``: the two elements are the ends of one curve (the key says "the
+    geodesic"), not the vertices of a simplex ("edges").
+    """
     crossed = False
     for i in range(len(R)):
         for j in range(i + 1, len(R)):
@@ -182,10 +187,11 @@ def _ball_edges(pl: pv.Plotter, group: LieGroup, R: np.ndarray, n_samples: int,
                 crossed = True
                 pl.add_mesh(pv.PolyData(np.array([e, -e])), color="#D55E00", point_size=11,
                             render_points_as_spheres=False)
-    legend = [("grey lines: geodesic edges, Eq. (9)", "#555555"), *legend]
+    legend = [("grey line: the geodesic, Eq. (9)" if curve
+               else "grey lines: geodesic edges, Eq. (9)", "#555555"), *legend]
     if crossed:
-        legend.append(("orange squares: an edge leaves the ball and re-enters "
-                       "opposite (one rotation)", "#D55E00"))
+        legend.append((f"orange squares: {'the geodesic' if curve else 'an edge'} leaves "
+                       "the ball and re-enters opposite (one rotation)", "#D55E00"))
     return legend
 
 
@@ -257,17 +263,22 @@ def so3_ball(rotations: ArrayLike, *, group: LieGroup | None = None,
                 color="#BBBBBB", opacity=0.12, smooth_shading=True)
     pl.add_mesh(pv.Sphere(radius=np.pi, theta_resolution=12, phi_resolution=12).extract_all_edges(),
                 color="#999999", opacity=0.25, line_width=1)
-    legend = [("spheres: vertices at their rotation vectors", "#333333")]
+    # Two elements are the ends of one curve, more are a simplex: the key says which.
+    curve = len(R) == 2
+    legend = [("spheres: the two ends at their rotation vectors" if curve
+               else "spheres: vertices at their rotation vectors", "#333333")]
     if edges:
-        legend = _ball_edges(pl, group, R, n_samples, legend)
+        legend = _ball_edges(pl, group, R, n_samples, legend, curve)
     _ball_vertices(pl, w, names, near_boundary)
     for name, rot in (points or {}).items():
         wk = group.log(group.check(rot))
         pl.add_mesh(pv.Sphere(radius=0.09, center=wk), color="black")
-        pl.add_point_labels(wk[None], [name], font_size=16, text_color="black", shape=None,
-                            show_points=False, always_visible=True)
+        # the label sits a little above its point, clear of a vertex's label at the same place
+        pl.add_point_labels((wk + [0.0, 0.0, 0.45])[None], [name], font_size=16,
+                            text_color="black", shape=None, show_points=False,
+                            always_visible=True)
     if points:
-        legend.append(("black: other points", "black"))
+        legend.append(("black: the labelled points", "black"))
     pl.show_grid(xtitle="w1 (rad)", ytitle="w2 (rad)", ztitle="w3 (rad)", font_size=12,
                  color="#444444", bounds=[-np.pi, np.pi] * 3)
     _key(pl, legend, top=True)
@@ -370,9 +381,34 @@ def _window(volume: np.ndarray, percentiles: tuple[float, float]) -> np.ndarray:
     return np.clip((v - lo) / (hi - lo if hi > lo else 1.0), 0.0, 1.0)
 
 
+#: A windowed intensity (0–1) that suits ``background=`` for MRI: the air around a head
+#: is 0, tissue well above 0.02.
+BACKGROUND = 0.02
+
+
+def _slices(grid: pv.ImageData, x: float, y: float, z: float, level: str | None,
+            background: float | None) -> pv.MultiBlock:
+    """Three orthogonal slices; with ``background``, each without the cells whose ``level``
+    (a point array, 0–1; for RGB the brightest channel) is below it, so that the black
+    air around a head does not hide the other planes."""
+    slices = grid.slice_orthogonal(x=x, y=y, z=z)
+    if background is None:
+        return slices
+    kept = pv.MultiBlock()
+    for block in slices:
+        values = np.asarray(block.point_data[level], dtype=float)
+        block.point_data["tissue"] = values.max(axis=1) / 255.0 if values.ndim == 2 else values
+        cut = block.threshold(background, scalars="tissue", all_scalars=True)
+        kept.append(cut if cut.n_cells else block)
+    return kept
+
+
 def _slice_labels(pl: pv.Plotter, grid: pv.ImageData, title: str | None) -> None:
+    # three labels an axis, whole millimetres, on the furthest edges: the default five on
+    # the outer edges overlapped at the corners
     pl.show_grid(xtitle="x (mm)", ytitle="y (mm)", ztitle="z (mm)", font_size=11,
-                 color="#444444")
+                 color="#444444", n_xlabels=3, n_ylabels=3, n_zlabels=3, fmt="%.0f",
+                 location="furthest")
     if title:
         pl.add_text(title, position="upper_edge", font_size=12)
     pl.camera_position = "iso"
@@ -384,7 +420,7 @@ def _slice_labels(pl: pv.Plotter, grid: pv.ImageData, title: str | None) -> None
 def orthogonal_slices(volume: Image | ArrayLike, spacing: ArrayLike | None = None, *,
                       plotter: pv.Plotter | None = None, centre: ArrayLike | None = None,
                       cmap: str = "gray", percentiles: tuple[float, float] = (1.0, 99.0),
-                      title: str | None = None) -> pv.Plotter:
+                      title: str | None = None, background: float | None = None) -> pv.Plotter:
     """Three orthogonal planes through a volume, in physical millimetres.
 
     Coordinates are liegeo's (:mod:`liegeo.warp`): array axis 0, 1, 2 is drawn
@@ -404,6 +440,10 @@ def orthogonal_slices(volume: Image | ArrayLike, spacing: ArrayLike | None = Non
         Display window: intensities below/above these percentiles saturate.
     plotter, title
         As in :func:`so3_ball`.
+    background : float, optional
+        Leave out the slices' cells whose windowed intensity (0–1) is below this
+        (e.g. :data:`BACKGROUND`), so that air does not hide the other planes;
+        default: draw the full planes.
 
     Returns
     -------
@@ -413,8 +453,8 @@ def orthogonal_slices(volume: Image | ArrayLike, spacing: ArrayLike | None = Non
     grid = _image_data(_window(vol, percentiles), spacing, "intensity")
     pl = _plotter(plotter)
     x, y, z = _centre(vol.shape, spacing, centre)
-    pl.add_mesh(grid.slice_orthogonal(x=x, y=y, z=z), cmap=cmap, clim=(0.0, 1.0),
-                show_scalar_bar=False, lighting=False)
+    pl.add_mesh(_slices(grid, x, y, z, "intensity", background), scalars="intensity",
+                cmap=cmap, clim=(0.0, 1.0), show_scalar_bar=False, lighting=False)
     pl.add_mesh(grid.outline(), color="#444444")
     _slice_labels(pl, grid, title)
     return pl
@@ -432,7 +472,8 @@ def volume_overlay(fixed: Image | ArrayLike, moving: Image | ArrayLike,
                    spacing: ArrayLike | None = None,
                    *, plotter: pv.Plotter | None = None, centre: ArrayLike | None = None,
                    percentiles: tuple[float, float] = (1.0, 99.0),
-                   title: str | None = "fixed (magenta) + moving (green)") -> pv.Plotter:
+                   title: str | None = "fixed (magenta) + moving (green)",
+                   background: float | None = None) -> pv.Plotter:
     """Orthogonal slices of two volumes blended in colour: where aligned they turn grey.
 
     The fixed volume goes into the red and blue channels (magenta), the
@@ -447,8 +488,8 @@ def volume_overlay(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Intensities on one grid (contrasts may differ; each is windowed alone).
     spacing : (3,) floats, optional
         Voxel size, mm (default: the fixed Image's own, or 1 mm).
-    centre, percentiles, plotter, title
-        As in :func:`orthogonal_slices`.
+    centre, percentiles, plotter, title, background
+        As in :func:`orthogonal_slices` (``background``: of the brighter volume).
 
     Returns
     -------
@@ -464,7 +505,8 @@ def volume_overlay(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     grid = _image_data(rgb, spacing, "rgb")
     pl = _plotter(plotter)
     x, y, z = _centre(f.shape, spacing, centre)
-    pl.add_mesh(grid.slice_orthogonal(x=x, y=y, z=z), scalars="rgb", rgb=True, lighting=False)
+    pl.add_mesh(_slices(grid, x, y, z, "rgb", background), scalars="rgb", rgb=True,
+                lighting=False)
     pl.add_mesh(grid.outline(), color="#444444")
     _slice_labels(pl, grid, title)
     return pl
