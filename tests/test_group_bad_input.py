@@ -58,7 +58,7 @@ def test_singular_matrix_in_sl_distance_is_named():
     with pytest.raises(NotInGroupError, match=r"SL2: not a group element: \|det − 1\| = 1"):
         SL2().geodesic(np.zeros((2, 2)), np.eye(2), 0.5)
     # A valid pair without a real logarithm still says so (not hidden by the diagnosis).
-    with pytest.raises(NoRealLogError, match="no real principal logarithm"):
+    with pytest.raises(NoRealLogError, match="no real logarithm"):
         SL2().distance(np.eye(2), np.diag([-2.0, -0.5]))
 
 

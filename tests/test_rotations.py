@@ -15,7 +15,7 @@ from scipy.optimize import minimize, minimize_scalar
 from scipy.spatial.transform import Rotation, Slerp
 
 from liegeo import SO2, SO3, NotInGroupError
-from liegeo.groups import rotations as rot
+from liegeo.groups import _kernels as rot
 
 SO3_ = SO3()
 SO2_ = SO2()
@@ -125,9 +125,10 @@ def test_scalar_and_vectorised_kernels_agree():
     theta = np.linspace(-4.0, 4.0, 9)[:, None]
     np.testing.assert_allclose(rot._exp_so2_many(theta),
                                [rot._exp_so2_one(t) for t in theta.tolist()], rtol=0, atol=1e-16)
-    np.testing.assert_allclose(rot._log_so2_many(rot._exp_so2_many(theta)),
-                               [rot._log_so2_one(r) for r in rot._exp_so2_many(theta).tolist()],
-                               rtol=0, atol=1e-16)
+    # SO(2) log has no scalar twin (the vectorised form is as fast, PERFORMANCE.md);
+    # against atan2 of the angle itself:
+    np.testing.assert_allclose(rot._log_so2(rot._exp_so2_many(theta))[:, 0],
+                               np.angle(np.exp(1j * theta[:, 0])), rtol=0, atol=4e-16)
 
 
 def test_batch_shapes_are_kept():

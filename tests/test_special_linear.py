@@ -136,13 +136,27 @@ def test_sl3_log_near_identity():
         np.testing.assert_allclose(g.log(g.exp(v)), v, rtol=0, atol=1e-15)
 
 
-def test_sl3_log_raises_where_no_real_principal_log():
+def test_sl3_log_raises_where_no_real_log():
     g = SL3()
-    with pytest.raises(NoRealLogError, match="SL3: 1 of 1"):
-        g.log(np.diag([-2.0, -0.5, 1.0]))
-    # rotation by π: eigenvalues (1, −1, −1) lie on the branch cut
-    with pytest.raises(NoRealLogError):
-        g.log(Rotation.from_rotvec([0, 0, np.pi]).as_matrix())
+    jordan = np.eye(3)
+    jordan[:2, :2] = -np.array([[1.0, 1.0], [0.0, 1.0]])       # one Jordan block at −1
+    for A in (np.diag([-2.0, -0.5, 1.0]), jordan):               # Culver: no real log at all
+        with pytest.raises(NoRealLogError, match="SL3: 1 of 1 matrices have no real logarithm"):
+            g.log(A)
+
+
+def test_sl3_log_of_a_rotation_by_pi_is_pi_times_the_axis():
+    # Eigenvalues (1, −1, −1): no *principal* log, but the real logs ±π·axis (the two of
+    # least norm among the real logs); the sign follows SO3.log (largest component > 0).
+    g = SL3()
+    for axis in ([0.0, 0.0, 1.0], [1.0, -2.0, 0.5]):
+        axis = np.asarray(axis) / np.linalg.norm(axis)
+        R = Rotation.from_rotvec(np.pi * axis).as_matrix()
+        v = g.log(R)
+        expected = np.pi * axis * np.sign(axis[np.abs(axis).argmax()])
+        np.testing.assert_allclose(v[:3], expected, rtol=0, atol=1e-7)   # log is ill-conditioned
+        np.testing.assert_allclose(v[3:], 0.0, atol=1e-7)            # at π: cond ~ 1/√eps
+        np.testing.assert_allclose(scipy.linalg.expm(g.hat(v)), R, rtol=0, atol=1e-14)
 
 
 # ----------------------------------------------------------------- projection

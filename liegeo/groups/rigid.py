@@ -32,6 +32,18 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
+from liegeo.groups._kernels import (
+    TAYLOR_ANGLE,  # noqa: F401  (re-exported: tests read the switch angle)
+    _hat_so2,
+    _hat_so3,
+    _swap,
+    _V_inv_se2,
+    _V_inv_se3,
+    _V_se2,
+    _V_se3,
+    _vee_so2,
+    _vee_so3,
+)
 from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng
 from liegeo.groups.rotations import (
     KARCHER_MAXITER,
@@ -40,24 +52,11 @@ from liegeo.groups.rotations import (
     SO3,
     _check_kind,
     _check_points,
-    _hat_so2,
-    _hat_so3,
     _raise_if_not_rotation,
     _raise_if_not_skew,
     _rotation_mean,
-    _sinc,
-    _swap,
-    _vee_so2,
-    _vee_so3,
     _weights,
 )
-
-#: Below this rotation angle (rad) the coefficients of ``V`` and ``V⁻¹`` that
-#: have a cancellation, ``(θ − sin θ)/θ³`` and ``(1 − (θ/2)cot(θ/2))/θ²``, are
-#: taken from their Taylor series to θ⁴; the first omitted term is below
-#: 1e-17 relative there. Above it, the cancellation costs ~eps/θ² in the
-#: coefficient, which multiplies W² ~ θ², so V is accurate to ~eps either way.
-TAYLOR_ANGLE = 1e-2
 
 
 def _assemble(R: Array, p: Array) -> Array:
@@ -71,11 +70,6 @@ def _assemble(R: Array, p: Array) -> Array:
     T[..., :n, n] = p
     T[..., n, n] = 1.0
     return T
-
-
-def _series(theta2: Array, c0: float, c2: float, c4: float) -> Array:
-    """Even power series ``c0 + c2 θ² + c4 θ⁴`` in ``theta2 = θ²``."""
-    return c0 + theta2 * (c2 + theta2 * c4)
 
 
 class _SpecialEuclidean(LieGroup):
@@ -324,21 +318,10 @@ class SE2(_SpecialEuclidean):
     _vee_rot = staticmethod(_vee_so2)
 
     def _V(self, w: Array, t: Array) -> Array:
-        """``V t = (sin θ/θ) t + ((1 − cos θ)/θ) J t``, ``J = [[0, −1], [1, 0]]``."""
-        theta = w[..., 0]
-        h = 0.5 * theta
-        sh = _sinc(h)
-        a = (sh * np.cos(h))[..., None]
-        b = (h * sh * sh)[..., None]
-        Jt = np.stack([-t[..., 1], t[..., 0]], axis=-1)
-        return a * t + b * Jt
+        return _V_se2(w, t)
 
     def _V_inv(self, w: Array, p: Array) -> Array:
-        """``V⁻¹ p = (θ/2) cot(θ/2) p − (θ/2) J p``."""
-        h = 0.5 * w[..., 0]
-        c = (np.cos(h) / _sinc(h))[..., None]
-        Jp = np.stack([-p[..., 1], p[..., 0]], axis=-1)
-        return c * p - h[..., None] * Jp
+        return _V_inv_se2(w, p)
 
 
 class SE3(_SpecialEuclidean):
@@ -379,30 +362,7 @@ class SE3(_SpecialEuclidean):
     _vee_rot = staticmethod(_vee_so3)
 
     def _V(self, w: Array, t: Array) -> Array:
-        """``V t = t + b (w × t) + c w × (w × t)``, b = (1−cos θ)/θ², c = (θ − sin θ)/θ³."""
-        th2 = np.sum(w * w, axis=-1)
-        theta = np.sqrt(th2)
-        sh = _sinc(0.5 * theta)
-        b = 0.5 * sh * sh
-        small = theta < TAYLOR_ANGLE
-        safe = np.where(small, 1.0, theta)
-        c = np.where(small, _series(th2, 1 / 6, -1 / 120, 1 / 5040),
-                     (safe - np.sin(safe)) / safe ** 3)
-        W = _hat_so3(w)
-        Wt = (W @ t[..., None])[..., 0]
-        WWt = (W @ Wt[..., None])[..., 0]
-        return t + b[..., None] * Wt + c[..., None] * WWt
+        return _V_se3(w, t)
 
     def _V_inv(self, w: Array, p: Array) -> Array:
-        """``V⁻¹ p = p − ½ w × p + d w × (w × p)``, d = (1 − (θ/2)cot(θ/2))/θ²."""
-        th2 = np.sum(w * w, axis=-1)
-        theta = np.sqrt(th2)
-        small = theta < TAYLOR_ANGLE
-        safe = np.where(small, 1.0, theta)
-        h = 0.5 * safe
-        d = np.where(small, _series(th2, 1 / 12, 1 / 720, 1 / 30240),
-                     (1.0 - h * np.cos(h) / np.sin(h)) / safe ** 2)
-        W = _hat_so3(w)
-        Wp = (W @ p[..., None])[..., 0]
-        WWp = (W @ Wp[..., None])[..., 0]
-        return p - 0.5 * Wp + d[..., None] * WWp
+        return _V_inv_se3(w, p)

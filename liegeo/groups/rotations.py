@@ -33,13 +33,31 @@ public ``exp``, ``log``, ``mean``, ``project``, ``to_coords`` and
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
+from liegeo.groups._kernels import (  # noqa: F401  (re-exported for similarity.py)
+    _dispatch,
+    _exp_so2,
+    _exp_so3,
+    _exp_so3_many,
+    _exp_so3_one,
+    _hat_so2,
+    _hat_so3,
+    _log_so2,
+    _log_so3,
+    _log_so3_many,
+    _log_so3_one,
+    _norm3,
+    _project_so,
+    _sinc,
+    _swap,
+    _vee_so2,
+    _vee_so3,
+)
 from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng
 
 #: ``cos(pitch)`` below which the ZYX Euler chart is in gimbal lock: yaw and
@@ -51,209 +69,6 @@ GIMBAL_TOL = 1e-7
 #: ~1e-16, so 1e-12 is reached in a few iterations for any well-posed data.
 KARCHER_TOL = 1e-12
 KARCHER_MAXITER = 100
-
-
-# ------------------------------------------------------------------ kernels
-def _sinc(h: Array) -> Array:
-    """``sin(h)/h`` with the limit 1 at ``h = 0`` (accurate to a few ulp for all h)."""
-    return np.divide(np.sin(h), h, out=np.ones_like(h), where=h != 0)
-
-
-def _norm3(v: Array) -> Array:
-    """Euclidean norm over the last axis (length 3) by ``hypot``: no underflow
-    of the squares for vectors as small as 1e-300 (rotation vectors near 0)."""
-    return np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])
-
-
-def _swap(a: Array) -> Array:
-    """Transpose of the last two axes (a view)."""
-    return np.swapaxes(a, -1, -2)
-
-
-def _hat_so3(w: Array) -> Array:
-    """Skew matrices ``(..., 3, 3)`` of the vectors ``w`` ``(..., 3)`` (eq. 7)."""
-    W = np.zeros(w.shape[:-1] + (3, 3))
-    W[..., 0, 1], W[..., 0, 2], W[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    W[..., 1, 0], W[..., 2, 0], W[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    return W
-
-
-def _vee_so3(X: Array) -> Array:
-    """Vectors ``(X21, X02, X10)`` of the skew matrices ``X`` (inverse of ``_hat_so3``)."""
-    return np.stack([X[..., 2, 1], X[..., 0, 2], X[..., 1, 0]], axis=-1)
-
-
-def _dispatch(one, many, x: Array, core: int) -> Array:
-    """Apply a kernel to ``x`` whose last ``core`` axes are one element.
-
-    One element or a small batch goes through ``one``, which maps nested
-    lists of Python floats to nested lists (~1 µs an element here, where
-    numpy costs ~0.5–2 µs per call on 3×3 arrays); a large batch goes through
-    the vectorised ``many``. Measured on SO(3) log: 6 matrices 11 µs looped
-    vs 38 µs vectorised; 10,000 matrices 16 ms looped vs 2.5 ms vectorised —
-    hence the cut-over at :data:`_LOOP_MAX`.
-    """
-    if x.ndim == core:
-        return np.array(one(x.tolist()))
-    batch = x.shape[:x.ndim - core]
-    if 0 < math.prod(batch) <= _LOOP_MAX:
-        out = np.array([one(e) for e in x.reshape((-1,) + x.shape[x.ndim - core:]).tolist()])
-        return out.reshape(batch + out.shape[1:])
-    return many(x)
-
-
-#: Largest batch that :func:`_dispatch` loops over (see there for the timings).
-_LOOP_MAX = 32
-
-
-def _exp_so3_one(w: list) -> list:
-    x, y, z = w
-    h = 0.5 * math.hypot(x, y, z)
-    sh = math.sin(h) / h if h else 1.0
-    a = sh * math.cos(h)                       # sin θ / θ
-    b = 0.5 * sh * sh                          # (1 − cos θ) / θ²
-    c = math.cos(2.0 * h)                      # cos θ
-    bx, by, bz = b * x, b * y, b * z
-    return [[c + bx * x, bx * y - a * z, bx * z + a * y],
-            [bx * y + a * z, c + by * y, by * z - a * x],
-            [bx * z - a * y, by * z + a * x, c + bz * z]]
-
-
-def _exp_so3_many(w: Array) -> Array:
-    h = 0.5 * _norm3(w)
-    sh = _sinc(h)
-    a = (sh * np.cos(h))[..., None, None]
-    b = (0.5 * sh * sh)[..., None, None]
-    R = a * _hat_so3(w) + b * (w[..., :, None] * w[..., None, :])
-    c = np.cos(2.0 * h)
-    for i in range(3):
-        R[..., i, i] += c
-    return R
-
-
-def _exp_so3(w: ArrayLike) -> Array:
-    """Rodrigues' formula (4) in half-angle form, ``(..., 3)`` → ``(..., 3, 3)``.
-
-    ``exp(W) = cos θ I + a W + b w wᵀ``, ``a = sinc(θ/2) cos(θ/2)``,
-    ``b = sinc(θ/2)²/2`` (module docstring). The scalar and the vectorised
-    kernel evaluate the same expressions.
-    """
-    return _dispatch(_exp_so3_one, _exp_so3_many, np.asarray(w, dtype=float), 1)
-
-
-def _log_so3_one(R: list) -> list:
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
-    tr = r00 + r11 + r22
-    ax, ay, az = r21 - r12, r02 - r20, r10 - r01
-    pivots = (r00, r11, r22, tr)
-    k = pivots.index(max(pivots))
-    if k == 0:
-        q = (1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, ax)
-    elif k == 1:
-        q = (r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, ay)
-    elif k == 2:
-        q = (r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, az)
-    else:
-        q = (ax, ay, az, 1.0 + tr)
-    x, y, z, s = (-c for c in q) if q[3] < 0.0 else q
-    nv = math.hypot(x, y, z)
-    f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
-    return [f * x, f * y, f * z]
-
-
-def _log_so3_many(R: Array) -> Array:
-    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    K = np.empty(R.shape[:-2] + (4, 4))
-    K[..., :3, :3] = R + _swap(R)
-    for i in range(3):
-        K[..., i, i] += 1.0 - tr
-    a = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
-                  R[..., 1, 0] - R[..., 0, 1]], axis=-1)
-    K[..., :3, 3] = a
-    K[..., 3, :3] = a
-    K[..., 3, 3] = 1.0 + tr
-    pivots = np.stack([R[..., 0, 0], R[..., 1, 1], R[..., 2, 2], tr], axis=-1)
-    k = np.argmax(pivots, axis=-1)
-    q = np.take_along_axis(K, k[..., None, None], axis=-1)[..., 0]
-    q = np.where(q[..., 3:] < 0.0, -q, q)
-    v = q[..., :3]
-    nv = _norm3(v)
-    f = np.divide(2.0 * np.arctan2(nv, q[..., 3]), nv, out=np.zeros_like(nv), where=nv > 0.0)
-    return f[..., None] * v
-
-
-def _log_so3(R: ArrayLike) -> Array:
-    """Rotation vectors ``(..., 3)`` of ``R`` ``(..., 3, 3)`` by the quaternion/atan2 route (5).
-
-    ``K = 4 q qᵀ`` (q = (x, y, z, s), scalar last) is linear in R; its column
-    with the largest diagonal entry (the first largest of R00, R11, R22, tr R)
-    is ``4 q_k q`` with ``|q_k| ≥ 1/2``, so the direction of q comes without
-    cancellation for every rotation. q and −q are the same rotation: the sign
-    with s ≥ 0 gives θ = 2·atan2(|v|, s) ∈ [0, π]; at θ = π (s = 0) the sign
-    stays the pivot's (positive), so the answer is deterministic.
-    ``θ/|v|`` is well-conditioned for every ``|v| > 0`` (atan2 is accurate for
-    tiny arguments); ``|v| = 0`` is the identity, where ``v = 0``.
-    """
-    return _dispatch(_log_so3_one, _log_so3_many, np.asarray(R, dtype=float), 2)
-
-
-def _exp_so2_one(theta: list) -> list:
-    c, s = math.cos(theta[0]), math.sin(theta[0])
-    return [[c, -s], [s, c]]
-
-
-def _exp_so2_many(theta: Array) -> Array:
-    t = theta[..., 0]
-    c, s = np.cos(t), np.sin(t)
-    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
-
-
-def _exp_so2(theta: ArrayLike) -> Array:
-    """Rotation matrices ``(..., 2, 2)`` of the angles ``theta`` ``(..., 1)``."""
-    return _dispatch(_exp_so2_one, _exp_so2_many, np.asarray(theta, dtype=float), 1)
-
-
-def _log_so2_one(R: list) -> list:
-    (r00, r01), (r10, r11) = R
-    return [math.atan2(0.5 * (r10 - r01) + 0.0, 0.5 * (r00 + r11))]
-
-
-def _log_so2_many(R: Array) -> Array:
-    return np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]) + 0.0,
-                      0.5 * (R[..., 0, 0] + R[..., 1, 1]))[..., None]
-
-
-def _log_so2(R: ArrayLike) -> Array:
-    """Angles ``(..., 1)`` in (−π, π] of ``R`` ``(..., 2, 2)``: atan2 of its rotation part.
-
-    ``+ 0.0`` turns a ``-0.0`` sine into ``+0.0`` so that θ = π (not −π) is
-    returned for the half turn.
-    """
-    return _dispatch(_log_so2_one, _log_so2_many, np.asarray(R, dtype=float), 2)
-
-
-def _hat_so2(theta: Array) -> Array:
-    t = theta[..., 0]
-    z = np.zeros_like(t)
-    return np.stack([np.stack([z, -t], -1), np.stack([t, z], -1)], -2)
-
-
-def _vee_so2(X: Array) -> Array:
-    return X[..., 1, 0][..., None]
-
-
-def _project_so(m: Array) -> Array:
-    """Nearest rotation(s) to ``m`` ``(..., n, n)`` in Frobenius norm (eq. 13).
-
-    ``U diag(1, …, 1, det(UVᵀ)) Vᵀ = UVᵀ − 2 uₙ vₙᵀ [if det(UVᵀ) < 0]`` with
-    ``m = U Σ Vᵀ``: orthogonal to rounding error (~1e-15) whatever ``m`` is.
-    """
-    U, _, Vt = np.linalg.svd(m)
-    R = U @ Vt
-    flip = np.linalg.det(R) < 0.0
-    if flip.ndim == 0:
-        return R - 2.0 * np.outer(U[:, -1], Vt[-1]) if flip else R
-    return np.where(flip[..., None, None], R - 2.0 * U[..., :, -1:] * Vt[..., -1:, :], R)
 
 
 def _rotation_defects(R: Array) -> tuple[Array, Array]:

@@ -60,36 +60,33 @@ Hot paths (``compose``, ``inverse``, ``exp_at``, ``log_at``, ``distance``,
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import scipy.optimize
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NoRealLogError
+from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
+    DB_MAXITER,
+    DB_TOL,
+    EXP_SERIES_TOL,
+    ISS_RADIUS,
+    NEG_SCALAR_TOL,
+    SQRT_RESIDUAL_TOL,
+    _exp_sl2,
+    _exp_so3,
+    _expm,
+    _fro,
+    _hat_so3,
+    _log_sl2,
+    _log_so3,
+    _logm_real,
+    _nearest_unimodular_diagonal,
+    _swap,
+    _vee_so3,
+)
 from liegeo.groups.base import CHECK_TOL, Array, LieGroup
-from liegeo.groups.rotations import _check_points, _exp_so3, _hat_so3, _log_so3, _vee_so3
+from liegeo.groups.rotations import _check_points
 
-#: ``|δ|`` below which the SL(2) exp coefficients use their Taylor series; the
-#: first omitted term is ``δ⁴/8! < 3e-21``.
-EXP_SERIES_TOL = 1e-4
-#: ``|c − 1|`` below which the SL(2) log coefficient uses its Taylor series; the
-#: first omitted term is ``8u⁴/315 < 3e-22``.
-LOG_SERIES_TOL = 1e-5
-#: ``‖A + I‖_F`` within which an SL(2) matrix with ``tr A ≤ −2`` is taken to be
-#: ``−I`` (whose log is a rotation by π) instead of having no real log: a few
-#: hundred rounding errors of a matrix with entries of order one.
-MINUS_I_TOL = 1e-12
-#: Inverse scaling and squaring: square roots until ``‖A − I‖_F`` is below this;
-#: the [8/8] Padé approximant is then exact to rounding (relative error < 4e-16
-#: for scalars up to 0.35).
-ISS_RADIUS = 0.25
-_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
-_GL_NODES, _GL_WEIGHTS = 0.5 * (_GL_NODES + 1.0), 0.5 * _GL_WEIGHTS
-#: Denman–Beavers iteration: once ``‖M − I‖_F`` is below this, one more step
-#: (M → I quadratically) brings the square root to rounding level.
-DB_TOL = 1e-9
-DB_MAXITER = 60
 #: Shooting for the Riemannian geodesic succeeds when ``‖A(1) − A2‖_F`` is below this.
 SHOOTING_TOL = 1e-10
 
@@ -106,252 +103,6 @@ class ShootingError(ValueError):
     def __init__(self, message: str, residual: float):
         super().__init__(message)
         self.residual = residual
-
-
-def _swap(a: Array) -> Array:
-    return np.swapaxes(a, -1, -2)
-
-
-def _fro(a: Array) -> Array:
-    return np.sqrt(np.sum(a * a, axis=(-2, -1)))
-
-
-# --------------------------------------------------------------- SL(2) kernels
-def _exp_sl2(X: Array) -> Array:
-    """Closed-form exponential (19) of traceless 2×2 matrices ``(..., 2, 2)``."""
-    d = -(X[..., 0, 0] * X[..., 1, 1] - X[..., 0, 1] * X[..., 1, 0])   # δ = −det X
-    small = np.abs(d) < EXP_SERIES_TOL
-    r = np.where(small, 1.0, np.sqrt(np.abs(d)))
-    pos = d > 0
-    C = np.where(pos, np.cosh(r), np.cos(r))
-    S = np.where(pos, np.sinh(r), np.sin(r)) / r
-    C = np.where(small, 1.0 + d * (1 / 2 + d * (1 / 24 + d / 720)), C)
-    S = np.where(small, 1.0 + d * (1 / 6 + d * (1 / 120 + d / 5040)), S)
-    out = S[..., None, None] * X
-    out[..., 0, 0] += C
-    out[..., 1, 1] += C
-    return out
-
-
-def _log_sl2(A: Array) -> tuple[Array, Array]:
-    """Analytic log of 2×2 matrices with det 1: ``(X, ok)``; ``ok`` False where none is real.
-
-    ``log A = f(c) (A − c I)`` with ``c = tr A / 2`` and ``f = s / sinh s``
-    (``cosh s = c > 1``) or ``s / sin s`` (``cos s = c ∈ (−1, 1)``); both are
-    the same analytic function ``1 − u/3 + 2u²/15 − 2u³/35 + …`` of ``u = c − 1``.
-    """
-    c = 0.5 * (A[..., 0, 0] + A[..., 1, 1])
-    u = c - 1.0                                   # exact for c in [0.5, 2] (Sterbenz)
-    hyper = u > 0
-    ch = np.maximum(c, 1.0)
-    ce = np.clip(c, -1.0, 1.0)
-    # sinh s = √((c−1)(c+1)), sin s = √((1−c)(1+c)): no cancellation in c² − 1.
-    den = np.sqrt(np.abs(u) * np.abs(c + 1.0))
-    series = np.abs(u) < LOG_SERIES_TOL
-    ok = c > -1.0
-    den = np.where(series | ~ok, 1.0, den)
-    f = np.where(hyper, np.arccosh(ch), np.arccos(ce)) / den
-    f = np.where(series, 1.0 + u * (-1 / 3 + u * (2 / 15 - u * 2 / 35)), f)
-    f = np.where(ok, f, 0.0)
-    X = f[..., None, None] * A
-    X[..., 0, 0] -= f * c
-    X[..., 1, 1] -= f * c
-    minus_identity = ~ok & (np.hypot(np.hypot(A[..., 0, 0] + 1.0, A[..., 1, 1] + 1.0),
-                                      np.hypot(A[..., 0, 1], A[..., 1, 0])) <= MINUS_I_TOL)
-    if np.any(minus_identity):
-        X[minus_identity] = [[0.0, -np.pi], [np.pi, 0.0]]
-        ok = ok | minus_identity
-    return X, ok
-
-
-# --------------------------------------------------------- general n kernels
-_TAYLOR = 1.0 / np.cumprod(np.concatenate([[1.0], np.arange(1.0, 17.0)]))   # 1/k!, k ≤ 16
-
-
-def _expm(X: Array) -> Array:
-    """Matrix exponential of ``(..., n, n)``, vectorised: scaling and squaring.
-
-    ``X / 2^s`` with ``‖X / 2^s‖_F ≤ 1/2`` per matrix, the Taylor polynomial of
-    degree 16 (remainder ``< 0.5^17 / 17! ≈ 2e-20``) by Paterson–Stockmeyer,
-    then ``s`` squarings. ``scipy.linalg.expm`` loops over a batch in Python
-    (~0.4 ms a matrix for the injectivity study); this is one pass.
-    """
-    n = X.shape[-1]
-    batch = X.shape[:-2]
-    Y = X.reshape(-1, n, n)
-    mant, e = np.frexp(2.0 * _fro(Y))
-    s = np.where(mant * 2.0 ** e > 1.0, e, 0)
-    Y = np.ldexp(Y, -s[:, None, None])
-    eye = np.eye(n)
-    Y2 = Y @ Y
-    Y3 = Y2 @ Y
-    Y4 = Y2 @ Y2
-    c = _TAYLOR
-    P = c[16] * eye
-    for j in (3, 2, 1, 0):
-        B = c[4 * j] * eye + c[4 * j + 1] * Y + c[4 * j + 2] * Y2 + c[4 * j + 3] * Y3
-        P = B + Y4 @ P
-    for r in range(int(s.max(initial=0))):
-        sq = s > r
-        P[sq] = P[sq] @ P[sq]
-    return P.reshape(batch + (n, n))
-
-
-def _inv_or_nan(M: Array) -> Array:
-    """Inverses of ``(B, n, n)``; NaN for the exactly singular ones instead of raising."""
-    try:
-        return np.linalg.inv(M)
-    except np.linalg.LinAlgError:
-        out = np.full_like(M, np.nan)
-        for i, m in enumerate(M):
-            try:
-                out[i] = np.linalg.inv(m)
-            except np.linalg.LinAlgError:
-                pass
-        return out
-
-
-def _sqrtm_db(A: Array) -> tuple[Array, Array]:
-    """Principal square roots of ``(B, n, n)`` by the Denman–Beavers product iteration.
-
-    Returns ``(Y, converged)``; an eigenvalue near the closed negative real axis
-    makes the iteration stall, which ``converged`` reports.
-    """
-    eye = np.eye(A.shape[-1])
-    M, Y = A, A
-    err = _fro(M - eye)
-    polished = False
-    for _ in range(DB_MAXITER):
-        if np.all(err <= DB_TOL):
-            if polished:
-                break
-            polished = True          # one more step: the error squares to rounding level
-        Minv = _inv_or_nan(M)
-        Y = Y @ (0.5 * (eye + Minv))
-        M = 0.5 * eye + 0.25 * (M + Minv)
-        err = _fro(M - eye)
-    return Y, np.isfinite(err) & (err <= DB_TOL)
-
-
-def _logm_real(A: Array) -> tuple[Array, Array]:
-    """Principal real logarithm of ``(..., n, n)`` matrices: ``(X, ok)``.
-
-    Inverse scaling and squaring (see the module docstring). ``ok`` is False
-    (and ``X`` zero) where a real eigenvalue is ≤ 0 — no real principal log —
-    or the square-root iteration did not converge.
-    """
-    n = A.shape[-1]
-    batch = A.shape[:-2]
-    R = A.reshape(-1, n, n).copy()
-    eye = np.eye(n)
-    lam = np.linalg.eigvals(R)
-    ok = ~np.any((lam.imag == 0.0) & (lam.real <= 0.0), axis=-1)
-    k = np.zeros(len(R))
-    todo = ok & (_fro(R - eye) > ISS_RADIUS)
-    while np.any(todo):
-        idx = np.flatnonzero(todo)
-        root, conv = _sqrtm_db(R[idx])
-        R[idx] = root
-        k[idx] += 1
-        ok[idx[~conv]] = False
-        todo[idx] = conv & (_fro(root - eye) > ISS_RADIUS) & (k[idx] < 64)
-        ok[idx[k[idx] >= 64]] = False
-    X = np.zeros_like(R)
-    if np.any(ok):
-        E = R[ok] - eye
-        lhs = eye + _GL_NODES[:, None, None, None] * E
-        Z = np.linalg.solve(lhs, np.broadcast_to(E, lhs.shape))
-        X[ok] = np.ldexp(np.tensordot(_GL_WEIGHTS, Z, axes=1), k[ok, None, None].astype(int))
-    return X.reshape(batch + (n, n)), ok.reshape(batch)
-
-
-def _nearest_unimodular_diagonal(sig: list[float], s_last: float) -> list[float]:
-    """Positive ``d`` with ``Π d = 1`` minimising ``Σ (σ_i − s_i d_i)²`` (Proposition 1).
-
-    ``σ`` is sorted decreasingly, ``s = (1, …, 1, s_last)``. The stationarity
-    conditions (21)–(23) ``d_i² − s_i σ_i d_i = λ`` define a curve; at a minimum
-    at most the smallest coordinate is on the lower root (the Hessian of the
-    Lagrangian must be positive on the constraint plane), so the curve is
-    parametrised by ``x = d_n``: ``λ = x² − s_n σ_n x`` and
-    ``d_j = (σ_j + √(σ_j² − σ_n² + (2x − s_n σ_n)²)) / 2``. The constraint
-    ``F(x) = log x + Σ log d_j = 0`` is solved for every root, and the root of
-    least cost is returned.
-
-    * ``F`` increases for ``x ≥ x* = max(0, s_n σ_n / 2)`` and ``F(1) ≥ 0``: one
-      root in ``[x*, 1]``, found by safeguarded Newton.
-    * On ``(0, x*)`` (only if ``s_n = +1``) ``F < log(Π σ / 2)``, so roots there
-      exist only if ``Π σ > 2`` (far from the group); they are bracketed on a
-      grid of 128 points and polished the same way. ``F`` may have three roots
-      (e.g. ``σ = (1.95, 1.95, 1.95)``), hence the comparison of costs.
-    """
-    last = sig[-1]
-    others = sig[:-1]
-    gaps = [s * s - last * last for s in others]
-
-    def curve(x: float) -> tuple[float, float, list[float]]:
-        dl = 2.0 * x - s_last * last
-        F, dF, ds = math.log(x), 1.0 / x, []
-        for s, g in zip(others, gaps, strict=True):
-            r = math.sqrt(g + dl * dl)
-            d = 0.5 * (s + r)
-            ds.append(d)
-            F += math.log(d)
-            if r > 0.0:
-                dF += dl / (r * d)
-        return F, dF, ds
-
-    def root(lo: float, hi: float, f_lo: float) -> float:
-        det = math.prod(sig)
-        x = min(max(last / det ** (1.0 / len(sig)), lo), hi) if det > 0.0 else lo
-        if not lo < x < hi:
-            x = 0.5 * (lo + hi)
-        for _ in range(200):
-            F, dF, _ = curve(x)
-            if (F < 0) == (f_lo < 0):
-                lo = x
-            else:
-                hi = x
-            step = F / dF if dF != 0.0 else 0.0
-            xn = x - step
-            if not lo < xn < hi:
-                xn = 0.5 * (lo + hi)
-            if abs(xn - x) <= 4e-16 * x or hi - lo <= 4e-16 * hi:
-                return xn
-            x = xn
-        return x
-
-    x_star = max(0.0, 0.5 * s_last * last)
-    candidates = []
-    if x_star < 1.0:
-        f_star = curve(x_star)[0] if x_star > 0.0 else -math.inf
-        if f_star < 0.0:
-            candidates.append(root(x_star, 1.0, f_star))
-        elif f_star == 0.0:
-            candidates.append(x_star)
-    if s_last > 0 and math.prod(sig) > 2.0 and x_star > 0.0:
-        grid = np.linspace(0.0, x_star, 129)[1:]
-        dl = 2.0 * grid - last
-        Fg = np.log(grid) + sum(np.log(0.5 * (s + np.sqrt(g + dl * dl)))
-                                for s, g in zip(others, gaps, strict=True))
-        Fg = np.concatenate([[-np.inf], Fg])
-        xs = np.concatenate([[0.0], grid])
-        for i in np.flatnonzero(np.sign(Fg[:-1]) != np.sign(Fg[1:])):
-            if Fg[i + 1] == 0.0:
-                candidates.append(float(xs[i + 1]))
-            else:
-                lo = float(xs[i])
-                candidates.append(root(lo, float(xs[i + 1]),
-                                       float(Fg[i]) if lo > 0.0 else -math.inf))
-    best, best_cost = None, math.inf
-    for x in candidates:
-        ds = curve(x)[2] + [x]
-        signs = [1.0] * len(others) + [s_last]
-        cost = sum((s - e * d) ** 2 for s, e, d in zip(sig, signs, ds, strict=True))
-        if cost < best_cost:
-            best, best_cost = ds, cost
-    # Exact unit product: distribute the rounding of Π d over all coordinates.
-    scale = math.prod(best) ** (-1.0 / len(best))
-    return [d * scale for d in best]
 
 
 # ------------------------------------------------------------------ the groups
@@ -442,10 +193,10 @@ class _SpecialLinear(LieGroup):
             bad = np.flatnonzero(~np.asarray(ok).ravel())
             first = A.reshape(-1, self.n, self.n)[bad[0]]
             raise NoRealLogError(
-                f"{self.name}: {len(bad)} of {np.size(ok)} matrices have no real principal "
-                f"logarithm (first: index {bad[0]}, trace {np.trace(first):.6g}, eigenvalues "
-                f"{np.round(np.linalg.eigvals(first), 6)}); exp is not surjective on "
-                f"{self.name}" + (" (tr A ≤ −2, A ≠ −I)" if self.n == 2 else ""))
+                f"{self.name}: {len(bad)} of {np.size(ok)} matrices have no real logarithm "
+                f"(first: index {bad[0]}, eigenvalues {np.round(np.linalg.eigvals(first), 6)}): "
+                "real eigenvalues ≤ 0 that are not one negative value with a 2-D eigenspace "
+                f"(such as −I); exp is not surjective on {self.name} (MATH.md §2)")
         return X
 
     # --------------------------------------------------------------- geometry

@@ -1,0 +1,671 @@
+"""The numerical kernels of the groups, each written once (private).
+
+One equation per function, with the formula in its docstring, as
+ModernRobotics writes ``MatrixExp3``: a student can put MATH.md and this file
+side by side. Nothing here validates its input; the group classes in
+:mod:`liegeo.groups` check membership first and then call these.
+
+Where a kernel has a scalar twin (``_one``, nested Python lists) next to its
+vectorised form (``_many``), :func:`_dispatch` picks one by batch size; the
+pair is kept only where ``benchmarks/bench_iteration_overhead.py --kernels``
+shows the scalar form pays for one element or a small batch (docs/PERFORMANCE.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+#: ``|δ|`` below which the SL(2) exp coefficients use their Taylor series; the
+#: first omitted term is ``δ⁴/8! < 3e-21``.
+EXP_SERIES_TOL = 1e-4
+#: Relative size ``‖B − cI‖_F / |c|`` within which a 2×2 block with a double
+#: negative eigenvalue ``c`` is taken to be the scalar matrix ``cI`` (which has
+#: real logarithms) rather than a Jordan block or two distinct negative
+#: eigenvalues (which have none): a few hundred rounding errors. The answer's
+#: backward error is at most this.
+NEG_SCALAR_TOL = 1e-12
+#: Inverse scaling and squaring: square roots until ``‖A − I‖_F`` is below this;
+#: the [8/8] Padé approximant is then exact to rounding (relative error < 4e-16
+#: for scalars up to 0.35).
+ISS_RADIUS = 0.25
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+_GL_NODES, _GL_WEIGHTS = 0.5 * (_GL_NODES + 1.0), 0.5 * _GL_WEIGHTS
+#: Denman–Beavers iteration: once ``‖M − I‖_F`` is below this, one more step
+#: (M → I quadratically) brings the square root to rounding level.
+DB_TOL = 1e-9
+DB_MAXITER = 60
+#: A square root ``Y`` of ``A`` is accepted only if ``‖Y² − A‖_F ≤ SQRT_RESIDUAL_TOL ‖Y‖_F²``.
+#: Rounding alone gives ~1e-16·‖Y‖²; the ≤ 7 roots of a log then add at most
+#: ``2⁷ · 1e-12 ≈ 1e-10`` of backward error, the accuracy target of issue 11.
+#: A root spoiled by an eigenvalue near −1 (Denman–Beavers inverts a nearly
+#: singular ``(A + I)/2`` there) fails this test and goes to :func:`_logm_schur3`.
+SQRT_RESIDUAL_TOL = 1e-12
+#: Largest batch that :func:`_dispatch` loops over with the scalar kernels.
+LOOP_MAX = 32
+
+
+# ------------------------------------------------------------------ helpers
+def _swap(a: Array) -> Array:
+    """Transpose ``aᵀ`` of the last two axes (a view)."""
+    return np.swapaxes(a, -1, -2)
+
+
+def _fro(a: Array) -> Array:
+    """Frobenius norm ``‖a‖_F`` over the last two axes."""
+    return np.sqrt(np.sum(a * a, axis=(-2, -1)))
+
+
+def _norm3(v: Array) -> Array:
+    """``|v| = hypot(hypot(v₀, v₁), v₂)`` over the last axis: no underflow of the
+    squares for vectors as small as 1e-300 (rotation vectors near 0)."""
+    return np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])
+
+
+def _sinc(h: Array) -> Array:
+    """``sinc(h) = sin(h)/h``, 1 at ``h = 0`` (accurate to a few ulp for all h)."""
+    return np.divide(np.sin(h), h, out=np.ones_like(h), where=h != 0)
+
+
+def _dispatch(one, many, x: Array, core: int) -> Array:
+    """Apply a kernel to ``x`` whose last ``core`` axes are one element.
+
+    One element or a batch of at most :data:`LOOP_MAX` goes through ``one``
+    (nested lists of Python floats, ~1 µs an element, where numpy costs
+    ~0.5–2 µs per call on 3×3 arrays); a larger batch through the vectorised ``many``.
+    """
+    if x.ndim == core:
+        return np.array(one(x.tolist()))
+    batch = x.shape[:x.ndim - core]
+    if 0 < math.prod(batch) <= LOOP_MAX:
+        out = np.array([one(e) for e in x.reshape((-1,) + x.shape[x.ndim - core:]).tolist()])
+        return out.reshape(batch + out.shape[1:])
+    return many(x)
+
+
+# --------------------------------------------------------------- so(2), so(3)
+def _hat_so3(w: Array) -> Array:
+    """``[w]× = [[0, −w₃, w₂], [w₃, 0, −w₁], [−w₂, w₁, 0]]`` (eq. 7).
+
+    ``w`` ``(..., 3)`` → ``(..., 3, 3)``; ``[w]× v = w × v``.
+    """
+    W = np.zeros(w.shape[:-1] + (3, 3))
+    W[..., 0, 1], W[..., 0, 2], W[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    W[..., 1, 0], W[..., 2, 0], W[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return W
+
+
+def _vee_so3(X: Array) -> Array:
+    """``(X₂₁, X₀₂, X₁₀)``: the vector of a skew matrix (inverse of :func:`_hat_so3`)."""
+    return np.stack([X[..., 2, 1], X[..., 0, 2], X[..., 1, 0]], axis=-1)
+
+
+def _hat_so2(theta: Array) -> Array:
+    """``θ J = [[0, −θ], [θ, 0]]``, ``(..., 1)`` → ``(..., 2, 2)``."""
+    t = theta[..., 0]
+    z = np.zeros_like(t)
+    return np.stack([np.stack([z, -t], -1), np.stack([t, z], -1)], -2)
+
+
+def _vee_so2(X: Array) -> Array:
+    """``(X₁₀,)``: the angle of ``θ J`` (inverse of :func:`_hat_so2`)."""
+    return X[..., 1, 0][..., None]
+
+
+# ------------------------------------------------------------ SO(3) exp, log
+def _exp_so3_one(w: list) -> list:
+    """Scalar twin of :func:`_exp_so3_many` (the same expressions on Python floats)."""
+    x, y, z = w
+    h = 0.5 * math.hypot(x, y, z)
+    sh = math.sin(h) / h if h else 1.0
+    a = sh * math.cos(h)                       # sin θ / θ
+    b = 0.5 * sh * sh                          # (1 − cos θ) / θ²
+    c = math.cos(2.0 * h)                      # cos θ
+    bx, by, bz = b * x, b * y, b * z
+    return [[c + bx * x, bx * y - a * z, bx * z + a * y],
+            [bx * y + a * z, c + by * y, by * z - a * x],
+            [bx * z - a * y, by * z + a * x, c + bz * z]]
+
+
+def _exp_so3_many(w: Array) -> Array:
+    """Rodrigues (4), half-angle form: ``R = cos θ I + a [w]× + b w wᵀ``, ``θ = |w|``.
+
+    ``a = sin θ/θ = sinc(θ/2) cos(θ/2)``, ``b = (1 − cos θ)/θ² = sinc(θ/2)²/2``:
+    no cancellation in either coefficient, no Taylor branch (``sinc`` is exact at 0).
+    """
+    h = 0.5 * _norm3(w)
+    sh = _sinc(h)
+    a = (sh * np.cos(h))[..., None, None]
+    b = (0.5 * sh * sh)[..., None, None]
+    R = a * _hat_so3(w) + b * (w[..., :, None] * w[..., None, :])
+    c = np.cos(2.0 * h)
+    for i in range(3):
+        R[..., i, i] += c
+    return R
+
+
+def _exp_so3(w: Array) -> Array:
+    """Rotation matrices ``(..., 3, 3)`` of the rotation vectors ``w`` ``(..., 3)`` (eq. 4)."""
+    return _dispatch(_exp_so3_one, _exp_so3_many, np.asarray(w, dtype=float), 1)
+
+
+def _log_so3_one(R: list) -> list:
+    """Scalar twin of :func:`_log_so3_many`."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+    tr = r00 + r11 + r22
+    ax, ay, az = r21 - r12, r02 - r20, r10 - r01
+    pivots = (r00, r11, r22, tr)
+    k = pivots.index(max(pivots))
+    if k == 0:
+        q = (1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, ax)
+    elif k == 1:
+        q = (r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, ay)
+    elif k == 2:
+        q = (r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, az)
+    else:
+        q = (ax, ay, az, 1.0 + tr)
+    x, y, z, s = (-c for c in q) if q[3] < 0.0 else q
+    nv = math.hypot(x, y, z)
+    f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
+    return [f * x, f * y, f * z]
+
+
+def _log_so3_many(R: Array) -> Array:
+    """Quaternion route (5): ``w = 2 atan2(|v|, s) v/|v|`` for the quaternion ``(v, s)`` of R.
+
+    ``K = 4 q qᵀ`` (q = (x, y, z, s)) is linear in R; its column with the
+    largest diagonal entry (the first largest of R₀₀, R₁₁, R₂₂, tr R) is
+    ``4 q_k q`` with ``|q_k| ≥ 1/2``, so q comes without cancellation for every
+    rotation. The sign with s ≥ 0 gives θ ∈ [0, π]; at θ = π (s = 0) the
+    pivot's component stays positive, so the answer is deterministic.
+    """
+    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
+    K = np.empty(R.shape[:-2] + (4, 4))
+    K[..., :3, :3] = R + _swap(R)
+    for i in range(3):
+        K[..., i, i] += 1.0 - tr
+    a = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                  R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    K[..., :3, 3] = a
+    K[..., 3, :3] = a
+    K[..., 3, 3] = 1.0 + tr
+    pivots = np.stack([R[..., 0, 0], R[..., 1, 1], R[..., 2, 2], tr], axis=-1)
+    k = np.argmax(pivots, axis=-1)
+    q = np.take_along_axis(K, k[..., None, None], axis=-1)[..., 0]
+    q = np.where(q[..., 3:] < 0.0, -q, q)
+    v = q[..., :3]
+    nv = _norm3(v)
+    f = np.divide(2.0 * np.arctan2(nv, q[..., 3]), nv, out=np.zeros_like(nv), where=nv > 0.0)
+    return f[..., None] * v
+
+
+def _log_so3(R: Array) -> Array:
+    """Rotation vectors ``(..., 3)``, angle in [0, π], of rotations ``(..., 3, 3)`` (eq. 5)."""
+    return _dispatch(_log_so3_one, _log_so3_many, np.asarray(R, dtype=float), 2)
+
+
+# ------------------------------------------------------------ SO(2) exp, log
+def _exp_so2_one(theta: list) -> list:
+    """Scalar twin of :func:`_exp_so2_many`."""
+    c, s = math.cos(theta[0]), math.sin(theta[0])
+    return [[c, -s], [s, c]]
+
+
+def _exp_so2_many(theta: Array) -> Array:
+    """``Rot(θ) = [[cos θ, −sin θ], [sin θ, cos θ]]``, ``(..., 1)`` → ``(..., 2, 2)``."""
+    t = theta[..., 0]
+    c, s = np.cos(t), np.sin(t)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def _exp_so2(theta: Array) -> Array:
+    """Rotation matrices ``(..., 2, 2)`` of the angles ``theta`` ``(..., 1)``."""
+    return _dispatch(_exp_so2_one, _exp_so2_many, np.asarray(theta, dtype=float), 1)
+
+
+def _log_so2(R: Array) -> Array:
+    """``θ = atan2((R₁₀ − R₀₁)/2, (R₀₀ + R₁₁)/2) ∈ (−π, π]``, ``(..., 2, 2)`` → ``(..., 1)``.
+
+    ``+ 0.0`` turns a ``-0.0`` sine into ``+0.0``, so the half turn gives π, not −π.
+    """
+    R = np.asarray(R, dtype=float)
+    return np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]) + 0.0,
+                      0.5 * (R[..., 0, 0] + R[..., 1, 1]))[..., None]
+
+
+def _project_so(m: Array) -> Array:
+    """Nearest rotation (eq. 13): ``U diag(1, …, 1, det(UVᵀ)) Vᵀ`` for ``m = U Σ Vᵀ``.
+
+    Written ``UVᵀ − 2 uₙ vₙᵀ [if det(UVᵀ) < 0]``: orthogonal to ~1e-15 whatever ``m`` is.
+    """
+    U, _, Vt = np.linalg.svd(m)
+    R = U @ Vt
+    flip = np.linalg.det(R) < 0.0
+    if flip.ndim == 0:
+        return R - 2.0 * np.outer(U[:, -1], Vt[-1]) if flip else R
+    return np.where(flip[..., None, None], R - 2.0 * U[..., :, -1:] * Vt[..., -1:, :], R)
+
+
+# ---------------------------------------------------------- SE(2), SE(3): V
+def _series(theta2: Array, c0: float, c2: float, c4: float) -> Array:
+    """Even power series ``c0 + c2 θ² + c4 θ⁴`` in ``theta2 = θ²``."""
+    return c0 + theta2 * (c2 + theta2 * c4)
+
+
+#: Below this rotation angle (rad) the coefficients of ``V`` and ``V⁻¹`` that
+#: have a cancellation, ``(θ − sin θ)/θ³`` and ``(1 − (θ/2)cot(θ/2))/θ²``, are
+#: taken from their Taylor series to θ⁴; the first omitted term is below
+#: 1e-17 relative there. Above it, the cancellation costs ~eps/θ² in the
+#: coefficient, which multiplies W² ~ θ², so V is accurate to ~eps either way.
+TAYLOR_ANGLE = 1e-2
+
+
+def _V_se2(w: Array, t: Array) -> Array:
+    """``V t = (sin θ/θ) t + ((1 − cos θ)/θ) J t`` (SE(2) group exponential)."""
+    h = 0.5 * w[..., 0]
+    sh = _sinc(h)
+    Jt = np.stack([-t[..., 1], t[..., 0]], axis=-1)
+    return (sh * np.cos(h))[..., None] * t + (h * sh * sh)[..., None] * Jt
+
+
+def _V_inv_se2(w: Array, p: Array) -> Array:
+    """``V⁻¹ p = (θ/2) cot(θ/2) p − (θ/2) J p``."""
+    h = 0.5 * w[..., 0]
+    Jp = np.stack([-p[..., 1], p[..., 0]], axis=-1)
+    return (np.cos(h) / _sinc(h))[..., None] * p - h[..., None] * Jp
+
+
+def _V_se3(w: Array, t: Array) -> Array:
+    """``V t = t + b (w × t) + c w × (w × t)``, ``b = (1 − cos θ)/θ²``, ``c = (θ − sin θ)/θ³``."""
+    th2 = np.sum(w * w, axis=-1)
+    theta = np.sqrt(th2)
+    sh = _sinc(0.5 * theta)
+    b = 0.5 * sh * sh
+    small = theta < TAYLOR_ANGLE
+    safe = np.where(small, 1.0, theta)
+    c = np.where(small, _series(th2, 1 / 6, -1 / 120, 1 / 5040),
+                 (safe - np.sin(safe)) / safe ** 3)
+    Wt = np.cross(w, t)
+    return t + b[..., None] * Wt + c[..., None] * np.cross(w, Wt)
+
+
+def _V_inv_se3(w: Array, p: Array) -> Array:
+    """``V⁻¹ p = p − ½ w × p + d w × (w × p)``, ``d = (1 − (θ/2)cot(θ/2))/θ²``."""
+    th2 = np.sum(w * w, axis=-1)
+    theta = np.sqrt(th2)
+    small = theta < TAYLOR_ANGLE
+    safe = np.where(small, 1.0, theta)
+    h = 0.5 * safe
+    d = np.where(small, _series(th2, 1 / 12, 1 / 720, 1 / 30240),
+                 (1.0 - h * np.cos(h) / np.sin(h)) / safe ** 2)
+    Wp = np.cross(w, p)
+    return p - 0.5 * Wp + d[..., None] * np.cross(w, Wp)
+
+
+# ---------------------------------------------------------- SL(2): exp, log
+def _exp_sl2(X: Array) -> Array:
+    """Closed form (19): ``exp X = C(δ) I + S(δ) X`` for traceless 2×2 ``X``, ``δ = −det X``.
+
+    ``X² = δ I``, so ``C = cosh √δ``, ``S = sinh √δ / √δ`` (δ > 0), ``cos``/``sin``
+    of ``√−δ`` (δ < 0), and their Taylor series for ``|δ| < EXP_SERIES_TOL``.
+    """
+    d = -(X[..., 0, 0] * X[..., 1, 1] - X[..., 0, 1] * X[..., 1, 0])
+    small = np.abs(d) < EXP_SERIES_TOL
+    r = np.where(small, 1.0, np.sqrt(np.abs(d)))
+    pos = d > 0
+    C = np.where(pos, np.cosh(r), np.cos(r))
+    S = np.where(pos, np.sinh(r), np.sin(r)) / r
+    C = np.where(small, 1.0 + d * (1 / 2 + d * (1 / 24 + d / 720)), C)
+    S = np.where(small, 1.0 + d * (1 / 6 + d * (1 / 120 + d / 5040)), S)
+    out = S[..., None, None] * X
+    out[..., 0, 0] += C
+    out[..., 1, 1] += C
+    return out
+
+
+_J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def _log_2x2(B: Array) -> tuple[Array, Array]:
+    """Real logarithm of 2×2 matrices with ``det B > 0``: ``(X, ok)``, ``ok`` False where none.
+
+    With ``c = tr B / 2``, ``N = B − c I`` (traceless, ``N² = q I``) and the
+    discriminant ``q = ((B₀₀ − B₁₁)/2)² + B₀₁ B₁₀ = c² − det B``:
+
+        log B = ½ log(det B) I + f N,
+        f = atan2(√−q, c) / √−q             q < 0: eigenvalues c ± i√−q (any c)
+        f = atanh(√q / c) / √q               q ≥ 0, c > 0: eigenvalues c ± √q > 0
+
+    (``atanh`` written as ``½ log(λ₊²/det B)`` when ``√q/c > ½``, where ``1 − √q/c``
+    would cancel). ``q`` is taken from the entries, not as ``c² − det B``: near
+    ``B = ±√det·I`` (a rotation by ≈ π) the trace alone has lost the digits of
+    ``sin`` that the off-diagonal entries still hold, and ``f`` is then exactly
+    consistent with ``N``, so ``exp(log B) = B`` to rounding even where log is
+    ill-conditioned (MATH.md §2, issue 11).
+
+    ``q ≥ 0, c ≤ 0`` (real eigenvalues ≤ 0) has no principal logarithm. Of
+    those, the scalar ``B = c I`` (``c < 0``) has the real logarithms
+    ``log|c| I ± π J``, ``J = [[0, −1], [1, 0]]``; ``+π J`` is returned (``ok``
+    True). Any other such B has no real logarithm at all (Culver: its negative
+    eigenvalues are distinct or form one Jordan block). Within
+    :data:`NEG_SCALAR_TOL` of a negative scalar — where rounding decides
+    whether the eigenvalues are complex or real, and the log of a complex pair
+    would be any conjugate of ``πJ`` — ``log|c| I + π J`` is returned too, so
+    that the answer near a half turn is the one of least norm, deterministically.
+    """
+    c = 0.5 * (B[..., 0, 0] + B[..., 1, 1])
+    h = 0.5 * (B[..., 0, 0] - B[..., 1, 1])
+    q = h * h + B[..., 0, 1] * B[..., 1, 0]
+    det = B[..., 0, 0] * B[..., 1, 1] - B[..., 0, 1] * B[..., 1, 0]
+    elliptic = q < 0.0
+    hyper = ~elliptic & (c > 0.0)
+    s = np.sqrt(np.abs(q))
+    safe_s = np.where(s > 0.0, s, 1.0)
+    x = np.divide(s, c, out=np.zeros_like(s), where=hyper)
+    lam = np.where(hyper, c + s, 1.0)
+    safe_det = np.where(det > 0.0, det, 1.0)
+    f_hyp = np.where(x <= 0.5, np.arctanh(np.minimum(x, 0.5)),
+                     0.5 * np.log(lam * lam / safe_det)) / safe_s
+    f_hyp = np.where(s > 0.0, f_hyp, 1.0 / np.where(hyper, c, 1.0))
+    f = np.where(elliptic, np.arctan2(s, c) / safe_s, np.where(hyper, f_hyp, 0.0))
+    X = f[..., None, None] * B
+    X[..., 0, 0] += 0.5 * np.log(safe_det) - f * c
+    X[..., 1, 1] += 0.5 * np.log(safe_det) - f * c
+    ok = (elliptic | hyper) & (det > 0.0)
+    scalar = _near_negative_scalar(B)
+    if np.any(scalar):
+        X[scalar] = np.log(-c[scalar])[..., None, None] * np.eye(2) + np.pi * _J2
+        ok = ok | scalar
+    return X, ok
+
+
+def _near_negative_scalar(B: Array) -> Array:
+    """``c < 0`` and ``‖B − c I‖_F ≤ NEG_SCALAR_TOL |c|``, ``c = tr B / 2`` (2×2 ``B``)."""
+    c = 0.5 * (B[..., 0, 0] + B[..., 1, 1])
+    h = 0.5 * (B[..., 0, 0] - B[..., 1, 1])
+    size = np.sqrt(2.0 * h * h + B[..., 0, 1] ** 2 + B[..., 1, 0] ** 2)
+    return (c < 0.0) & (size <= NEG_SCALAR_TOL * np.abs(c))
+
+
+def _log_sl2(A: Array) -> tuple[Array, Array]:
+    """``log A`` for ``det A = 1``: :func:`_log_2x2` with its trace (``½ log det A`` ≈ 0) removed,
+    so that the result lies in sl(2)."""
+    X, ok = _log_2x2(A)
+    half = 0.5 * (X[..., 0, 0] + X[..., 1, 1])
+    X[..., 0, 0] -= half
+    X[..., 1, 1] -= half
+    return X, ok
+
+
+# ------------------------------------------------ SL(n): expm, sqrtm, logm
+_TAYLOR = 1.0 / np.cumprod(np.concatenate([[1.0], np.arange(1.0, 17.0)]))   # 1/k!, k ≤ 16
+
+
+def _expm(X: Array) -> Array:
+    """``exp X = (T₁₆(X / 2ˢ))^(2ˢ)``: scaling and squaring, vectorised over ``(..., n, n)``.
+
+    ``s`` makes ``‖X / 2ˢ‖_F ≤ 1/2`` per matrix; ``T₁₆`` is the Taylor polynomial
+    of degree 16 (remainder ``< 0.5¹⁷/17! ≈ 2e-20``) by Paterson–Stockmeyer.
+    ``scipy.linalg.expm`` loops over a batch in Python (~0.4 ms a matrix); this is one pass.
+    """
+    n = X.shape[-1]
+    batch = X.shape[:-2]
+    Y = X.reshape(-1, n, n)
+    mant, e = np.frexp(2.0 * _fro(Y))
+    s = np.where(mant * 2.0 ** e > 1.0, e, 0)
+    Y = np.ldexp(Y, -s[:, None, None])
+    eye = np.eye(n)
+    Y2 = Y @ Y
+    Y3 = Y2 @ Y
+    Y4 = Y2 @ Y2
+    c = _TAYLOR
+    P = c[16] * eye
+    for j in (3, 2, 1, 0):
+        B = c[4 * j] * eye + c[4 * j + 1] * Y + c[4 * j + 2] * Y2 + c[4 * j + 3] * Y3
+        P = B + Y4 @ P
+    for r in range(int(s.max(initial=0))):
+        sq = s > r
+        P[sq] = P[sq] @ P[sq]
+    return P.reshape(batch + (n, n))
+
+
+def _inv_or_nan(M: Array) -> Array:
+    """``M⁻¹`` of ``(B, n, n)``; NaN for the exactly singular ones instead of raising."""
+    try:
+        return np.linalg.inv(M)
+    except np.linalg.LinAlgError:
+        out = np.full_like(M, np.nan)
+        for i, m in enumerate(M):
+            try:
+                out[i] = np.linalg.inv(m)
+            except np.linalg.LinAlgError:
+                pass
+        return out
+
+
+def _sqrtm_db(A: Array) -> tuple[Array, Array]:
+    """Principal square roots of ``(B, n, n)``, Denman–Beavers product form: ``(Y, ok)``.
+
+    ``Y ← Y (I + M⁻¹)/2``, ``M ← (I + (M + M⁻¹)/2)/2`` from ``Y = M = A``; Y → A^½
+    as M → I. ``ok``: M reached I **and** ``‖Y² − A‖_F ≤ SQRT_RESIDUAL_TOL ‖Y‖_F²``
+    — an eigenvalue near −1 makes the first ``M`` nearly singular, and the
+    iteration may then "converge" to an inaccurate root, which only the
+    residual reveals.
+    """
+    eye = np.eye(A.shape[-1])
+    M, Y = A, A
+    err = _fro(M - eye)
+    polished = False
+    for _ in range(DB_MAXITER):
+        if np.all(err <= DB_TOL):
+            if polished:
+                break
+            polished = True          # one more step: the error squares to rounding level
+        Minv = _inv_or_nan(M)
+        Y = Y @ (0.5 * (eye + Minv))
+        M = 0.5 * eye + 0.25 * (M + Minv)
+        err = _fro(M - eye)
+    ok = np.isfinite(err) & (err <= DB_TOL)
+    residual = _fro(Y @ Y - A)
+    return Y, ok & (residual <= SQRT_RESIDUAL_TOL * np.sum(Y * Y, axis=(-2, -1)))
+
+
+def _log_pade(E: Array, k: Array) -> Array:
+    """``2ᵏ log(I + E)`` by the [8/8] Padé approximant, ``‖E‖_F ≤ ISS_RADIUS``:
+
+    ``log(I + E) = Σⱼ wⱼ (I + tⱼ E)⁻¹ E`` in partial fractions (Gauss–Legendre
+    nodes tⱼ and weights wⱼ on [0, 1]).
+    """
+    eye = np.eye(E.shape[-1])
+    lhs = eye + _GL_NODES[:, None, None, None] * E
+    Z = np.linalg.solve(lhs, np.broadcast_to(E, lhs.shape))
+    return np.ldexp(np.tensordot(_GL_WEIGHTS, Z, axes=1), k[:, None, None].astype(int))
+
+
+def _logm_iss(A: Array) -> tuple[Array, Array]:
+    """Principal log of ``(B, n, n)`` by inverse scaling and squaring (Higham): ``(X, ok)``.
+
+    ``log A = 2ᵏ log(A^(1/2ᵏ))`` with ``k`` square roots (:func:`_sqrtm_db`) until
+    ``‖A^(1/2ᵏ) − I‖_F ≤ ISS_RADIUS``, then :func:`_log_pade`. ``ok`` False
+    where a root failed its residual test (the caller decides what then).
+    """
+    R = A.copy()
+    eye = np.eye(A.shape[-1])
+    k = np.zeros(len(R))
+    ok = np.ones(len(R), dtype=bool)
+    todo = _fro(R - eye) > ISS_RADIUS
+    while np.any(todo):
+        idx = np.flatnonzero(todo)
+        root, conv = _sqrtm_db(R[idx])
+        R[idx] = root
+        k[idx] += 1
+        ok[idx[~conv]] = False
+        todo[idx] = conv & (_fro(root - eye) > ISS_RADIUS) & (k[idx] < 64)
+        ok[idx[k[idx] >= 64]] = False
+    X = np.zeros_like(R)
+    if np.any(ok):
+        X[ok] = _log_pade(R[ok] - eye, k[ok])
+    return X, ok
+
+
+def _schur_pair_first(A: Array) -> tuple[Array, Array, int]:
+    """Real Schur form ``A = Q T Qᵀ`` with a complex pair or the negative real eigenvalues first."""
+    T, Q, sdim = scipy.linalg.schur(A, output="real", sort=lambda re, im: (im != 0) | (re < 0))
+    return T, Q, int(sdim)
+
+
+def _logm_schur3(A: Array) -> tuple[Array, bool]:
+    """Real log of one 3×3 ``A`` (``det A > 0``) with an eigenvalue pair off the cluster at 1.
+
+    ``A = Q T Qᵀ`` (real Schur), ``T = [[T₁₁, t₁₂], [0, t₂₂]]`` with ``T₁₁`` the 2×2
+    block of a complex pair or of the two negative eigenvalues and ``t₂₂ > 0``::
+
+        log T = [[L₁₁, L₁₂], [0, log t₂₂]],   L₁₁ = log T₁₁ (closed form, :func:`_log_2x2`),
+        (T₁₁ − t₂₂ I) L₁₂ = (L₁₁ − log t₂₂ I) t₁₂   (Parlett: log T commutes with T).
+
+    This is the path for eigenvalues near −1 (rotations by ≈ π and their
+    conjugates), where square roots by Newton-type iterations lose accuracy.
+    For a scalar negative block (``T₁₁ = −μ I``: a rotation by exactly π) the
+    real logarithms are not unique; ``L₁₁ = log μ I ± π J`` in the orthonormal
+    Schur basis is returned (for a rotation: ``±π·axis``, the two of least
+    norm), the sign chosen so that the largest component of the rotation
+    vector of ``(X − Xᵀ)/2`` is positive, as :func:`_log_so3` does at π.
+    Returns ``(X, False)`` if there is no real log (distinct negative
+    eigenvalues, a negative Jordan block) or the form is not this one.
+    """
+    T, Q, sdim = _schur_pair_first(A)
+    if sdim != 2 or not T[2, 2] > 0.0:
+        return np.zeros((3, 3)), False
+    L11, ok = _log_2x2(T[:2, :2])
+    if not ok:
+        return np.zeros((3, 3)), False
+    scalar = bool(_near_negative_scalar(T[:2, :2]))
+    l22 = math.log(T[2, 2])
+    X = np.zeros((3, 3))
+    for sign in (1.0, -1.0):
+        if sign < 0.0:
+            L11 = L11 - 2.0 * np.pi * _J2
+        L = np.zeros((3, 3))
+        L[:2, :2] = L11
+        L[2, 2] = l22
+        L[:2, 2] = np.linalg.solve(T[:2, :2] - T[2, 2] * np.eye(2),
+                                   (L11 - l22 * np.eye(2)) @ T[:2, 2])
+        X = Q @ L @ Q.T
+        w = _vee_so3(X - X.T)
+        if not scalar or w[np.argmax(np.abs(w))] > 0.0:
+            break
+    return X, True
+
+
+def _logm_real(A: Array) -> tuple[Array, Array]:
+    """Real logarithm of ``(..., n, n)`` matrices with ``det > 0``: ``(X, ok)``.
+
+    :func:`_logm_iss` first (every matrix whose eigenvalues stay away from the
+    negative real axis, the identity's neighbourhood included); where a square
+    root fails its residual test and ``n = 3``, :func:`_logm_schur3`. ``ok`` is
+    False (``X`` zero) exactly where no real logarithm was found: a real
+    eigenvalue ≤ 0 that is not a semisimple negative pair (MATH.md §2).
+    """
+    n = A.shape[-1]
+    batch = A.shape[:-2]
+    R = A.reshape(-1, n, n)
+    X, ok = _logm_iss(R)
+    if n == 3:
+        for i in np.flatnonzero(~ok):
+            X[i], ok[i] = _logm_schur3(R[i])
+    return X.reshape(batch + (n, n)), ok.reshape(batch)
+
+
+# ------------------------------------------------ SL(n): Proposition 1
+def _nearest_unimodular_diagonal(sig: list[float], s_last: float) -> list[float]:
+    """Positive ``d`` with ``Π d = 1`` minimising ``Σ (σ_i − s_i d_i)²`` (Proposition 1).
+
+    ``σ`` is sorted decreasingly, ``s = (1, …, 1, s_last)``. The stationarity
+    conditions (21)–(23) ``d_i² − s_i σ_i d_i = λ`` define a curve; at a minimum
+    at most the smallest coordinate is on the lower root (the Hessian of the
+    Lagrangian must be positive on the constraint plane), so the curve is
+    parametrised by ``x = d_n``: ``λ = x² − s_n σ_n x`` and
+    ``d_j = (σ_j + √(σ_j² − σ_n² + (2x − s_n σ_n)²)) / 2``. The constraint
+    ``F(x) = log x + Σ log d_j = 0`` is solved for every root, and the root of
+    least cost is returned.
+
+    * ``F`` increases for ``x ≥ x* = max(0, s_n σ_n / 2)`` and ``F(1) ≥ 0``: one
+      root in ``[x*, 1]``, found by safeguarded Newton.
+    * On ``(0, x*)`` (only if ``s_n = +1``) ``F < log(Π σ / 2)``, so roots there
+      exist only if ``Π σ > 2`` (far from the group); they are bracketed on a
+      grid of 128 points and polished the same way. ``F`` may have three roots
+      (e.g. ``σ = (1.95, 1.95, 1.95)``), hence the comparison of costs.
+    """
+    last = sig[-1]
+    others = sig[:-1]
+    gaps = [s * s - last * last for s in others]
+
+    def curve(x: float) -> tuple[float, float, list[float]]:
+        dl = 2.0 * x - s_last * last
+        F, dF, ds = math.log(x), 1.0 / x, []
+        for s, g in zip(others, gaps, strict=True):
+            r = math.sqrt(g + dl * dl)
+            d = 0.5 * (s + r)
+            ds.append(d)
+            F += math.log(d)
+            if r > 0.0:
+                dF += dl / (r * d)
+        return F, dF, ds
+
+    def root(lo: float, hi: float, f_lo: float) -> float:
+        det = math.prod(sig)
+        x = min(max(last / det ** (1.0 / len(sig)), lo), hi) if det > 0.0 else lo
+        if not lo < x < hi:
+            x = 0.5 * (lo + hi)
+        for _ in range(200):
+            F, dF, _ = curve(x)
+            if (F < 0) == (f_lo < 0):
+                lo = x
+            else:
+                hi = x
+            step = F / dF if dF != 0.0 else 0.0
+            xn = x - step
+            if not lo < xn < hi:
+                xn = 0.5 * (lo + hi)
+            if abs(xn - x) <= 4e-16 * x or hi - lo <= 4e-16 * hi:
+                return xn
+            x = xn
+        return x
+
+    x_star = max(0.0, 0.5 * s_last * last)
+    candidates = []
+    if x_star < 1.0:
+        f_star = curve(x_star)[0] if x_star > 0.0 else -math.inf
+        if f_star < 0.0:
+            candidates.append(root(x_star, 1.0, f_star))
+        elif f_star == 0.0:
+            candidates.append(x_star)
+    if s_last > 0 and math.prod(sig) > 2.0 and x_star > 0.0:
+        grid = np.linspace(0.0, x_star, 129)[1:]
+        dl = 2.0 * grid - last
+        Fg = np.log(grid) + sum(np.log(0.5 * (s + np.sqrt(g + dl * dl)))
+                                for s, g in zip(others, gaps, strict=True))
+        Fg = np.concatenate([[-np.inf], Fg])
+        xs = np.concatenate([[0.0], grid])
+        for i in np.flatnonzero(np.sign(Fg[:-1]) != np.sign(Fg[1:])):
+            if Fg[i + 1] == 0.0:
+                candidates.append(float(xs[i + 1]))
+            else:
+                lo = float(xs[i])
+                candidates.append(root(lo, float(xs[i + 1]),
+                                       float(Fg[i]) if lo > 0.0 else -math.inf))
+    best, best_cost = None, math.inf
+    for x in candidates:
+        ds = curve(x)[2] + [x]
+        signs = [1.0] * len(others) + [s_last]
+        cost = sum((s - e * d) ** 2 for s, e, d in zip(sig, signs, ds, strict=True))
+        if cost < best_cost:
+            best, best_cost = ds, cost
+    # Exact unit product: distribute the rounding of Π d over all coordinates.
+    scale = math.prod(best) ** (-1.0 / len(best))
+    return [d * scale for d in best]
