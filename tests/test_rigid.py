@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from scipy.linalg import expm, logm
+from scipy.optimize import minimize
 from scipy.spatial.transform import Rotation, Slerp
 
 from liegeo import SE2, SE3, SO3, NotInGroupError
@@ -121,20 +122,46 @@ def test_geodesic_is_slerp_times_the_straight_line():
 
 
 # ------------------------------------------------------------------- means
-@pytest.mark.parametrize("kind", ["extrinsic", "intrinsic"])
-def test_mean_is_rotation_mean_times_translation_mean(kind):
+def test_extrinsic_mean_is_scipy_chordal_mean_times_translation_mean():
     rng = np.random.default_rng(3)
     Ts = G3.random(rng, scale=0.7, size=7)
     weights = rng.uniform(0.2, 1.0, 7)
-    M = G3.mean(Ts, weights, kind=kind)
+    M = G3.mean(Ts, weights, kind="extrinsic")
     np.testing.assert_allclose(M[:3, 3], np.average(Ts[:, :3, 3], axis=0, weights=weights),
                                rtol=1e-14, atol=1e-14)
-    np.testing.assert_array_equal(M[:3, :3], SO3().mean(Ts[:, :3, :3], weights, kind=kind))
-    if kind == "extrinsic":    # independent oracle for the rotation part
-        np.testing.assert_allclose(M[:3, :3],
-                                   Rotation.from_matrix(Ts[:, :3, :3]).mean(weights).as_matrix(),
-                                   rtol=0, atol=1e-12)
+    # scipy's Rotation.mean is the chordal (extrinsic) mean, by the quaternion eigenvector:
+    # an oracle independent of liegeo's SVD route (both exact to ~1e-15; 1e-12 for the two
+    # routes' rounding of an eigenvector of a 4×4 matrix).
+    np.testing.assert_allclose(M[:3, :3],
+                               Rotation.from_matrix(Ts[:, :3, :3]).mean(weights).as_matrix(),
+                               rtol=0, atol=1e-12)
     np.testing.assert_array_equal(M[3], [0.0, 0.0, 0.0, 1.0])
+
+
+def test_intrinsic_mean_is_the_brute_force_minimiser_of_the_squared_distances():
+    # Karcher mean in the product geometry (10): argmin Σ wᵢ (2 θ(RᵀRᵢ)² + |p − pᵢ|²/L²).
+    # Oracle: BFGS over (rotation vector, translation) with the distance computed by scipy's
+    # Rotation (magnitude of the relative rotation), started at scipy's chordal mean.
+    rng = np.random.default_rng(5)
+    Ts = G3.random(rng, scale=0.8, size=8)
+    weights = rng.uniform(0.3, 1.0, 8)
+    Rs = Rotation.from_matrix(Ts[:, :3, :3])
+    L = G3.length_scale
+
+    def cost(z):
+        angle = (Rotation.from_rotvec(z[:3]).inv() * Rs).magnitude()
+        return weights @ (2.0 * angle ** 2 + np.sum((z[3:] - Ts[:, :3, 3]) ** 2, axis=1) / L**2)
+
+    z0 = np.r_[Rs.mean(weights).as_rotvec(), np.zeros(3)]
+    best = minimize(cost, z0, method="BFGS", options={"gtol": 1e-11})
+    M = G3.mean(Ts, weights, kind="intrinsic")
+    oracle = rigid(best.x[:3], best.x[3:])
+    # BFGS stops at ‖∇‖ ~ 1e-10 with a Hessian ~ 4Σw: the minimiser is known to ~1e-8.
+    assert G3.distance(M, oracle) < 1e-7
+    z = np.r_[Rotation.from_matrix(M[:3, :3]).as_rotvec(), M[:3, 3]]
+    assert cost(z) <= best.fun + 1e-12
+    # and it differs from the extrinsic mean here (the test can tell the two apart)
+    assert G3.distance(M, G3.mean(Ts, weights)) > 1e-4
 
 
 def test_se2_mean():

@@ -331,11 +331,11 @@ def _exp_sl2(X: Array) -> Array:
 _J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
-def _log_2x2(B: Array) -> tuple[Array, Array]:
+def _log_2x2(B: Array, unimodular: bool = False) -> tuple[Array, Array]:
     """Real logarithm of 2×2 matrices with ``det B > 0``: ``(X, ok)``, ``ok`` False where none.
 
-    With ``c = tr B / 2``, ``N = B − c I`` (traceless, ``N² = q I``) and the
-    discriminant ``q = ((B₀₀ − B₁₁)/2)² + B₀₁ B₁₀ = c² − det B``:
+    With ``B = c I + N``, ``c = tr B / 2``, ``N = [[h, u], [l, −h]]`` (traceless,
+    ``N² = q I``) and the discriminant ``q = h² + u l = c² − det B``::
 
         log B = ½ log(det B) I + f N,
         f = atan2(√−q, c) / √−q             q < 0: eigenvalues c ± i√−q (any c)
@@ -346,7 +346,15 @@ def _log_2x2(B: Array) -> tuple[Array, Array]:
     ``B = ±√det·I`` (a rotation by ≈ π) the trace alone has lost the digits of
     ``sin`` that the off-diagonal entries still hold, and ``f`` is then exactly
     consistent with ``N``, so ``exp(log B) = B`` to rounding even where log is
-    ill-conditioned (MATH.md §2, issue 11).
+    ill-conditioned (MATH.md §2, issue 11). ``f N`` is formed from ``h, u, l``:
+    ``f B − f c I`` would cancel.
+
+    ``unimodular=True`` (SL(2)): ``det B = 1`` is taken as exact and the trace
+    term dropped. Where the entries are large (``|c| ‖N‖_F > 2``) the computed
+    det carries rounding of the size of the products of entries; ``c`` is then
+    replaced by ``c* = ±√(1 + q)`` (``c*² − q = 1`` exactly), which moves B by
+    ``|det − 1| / (2|c|)`` instead of the ``|det − 1| ‖N‖ / 2`` of the rescaling
+    ``B / √det`` that the formula would otherwise imply.
 
     ``q ≥ 0, c ≤ 0`` (real eigenvalues ≤ 0) has no principal logarithm. Of
     those, the scalar ``B = c I`` (``c < 0``) has the real logarithms
@@ -360,8 +368,16 @@ def _log_2x2(B: Array) -> tuple[Array, Array]:
     """
     c = 0.5 * (B[..., 0, 0] + B[..., 1, 1])
     h = 0.5 * (B[..., 0, 0] - B[..., 1, 1])
-    q = h * h + B[..., 0, 1] * B[..., 1, 0]
-    det = B[..., 0, 0] * B[..., 1, 1] - B[..., 0, 1] * B[..., 1, 0]
+    u, l = B[..., 0, 1], B[..., 1, 0]
+    q = h * h + u * l
+    size = np.sqrt(2.0 * h * h + u * u + l * l)                  # ‖N‖_F
+    scalar = (c < 0.0) & (size <= NEG_SCALAR_TOL * np.abs(c))
+    if unimodular:
+        det = np.ones_like(c)
+        fix = (np.abs(c) * size > 2.0) & (1.0 + q > 0.0)
+        c = np.where(fix, np.copysign(np.sqrt(np.maximum(1.0 + q, 0.0)), c), c)
+    else:
+        det = B[..., 0, 0] * B[..., 1, 1] - u * l
     elliptic = q < 0.0
     hyper = ~elliptic & (c > 0.0)
     s = np.sqrt(np.abs(q))
@@ -373,13 +389,12 @@ def _log_2x2(B: Array) -> tuple[Array, Array]:
                      0.5 * np.log(lam * lam / safe_det)) / safe_s
     f_hyp = np.where(s > 0.0, f_hyp, 1.0 / np.where(hyper, c, 1.0))
     f = np.where(elliptic, np.arctan2(s, c) / safe_s, np.where(hyper, f_hyp, 0.0))
-    X = f[..., None, None] * B
-    X[..., 0, 0] += 0.5 * np.log(safe_det) - f * c
-    X[..., 1, 1] += 0.5 * np.log(safe_det) - f * c
+    g = 0.0 if unimodular else 0.5 * np.log(safe_det)
+    X = np.stack([np.stack([f * h + g, f * u], -1), np.stack([f * l, g - f * h], -1)], -2)
     ok = (elliptic | hyper) & (det > 0.0)
-    scalar = _near_negative_scalar(B)
     if np.any(scalar):
-        X[scalar] = np.log(-c[scalar])[..., None, None] * np.eye(2) + np.pi * _J2
+        log_c = 0.0 if unimodular else np.log(-c[scalar])[..., None, None]
+        X[scalar] = log_c * np.eye(2) + np.pi * _J2
         ok = ok | scalar
     return X, ok
 
@@ -393,13 +408,8 @@ def _near_negative_scalar(B: Array) -> Array:
 
 
 def _log_sl2(A: Array) -> tuple[Array, Array]:
-    """``log A`` for ``det A = 1``: :func:`_log_2x2` with its trace (``½ log det A`` ≈ 0) removed,
-    so that the result lies in sl(2)."""
-    X, ok = _log_2x2(A)
-    half = 0.5 * (X[..., 0, 0] + X[..., 1, 1])
-    X[..., 0, 0] -= half
-    X[..., 1, 1] -= half
-    return X, ok
+    """``log A`` in sl(2) for ``det A = 1``: :func:`_log_2x2` with ``unimodular=True``."""
+    return _log_2x2(A, unimodular=True)
 
 
 # ------------------------------------------------ SL(n): expm, sqrtm, logm

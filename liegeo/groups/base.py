@@ -11,10 +11,16 @@ Conventions
 * Leading batch dimensions are supported by ``compose``, ``inverse``,
   ``hat``, ``vee``, ``exp``, ``log``, ``exp_at``, ``log_at`` and
   ``distance``.
+* Every public method checks that the elements it is given are on the group
+  (:meth:`LieGroup.check`, a few µs for one 3×3 or 4×4 element) and raises
+  :class:`NotInGroupError` naming the defect. :attr:`LieGroup.unchecked` is
+  the same group without those checks, for elements the group produced
+  itself (the optimiser's inner loop).
 """
 
 from __future__ import annotations
 
+import copy
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -46,6 +52,8 @@ class LieGroup(ABC):
     """
 
     name: str = "LieGroup"
+    #: True on the view returned by :attr:`unchecked`: membership is not checked.
+    _trusted: bool = False
     dim: int
     shape: tuple[int, ...]
     #: Names of the local-coordinate charts, the first is the default.
@@ -92,11 +100,14 @@ class LieGroup(ABC):
     # --------------------------------------------------------------- geometry
     def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
         """Step from ``base`` along the coordinates ``v``: ``base · exp(v)``."""
-        return self.compose(base, self.exp(v))
+        base = self._member(base)
+        return self.unchecked.compose(base, self.exp(v))
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Direction from ``base`` to ``x``: ``log(base⁻¹ · x)`` (inverse of exp_at)."""
-        return self.log(self.compose(self.inverse(base), x))
+        base, x = self._member(base), self._member(x)
+        u = self.unchecked
+        return u.log(u.compose(u.inverse(base), x))
 
     def norm(self, v: ArrayLike) -> Array:
         """Length of the tangent coordinates ``v`` in the group's metric.
@@ -109,10 +120,10 @@ class LieGroup(ABC):
     def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
         """Distance ``‖log_at(a, b)‖`` in the metric of :meth:`norm`.
 
-        NaN/inf or a wrong shape raise :class:`NotInGroupError`; membership
-        is not checked (see :meth:`_guarded`).
+        Raises :class:`NotInGroupError` if ``a`` or ``b`` is not on the group.
         """
-        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
+        u = self.unchecked
+        return self._guarded(lambda: u.norm(u.log_at(a, b)), a, b)
 
     def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:
         """Point(s) ``exp_at(a, t · log_at(a, b))`` on the curve from ``a`` to ``b``.
@@ -132,11 +143,11 @@ class LieGroup(ABC):
         Raises
         ------
         NotInGroupError
-            ``a`` or ``b`` has the wrong shape or NaN/inf entries (membership
-            is not checked, see :meth:`_guarded`).
+            ``a`` or ``b`` is not on the group (see :meth:`check`).
         """
         t = np.asarray(t, dtype=float)
-        return self._guarded(lambda: self.exp_at(a, t[..., None] * self.log_at(a, b)), a, b)
+        u = self.unchecked
+        return self._guarded(lambda: u.exp_at(a, t[..., None] * u.log_at(a, b)), a, b)
 
     @abstractmethod
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
@@ -211,36 +222,65 @@ class LieGroup(ABC):
             raise ValueError(f"{self.name}: coordinates contain NaN or inf")
         return v
 
-    def _guarded(self, compute, *elements: ArrayLike) -> Array:
-        """``compute()`` for a method that does not run :meth:`check` on ``elements``.
+    @property
+    def unchecked(self) -> LieGroup:
+        """This group without membership checks, for elements it produced itself.
 
-        ``distance`` and ``geodesic`` (called in every iteration of the
-        optimiser) skip the membership test (~25 µs for 4×4) and check only
-        the shape and finiteness of the elements (~1 µs an array): a wrong
-        shape or a NaN/inf entry raises :class:`NotInGroupError` naming it
-        instead of a numpy error or a silent NaN. If ``compute`` fails
-        (``ValueError``, ``LinAlgError``, e.g. a singular matrix) the elements
-        are checked in full so that a non-member is named; otherwise the error
-        propagates (e.g. :class:`NoRealLogError`). A non-finite result from
-        valid elements (a NaN/inf curve parameter) raises ``ValueError``.
+        The same object in every other respect — a shallow copy with the same
+        class, attributes and methods (``compose``, ``inverse``, ``exp``, ``log``,
+        ``exp_at``, ``log_at``, ``distance``, ``geodesic``, ``mean``, ``project``,
+        ``norm``, …), equal to the group — whose public methods skip the
+        membership tests (:meth:`check` still checks: it is asked for
+        explicitly). An element that is not on the group gives a wrong answer
+        here, silently: use it only for elements that came out of the group's
+        own operations, as the Nelder–Mead inner loop does.
+
+        Examples
+        --------
+        >>> from liegeo import SO3
+        >>> g = SO3()
+        >>> fast = g.unchecked
+        >>> fast == g, fast.unchecked is fast, g.unchecked is fast
+        (True, True, True)
         """
-        k = len(self.shape)
+        view = self.__dict__.get("_unchecked_view")
+        if view is None:
+            view = copy.copy(self)
+            view._trusted = True
+            view.__dict__["_unchecked_view"] = view
+            self.__dict__["_unchecked_view"] = view
+        return view
+
+    def _member(self, x: ArrayLike) -> Array:
+        """``x`` after :meth:`check` (returned as it is on the :attr:`unchecked` view)."""
+        return x if self._trusted else self.check(x)
+
+    def _coords(self, v: ArrayLike) -> Array:
+        """Tangent coordinates after :meth:`_check_coords` (as they are when unchecked)."""
+        return np.asarray(v, dtype=float) if self._trusted else self._check_coords(v)
+
+    def _guarded(self, compute, *elements: ArrayLike) -> Array:
+        """``compute()`` after :meth:`check` of every one of ``elements``.
+
+        On the :attr:`unchecked` view, just ``compute()``. A non-finite result
+        from valid elements (a NaN/inf curve parameter) raises ``ValueError``
+        instead of returning NaN.
+        """
+        if self._trusted:
+            return compute()
         for x in elements:
-            if not (type(x) is np.ndarray and x.shape[x.ndim - k:] == self.shape
-                    and np.isfinite(x).all()):
-                self._check_shape(x)
-        try:
-            out = compute()
-        except (ValueError, np.linalg.LinAlgError):
-            for x in elements:
-                self.check(x)
-            raise
+            self.check(x)
+        out = compute()
         if not np.isfinite(out).all():
             raise ValueError(f"{self.name}: NaN or inf from finite elements "
                              "(is a curve parameter t NaN or inf?)")
         return out
 
+    def _project_hint(self) -> str:
+        """The sentence that closes a membership error: where the nearest element is."""
+        return f"; {self!r}.project(x) gives the nearest element"
+
     def _fail(self, defect: str, size: float, tol: float) -> None:
         """Raise the standard :class:`NotInGroupError` for a violated equation."""
         raise NotInGroupError(f"{self.name}: not a group element: {defect} = {size:.3g} "
-                              f"exceeds tolerance {tol:.1g}")
+                              f"exceeds tolerance {tol:.1g}{self._project_hint()}")

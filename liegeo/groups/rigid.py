@@ -52,11 +52,23 @@ from liegeo.groups.rotations import (
     SO3,
     _check_kind,
     _check_points,
+    _is_rotation_fast,
     _raise_if_not_rotation,
     _raise_if_not_skew,
     _rotation_mean,
     _weights,
 )
+
+
+def _is_motion_fast(T: list, tol: float) -> bool:
+    """One 3×3 or 4×4 ``T`` (nested lists): last row ``[0, …, 0, 1]`` to ``tol`` and a
+    rotation block (:func:`_is_rotation_fast`); False for NaN/inf."""
+    *rows, last = T
+    n = len(rows)
+    if not (max(abs(c) for c in last[:n]) <= tol and abs(last[n] - 1.0) <= tol
+            and math.isfinite(sum(r[n] for r in rows))):
+        return False
+    return _is_rotation_fast([r[:n] for r in rows], tol)
 
 
 def _assemble(R: Array, p: Array) -> Array:
@@ -103,11 +115,11 @@ class _SpecialEuclidean(LieGroup):
 
         As for SO(n), no re-projection: call :meth:`project` after long chains.
         """
-        return np.matmul(a, b, dtype=float)
+        return np.matmul(self._member(a), self._member(b), dtype=float)
 
     def inverse(self, a: ArrayLike) -> Array:
         """``[[Rᵀ, −Rᵀp], [0, 1]]``."""
-        a = np.asarray(a, dtype=float)
+        a = np.asarray(self._member(a), dtype=float)
         n = self.n
         Rt = _swap(a[..., :n, :n])
         return _assemble(Rt, -(Rt @ a[..., :n, n, None])[..., 0])
@@ -154,7 +166,7 @@ class _SpecialEuclidean(LieGroup):
 
         Validates ``x`` with :meth:`check` first.
         """
-        x = self.check(x)
+        x = self._member(x)
         n = self.n
         w = self.rot._log_kernel(x[..., :n, :n])
         return np.concatenate([w, self._V_inv(w, x[..., :n, n])], axis=-1)
@@ -166,16 +178,16 @@ class _SpecialEuclidean(LieGroup):
         Differs from ``base @ exp(v)`` (the group exponential) unless w = 0:
         the translation moves on a straight line in the fixed frame.
         """
-        base = np.asarray(base, dtype=float)
-        v = np.asarray(v, dtype=float)
+        base = np.asarray(self._member(base), dtype=float)
+        v = self._coords(v)
         k, n = self.rot.dim, self.n
         return _assemble(base[..., :n, :n] @ self.rot._exp_kernel(v[..., :k]),
                          base[..., :n, n] + v[..., k:])
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Inverse of :meth:`exp_at`: ``(log(R_baseᵀ R_x), p_x − p_base)``."""
-        base = np.asarray(base, dtype=float)
-        x = np.asarray(x, dtype=float)
+        base = np.asarray(self._member(base), dtype=float)
+        x = np.asarray(self._member(x), dtype=float)
         n = self.n
         w = self.rot._log_kernel(_swap(base[..., :n, :n]) @ x[..., :n, :n])
         return np.concatenate([w, x[..., :n, n] - base[..., :n, n]], axis=-1)
@@ -189,9 +201,10 @@ class _SpecialEuclidean(LieGroup):
         """Left-invariant distance (10): ``√(‖log(R_aᵀR_b)‖_F² + ‖p_b − p_a‖²/L²)``.
 
         ``a``, ``b``: homogeneous ``(..., n+1, n+1)`` (broadcast); returns ``(...)``.
-        NaN/inf or a wrong shape raise NotInGroupError; membership is not checked.
+        A non-member raises NotInGroupError (not on :attr:`unchecked`).
         """
-        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
+        u = self.unchecked
+        return self._guarded(lambda: u.norm(u.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,
@@ -238,6 +251,9 @@ class _SpecialEuclidean(LieGroup):
             Wrong shape, NaN/inf, last row not ``[0, …, 0, 1]`` (max deviation
             > tol), or a rotation block that is not a rotation.
         """
+        if (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self.shape
+                and _is_motion_fast(x.tolist(), tol)):
+            return x
         x = self._check_shape(x)
         n = self.n
         last = np.zeros(n + 1)
@@ -246,8 +262,9 @@ class _SpecialEuclidean(LieGroup):
         if dev > tol:
             raise NotInGroupError(
                 f"{self.name}: not a group element: the last row deviates from "
-                f"{[0] * n + [1]} by {dev:.3g} (max), exceeding tolerance {tol:.1g}")
-        _raise_if_not_rotation(self.name, x[..., :n, :n], tol)
+                f"{[0] * n + [1]} by {dev:.3g} (max), exceeding tolerance {tol:.1g}"
+                f"{self._project_hint()}")
+        _raise_if_not_rotation(self.name, x[..., :n, :n], tol, hint=self._project_hint())
         return x
 
     def random(self, rng: int | np.random.Generator | None = None,

@@ -24,11 +24,9 @@ The numerics, shared with :mod:`liegeo.groups.rigid`:
 * **projection** onto SO(n) by the SVD, ``U diag(1, …, det(UVᵀ)) Vᵀ`` (eq. 13);
   the extrinsic mean (Moakher) projects the arithmetic mean of the matrices.
 
-Hot paths (``exp_at``, ``log_at``, ``geodesic``, ``distance``, ``norm``,
-``compose``, ``inverse``) do not validate their arguments — the optimiser calls
-them ~20 times an iteration. Validate user input once with :meth:`check` (the
-public ``exp``, ``log``, ``mean``, ``project``, ``to_coords`` and
-``from_coords`` do).
+Every public method checks that its elements are rotations (``check``, ~1 µs
+for one matrix by the fast path :func:`_is_rotation_fast`); ``SO3().unchecked``
+skips that for the optimiser's inner loop (:attr:`LieGroup.unchecked`).
 """
 
 from __future__ import annotations
@@ -78,8 +76,32 @@ def _rotation_defects(R: Array) -> tuple[Array, Array]:
     return np.sqrt(np.sum(E * E, axis=(-2, -1))), np.linalg.det(R)
 
 
-def _raise_if_not_rotation(name: str, R: Array, tol: float, what: str = "R") -> None:
-    """Raise :class:`NotInGroupError` naming ``name`` if any matrix of ``R`` is not a rotation."""
+def _is_rotation_fast(R: list, tol: float) -> bool:
+    """``‖RᵀR − I‖_F ≤ tol`` and ``det R > 0`` for one 2×2 or 3×3 ``R`` as nested lists.
+
+    Python floats: ~1 µs, where the numpy route (:func:`_rotation_defects`) takes
+    ~12 µs for one small matrix. False for NaN/inf (every comparison fails);
+    the caller then runs the full check, which names the defect.
+    """
+    if len(R) == 2:
+        (a, b), (c, d) = R
+        n0, n1, p01 = a * a + c * c - 1.0, b * b + d * d - 1.0, a * b + c * d
+        return n0 * n0 + n1 * n1 + 2.0 * p01 * p01 <= tol * tol and a * d - b * c > 0.0
+    (a, b, c), (d, e, f), (g, h, i) = R
+    n0, n1, n2 = a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0, \
+        c * c + f * f + i * i - 1.0
+    p01, p02, p12 = a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i
+    err2 = n0 * n0 + n1 * n1 + n2 * n2 + 2.0 * (p01 * p01 + p02 * p02 + p12 * p12)
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return err2 <= tol * tol and det > 0.0
+
+
+def _raise_if_not_rotation(name: str, R: Array, tol: float, what: str = "R",
+                           hint: str = "") -> None:
+    """Raise :class:`NotInGroupError` naming ``name`` if any matrix of ``R`` is not a rotation.
+
+    ``hint`` closes the message (e.g. "; SO3().project(x) gives the nearest element").
+    """
     orth, det = _rotation_defects(R)
     batch = R.ndim > 2
 
@@ -91,12 +113,12 @@ def _raise_if_not_rotation(name: str, R: Array, tol: float, what: str = "R") -> 
     if orth.flat[i] > tol:
         raise NotInGroupError(
             f"{name}: not a group element: ‖{what}ᵀ{what} − I‖_F = {orth.flat[i]:.3g} exceeds "
-            f"tolerance {tol:.1g}{where(i)}")
+            f"tolerance {tol:.1g}{where(i)}{hint}")
     i = int(np.argmin(det))
     if det.flat[i] < 0.0:
         raise NotInGroupError(
             f"{name}: not a group element: det {what} = {det.flat[i]:.3g} < 0, a reflection "
-            f"rather than a rotation{where(i)}")
+            f"rather than a rotation{where(i)}{hint}")
 
 
 def _raise_if_not_skew(name: str, W: Array, tol: float) -> None:
@@ -127,12 +149,17 @@ def _check_kind(kind: str) -> None:
 
 
 def _check_points(group: LieGroup, xs: ArrayLike) -> Array:
-    """``xs`` as a float array ``(N,) + group.shape`` with N ≥ 1, or raise."""
+    """``xs`` as a float array ``(N,) + group.shape``, N ≥ 1, of group elements, or raise.
+
+    On the :attr:`~LieGroup.unchecked` view only the conversion to an array.
+    """
+    if group._trusted:
+        return np.asarray(xs, dtype=float)
     xs = group._check_shape(xs, "points")
     if xs.ndim != len(group.shape) + 1 or len(xs) == 0:
         raise NotInGroupError(f"{group.name}.mean needs points of shape (N, "
                               f"{', '.join(map(str, group.shape))}) with N >= 1, got {xs.shape}")
-    return xs
+    return group.check(xs)
 
 
 def _rotation_mean(group: _SpecialOrthogonal, Rs: Array, w: Array, kind: str,
@@ -193,11 +220,11 @@ class _SpecialOrthogonal(LieGroup):
         products, or once at the end) to return to the group to ~1e-15; it
         moves the matrix only by its own drift.
         """
-        return np.matmul(a, b, dtype=float)
+        return np.matmul(self._member(a), self._member(b), dtype=float)
 
     def inverse(self, a: ArrayLike) -> Array:
         """Transpose ``aᵀ`` (a new array)."""
-        return np.ascontiguousarray(_swap(np.asarray(a, dtype=float)))
+        return np.ascontiguousarray(_swap(np.asarray(self._member(a), dtype=float)))
 
     def hat(self, v: ArrayLike) -> Array:
         """Skew matrix ``(..., n, n)`` of the coordinates ``v`` ``(..., dim)`` (eq. 7)."""
@@ -224,15 +251,16 @@ class _SpecialOrthogonal(LieGroup):
 
         Validates ``x`` with :meth:`check` first.
         """
-        return self._log_kernel(self.check(x))
+        return self._log_kernel(self._member(x))
 
     # ---------------------------------------------------------------- geometry
     def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
         """``base · exp(v)`` — the geodesic step of the bi-invariant metric (eq. 9)."""
-        return np.matmul(base, self._exp_kernel(v))
+        return np.matmul(self._member(base), self._exp_kernel(self._coords(v)))
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """``log(baseᵀ x)``, the inverse of :meth:`exp_at` (eqs. 8–9)."""
+        base, x = self._member(base), self._member(x)
         return self._log_kernel(np.matmul(_swap(np.asarray(base, dtype=float)), x))
 
     def norm(self, v: ArrayLike) -> Array:
@@ -244,9 +272,10 @@ class _SpecialOrthogonal(LieGroup):
         """Bi-invariant distance ``‖log(aᵀ b)‖_F = √2 · angle(aᵀ b)`` (eq. 6), in [0, √2 π].
 
         ``a``, ``b``: rotations ``(..., n, n)`` (broadcast); returns ``(...)``, radians·√2.
-        NaN/inf or a wrong shape raise NotInGroupError; membership is not checked.
+        A non-member raises NotInGroupError (not on :attr:`unchecked`).
         """
-        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
+        u = self.unchecked
+        return self._guarded(lambda: u.norm(u.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,
@@ -256,7 +285,7 @@ class _SpecialOrthogonal(LieGroup):
         Parameters
         ----------
         xs : array, shape ``(N, n, n)``
-            Rotations (shape and finiteness are checked, membership is not).
+            Rotations (checked with :meth:`check`, except on :attr:`unchecked`).
         weights : array, shape ``(N,)``, optional
             Non-negative weights (uniform by default).
         kind : {"extrinsic", "intrinsic"}
@@ -295,8 +324,11 @@ class _SpecialOrthogonal(LieGroup):
             Wrong shape, NaN/inf, ``‖RᵀR − I‖_F > tol``, or ``det R < 0``
             (a reflection); the message names the defect and its size.
         """
+        if (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self.shape
+                and _is_rotation_fast(x.tolist(), tol)):
+            return x
         x = self._check_shape(x)
-        _raise_if_not_rotation(self.name, x, tol)
+        _raise_if_not_rotation(self.name, x, tol, hint=self._project_hint())
         return x
 
     def random(self, rng: int | np.random.Generator | None = None,

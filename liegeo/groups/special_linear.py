@@ -60,6 +60,8 @@ Hot paths (``compose``, ``inverse``, ``exp_at``, ``log_at``, ``distance``,
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.optimize
 from numpy.typing import ArrayLike
@@ -89,6 +91,41 @@ from liegeo.groups.rotations import _check_points
 
 #: Shooting for the Riemannian geodesic succeeds when ``‖A(1) − A2‖_F`` is below this.
 SHOOTING_TOL = 1e-10
+
+
+def _cofactor(A: Array) -> Array:
+    """Cofactor matrices ``cof A = det(A) A⁻ᵀ`` of ``(..., n, n)``, without an inverse for n ≤ 3.
+
+    n = 2: ``[[d, −c], [−b, a]]``; n = 3: rows ``a₁ × a₂, a₂ × a₀, a₀ × a₁`` (rows aᵢ of A).
+    """
+    n = A.shape[-1]
+    if n == 2:
+        return np.stack([np.stack([A[..., 1, 1], -A[..., 1, 0]], -1),
+                         np.stack([-A[..., 0, 1], A[..., 0, 0]], -1)], -2)
+    if n == 3:
+        r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
+        return np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], -2)
+    return np.linalg.det(A)[..., None, None] * _swap(np.linalg.inv(A))
+
+
+def _is_unimodular_fast(A: list, tol: float) -> bool:
+    """The test of ``check`` for one 2×2 or 3×3 ``A`` as nested lists (~1 µs).
+
+    False for NaN/inf (or entries beyond 1e150): the caller runs the full check.
+    """
+    if len(A) == 2:
+        (a, b), (c, d) = A
+        f2 = a * a + b * b + c * c + d * d               # ‖A‖_F² = ‖cof A‖_F² for n = 2
+        return f2 < math.inf and abs(a * d - b * c - 1.0) <= tol * max(1.0, f2 / 2.0)
+    (a, b, c), (d, e, f), (g, h, i) = A
+    c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g          # cofactors of row 0
+    c3, c4, c5 = h * c - i * b, i * a - g * c, g * b - h * a          # row 1
+    c6, c7, c8 = b * f - c * e, c * d - a * f, a * e - b * d          # row 2
+    f2 = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
+    g2 = (c0 * c0 + c1 * c1 + c2 * c2 + c3 * c3 + c4 * c4 + c5 * c5
+          + c6 * c6 + c7 * c7 + c8 * c8)
+    det = a * c0 + b * c1 + c * c2
+    return f2 * g2 < math.inf and abs(det - 1.0) <= tol * max(1.0, (f2 * g2) ** 0.5 / 3.0)
 
 
 class ShootingError(ValueError):
@@ -123,10 +160,12 @@ class _SpecialLinear(LieGroup):
         return np.eye(self.n)
 
     def compose(self, a: ArrayLike, b: ArrayLike) -> Array:
-        return np.matmul(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+        """Matrix product ``a @ b``, broadcasting."""
+        return np.matmul(self._member(a), self._member(b), dtype=float)
 
     def inverse(self, a: ArrayLike) -> Array:
-        return np.linalg.inv(np.asarray(a, dtype=float))
+        """Matrix inverse ``a⁻¹`` (the adjugate, since det a = 1)."""
+        return np.linalg.inv(np.asarray(self._member(a), dtype=float))
 
     def hat(self, v: ArrayLike) -> Array:
         """Traceless matrix ``(..., n, n)`` of the coordinates ``v`` (basis: module docstring)."""
@@ -167,7 +206,7 @@ class _SpecialLinear(LieGroup):
             ``x`` has no real (principal) logarithm; the message says how many
             of the batch and gives the first one's trace.
         """
-        x = self.check(x)
+        x = self._member(x)
         return self._vee(self._log_or_raise(x))
 
     def try_log(self, x: ArrayLike) -> tuple[Array, Array]:
@@ -182,7 +221,7 @@ class _SpecialLinear(LieGroup):
         ok : bool array ``(...)``
             False exactly where ``v`` is NaN.
         """
-        X, ok = self._log_matrix(self.check(x))
+        X, ok = self._log_matrix(self._member(x))
         v = self._vee(X)
         v[~ok] = np.nan
         return v, ok
@@ -202,10 +241,11 @@ class _SpecialLinear(LieGroup):
     # --------------------------------------------------------------- geometry
     def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
         """One-parameter-subgroup step ``base · exp(v)`` (the paper's SL(n) move)."""
-        return np.matmul(base, self._exp(self._hat(np.asarray(v, dtype=float))))
+        return np.matmul(self._member(base), self._exp(self._hat(self._coords(v))))
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Direction ``log(base⁻¹ x)`` from ``base`` to ``x``; may raise NoRealLogError."""
+        base, x = self._member(base), self._member(x)
         return self._vee(self._log_or_raise(np.linalg.solve(base, np.asarray(x, dtype=float))))
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
@@ -219,8 +259,8 @@ class _SpecialLinear(LieGroup):
         Nelder–Mead stopping test, near the identity. The Riemannian distance
         is :meth:`riemannian_distance`.
 
-        ``a``, ``b``: ``(..., n, n)``; returns ``(...)``. NaN/inf, a wrong shape
-        or a singular ``a`` raise NotInGroupError; det = 1 is not checked.
+        ``a``, ``b``: ``(..., n, n)``; returns ``(...)``. A non-member raises
+        NotInGroupError (not on :attr:`unchecked`).
         """
         return self._guarded(lambda: _fro(self._log_or_raise(
             np.linalg.solve(a, np.asarray(b, dtype=float)))), a, b)
@@ -271,8 +311,8 @@ class _SpecialLinear(LieGroup):
         ShootingError
             If ``‖A(1) − b‖_F > tol`` after the solve; carries the residual.
         """
-        a = self.check(a)
-        b = self.check(b)
+        a = self._member(a)
+        b = self._member(b)
         B = np.linalg.solve(a, b)
         X0, ok = self._log_matrix(B)
         v0 = self._vee(X0) if ok else np.zeros(self.dim)
@@ -380,11 +420,26 @@ class _SpecialLinear(LieGroup):
         return (U * D[..., None, :]) @ Vt
 
     def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
-        """Validate ``x`` ``(..., n, n)``: shape, finite entries, ``|det x − 1| ≤ tol``."""
+        """Validate ``x`` ``(..., n, n)``: shape, finite entries, det x = 1 to ``tol`` (relative).
+
+        The test is ``|det x − 1| ≤ tol · max(1, ‖x‖_F ‖cof x‖_F / n)``: to first
+        order ``|det x − 1| / ‖cof x‖_F`` is the distance of ``x`` to the surface
+        ``det = 1`` (``cof x`` is the gradient of det), so this says "within
+        ``tol`` of SL(n) relative to the size ``‖x‖_F`` of the entries". For
+        rotations and every element with ``‖x‖_F ‖x⁻¹‖_F = n`` the scale is 1
+        (the plain ``|det − 1| ≤ tol``); an element with large entries (a long
+        shear from the Iwasawa chart), whose det carries rounding errors of
+        the size of its products of entries, is not refused for them.
+        """
+        if (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self.shape
+                and _is_unimodular_fast(x.tolist(), tol)):
+            return x
         x = self._check_shape(x)
         dev = np.abs(np.linalg.det(x) - 1.0)
-        if np.any(dev > tol):
-            self._fail("|det − 1|", float(np.max(dev)), tol)
+        scale = np.maximum(1.0, _fro(x) * _fro(_cofactor(x)) / self.n)
+        if np.any(dev > tol * scale):
+            i = int(np.argmax(dev / scale))
+            self._fail("|det − 1|", float(dev.flat[i]), tol * float(scale.flat[i]))
         return x
 
     # -------------------------------------------------- per-n implementations

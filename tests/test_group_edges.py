@@ -1,0 +1,255 @@
+"""The groups at their edges (issue 11 "exact at every edge", issue 14 "no silent wrong answer").
+
+References are independent of liegeo: rotations from ``scipy.spatial.transform.Rotation``
+or written out with cos/sin, ``scipy.linalg.expm``/``logm``, closed forms.
+"""
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.spatial.transform import Rotation
+
+from liegeo import SL2, SL3, SO3, NoRealLogError, NotInGroupError
+
+#: Rotations by π − 10⁻ᵏ, k = 1 … 9 (issue 11's targets).
+KS = list(range(1, 10))
+#: Backward-error target of issue 11: ‖exp(log A) − A‖_F ≤ 1e-10 ‖A‖_F. What the kernels reach
+#: is ~1e-15 (rounding of A itself, times cond(S)² ≤ 20 for the conjugates below); the
+#: assertion uses the issue's target, the measured size is printed by the benchmark.
+BACKWARD = 1e-10
+
+AXES = [np.array([0.0, 0.0, 1.0]), np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0)]
+
+
+def rot2(th):
+    return np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+
+
+#: Conjugating matrices: none, a stretch, a shear (condition numbers 1, 4, ≈ 4.2).
+CONJ2 = {"none": np.eye(2), "stretch": np.diag([2.0, 0.5]),
+         "shear": np.array([[1.0, 1.5], [0.0, 1.0]])}
+CONJ3 = {"none": np.eye(3), "stretch": np.diag([2.0, 0.5, 1.0]),
+         "shear": np.array([[1.0, 1.5, 0.0], [0.0, 1.0, -0.7], [0.0, 0.0, 1.0]])}
+
+
+def conj(S, R):
+    return S @ R @ np.linalg.inv(S)
+
+
+def backward(g, A):
+    v = g.log(A)
+    return np.linalg.norm(scipy.linalg.expm(g.hat(v)) - A) / np.linalg.norm(A), v
+
+
+# ------------------------------------------------------------ near a half turn
+@pytest.mark.parametrize("k", KS)
+@pytest.mark.parametrize("axis", range(len(AXES)))
+def test_so3_log_near_pi_is_backward_exact(k, axis):
+    theta = np.pi - 10.0 ** -k
+    R = Rotation.from_rotvec(theta * AXES[axis]).as_matrix()
+    err, w = backward(SO3(), R)
+    assert err <= BACKWARD
+    # forward: the quaternion route keeps the angle to rounding (cond of θ ↦ R is 1 there)
+    np.testing.assert_allclose(np.linalg.norm(w), theta, rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("k", KS)
+@pytest.mark.parametrize("conjugate", list(CONJ3))
+@pytest.mark.parametrize("axis", range(len(AXES)))
+def test_sl3_log_near_pi_is_backward_exact(k, conjugate, axis):
+    theta = np.pi - 10.0 ** -k
+    A = conj(CONJ3[conjugate], Rotation.from_rotvec(theta * AXES[axis]).as_matrix())
+    err, v = backward(SL3(), A)
+    assert err <= BACKWARD, f"‖exp(log A) − A‖/‖A‖ = {err:.2e}"
+    if conjugate == "none":
+        # the principal log of a rotation is θ·axis (a rotation vector, no symmetric part);
+        # log is ill-conditioned near π (cond ≈ 1/(π − θ)), hence the forward bound
+        fwd = np.linalg.norm(v - np.r_[theta * AXES[axis], np.zeros(5)])
+        assert fwd <= 1e-14 * 10.0 ** k
+
+
+@pytest.mark.parametrize("k", KS)
+@pytest.mark.parametrize("conjugate", list(CONJ2))
+def test_sl2_log_near_pi_is_backward_exact(k, conjugate):
+    theta = np.pi - 10.0 ** -k
+    A = conj(CONJ2[conjugate], rot2(theta))
+    err, v = backward(SL2(), A)
+    assert err <= BACKWARD, f"‖exp(log A) − A‖/‖A‖ = {err:.2e}"
+    if conjugate == "none":
+        # issue 11: at π − 2e-8 the old trace formula gave 2.98 instead of 3.14159
+        assert abs(v[0] - theta) <= 1e-15 * 10.0 ** k and np.all(np.abs(v[1:]) <= 1e-15)
+
+
+def test_sl2_log_at_the_issue_angles():
+    for eps in (2e-8, 1e-8):                   # 2.98 and a refusal before
+        v = SL2().log(rot2(np.pi - eps))
+        np.testing.assert_allclose(v, [np.pi - eps, 0.0, 0.0], rtol=0, atol=1e-8)
+
+
+@pytest.mark.parametrize("k", [2, 4])
+@pytest.mark.parametrize("conjugate", list(CONJ3))
+def test_sl3_log_near_pi_agrees_with_scipy_logm_where_it_is_well_conditioned(k, conjugate):
+    A = conj(CONJ3[conjugate], Rotation.from_rotvec((np.pi - 10.0 ** -k) * AXES[1]).as_matrix())
+    ref = scipy.linalg.logm(A)
+    assert np.abs(ref.imag).max() < 1e-10
+    # Both are backward stable, so they differ by the condition of log at A times rounding:
+    # cond ≲ κ(S)² / (π − θ) (the divided difference θ/sin θ of log at e^{±iθ}, seen through
+    # the conjugation), times eps·‖X‖ and a small constant (4) for the two computations.
+    kappa = np.linalg.cond(CONJ3[conjugate])
+    bound = 4 * np.finfo(float).eps * kappa**2 * 10.0**k * np.linalg.norm(ref)
+    np.testing.assert_allclose(SL3().hat(SL3().log(A)), ref.real, rtol=0, atol=bound)
+
+
+# -------------------------------------------------------------- exactly at π
+@pytest.mark.parametrize("conjugate", list(CONJ3))
+def test_sl3_log_of_a_conjugate_half_turn_is_a_real_log(conjugate):
+    # S R_π S⁻¹ has the eigenvalue −1 twice with a 2-D eigenspace: real logs exist (Culver),
+    # though no principal one; the one returned must be a real log of A.
+    A = conj(CONJ3[conjugate], Rotation.from_rotvec(np.pi * AXES[1]).as_matrix())
+    err, v = backward(SL3(), A)
+    assert err <= 1e-13
+    X = SL3().hat(v)
+    assert abs(np.trace(X)) < 1e-12
+
+
+def test_sl2_log_of_a_conjugate_of_minus_identity_and_near_it():
+    A = conj(CONJ2["shear"], -np.eye(2))          # = −I up to rounding
+    np.testing.assert_allclose(SL2().log(A), [np.pi, 0.0, 0.0], rtol=0, atol=1e-15)
+
+
+# ------------------------------------------------------------ named refusals
+@pytest.mark.parametrize("conjugate", list(CONJ2))
+@pytest.mark.parametrize("B, reason", [
+    (np.diag([-2.0, -0.5]), "distinct negative eigenvalues"),
+    (-np.array([[1.0, 1.0], [0.0, 1.0]]), "one Jordan block at −1"),
+    (-np.diag([1.0 + 1e-6, 1.0 / (1.0 + 1e-6)]), "negative, 1e-6 apart"),
+])
+def test_no_real_log_is_refused_with_the_reason(B, reason, conjugate):
+    A2 = conj(CONJ2[conjugate], B)
+    with pytest.raises(NoRealLogError, match="SL2: 1 of 1 matrices have no real logarithm"):
+        SL2().log(A2)
+    A3 = np.eye(3)
+    A3[:2, :2] = B
+    with pytest.raises(NoRealLogError, match=r"real eigenvalues ≤ 0 that are not one negative"):
+        SL3().log(conj(CONJ3[conjugate], A3))
+
+
+# ------------------------------------------------------- relative det tolerance
+def test_sl2_element_from_its_own_chart_passes_its_own_check():
+    g = SL2()
+    A = g.from_coords([0.3, 6.0, 1e4])            # entries up to ~3.9e6
+    # det A = ad − bc with ad ≈ bc ≈ 1e13: rounding alone moves it by ~1e-7 (> the old 1e-8)
+    assert abs(np.linalg.det(A) - 1.0) > 1e-8
+    g.check(A)                                    # ... but A is on the group to rounding
+    np.testing.assert_allclose(scipy.linalg.expm(g.hat(g.log(A))), A, rtol=0,
+                               atol=1e-10 * np.linalg.norm(A))
+
+
+@pytest.mark.parametrize("g", [SL2(), SL3()], ids=["SL2", "SL3"])
+def test_det_tolerance_is_relative_to_the_entries_not_loose(g):
+    n = g.shape[0]
+    off = np.eye(n) * (1.0 + 1e-6) ** (1.0 / n)   # det 1 + 1e-6, entries of order 1
+    with pytest.raises(NotInGroupError, match=r"\|det − 1\| = 1e-06.*project\(x\) gives"):
+        g.check(off)
+    q = np.zeros(g.dim)
+    q[n - 1], q[-1] = 2.5, 300.0                   # a stretch and a long shear: entries ~1e3
+    big = g.from_coords(q)
+    g.check(big)
+    # Move big off the group by a relative distance eps in the most sensitive direction,
+    # the gradient of det (the cofactor matrix det(A)·A⁻ᵀ, computed here by numpy's inv).
+    grad = np.linalg.det(big) * np.linalg.inv(big).T
+    for eps, refused in ((1e-6, True), (1e-10, False)):
+        moved = big + eps * np.linalg.norm(big) * grad / np.linalg.norm(grad)
+        if refused:
+            with pytest.raises(NotInGroupError, match="det"):
+                g.check(moved)
+        else:
+            g.check(moved)
+
+
+# ---------------------------------------------------- membership (issue 14)
+from liegeo import SE2, SE3, SO2, nelder_mead  # noqa: E402
+
+MEMBER_GROUPS = [SO2(), SO3(), SE2(), SE3(), SL2(), SL3()]
+
+
+def non_member(g):
+    """A matrix of the right shape and finite, but off the group: the square block doubled."""
+    x = g.identity().copy()
+    k = x.shape[0] - (1 if g.name.startswith("SE") else 0)
+    x[:k, :k] *= 2.0
+    return x
+
+
+def defect(g):
+    return r"‖RᵀR − I‖_F" if g.name[:2] in ("SO", "SE") else r"\|det − 1\|"
+
+
+def calls(g, bad):
+    e, v = g.identity(), np.zeros(g.dim)
+    return {
+        "compose": lambda: g.compose(e, bad), "compose(b)": lambda: g.compose(bad, e),
+        "inverse": lambda: g.inverse(bad), "log": lambda: g.log(bad),
+        "exp_at": lambda: g.exp_at(bad, v), "log_at": lambda: g.log_at(e, bad),
+        "log_at(base)": lambda: g.log_at(bad, e), "distance": lambda: g.distance(bad, e),
+        "distance(b)": lambda: g.distance(e, bad), "geodesic": lambda: g.geodesic(e, bad, 0.5),
+        "geodesic(a)": lambda: g.geodesic(bad, e, [0.0, -1.0]),
+        "mean": lambda: g.mean(np.stack([e, bad])), "to_coords": lambda: g.to_coords(bad)}
+
+
+@pytest.mark.parametrize("g", MEMBER_GROUPS, ids=lambda g: g.name)
+def test_public_methods_refuse_a_non_member_naming_the_defect(g):
+    bad = non_member(g)
+    for name, call in calls(g, bad).items():
+        with pytest.raises(NotInGroupError,
+                           match=rf"{g.name}: not a group element: {defect(g)} = .*project"):
+            call()
+        assert name
+
+
+def test_the_issue_examples():
+    with pytest.raises(NotInGroupError, match=r"‖RᵀR − I‖_F = 5\.2"):   # √27
+        SO3().distance(2 * np.eye(3), np.eye(3))
+    with pytest.raises(NotInGroupError, match="SO3"):
+        SO3().inverse(2 * np.eye(3))
+    R = SO3().exp([0.3, 0.2, 0.1])
+    with pytest.raises(NotInGroupError, match=r"SO3\(\)\.project\(x\) gives the nearest"):
+        SO3().log(R + 1e-6)
+    np.testing.assert_allclose(SO3().log(SO3().project(R + 1e-6)), [0.3, 0.2, 0.1], atol=1e-5)
+
+
+@pytest.mark.parametrize("g", MEMBER_GROUPS, ids=lambda g: g.name)
+def test_unchecked_is_the_same_group_without_the_checks(g):
+    u = g.unchecked
+    assert u == g and hash(u) == hash(g) and u.unchecked is u and g.unchecked is u
+    assert (u.name, u.dim, u.shape, u.charts) == (g.name, g.dim, g.shape, g.charts)
+    rng = np.random.default_rng(1)
+    a, b = g.random(rng, scale=0.4), g.random(rng, scale=0.4)
+    xs = g.random(rng, scale=0.4, size=5)
+    v = 0.1 * rng.standard_normal(g.dim)
+    for name in ("compose", "log_at", "distance"):
+        np.testing.assert_array_equal(getattr(u, name)(a, b), getattr(g, name)(a, b))
+    np.testing.assert_array_equal(u.inverse(a), g.inverse(a))
+    np.testing.assert_array_equal(u.exp_at(a, v), g.exp_at(a, v))
+    np.testing.assert_array_equal(u.log(a), g.log(a))
+    np.testing.assert_array_equal(u.geodesic(a, b, [0.5, -1.0]), g.geodesic(a, b, [0.5, -1.0]))
+    np.testing.assert_array_equal(u.mean(xs), g.mean(xs))
+    np.testing.assert_array_equal(u.project(2 * a), g.project(2 * a))
+    np.testing.assert_array_equal(u.norm(v), g.norm(v))
+    # it really skips them (documented: trusted elements only) — but check still checks
+    u.compose(a, non_member(g))
+    with pytest.raises(NotInGroupError):
+        u.check(non_member(g))
+
+
+@pytest.mark.parametrize("g", [SE3(), SL3()], ids=["SE3", "SL3"])
+def test_unchecked_is_a_drop_in_for_the_optimiser(g):
+    target = g.random(np.random.default_rng(2), scale=0.3)
+
+    def f(x):
+        return float(np.sum((x - target) ** 2))
+
+    runs = [nelder_mead(f, g.identity(), space, steps=0.2, maxiter=60)
+            for space in (g, g.unchecked)]
+    np.testing.assert_array_equal(runs[0].x, runs[1].x)
+    assert runs[0].nit == runs[1].nit and runs[0].nfev == runs[1].nfev
