@@ -86,6 +86,7 @@ def test_sl2_log_at_the_issue_angles():
         np.testing.assert_allclose(v, [np.pi - eps, 0.0, 0.0], rtol=0, atol=1e-8)
 
 
+@pytest.mark.filterwarnings("ignore:logm result may be inaccurate")   # scipy's own estimate
 @pytest.mark.parametrize("k", [2, 4])
 @pytest.mark.parametrize("conjugate", list(CONJ3))
 def test_sl3_log_near_pi_agrees_with_scipy_logm_where_it_is_well_conditioned(k, conjugate):

@@ -31,11 +31,8 @@ EXP_SERIES_TOL = 1e-4
 #: backward error is at most this.
 NEG_SCALAR_TOL = 1e-12
 #: Inverse scaling and squaring: square roots until ``‖A − I‖_F`` is below this;
-#: the [8/8] Padé approximant is then exact to rounding (relative error < 4e-16
-#: for scalars up to 0.35).
+#: the Gregory series then needs at most 10 terms (:func:`_log_series`).
 ISS_RADIUS = 0.25
-_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
-_GL_NODES, _GL_WEIGHTS = 0.5 * (_GL_NODES + 1.0), 0.5 * _GL_WEIGHTS
 #: Denman–Beavers iteration: once ``‖M − I‖_F`` is below this, one more step
 #: (M → I quadratically) brings the square root to rounding level.
 DB_TOL = 1e-9
@@ -426,18 +423,24 @@ def _expm(X: Array) -> Array:
     n = X.shape[-1]
     batch = X.shape[:-2]
     Y = X.reshape(-1, n, n)
-    mant, e = np.frexp(2.0 * _fro(Y))
-    s = np.where(mant * 2.0 ** e > 1.0, e, 0)
-    Y = np.ldexp(Y, -s[:, None, None])
-    eye = np.eye(n)
-    Y2 = Y @ Y
-    Y3 = Y2 @ Y
-    Y4 = Y2 @ Y2
+    rho = 2.0 * _fro(Y)
+    if rho.max(initial=0.0) <= 1.0:             # the usual case near the identity: no scaling
+        s = np.zeros(len(Y), dtype=int)
+    else:
+        mant, e = np.frexp(rho)
+        s = np.where(mant * 2.0 ** e > 1.0, e, 0)
+        Y = np.ldexp(Y, -s[:, None, None])
+    powers = np.empty((4,) + Y.shape)           # I, Y, Y², Y³ (Paterson–Stockmeyer blocks)
+    powers[0] = np.eye(n)
+    powers[1] = Y
+    np.matmul(Y, Y, out=powers[2])
+    np.matmul(powers[2], Y, out=powers[3])
+    flat = powers.reshape(4, -1)
+    Y4 = powers[2] @ powers[2]
     c = _TAYLOR
-    P = c[16] * eye
-    for j in (3, 2, 1, 0):
-        B = c[4 * j] * eye + c[4 * j + 1] * Y + c[4 * j + 2] * Y2 + c[4 * j + 3] * Y3
-        P = B + Y4 @ P
+    P = c[16] * np.eye(n)
+    for j in (3, 2, 1, 0):                      # block j: Σᵢ c₄ⱼ₊ᵢ Yⁱ as one product
+        P = (c[4 * j:4 * j + 4] @ flat).reshape(Y.shape) + Y4 @ P
     for r in range(int(s.max(initial=0))):
         sq = s > r
         P[sq] = P[sq] @ P[sq]
@@ -485,30 +488,55 @@ def _sqrtm_db(A: Array) -> tuple[Array, Array]:
     return Y, ok & (residual <= SQRT_RESIDUAL_TOL * np.sum(Y * Y, axis=(-2, -1)))
 
 
-def _log_pade(E: Array, k: Array) -> Array:
-    """``2ᵏ log(I + E)`` by the [8/8] Padé approximant, ``‖E‖_F ≤ ISS_RADIUS``:
+#: Relative truncation error allowed in the series of :func:`_log_series` and :func:`_expm`:
+#: below the rounding of the result (2⁻⁵³ ≈ 1.1e-16), so the series adds nothing to it.
+SERIES_TOL = 1e-17
 
-    ``log(I + E) = Σⱼ wⱼ (I + tⱼ E)⁻¹ E`` in partial fractions (Gauss–Legendre
-    nodes tⱼ and weights wⱼ on [0, 1]).
+
+#: ``I / (2j + 1)``, j = 0 … 15, for n = 2, 3 (precomputed: an in-place add is the cheapest
+#: way to add a multiple of the identity to a small matrix).
+_GREGORY = {n: np.eye(n) / np.arange(1.0, 33.0, 2.0)[:, None, None] for n in (2, 3, 4)}
+
+
+def _log_series(E: Array, k: Array) -> Array:
+    """``2ᵏ log(I + E) = 2ᵏ⁺¹ atanh(Y) = 2ᵏ⁺¹ Σⱼ Y²ʲ⁺¹/(2j + 1)``, ``Y = E (2I + E)⁻¹`` (Gregory).
+
+    ``A = I + E`` with ``‖E‖_F ≤ ISS_RADIUS``, so ``‖Y‖ ≲ ‖E‖/(2 − ‖E‖) ≤ 1/7``:
+    only odd powers, Horner's form in ``Y²``, truncated where the tail
+    ``y²ᵐ⁺³/((2m + 3)(1 − y²))`` is below ``SERIES_TOL·y`` (≤ 10 terms at the
+    radius, ~6 for the ‖E‖ ≈ 0.05 of a Nelder–Mead simplex). ``2I + E`` is
+    within 1/8 of 2I: the solve is well-conditioned. For 3×3 this is ~15 small
+    numpy calls, against 8 batched solves for a Padé approximant.
     """
-    eye = np.eye(E.shape[-1])
-    lhs = eye + _GL_NODES[:, None, None, None] * E
-    Z = np.linalg.solve(lhs, np.broadcast_to(E, lhs.shape))
-    return np.ldexp(np.tensordot(_GL_WEIGHTS, Z, axes=1), k[:, None, None].astype(int))
+    n = E.shape[-1]
+    Y = np.linalg.solve(2.0 * np.eye(n) + E, E)      # = E (2I + E)⁻¹: the two commute
+    y = float(np.max(_fro(Y), initial=0.0))
+    m = 0
+    while y ** (2 * m + 2) / ((2 * m + 3) * (1.0 - y * y)) > SERIES_TOL:
+        m += 1
+    Y2 = Y @ Y
+    P = _GREGORY[n][m].copy()
+    for j in range(m - 1, -1, -1):
+        P = Y2 @ P
+        P += _GREGORY[n][j]                      # the identity times 1/(2j + 1)
+    return np.ldexp(Y @ P, (k + 1)[:, None, None].astype(int))
 
 
 def _logm_iss(A: Array) -> tuple[Array, Array]:
     """Principal log of ``(B, n, n)`` by inverse scaling and squaring (Higham): ``(X, ok)``.
 
     ``log A = 2ᵏ log(A^(1/2ᵏ))`` with ``k`` square roots (:func:`_sqrtm_db`) until
-    ``‖A^(1/2ᵏ) − I‖_F ≤ ISS_RADIUS``, then :func:`_log_pade`. ``ok`` False
+    ``‖A^(1/2ᵏ) − I‖_F ≤ ISS_RADIUS``, then :func:`_log_series`. ``ok`` False
     where a root failed its residual test (the caller decides what then).
     """
-    R = A.copy()
     eye = np.eye(A.shape[-1])
-    k = np.zeros(len(R))
+    E = A - eye
+    todo = _fro(E) > ISS_RADIUS
+    k = np.zeros(len(A))
+    if not todo.any():                          # near the identity: no square root needed
+        return _log_series(E, k), np.ones(len(A), dtype=bool)
+    R = A.copy()
     ok = np.ones(len(R), dtype=bool)
-    todo = _fro(R - eye) > ISS_RADIUS
     while np.any(todo):
         idx = np.flatnonzero(todo)
         root, conv = _sqrtm_db(R[idx])
@@ -519,7 +547,7 @@ def _logm_iss(A: Array) -> tuple[Array, Array]:
         ok[idx[k[idx] >= 64]] = False
     X = np.zeros_like(R)
     if np.any(ok):
-        X[ok] = _log_pade(R[ok] - eye, k[ok])
+        X[ok] = _log_series(R[ok] - eye, k[ok])
     return X, ok
 
 
@@ -634,15 +662,19 @@ def _nearest_unimodular_diagonal(sig: list[float], s_last: float) -> list[float]
             x = 0.5 * (lo + hi)
         for _ in range(200):
             F, dF, _ = curve(x)
+            if F == 0.0:
+                return x
             if (F < 0) == (f_lo < 0):
                 lo = x
             else:
                 hi = x
             step = F / dF if dF != 0.0 else 0.0
+            if abs(step) <= 4e-16 * x:     # converged (before the bracket test: x may be lo)
+                return x - step
             xn = x - step
             if not lo < xn < hi:
                 xn = 0.5 * (lo + hi)
-            if abs(xn - x) <= 4e-16 * x or hi - lo <= 4e-16 * hi:
+            if hi - lo <= 4e-16 * hi:
                 return xn
             x = xn
         return x

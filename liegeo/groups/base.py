@@ -21,6 +21,7 @@ Conventions
 from __future__ import annotations
 
 import copy
+import math
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -34,6 +35,29 @@ Array = NDArray[np.float64]
 #: Loose enough for elements that went through a few hundred floating-point
 #: compositions, tight enough that a visibly wrong matrix (error ~1e-3) fails.
 CHECK_TOL = 1e-8
+
+
+#: Largest batch whose membership :func:`fast_members` tests element by element in Python
+#: (~1 µs an element; the vectorised numpy check costs ~10–80 µs whatever the batch).
+FAST_CHECK_MAX = 32
+
+
+def fast_members(x: object, shape: tuple[int, ...], test) -> bool:
+    """True if ``x`` is a float64 array of one element of ``shape`` or a batch of at most
+    :data:`FAST_CHECK_MAX`, each passing ``test`` (a function of nested lists of floats).
+
+    The fast path of ``check``: False means only "not shown here", and the caller runs
+    its full (vectorised) check, which names the defect.
+    """
+    k = len(shape)
+    if not (type(x) is np.ndarray and x.dtype == np.float64 and x.ndim >= k
+            and x.shape[x.ndim - k:] == shape):
+        return False
+    if x.ndim == k:
+        return bool(test(x.tolist()))
+    if x.size > FAST_CHECK_MAX * math.prod(shape):
+        return False
+    return all(test(e) for e in x.reshape((-1,) + shape).tolist())
 
 
 def as_rng(rng: int | np.random.Generator | None) -> np.random.Generator:

@@ -44,7 +44,7 @@ from liegeo.groups._kernels import (
     _vee_so2,
     _vee_so3,
 )
-from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng, fast_members
 from liegeo.groups.rotations import (
     KARCHER_MAXITER,
     KARCHER_TOL,
@@ -251,8 +251,7 @@ class _SpecialEuclidean(LieGroup):
             Wrong shape, NaN/inf, last row not ``[0, …, 0, 1]`` (max deviation
             > tol), or a rotation block that is not a rotation.
         """
-        if (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self.shape
-                and _is_motion_fast(x.tolist(), tol)):
+        if fast_members(x, self.shape, lambda e: _is_motion_fast(e, tol)):
             return x
         x = self._check_shape(x)
         n = self.n

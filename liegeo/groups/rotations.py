@@ -56,7 +56,7 @@ from liegeo.groups._kernels import (  # noqa: F401  (re-exported for similarity.
     _vee_so2,
     _vee_so3,
 )
-from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng, fast_members
 
 #: ``cos(pitch)`` below which the ZYX Euler chart is in gimbal lock: yaw and
 #: roll then turn about the same axis and only their sum/difference is defined.
@@ -324,8 +324,7 @@ class _SpecialOrthogonal(LieGroup):
             Wrong shape, NaN/inf, ``‖RᵀR − I‖_F > tol``, or ``det R < 0``
             (a reflection); the message names the defect and its size.
         """
-        if (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self.shape
-                and _is_rotation_fast(x.tolist(), tol)):
+        if fast_members(x, self.shape, lambda e: _is_rotation_fast(e, tol)):
             return x
         x = self._check_shape(x)
         _raise_if_not_rotation(self.name, x, tol, hint=self._project_hint())

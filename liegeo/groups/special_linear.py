@@ -86,7 +86,7 @@ from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
     _swap,
     _vee_so3,
 )
-from liegeo.groups.base import CHECK_TOL, Array, LieGroup
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup, fast_members
 from liegeo.groups.rotations import _check_points
 
 #: Shooting for the Riemannian geodesic succeeds when ``‖A(1) − A2‖_F`` is below this.
@@ -431,8 +431,7 @@ class _SpecialLinear(LieGroup):
         shear from the Iwasawa chart), whose det carries rounding errors of
         the size of its products of entries, is not refused for them.
         """
-        if (type(x) is np.ndarray and x.dtype == np.float64 and x.shape == self.shape
-                and _is_unimodular_fast(x.tolist(), tol)):
+        if fast_members(x, self.shape, lambda e: _is_unimodular_fast(e, tol)):
             return x
         x = self._check_shape(x)
         dev = np.abs(np.linalg.det(x) - 1.0)
@@ -522,6 +521,38 @@ class SL2(_SpecialLinear):
         return np.stack([th, np.log(r11), r12 / r11], axis=-1)
 
 
+def _sl3_basis() -> Array:
+    """The eight basis matrices of sl(3) (module docstring): rotations, stretches, shears."""
+    B = np.zeros((8, 3, 3))
+    B[:3] = _hat_so3(np.eye(3))
+    B[3, 0, 0], B[3, 2, 2] = 1.0, -1.0
+    B[4, 1, 1], B[4, 2, 2] = 1.0, -1.0
+    for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+        B[5 + k, i, j] = B[5 + k, j, i] = 1.0
+    return B
+
+
+def _sl3_dual() -> Array:
+    """The 9×8 map ``vee(X) = X.ravel() @ dual``: ``w = vee_so3((X − Xᵀ)/2)``,
+    ``aᵢ = Xᵢᵢ − tr X / 3`` (i = 0, 1), ``s = (Xᵢⱼ + Xⱼᵢ)/2`` — it inverts ``hat`` on
+    traceless X and drops a trace."""
+    D = np.zeros((3, 3, 8))
+    for k, (i, j) in enumerate(((2, 1), (0, 2), (1, 0))):
+        D[i, j, k], D[j, i, k] = 0.5, -0.5
+    for k in (3, 4):
+        D[k - 3, k - 3, k] = 1.0
+        for i in range(3):
+            D[i, i, k] -= 1.0 / 3.0
+    for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+        D[i, j, 5 + k] = D[j, i, 5 + k] = 0.5
+    return D.reshape(9, 8)
+
+
+#: sl(3) basis ``(8, 3, 3)`` and its dual ``(9, 8)`` (see :func:`_sl3_dual`).
+_SL3_BASIS = _sl3_basis()
+_SL3_DUAL = _sl3_dual()
+
+
 class SL3(_SpecialLinear):
     """SL(3): volume-preserving linear maps of space (dim 8).
 
@@ -535,21 +566,12 @@ class SL3(_SpecialLinear):
     n = 3
 
     def _hat(self, v: Array) -> Array:
-        X = _hat_so3(v[..., :3])
-        a1, a2 = v[..., 3], v[..., 4]
-        X[..., 0, 0], X[..., 1, 1], X[..., 2, 2] = a1, a2, -a1 - a2
-        for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
-            X[..., i, j] += v[..., 5 + k]
-            X[..., j, i] += v[..., 5 + k]
-        return X
+        """``hat(v) = Σₖ vₖ Bₖ`` with the basis ``Bₖ = _SL3_BASIS[k]`` (one matrix product)."""
+        return (v @ _SL3_BASIS.reshape(8, 9)).reshape(v.shape[:-1] + (3, 3))
 
     def _vee(self, X: Array) -> Array:
-        w = _vee_so3(0.5 * (X - _swap(X)))
-        tr3 = np.trace(X, axis1=-2, axis2=-1) / 3.0
-        return np.concatenate([w, np.stack([
-            X[..., 0, 0] - tr3, X[..., 1, 1] - tr3, 0.5 * (X[..., 0, 1] + X[..., 1, 0]),
-            0.5 * (X[..., 0, 2] + X[..., 2, 0]), 0.5 * (X[..., 1, 2] + X[..., 2, 1])],
-            axis=-1)], axis=-1)
+        """Coordinates of the traceless part of ``X``: the dual basis applied (one product)."""
+        return X.reshape(X.shape[:-2] + (9,)) @ _SL3_DUAL
 
     def _exp(self, X: Array) -> Array:
         return _expm(X)

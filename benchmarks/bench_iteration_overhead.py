@@ -1,0 +1,146 @@
+"""What one geometric Nelder–Mead iteration costs beyond its MI evaluations (issue 9).
+
+Run from the repository root::
+
+    .venv/bin/python benchmarks/bench_iteration_overhead.py [--repeats 30] [--iterations 150]
+    .venv/bin/python benchmarks/bench_iteration_overhead.py --kernels    # the _one/_many pairs
+
+Measured, each as the median over ``--repeats`` (the machine may be loaded; medians
+resist the other processes better than means):
+
+* **MI**: one evaluation of :class:`liegeo.MutualInformation` at ``register``'s
+  default sampling (``liegeo.registration.DEFAULT_SAMPLES[3]`` = 2¹⁵ samples)
+  on the MNI crop (``liegeo.data.mri_t1("crop", 1)`` against ``mri_tissue("crop", 1)``,
+  128×128×70), at a small rigid transform.
+* **group ops**: the group calls the engine makes in one iteration — the centroid
+  ``mean(X[:-1])``, the trial points ``geodesic(c, x_w, t)`` for the four
+  parameters, and the tangent edges ``log_at(x_1, X[1:])`` (the stopping test;
+  an upper bound, most iterations need one edge) — on a simplex of the size the
+  registration starts with, through the checked group and through ``group.unchecked``.
+* **engine**: ``nelder_mead`` on the group with a trivial objective (a few µs),
+  stopping tests off, per iteration: the whole cost beyond the objective
+  (group ops, ordering, history record).
+
+The ratio engine / MI is the overhead of one iteration in units of one MI
+evaluation (an iteration makes 1–2 evaluations, more on a shrink); the target
+of issue 9 is ≤ 5 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+import liegeo
+from liegeo import nelder_mead
+
+
+def _median_us(fn, repeats: int, number: int = 1) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t) / number)
+    return 1e6 * statistics.median(times)
+
+
+def mi_cost(repeats: int) -> float:
+    from liegeo.data import mri_t1, mri_tissue
+    from liegeo.mutual_information import MutualInformation
+    from liegeo.registration import DEFAULT_SAMPLES
+
+    mi = MutualInformation(mri_t1("crop", 1), mri_tissue("crop", 1),
+                                  sampling=DEFAULT_SAMPLES[3], seed=1)
+    T = np.eye(4)
+    T[:3, :3] = liegeo.SO3().exp([0.02, -0.01, 0.03])
+    T[:3, 3] = [1.0, -0.5, 0.7]
+    for _ in range(3):
+        mi(T)                                           # JIT compile, caches, threads
+    return _median_us(lambda: mi(T), repeats)
+
+
+def simplex(group, h: float = 0.05) -> np.ndarray:
+    """The start simplex of a run: x0 and exp_at(x0, h e_k)."""
+    x0 = group.exp(0.1 * np.linspace(-1.0, 1.0, group.dim))
+    return np.concatenate([x0[None], group.exp_at(x0, h * np.eye(group.dim))])
+
+
+def group_ops(group, repeats: int) -> dict[str, float]:
+    X = simplex(group)
+    t = np.array([-1.0, -2.0, -0.5, 0.5])
+    c = group.mean(X[:-1])
+    ops = {"mean": lambda: group.mean(X[:-1]),
+           "geodesic": lambda: group.geodesic(c, X[-1], t),
+           "log_at": lambda: group.log_at(X[0], X[1:])}
+    out = {k: _median_us(f, repeats, number=20) for k, f in ops.items()}
+    out["total"] = sum(out.values())
+    return out
+
+
+def engine_cost(group, iterations: int, repeats: int) -> float:
+    target = group.exp(0.2 * np.linspace(1.0, -1.0, group.dim))
+
+    def f(x):
+        d = x - target
+        return float(np.sum(d * d))
+
+    per_iter = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        res = nelder_mead(f, group.identity(), group, steps=0.05, xtol=0.0, collapse_tol=0.0,
+                          ftol=0.0, maxiter=iterations, maxfev=10**9)
+        per_iter.append((time.perf_counter() - t) / res.nit)
+    return 1e6 * statistics.median(per_iter)
+
+
+def kernel_pairs(repeats: int) -> None:
+    """µs per call of the scalar twin (through _dispatch) vs the vectorised kernel."""
+    from liegeo.groups import _kernels as K
+
+    rng = np.random.default_rng(0)
+    rows = []
+    for name, one, many, shape in (("exp_so3", K._exp_so3, K._exp_so3_many, (3,)),
+                                   ("log_so3", K._log_so3, K._log_so3_many, None),
+                                   ("exp_so2", K._exp_so2, K._exp_so2_many, (1,))):
+        for batch in (1, 8, 100):
+            w = rng.standard_normal(((batch,) if batch > 1 else ()) + (shape or (3,)))
+            x = w if shape else K._exp_so3_many(w)
+            rows.append((name, batch, _median_us(lambda f=one, x=x: f(x), repeats, 50),
+                         _median_us(lambda f=many, x=x: f(x), repeats, 50)))
+    print("| kernel | batch | scalar twin (µs) | vectorised (µs) |\n|---|---|---|---|")
+    for name, batch, a, b in rows:
+        print(f"| {name} | {batch} | {a:.1f} | {b:.1f} |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--iterations", type=int, default=150)
+    parser.add_argument("--kernels", action="store_true", help="time the _one/_many pairs")
+    args = parser.parse_args()
+    if args.kernels:
+        kernel_pairs(args.repeats)
+        return
+    mi = mi_cost(args.repeats)
+    print(f"liegeo from {liegeo.__file__}")
+    print(f"one MI evaluation (2^15 samples, MNI crop): {mi:.0f} µs (median of {args.repeats})\n")
+    print("| group | calls | mean (µs) | geodesic (µs) | log_at (µs) | group ops (µs) "
+          "| engine / iteration (µs) | engine / MI |")
+    print("|---|---|---|---|---|---|---|---|")
+    for group in (liegeo.SE3(), liegeo.SL3()):
+        variants = [("checked", group)]
+        if hasattr(group, "unchecked"):
+            variants.append(("unchecked", group.unchecked))
+        for label, g in variants:
+            ops = group_ops(g, args.repeats)
+            eng = engine_cost(g, args.iterations, max(3, args.repeats // 6))
+            print(f"| {group.name} | {label} | {ops['mean']:.0f} | {ops['geodesic']:.0f} | "
+                  f"{ops['log_at']:.0f} | {ops['total']:.0f} | {eng:.0f} | {eng / mi:.1%} |")
+
+
+if __name__ == "__main__":
+    main()
