@@ -4,6 +4,7 @@ Run from the repository root::
 
     .venv/bin/python benchmarks/bench_iteration_overhead.py [--repeats 30] [--iterations 150]
     .venv/bin/python benchmarks/bench_iteration_overhead.py --kernels    # the _one/_many pairs
+    .venv/bin/python benchmarks/bench_iteration_overhead.py --checks     # membership checks
 
 Measured, each as the median over ``--repeats`` (the machine may be loaded; medians
 resist the other processes better than means):
@@ -29,6 +30,7 @@ of issue 9 is ≤ 5 %.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 
@@ -38,14 +40,16 @@ import liegeo
 from liegeo import nelder_mead
 
 
-def _median_us(fn, repeats: int, number: int = 1) -> float:
-    times = []
+def _median_us(fn, repeats: int, number: int = 1) -> tuple[float, float]:
+    """Median wall-clock and CPU (``process_time``: all threads) µs per call of ``fn``."""
+    wall, cpu = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         for _ in range(number):
             fn()
-        times.append((time.perf_counter() - t) / number)
-    return 1e6 * statistics.median(times)
+        wall.append((time.perf_counter() - t) / number)
+        cpu.append((time.process_time() - c) / number)
+    return 1e6 * statistics.median(wall), 1e6 * statistics.median(cpu)
 
 
 def mi_cost(repeats: int) -> float:
@@ -69,7 +73,7 @@ def simplex(group, h: float = 0.05) -> np.ndarray:
     return np.concatenate([x0[None], group.exp_at(x0, h * np.eye(group.dim))])
 
 
-def group_ops(group, repeats: int) -> dict[str, float]:
+def group_ops(group, repeats: int) -> dict[str, tuple[float, float]]:
     X = simplex(group)
     t = np.array([-1.0, -2.0, -0.5, 0.5])
     c = group.mean(X[:-1])
@@ -77,24 +81,25 @@ def group_ops(group, repeats: int) -> dict[str, float]:
            "geodesic": lambda: group.geodesic(c, X[-1], t),
            "log_at": lambda: group.log_at(X[0], X[1:])}
     out = {k: _median_us(f, repeats, number=20) for k, f in ops.items()}
-    out["total"] = sum(out.values())
+    out["total"] = tuple(sum(v[i] for v in out.values()) for i in range(2))
     return out
 
 
-def engine_cost(group, iterations: int, repeats: int) -> float:
+def engine_cost(group, iterations: int, repeats: int) -> tuple[float, float]:
     target = group.exp(0.2 * np.linspace(1.0, -1.0, group.dim))
 
     def f(x):
         d = x - target
         return float(np.sum(d * d))
 
-    per_iter = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         res = nelder_mead(f, group.identity(), group, steps=0.05, xtol=0.0, collapse_tol=0.0,
                           ftol=0.0, maxiter=iterations, maxfev=10**9)
-        per_iter.append((time.perf_counter() - t) / res.nit)
-    return 1e6 * statistics.median(per_iter)
+        wall.append((time.perf_counter() - t) / res.nit)
+        cpu.append((time.process_time() - c) / res.nit)
+    return 1e6 * statistics.median(wall), 1e6 * statistics.median(cpu)
 
 
 def kernel_pairs(repeats: int) -> None:
@@ -109,11 +114,33 @@ def kernel_pairs(repeats: int) -> None:
         for batch in (1, 8, 100):
             w = rng.standard_normal(((batch,) if batch > 1 else ()) + (shape or (3,)))
             x = w if shape else K._exp_so3_many(w)
-            rows.append((name, batch, _median_us(lambda f=one, x=x: f(x), repeats, 50),
-                         _median_us(lambda f=many, x=x: f(x), repeats, 50)))
-    print("| kernel | batch | scalar twin (µs) | vectorised (µs) |\n|---|---|---|---|")
+            rows.append((name, batch, _median_us(lambda f=one, x=x: f(x), repeats, 50)[1],
+                         _median_us(lambda f=many, x=x: f(x), repeats, 50)[1]))
+    print("| kernel | batch | scalar twin (µs CPU) | vectorised (µs CPU) |\n|---|---|---|---|")
     for name, batch, a, b in rows:
         print(f"| {name} | {batch} | {a:.1f} | {b:.1f} |")
+
+
+def _public_calls(a, b, v, xs) -> dict:
+    return {"compose": lambda g: g.compose(a, b), "inverse": lambda g: g.inverse(a),
+            "log": lambda g: g.log(a), "exp_at": lambda g: g.exp_at(a, v),
+            "log_at": lambda g: g.log_at(a, b), "distance": lambda g: g.distance(a, b),
+            "geodesic": lambda g: g.geodesic(a, b, 0.5), "mean (dim points)": lambda g: g.mean(xs)}
+
+
+def check_costs(repeats: int) -> None:
+    """µs (CPU, median) per public call on one element: checked vs ``group.unchecked``."""
+    print("| group | call | checked (µs) | unchecked (µs) | cost of the check (µs) |")
+    print("|---|---|---|---|---|")
+    for group in (liegeo.SO3(), liegeo.SE3(), liegeo.SL3()):
+        rng = np.random.default_rng(0)
+        a, b = group.random(rng, scale=0.3), group.random(rng, scale=0.3)
+        xs = group.random(rng, scale=0.3, size=group.dim)
+        fast = group.unchecked
+        for name, call in _public_calls(a, b, 0.1 * np.ones(group.dim), xs).items():
+            c = _median_us(lambda call=call, g=group: call(g), repeats, 50)[1]
+            u = _median_us(lambda call=call, g=fast: call(g), repeats, 50)[1]
+            print(f"| {group.name} | {name} | {c:.1f} | {u:.1f} | {c - u:.1f} |")
 
 
 def main() -> None:
@@ -121,16 +148,25 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--iterations", type=int, default=150)
     parser.add_argument("--kernels", action="store_true", help="time the _one/_many pairs")
+    parser.add_argument("--checks", action="store_true",
+                        help="time checked public calls against group.unchecked")
     args = parser.parse_args()
     if args.kernels:
         kernel_pairs(args.repeats)
         return
+    if args.checks:
+        check_costs(args.repeats)
+        return
     mi = mi_cost(args.repeats)
-    print(f"liegeo from {liegeo.__file__}")
-    print(f"one MI evaluation (2^15 samples, MNI crop): {mi:.0f} µs (median of {args.repeats})\n")
-    print("| group | calls | mean (µs) | geodesic (µs) | log_at (µs) | group ops (µs) "
-          "| engine / iteration (µs) | engine / MI |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(f"liegeo from {liegeo.__file__}; load average {os.getloadavg()[0]:.1f} "
+          f"on {os.cpu_count()} cores")
+    print(f"one MI evaluation (2^15 samples, MNI crop): {mi[0]:.0f} µs wall, {mi[1]:.0f} µs CPU "
+          f"(all threads; median of {args.repeats})\n")
+    print("µs per call, median; wall / CPU. engine: one nelder_mead iteration with a trivial "
+          "objective.\n")
+    print("| group | calls | mean | geodesic | log_at (n edges) | group ops | engine / iteration "
+          "| engine / MI (wall) | engine / MI (CPU) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for group in (liegeo.SE3(), liegeo.SL3()):
         variants = [("checked", group)]
         if hasattr(group, "unchecked"):
@@ -138,8 +174,10 @@ def main() -> None:
         for label, g in variants:
             ops = group_ops(g, args.repeats)
             eng = engine_cost(g, args.iterations, max(3, args.repeats // 6))
-            print(f"| {group.name} | {label} | {ops['mean']:.0f} | {ops['geodesic']:.0f} | "
-                  f"{ops['log_at']:.0f} | {ops['total']:.0f} | {eng:.0f} | {eng / mi:.1%} |")
+            cells = " | ".join(f"{ops[k][0]:.0f} / {ops[k][1]:.0f}"
+                               for k in ("mean", "geodesic", "log_at", "total"))
+            print(f"| {group.name} | {label} | {cells} | {eng[0]:.0f} / {eng[1]:.0f} | "
+                  f"{eng[0] / mi[0]:.1%} | {eng[1] / mi[1]:.1%} |")
 
 
 if __name__ == "__main__":

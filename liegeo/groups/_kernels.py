@@ -31,8 +31,9 @@ EXP_SERIES_TOL = 1e-4
 #: backward error is at most this.
 NEG_SCALAR_TOL = 1e-12
 #: Inverse scaling and squaring: square roots until ``‖A − I‖_F`` is below this;
-#: the Gregory series then needs at most 10 terms (:func:`_log_series`).
-ISS_RADIUS = 0.25
+#: the Gregory series then needs at most 17 terms (:func:`_log_series`, ``‖Y‖ ≤ 1/3``),
+#: ~35 µs — cheaper than one more square root (~70 µs by Denman–Beavers).
+ISS_RADIUS = 0.5
 #: Denman–Beavers iteration: once ``‖M − I‖_F`` is below this, one more step
 #: (M → I quadratically) brings the square root to rounding level.
 DB_TOL = 1e-9
@@ -493,20 +494,20 @@ def _sqrtm_db(A: Array) -> tuple[Array, Array]:
 SERIES_TOL = 1e-17
 
 
-#: ``I / (2j + 1)``, j = 0 … 15, for n = 2, 3 (precomputed: an in-place add is the cheapest
-#: way to add a multiple of the identity to a small matrix).
-_GREGORY = {n: np.eye(n) / np.arange(1.0, 33.0, 2.0)[:, None, None] for n in (2, 3, 4)}
+#: ``I / (2j + 1)``, j = 0 … 39, for n = 2, 3, 4 (precomputed: an in-place add is the
+#: cheapest way to add a multiple of the identity to a small matrix).
+_GREGORY = {n: np.eye(n) / np.arange(1.0, 81.0, 2.0)[:, None, None] for n in (2, 3, 4)}
 
 
 def _log_series(E: Array, k: Array) -> Array:
     """``2ᵏ log(I + E) = 2ᵏ⁺¹ atanh(Y) = 2ᵏ⁺¹ Σⱼ Y²ʲ⁺¹/(2j + 1)``, ``Y = E (2I + E)⁻¹`` (Gregory).
 
-    ``A = I + E`` with ``‖E‖_F ≤ ISS_RADIUS``, so ``‖Y‖ ≲ ‖E‖/(2 − ‖E‖) ≤ 1/7``:
+    ``A = I + E`` with ``‖E‖_F ≤ ISS_RADIUS``, so ``‖Y‖ ≤ ‖E‖/(2 − ‖E‖) ≤ 1/3``:
     only odd powers, Horner's form in ``Y²``, truncated where the tail
-    ``y²ᵐ⁺³/((2m + 3)(1 − y²))`` is below ``SERIES_TOL·y`` (≤ 10 terms at the
+    ``y²ᵐ⁺³/((2m + 3)(1 − y²))`` is below ``SERIES_TOL·y`` (≤ 17 terms at the
     radius, ~6 for the ‖E‖ ≈ 0.05 of a Nelder–Mead simplex). ``2I + E`` is
-    within 1/8 of 2I: the solve is well-conditioned. For 3×3 this is ~15 small
-    numpy calls, against 8 batched solves for a Padé approximant.
+    within 1/2 of 2I: the solve is well-conditioned. For 3×3 this is ~15–35
+    small numpy calls, against 8 batched solves for a Padé approximant.
     """
     n = E.shape[-1]
     Y = np.linalg.solve(2.0 * np.eye(n) + E, E)      # = E (2I + E)⁻¹: the two commute
