@@ -27,3 +27,18 @@ def test_bad_input_names_the_defect():
         Rn(0)
     with pytest.raises(ValueError, match="no chart"):
         Rn(2).to_coords([0.0, 0.0], chart="euler-zyx")
+
+
+def test_public_methods_refuse_a_non_finite_or_misshapen_vector():
+    g = Rn(3)
+    bad, wrong = np.array([0.0, np.nan, 1.0]), np.zeros(4)
+    for call in (lambda x: g.compose(np.zeros(3), x), lambda x: g.inverse(x),
+                 lambda x: g.log(x), lambda x: g.exp_at(x, np.zeros(3)),
+                 lambda x: g.log_at(np.zeros(3), x), lambda x: g.mean(np.stack([x, x]))):
+        with pytest.raises(NotInGroupError, match=r"R3: (points|element) has \d non-finite"):
+            call(bad)
+        with pytest.raises(NotInGroupError, match=r"R3: (points|element) must have shape"):
+            call(wrong)
+    # the unchecked view does the same arithmetic without the tests
+    np.testing.assert_array_equal(g.unchecked.log_at(np.ones(3), np.arange(3.0)),
+                                  np.arange(3.0) - 1.0)

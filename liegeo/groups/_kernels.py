@@ -288,8 +288,9 @@ def _V_se3(w: Array, t: Array) -> Array:
     safe = np.where(small, 1.0, theta)
     c = np.where(small, _series(th2, 1 / 6, -1 / 120, 1 / 5040),
                  (safe - np.sin(safe)) / safe ** 3)
-    Wt = np.cross(w, t)
-    return t + b[..., None] * Wt + c[..., None] * np.cross(w, Wt)
+    W = _hat_so3(w)                             # w × · as a matrix (np.cross is ~2× slower)
+    Wt = (W @ t[..., None])[..., 0]
+    return t + b[..., None] * Wt + c[..., None] * (W @ Wt[..., None])[..., 0]
 
 
 def _V_inv_se3(w: Array, p: Array) -> Array:
@@ -301,8 +302,9 @@ def _V_inv_se3(w: Array, p: Array) -> Array:
     h = 0.5 * safe
     d = np.where(small, _series(th2, 1 / 12, 1 / 720, 1 / 30240),
                  (1.0 - h * np.cos(h) / np.sin(h)) / safe ** 2)
-    Wp = np.cross(w, p)
-    return p - 0.5 * Wp + d[..., None] * np.cross(w, Wp)
+    W = _hat_so3(w)
+    Wp = (W @ p[..., None])[..., 0]
+    return p - 0.5 * Wp + d[..., None] * (W @ Wp[..., None])[..., 0]
 
 
 # ---------------------------------------------------------- SL(2): exp, log

@@ -44,10 +44,10 @@ class Rn(LieGroup):
         return np.zeros(self.dim)
 
     def compose(self, a: ArrayLike, b: ArrayLike) -> Array:
-        return np.add(a, b, dtype=float)
+        return np.add(self._member(a), self._member(b), dtype=float)
 
     def inverse(self, a: ArrayLike) -> Array:
-        return -np.asarray(a, dtype=float)
+        return -np.asarray(self._member(a), dtype=float)
 
     def hat(self, v: ArrayLike) -> Array:
         return self._check_coords(v).copy()
@@ -59,13 +59,14 @@ class Rn(LieGroup):
         return self._check_coords(v).copy()
 
     def log(self, x: ArrayLike) -> Array:
-        return self._check_shape(x).copy()
+        return np.array(self._member(x), dtype=float)
 
     def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
-        return np.asarray(base, dtype=float) + self._check_coords(v)
+        return np.asarray(self._member(base), dtype=float) + self._coords(v)
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
-        return np.asarray(x, dtype=float) - np.asarray(base, dtype=float)
+        return (np.asarray(self._member(x), dtype=float)
+                - np.asarray(self._member(base), dtype=float))
 
     def norm(self, v: ArrayLike) -> Array:
         return np.linalg.norm(np.asarray(v, dtype=float), axis=-1)
@@ -89,7 +90,7 @@ class Rn(LieGroup):
         """Arithmetic mean; on a flat space the extrinsic and intrinsic means agree."""
         if kind not in ("extrinsic", "intrinsic"):
             raise ValueError(f"kind must be 'extrinsic' or 'intrinsic', got {kind!r}")
-        xs = self._check_shape(xs, "points")
+        xs = np.asarray(xs, dtype=float) if self._trusted else self._check_shape(xs, "points")
         if weights is None:
             return np.mean(xs, axis=0)
         return np.average(xs, axis=0, weights=np.asarray(weights, dtype=float))
@@ -98,6 +99,7 @@ class Rn(LieGroup):
         return self._check_shape(m).copy()
 
     def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
+        """Every finite vector of shape ``(..., n)`` is an element (``tol`` is not used)."""
         return self._check_shape(x)
 
     def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
