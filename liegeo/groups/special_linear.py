@@ -34,28 +34,30 @@ Numerics
 --------
 * SL(2) ``exp``: the closed form (19) with ``X² = δ I``, ``δ = −det X``; the
   cosh/cos coefficients switch to their Taylor series for ``|δ| < 1e-4``.
-* SL(2) ``log``: its analytic inverse with ``c = tr A / 2`` (MATH.md §2), the
-  coefficient ``s / sinh s`` (or ``s / sin s``) written as a function of
-  ``c − 1`` so that no digits cancel near the identity. For ``c ≤ −1`` there
-  is no real logarithm (exp is not surjective) and :class:`NoRealLogError` is
-  raised — except for ``A = −I`` (to ``MINUS_I_TOL``), which is ``exp`` of a
-  rotation by π: ``log(−I)`` returns ``(π, 0, 0)``, deterministically.
+* SL(2) ``log``: its analytic inverse (MATH.md §2, :func:`_kernels._log_2x2`): with
+  ``A = cI + N`` and the discriminant ``q = h² + u l`` taken from the entries (not
+  ``c² − 1`` from the trace, which loses sin² near a half turn),
+  ``log A = f N``, ``f = atan2(√−q, c)/√−q`` or ``atanh(√q/c)/√q``. A real log
+  exists iff ``q < 0`` or ``c > 0``, or ``A = −I`` (``log(−I) = (π, 0, 0)``, also
+  returned within ``NEG_SCALAR_TOL`` of −I); otherwise :class:`NoRealLogError`.
 * SL(3) ``exp``: scaling and squaring of a Taylor polynomial, vectorised
-  (:func:`_expm`; the tests compare with ``scipy.linalg.expm``). ``log``: the principal real
-  logarithm by inverse scaling and squaring (Higham): repeated square roots
-  (Denman–Beavers product iteration) until ``‖A − I‖_F ≤ 0.25``, then the
-  [8/8] Padé approximant of ``log(I + E)`` in its Gauss–Legendre partial
-  fraction form. It is vectorised over a batch and ~10× faster than
-  ``scipy.linalg.logm`` (2 ms a call here), which the tests use as the
-  reference. A matrix with a real eigenvalue ``≤ 0`` has no real principal
-  logarithm and raises :class:`NoRealLogError` (some of those, e.g. rotations
-  by π, have non-principal real logarithms; they are not returned).
+  (:func:`_expm`; the tests compare with ``scipy.linalg.expm``). ``log``:
+  inverse scaling and squaring — Denman–Beavers square roots until
+  ``‖A − I‖_F ≤ ISS_RADIUS``, each accepted only if its residual ``‖Y² − A‖``
+  is at rounding level, then the Gregory series; where a root fails (an
+  eigenvalue pair near −1: rotations by ≈ π and their conjugates) the real
+  Schur form and the closed-form 2×2 log (:func:`_kernels._logm_schur3`). A
+  rotation by exactly π gets the real log ±π·axis; a matrix without any real
+  logarithm (distinct negative eigenvalues, a negative Jordan block) raises
+  :class:`NoRealLogError` with that reason. Backward error ≤ 1e-10 relative
+  (measured ~1e-15) up to π − 1e-9 (tests/test_group_edges.py, against scipy).
 * ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly; see
   :func:`_nearest_unimodular_diagonal`. ``method="normalize"`` is (24)–(25).
+* ``check``: ``|det − 1| ≤ tol · max(1, ‖A‖_F ‖cof A‖_F / n)``, relative to the
+  entries (see :meth:`_SpecialLinear.check`).
 
-Hot paths (``compose``, ``inverse``, ``exp_at``, ``log_at``, ``distance``,
-``norm``, ``geodesic``) do not validate their arguments; the public ``exp``,
-``log``, ``mean``, ``project``, ``to_coords``, ``from_coords`` and ``check`` do.
+Every public method checks membership (NotInGroupError naming the defect and
+pointing to ``project``); ``SL3().unchecked`` skips that for trusted elements.
 """
 
 from __future__ import annotations
