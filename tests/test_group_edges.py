@@ -254,3 +254,21 @@ def test_unchecked_is_a_drop_in_for_the_optimiser(g):
             for space in (g, g.unchecked)]
     np.testing.assert_array_equal(runs[0].x, runs[1].x)
     assert runs[0].nit == runs[1].nit and runs[0].nfev == runs[1].nfev
+
+
+@pytest.mark.parametrize("scale", [0.05, 0.5, 1.5])
+def test_sl3_log_of_random_elements_is_backward_exact_or_refused_only_without_a_real_log(scale):
+    # exp of random sl(3) coordinates (any scale), and products of two such: the batch path.
+    g = SL3()
+    rng = np.random.default_rng(int(100 * scale))
+    A = np.concatenate([g.random(rng, scale=scale, size=40),
+                        g.random(rng, scale=scale, size=40) @ g.random(rng, scale=scale, size=40)])
+    v, ok = g.try_log(A)
+    assert ok.sum() >= len(A) // 2            # mostly logs (scale 1.5: 57 of 80 here)
+    for a, w, good in zip(A, v, ok, strict=True):
+        if good:
+            err = np.linalg.norm(scipy.linalg.expm(g.hat(w)) - a) / np.linalg.norm(a)
+            assert err <= BACKWARD
+        else:   # refused: then a has a real eigenvalue ≤ 0 (scipy's eigenvalues say so)
+            lam = np.linalg.eigvals(a)
+            assert np.any((np.abs(lam.imag) < 1e-6 * np.abs(lam)) & (lam.real < 0))
