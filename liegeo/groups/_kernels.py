@@ -55,8 +55,8 @@ def _swap(a: Array) -> Array:
 
 
 def _fro(a: Array) -> Array:
-    """Frobenius norm ``‖a‖_F`` over the last two axes."""
-    return np.sqrt(np.sum(a * a, axis=(-2, -1)))
+    """Frobenius norm ``‖a‖_F`` over the last two axes (``add.reduce``: no Python wrapper)."""
+    return np.sqrt(np.add.reduce(a * a, axis=(-2, -1)))
 
 
 def _norm3(v: Array) -> Array:
@@ -512,8 +512,8 @@ def _log_series(E: Array, k: Array) -> Array:
     small numpy calls, against 8 batched solves for a Padé approximant.
     """
     n = E.shape[-1]
-    Y = np.linalg.solve(2.0 * np.eye(n) + E, E)      # = E (2I + E)⁻¹: the two commute
-    y = float(np.max(_fro(Y), initial=0.0))
+    Y = np.linalg.inv(2.0 * np.eye(n) + E) @ E       # = E (2I + E)⁻¹ (they commute); κ ≤ 3
+    y = float(_fro(Y).max(initial=0.0))
     m = 0
     while y ** (2 * m + 2) / ((2 * m + 3) * (1.0 - y * y)) > SERIES_TOL:
         m += 1
@@ -522,7 +522,10 @@ def _log_series(E: Array, k: Array) -> Array:
     for j in range(m - 1, -1, -1):
         P = Y2 @ P
         P += _GREGORY[n][j]                      # the identity times 1/(2j + 1)
-    return np.ldexp(Y @ P, (k + 1)[:, None, None].astype(int))
+    X = Y @ P
+    if not k.any():
+        return X + X                                # 2 atanh(Y), no square roots taken
+    return np.ldexp(X, (k + 1)[:, None, None].astype(int))
 
 
 def _logm_iss(A: Array) -> tuple[Array, Array]:

@@ -366,7 +366,7 @@ class _SpecialLinear(LieGroup):
             raise ValueError(f"{self.name} offers only kind='extrinsic' (eq. 27), got {kind!r}")
         xs = _check_points(self, xs)
         if weights is None:
-            M = np.mean(xs, axis=0)
+            M = np.add.reduce(xs) / len(xs)
         else:
             w = np.asarray(weights, dtype=float)
             if w.shape != xs.shape[:1] or np.any(w < 0) or not np.sum(w) > 0:
@@ -414,6 +414,11 @@ class _SpecialLinear(LieGroup):
         if method != "optimal":
             raise ValueError(f"method must be 'optimal' or 'normalize', got {method!r}")
         U, sig, Vt = np.linalg.svd(m)
+        if m.ndim == 2:                         # one matrix: no batch bookkeeping (~10 µs)
+            s = -1.0 if np.linalg.det(U @ Vt) < 0.0 else 1.0
+            d = _nearest_unimodular_diagonal(sig.tolist(), s)
+            d[-1] *= s
+            return (U * d) @ Vt
         s_last = np.where(np.linalg.det(U) * np.linalg.det(Vt) < 0, -1.0, 1.0)
         D = np.empty_like(sig)
         for i in np.ndindex(sig.shape[:-1]):
