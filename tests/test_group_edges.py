@@ -272,3 +272,29 @@ def test_sl3_log_of_random_elements_is_backward_exact_or_refused_only_without_a_
         else:   # refused: then a has a real eigenvalue ≤ 0 (scipy's eigenvalues say so)
             lam = np.linalg.eigvals(a)
             assert np.any((np.abs(lam.imag) < 1e-6 * np.abs(lam)) & (lam.real < 0))
+
+
+@pytest.mark.parametrize("g", MEMBER_GROUPS + [SE2(), SO2()], ids=lambda g: g.name)
+def test_fast_membership_test_agrees_with_the_full_check(g):
+    # check(array) takes the 1-µs pure-Python path; check(list) the vectorised numpy one.
+    # Perturbations straddle the tolerance 1e-8 so that both verdicts occur.
+    rng = np.random.default_rng(7)
+    verdicts = set()
+    for size in (3e-9, 1e-8, 3e-8, 1e-7):
+        for _ in range(25):
+            x = g.random(rng, scale=0.8)
+            x = x + size * rng.standard_normal(x.shape)
+            results = []
+            for arg in (x, x.tolist()):
+                try:
+                    g.check(arg)
+                    results.append(True)
+                except NotInGroupError:
+                    results.append(False)
+            assert results[0] == results[1], (size, x)
+            verdicts.add(results[0])
+    assert verdicts == {True, False}
+    batch = g.random(rng, scale=0.5, size=5)
+    batch[3] += 1e-6 * rng.standard_normal(g.shape)
+    with pytest.raises(NotInGroupError, match=r"element \(3,\) of the batch|det|last row"):
+        g.check(batch)
