@@ -32,7 +32,19 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
-from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng
+from liegeo.groups._kernels import (
+    TAYLOR_ANGLE,  # noqa: F401  (re-exported: tests read the switch angle)
+    _hat_so2,
+    _hat_so3,
+    _swap,
+    _V_inv_se2,
+    _V_inv_se3,
+    _V_se2,
+    _V_se3,
+    _vee_so2,
+    _vee_so3,
+)
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng, fast_members
 from liegeo.groups.rotations import (
     KARCHER_MAXITER,
     KARCHER_TOL,
@@ -40,24 +52,23 @@ from liegeo.groups.rotations import (
     SO3,
     _check_kind,
     _check_points,
-    _hat_so2,
-    _hat_so3,
+    _is_rotation_fast,
     _raise_if_not_rotation,
     _raise_if_not_skew,
     _rotation_mean,
-    _sinc,
-    _swap,
-    _vee_so2,
-    _vee_so3,
     _weights,
 )
 
-#: Below this rotation angle (rad) the coefficients of ``V`` and ``V⁻¹`` that
-#: have a cancellation, ``(θ − sin θ)/θ³`` and ``(1 − (θ/2)cot(θ/2))/θ²``, are
-#: taken from their Taylor series to θ⁴; the first omitted term is below
-#: 1e-17 relative there. Above it, the cancellation costs ~eps/θ² in the
-#: coefficient, which multiplies W² ~ θ², so V is accurate to ~eps either way.
-TAYLOR_ANGLE = 1e-2
+
+def _is_motion_fast(T: list, tol: float) -> bool:
+    """One 3×3 or 4×4 ``T`` (nested lists): last row ``[0, …, 0, 1]`` to ``tol`` and a
+    rotation block (:func:`_is_rotation_fast`); False for NaN/inf."""
+    *rows, last = T
+    n = len(rows)
+    if not (max(abs(c) for c in last[:n]) <= tol and abs(last[n] - 1.0) <= tol
+            and math.isfinite(sum(r[n] for r in rows))):
+        return False
+    return _is_rotation_fast([r[:n] for r in rows], tol)
 
 
 def _assemble(R: Array, p: Array) -> Array:
@@ -71,11 +82,6 @@ def _assemble(R: Array, p: Array) -> Array:
     T[..., :n, n] = p
     T[..., n, n] = 1.0
     return T
-
-
-def _series(theta2: Array, c0: float, c2: float, c4: float) -> Array:
-    """Even power series ``c0 + c2 θ² + c4 θ⁴`` in ``theta2 = θ²``."""
-    return c0 + theta2 * (c2 + theta2 * c4)
 
 
 class _SpecialEuclidean(LieGroup):
@@ -110,11 +116,11 @@ class _SpecialEuclidean(LieGroup):
 
         As for SO(n), no re-projection: call :meth:`project` after long chains.
         """
-        return np.matmul(a, b, dtype=float)
+        return np.matmul(self._member(a), self._member(b), dtype=float)
 
     def inverse(self, a: ArrayLike) -> Array:
         """``[[Rᵀ, −Rᵀp], [0, 1]]``."""
-        a = np.asarray(a, dtype=float)
+        a = np.asarray(self._member(a), dtype=float)
         n = self.n
         Rt = _swap(a[..., :n, :n])
         return _assemble(Rt, -(Rt @ a[..., :n, n, None])[..., 0])
@@ -161,7 +167,7 @@ class _SpecialEuclidean(LieGroup):
 
         Validates ``x`` with :meth:`check` first.
         """
-        x = self.check(x)
+        x = self._member(x)
         n = self.n
         w = self.rot._log_kernel(x[..., :n, :n])
         return np.concatenate([w, self._V_inv(w, x[..., :n, n])], axis=-1)
@@ -173,16 +179,16 @@ class _SpecialEuclidean(LieGroup):
         Differs from ``base @ exp(v)`` (the group exponential) unless w = 0:
         the translation moves on a straight line in the fixed frame.
         """
-        base = np.asarray(base, dtype=float)
-        v = np.asarray(v, dtype=float)
+        base = np.asarray(self._member(base), dtype=float)
+        v = self._coords(v)
         k, n = self.rot.dim, self.n
         return _assemble(base[..., :n, :n] @ self.rot._exp_kernel(v[..., :k]),
                          base[..., :n, n] + v[..., k:])
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Inverse of :meth:`exp_at`: ``(log(R_baseᵀ R_x), p_x − p_base)``."""
-        base = np.asarray(base, dtype=float)
-        x = np.asarray(x, dtype=float)
+        base = np.asarray(self._member(base), dtype=float)
+        x = np.asarray(self._member(x), dtype=float)
         n = self.n
         w = self.rot._log_kernel(_swap(base[..., :n, :n]) @ x[..., :n, :n])
         return np.concatenate([w, x[..., :n, n] - base[..., :n, n]], axis=-1)
@@ -196,9 +202,10 @@ class _SpecialEuclidean(LieGroup):
         """Left-invariant distance (10): ``√(‖log(R_aᵀR_b)‖_F² + ‖p_b − p_a‖²/L²)``.
 
         ``a``, ``b``: homogeneous ``(..., n+1, n+1)`` (broadcast); returns ``(...)``.
-        NaN/inf or a wrong shape raise NotInGroupError; membership is not checked.
+        A non-member raises NotInGroupError (not on :attr:`unchecked`).
         """
-        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
+        u = self.unchecked
+        return self._guarded(lambda: u.norm(u.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,
@@ -245,6 +252,8 @@ class _SpecialEuclidean(LieGroup):
             Wrong shape, NaN/inf, last row not ``[0, …, 0, 1]`` (max deviation
             > tol), or a rotation block that is not a rotation.
         """
+        if fast_members(x, self.shape, lambda e: _is_motion_fast(e, tol)):
+            return x
         x = self._check_shape(x)
         n = self.n
         last = np.zeros(n + 1)
@@ -253,8 +262,9 @@ class _SpecialEuclidean(LieGroup):
         if dev > tol:
             raise NotInGroupError(
                 f"{self.name}: not a group element: the last row deviates from "
-                f"{[0] * n + [1]} by {dev:.3g} (max), exceeding tolerance {tol:.1g}")
-        _raise_if_not_rotation(self.name, x[..., :n, :n], tol)
+                f"{[0] * n + [1]} by {dev:.3g} (max), exceeding tolerance {tol:.1g}"
+                f"{self._project_hint()}")
+        _raise_if_not_rotation(self.name, x[..., :n, :n], tol, hint=self._project_hint())
         return x
 
     def random(self, rng: int | np.random.Generator | None = None,
@@ -332,21 +342,10 @@ class SE2(_SpecialEuclidean):
     _vee_rot = staticmethod(_vee_so2)
 
     def _V(self, w: Array, t: Array) -> Array:
-        """``V t = (sin θ/θ) t + ((1 − cos θ)/θ) J t``, ``J = [[0, −1], [1, 0]]``."""
-        theta = w[..., 0]
-        h = 0.5 * theta
-        sh = _sinc(h)
-        a = (sh * np.cos(h))[..., None]
-        b = (h * sh * sh)[..., None]
-        Jt = np.stack([-t[..., 1], t[..., 0]], axis=-1)
-        return a * t + b * Jt
+        return _V_se2(w, t)
 
     def _V_inv(self, w: Array, p: Array) -> Array:
-        """``V⁻¹ p = (θ/2) cot(θ/2) p − (θ/2) J p``."""
-        h = 0.5 * w[..., 0]
-        c = (np.cos(h) / _sinc(h))[..., None]
-        Jp = np.stack([-p[..., 1], p[..., 0]], axis=-1)
-        return c * p - h[..., None] * Jp
+        return _V_inv_se2(w, p)
 
 
 class SE3(_SpecialEuclidean):
@@ -389,30 +388,7 @@ class SE3(_SpecialEuclidean):
     _vee_rot = staticmethod(_vee_so3)
 
     def _V(self, w: Array, t: Array) -> Array:
-        """``V t = t + b (w × t) + c w × (w × t)``, b = (1−cos θ)/θ², c = (θ − sin θ)/θ³."""
-        th2 = np.sum(w * w, axis=-1)
-        theta = np.sqrt(th2)
-        sh = _sinc(0.5 * theta)
-        b = 0.5 * sh * sh
-        small = theta < TAYLOR_ANGLE
-        safe = np.where(small, 1.0, theta)
-        c = np.where(small, _series(th2, 1 / 6, -1 / 120, 1 / 5040),
-                     (safe - np.sin(safe)) / safe ** 3)
-        W = _hat_so3(w)
-        Wt = (W @ t[..., None])[..., 0]
-        WWt = (W @ Wt[..., None])[..., 0]
-        return t + b[..., None] * Wt + c[..., None] * WWt
+        return _V_se3(w, t)
 
     def _V_inv(self, w: Array, p: Array) -> Array:
-        """``V⁻¹ p = p − ½ w × p + d w × (w × p)``, d = (1 − (θ/2)cot(θ/2))/θ²."""
-        th2 = np.sum(w * w, axis=-1)
-        theta = np.sqrt(th2)
-        small = theta < TAYLOR_ANGLE
-        safe = np.where(small, 1.0, theta)
-        h = 0.5 * safe
-        d = np.where(small, _series(th2, 1 / 12, 1 / 720, 1 / 30240),
-                     (1.0 - h * np.cos(h) / np.sin(h)) / safe ** 2)
-        W = _hat_so3(w)
-        Wp = (W @ p[..., None])[..., 0]
-        WWp = (W @ Wp[..., None])[..., 0]
-        return p - 0.5 * Wp + d[..., None] * WWp
+        return _V_inv_se3(w, p)

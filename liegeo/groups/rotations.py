@@ -24,23 +24,39 @@ The numerics, shared with :mod:`liegeo.groups.rigid`:
 * **projection** onto SO(n) by the SVD, ``U diag(1, …, det(UVᵀ)) Vᵀ`` (eq. 13);
   the extrinsic mean (Moakher) projects the arithmetic mean of the matrices.
 
-Hot paths (``exp_at``, ``log_at``, ``geodesic``, ``distance``, ``norm``,
-``compose``, ``inverse``) do not validate their arguments — the optimiser calls
-them ~20 times an iteration. Validate user input once with :meth:`check` (the
-public ``exp``, ``log``, ``mean``, ``project``, ``to_coords`` and
-``from_coords`` do).
+Every public method checks that its elements are rotations (``check``, ~1 µs
+for one matrix by the fast path :func:`_is_rotation_fast`); ``SO3().unchecked``
+skips that for the optimiser's inner loop (:attr:`LieGroup.unchecked`).
 """
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
-from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng
+from liegeo.groups._kernels import (  # noqa: F401  (re-exported for similarity.py)
+    _dispatch,
+    _exp_so2,
+    _exp_so3,
+    _exp_so3_many,
+    _exp_so3_one,
+    _hat_so2,
+    _hat_so3,
+    _log_so2,
+    _log_so3,
+    _log_so3_many,
+    _log_so3_one,
+    _norm3,
+    _project_so,
+    _sinc,
+    _swap,
+    _vee_so2,
+    _vee_so3,
+)
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng, fast_members
 
 #: ``cos(pitch)`` below which the ZYX Euler chart is in gimbal lock: yaw and
 #: roll then turn about the same axis and only their sum/difference is defined.
@@ -53,209 +69,6 @@ KARCHER_TOL = 1e-12
 KARCHER_MAXITER = 100
 
 
-# ------------------------------------------------------------------ kernels
-def _sinc(h: Array) -> Array:
-    """``sin(h)/h`` with the limit 1 at ``h = 0`` (accurate to a few ulp for all h)."""
-    return np.divide(np.sin(h), h, out=np.ones_like(h), where=h != 0)
-
-
-def _norm3(v: Array) -> Array:
-    """Euclidean norm over the last axis (length 3) by ``hypot``: no underflow
-    of the squares for vectors as small as 1e-300 (rotation vectors near 0)."""
-    return np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])
-
-
-def _swap(a: Array) -> Array:
-    """Transpose of the last two axes (a view)."""
-    return np.swapaxes(a, -1, -2)
-
-
-def _hat_so3(w: Array) -> Array:
-    """Skew matrices ``(..., 3, 3)`` of the vectors ``w`` ``(..., 3)`` (eq. 7)."""
-    W = np.zeros(w.shape[:-1] + (3, 3))
-    W[..., 0, 1], W[..., 0, 2], W[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    W[..., 1, 0], W[..., 2, 0], W[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    return W
-
-
-def _vee_so3(X: Array) -> Array:
-    """Vectors ``(X21, X02, X10)`` of the skew matrices ``X`` (inverse of ``_hat_so3``)."""
-    return np.stack([X[..., 2, 1], X[..., 0, 2], X[..., 1, 0]], axis=-1)
-
-
-def _dispatch(one, many, x: Array, core: int) -> Array:
-    """Apply a kernel to ``x`` whose last ``core`` axes are one element.
-
-    One element or a small batch goes through ``one``, which maps nested
-    lists of Python floats to nested lists (~1 µs an element here, where
-    numpy costs ~0.5–2 µs per call on 3×3 arrays); a large batch goes through
-    the vectorised ``many``. Measured on SO(3) log: 6 matrices 11 µs looped
-    vs 38 µs vectorised; 10,000 matrices 16 ms looped vs 2.5 ms vectorised —
-    hence the cut-over at :data:`_LOOP_MAX`.
-    """
-    if x.ndim == core:
-        return np.array(one(x.tolist()))
-    batch = x.shape[:x.ndim - core]
-    if 0 < math.prod(batch) <= _LOOP_MAX:
-        out = np.array([one(e) for e in x.reshape((-1,) + x.shape[x.ndim - core:]).tolist()])
-        return out.reshape(batch + out.shape[1:])
-    return many(x)
-
-
-#: Largest batch that :func:`_dispatch` loops over (see there for the timings).
-_LOOP_MAX = 32
-
-
-def _exp_so3_one(w: list) -> list:
-    x, y, z = w
-    h = 0.5 * math.hypot(x, y, z)
-    sh = math.sin(h) / h if h else 1.0
-    a = sh * math.cos(h)                       # sin θ / θ
-    b = 0.5 * sh * sh                          # (1 − cos θ) / θ²
-    c = math.cos(2.0 * h)                      # cos θ
-    bx, by, bz = b * x, b * y, b * z
-    return [[c + bx * x, bx * y - a * z, bx * z + a * y],
-            [bx * y + a * z, c + by * y, by * z - a * x],
-            [bx * z - a * y, by * z + a * x, c + bz * z]]
-
-
-def _exp_so3_many(w: Array) -> Array:
-    h = 0.5 * _norm3(w)
-    sh = _sinc(h)
-    a = (sh * np.cos(h))[..., None, None]
-    b = (0.5 * sh * sh)[..., None, None]
-    R = a * _hat_so3(w) + b * (w[..., :, None] * w[..., None, :])
-    c = np.cos(2.0 * h)
-    for i in range(3):
-        R[..., i, i] += c
-    return R
-
-
-def _exp_so3(w: ArrayLike) -> Array:
-    """Rodrigues' formula (4) in half-angle form, ``(..., 3)`` → ``(..., 3, 3)``.
-
-    ``exp(W) = cos θ I + a W + b w wᵀ``, ``a = sinc(θ/2) cos(θ/2)``,
-    ``b = sinc(θ/2)²/2`` (module docstring). The scalar and the vectorised
-    kernel evaluate the same expressions.
-    """
-    return _dispatch(_exp_so3_one, _exp_so3_many, np.asarray(w, dtype=float), 1)
-
-
-def _log_so3_one(R: list) -> list:
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
-    tr = r00 + r11 + r22
-    ax, ay, az = r21 - r12, r02 - r20, r10 - r01
-    pivots = (r00, r11, r22, tr)
-    k = pivots.index(max(pivots))
-    if k == 0:
-        q = (1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, ax)
-    elif k == 1:
-        q = (r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, ay)
-    elif k == 2:
-        q = (r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, az)
-    else:
-        q = (ax, ay, az, 1.0 + tr)
-    x, y, z, s = (-c for c in q) if q[3] < 0.0 else q
-    nv = math.hypot(x, y, z)
-    f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
-    return [f * x, f * y, f * z]
-
-
-def _log_so3_many(R: Array) -> Array:
-    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    K = np.empty(R.shape[:-2] + (4, 4))
-    K[..., :3, :3] = R + _swap(R)
-    for i in range(3):
-        K[..., i, i] += 1.0 - tr
-    a = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
-                  R[..., 1, 0] - R[..., 0, 1]], axis=-1)
-    K[..., :3, 3] = a
-    K[..., 3, :3] = a
-    K[..., 3, 3] = 1.0 + tr
-    pivots = np.stack([R[..., 0, 0], R[..., 1, 1], R[..., 2, 2], tr], axis=-1)
-    k = np.argmax(pivots, axis=-1)
-    q = np.take_along_axis(K, k[..., None, None], axis=-1)[..., 0]
-    q = np.where(q[..., 3:] < 0.0, -q, q)
-    v = q[..., :3]
-    nv = _norm3(v)
-    f = np.divide(2.0 * np.arctan2(nv, q[..., 3]), nv, out=np.zeros_like(nv), where=nv > 0.0)
-    return f[..., None] * v
-
-
-def _log_so3(R: ArrayLike) -> Array:
-    """Rotation vectors ``(..., 3)`` of ``R`` ``(..., 3, 3)`` by the quaternion/atan2 route (5).
-
-    ``K = 4 q qᵀ`` (q = (x, y, z, s), scalar last) is linear in R; its column
-    with the largest diagonal entry (the first largest of R00, R11, R22, tr R)
-    is ``4 q_k q`` with ``|q_k| ≥ 1/2``, so the direction of q comes without
-    cancellation for every rotation. q and −q are the same rotation: the sign
-    with s ≥ 0 gives θ = 2·atan2(|v|, s) ∈ [0, π]; at θ = π (s = 0) the sign
-    stays the pivot's (positive), so the answer is deterministic.
-    ``θ/|v|`` is well-conditioned for every ``|v| > 0`` (atan2 is accurate for
-    tiny arguments); ``|v| = 0`` is the identity, where ``v = 0``.
-    """
-    return _dispatch(_log_so3_one, _log_so3_many, np.asarray(R, dtype=float), 2)
-
-
-def _exp_so2_one(theta: list) -> list:
-    c, s = math.cos(theta[0]), math.sin(theta[0])
-    return [[c, -s], [s, c]]
-
-
-def _exp_so2_many(theta: Array) -> Array:
-    t = theta[..., 0]
-    c, s = np.cos(t), np.sin(t)
-    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
-
-
-def _exp_so2(theta: ArrayLike) -> Array:
-    """Rotation matrices ``(..., 2, 2)`` of the angles ``theta`` ``(..., 1)``."""
-    return _dispatch(_exp_so2_one, _exp_so2_many, np.asarray(theta, dtype=float), 1)
-
-
-def _log_so2_one(R: list) -> list:
-    (r00, r01), (r10, r11) = R
-    return [math.atan2(0.5 * (r10 - r01) + 0.0, 0.5 * (r00 + r11))]
-
-
-def _log_so2_many(R: Array) -> Array:
-    return np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]) + 0.0,
-                      0.5 * (R[..., 0, 0] + R[..., 1, 1]))[..., None]
-
-
-def _log_so2(R: ArrayLike) -> Array:
-    """Angles ``(..., 1)`` in (−π, π] of ``R`` ``(..., 2, 2)``: atan2 of its rotation part.
-
-    ``+ 0.0`` turns a ``-0.0`` sine into ``+0.0`` so that θ = π (not −π) is
-    returned for the half turn.
-    """
-    return _dispatch(_log_so2_one, _log_so2_many, np.asarray(R, dtype=float), 2)
-
-
-def _hat_so2(theta: Array) -> Array:
-    t = theta[..., 0]
-    z = np.zeros_like(t)
-    return np.stack([np.stack([z, -t], -1), np.stack([t, z], -1)], -2)
-
-
-def _vee_so2(X: Array) -> Array:
-    return X[..., 1, 0][..., None]
-
-
-def _project_so(m: Array) -> Array:
-    """Nearest rotation(s) to ``m`` ``(..., n, n)`` in Frobenius norm (eq. 13).
-
-    ``U diag(1, …, 1, det(UVᵀ)) Vᵀ = UVᵀ − 2 uₙ vₙᵀ [if det(UVᵀ) < 0]`` with
-    ``m = U Σ Vᵀ``: orthogonal to rounding error (~1e-15) whatever ``m`` is.
-    """
-    U, _, Vt = np.linalg.svd(m)
-    R = U @ Vt
-    flip = np.linalg.det(R) < 0.0
-    if flip.ndim == 0:
-        return R - 2.0 * np.outer(U[:, -1], Vt[-1]) if flip else R
-    return np.where(flip[..., None, None], R - 2.0 * U[..., :, -1:] * Vt[..., -1:, :], R)
-
-
 def _rotation_defects(R: Array) -> tuple[Array, Array]:
     """``‖RᵀR − I‖_F`` and ``det R`` of a batch of square matrices."""
     n = R.shape[-1]
@@ -263,8 +76,32 @@ def _rotation_defects(R: Array) -> tuple[Array, Array]:
     return np.sqrt(np.sum(E * E, axis=(-2, -1))), np.linalg.det(R)
 
 
-def _raise_if_not_rotation(name: str, R: Array, tol: float, what: str = "R") -> None:
-    """Raise :class:`NotInGroupError` naming ``name`` if any matrix of ``R`` is not a rotation."""
+def _is_rotation_fast(R: list, tol: float) -> bool:
+    """``‖RᵀR − I‖_F ≤ tol`` and ``det R > 0`` for one 2×2 or 3×3 ``R`` as nested lists.
+
+    Python floats: ~1 µs, where the numpy route (:func:`_rotation_defects`) takes
+    ~12 µs for one small matrix. False for NaN/inf (every comparison fails);
+    the caller then runs the full check, which names the defect.
+    """
+    if len(R) == 2:
+        (a, b), (c, d) = R
+        n0, n1, p01 = a * a + c * c - 1.0, b * b + d * d - 1.0, a * b + c * d
+        return n0 * n0 + n1 * n1 + 2.0 * p01 * p01 <= tol * tol and a * d - b * c > 0.0
+    (a, b, c), (d, e, f), (g, h, i) = R
+    n0, n1, n2 = a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0, \
+        c * c + f * f + i * i - 1.0
+    p01, p02, p12 = a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i
+    err2 = n0 * n0 + n1 * n1 + n2 * n2 + 2.0 * (p01 * p01 + p02 * p02 + p12 * p12)
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    return err2 <= tol * tol and det > 0.0
+
+
+def _raise_if_not_rotation(name: str, R: Array, tol: float, what: str = "R",
+                           hint: str = "") -> None:
+    """Raise :class:`NotInGroupError` naming ``name`` if any matrix of ``R`` is not a rotation.
+
+    ``hint`` closes the message (e.g. "; SO3().project(x) gives the nearest element").
+    """
     orth, det = _rotation_defects(R)
     batch = R.ndim > 2
 
@@ -276,12 +113,12 @@ def _raise_if_not_rotation(name: str, R: Array, tol: float, what: str = "R") -> 
     if orth.flat[i] > tol:
         raise NotInGroupError(
             f"{name}: not a group element: ‖{what}ᵀ{what} − I‖_F = {orth.flat[i]:.3g} exceeds "
-            f"tolerance {tol:.1g}{where(i)}")
+            f"tolerance {tol:.1g}{where(i)}{hint}")
     i = int(np.argmin(det))
     if det.flat[i] < 0.0:
         raise NotInGroupError(
             f"{name}: not a group element: det {what} = {det.flat[i]:.3g} < 0, a reflection "
-            f"rather than a rotation{where(i)}")
+            f"rather than a rotation{where(i)}{hint}")
 
 
 def _raise_if_not_skew(name: str, W: Array, tol: float) -> None:
@@ -312,12 +149,17 @@ def _check_kind(kind: str) -> None:
 
 
 def _check_points(group: LieGroup, xs: ArrayLike) -> Array:
-    """``xs`` as a float array ``(N,) + group.shape`` with N ≥ 1, or raise."""
+    """``xs`` as a float array ``(N,) + group.shape``, N ≥ 1, of group elements, or raise.
+
+    On the :attr:`~LieGroup.unchecked` view only the conversion to an array.
+    """
+    if group._trusted:
+        return np.asarray(xs, dtype=float)
     xs = group._check_shape(xs, "points")
     if xs.ndim != len(group.shape) + 1 or len(xs) == 0:
         raise NotInGroupError(f"{group.name}.mean needs points of shape (N, "
                               f"{', '.join(map(str, group.shape))}) with N >= 1, got {xs.shape}")
-    return xs
+    return group.check(xs)
 
 
 def _rotation_mean(group: _SpecialOrthogonal, Rs: Array, w: Array, kind: str,
@@ -378,11 +220,11 @@ class _SpecialOrthogonal(LieGroup):
         products, or once at the end) to return to the group to ~1e-15; it
         moves the matrix only by its own drift.
         """
-        return np.matmul(a, b, dtype=float)
+        return np.matmul(self._member(a), self._member(b), dtype=float)
 
     def inverse(self, a: ArrayLike) -> Array:
         """Transpose ``aᵀ`` (a new array)."""
-        return np.ascontiguousarray(_swap(np.asarray(a, dtype=float)))
+        return np.ascontiguousarray(_swap(np.asarray(self._member(a), dtype=float)))
 
     def hat(self, v: ArrayLike) -> Array:
         """Skew matrix ``(..., n, n)`` of the coordinates ``v`` ``(..., dim)`` (eq. 7)."""
@@ -409,15 +251,16 @@ class _SpecialOrthogonal(LieGroup):
 
         Validates ``x`` with :meth:`check` first.
         """
-        return self._log_kernel(self.check(x))
+        return self._log_kernel(self._member(x))
 
     # ---------------------------------------------------------------- geometry
     def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
         """``base · exp(v)`` — the geodesic step of the bi-invariant metric (eq. 9)."""
-        return np.matmul(base, self._exp_kernel(v))
+        return np.matmul(self._member(base), self._exp_kernel(self._coords(v)))
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """``log(baseᵀ x)``, the inverse of :meth:`exp_at` (eqs. 8–9)."""
+        base, x = self._member(base), self._member(x)
         return self._log_kernel(np.matmul(_swap(np.asarray(base, dtype=float)), x))
 
     def norm(self, v: ArrayLike) -> Array:
@@ -429,9 +272,10 @@ class _SpecialOrthogonal(LieGroup):
         """Bi-invariant distance ``‖log(aᵀ b)‖_F = √2 · angle(aᵀ b)`` (eq. 6), in [0, √2 π].
 
         ``a``, ``b``: rotations ``(..., n, n)`` (broadcast); returns ``(...)``, radians·√2.
-        NaN/inf or a wrong shape raise NotInGroupError; membership is not checked.
+        A non-member raises NotInGroupError (not on :attr:`unchecked`).
         """
-        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
+        u = self.unchecked
+        return self._guarded(lambda: u.norm(u.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,
@@ -441,7 +285,7 @@ class _SpecialOrthogonal(LieGroup):
         Parameters
         ----------
         xs : array, shape ``(N, n, n)``
-            Rotations (shape and finiteness are checked, membership is not).
+            Rotations (checked with :meth:`check`, except on :attr:`unchecked`).
         weights : array, shape ``(N,)``, optional
             Non-negative weights (uniform by default).
         kind : {"extrinsic", "intrinsic"}
@@ -480,8 +324,10 @@ class _SpecialOrthogonal(LieGroup):
             Wrong shape, NaN/inf, ``‖RᵀR − I‖_F > tol``, or ``det R < 0``
             (a reflection); the message names the defect and its size.
         """
+        if fast_members(x, self.shape, lambda e: _is_rotation_fast(e, tol)):
+            return x
         x = self._check_shape(x)
-        _raise_if_not_rotation(self.name, x, tol)
+        _raise_if_not_rotation(self.name, x, tol, hint=self._project_hint())
         return x
 
     def random(self, rng: int | np.random.Generator | None = None,

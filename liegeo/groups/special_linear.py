@@ -34,28 +34,30 @@ Numerics
 --------
 * SL(2) ``exp``: the closed form (19) with ``X² = δ I``, ``δ = −det X``; the
   cosh/cos coefficients switch to their Taylor series for ``|δ| < 1e-4``.
-* SL(2) ``log``: its analytic inverse with ``c = tr A / 2`` (MATH.md §2), the
-  coefficient ``s / sinh s`` (or ``s / sin s``) written as a function of
-  ``c − 1`` so that no digits cancel near the identity. For ``c ≤ −1`` there
-  is no real logarithm (exp is not surjective) and :class:`NoRealLogError` is
-  raised — except for ``A = −I`` (to ``MINUS_I_TOL``), which is ``exp`` of a
-  rotation by π: ``log(−I)`` returns ``(π, 0, 0)``, deterministically.
+* SL(2) ``log``: its analytic inverse (MATH.md §2, :func:`_kernels._log_2x2`): with
+  ``A = cI + N`` and the discriminant ``q = h² + u l`` taken from the entries (not
+  ``c² − 1`` from the trace, which loses sin² near a half turn),
+  ``log A = f N``, ``f = atan2(√−q, c)/√−q`` or ``atanh(√q/c)/√q``. A real log
+  exists iff ``q < 0`` or ``c > 0``, or ``A = −I`` (``log(−I) = (π, 0, 0)``, also
+  returned within ``NEG_SCALAR_TOL`` of −I); otherwise :class:`NoRealLogError`.
 * SL(3) ``exp``: scaling and squaring of a Taylor polynomial, vectorised
-  (:func:`_expm`; the tests compare with ``scipy.linalg.expm``). ``log``: the principal real
-  logarithm by inverse scaling and squaring (Higham): repeated square roots
-  (Denman–Beavers product iteration) until ``‖A − I‖_F ≤ 0.25``, then the
-  [8/8] Padé approximant of ``log(I + E)`` in its Gauss–Legendre partial
-  fraction form. It is vectorised over a batch and ~10× faster than
-  ``scipy.linalg.logm`` (2 ms a call here), which the tests use as the
-  reference. A matrix with a real eigenvalue ``≤ 0`` has no real principal
-  logarithm and raises :class:`NoRealLogError` (some of those, e.g. rotations
-  by π, have non-principal real logarithms; they are not returned).
+  (:func:`_expm`; the tests compare with ``scipy.linalg.expm``). ``log``:
+  inverse scaling and squaring — Denman–Beavers square roots until
+  ``‖A − I‖_F ≤ ISS_RADIUS``, each accepted only if its residual ``‖Y² − A‖``
+  is at rounding level, then the Gregory series; where a root fails (an
+  eigenvalue pair near −1: rotations by ≈ π and their conjugates) the real
+  Schur form and the closed-form 2×2 log (:func:`_kernels._logm_schur3`). A
+  rotation by exactly π gets the real log ±π·axis; a matrix without any real
+  logarithm (distinct negative eigenvalues, a negative Jordan block) raises
+  :class:`NoRealLogError` with that reason. Backward error ≤ 1e-10 relative
+  (measured ~1e-15) up to π − 1e-9 (tests/test_group_edges.py, against scipy).
 * ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly; see
   :func:`_nearest_unimodular_diagonal`. ``method="normalize"`` is (24)–(25).
+* ``check``: ``|det − 1| ≤ tol · max(1, ‖A‖_F ‖cof A‖_F / n)``, relative to the
+  entries (see :meth:`_SpecialLinear.check`).
 
-Hot paths (``compose``, ``inverse``, ``exp_at``, ``log_at``, ``distance``,
-``norm``, ``geodesic``) do not validate their arguments; the public ``exp``,
-``log``, ``mean``, ``project``, ``to_coords``, ``from_coords`` and ``check`` do.
+Every public method checks membership (NotInGroupError naming the defect and
+pointing to ``project``); ``SL3().unchecked`` skips that for trusted elements.
 """
 
 from __future__ import annotations
@@ -67,31 +69,65 @@ import scipy.optimize
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NoRealLogError
-from liegeo.groups.base import CHECK_TOL, Array, LieGroup
-from liegeo.groups.rotations import _check_points, _exp_so3, _hat_so3, _log_so3, _vee_so3
+from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
+    DB_MAXITER,
+    DB_TOL,
+    EXP_SERIES_TOL,
+    ISS_RADIUS,
+    NEG_SCALAR_TOL,
+    SQRT_RESIDUAL_TOL,
+    _exp_sl2,
+    _exp_so3,
+    _expm,
+    _fro,
+    _hat_so3,
+    _log_sl2,
+    _log_so3,
+    _logm_real,
+    _nearest_unimodular_diagonal,
+    _swap,
+    _vee_so3,
+)
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup, fast_members
+from liegeo.groups.rotations import _check_points
 
-#: ``|δ|`` below which the SL(2) exp coefficients use their Taylor series; the
-#: first omitted term is ``δ⁴/8! < 3e-21``.
-EXP_SERIES_TOL = 1e-4
-#: ``|c − 1|`` below which the SL(2) log coefficient uses its Taylor series; the
-#: first omitted term is ``8u⁴/315 < 3e-22``.
-LOG_SERIES_TOL = 1e-5
-#: ``‖A + I‖_F`` within which an SL(2) matrix with ``tr A ≤ −2`` is taken to be
-#: ``−I`` (whose log is a rotation by π) instead of having no real log: a few
-#: hundred rounding errors of a matrix with entries of order one.
-MINUS_I_TOL = 1e-12
-#: Inverse scaling and squaring: square roots until ``‖A − I‖_F`` is below this;
-#: the [8/8] Padé approximant is then exact to rounding (relative error < 4e-16
-#: for scalars up to 0.35).
-ISS_RADIUS = 0.25
-_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
-_GL_NODES, _GL_WEIGHTS = 0.5 * (_GL_NODES + 1.0), 0.5 * _GL_WEIGHTS
-#: Denman–Beavers iteration: once ``‖M − I‖_F`` is below this, one more step
-#: (M → I quadratically) brings the square root to rounding level.
-DB_TOL = 1e-9
-DB_MAXITER = 60
 #: Shooting for the Riemannian geodesic succeeds when ``‖A(1) − A2‖_F`` is below this.
 SHOOTING_TOL = 1e-10
+
+
+def _cofactor(A: Array) -> Array:
+    """Cofactor matrices ``cof A = det(A) A⁻ᵀ`` of ``(..., n, n)``, without an inverse for n ≤ 3.
+
+    n = 2: ``[[d, −c], [−b, a]]``; n = 3: rows ``a₁ × a₂, a₂ × a₀, a₀ × a₁`` (rows aᵢ of A).
+    """
+    n = A.shape[-1]
+    if n == 2:
+        return np.stack([np.stack([A[..., 1, 1], -A[..., 1, 0]], -1),
+                         np.stack([-A[..., 0, 1], A[..., 0, 0]], -1)], -2)
+    if n == 3:
+        r0, r1, r2 = A[..., 0, :], A[..., 1, :], A[..., 2, :]
+        return np.stack([np.cross(r1, r2), np.cross(r2, r0), np.cross(r0, r1)], -2)
+    return np.linalg.det(A)[..., None, None] * _swap(np.linalg.inv(A))
+
+
+def _is_unimodular_fast(A: list, tol: float) -> bool:
+    """The test of ``check`` for one 2×2 or 3×3 ``A`` as nested lists (~1 µs).
+
+    False for NaN/inf (or entries beyond 1e150): the caller runs the full check.
+    """
+    if len(A) == 2:
+        (a, b), (c, d) = A
+        f2 = a * a + b * b + c * c + d * d               # ‖A‖_F² = ‖cof A‖_F² for n = 2
+        return f2 < math.inf and abs(a * d - b * c - 1.0) <= tol * max(1.0, f2 / 2.0)
+    (a, b, c), (d, e, f), (g, h, i) = A
+    c0, c1, c2 = e * i - f * h, f * g - d * i, d * h - e * g          # cofactors of row 0
+    c3, c4, c5 = h * c - i * b, i * a - g * c, g * b - h * a          # row 1
+    c6, c7, c8 = b * f - c * e, c * d - a * f, a * e - b * d          # row 2
+    f2 = a * a + b * b + c * c + d * d + e * e + f * f + g * g + h * h + i * i
+    g2 = (c0 * c0 + c1 * c1 + c2 * c2 + c3 * c3 + c4 * c4 + c5 * c5
+          + c6 * c6 + c7 * c7 + c8 * c8)
+    det = a * c0 + b * c1 + c * c2
+    return f2 * g2 < math.inf and abs(det - 1.0) <= tol * max(1.0, (f2 * g2) ** 0.5 / 3.0)
 
 
 class ShootingError(ValueError):
@@ -106,252 +142,6 @@ class ShootingError(ValueError):
     def __init__(self, message: str, residual: float):
         super().__init__(message)
         self.residual = residual
-
-
-def _swap(a: Array) -> Array:
-    return np.swapaxes(a, -1, -2)
-
-
-def _fro(a: Array) -> Array:
-    return np.sqrt(np.sum(a * a, axis=(-2, -1)))
-
-
-# --------------------------------------------------------------- SL(2) kernels
-def _exp_sl2(X: Array) -> Array:
-    """Closed-form exponential (19) of traceless 2×2 matrices ``(..., 2, 2)``."""
-    d = -(X[..., 0, 0] * X[..., 1, 1] - X[..., 0, 1] * X[..., 1, 0])   # δ = −det X
-    small = np.abs(d) < EXP_SERIES_TOL
-    r = np.where(small, 1.0, np.sqrt(np.abs(d)))
-    pos = d > 0
-    C = np.where(pos, np.cosh(r), np.cos(r))
-    S = np.where(pos, np.sinh(r), np.sin(r)) / r
-    C = np.where(small, 1.0 + d * (1 / 2 + d * (1 / 24 + d / 720)), C)
-    S = np.where(small, 1.0 + d * (1 / 6 + d * (1 / 120 + d / 5040)), S)
-    out = S[..., None, None] * X
-    out[..., 0, 0] += C
-    out[..., 1, 1] += C
-    return out
-
-
-def _log_sl2(A: Array) -> tuple[Array, Array]:
-    """Analytic log of 2×2 matrices with det 1: ``(X, ok)``; ``ok`` False where none is real.
-
-    ``log A = f(c) (A − c I)`` with ``c = tr A / 2`` and ``f = s / sinh s``
-    (``cosh s = c > 1``) or ``s / sin s`` (``cos s = c ∈ (−1, 1)``); both are
-    the same analytic function ``1 − u/3 + 2u²/15 − 2u³/35 + …`` of ``u = c − 1``.
-    """
-    c = 0.5 * (A[..., 0, 0] + A[..., 1, 1])
-    u = c - 1.0                                   # exact for c in [0.5, 2] (Sterbenz)
-    hyper = u > 0
-    ch = np.maximum(c, 1.0)
-    ce = np.clip(c, -1.0, 1.0)
-    # sinh s = √((c−1)(c+1)), sin s = √((1−c)(1+c)): no cancellation in c² − 1.
-    den = np.sqrt(np.abs(u) * np.abs(c + 1.0))
-    series = np.abs(u) < LOG_SERIES_TOL
-    ok = c > -1.0
-    den = np.where(series | ~ok, 1.0, den)
-    f = np.where(hyper, np.arccosh(ch), np.arccos(ce)) / den
-    f = np.where(series, 1.0 + u * (-1 / 3 + u * (2 / 15 - u * 2 / 35)), f)
-    f = np.where(ok, f, 0.0)
-    X = f[..., None, None] * A
-    X[..., 0, 0] -= f * c
-    X[..., 1, 1] -= f * c
-    minus_identity = ~ok & (np.hypot(np.hypot(A[..., 0, 0] + 1.0, A[..., 1, 1] + 1.0),
-                                      np.hypot(A[..., 0, 1], A[..., 1, 0])) <= MINUS_I_TOL)
-    if np.any(minus_identity):
-        X[minus_identity] = [[0.0, -np.pi], [np.pi, 0.0]]
-        ok = ok | minus_identity
-    return X, ok
-
-
-# --------------------------------------------------------- general n kernels
-_TAYLOR = 1.0 / np.cumprod(np.concatenate([[1.0], np.arange(1.0, 17.0)]))   # 1/k!, k ≤ 16
-
-
-def _expm(X: Array) -> Array:
-    """Matrix exponential of ``(..., n, n)``, vectorised: scaling and squaring.
-
-    ``X / 2^s`` with ``‖X / 2^s‖_F ≤ 1/2`` per matrix, the Taylor polynomial of
-    degree 16 (remainder ``< 0.5^17 / 17! ≈ 2e-20``) by Paterson–Stockmeyer,
-    then ``s`` squarings. ``scipy.linalg.expm`` loops over a batch in Python
-    (~0.4 ms a matrix for the injectivity study); this is one pass.
-    """
-    n = X.shape[-1]
-    batch = X.shape[:-2]
-    Y = X.reshape(-1, n, n)
-    mant, e = np.frexp(2.0 * _fro(Y))
-    s = np.where(mant * 2.0 ** e > 1.0, e, 0)
-    Y = np.ldexp(Y, -s[:, None, None])
-    eye = np.eye(n)
-    Y2 = Y @ Y
-    Y3 = Y2 @ Y
-    Y4 = Y2 @ Y2
-    c = _TAYLOR
-    P = c[16] * eye
-    for j in (3, 2, 1, 0):
-        B = c[4 * j] * eye + c[4 * j + 1] * Y + c[4 * j + 2] * Y2 + c[4 * j + 3] * Y3
-        P = B + Y4 @ P
-    for r in range(int(s.max(initial=0))):
-        sq = s > r
-        P[sq] = P[sq] @ P[sq]
-    return P.reshape(batch + (n, n))
-
-
-def _inv_or_nan(M: Array) -> Array:
-    """Inverses of ``(B, n, n)``; NaN for the exactly singular ones instead of raising."""
-    try:
-        return np.linalg.inv(M)
-    except np.linalg.LinAlgError:
-        out = np.full_like(M, np.nan)
-        for i, m in enumerate(M):
-            try:
-                out[i] = np.linalg.inv(m)
-            except np.linalg.LinAlgError:
-                pass
-        return out
-
-
-def _sqrtm_db(A: Array) -> tuple[Array, Array]:
-    """Principal square roots of ``(B, n, n)`` by the Denman–Beavers product iteration.
-
-    Returns ``(Y, converged)``; an eigenvalue near the closed negative real axis
-    makes the iteration stall, which ``converged`` reports.
-    """
-    eye = np.eye(A.shape[-1])
-    M, Y = A, A
-    err = _fro(M - eye)
-    polished = False
-    for _ in range(DB_MAXITER):
-        if np.all(err <= DB_TOL):
-            if polished:
-                break
-            polished = True          # one more step: the error squares to rounding level
-        Minv = _inv_or_nan(M)
-        Y = Y @ (0.5 * (eye + Minv))
-        M = 0.5 * eye + 0.25 * (M + Minv)
-        err = _fro(M - eye)
-    return Y, np.isfinite(err) & (err <= DB_TOL)
-
-
-def _logm_real(A: Array) -> tuple[Array, Array]:
-    """Principal real logarithm of ``(..., n, n)`` matrices: ``(X, ok)``.
-
-    Inverse scaling and squaring (see the module docstring). ``ok`` is False
-    (and ``X`` zero) where a real eigenvalue is ≤ 0 — no real principal log —
-    or the square-root iteration did not converge.
-    """
-    n = A.shape[-1]
-    batch = A.shape[:-2]
-    R = A.reshape(-1, n, n).copy()
-    eye = np.eye(n)
-    lam = np.linalg.eigvals(R)
-    ok = ~np.any((lam.imag == 0.0) & (lam.real <= 0.0), axis=-1)
-    k = np.zeros(len(R))
-    todo = ok & (_fro(R - eye) > ISS_RADIUS)
-    while np.any(todo):
-        idx = np.flatnonzero(todo)
-        root, conv = _sqrtm_db(R[idx])
-        R[idx] = root
-        k[idx] += 1
-        ok[idx[~conv]] = False
-        todo[idx] = conv & (_fro(root - eye) > ISS_RADIUS) & (k[idx] < 64)
-        ok[idx[k[idx] >= 64]] = False
-    X = np.zeros_like(R)
-    if np.any(ok):
-        E = R[ok] - eye
-        lhs = eye + _GL_NODES[:, None, None, None] * E
-        Z = np.linalg.solve(lhs, np.broadcast_to(E, lhs.shape))
-        X[ok] = np.ldexp(np.tensordot(_GL_WEIGHTS, Z, axes=1), k[ok, None, None].astype(int))
-    return X.reshape(batch + (n, n)), ok.reshape(batch)
-
-
-def _nearest_unimodular_diagonal(sig: list[float], s_last: float) -> list[float]:
-    """Positive ``d`` with ``Π d = 1`` minimising ``Σ (σ_i − s_i d_i)²`` (Proposition 1).
-
-    ``σ`` is sorted decreasingly, ``s = (1, …, 1, s_last)``. The stationarity
-    conditions (21)–(23) ``d_i² − s_i σ_i d_i = λ`` define a curve; at a minimum
-    at most the smallest coordinate is on the lower root (the Hessian of the
-    Lagrangian must be positive on the constraint plane), so the curve is
-    parametrised by ``x = d_n``: ``λ = x² − s_n σ_n x`` and
-    ``d_j = (σ_j + √(σ_j² − σ_n² + (2x − s_n σ_n)²)) / 2``. The constraint
-    ``F(x) = log x + Σ log d_j = 0`` is solved for every root, and the root of
-    least cost is returned.
-
-    * ``F`` increases for ``x ≥ x* = max(0, s_n σ_n / 2)`` and ``F(1) ≥ 0``: one
-      root in ``[x*, 1]``, found by safeguarded Newton.
-    * On ``(0, x*)`` (only if ``s_n = +1``) ``F < log(Π σ / 2)``, so roots there
-      exist only if ``Π σ > 2`` (far from the group); they are bracketed on a
-      grid of 128 points and polished the same way. ``F`` may have three roots
-      (e.g. ``σ = (1.95, 1.95, 1.95)``), hence the comparison of costs.
-    """
-    last = sig[-1]
-    others = sig[:-1]
-    gaps = [s * s - last * last for s in others]
-
-    def curve(x: float) -> tuple[float, float, list[float]]:
-        dl = 2.0 * x - s_last * last
-        F, dF, ds = math.log(x), 1.0 / x, []
-        for s, g in zip(others, gaps, strict=True):
-            r = math.sqrt(g + dl * dl)
-            d = 0.5 * (s + r)
-            ds.append(d)
-            F += math.log(d)
-            if r > 0.0:
-                dF += dl / (r * d)
-        return F, dF, ds
-
-    def root(lo: float, hi: float, f_lo: float) -> float:
-        det = math.prod(sig)
-        x = min(max(last / det ** (1.0 / len(sig)), lo), hi) if det > 0.0 else lo
-        if not lo < x < hi:
-            x = 0.5 * (lo + hi)
-        for _ in range(200):
-            F, dF, _ = curve(x)
-            if (F < 0) == (f_lo < 0):
-                lo = x
-            else:
-                hi = x
-            step = F / dF if dF != 0.0 else 0.0
-            xn = x - step
-            if not lo < xn < hi:
-                xn = 0.5 * (lo + hi)
-            if abs(xn - x) <= 4e-16 * x or hi - lo <= 4e-16 * hi:
-                return xn
-            x = xn
-        return x
-
-    x_star = max(0.0, 0.5 * s_last * last)
-    candidates = []
-    if x_star < 1.0:
-        f_star = curve(x_star)[0] if x_star > 0.0 else -math.inf
-        if f_star < 0.0:
-            candidates.append(root(x_star, 1.0, f_star))
-        elif f_star == 0.0:
-            candidates.append(x_star)
-    if s_last > 0 and math.prod(sig) > 2.0 and x_star > 0.0:
-        grid = np.linspace(0.0, x_star, 129)[1:]
-        dl = 2.0 * grid - last
-        Fg = np.log(grid) + sum(np.log(0.5 * (s + np.sqrt(g + dl * dl)))
-                                for s, g in zip(others, gaps, strict=True))
-        Fg = np.concatenate([[-np.inf], Fg])
-        xs = np.concatenate([[0.0], grid])
-        for i in np.flatnonzero(np.sign(Fg[:-1]) != np.sign(Fg[1:])):
-            if Fg[i + 1] == 0.0:
-                candidates.append(float(xs[i + 1]))
-            else:
-                lo = float(xs[i])
-                candidates.append(root(lo, float(xs[i + 1]),
-                                       float(Fg[i]) if lo > 0.0 else -math.inf))
-    best, best_cost = None, math.inf
-    for x in candidates:
-        ds = curve(x)[2] + [x]
-        signs = [1.0] * len(others) + [s_last]
-        cost = sum((s - e * d) ** 2 for s, e, d in zip(sig, signs, ds, strict=True))
-        if cost < best_cost:
-            best, best_cost = ds, cost
-    # Exact unit product: distribute the rounding of Π d over all coordinates.
-    scale = math.prod(best) ** (-1.0 / len(best))
-    return [d * scale for d in best]
 
 
 # ------------------------------------------------------------------ the groups
@@ -372,10 +162,12 @@ class _SpecialLinear(LieGroup):
         return np.eye(self.n)
 
     def compose(self, a: ArrayLike, b: ArrayLike) -> Array:
-        return np.matmul(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+        """Matrix product ``a @ b``, broadcasting."""
+        return np.matmul(self._member(a), self._member(b), dtype=float)
 
     def inverse(self, a: ArrayLike) -> Array:
-        return np.linalg.inv(np.asarray(a, dtype=float))
+        """Matrix inverse ``a⁻¹`` (the adjugate, since det a = 1)."""
+        return np.linalg.inv(np.asarray(self._member(a), dtype=float))
 
     def hat(self, v: ArrayLike) -> Array:
         """Traceless matrix ``(..., n, n)`` of the coordinates ``v`` (basis: module docstring)."""
@@ -416,7 +208,7 @@ class _SpecialLinear(LieGroup):
             ``x`` has no real (principal) logarithm; the message says how many
             of the batch and gives the first one's trace.
         """
-        x = self.check(x)
+        x = self._member(x)
         return self._vee(self._log_or_raise(x))
 
     def try_log(self, x: ArrayLike) -> tuple[Array, Array]:
@@ -431,7 +223,7 @@ class _SpecialLinear(LieGroup):
         ok : bool array ``(...)``
             False exactly where ``v`` is NaN.
         """
-        X, ok = self._log_matrix(self.check(x))
+        X, ok = self._log_matrix(self._member(x))
         v = self._vee(X)
         v[~ok] = np.nan
         return v, ok
@@ -442,19 +234,20 @@ class _SpecialLinear(LieGroup):
             bad = np.flatnonzero(~np.asarray(ok).ravel())
             first = A.reshape(-1, self.n, self.n)[bad[0]]
             raise NoRealLogError(
-                f"{self.name}: {len(bad)} of {np.size(ok)} matrices have no real principal "
-                f"logarithm (first: index {bad[0]}, trace {np.trace(first):.6g}, eigenvalues "
-                f"{np.round(np.linalg.eigvals(first), 6)}); exp is not surjective on "
-                f"{self.name}" + (" (tr A ≤ −2, A ≠ −I)" if self.n == 2 else ""))
+                f"{self.name}: {len(bad)} of {np.size(ok)} matrices have no real logarithm "
+                f"(first: index {bad[0]}, eigenvalues {np.round(np.linalg.eigvals(first), 6)}): "
+                "real eigenvalues ≤ 0 that are not one negative value with a 2-D eigenspace "
+                f"(such as −I); exp is not surjective on {self.name} (MATH.md §2)")
         return X
 
     # --------------------------------------------------------------- geometry
     def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
         """One-parameter-subgroup step ``base · exp(v)`` (the paper's SL(n) move)."""
-        return np.matmul(base, self._exp(self._hat(np.asarray(v, dtype=float))))
+        return np.matmul(self._member(base), self._exp(self._hat(self._coords(v))))
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Direction ``log(base⁻¹ x)`` from ``base`` to ``x``; may raise NoRealLogError."""
+        base, x = self._member(base), self._member(x)
         return self._vee(self._log_or_raise(np.linalg.solve(base, np.asarray(x, dtype=float))))
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
@@ -468,8 +261,8 @@ class _SpecialLinear(LieGroup):
         Nelder–Mead stopping test, near the identity. The Riemannian distance
         is :meth:`riemannian_distance`.
 
-        ``a``, ``b``: ``(..., n, n)``; returns ``(...)``. NaN/inf, a wrong shape
-        or a singular ``a`` raise NotInGroupError; det = 1 is not checked.
+        ``a``, ``b``: ``(..., n, n)``; returns ``(...)``. A non-member raises
+        NotInGroupError (not on :attr:`unchecked`).
         """
         return self._guarded(lambda: _fro(self._log_or_raise(
             np.linalg.solve(a, np.asarray(b, dtype=float)))), a, b)
@@ -520,8 +313,8 @@ class _SpecialLinear(LieGroup):
         ShootingError
             If ``‖A(1) − b‖_F > tol`` after the solve; carries the residual.
         """
-        a = self.check(a)
-        b = self.check(b)
+        a = self._member(a)
+        b = self._member(b)
         B = np.linalg.solve(a, b)
         X0, ok = self._log_matrix(B)
         v0 = self._vee(X0) if ok else np.zeros(self.dim)
@@ -573,7 +366,7 @@ class _SpecialLinear(LieGroup):
             raise ValueError(f"{self.name} offers only kind='extrinsic' (eq. 27), got {kind!r}")
         xs = _check_points(self, xs)
         if weights is None:
-            M = np.mean(xs, axis=0)
+            M = np.add.reduce(xs) / len(xs)
         else:
             w = np.asarray(weights, dtype=float)
             if w.shape != xs.shape[:1] or np.any(w < 0) or not np.sum(w) > 0:
@@ -621,6 +414,11 @@ class _SpecialLinear(LieGroup):
         if method != "optimal":
             raise ValueError(f"method must be 'optimal' or 'normalize', got {method!r}")
         U, sig, Vt = np.linalg.svd(m)
+        if m.ndim == 2:                         # one matrix: no batch bookkeeping (~10 µs)
+            s = -1.0 if np.linalg.det(U @ Vt) < 0.0 else 1.0
+            d = _nearest_unimodular_diagonal(sig.tolist(), s)
+            d[-1] *= s
+            return (U * d) @ Vt
         s_last = np.where(np.linalg.det(U) * np.linalg.det(Vt) < 0, -1.0, 1.0)
         D = np.empty_like(sig)
         for i in np.ndindex(sig.shape[:-1]):
@@ -629,11 +427,25 @@ class _SpecialLinear(LieGroup):
         return (U * D[..., None, :]) @ Vt
 
     def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
-        """Validate ``x`` ``(..., n, n)``: shape, finite entries, ``|det x − 1| ≤ tol``."""
+        """Validate ``x`` ``(..., n, n)``: shape, finite entries, det x = 1 to ``tol`` (relative).
+
+        The test is ``|det x − 1| ≤ tol · max(1, ‖x‖_F ‖cof x‖_F / n)``: to first
+        order ``|det x − 1| / ‖cof x‖_F`` is the distance of ``x`` to the surface
+        ``det = 1`` (``cof x`` is the gradient of det), so this says "within
+        ``tol`` of SL(n) relative to the size ``‖x‖_F`` of the entries". For
+        rotations and every element with ``‖x‖_F ‖x⁻¹‖_F = n`` the scale is 1
+        (the plain ``|det − 1| ≤ tol``); an element with large entries (a long
+        shear from the Iwasawa chart), whose det carries rounding errors of
+        the size of its products of entries, is not refused for them.
+        """
+        if fast_members(x, self.shape, lambda e: _is_unimodular_fast(e, tol)):
+            return x
         x = self._check_shape(x)
         dev = np.abs(np.linalg.det(x) - 1.0)
-        if np.any(dev > tol):
-            self._fail("|det − 1|", float(np.max(dev)), tol)
+        scale = np.maximum(1.0, _fro(x) * _fro(_cofactor(x)) / self.n)
+        if np.any(dev > tol * scale):
+            i = int(np.argmax(dev / scale))
+            self._fail("|det − 1|", float(dev.flat[i]), tol * float(scale.flat[i]))
         return x
 
     # -------------------------------------------------- per-n implementations
@@ -723,6 +535,38 @@ class SL2(_SpecialLinear):
         return ("θ (rad)", "a (log-stretch)", "b (shear)")
 
 
+def _sl3_basis() -> Array:
+    """The eight basis matrices of sl(3) (module docstring): rotations, stretches, shears."""
+    B = np.zeros((8, 3, 3))
+    B[:3] = _hat_so3(np.eye(3))
+    B[3, 0, 0], B[3, 2, 2] = 1.0, -1.0
+    B[4, 1, 1], B[4, 2, 2] = 1.0, -1.0
+    for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+        B[5 + k, i, j] = B[5 + k, j, i] = 1.0
+    return B
+
+
+def _sl3_dual() -> Array:
+    """The 9×8 map ``vee(X) = X.ravel() @ dual``: ``w = vee_so3((X − Xᵀ)/2)``,
+    ``aᵢ = Xᵢᵢ − tr X / 3`` (i = 0, 1), ``s = (Xᵢⱼ + Xⱼᵢ)/2`` — it inverts ``hat`` on
+    traceless X and drops a trace."""
+    D = np.zeros((3, 3, 8))
+    for k, (i, j) in enumerate(((2, 1), (0, 2), (1, 0))):
+        D[i, j, k], D[j, i, k] = 0.5, -0.5
+    for k in (3, 4):
+        D[k - 3, k - 3, k] = 1.0
+        for i in range(3):
+            D[i, i, k] -= 1.0 / 3.0
+    for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
+        D[i, j, 5 + k] = D[j, i, 5 + k] = 0.5
+    return D.reshape(9, 8)
+
+
+#: sl(3) basis ``(8, 3, 3)`` and its dual ``(9, 8)`` (see :func:`_sl3_dual`).
+_SL3_BASIS = _sl3_basis()
+_SL3_DUAL = _sl3_dual()
+
+
 class SL3(_SpecialLinear):
     """SL(3): volume-preserving linear maps of space (dim 8).
 
@@ -737,21 +581,12 @@ class SL3(_SpecialLinear):
     space_dim = 3
 
     def _hat(self, v: Array) -> Array:
-        X = _hat_so3(v[..., :3])
-        a1, a2 = v[..., 3], v[..., 4]
-        X[..., 0, 0], X[..., 1, 1], X[..., 2, 2] = a1, a2, -a1 - a2
-        for k, (i, j) in enumerate(((0, 1), (0, 2), (1, 2))):
-            X[..., i, j] += v[..., 5 + k]
-            X[..., j, i] += v[..., 5 + k]
-        return X
+        """``hat(v) = Σₖ vₖ Bₖ`` with the basis ``Bₖ = _SL3_BASIS[k]`` (one matrix product)."""
+        return (v @ _SL3_BASIS.reshape(8, 9)).reshape(v.shape[:-1] + (3, 3))
 
     def _vee(self, X: Array) -> Array:
-        w = _vee_so3(0.5 * (X - _swap(X)))
-        tr3 = np.trace(X, axis1=-2, axis2=-1) / 3.0
-        return np.concatenate([w, np.stack([
-            X[..., 0, 0] - tr3, X[..., 1, 1] - tr3, 0.5 * (X[..., 0, 1] + X[..., 1, 0]),
-            0.5 * (X[..., 0, 2] + X[..., 2, 0]), 0.5 * (X[..., 1, 2] + X[..., 2, 1])],
-            axis=-1)], axis=-1)
+        """Coordinates of the traceless part of ``X``: the dual basis applied (one product)."""
+        return X.reshape(X.shape[:-2] + (9,)) @ _SL3_DUAL
 
     def _exp(self, X: Array) -> Array:
         return _expm(X)
