@@ -27,7 +27,6 @@ Example
 
 from __future__ import annotations
 
-import ast
 import math
 import numbers
 import os
@@ -38,7 +37,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from liegeo.groups import GROUPS, Rn, by_name
+from liegeo.groups import Rn, by_name, from_repr
 from liegeo.groups.base import Array, LieGroup
 from liegeo.history import (
     IterationRecord,
@@ -125,9 +124,8 @@ class NelderMeadResult:
         """Read a result written by :meth:`save` (``np.load(..., allow_pickle=False)``).
 
         The group is rebuilt from its ``repr`` (e.g. ``"SE3(length_scale=10.0)"``)
-        by looking the name up in the registry :data:`liegeo.groups.GROUPS` (or
-        ``Rn``) and passing it the repr's literal arguments only; nothing in the
-        file is executed.
+        by :func:`liegeo.groups.from_repr`, which passes the registered class the
+        repr's literal arguments only; nothing in the file is executed.
         """
         arrays, meta = read_npz(path)
         if meta.get("kind") != "NelderMeadResult":
@@ -135,39 +133,8 @@ class NelderMeadResult:
         return cls(x=arrays["x"], fun=float(arrays["fun"]), nit=meta["nit"], nfev=meta["nfev"],
                    converged=meta["converged"], message=meta["message"],
                    simplex=arrays["simplex"], fvals=arrays["fvals"],
-                   history=unpack_history(arrays), group=_group_from_repr(meta["group"]),
+                   history=unpack_history(arrays), group=from_repr(meta["group"]),
                    chart=meta["chart"], restarts=meta["restarts"])
-
-
-#: The groups a saved file can name: the registry, plus Rn, which needs its dimension.
-_LOADABLE: dict[str, Callable[..., LieGroup]] = {**GROUPS, "Rn": Rn}
-
-
-def _group_from_repr(text: str) -> LieGroup:
-    """Rebuild a group from ``repr(group)`` without evaluating code.
-
-    The name is looked up in :data:`liegeo.groups.GROUPS` (or is ``Rn``) and
-    called with the repr's literal arguments (``Rn(3)``,
-    ``SE3(length_scale=10.0)``), read by :func:`ast.literal_eval`.
-    """
-    try:
-        call = ast.parse(text, mode="eval").body
-        if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Name)):
-            raise ValueError("not a call")
-        args = [ast.literal_eval(a) for a in call.args]
-        kwargs = {k.arg: ast.literal_eval(k.value) for k in call.keywords}
-    except (SyntaxError, ValueError) as err:
-        raise ValueError(f"cannot rebuild a group from {text!r}") from err
-    if call.func.id not in _LOADABLE:
-        raise ValueError(f"no group named {call.func.id!r} (from {text!r}); liegeo knows "
-                         f"{sorted(_LOADABLE)}")
-    try:
-        group = _LOADABLE[call.func.id](*args, **kwargs)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"cannot rebuild a group from {text!r}: {err}") from err
-    if repr(group) != text:
-        raise ValueError(f"rebuilding {text!r} gave {group!r}")
-    return group
 
 
 def _number(name: str, value: object) -> float:

@@ -7,6 +7,9 @@ once, by adding its class to :data:`GROUPS`.
 
 from __future__ import annotations
 
+import ast
+from collections.abc import Callable
+
 from liegeo.groups.base import LieGroup
 from liegeo.groups.euclidean import Rn
 from liegeo.groups.injectivity import InjectivityResult, injectivity_study
@@ -47,5 +50,37 @@ def by_name(name: str | LieGroup | type[LieGroup]) -> LieGroup:
     return GROUPS[name]()
 
 
+#: The groups a saved file (``repr(group)``) can name: the registry, plus Rn (it needs
+#: its dimension).
+LOADABLE: dict[str, Callable[..., LieGroup]] = {**GROUPS, "Rn": Rn}
+
+
+def from_repr(text: str) -> LieGroup:
+    """Rebuild a group from ``repr(group)`` without evaluating code.
+
+    The name is looked up in :data:`liegeo.groups.GROUPS` (or is ``Rn``) and
+    called with the repr's literal arguments (``Rn(3)``,
+    ``SE3(length_scale=10.0)``), read by :func:`ast.literal_eval`.
+    """
+    try:
+        call = ast.parse(text, mode="eval").body
+        if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Name)):
+            raise ValueError("not a call")
+        args = [ast.literal_eval(a) for a in call.args]
+        kwargs = {k.arg: ast.literal_eval(k.value) for k in call.keywords}
+    except (SyntaxError, ValueError) as err:
+        raise ValueError(f"cannot rebuild a group from {text!r}") from err
+    if call.func.id not in LOADABLE:
+        raise ValueError(f"no group named {call.func.id!r} (from {text!r}); liegeo knows "
+                         f"{sorted(LOADABLE)}")
+    try:
+        group = LOADABLE[call.func.id](*args, **kwargs)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"cannot rebuild a group from {text!r}: {err}") from err
+    if repr(group) != text:
+        raise ValueError(f"rebuilding {text!r} gave {group!r}")
+    return group
+
+
 __all__ = ["GROUPS", "SE2", "SE3", "SL2", "SL3", "SO2", "SO3", "InjectivityResult", "LieGroup",
-           "Rn", "ShootingError", "Sim2", "Sim3", "by_name", "injectivity_study"]
+           "Rn", "ShootingError", "Sim2", "Sim3", "by_name", "from_repr", "injectivity_study"]
