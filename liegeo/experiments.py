@@ -1,4 +1,4 @@
-"""The paper's comparisons (section V, Table I): geometric Nelder–Mead against local coordinates.
+"""The paper's comparisons (Section IV, Table I): geometric Nelder–Mead against local coordinates.
 
 The same engine, :func:`liegeo.nelder_mead`, runs on the group (the geometric
 algorithm) and on the group's chart (``chart=``: the classical algorithm on
@@ -12,7 +12,9 @@ percentage saved by the geometric method, a text table).
 :func:`principal_domain` restricts a chart to one period of its angle, as a
 chart must be to be injective (θ ∈ [0, 2π)); it reproduces the coordinate
 singularity of the paper's Fig. 3, which the unbounded chart of
-``nelder_mead(..., chart=...)`` does not have.
+``nelder_mead(..., chart=...)`` does not have; :func:`register_in_one_period`
+is :func:`liegeo.register`'s local method (one level, a linear group such as
+SL(2)) with that chart.
 
 Example
 -------
@@ -322,3 +324,93 @@ def principal_domain(f: Callable[[NDArray], float], group: LieGroup, chart: str,
         return f(group.from_coords(q, chart))
 
     return restricted
+
+
+@dataclass
+class PeriodResult:
+    """Outcome of :func:`register_in_one_period` (the attributes of a RegistrationResult it has).
+
+    Attributes
+    ----------
+    matrix : ndarray, shape ``(d+1, d+1)``
+        The fixed→moving map found.
+    nit, nfev : int
+    seconds : float
+    mi : ndarray, shape ``(nit,)``
+        MI (nats) of the best vertex after every iteration.
+    converged : bool
+        The simplex diameter fell below the tolerance (not a cap).
+    result : NelderMeadResult
+        The run on chart coordinates.
+    """
+
+    matrix: NDArray
+    nit: int
+    nfev: int
+    seconds: float
+    mi: NDArray
+    converged: bool
+    result: Any = field(repr=False)
+
+
+def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index: int = 0,
+                           lower: float = 0.0, upper: float = 2 * math.pi, bins: int = 32,
+                           order: int = 3, sampling: float | int | None = None, seed: int = 0,
+                           steps: float | ArrayLike | None = None, xtol_mm: float | None = None,
+                           maxiter: int | None = None) -> PeriodResult:
+    """``register(fixed, moving, group, method="local", levels=(1,))``, the chart in one period.
+
+    The same objective (−MI with the same voxel sample, bins, interpolation),
+    start (the identity), steps and stopping diameter as :func:`liegeo.register`'s
+    local method at one resolution level, but its chart coordinate ``index`` is
+    kept in ``[lower, upper)`` by :func:`principal_domain`: the paper's Fig. 3
+    setting, where θ = 0 and θ = 2π are the two ends of the chart. With
+    ``lower=-inf, upper=inf`` it takes exactly register's steps (tested).
+
+    Parameters
+    ----------
+    fixed, moving : Image
+    group : str
+        A group of ``d × d`` matrices acting linearly on the ``d``-D images
+        ("SL2", "SL3"); groups with translations use search units (see
+        :mod:`liegeo.registration`) and are refused.
+    index, lower, upper : int, float, float
+        The restricted chart coordinate and its domain (0, [0, 2π): SL(2)'s θ).
+    bins, order, sampling, seed, steps, xtol_mm, maxiter
+        As in :func:`liegeo.register` (``xtol_mm`` default its ``XTOL_MM``).
+
+    Returns
+    -------
+    PeriodResult
+    """
+    from liegeo.groups import Rn, by_name
+    from liegeo.image import as_image
+    from liegeo.mutual_information import MutualInformation
+    from liegeo.registration import DEFAULT_SAMPLES, DEFAULT_STEP, XTOL_MM, rms_radius
+
+    fixed, moving = as_image(fixed), as_image(moving)
+    g, d = by_name(group), fixed.ndim
+    if tuple(g.shape) != (d, d):
+        raise ValueError(f"{g.name} elements have shape {g.shape}; a {d}-D image needs a "
+                         f"linear group of {d}×{d} matrices here")
+    start = time.perf_counter()
+    # register() seeds level `factor` with seed + factor; one level: factor 1
+    mi = MutualInformation(fixed, moving, bins=bins, order=order,
+                           sampling=DEFAULT_SAMPLES[d] if sampling is None else sampling,
+                           seed=seed + 1)
+
+    def cost(a: NDArray) -> float:
+        m = np.eye(d + 1)
+        m[:d, :d] = a
+        value = mi(m)
+        return math.inf if math.isnan(value) else -value
+
+    chart = g.charts[0]
+    f = principal_domain(cost, g, chart, index, lower, upper)
+    xtol = (XTOL_MM if xtol_mm is None else xtol_mm) / rms_radius(fixed)
+    res = nelder_mead(f, g.to_coords(g.identity(), chart), Rn(g.dim),
+                      DEFAULT_STEP if steps is None else steps, xtol=xtol, maxiter=maxiter)
+    matrix = np.eye(d + 1)
+    matrix[:d, :d] = g.from_coords(res.x, chart)
+    return PeriodResult(matrix, res.nit, res.nfev, time.perf_counter() - start,
+                        np.array([-rec.fvals[0] for rec in res.history]), res.converged, res)

@@ -1,0 +1,196 @@
+"""The reproduction's figures (PNG), drawn from the rows and MI curves of the experiments.
+
+Geometric runs are solid, local-coordinate runs dashed (:data:`liegeo.viz.style.RUN_LINESTYLES`);
+within one trial both methods share a colour.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from collections.abc import Sequence
+
+import numpy as np
+
+from liegeo.reproduce import stats
+from liegeo.reproduce.results import pair_by_trial, select
+from liegeo.viz.style import OKABE_ITO, RUN_LINESTYLES
+
+#: Colour of each method in the aggregate panels.
+METHOD_COLORS = {"geometric": OKABE_ITO["blue"], "local": OKABE_ITO["vermillion"]}
+
+#: Floor of the MI gap on a log axis (nats): below the noise of a converged run.
+GAP_FLOOR = 1e-7
+
+#: Paper figure of each Table I group's convergence plot.
+CONVERGENCE_FIGURE = {"SL2": "fig2", "SE3": "fig4", "SL3": "fig5"}
+
+#: What the paper's figure of each group showed (its Section IV text).
+PAPER_ITERATIONS = {"SL2": "paper: 256 (SL(2)) vs 305 (R³) iterations",
+                    "SE3": "paper: 70 (SE(3)) vs 78 (R⁶) iterations",
+                    "SL3": "paper: SL(3) faster than R⁸ (no count given)"}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: pathlib.Path) -> pathlib.Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
+def padded(curves: Sequence[np.ndarray]) -> np.ndarray:
+    """``(n_curves, max_len)``: each curve continued by its last value (a stopped run stays put)."""
+    n = max(len(c) for c in curves)
+    return np.array([np.concatenate([c, np.full(n - len(c), c[-1])]) for c in curves])
+
+
+def representative_trial(rows: Sequence[dict]) -> int:
+    """The trial whose two iteration counts are jointly nearest their medians (rank distance)."""
+    trials = sorted({r["trial"] for r in rows})
+    score = np.zeros(len(trials))
+    for m in ("geometric", "local"):
+        nit = np.array([select(rows, trial=t, method=m)[0]["nit"] for t in trials], dtype=float)
+        score += np.abs(nit - np.median(nit)) / (np.std(nit) + 1e-12)
+    return trials[int(np.argmin(score))]
+
+
+def convergence(rows: Sequence[dict], curves: Sequence[np.ndarray], group: str,
+                path: pathlib.Path) -> pathlib.Path:
+    """Figs. 2/4/5: MI vs iteration of a representative trial, and the median gap with IQR.
+
+    ``rows``/``curves`` are one group's Table I rows in the paper's setting and
+    their MI curves. The right panel plots, per trial, the gap
+    ``best final MI of the trial − MI(iteration)`` (nats, log axis).
+    """
+    plt = _plt()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    by_row = {(r["trial"], r["method"]): c for r, c in zip(rows, curves, strict=True)}
+    k = representative_trial(rows)
+    for m in ("geometric", "local"):
+        c = by_row[(k, m)]
+        ax.plot(np.arange(len(c)), c, RUN_LINESTYLES[m], color=OKABE_ITO["blue"],
+                label=f"{m}: {len(c)} iterations")
+    ax.set(xlabel="iteration", ylabel="MI of the best vertex (nats)",
+           title=f"{group}, trial {k} (representative)")
+    ax.legend(title=PAPER_ITERATIONS[group], fontsize="small", title_fontsize="small")
+    trials = sorted({r["trial"] for r in rows})
+    best = {t: max(by_row[(t, m)][-1] for m in ("geometric", "local")) for t in trials}
+    for m in ("geometric", "local"):
+        gaps = padded([np.maximum(best[t] - by_row[(t, m)], GAP_FLOOR) for t in trials])
+        q1, med, q3 = np.percentile(gaps, [25, 50, 75], axis=0)
+        it = np.arange(gaps.shape[1])
+        bx.fill_between(it, q1, q3, color=METHOD_COLORS[m], alpha=0.2, lw=0)
+        bx.semilogy(it, med, RUN_LINESTYLES[m], color=METHOD_COLORS[m],
+                    label=f"{m}: median, IQR band")
+    bx.set(xlabel="iteration", ylabel="best final MI − MI (nats)",
+           title=f"{group}: all {len(trials)} Table I trials (paper setting)")
+    bx.legend(fontsize="small")
+    return _save(fig, path)
+
+
+def injectivity(studies: dict, path: pathlib.Path) -> pathlib.Path:
+    """Fig. 1: the injectivity studies side by side."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(studies), figsize=(6.5 * len(studies), 4.4),
+                             layout="constrained", squeeze=False)
+    for ax, study in zip(axes[0], studies.values(), strict=True):
+        study.plot(ax)
+        ax.legend(fontsize="x-small", loc="upper left")
+    return _save(fig, path)
+
+
+def _strip(ax, values_by_label: dict, title: str, ylabel: str) -> None:
+    """One column of points per label; failures (``ok`` False) hollow."""
+    rng = np.random.default_rng(0)                 # jitter only
+    for i, (values, ok, color) in enumerate(values_by_label.values()):
+        x = i + rng.uniform(-0.15, 0.15, len(values))
+        ok = np.asarray(ok, dtype=bool)
+        ax.scatter(x[ok], values[ok], s=14, color=color, label=None)
+        ax.scatter(x[~ok], values[~ok], s=18, facecolors="none", edgecolors=color)
+        if len(values):
+            ax.hlines(np.median(values), i - 0.3, i + 0.3, color="k", lw=1.5)
+    ax.set_xticks(range(len(values_by_label)), list(values_by_label), fontsize="small")
+    ax.set(title=title, ylabel=ylabel)
+
+
+def singularities(rows: Sequence[dict], curves: Sequence[np.ndarray], path: pathlib.Path,
+                  table1_rows: Sequence[dict] = ()) -> pathlib.Path:
+    """Fig. 3 (SL(2) at the θ seam) and gimbal lock (SE(3)): iterations per run, failures hollow."""
+    plt = _plt()
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(15, 4.2), layout="constrained")
+    seam = select(rows, group="SL2")
+    variants = {"geometric": ("geometric", "unbounded"),
+                "local\n(θ unbounded)": ("local", "unbounded"),
+                "local\n(θ ∈ [0, 2π))": ("local", "one-period")}
+    colours = [OKABE_ITO["blue"], OKABE_ITO["vermillion"], OKABE_ITO["reddish_purple"]]
+    data = {}
+    for (label, (m, dom)), col in zip(variants.items(), colours, strict=True):
+        chosen = select(seam, method=m, domain=dom)
+        data[label] = (np.array([r["nit"] for r in chosen], float), [r["success"] for r in chosen],
+                       col)
+    _strip(ax, data, "SL(2), true θ near 0 ≡ 2π (Fig. 3)", "iterations (hollow: failed)")
+    by_row = {(r["trial"], r["method"], r["domain"]): c for r, c in zip(rows, curves, strict=True)
+              if r["group"] == "SL2"}
+    across = [r for r in seam if r["truth_angle_deg"] < 0]     # θ < 0: across the seam
+    k = representative_trial(select(across or seam, domain="unbounded"))
+    for (label, (m, dom)), col in zip(variants.items(), colours, strict=True):
+        c = by_row[(k, m, dom)]
+        bx.plot(np.arange(len(c)), c, RUN_LINESTYLES[m], color=col,
+                label=label.replace("\n", " ") + f": {len(c)} it")
+    bx.set(xlabel="iteration", ylabel="MI of the best vertex (nats)",
+           title=f"SL(2) seam, trial {k} (true θ = "
+           f"{select(seam, trial=k)[0]['truth_angle_deg']:.1f}°); paper: R³ needed 86 % more")
+    bx.legend(fontsize="small")
+    gimbal = select(rows, group="SE3")
+    data = {}
+    for m in ("geometric", "local"):
+        chosen = select(gimbal, method=m)
+        data[f"{m}\n(pitch ≈ ±90°)"] = (np.array([r["nit"] for r in chosen], float),
+                                        [r["success"] for r in chosen], METHOD_COLORS[m])
+        away = select(table1_rows, group="SE3", setting="paper", method=m)
+        if away:
+            data[f"{m}\n(Table I)"] = (np.array([r["nit"] for r in away], float),
+                                      [r["success"] for r in away], METHOD_COLORS[m])
+    _strip(cx, data, "SE(3): gimbal lock vs away from it", "iterations (hollow: failed)")
+    return _save(fig, path)
+
+
+def sweep(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
+    """Iterations saved (local − geometric: mean, 95 % bootstrap CI) and success rates vs size."""
+    plt = _plt()
+    plan = [("SE3", "rotation", "rotation (degrees)"), ("SL2", "rotation", "rotation θ (degrees)"),
+            ("SL2", "stretch", "stretch a (log factor)")]
+    fig, axes = plt.subplots(2, 3, figsize=(14, 7), layout="constrained", sharex="col")
+    for j, (group, kind, xlabel) in enumerate(plan):
+        chosen = select(rows, group=group, sweep=kind)
+        sizes = sorted({r["size"] for r in chosen})
+        mean, lo, hi = [], [], []
+        for s in sizes:
+            g, loc = pair_by_trial(select(chosen, size=s, method="geometric"),
+                                   select(chosen, size=s, method="local"), "nit")
+            mean.append(float(np.mean(loc - g)))
+            a, b = stats.mean_difference_ci(loc, g)
+            lo.append(a)
+            hi.append(b)
+        ax = axes[0, j]
+        ax.axhline(0, color="0.6", lw=0.8)
+        ax.errorbar(sizes, mean, yerr=[np.subtract(mean, lo), np.subtract(hi, mean)], fmt="o-",
+                    color=OKABE_ITO["bluish_green"], capsize=3)
+        ax.set(title=f"{group}, {kind}",
+               ylabel="iterations saved by geometric\n(local − geometric)")
+        bx = axes[1, j]
+        for m in ("geometric", "local"):
+            rate = [np.mean([r["success"] for r in select(chosen, size=s, method=m)])
+                    for s in sizes]
+            bx.plot(sizes, rate, "o" + RUN_LINESTYLES[m], color=METHOD_COLORS[m], label=m)
+        bx.set(xlabel=xlabel, ylabel="success rate", ylim=(-0.05, 1.05))
+        bx.legend(fontsize="small")
+    return _save(fig, path)
