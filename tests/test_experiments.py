@@ -1,4 +1,4 @@
-"""liegeo.experiments: the geometric-vs-local comparisons of notebook 04 (paper §V, Table I).
+"""liegeo.experiments: the geometric-vs-local comparisons of notebook 04 (paper §IV, Table I).
 
 References: scipy's Nelder–Mead on the chart objective (the local method must be
 exactly the classical algorithm), hand-computed medians, and an independent
@@ -122,3 +122,51 @@ def test_bad_arguments():
         compare_methods(SL2(), distance_problem, n_trials=0)
     with pytest.raises(ValueError, match="lower < upper"):
         principal_domain(lambda x: 0.0, SL2(), "iwasawa", 0, 1.0, 1.0)
+
+
+def _seam_case(theta_deg):
+    from liegeo.cases import make_case
+
+    img = downsample(data.ct_head(), 3)                       # 67×67: seconds, not minutes
+    th = math.radians(theta_deg)
+    truth = np.eye(3)
+    truth[:2, :2] = [[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]]
+    truth[:2, :2] = truth[:2, :2] @ np.diag([math.exp(0.04), math.exp(-0.04)])
+    return make_case(img, truth)
+
+
+def test_register_in_one_period_unbounded_is_registers_local_method():
+    from liegeo import register
+    from liegeo.experiments import register_in_one_period
+
+    fixed, moving, _ = _seam_case(-6.0)
+    a = register(fixed, moving, "SL2", method="local", levels=(1,), seed=3, progress=False)
+    b = register_in_one_period(fixed, moving, "SL2", lower=-math.inf, upper=math.inf, seed=3)
+    # the same objective, start, steps and tolerance: the same steps, to the bit
+    assert (a.nit, a.nfev) == (b.nit, b.nfev)
+    np.testing.assert_array_equal(a.matrix, b.matrix)
+    np.testing.assert_array_equal(a.mi, b.mi)
+
+
+def test_one_period_chart_cannot_cross_the_seam():
+    from liegeo.experiments import register_in_one_period
+
+    fixed, moving, truth = _seam_case(-6.0)                  # θ = −6° ≡ 354°
+    res = register_in_one_period(fixed, moving, "SL2", seed=3)
+    # every vertex ever visited has θ ∈ [0, 2π) (independently: QR of the 2×2 part)
+    for rec in res.result.history:
+        for q in rec.simplex:
+            assert 0.0 <= q[0] < 2 * math.pi
+    k, r = np.linalg.qr(res.matrix[:2, :2])
+    k = k * np.sign(np.diag(r))
+    theta = math.atan2(k[1, 0], k[0, 0])
+    # it stops on the θ = 0 side of the wall, not at the true −6°
+    assert theta > -1e-9 and abs(theta - math.radians(-6.0)) > math.radians(5)
+
+
+def test_register_in_one_period_refuses_groups_with_translations():
+    from liegeo.experiments import register_in_one_period
+
+    fixed, moving, _ = _seam_case(3.0)
+    with pytest.raises(ValueError, match="linear group"):
+        register_in_one_period(fixed, moving, "SE2")

@@ -1,69 +1,79 @@
-"""Notebook 04 (geometric vs local coordinates): objectives first, thin cells, figures, numbers.
+"""Notebook 04 (geometric vs local, the paper's Section IV on MI registration): objectives first,
+thin cells, figures, and printed numbers that obey what is known without liegeo.
 
 The executed copy comes from tests/notebook_runner.py (one run per session, LIEGEO_FAST=1).
-The printed numbers are checked against what is known without liegeo: the seam's target
-angle and wall, the shape of the gimbal-lock curve the text describes, and the SE(2) truth
-rebuilt with plain numpy from the notebook's seed.
+Checks: the paper's Table I values are printed by cells (not typed into the prose); the prose
+cites Section IV and types no result of ours; Table I is a paired MI registration in both
+settings; at the θ seam, a truth across the wall of the one-period chart is never recovered by it
+(a chart kept in [0, 2π) cannot reach θ < 0 from θ = 0).
 """
 
-import math
 import re
 
-import numpy as np
 import pytest
 from notebook_runner import PNG, code_cells, count, course_outputs, executed, text
 
+NAME = "04_geometric_vs_local.ipynb"
 
-def _text(nb):
-    return text(code_cells(nb))
+def _all_output(nb):
+    out = []
+    for c in code_cells(nb):
+        for o in c.outputs:
+            out.append(o.get("text", ""))
+            out.append(o.get("data", {}).get("text/markdown", ""))
+    return "\n".join(out)
 
 
 @pytest.mark.slow
 def test_notebook_04_teaches_with_thin_cells_and_figures():
-    nb = executed("04_geometric_vs_local.ipynb")
+    nb = executed(NAME)
     outputs = course_outputs(nb)
-    assert "Exercises" in nb.cells[-1].source
-    images = count(outputs, PNG)
-    assert images >= 4, f"expected 3 convergence plots and the gimbal curve: {images}"
-    text = _text(nb)
+    last = nb.cells[-1].source
+    assert "Exercises" in last and last.rstrip().splitlines()[-1].startswith("* `docs/")
+    assert "## References" in last and last.index("## References") > last.index("What to remember")
+    # §1 toy convergence, trial curves, Fig. 4 and Fig. 3 pictures
+    assert count(outputs, PNG) >= 4
+    out = _all_output(nb)
     for paper in ("8.6%", "16.9%", "14.1%", "4.5%", "16.4%", "19.6%"):
-        assert paper in text, f"the paper's Table I value {paper} is not printed"
+        assert paper in out, f"the paper's Table I value {paper} is not printed"
 
 
 @pytest.mark.slow
-def test_notebook_04_seam_reaches_the_target_or_stops_on_the_wall():
-    text = _text(executed("04_geometric_vs_local.ipynb"))
-    theta = dict(re.findall(r"^(SL\(2\)|R³, θ unbounded|R³, θ ∈ \[0, 2π\))\s+\d+ iterations, "
-                            r"θ = ([+-]\d\.\d+) rad", text, flags=re.M))
-    assert len(theta) == 3, text
-    # the target is Rot(−0.1)·…; printed to 4 decimals
-    assert float(theta["SL(2)"]) == pytest.approx(-0.1, abs=1e-4)
-    assert float(theta["R³, θ unbounded"]) == pytest.approx(-0.1, abs=1e-4)
-    assert float(theta["R³, θ ∈ [0, 2π)"]) == pytest.approx(0.0, abs=1e-4)
+def test_notebook_04_cites_section_iv_and_types_no_result_numbers():
+    nb = executed(NAME)
+    prose = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
+    assert "Section IV" in prose and "Section V" not in prose.replace("Section IV", "")
+    # no measured numbers in the prose: percentages only as the paper's, no decimals of ours
+    for pct in re.findall(r"(\d+(?:\.\d+)?) ?%", prose):
+        assert pct in ("86", "95"), f"a percentage typed into the text: {pct} %"
+    assert not re.search(r"\b\d+\.\d+ ?(mm|s|iterations)\b", prose)
 
 
 @pytest.mark.slow
-def test_notebook_04_gimbal_lock_slows_only_the_euler_search():
-    text = _text(executed("04_geometric_vs_local.ipynb"))
-    rows = re.findall(r"^\s+(\d\.\d{3})\s+(\d+)\s+(\d+)$", text, flags=re.M)
-    table = {float(p): (int(g), int(e)) for p, g, e in rows}
-    assert set(table) >= {0.3, 1.565}, text
-    # the text says: the Euler count grows towards π/2, the geometric count stays flat
-    assert table[1.565][1] > 1.5 * table[0.3][1]
-    assert table[1.565][0] < 1.3 * table[0.3][0]
+def test_notebook_04_table1_is_paired_mi_registration_of_both_settings():
+    out = _all_output(executed(NAME))
+    for group in ("SE3", "SL2", "SL3"):
+        for setting in ("paper", "ours"):
+            assert re.search(rf"^\| {group} \| {setting} \| \d+ \| iterations \|", out, re.M), \
+                (group, setting)
+    rows = re.findall(r"^(SE3|SL2|SL3)  (paper|ours)  (geometric|local)  (\d+)  (\d+)  (\d+)  "
+                      r"(\d+\.\d+)  (True|False)$", text(code_cells(executed(NAME))), re.M)
+    assert len(rows) == 8
+    for _, _, _, _, nit, nfev, err, _ in rows:
+        assert int(nfev) >= int(nit) > 0 and float(err) >= 0
 
 
 @pytest.mark.slow
-def test_notebook_04_registration_recovers_the_first_truth():
-    text = _text(executed("04_geometric_vs_local.ipynb"))
-    block = text[text.index("first SE(2) truth"):]
-    numbers = [float(v) for v in re.findall(r"-?\d+\.\d*", block)]
-    truth_printed, answer = np.reshape(numbers[:9], (3, 3)), np.reshape(numbers[9:18], (3, 3))
-    rng = np.random.default_rng(4)               # the notebook's seed; first draws
-    th, mm = math.radians(rng.uniform(-10, 10)), rng.uniform(2, 6)
-    truth = np.array([[math.cos(th), -math.sin(th), mm * math.cos(0.6)],
-                      [math.sin(th), math.cos(th), mm * math.sin(0.6)], [0, 0, 1]])
-    np.testing.assert_allclose(truth_printed, truth, atol=5e-5)      # printed to 4 decimals
-    # 0.1 mm: a seventeenth of the 1.7 mm voxel; rotation entries to 1e-3 (0.06°)
-    np.testing.assert_allclose(answer[:2, 2], truth[:2, 2], atol=0.1)
-    np.testing.assert_allclose(answer[:2, :2], truth[:2, :2], atol=1e-3)
+def test_notebook_04_seam_rows_obey_the_wall():
+    out = text(code_cells(executed(NAME)))
+    rows = re.findall(r"^\s+(\d+)\s+([+-]\d+\.\d+)\s+(geometric|local), θ (unbounded|one-period)"
+                      r"\s+(\d+)\s+(\d+\.\d+)\s+(True|False)$", out, re.M)
+    assert len(rows) == 6, out                       # 2 trials × 3 variants
+    across = [r for r in rows if r[3] == "one-period" and float(r[1]) < 0]
+    assert across, "seed 0 draws a trial across the seam; without one this test proves nothing"
+    for _, theta, _method, domain, _, err, ok in rows:
+        assert 2 <= abs(float(theta)) <= 12          # drawn in SEAM_ANGLE_DEG, either sign
+        if domain == "one-period" and float(theta) < 0:
+            # the truth is at θ ≡ 2π − |θ|, beyond the wall θ = 0 the search cannot cross:
+            # its answer is off by about the rotation of |θ| at the image's edge (≥ 1 mm here)
+            assert ok == "False" and float(err) > 0.5

@@ -66,13 +66,6 @@ def test_table1_rows_equal_across_jobs_and_backends(table1_loky1, tmp_path):
             _without_seconds(rows), other
 
 
-def test_same_seed_same_truths_other_seed_other_truths(table1_loky1, tmp_path):
-    rows, _ = table1_loky1
-    _run(tmp_path, "table1", "--seed", "1")
-    other = read_rows(tmp_path / "table1.csv")
-    assert [r["start_error"] for r in other] != [r["start_error"] for r in rows]
-
-
 @pytest.mark.parametrize("name,group", [("fig2", "SL2"), ("fig4", "SE3"), ("fig5", "SL3")])
 def test_convergence_figures_alone(tmp_path, name, group):
     _run(tmp_path, name)

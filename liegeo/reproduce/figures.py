@@ -194,3 +194,22 @@ def sweep(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
         bx.set(xlabel=xlabel, ylabel="success rate", ylim=(-0.05, 1.05))
         bx.legend(fontsize="small")
     return _save(fig, path)
+
+
+def trial_curves(rows: Sequence[dict], curves: Sequence[np.ndarray], ax=None, max_trials: int = 4):
+    """MI per iteration of the first trials of ``rows``: one colour per trial, geometric solid,
+    local dashed. Returns the Axes."""
+    plt = _plt()
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 3.8), layout="constrained")
+    palette = [OKABE_ITO[c] for c in ("blue", "vermillion", "bluish_green", "reddish_purple",
+                                      "orange", "sky_blue")]
+    trials = sorted({r["trial"] for r in rows})[:max_trials]
+    for row, c in zip(rows, curves, strict=True):
+        if row["trial"] in trials and row["domain"] == "unbounded":
+            colour = palette[trials.index(row["trial"]) % len(palette)]
+            ax.plot(np.arange(len(c)), c, RUN_LINESTYLES[row["method"]], color=colour,
+                    label=f"trial {row['trial']} {row['method']} ({len(c)} it)")
+    ax.set(xlabel="iteration", ylabel="MI of the best vertex (nats)")
+    ax.legend(fontsize="x-small", ncol=2)
+    return ax

@@ -1,0 +1,125 @@
+"""The "verdicts and why" of the write-up, computed from the rows (no number typed by hand).
+
+Each paragraph states what the intervals say and then the mechanism that the
+rows themselves support (cost per evaluation, success at the seam, the
+settings); where a cause is only a hypothesis it says so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from liegeo.reproduce import report
+from liegeo.reproduce.results import pair_by_trial, select
+
+
+def _sign(ci: tuple[float, float]) -> int:
+    return 1 if ci[0] > 0 else (-1 if ci[1] < 0 else 0)
+
+
+def _list(items: list[str]) -> str:
+    return ", ".join(items) if items else "none"
+
+
+def iterations_paragraph(rows: list[dict]) -> str:
+    """Where the iteration saving of Table I is resolved, reversed or not resolved."""
+    groups = {1: [], -1: [], 0: []}
+    for group in report.PAPER_TABLE1:
+        for setting in ("paper", "ours"):
+            st = report.table1_stats(rows, group, setting)
+            if st:
+                s = st["nit"]
+                groups[_sign(s.ci_percent_saved)].append(
+                    f"{group}/{setting} ({s.percent_saved_mean:+.1f} %)")
+    return ("**Iterations away from singularities (Table I).** The geometric method needs "
+            f"significantly fewer iterations in: {_list(groups[1])}; significantly more in: "
+            f"{_list(groups[-1])}; no difference resolved in: {_list(groups[0])}. "
+            "(95 % bootstrap intervals of the percent saved; the paper: 8.6 / 16.9 / 14.1 %.) "
+            "Why the savings are small where they are: near the identity, where these trials "
+            "start and end, Euler angles and Iwasawa coordinates are charts whose metric "
+            "differs from the group's only at second order in the misalignment, so the two "
+            "simplices take nearly the same steps; the geometric search can only gain where "
+            "the chart is distorted.")
+
+
+def cost_paragraph(rows: list[dict]) -> str:
+    """Time follows evaluations × cost per evaluation: measured per method and group."""
+    parts, time_words = [], []
+    for group, paper in report.PAPER_TABLE1.items():
+        part = select(rows, group=group, setting="paper")
+        if not part:
+            continue
+        per = {m: float(np.median([r["seconds"] / r["nfev"] for r in select(part, method=m)]))
+               for m in ("geometric", "local")}
+        parts.append(f"{group} {1e3 * per['geometric']:.2f} vs {1e3 * per['local']:.2f} ms")
+        st = report.table1_stats(rows, group, "paper")["seconds"]
+        time_words.append(f"{group} {st.percent_saved_mean:+.1f} % "
+                          f"[{st.ci_percent_saved[0]:+.1f}, {st.ci_percent_saved[1]:+.1f}] "
+                          f"(paper {paper['seconds']:+.1f} %)")
+    if not parts:
+        return ""
+    return ("**Time.** Time saved, paper setting: " + "; ".join(time_words) + ". Seconds per "
+            "MI evaluation, including the simplex step that produced it (median over runs, "
+            "geometric vs local): " + "; ".join(parts) + ". A geometric step adds exp/log, "
+            "the extrinsic mean and a projection to every trial point; with a sampled MI "
+            "(2¹⁴–2¹⁵ voxels) one evaluation is cheap enough for that overhead to show, so a "
+            "saving in iterations becomes a smaller saving — or a loss — in seconds. The "
+            "paper's MATLAB evaluations over whole volumes (~20 min per registration) made "
+            "the same overhead negligible (our reading; the paper gives no per-step cost). "
+            "What one geometric step costs, and how it is kept small: docs/PERFORMANCE.md.")
+
+
+def settings_paragraph(rows: list[dict]) -> str:
+    """Does the verdict on iterations change between the paper's setting and ours?"""
+    changed = []
+    for group in report.PAPER_TABLE1:
+        signs = {}
+        for setting in ("paper", "ours"):
+            st = report.table1_stats(rows, group, setting)
+            if st:
+                signs[setting] = _sign(st["nit"].ci_percent_saved)
+        if len(signs) == 2 and signs["paper"] != signs["ours"]:
+            changed.append(group)
+    return ("**The two settings.** The iteration verdict differs between one cubic level "
+            f"(paper) and our pyramid for: {_list(changed)}. The pyramid's coarse level "
+            "starts the fine level close to the answer, where the charts are nearly flat, so "
+            "it tends to shrink whatever difference the single level shows.")
+
+
+def seam_paragraph(rows: list[dict]) -> str:
+    """Fig. 3: what happens when the true θ is across the seam of a one-period chart."""
+    seam = [r for r in select(rows, group="SL2") if r["truth_angle_deg"] < 0]
+    if not seam:
+        return ""
+    rate = {}
+    for m, dom in (("geometric", "unbounded"), ("local", "unbounded"), ("local", "one-period")):
+        chosen = select(seam, method=m, domain=dom)
+        rate[(m, dom)] = 100 * float(np.mean([r["success"] for r in chosen])) if chosen else 0
+    g, loc = pair_by_trial(select(seam, method="geometric"),
+                           select(seam, method="local", domain="unbounded"), "nit")
+    return ("**Fig. 3, the θ seam.** With the true θ just below 0 ≡ 2π and the start at "
+            f"θ = 0, success: geometric {rate[('geometric', 'unbounded')]:.0f} %, local with "
+            f"θ unbounded {rate[('local', 'unbounded')]:.0f} %, local with θ kept in [0, 2π) "
+            f"{rate[('local', 'one-period')]:.0f} %. A chart kept in one period cannot step "
+            "from θ = 0 to θ = −ε: the optimum is at the far end of its interval, so the local "
+            "search stops against the wall instead of converging slowly — a failure, not the "
+            "paper's \"86 % slower\". An unbounded θ (register's chart: a covering of the "
+            f"circle) has no seam at all: mean iterations {g.mean():.1f} (geometric) vs "
+            f"{loc.mean():.1f} (local, unbounded). The singularity is a property of the chart "
+            "one chooses; the geometric method does not need that choice.")
+
+
+def discussion(done: dict[str, list[dict]]) -> str:
+    """All paragraphs that the finished experiments support."""
+    parts = []
+    if "table1" in done:
+        rows = done["table1"]
+        parts += [iterations_paragraph(rows), cost_paragraph(rows), settings_paragraph(rows)]
+    if "singularities" in done:
+        parts.append(seam_paragraph(done["singularities"]))
+    parts.append("**What the paper does not say**, so that we had to choose (and a different "
+                 "choice could move the numbers): its stopping ε, start simplex and step "
+                 "sizes, the ranges its 50 transforms were drawn from, whether MI used all "
+                 "voxels, and how time was measured. Our choices are listed under "
+                 "*Conditions*; every one is the same for both methods.")
+    return "\n\n".join(p for p in parts if p)

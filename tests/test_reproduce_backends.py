@@ -1,0 +1,38 @@
+"""run_tasks: results in task order on every backend, an existing Dask scheduler used when given,
+bad options refused."""
+
+import operator
+
+import pytest
+
+from liegeo.reproduce.backends import run_tasks
+
+
+def _square_tag(x):
+    return (x, x * x)
+
+
+def test_loky_returns_results_in_task_order():
+    tasks = list(range(12))[::-1]
+    assert run_tasks(_square_tag, tasks, jobs=2) == [(x, x * x) for x in tasks]
+    assert run_tasks(_square_tag, tasks, jobs=1) == [(x, x * x) for x in tasks]
+
+
+def test_dask_uses_an_existing_scheduler_and_keeps_task_order():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        lines = []
+        out = run_tasks(operator.neg, [3, 1, 2], backend="dask",
+                        scheduler=cluster.scheduler_address, log=lines.append)
+        assert out == [-3, -1, -2]
+        assert lines and "3 trials" in lines[0] and "dask" in lines[0]
+
+
+def test_bad_options_are_refused():
+    with pytest.raises(ValueError, match="backend must be one of"):
+        run_tasks(_square_tag, [1], backend="mpi")
+    with pytest.raises(ValueError, match="jobs must be a positive integer"):
+        run_tasks(_square_tag, [1], jobs=0)
+    with pytest.raises(ValueError, match="use --backend dask"):
+        run_tasks(_square_tag, [1], scheduler="tcp://localhost:8786")
