@@ -17,6 +17,7 @@ one line per call when it ends, ``<desc>: <n> trials in <s> s``.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -34,30 +35,82 @@ def _bar(total: int, desc: str):
     return tqdm(total=total, desc=desc, unit="trial", leave=True)
 
 
-def _loky(func: Callable, tasks: Sequence, jobs: int) -> Iterator:
+def _check(jobs: int, backend: str, scheduler: str | None) -> None:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if int(jobs) != jobs or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    if scheduler is not None and backend != "dask":
+        raise ValueError("--scheduler is an address of a Dask scheduler; use --backend dask")
+
+
+def _loky_map(jobs: int):
     from joblib import Parallel, delayed
 
-    # generator in task order: results arrive as the slowest earlier task ends
-    return Parallel(n_jobs=jobs, backend="loky", return_as="generator")(
-        delayed(func)(t) for t in tasks)
+    def run(func: Callable, tasks: Sequence, bar) -> list:
+        # a generator in task order (loky's reusable executor keeps its workers between calls)
+        out = []
+        for r in Parallel(n_jobs=jobs, backend="loky", return_as="generator")(
+                delayed(func)(t) for t in tasks):
+            out.append(r)
+            if bar is not None:
+                bar.update(1)
+        return out
+
+    return run
 
 
-def _dask(func: Callable, tasks: Sequence, jobs: int, scheduler: str | None, bar) -> list:
-    from distributed import Client, LocalCluster, as_completed
+def _dask_map(client):
+    from distributed import as_completed
 
-    cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-    client = Client(scheduler if scheduler is not None else cluster)
-    try:
+    def run(func: Callable, tasks: Sequence, bar) -> list:
         futures = client.map(func, list(tasks), pure=False)
         for _ in as_completed(futures):
             if bar is not None:
                 bar.update(1)
         return client.gather(futures)          # in task order
+
+    return run
+
+
+@contextlib.contextmanager
+def pool(jobs: int = 1, backend: str = "loky", scheduler: str | None = None,
+         log: Callable[[str], None] | None = None) -> Iterator[Callable[..., list]]:
+    """A ``run(func, tasks, desc)`` that maps ``func`` over ``tasks`` in task order, kept open
+    for several calls (one Dask cluster or client for all of them).
+
+    Parameters are those of :func:`run_tasks`.
+    """
+    _check(jobs, backend, scheduler)
+    say = log or (lambda s: print(s, file=sys.stderr, flush=True))
+    client = cluster = None
+    if backend == "dask":
+        from distributed import Client, LocalCluster
+
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=int(jobs), threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+        client = Client(scheduler if scheduler is not None else cluster)
+    mapper = _dask_map(client) if client is not None else _loky_map(int(jobs))
+
+    def run(func: Callable, tasks: Sequence, desc: str = "trials") -> list:
+        start = time.perf_counter()
+        bar = _bar(len(tasks), desc)
+        try:
+            results = mapper(func, tasks, bar)
+        finally:
+            if bar is not None:
+                bar.close()
+        if bar is None:
+            say(f"{desc}: {len(tasks)} trials in {time.perf_counter() - start:.0f} s "
+                f"({backend}, {jobs} job{'s' if jobs > 1 else ''})")
+        return results
+
+    try:
+        yield run
     finally:
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
 
@@ -88,28 +141,5 @@ def run_tasks(func: Callable[[Any], Any], tasks: Sequence, *, jobs: int = 1,
     list
         ``func(t)`` for each task, in the order of ``tasks``.
     """
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if int(jobs) != jobs or jobs < 1:
-        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
-    if scheduler is not None and backend != "dask":
-        raise ValueError("--scheduler is an address of a Dask scheduler; use --backend dask")
-    start = time.perf_counter()
-    bar = _bar(len(tasks), desc)
-    try:
-        if backend == "dask":
-            results = _dask(func, tasks, int(jobs), scheduler, bar)
-        else:
-            results = []
-            for r in _loky(func, tasks, int(jobs)):
-                results.append(r)
-                if bar is not None:
-                    bar.update(1)
-    finally:
-        if bar is not None:
-            bar.close()
-    if bar is None:
-        (log or (lambda s: print(s, file=sys.stderr, flush=True)))(
-            f"{desc}: {len(tasks)} trials in {time.perf_counter() - start:.0f} s ({backend}, "
-            f"{jobs} job{'s' if jobs > 1 else ''})")
-    return results
+    with pool(jobs, backend, scheduler, log) as run:
+        return run(func, tasks, desc)

@@ -16,9 +16,6 @@ from liegeo.reproduce import experiments as ex
 from liegeo.reproduce import figures
 from liegeo.reproduce.results import read_curves, read_rows, select
 
-#: The experiments, in the order ``all`` runs them ("singularities" draws Fig. 3).
-EXPERIMENTS = ("table1", "fig2", "fig4", "fig5", "fig1", "singularities", "sweep")
-
 #: What the command accepts: each experiment, "fig3" (= singularities), "all".
 CHOICES = ("table1", "fig1", "fig2", "fig3", "fig4", "fig5", "singularities", "sweep", "all")
 
@@ -47,40 +44,37 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _convergence(opts: ex.RunOptions, name: str, table1_rows: list[dict] | None) -> None:
-    group = FIGURE_GROUP[name]
-    if table1_rows is None:                   # alone: run the group's Table I trials
-        ex.table1(opts, groups=(group,), settings=("paper",), name=name)
-        source = name
-    else:
-        source = "table1"
-    rows = select(read_rows(opts.out / f"{source}.csv"), group=group, setting="paper")
-    figures.convergence(rows, read_curves(opts.out / f"{source}_mi.npz", rows), group,
-                        opts.out / f"{name}.png")
-
-
-def run(name: str, opts: ex.RunOptions, done: set[str]) -> None:
-    """Run one experiment (reusing what ``done`` already produced in ``opts.out``)."""
-    if name == "table1":
-        ex.table1(opts)
-    elif name in FIGURE_GROUP:
-        _convergence(opts, name, [] if "table1" in done else None)
-    elif name == "fig1":
-        figures.injectivity(ex.injectivity(opts), opts.out / "fig1.png")
-    elif name in ("singularities", "fig3"):
-        if "singularities" not in done:
-            ex.singularities(opts)
-        rows = read_rows(opts.out / "singularities.csv")
-        t1 = opts.out / "table1.csv"
-        figures.singularities(rows, read_curves(opts.out / "singularities_mi.npz", rows),
-                              opts.out / "fig3.png", read_rows(t1) if t1.exists() else ())
-        done.add("singularities")
+def draw(name: str, opts: ex.RunOptions) -> None:
+    """Draw the figures of a study from its files in ``opts.out`` (after any round)."""
+    out = opts.out
+    if name in ("table1", *FIGURE_GROUP):
+        for fig, group in FIGURE_GROUP.items():
+            source = "table1" if name == "table1" else name
+            if name not in ("table1", fig):
+                continue
+            rows = select(read_rows(out / f"{source}.csv"), group=group, setting="paper")
+            if rows:
+                figures.convergence(rows, read_curves(out / f"{source}_mi.npz", rows), group,
+                                    out / f"{fig}.png")
+    elif name == "singularities":
+        rows = read_rows(out / "singularities.csv")
+        t1 = out / "table1.csv"
+        figures.singularities(rows, read_curves(out / "singularities_mi.npz", rows),
+                              out / "fig3.png", read_rows(t1) if t1.exists() else ())
     elif name == "sweep":
-        ex.sweep(opts)
-        figures.sweep(read_rows(opts.out / "sweep.csv"), opts.out / "sweep.png")
-    else:
-        raise ValueError(f"unknown experiment {name!r}")
-    done.add(name)
+        figures.sweep(read_rows(out / "sweep.csv"), out / "sweep.png")
+
+
+def studies(name: str, opts: ex.RunOptions) -> list[ex.Study]:
+    """The studies an experiment name runs ("all": every registration study, interleaved)."""
+    if name in FIGURE_GROUP:
+        return [ex.table1_study(opts, groups=(FIGURE_GROUP[name],), settings=("paper",),
+                                name=name)]
+    by_name = {"table1": ex.table1_study, "singularities": ex.singularities_study,
+               "fig3": ex.singularities_study, "sweep": ex.sweep_study}
+    if name == "all":
+        return [ex.table1_study(opts), ex.singularities_study(opts), ex.sweep_study(opts)]
+    return [by_name[name](opts)] if name in by_name else []
 
 
 def main(args: argparse.Namespace) -> int:
@@ -93,17 +87,21 @@ def main(args: argparse.Namespace) -> int:
     opts = ex.RunOptions(trials=args.trials, jobs=args.jobs, backend=args.backend,
                          scheduler=args.scheduler, fast=args.fast, seed=args.seed, out=args.out)
     opts.out.mkdir(parents=True, exist_ok=True)
-    names = EXPERIMENTS if args.experiment == "all" else (args.experiment,)
-    done: set[str] = set()
     start = time.perf_counter()
-    for name in names:
-        t0 = time.perf_counter()
-        run(name, opts, done)
-        print(f"reproduce {name}: done in {time.perf_counter() - t0:.0f} s", file=sys.stderr,
-              flush=True)
-        write_summary(opts.out)               # after each experiment: a partial run is usable
-    print(f"reproduce: wrote {opts.out}/ in {time.perf_counter() - start:.0f} s",
-          file=sys.stderr)
+    if args.experiment in ("fig1", "all"):
+        figures.injectivity(ex.injectivity(opts), opts.out / "fig1.png")
+        write_summary(opts.out)
+
+    def after_round(names: list[str]) -> None:
+        for name in names:
+            draw(name, opts)
+        write_summary(opts.out)           # after each round: a partial run is usable
+
+    work = studies(args.experiment, opts)
+    if work:
+        ex.run_studies(work, opts, after_round=after_round)
+    print(f"reproduce {args.experiment}: wrote {opts.out}/ in "
+          f"{time.perf_counter() - start:.0f} s", file=sys.stderr)
     return 0
 
 

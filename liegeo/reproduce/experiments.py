@@ -1,10 +1,12 @@
 """The experiments of the paper's Section IV, each as specs → trials → CSV (+ MI curves).
 
-Every function takes the :class:`RunOptions` of the command line, draws its
-trials' transforms in this process (seeded per trial, :func:`~liegeo.reproduce.draws.trial_rng`),
-runs them with :func:`~liegeo.reproduce.backends.run_tasks`, writes
-``<out>/<name>.csv`` (and ``<name>_mi.npz``) as soon as it is done, and
-returns the rows.
+Every study draws its trials' transforms in this process (seeded per trial,
+:func:`~liegeo.reproduce.draws.trial_rng`) as a list of specs; :func:`run_studies`
+runs several studies *interleaved*, in rounds of trials, and rewrites each
+study's ``<out>/<name>.csv`` (and ``<name>_mi.npz``) after every round — so a
+run stopped early leaves every study with its first trials complete, both
+methods of a trial always together. Rows are kept in spec order, so the files
+do not depend on the backend or the number of jobs.
 
 * :func:`table1` — SE(3) and SL(3) on the MRI crop, SL(2) on the CT slice,
   both settings, both methods (Table I; its curves give Figs. 2, 4, 5).
@@ -24,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from liegeo.reproduce import draws
-from liegeo.reproduce.backends import run_tasks
+from liegeo.reproduce.backends import pool
 from liegeo.reproduce.results import write_curves, write_rows
 from liegeo.reproduce.trials import SETTINGS, TrialSpec, flat, run_trial
 
@@ -59,13 +61,64 @@ class RunOptions:
     out: pathlib.Path = pathlib.Path("reproduce-output")
 
 
-def _run(name: str, specs: list[TrialSpec], opts: RunOptions, curves: bool = True) -> list[dict]:
-    rows = run_tasks(run_trial, specs, jobs=opts.jobs, backend=opts.backend,
-                     scheduler=opts.scheduler, desc=name)
-    write_rows(opts.out / f"{name}.csv", rows)
-    if curves:
-        write_curves(opts.out / f"{name}_mi.npz", rows)
-    return rows
+#: A run is split into this many rounds (at most one per trial): after each, every
+#: study's CSV holds its finished trials.
+ROUNDS = 16
+
+
+@dataclass
+class Study:
+    """One experiment's specs: ``n_trials`` per cell, written to ``<name>.csv``."""
+
+    name: str
+    specs: list[TrialSpec]
+    n_trials: int
+    curves: bool = True
+
+
+def _round_of(spec: TrialSpec, study: Study, rounds: int) -> int:
+    return min(rounds - 1, spec.trial * rounds // study.n_trials)
+
+
+def _write(study: Study, rows: dict[int, dict], opts: RunOptions) -> None:
+    done = [rows[i] for i in sorted(rows)]
+    write_rows(opts.out / f"{study.name}.csv", done)
+    if study.curves:
+        write_curves(opts.out / f"{study.name}_mi.npz", done)
+
+
+def run_studies(studies: list[Study], opts: RunOptions, rounds: int = ROUNDS,
+                after_round=None) -> dict[str, list[dict]]:
+    """Run the studies interleaved in rounds of trials; rewrite their files after every round.
+
+    Round ``r`` holds, of every study, the trials ``k`` with ``k·rounds // n_trials == r``
+    (both methods and settings of a trial together). ``after_round(names)`` is called
+    after each round with the names of the studies that have rows.
+
+    Returns
+    -------
+    dict
+        Study name → its rows, in spec order.
+    """
+    rounds = max(1, min(rounds, max(s.n_trials for s in studies)))
+    results: dict[str, dict[int, dict]] = {s.name: {} for s in studies}
+    with pool(opts.jobs, opts.backend, opts.scheduler) as run:
+        for r in range(rounds):
+            todo = [(s, i) for s in studies for i, spec in enumerate(s.specs)
+                    if _round_of(spec, s, rounds) == r]
+            if not todo:
+                continue
+            names = sorted({s.name for s, _ in todo})
+            rows = run(run_trial, [s.specs[i] for s, i in todo],
+                       desc=f"round {r + 1}/{rounds} ({', '.join(names)})")
+            for (s, i), row in zip(todo, rows, strict=True):
+                results[s.name][i] = row
+            for s in studies:
+                if s.name in names:
+                    _write(s, results[s.name], opts)
+            if after_round is not None:
+                after_round([s.name for s in studies if results[s.name]])
+    return {name: [rows[i] for i in sorted(rows)] for name, rows in results.items()}
 
 
 def _sample_seed(opts: RunOptions, trial: int) -> int:
@@ -86,10 +139,16 @@ def table1_specs(opts: RunOptions, groups=TABLE1_GROUPS, settings=tuple(SETTINGS
     return specs
 
 
+def table1_study(opts: RunOptions, groups=TABLE1_GROUPS, settings=tuple(SETTINGS),
+                 name: str = "table1") -> Study:
+    """Table I (or the part of it a figure needs) as a :class:`Study` named ``name``."""
+    return Study(name, table1_specs(opts, groups, settings, name), opts.trials)
+
+
 def table1(opts: RunOptions, groups=TABLE1_GROUPS, settings=tuple(SETTINGS),
            name: str = "table1") -> list[dict]:
-    """Run Table I (or the part of it a figure needs); write ``<name>.csv``, ``<name>_mi.npz``."""
-    return _run(name, table1_specs(opts, groups, settings, name), opts)
+    """Run Table I (or a part); write ``<name>.csv``, ``<name>_mi.npz``; return the rows."""
+    return run_studies([table1_study(opts, groups, settings, name)], opts)[name]
 
 
 def singularity_specs(opts: RunOptions) -> list[TrialSpec]:
@@ -110,9 +169,14 @@ def singularity_specs(opts: RunOptions) -> list[TrialSpec]:
     return specs
 
 
+def singularities_study(opts: RunOptions) -> Study:
+    """The singularity study as a :class:`Study`."""
+    return Study("singularities", singularity_specs(opts), opts.trials)
+
+
 def singularities(opts: RunOptions) -> list[dict]:
-    """Run the singularity study; write ``singularities.csv`` and its curves."""
-    return _run("singularities", singularity_specs(opts), opts)
+    """Run the singularity study; write ``singularities.csv`` and its curves; return the rows."""
+    return run_studies([singularities_study(opts)], opts)["singularities"]
 
 
 def _sweep_truth(kind: str, group: str, size: float, rng: np.random.Generator) -> np.ndarray:
@@ -127,7 +191,7 @@ def _sweep_truth(kind: str, group: str, size: float, rng: np.random.Generator) -
 
 def sweep_specs(opts: RunOptions) -> list[TrialSpec]:
     """Per (group, swept quantity, size): ``max(2, trials/5)`` truths, both methods."""
-    n = max(2, round(opts.trials * SWEEP_TRIAL_FRACTION))
+    n = sweep_trials(opts)
     rotation = SWEEP_ROTATION_DEG[::5] if opts.fast else SWEEP_ROTATION_DEG
     stretch = SWEEP_STRETCH[::4] if opts.fast else SWEEP_STRETCH
     plan = [("SE3", "rotation", rotation), ("SL2", "rotation", rotation),
@@ -144,9 +208,19 @@ def sweep_specs(opts: RunOptions) -> list[TrialSpec]:
     return specs
 
 
+def sweep_trials(opts: RunOptions) -> int:
+    """Trials per (group, swept quantity, size)."""
+    return max(2, round(opts.trials * SWEEP_TRIAL_FRACTION))
+
+
+def sweep_study(opts: RunOptions) -> Study:
+    """The sweep as a :class:`Study` (no MI curves kept)."""
+    return Study("sweep", sweep_specs(opts), sweep_trials(opts), curves=False)
+
+
 def sweep(opts: RunOptions) -> list[dict]:
-    """Run the sweep; write ``sweep.csv`` (no curves)."""
-    return _run("sweep", sweep_specs(opts), opts, curves=False)
+    """Run the sweep; write ``sweep.csv``; return the rows."""
+    return run_studies([sweep_study(opts)], opts)["sweep"]
 
 
 #: Fig. 1's lines per group (full run), the paper's 2000 (SL(3): 5 s on one core).
