@@ -12,13 +12,48 @@ import numpy as np
 from liegeo.reproduce import report
 from liegeo.reproduce.results import pair_by_trial, select
 
+#: A geometric evaluation (with its share of the step) counts as dearer above this ratio.
+COST_MARGIN = 1.05
 
-def _sign(ci: tuple[float, float]) -> int:
-    return 1 if ci[0] > 0 else (-1 if ci[1] < 0 else 0)
+#: A difference counts as resolved when its 95 % interval excludes 0 *and* the Wilcoxon
+#: signed-rank test agrees at this level (the two can disagree on few trials).
+ALPHA = 0.05
+
+
+def _sign(paired) -> int:
+    """+1 / −1 when the percent saved is resolved above / below 0, else 0."""
+    lo, hi = paired.ci_percent_saved
+    if paired.wilcoxon_p >= ALPHA:
+        return 0
+    return 1 if lo > 0 else (-1 if hi < 0 else 0)
 
 
 def _list(items: list[str]) -> str:
     return ", ".join(items) if items else "none"
+
+
+def chart_distortion(group: str, eps: float = 1e-6) -> np.ndarray:
+    """Singular values of the chart's differential at the identity, in the group's exponential
+    coordinates: ``d(log ∘ from_coords)/dq`` by central differences (all 1: the chart is the
+    geometric method's coordinates to first order; spread: it distorts the start simplex)."""
+    from liegeo.groups import by_name
+
+    g = by_name(group)
+    q0 = g.to_coords(g.identity())
+
+    def f(q):
+        return np.asarray(g.log(g.from_coords(q)), dtype=float).ravel()
+
+    d = np.array([(f(q0 + eps * e) - f(q0 - eps * e)) / (2 * eps) for e in np.eye(g.dim)]).T
+    return np.linalg.svd(d, compute_uv=False)
+
+
+def _distortion_words() -> str:
+    words = []
+    for group in report.PAPER_TABLE1:
+        sv = chart_distortion(group)
+        words.append(f"{group} {sv.min():.3f}–{sv.max():.3f}")
+    return "; ".join(words)
 
 
 def iterations_paragraph(rows: list[dict]) -> str:
@@ -29,22 +64,26 @@ def iterations_paragraph(rows: list[dict]) -> str:
             st = report.table1_stats(rows, group, setting)
             if st:
                 s = st["nit"]
-                groups[_sign(s.ci_percent_saved)].append(
+                groups[_sign(s)].append(
                     f"{group}/{setting} ({s.percent_saved_mean:+.1f} %)")
     return ("**Iterations away from singularities (Table I).** The geometric method needs "
             f"significantly fewer iterations in: {_list(groups[1])}; significantly more in: "
             f"{_list(groups[-1])}; no difference resolved in: {_list(groups[0])}. "
-            "(95 % bootstrap intervals of the percent saved; the paper: 8.6 / 16.9 / 14.1 %.) "
-            "Why the savings are small where they are: near the identity, where these trials "
-            "start and end, Euler angles and Iwasawa coordinates are charts whose metric "
-            "differs from the group's only at second order in the misalignment, so the two "
-            "simplices take nearly the same steps; the geometric search can only gain where "
-            "the chart is distorted.")
+            "(Resolved: the 95 % bootstrap interval of the percent saved excludes 0 and the "
+            "Wilcoxon p-value is below 0.05; the paper: 8.6 / 16.9 / 14.1 %.) "
+            "A mechanism the rows are consistent with (a hypothesis, not a proof): the "
+            "singular values of each chart's differential at the identity, measured in the "
+            "group's exponential coordinates, are " + _distortion_words() + ". Euler angles "
+            "agree with the group's coordinates to first order, so near the identity — where "
+            "these trials start and end — the two SE(3) simplices take almost the same "
+            "steps; the Iwasawa charts of SL(n) stretch and shear the start simplex from the "
+            "first step (the shear coordinate mixes with the rotation), which is where the "
+            "geometric search has something to gain.")
 
 
 def cost_paragraph(rows: list[dict]) -> str:
     """Time follows evaluations × cost per evaluation: measured per method and group."""
-    parts, time_words = [], []
+    parts, time_words, ratios = [], [], {}
     for group, paper in report.PAPER_TABLE1.items():
         part = select(rows, group=group, setting="paper")
         if not part:
@@ -52,6 +91,7 @@ def cost_paragraph(rows: list[dict]) -> str:
         per = {m: float(np.median([r["seconds"] / r["nfev"] for r in select(part, method=m)]))
                for m in ("geometric", "local")}
         parts.append(f"{group} {1e3 * per['geometric']:.2f} vs {1e3 * per['local']:.2f} ms")
+        ratios[group] = per["geometric"] / per["local"]
         st = report.table1_stats(rows, group, "paper")["seconds"]
         time_words.append(f"{group} {st.percent_saved_mean:+.1f} % "
                           f"[{st.ci_percent_saved[0]:+.1f}, {st.ci_percent_saved[1]:+.1f}] "
@@ -60,13 +100,22 @@ def cost_paragraph(rows: list[dict]) -> str:
         return ""
     return ("**Time.** Time saved, paper setting: " + "; ".join(time_words) + ". Seconds per "
             "MI evaluation, including the simplex step that produced it (median over runs, "
-            "geometric vs local): " + "; ".join(parts) + ". A geometric step adds exp/log, "
-            "the extrinsic mean and a projection to every trial point; with a sampled MI "
-            "(2¹⁴–2¹⁵ voxels) one evaluation is cheap enough for that overhead to show, so a "
-            "saving in iterations becomes a smaller saving — or a loss — in seconds. The "
-            "paper's MATLAB evaluations over whole volumes (~20 min per registration) made "
-            "the same overhead negligible (our reading; the paper gives no per-step cost). "
-            "What one geometric step costs, and how it is kept small: docs/PERFORMANCE.md.")
+            "geometric vs local): " + "; ".join(parts) + ". " + _cost_reading(ratios))
+
+
+def _cost_reading(ratios: dict[str, float]) -> str:
+    dear = [g for g, r in ratios.items() if r > COST_MARGIN]
+    head = ("A geometric step adds exp/log, the extrinsic mean and a projection to every "
+            "trial point. ")
+    if dear:
+        return (head + f"Here that overhead shows in {_list(dear)} (more than "
+                f"{100 * (COST_MARGIN - 1):.0f} % dearer per evaluation): with a sampled MI "
+                "(2¹⁴–2¹⁵ voxels) an evaluation is cheap enough for it to matter, so a saving "
+                "in iterations becomes a smaller saving — or a loss — in seconds. See "
+                "docs/PERFORMANCE.md for what a step costs.")
+    return (head + "Here it is within a few percent of an evaluation's cost in every group, so "
+            "time follows the number of evaluations; the time intervals are wide because "
+            "wall-clock time on a shared machine is noisy.")
 
 
 def settings_paragraph(rows: list[dict]) -> str:
@@ -77,13 +126,17 @@ def settings_paragraph(rows: list[dict]) -> str:
         for setting in ("paper", "ours"):
             st = report.table1_stats(rows, group, setting)
             if st:
-                signs[setting] = _sign(st["nit"].ci_percent_saved)
+                signs[setting] = _sign(st["nit"])
         if len(signs) == 2 and signs["paper"] != signs["ours"]:
             changed.append(group)
+    if not changed:
+        return ("**The two settings.** The iteration verdict is the same with one cubic level "
+                "(paper) and with our pyramid, in every group.")
     return ("**The two settings.** The iteration verdict differs between one cubic level "
-            f"(paper) and our pyramid for: {_list(changed)}. The pyramid's coarse level "
-            "starts the fine level close to the answer, where the charts are nearly flat, so "
-            "it tends to shrink whatever difference the single level shows.")
+            f"(paper) and our pyramid for: {_list(changed)}. The pyramid adds a coarse, "
+            "linearly interpolated level and restarts the fine level's simplex, with half the "
+            "step, from the coarse answer; both change the search's path, and these runs do "
+            "not tell which one moves the verdict.")
 
 
 def seam_paragraph(rows: list[dict]) -> str:

@@ -29,7 +29,8 @@ def trials_of(rows: list[dict]) -> str:
         return "no trials (not a registration study)"
     counts = {}
     for r in rows:
-        counts.setdefault(r["group"], set()).add((r.get("sweep", ""), r.get("size"), r["trial"]))
+        counts.setdefault(r["group"], set()).add((r.get("sweep", ""), repr(r.get("size")),
+                                                 r["trial"]))
     return ", ".join(f"{g}: {len(t)}" for g, t in counts.items()) + " trials"
 
 

@@ -30,23 +30,25 @@ FIGURES = {"fig1": "Fig. 1 — exp/log round trips along 2000 lines in Iwasawa c
            "sweep": "Sweep — iterations saved against the size of the misalignment"}
 
 
-def verdict(ci: tuple[float, float], paper: float | None = None) -> str:
-    """Words for a 95 % interval of "percent saved": agrees / opposite / not resolved."""
-    lo, hi = ci
+def verdict(paired, paper: float | None = None) -> str:
+    """Words for a :class:`~liegeo.reproduce.stats.Paired` "percent saved": resolved above 0,
+    below 0 (interval excludes 0 and Wilcoxon p < 0.05), or not resolved."""
+    from liegeo.reproduce.discussion import _sign
+
+    lo, hi = paired.ci_percent_saved
     if math.isnan(lo):
         return "not measurable"
-    if lo > 0:
-        word = "geometric saves (interval above 0)"
-        if paper is not None:
-            word += ", as the paper" + ("" if lo <= paper <= hi else
-                                        f" — but the paper's {paper} % is outside the interval")
-        return word
-    if hi < 0:
-        return "**geometric costs more** (interval below 0)" + (
+    inside = paper is not None and lo <= paper <= hi
+    sign = _sign(paired)
+    if sign > 0:
+        return "geometric saves" + ("" if paper is None else (
+            ", as the paper" if inside else f"; the paper's {paper} % is outside the interval"))
+    if sign < 0:
+        return "**geometric costs more**" + (
             f", against the paper's {paper} % saving" if paper is not None else "")
-    return "no difference resolved (interval contains 0)" + (
-        f"; the paper's {paper} % is " + ("inside" if lo <= paper <= hi else "outside")
-        + " the interval" if paper is not None else "")
+    return "no difference resolved" + (
+        "" if paper is None else f"; the paper's {paper} % is "
+        + ("inside" if inside else "outside") + " the interval")
 
 
 def table1_verdicts(rows: list[dict]) -> list[str]:
@@ -62,10 +64,10 @@ def table1_verdicts(rows: list[dict]) -> list[str]:
                 f"- **{group}, {setting} setting** (n = {it.n}): iterations saved "
                 f"{it.percent_saved_mean:.1f} % [{it.ci_percent_saved[0]:.1f}, "
                 f"{it.ci_percent_saved[1]:.1f}] (paper {paper['nit']} %) — "
-                f"{verdict(it.ci_percent_saved, paper['nit'])}; time saved "
+                f"{verdict(it, paper['nit'])} (p = {report._p(it.wilcoxon_p)}); time saved "
                 f"{sec.percent_saved_mean:.1f} % [{sec.ci_percent_saved[0]:.1f}, "
                 f"{sec.ci_percent_saved[1]:.1f}] (paper {paper['seconds']} %) — "
-                f"{verdict(sec.ci_percent_saved, paper['seconds'])}.")
+                f"{verdict(sec, paper['seconds'])} (p = {report._p(sec.wilcoxon_p)}).")
     return out
 
 
@@ -95,7 +97,7 @@ def seam_verdicts(rows: list[dict]) -> list[str]:
         out.append(f"- SE(3) at pitch ≈ ±90° (n = {s.n}): mean iterations geometric "
                    f"{s.mean_geometric:.1f} vs local {s.mean_local:.1f}, saved "
                    f"{s.percent_saved_mean:.1f} % [{s.ci_percent_saved[0]:.1f}, "
-                   f"{s.ci_percent_saved[1]:.1f}] — {verdict(s.ci_percent_saved)} "
+                   f"{s.ci_percent_saved[1]:.1f}] — {verdict(s)} "
                    f"(Wilcoxon p = {report._p(s.wilcoxon_p)}).")
     return out
 

@@ -1,0 +1,49 @@
+"""Tables and verdicts of the write-up on hand-made rows with known answers (no registration)."""
+
+import numpy as np
+
+from liegeo.reproduce import report
+from liegeo.reproduce.discussion import chart_distortion, iterations_paragraph
+from liegeo.reproduce.summary import trials_of
+
+
+def _rows(group, setting, geo, loc, seconds=(1.0, 1.0)):
+    rows = []
+    for k, (g, lc) in enumerate(zip(geo, loc, strict=True)):
+        for method, nit, sec in (("geometric", g, seconds[0]), ("local", lc, seconds[1])):
+            rows.append({"experiment": "table1", "group": group, "setting": setting,
+                         "method": method, "domain": "unbounded", "trial": k, "sweep": "",
+                         "size": float("nan"), "nit": int(nit), "nfev": int(2 * nit),
+                         "seconds": sec * nit, "error": 0.01, "converged": True,
+                         "success": True, "start_error": 5.0, "truth_angle_deg": 5.0})
+    return rows
+
+
+def test_table1_markdown_and_verdicts_on_known_savings():
+    rng = np.random.default_rng(0)
+    local = rng.integers(180, 220, 40)
+    rows = (_rows("SE3", "paper", local, local)                          # no difference
+            + _rows("SL2", "paper", local - 30, local)                   # geometric saves
+            + _rows("SL3", "paper", local + 30, local))                  # geometric costs
+    table = report.table1_markdown(rows)
+    saved = 100 * 30 / local.mean()
+    assert f"| SL2 | paper | 40 | iterations | {local.mean() - 30:.1f} | {local.mean():.1f} |" \
+        in table
+    assert f"{saved:.1f} [{saved:.1f}, {saved:.1f}]" in table or f"{saved:.1f} [" in table
+    words = iterations_paragraph(rows)
+    assert "fewer iterations in: SL2/paper" in words
+    assert "more in: SL3/paper" in words
+    assert "not resolved" not in words and "no difference resolved in: SE3/paper" in words
+    assert trials_of(rows) == "SE3: 40, SL2: 40, SL3: 40 trials"
+
+
+def test_chart_distortion_euler_is_isometric_iwasawa_is_not():
+    # Euler z-y-x angles at the identity are the rotation vector's components, permuted:
+    # the differential is orthogonal, all singular values 1 (translation: the identity).
+    assert np.allclose(chart_distortion("SE3"), 1.0, atol=1e-6)
+    # Iwasawa at 0: A ≈ I + θJ + aH + bE12 with J = [[0,−1],[1,0]], H = diag(1,−1),
+    # E12 = (S − J)/2, S = [[0,1],[1,0]]; liegeo's sl(2) basis is (J, H, S), so the
+    # coordinates are (θ − b/2, a, b/2): the differential below, derived by hand.
+    hand = np.array([[1, 0, -0.5], [0, 1, 0], [0, 0, 0.5]])
+    np.testing.assert_allclose(chart_distortion("SL2"),
+                               np.linalg.svd(hand, compute_uv=False), atol=1e-6)
