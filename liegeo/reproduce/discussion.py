@@ -150,8 +150,10 @@ def seam_paragraph(rows: list[dict]) -> str:
         rate[(m, dom)] = 100 * float(np.mean([r["success"] for r in chosen])) if chosen else 0
     g, loc = pair_by_trial(select(seam, method="geometric"),
                            select(seam, method="local", domain="unbounded"), "nit")
+    n = len(select(seam, method="geometric"))
     return ("**Fig. 3, the θ seam.** With the true θ just below 0 ≡ 2π and the start at "
-            f"θ = 0, success: geometric {rate[('geometric', 'unbounded')]:.0f} %, local with "
+            f"θ = 0 (n = {n} trials), success: geometric "
+            f"{rate[('geometric', 'unbounded')]:.0f} %, local with "
             f"θ unbounded {rate[('local', 'unbounded')]:.0f} %, local with θ kept in [0, 2π) "
             f"{rate[('local', 'one-period')]:.0f} %. A chart kept in one period cannot step "
             "from θ = 0 to θ = −ε: the optimum is at the far end of its interval, so the local "
@@ -162,6 +164,71 @@ def seam_paragraph(rows: list[dict]) -> str:
             "one chooses; the geometric method does not need that choice.")
 
 
+def _success(rows: list[dict]) -> str:
+    return f"{100 * float(np.mean([r['success'] for r in rows])):.0f} %" if rows else "–"
+
+
+def gimbal_paragraph(rows: list[dict], table1_rows: list[dict]) -> str:
+    """Gimbal lock: success and iterations of both methods, against Table I's SE(3)."""
+    gimbal = select(rows, group="SE3")
+    if not gimbal:
+        return ""
+    geo, loc = select(gimbal, method="geometric"), select(gimbal, method="local")
+    away = select(table1_rows, group="SE3", setting="paper")
+    both = [t for t in {r["trial"] for r in geo}
+            if select(geo, trial=t)[0]["success"] and select(loc, trial=t)
+            and select(loc, trial=t)[0]["success"]]
+    g, lc = pair_by_trial([r for r in geo if r["trial"] in both],
+                          [r for r in loc if r["trial"] in both], "nit")
+    text = ("**Gimbal lock.** With the true pitch within 5° of ±90° and the start a few degrees "
+            f"away, success: geometric {_success(geo)}, local (Euler z-y-x) {_success(loc)} "
+            f"(n = {len(geo)}); away from the lock (Table I, SE(3), paper setting): "
+            f"{_success(select(away, method='geometric'))} and "
+            f"{_success(select(away, method='local'))}.")
+    if len(g):
+        text += (f" On the {len(g)} trials both solved, mean iterations {g.mean():.1f} "
+                 f"(geometric) vs {lc.mean():.1f} (local).")
+    return text + (" Near the lock yaw and roll turn about nearly one axis: the Euler simplex "
+                   "is almost flat on SO(3) in one direction, which can stop it before the "
+                   "optimum. The geometric simplex does not see the chart.")
+
+
+def sweep_paragraph(rows: list[dict]) -> str:
+    """Where success falls off, and whether any size resolves a saving."""
+    parts = []
+    for group, kind in (("SE3", "rotation"), ("SL2", "rotation"), ("SL2", "stretch")):
+        cell = select(rows, group=group, sweep=kind)
+        if not cell:
+            continue
+        sizes = sorted({r["size"] for r in cell})
+        ok = {m: [s for s in sizes if np.mean([r["success"] for r in
+                                              select(cell, size=s, method=m)]) >= 0.5]
+              for m in ("geometric", "local")}
+        resolved = []
+        for size in sizes:
+            st = stats_for(cell, size)
+            if _sign(st):
+                resolved.append(f"{size:g} ({st.percent_saved_mean:+.0f} %)")
+        parts.append(f"{group} {kind}: at least half the trials succeed up to "
+                     f"{max(ok['geometric'], default=float('nan')):g} (geometric) and "
+                     f"{max(ok['local'], default=float('nan')):g} (local); a saving or loss "
+                     f"in iterations is resolved at: {_list(resolved)}")
+    if not parts:
+        return ""
+    return ("**Sweep.** " + "; ".join(parts) + ". Past the capture range of a registration "
+            "started at the identity both methods stop in a wrong maximum of MI, and their "
+            "iteration counts no longer compare like with like (see the success panels).")
+
+
+def stats_for(cell: list[dict], size: float):
+    """Paired iteration statistics of one sweep size."""
+    from liegeo.reproduce import stats
+
+    g, lc = pair_by_trial(select(cell, size=size, method="geometric"),
+                          select(cell, size=size, method="local"), "nit")
+    return stats.paired(g, lc)
+
+
 def discussion(done: dict[str, list[dict]]) -> str:
     """All paragraphs that the finished experiments support."""
     parts = []
@@ -170,6 +237,9 @@ def discussion(done: dict[str, list[dict]]) -> str:
         parts += [iterations_paragraph(rows), cost_paragraph(rows), settings_paragraph(rows)]
     if "singularities" in done:
         parts.append(seam_paragraph(done["singularities"]))
+        parts.append(gimbal_paragraph(done["singularities"], done.get("table1", [])))
+    if "sweep" in done:
+        parts.append(sweep_paragraph(done["sweep"]))
     parts.append("**What the paper does not say**, so that we had to choose (and a different "
                  "choice could move the numbers): its stopping ε, start simplex and step "
                  "sizes, the ranges its 50 transforms were drawn from, whether MI used all "
