@@ -111,11 +111,17 @@ def singularities_markdown(rows: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
+def _both(rows: Sequence[dict]) -> int:
+    """Trials in which both methods succeeded."""
+    g, loc = pairs(rows, "success")
+    return int(np.sum((g > 0) & (loc > 0)))
+
+
 def sweep_markdown(rows: Sequence[dict]) -> str:
     """Per swept size: iterations saved (mean, 95 % CI), % saved, success of both methods."""
     head = ("| group | swept | size | n | iterations saved (local − geo) [95 % CI] | saved % "
-            "[95 % CI] | Wilcoxon p | success geo | success local |\n"
-            "|---|---|---|---|---|---|---|---|---|")
+            "[95 % CI] | Wilcoxon p | success geo | success local | both succeed |\n"
+            "|---|---|---|---|---|---|---|---|---|---|")
     lines = [head]
     for group, kind in (("SE3", "rotation"), ("SL2", "rotation"), ("SL2", "stretch")):
         cell = select(rows, group=group, sweep=kind)
@@ -126,7 +132,7 @@ def sweep_markdown(rows: Sequence[dict]) -> str:
                          f"{_ci((-s.ci_mean_difference[1], -s.ci_mean_difference[0]))} | "
                          f"{_f(s.percent_saved_mean)} {_ci(s.ci_percent_saved)} | "
                          f"{_p(s.wilcoxon_p)} | {_rate(select(part, method='geometric'))} | "
-                         f"{_rate(select(part, method='local'))} |")
+                         f"{_rate(select(part, method='local'))} | {_both(part)} |")
     return "\n".join(lines)
 
 
