@@ -70,15 +70,41 @@ def iterations_paragraph(rows: list[dict]) -> str:
             f"significantly fewer iterations in: {_list(groups[1])}; significantly more in: "
             f"{_list(groups[-1])}; no difference resolved in: {_list(groups[0])}. "
             "(Resolved: the 95 % bootstrap interval of the percent saved excludes 0 and the "
-            "Wilcoxon p-value is below 0.05; the paper: 8.6 / 16.9 / 14.1 %.) "
-            "A mechanism the rows are consistent with (a hypothesis, not a proof): the "
-            "singular values of each chart's differential at the identity, measured in the "
-            "group's exponential coordinates, are " + _distortion_words() + ". Euler angles "
-            "agree with the group's coordinates to first order, so near the identity — where "
-            "these trials start and end — the two SE(3) simplices take almost the same "
-            "steps; the Iwasawa charts of SL(n) stretch and shear the start simplex from the "
-            "first step (the shear coordinate mixes with the rotation), which is where the "
-            "geometric search has something to gain.")
+            "Wilcoxon p-value is below 0.05; the paper: 8.6 / 16.9 / 14.1 %.)"
+            + chart_paragraph(rows))
+
+
+#: A chart counts as distorted at the identity when its singular values spread beyond this.
+DISTORTED = 1.01
+
+
+def chart_paragraph(rows: list[dict]) -> str:
+    """What the chart's distortion at the identity does and does not explain (paper setting)."""
+    sign, distorted = {}, {}
+    for group in report.PAPER_TABLE1:
+        st = report.table1_stats(rows, group, "paper")
+        if st:
+            sign[group] = _sign(st["nit"])
+            sv = chart_distortion(group)
+            distorted[group] = sv.max() / sv.min() > DISTORTED
+    saves = [g for g in sign if sign[g] > 0]
+    flat_costs = [g for g in sign if sign[g] < 0 and not distorted[g]]
+    distorted_no_gain = [g for g in sign if distorted[g] and sign[g] <= 0]
+    text = (" The singular values of each chart's differential at the identity, in the "
+            "group's exponential coordinates, are " + _distortion_words() + ": Euler angles "
+            "agree with the group's coordinates to first order, the Iwasawa charts shear and "
+            "stretch the start simplex from the first step. In the paper setting the "
+            f"geometric method saves iterations in: {_list(saves)}.")
+    if distorted_no_gain:
+        text += (f" The distortion alone does not predict that: {_list(distorted_no_gain)} "
+                 "has the same kind of chart and no saving.")
+    if flat_costs:
+        text += (f" Where the chart is isometric at the identity ({_list(flat_costs)}) the "
+                 "geometric method needed *more* iterations: its extrinsic-mean centroid and "
+                 "geodesic trial points differ from the chart's straight lines only at second "
+                 "order, yet over a hundred iterations such differences change the count; these "
+                 "runs show the size of the effect, not its cause.")
+    return text
 
 
 def cost_paragraph(rows: list[dict]) -> str:
