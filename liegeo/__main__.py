@@ -11,9 +11,10 @@ import argparse
 import sys
 
 from liegeo import __version__, cli_register, demo
+from liegeo.reproduce import cli as reproduce_cli
 
 #: The subcommand modules, in the order ``--help`` lists them.
-COMMANDS = (demo, cli_register)
+COMMANDS = (demo, cli_register, reproduce_cli)
 
 
 def build_parser() -> argparse.ArgumentParser:

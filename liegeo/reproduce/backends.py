@@ -1,0 +1,145 @@
+"""Run independent trials in parallel: joblib's loky processes, or a Dask cluster.
+
+:func:`run_tasks` maps a module-level function over task specs and returns
+the results **in task order**, whatever the backend and the number of jobs,
+so the rows of an experiment do not depend on how it was run.
+
+* ``backend="loky"`` (default): ``joblib.Parallel(n_jobs=jobs, backend="loky")``;
+  ``jobs=1`` runs in this process.
+* ``backend="dask"``: ``dask.distributed``. With ``scheduler="tcp://host:8786"``
+  the tasks go to that existing cluster (its workers need liegeo installed);
+  otherwise a :class:`~distributed.LocalCluster` of ``jobs`` single-threaded
+  worker processes is started for the call and closed after it.
+
+Progress: a tqdm bar over the tasks on a terminal; otherwise (a log file, CI)
+one line per call when it ends, ``<desc>: <n> trials in <s> s``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+#: Backends :func:`run_tasks` knows.
+BACKENDS = ("loky", "dask")
+
+
+def _bar(total: int, desc: str):
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="trial", leave=True)
+
+
+def _check(jobs: int, backend: str, scheduler: str | None) -> None:
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if int(jobs) != jobs or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, got {jobs!r}")
+    if scheduler is not None and backend != "dask":
+        raise ValueError("--scheduler is an address of a Dask scheduler; use --backend dask")
+
+
+def _loky_map(jobs: int):
+    from joblib import Parallel, delayed
+
+    def run(func: Callable, tasks: Sequence, bar) -> list:
+        # a generator in task order (loky's reusable executor keeps its workers between calls)
+        out = []
+        for r in Parallel(n_jobs=jobs, backend="loky", return_as="generator")(
+                delayed(func)(t) for t in tasks):
+            out.append(r)
+            if bar is not None:
+                bar.update(1)
+        return out
+
+    return run
+
+
+def _dask_map(client):
+    from distributed import as_completed
+
+    def run(func: Callable, tasks: Sequence, bar) -> list:
+        futures = client.map(func, list(tasks), pure=False)
+        for _ in as_completed(futures):
+            if bar is not None:
+                bar.update(1)
+        return client.gather(futures)          # in task order
+
+    return run
+
+
+@contextlib.contextmanager
+def pool(jobs: int = 1, backend: str = "loky", scheduler: str | None = None,
+         log: Callable[[str], None] | None = None) -> Iterator[Callable[..., list]]:
+    """A ``run(func, tasks, desc)`` that maps ``func`` over ``tasks`` in task order, kept open
+    for several calls (one Dask cluster or client for all of them).
+
+    Parameters are those of :func:`run_tasks`.
+    """
+    _check(jobs, backend, scheduler)
+    say = log or (lambda s: print(s, file=sys.stderr, flush=True))
+    client = cluster = None
+    if backend == "dask":
+        from distributed import Client, LocalCluster
+
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=int(jobs), threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+        client = Client(scheduler if scheduler is not None else cluster)
+    mapper = _dask_map(client) if client is not None else _loky_map(int(jobs))
+
+    def run(func: Callable, tasks: Sequence, desc: str = "trials") -> list:
+        start = time.perf_counter()
+        bar = _bar(len(tasks), desc)
+        try:
+            results = mapper(func, tasks, bar)
+        finally:
+            if bar is not None:
+                bar.close()
+        if bar is None:
+            say(f"{desc}: {len(tasks)} trials in {time.perf_counter() - start:.0f} s "
+                f"({backend}, {jobs} job{'s' if jobs > 1 else ''})")
+        return results
+
+    try:
+        yield run
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_tasks(func: Callable[[Any], Any], tasks: Sequence, *, jobs: int = 1,
+              backend: str = "loky", scheduler: str | None = None, desc: str = "trials",
+              log: Callable[[str], None] | None = None) -> list:
+    """``[func(t) for t in tasks]``, computed in parallel, in task order.
+
+    Parameters
+    ----------
+    func : callable
+        A module-level (picklable) function of one task.
+    tasks : sequence
+        Picklable task specs.
+    jobs : int
+        Worker processes (loky: ``n_jobs``; dask: LocalCluster workers).
+    backend : {"loky", "dask"}
+    scheduler : str, optional
+        Address of an existing Dask scheduler (dask only).
+    desc : str
+        Label of the progress bar / log line.
+    log : callable, optional
+        Where the non-terminal line goes (default: print to stderr).
+
+    Returns
+    -------
+    list
+        ``func(t)`` for each task, in the order of ``tasks``.
+    """
+    with pool(jobs, backend, scheduler, log) as run:
+        return run(func, tasks, desc)

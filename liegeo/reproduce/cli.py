@@ -1,0 +1,106 @@
+"""``python -m liegeo reproduce {table1,fig1,…,all}``: run the paper's experiments, write CSVs,
+figures and ``summary.md`` under ``--out``.
+
+The subcommand interface of ``liegeo.__main__``: :func:`add_parser` adds the
+``reproduce`` subparser, :func:`main` runs it and returns the exit status.
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+import time
+
+from liegeo.reproduce import experiments as ex
+from liegeo.reproduce import figures
+from liegeo.reproduce.results import read_curves, read_rows, select
+
+#: What the command accepts: each experiment, "fig3" (= singularities), "all".
+CHOICES = ("table1", "fig1", "fig2", "fig3", "fig4", "fig5", "singularities", "sweep", "all")
+
+#: Each convergence figure's group.
+FIGURE_GROUP = {"fig2": "SL2", "fig4": "SE3", "fig5": "SL3"}
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``reproduce`` subcommand to an ``argparse`` subparsers object."""
+    p = subparsers.add_parser(
+        "reproduce", help="reproduce the paper's Section IV (Table I, Figs. 1-5) with statistics",
+        description=__doc__.split("\n\n")[0])
+    p.add_argument("experiment", choices=CHOICES,
+                   help="what to run ('all': every experiment, then summary.md)")
+    p.add_argument("--trials", type=int, default=50, help="trials per group (default 50)")
+    p.add_argument("--jobs", type=int, default=1, help="parallel worker processes (default 1)")
+    p.add_argument("--backend", choices=("loky", "dask"), default="loky",
+                   help="joblib's loky processes (default) or a Dask cluster")
+    p.add_argument("--scheduler", default=None,
+                   help="address of an existing Dask scheduler, e.g. tcp://host:8786 "
+                        "(default with --backend dask: a LocalCluster of --jobs workers)")
+    p.add_argument("--fast", action="store_true", help="small images and sweeps (tests)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every draw (default 0)")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reproduce-output"),
+                   help="output folder (default reproduce-output/)")
+    return p
+
+
+def draw(name: str, opts: ex.RunOptions) -> None:
+    """Draw the figures of a study from its files in ``opts.out`` (after any round)."""
+    out = opts.out
+    if name in ("table1", *FIGURE_GROUP):
+        for fig, group in FIGURE_GROUP.items():
+            source = "table1" if name == "table1" else name
+            if name not in ("table1", fig):
+                continue
+            rows = select(read_rows(out / f"{source}.csv"), group=group, setting="paper")
+            if rows:
+                figures.convergence(rows, read_curves(out / f"{source}_mi.npz", rows), group,
+                                    out / f"{fig}.png")
+    elif name == "singularities":
+        rows = read_rows(out / "singularities.csv")
+        t1 = out / "table1.csv"
+        figures.singularities(rows, read_curves(out / "singularities_mi.npz", rows),
+                              out / "fig3.png", read_rows(t1) if t1.exists() else ())
+    elif name == "sweep":
+        figures.sweep(read_rows(out / "sweep.csv"), out / "sweep.png")
+
+
+def studies(name: str, opts: ex.RunOptions) -> list[ex.Study]:
+    """The studies an experiment name runs ("all": every registration study, interleaved)."""
+    if name in FIGURE_GROUP:
+        return [ex.table1_study(opts, groups=(FIGURE_GROUP[name],), settings=("paper",),
+                                name=name)]
+    by_name = {"table1": ex.table1_study, "singularities": ex.singularities_study,
+               "fig3": ex.singularities_study, "sweep": ex.sweep_study}
+    if name == "all":
+        return [ex.table1_study(opts), ex.singularities_study(opts), ex.sweep_study(opts)]
+    return [by_name[name](opts)] if name in by_name else []
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run ``args.experiment`` (or all of them) and write ``summary.md``; 0 on success."""
+    from liegeo.reproduce.summary import write_summary
+
+    if args.trials < 2:
+        print("reproduce: --trials must be at least 2 (paired statistics)", file=sys.stderr)
+        return 2
+    opts = ex.RunOptions(trials=args.trials, jobs=args.jobs, backend=args.backend,
+                         scheduler=args.scheduler, fast=args.fast, seed=args.seed, out=args.out)
+    opts.out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    if args.experiment in ("fig1", "all"):
+        figures.injectivity(ex.injectivity(opts), opts.out / "fig1.png")
+        write_summary(opts.out)
+
+    def after_round(names: list[str]) -> None:
+        for name in names:
+            draw(name, opts)
+        write_summary(opts.out)           # after each round: a partial run is usable
+
+    work = studies(args.experiment, opts)
+    if work:
+        ex.run_studies(work, opts, after_round=after_round)
+    print(f"reproduce {args.experiment}: wrote {opts.out}/ in "
+          f"{time.perf_counter() - start:.0f} s", file=sys.stderr)
+    return 0
+
