@@ -158,6 +158,9 @@ def run_trial(spec: TrialSpec) -> dict:
     if spec.fast:
         options["xtol_mm"] = FAST_XTOL_MM
     init = None if spec.init is None else _square(spec.init)
+    # The start is always explicit (the identity unless the trial gives one), so the
+    # paper's comparison does not follow register's default start (moments, since issue 12).
+    start = np.eye(len(truth)) if init is None else init
     if spec.domain == "one-period":
         if spec.method != "local" or options["levels"] != (1,) or init is not None:
             raise ValueError("the one-period chart is for the local method, paper setting, "
@@ -166,13 +169,12 @@ def run_trial(spec: TrialSpec) -> dict:
                                      seed=spec.seed, xtol_mm=options.get("xtol_mm"))
         converged = res.converged
     elif spec.domain == "unbounded":
-        res = register(fixed, moving, spec.group, method=spec.method, init=init,
+        res = register(fixed, moving, spec.group, method=spec.method, init=start,
                        seed=spec.seed, progress=False, **options)
         converged = res.converged
     else:
         raise ValueError(f"domain must be 'unbounded' or 'one-period', got {spec.domain!r}")
     error = registration_errors(res.matrix, truth, fixed, threshold)["mean_mm"]
-    start = np.eye(len(truth)) if init is None else init
     start_error = registration_errors(start, truth, fixed, threshold)["mean_mm"]
     row = {"experiment": spec.experiment, "group": spec.group, "setting": spec.setting,
            "method": spec.method, "domain": spec.domain, "trial": spec.trial,
