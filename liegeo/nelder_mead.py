@@ -552,7 +552,7 @@ class _Run:
 
     def __init__(self, f, group, space, chart, options, callback):
         self.f, self.group, self.chart, self.o, self.callback = f, group, chart, options, callback
-        self.g = space
+        self.g = space.unchecked      # inputs were checked once, in _start_simplex
         if chart is not None:
             self.element = self._from_chart
         self.t = options.trial_parameters
