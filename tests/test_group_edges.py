@@ -169,20 +169,26 @@ def test_det_tolerance_is_relative_to_the_entries_not_loose(g):
 
 
 # ---------------------------------------------------- membership (issue 14)
-from liegeo import SE2, SE3, SO2, nelder_mead  # noqa: E402
+from liegeo import SE2, SE3, SO2, Sim2, Sim3, nelder_mead  # noqa: E402
 
-MEMBER_GROUPS = [SO2(), SO3(), SE2(), SE3(), SL2(), SL3()]
+MEMBER_GROUPS = [SO2(), SO3(), SE2(), SE3(), SL2(), SL3(), Sim2(), Sim3()]
 
 
 def non_member(g):
-    """A matrix of the right shape and finite, but off the group: the square block doubled."""
+    """A matrix of the right shape and finite, but off the group: the linear block doubled
+    (a similarity with one axis doubled, since a doubled block is a similarity)."""
     x = g.identity().copy()
-    k = x.shape[0] - (1 if g.name.startswith("SE") else 0)
-    x[:k, :k] *= 2.0
+    k = x.shape[0] - (1 if g.has_translation else 0)
+    if g.name.startswith("Sim"):
+        x[0, 0] *= 2.0
+    else:
+        x[:k, :k] *= 2.0
     return x
 
 
 def defect(g):
+    if g.name.startswith("Sim"):
+        return r"‖\(M/s\)ᵀ\(M/s\) − I‖_F"
     return r"‖RᵀR − I‖_F" if g.name[:2] in ("SO", "SE") else r"\|det − 1\|"
 
 
@@ -254,6 +260,28 @@ def test_unchecked_is_a_drop_in_for_the_optimiser(g):
             for space in (g, g.unchecked)]
     np.testing.assert_array_equal(runs[0].x, runs[1].x)
     assert runs[0].nit == runs[1].nit and runs[0].nfev == runs[1].nfev
+
+
+@pytest.mark.parametrize("g", [SE3(), SL3(), Sim3()], ids=["SE3", "SL3", "Sim3"])
+def test_the_optimiser_checks_its_inputs_once_and_returns_the_users_group(g, tmp_path):
+    # the inner loop runs on g.unchecked; x0, the start simplex and the steps are still
+    # refused with the checked group's errors, and the result names the user's group.
+    def f(x):
+        return float(np.sum((x - g.identity()) ** 2))
+
+    with pytest.raises(NotInGroupError, match=rf"{g.name}: not a group element"):
+        nelder_mead(f, non_member(g), g)
+    simplex = np.concatenate([g.identity()[None], g.random(0, scale=0.2, size=g.dim)])
+    simplex[2] = non_member(g)
+    with pytest.raises(NotInGroupError, match=rf"{g.name}: not a group element"):
+        nelder_mead(f, g.identity(), g, initial_simplex=simplex)
+    with pytest.raises(ValueError, match="steps must be finite and non-zero"):
+        nelder_mead(f, g.identity(), g, steps=np.r_[np.zeros(1), np.ones(g.dim - 1)])
+    res = nelder_mead(f, g.random(1, scale=0.1), g, maxiter=5)
+    assert res.group is g and not res.group._trusted
+    res.save(tmp_path / "run.npz")
+    loaded = type(res).load(tmp_path / "run.npz")
+    assert repr(loaded.group) == repr(g) and loaded.group == g and not loaded.group._trusted
 
 
 @pytest.mark.parametrize("scale", [0.05, 0.5, 1.5])

@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
-from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng
+from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng, fast_members
 from liegeo.groups.rotations import (
     KARCHER_MAXITER,
     KARCHER_TOL,
@@ -51,6 +51,7 @@ from liegeo.groups.rotations import (
     _check_points,
     _hat_so2,
     _hat_so3,
+    _is_rotation_fast,
     _norm3,
     _project_so,
     _raise_if_not_rotation,
@@ -158,6 +159,21 @@ def _assemble(M: Array, t: Array) -> Array:
     return X
 
 
+def _is_similarity_fast(T: list, tol: float) -> bool:
+    """One 3×3 or 4×4 ``T`` (nested lists) passing :meth:`_Similarity.check`: last row
+    ``[0, …, 0, 1]`` to ``tol``, a non-zero linear block M and ``M/s`` a rotation
+    (:func:`_is_rotation_fast`) with ``s = ‖M‖_F/√n``; False for NaN/inf."""
+    *rows, last = T
+    n = len(rows)
+    if not (max(abs(c) for c in last[:n]) <= tol and abs(last[n] - 1.0) <= tol
+            and math.isfinite(sum(r[n] for r in rows))):
+        return False
+    s = math.sqrt(sum(c * c for r in rows for c in r[:n]) / n)
+    if not (s > 0.0 and math.isfinite(s)):
+        return False
+    return _is_rotation_fast([[c / s for c in r[:n]] for r in rows], tol)
+
+
 def _scale_of(M: Array) -> Array:
     """Scale ``s = ‖M‖_F/√n`` of linear blocks ``M = s R`` ``(..., n, n)``, shape ``(...)``."""
     return np.sqrt(np.sum(M * M, axis=(-2, -1)) / M.shape[-1])
@@ -199,11 +215,11 @@ class _Similarity(LieGroup):
 
     def compose(self, a: ArrayLike, b: ArrayLike) -> Array:
         """Matrix product ``a @ b`` (apply ``b`` first), broadcasting; no re-projection."""
-        return np.matmul(a, b, dtype=float)
+        return np.matmul(self._member(a), self._member(b), dtype=float)
 
     def inverse(self, a: ArrayLike) -> Array:
         """``[[Rᵀ/s, −Rᵀt/s], [0, 1]]``, computed as ``M⁻¹ = Mᵀ/s²`` for ``M = sR``."""
-        a = np.asarray(a, dtype=float)
+        a = np.asarray(self._member(a), dtype=float)
         n = self.n
         M = a[..., :n, :n]
         Minv = _swap(M) / (np.sum(M * M, axis=(-2, -1)) / n)[..., None, None]
@@ -253,11 +269,11 @@ class _Similarity(LieGroup):
     def log(self, x: ArrayLike) -> Array:
         """Inverse of :meth:`exp`: ``(w, σ, V⁻¹ t)`` with ``σ = log s``, angle in [0, π].
 
-        Validates ``x`` with :meth:`check` first. At a rotation angle of
-        exactly π both rotation vectors ±π·axis are logarithms; the one
-        returned is the rotation group's (deterministic), with its own V⁻¹ t.
+        Validates ``x`` with :meth:`check` first (not on :attr:`unchecked`). At a
+        rotation angle of exactly π both rotation vectors ±π·axis are logarithms; the
+        one returned is the rotation group's (deterministic), with its own V⁻¹ t.
         """
-        x = self.check(x)
+        x = np.asarray(self._member(x), dtype=float)
         n = self.n
         M = x[..., :n, :n]
         s = _scale_of(M)
@@ -271,8 +287,8 @@ class _Similarity(LieGroup):
     # ---------------------------------------------------------------- geometry
     def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
         """Product-geometry step: ``[[s_b e^σ R_b exp(w), t_b + u], [0, 1]]``."""
-        base = np.asarray(base, dtype=float)
-        v = np.asarray(v, dtype=float)
+        base = np.asarray(self._member(base), dtype=float)
+        v = self._coords(v)
         w, sigma, u = self._split(v)
         n = self.n
         step = np.exp(sigma)[..., None, None] * self.rot._exp_kernel(w)
@@ -280,8 +296,8 @@ class _Similarity(LieGroup):
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Inverse of :meth:`exp_at`: ``(log(R_bᵀ R_x), log(s_x/s_b), t_x − t_b)``."""
-        base = np.asarray(base, dtype=float)
-        x = np.asarray(x, dtype=float)
+        base = np.asarray(self._member(base), dtype=float)
+        x = np.asarray(self._member(x), dtype=float)
         n = self.n
         Mb, Mx = base[..., :n, :n], x[..., :n, :n]
         sb, sx = _scale_of(Mb), _scale_of(Mx)
@@ -299,9 +315,10 @@ class _Similarity(LieGroup):
         """Product distance ``√(‖log(R_aᵀR_b)‖_F² + n log²(s_b/s_a) + ‖t_b − t_a‖²/L²)``.
 
         ``a``, ``b``: homogeneous ``(..., n+1, n+1)`` (broadcast); returns ``(...)``.
-        NaN/inf or a wrong shape raise NotInGroupError; membership is not checked.
+        A non-member raises NotInGroupError (not on :attr:`unchecked`).
         """
-        return self._guarded(lambda: self.norm(self.log_at(a, b)), a, b)
+        u = self.unchecked
+        return self._guarded(lambda: u.norm(u.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,
@@ -375,6 +392,8 @@ class _Similarity(LieGroup):
             Wrong shape, NaN/inf, last row not ``[0, …, 0, 1]`` (max deviation
             > tol), a zero linear block, or ``M/s`` not a rotation.
         """
+        if fast_members(x, self.shape, lambda e: _is_similarity_fast(e, tol)):
+            return x
         x = self._check_shape(x)
         n = self.n
         last = np.zeros(n + 1)
@@ -383,13 +402,15 @@ class _Similarity(LieGroup):
         if dev > tol:
             raise NotInGroupError(
                 f"{self.name}: not a group element: the last row deviates from "
-                f"{[0] * n + [1]} by {dev:.3g} (max), exceeding tolerance {tol:.1g}")
+                f"{[0] * n + [1]} by {dev:.3g} (max), exceeding tolerance {tol:.1g}"
+                f"{self._project_hint()}")
         M = x[..., :n, :n]
         s = _scale_of(M)
         if np.any(s == 0.0):
             raise NotInGroupError(f"{self.name}: not a group element: the linear block is zero "
-                                  "(scale 0)")
-        _raise_if_not_rotation(self.name, M / s[..., None, None], tol, what="(M/s)")
+                                  f"(scale 0){self._project_hint()}")
+        _raise_if_not_rotation(self.name, M / s[..., None, None], tol, what="(M/s)",
+                               hint=self._project_hint())
         return x
 
     def random(self, rng: int | np.random.Generator | None = None,
