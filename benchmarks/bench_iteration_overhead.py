@@ -19,8 +19,9 @@ resist the other processes better than means):
   an upper bound, most iterations need one edge) — on a simplex of the size the
   registration starts with, through the checked group and through ``group.unchecked``.
 * **engine**: ``nelder_mead`` on the group with a trivial objective (a few µs),
-  stopping tests off, per iteration: the whole cost beyond the objective
-  (group ops, ordering, history record).
+  ``xtol`` and ``ftol`` off but the collapse test at its default (as ``register``
+  runs it), per iteration: the whole cost beyond the objective (group ops,
+  ordering, stopping quantities, history record).
 
 The ratio engine / MI is the overhead of one iteration in units of one MI
 evaluation (an iteration makes 1–2 evaluations, more on a shrink); the target
@@ -95,8 +96,10 @@ def engine_cost(group, iterations: int, repeats: int) -> tuple[float, float]:
     wall, cpu = [], []
     for _ in range(repeats):
         t, c = time.perf_counter(), time.process_time()
-        res = nelder_mead(f, group.identity(), group, steps=0.05, xtol=0.0, collapse_tol=0.0,
-                          ftol=0.0, maxiter=iterations, maxfev=10**9)
+        res = nelder_mead(f, group.identity(), group, steps=0.05, xtol=0.0, ftol=0.0,
+                          maxiter=iterations, maxfev=10**9)
+        if res.nit < iterations:
+            raise RuntimeError(f"the benchmark run stopped early: {res.message}")
         wall.append((time.perf_counter() - t) / res.nit)
         cpu.append((time.process_time() - c) / res.nit)
     return 1e6 * statistics.median(wall), 1e6 * statistics.median(cpu)

@@ -80,7 +80,11 @@ class IterationRecord:
     trials : list of Trial
         Every point evaluated in the iteration, in evaluation order.
     decision : str
-        The inequality that decided the operation, with the numbers.
+        The inequality that decided the operation, with the numbers: the
+        sentence :func:`explain` writes from ``fvals_before``, ``trials`` and
+        ``operation``. It is written when first read (the optimiser leaves
+        ``decision=None``; formatting it costs more than the rest of the record)
+        unless the record was given one (a loaded file, a hand-made record).
     simplex : array, shape ``(n + 1,) + group.shape``
         The vertices after the iteration, best first.
     fvals : array, shape ``(n + 1,)``
@@ -96,10 +100,29 @@ class IterationRecord:
     centroid: Array
     operation: str
     trials: list[Trial] = field(default_factory=list)
-    decision: str = ""
+    decision: str | None = None
     simplex: Array | None = None
     fvals: Array | None = None
     diameter: float = float("nan")
+
+
+def _get_decision(record: IterationRecord) -> str:
+    """:attr:`IterationRecord.decision`: the given sentence, else :func:`explain`'s, once."""
+    text = record.__dict__.get("_decision")
+    if text is None:
+        text = explain(record.fvals_before, record.trials, record.operation) \
+            if record.trials else ""
+        record.__dict__["_decision"] = text
+    return text
+
+
+def _set_decision(record: IterationRecord, text: str | None) -> None:
+    record.__dict__["_decision"] = text
+
+
+# After @dataclass has read the field (default None): reading ``decision`` writes it lazily.
+IterationRecord.decision = property(_get_decision, _set_decision,
+                                    doc="The inequality that decided the operation.")
 
 
 def _g(value: float) -> str:

@@ -43,7 +43,6 @@ from liegeo.groups.base import Array, LieGroup
 from liegeo.history import (
     IterationRecord,
     Trial,
-    explain,
     pack_history,
     read_npz,
     unpack_history,
@@ -466,10 +465,29 @@ def _shape_of(space, edges):
     ``edges`` are the tangent coordinates ``log_at(x_1, x_i)``, i = 2 … n+1, so the
     diameter is ``max_i d(x_1, x_i)`` in the metric of ``space.norm``.
     """
-    diameter = float(np.max(space.norm(edges)))
+    return float(np.max(space.norm(edges))), _shape_of_ratio(edges)
+
+
+def _collapse_ratio(edges: Array, collapse_tol: float) -> float:
+    """The singular-value ratio of ``edges`` (n×n) where the collapse test needs it.
+
+    ``σ_n/σ_1 ≥ |det E| / σ_1ⁿ ≥ |det E| / ‖E‖_Fⁿ`` (since ``|det E| = Π σ_i ≤
+    σ_n σ_1ⁿ⁻¹``). When that bound — one LU, a third of an SVD's cost — is at
+    least twice ``collapse_tol``, the test cannot fire and the bound is returned;
+    otherwise the exact ratio (the margin 2 covers the rounding of the
+    determinant, relative ~n·ε·κ, far below 1 wherever the bound reaches 2e-10).
+    """
+    size = float(np.sum(edges * edges)) ** (0.5 * len(edges))
+    if size > 0.0:
+        bound = abs(float(np.linalg.det(edges))) / size
+        if bound >= 2.0 * collapse_tol:          # False for NaN: then the exact ratio
+            return bound
+    return _shape_of_ratio(edges)
+
+
+def _shape_of_ratio(edges: Array) -> float:
     sv = np.linalg.svd(edges, compute_uv=False)
-    ratio = float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
-    return diameter, ratio
+    return float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0
 
 
 def _real(out: object) -> float:
@@ -559,6 +577,8 @@ class _Run:
         self.nfev, self.restarts = 0, 0
         self.history: list[IterationRecord] = []
         self.X = self.E = self.F = self.edges = None     # read by result() at any moment
+        #: max_i d(x_1, x_i); the edges' singular-value ratio, or (see _collapse_ratio) a
+        #: lower bound of it that already clears collapse_tol
         self.diameter, self.ratio = math.inf, 1.0
 
     def value(self, e):
@@ -597,7 +617,9 @@ class _Run:
         order = np.argsort(F) if order is None else order
         self.X, self.E, self.F = X[order], E[order], F[order]
         self.edges = self.g.log_at(self.X[0], self.X[1:]) if edges is None else edges
-        self.diameter, self.ratio = _shape_of(self.g, self.edges)
+        # the exact diameter of _shape_of; the ratio exact where the collapse test needs it
+        self.diameter = float(self.g.norm(self.edges).max())
+        self.ratio = _collapse_ratio(self.edges, self.o.collapse_tol)
 
     def start(self, vertices):
         """Evaluate and sort the start vertices (unevaluated ones keep f = inf)."""
@@ -707,7 +729,7 @@ class _Run:
         return IterationRecord(
             iteration=len(self.history), simplex_before=E, fvals_before=F,
             centroid=self.element(c), operation=operation, trials=trials,
-            decision=explain(F, trials, operation), simplex=self.E, fvals=self.F,
+            simplex=self.E, fvals=self.F,
             diameter=self.diameter)
 
     def replace_worst(self, x, e, v):

@@ -342,3 +342,39 @@ def test_options_live_in_one_frozen_place():
     for bad in (True, -1, 2.5, math.nan, "5"):
         with pytest.raises(ValueError, match="maxiter must be a non-negative integer"):
             NelderMeadOptions(maxiter=bad)
+
+
+def test_the_cheap_collapse_bound_never_hides_a_collapse():
+    """_collapse_ratio returns the exact SVD ratio, or a lower bound |det E|/‖E‖_Fⁿ that is
+    ≥ 2·collapse_tol; checked against numpy's SVD on random and nearly singular matrices."""
+    from liegeo.nelder_mead import _collapse_ratio
+
+    rng = np.random.default_rng(5)
+    for n in (2, 4, 8):
+        for k in range(-14, 1):           # smallest singular value 10^k (largest ~1)
+            U, _ = np.linalg.qr(rng.standard_normal((n, n)))
+            V, _ = np.linalg.qr(rng.standard_normal((n, n)))
+            E = U @ np.diag(np.r_[1.0, rng.uniform(0.1, 1.0, n - 2), 10.0 ** k][:n]) @ V
+            sv = np.linalg.svd(E, compute_uv=False)
+            exact = sv[-1] / sv[0]
+            for tol in (0.0, 1e-10, 1e-6):
+                r = _collapse_ratio(E, tol)
+                # never above the ratio but for the rounding of det E: LU is backward
+                # stable, an absolute error ~n·ε·‖E‖ⁿ, i.e. ≤ 8·2.2e-16·(growth) on the bound
+                assert r <= exact + 1e-14
+                assert (r < tol) == (exact < tol)                    # the same verdict
+                if r < 2 * tol:
+                    assert r == exact                                # exact where it matters
+    assert _collapse_ratio(np.zeros((3, 3)), 1e-10) == 0.0
+
+
+def test_the_decision_is_written_lazily_and_equals_explain():
+    from liegeo.history import explain
+
+    res = nelder_mead(bowl, np.zeros(3), Rn(3), steps=0.3, maxiter=40)
+    ops = set()
+    for rec in res.history:
+        assert "_decision" not in rec.__dict__ or rec.__dict__["_decision"] is None
+        assert rec.decision == explain(rec.fvals_before, rec.trials, rec.operation)
+        ops.add(rec.operation)
+    assert len(ops) >= 3                  # several branches of explain were exercised

@@ -54,6 +54,18 @@ def _swap(a: Array) -> Array:
     return np.swapaxes(a, -1, -2)
 
 
+def _eye(n: int) -> Array:
+    """The n×n identity, read-only and made once (``np.eye`` costs ~1 µs a call)."""
+    eye = _EYES.get(n)
+    if eye is None:
+        eye = _EYES[n] = np.eye(n)
+        eye.flags.writeable = False
+    return eye
+
+
+_EYES: dict[int, Array] = {}
+
+
 def _fro(a: Array) -> Array:
     """Frobenius norm ``‖a‖_F`` over the last two axes (``add.reduce``: no Python wrapper)."""
     return np.sqrt(np.add.reduce(a * a, axis=(-2, -1)))
@@ -434,14 +446,14 @@ def _expm(X: Array) -> Array:
         s = np.where(mant * 2.0 ** e > 1.0, e, 0)
         Y = np.ldexp(Y, -s[:, None, None])
     powers = np.empty((4,) + Y.shape)           # I, Y, Y², Y³ (Paterson–Stockmeyer blocks)
-    powers[0] = np.eye(n)
+    powers[0] = _eye(n)
     powers[1] = Y
     np.matmul(Y, Y, out=powers[2])
     np.matmul(powers[2], Y, out=powers[3])
     flat = powers.reshape(4, -1)
     Y4 = powers[2] @ powers[2]
     c = _TAYLOR
-    P = c[16] * np.eye(n)
+    P = c[16] * _eye(n)
     for j in (3, 2, 1, 0):                      # block j: Σᵢ c₄ⱼ₊ᵢ Yⁱ as one product
         P = (c[4 * j:4 * j + 4] @ flat).reshape(Y.shape) + Y4 @ P
     for r in range(int(s.max(initial=0))):
@@ -473,7 +485,7 @@ def _sqrtm_db(A: Array) -> tuple[Array, Array]:
     iteration may then "converge" to an inaccurate root, which only the
     residual reveals.
     """
-    eye = np.eye(A.shape[-1])
+    eye = _eye(A.shape[-1])
     M, Y = A, A
     err = _fro(M - eye)
     polished = False
@@ -512,7 +524,7 @@ def _log_series(E: Array, k: Array) -> Array:
     small numpy calls, against 8 batched solves for a Padé approximant.
     """
     n = E.shape[-1]
-    Y = np.linalg.inv(2.0 * np.eye(n) + E) @ E       # = E (2I + E)⁻¹ (they commute); κ ≤ 3
+    Y = np.linalg.inv(2.0 * _eye(n) + E) @ E       # = E (2I + E)⁻¹ (they commute); κ ≤ 3
     y = float(_fro(Y).max(initial=0.0))
     m = 0
     while y ** (2 * m + 2) / ((2 * m + 3) * (1.0 - y * y)) > SERIES_TOL:
@@ -535,7 +547,7 @@ def _logm_iss(A: Array) -> tuple[Array, Array]:
     ``‖A^(1/2ᵏ) − I‖_F ≤ ISS_RADIUS``, then :func:`_log_series`. ``ok`` False
     where a root failed its residual test (the caller decides what then).
     """
-    eye = np.eye(A.shape[-1])
+    eye = _eye(A.shape[-1])
     E = A - eye
     todo = _fro(E) > ISS_RADIUS
     k = np.zeros(len(A))

@@ -173,6 +173,11 @@ class _SpecialLinear(LieGroup):
         """Traceless matrix ``(..., n, n)`` of the coordinates ``v`` (basis: module docstring)."""
         return self._hat(self._check_coords(v))
 
+    def norm(self, v: ArrayLike) -> Array:
+        """``‖hat(v)‖_F`` (the base class's), without re-checking coordinates when unchecked."""
+        X = self._hat(self._coords(v))
+        return np.sqrt(np.sum(X * X, axis=(-2, -1)))
+
     def vee(self, X: ArrayLike, tol: float = CHECK_TOL) -> Array:
         """Coordinates ``(..., dim)`` of the traceless matrix ``X``.
 
