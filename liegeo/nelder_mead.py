@@ -16,6 +16,47 @@ scipy's ``_minimize_neldermead`` writes it, with the trial points named
 ``x_r, x_e, x_oc, x_ic`` — and keeps its :class:`~liegeo.history.IterationRecord`,
 whose sentence :func:`liegeo.history.explain` writes from the record's numbers.
 
+One iteration (MATH.md §3, the paper's section III): order the n + 1
+vertices, f(x_1) ≤ … ≤ f(x_{n+1}); take the centroid c = mean(x_1 … x_n)
+(the group's extrinsic mean, eqs. (13), (27)); evaluate trial points on
+the geodesic from c away from the worst vertex,
+``p(t) = group.geodesic(c, x_{n+1}, -t)`` = c·exp(−t·log(c⁻¹x_{n+1})) —
+reflection x_r = p(α), expansion x_e = p(αγ), outside contraction
+x_oc = p(αβ), inside contraction x_ic = p(−β) — and accept one by the
+classical rules; otherwise shrink, ``x_i ← exp_at(x_1, δ·log_at(x_1, x_i))``
+(the geodesic from x_1 towards x_i at δ). The comparisons, the
+tie-breaking of the ordering (``np.argsort``) and the counting of
+evaluations are those of scipy's ``_minimize_neldermead``, so on ``Rn``
+both take the same steps to the bit. The inner loop calls ``group.unchecked``
+(the user's inputs are checked once, at the start); the result names the
+user's group.
+
+The objective ``f(x)`` receives a copy of a group element and must return
+one real number: a Python ``float`` or ``int``, a numpy real scalar, or a real
+array of size 1. Anything else — ``str``, ``bytes``, ``None``, ``bool``,
+``complex``, arrays of another size — is refused with a ``TypeError`` naming
+the returned type (a ``bool`` too: a comparison returned where a cost was
+meant). NaN and ±inf are treated as ``+inf`` (a point where f is undefined is
+never preferred) and recorded as ``+inf``.
+
+The default start steps are ``h_k = DEFAULT_STEP/‖e_k‖`` (radians, millimetres,
+stretch, shear per coordinate), so that every start edge has the same length
+in the metric of the searched space (the group's; Euclidean in chart mode).
+
+Chart mode (``chart=...``, the paper's baseline) runs the same engine on
+``Rn(dim)`` minimising ``q ↦ f(group.from_coords(q, chart))`` from
+``group.to_coords(x0)``. Every point in the result and its history is
+converted back to a group element; ``xtol`` and the diameter are then
+Euclidean distances between coordinate vectors.
+
+The collapse test: the simplex counts as collapsed when its vertices are
+numerically affinely dependent, i.e. the smallest singular value of the n×n
+matrix of tangent coordinates ``log_at(x_1, x_i)`` is below ``collapse_tol``
+times the largest. A ``callback`` raising ``StopIteration`` ends the run with
+``message="callback: ..."``; a KeyboardInterrupt (a student pressing stop in
+Jupyter) returns the best simplex of the last completed iteration instead of
+raising.
+
 Example
 -------
 >>> import numpy as np
@@ -265,135 +306,77 @@ class _BudgetExhausted(Exception):
 
 
 def nelder_mead(
-    f: Callable[[Array], float],
-    x0: ArrayLike,
-    group: LieGroup | str | type[LieGroup],
-    steps: ArrayLike | None = None,
-    *,
-    chart: str | None = None,
-    alpha: float = 1.0,
-    gamma: float = 2.0,
-    beta: float = 0.5,
-    delta: float = 0.5,
-    xtol: float = 1e-6,
-    ftol: float = 0.0,
-    maxiter: int | None = None,
-    maxfev: int | None = None,
-    initial_simplex: ArrayLike | None = None,
-    adaptive: bool = False,
-    callback: Callable[[IterationRecord], object] | None = None,
-    restart: bool = False,
+    f: Callable[[Array], float], x0: ArrayLike, group: LieGroup | str | type[LieGroup],
+    steps: ArrayLike | None = None, *, chart: str | None = None, alpha: float = 1.0,
+    gamma: float = 2.0, beta: float = 0.5, delta: float = 0.5, xtol: float = 1e-6,
+    ftol: float = 0.0, maxiter: int | None = None, maxfev: int | None = None,
+    initial_simplex: ArrayLike | None = None, adaptive: bool = False,
+    callback: Callable[[IterationRecord], object] | None = None, restart: bool = False,
     collapse_tol: float = 1e-10,
 ) -> NelderMeadResult:
     """Minimise ``f`` over a Lie group by the geometric Nelder–Mead simplex search.
 
-    One iteration (MATH.md §3, the paper's section III): order the n + 1
-    vertices, f(x_1) ≤ … ≤ f(x_{n+1}); take the centroid c = mean(x_1 … x_n)
-    (the group's extrinsic mean, eqs. (13), (27)); evaluate trial points on
-    the geodesic from c away from the worst vertex,
-    ``p(t) = group.geodesic(c, x_{n+1}, -t)`` = c·exp(−t·log(c⁻¹x_{n+1})) —
-    reflection x_r = p(α), expansion x_e = p(αγ), outside contraction
-    x_oc = p(αβ), inside contraction x_ic = p(−β) — and accept one by the
-    classical rules; otherwise shrink, ``x_i ← exp_at(x_1, δ·log_at(x_1, x_i))``
-    (the geodesic from x_1 towards x_i at δ). The comparisons, the
-    tie-breaking of the ordering (``np.argsort``) and the counting of
-    evaluations are those of scipy's ``_minimize_neldermead``, so on ``Rn``
-    both take the same steps to the bit.
+    The iteration, the objective's contract and the chart mode are described in
+    the module docstring (and MATH.md §3); on ``Rn`` this is scipy's algorithm to the bit.
 
     Parameters
     ----------
     f : callable
-        ``f(x) -> float`` for a group element ``x`` of shape ``group.shape``
-        (it receives a copy). It must return one real number: a Python
-        ``float`` or ``int``, a numpy real scalar, or a real array of size 1.
-        Anything else — ``str``, ``bytes``, ``None``, ``bool``, ``complex``,
-        arrays of another size — is refused with a ``TypeError`` naming the
-        returned type (a ``bool`` is refused too: a comparison returned where a
-        cost was meant). NaN and ±inf are treated as ``+inf`` (a point where f
-        is undefined is never preferred) and recorded as ``+inf``.
+        ``f(x) -> float`` for a group element ``x`` of shape ``group.shape`` (a
+        copy): one real number; other types raise ``TypeError``; NaN and ±inf
+        count (and are recorded) as ``+inf``.
     x0 : array, shape ``group.shape``
         Start element, validated by ``group.check``.
     group : LieGroup, group class or str
-        The group searched (``Rn(n)`` gives the classical algorithm). A class
-        (``SO3``) or a name (``"SO3"``) of :data:`liegeo.groups.GROUPS` is
-        made with its defaults by :func:`liegeo.groups.by_name`.
+        The group searched (``Rn(n)``: the classical algorithm); a class or a name
+        of :data:`liegeo.groups.GROUPS` is made by :func:`liegeo.groups.by_name`.
     steps : float or array of shape ``(group.dim,)``, optional
-        Start-simplex steps h_k, one per Lie-algebra coordinate (radians,
-        millimetres, stretch, shear; in chart mode, one per chart coordinate).
-        The simplex is x0 and ``exp_at(x0, h_k e_k)``, k = 1 … n. Default:
-        h_k = 0.1/‖e_k‖, so that every start edge has length 0.1 in the metric
-        of the searched space (the group's; Euclidean in chart mode).
+        Start-simplex steps h_k per Lie-algebra (or chart) coordinate: the simplex
+        is x0 and ``exp_at(x0, h_k e_k)``. Default: every start edge has length
+        :data:`DEFAULT_STEP` in the metric of the searched space.
     chart : str, optional
-        Run the classical algorithm on this chart's coordinates instead (the
-        paper's baseline): the same engine on ``Rn(dim)`` minimising
-        ``q ↦ f(group.from_coords(q, chart))`` from ``group.to_coords(x0)``.
-        Every point in the result and its history is converted back to a group
-        element; ``xtol`` and the diameter are then Euclidean distances between
-        coordinate vectors.
+        Run the classical algorithm on this chart's coordinates (the paper's
+        baseline); results are still group elements, ``xtol`` is then Euclidean.
     alpha, gamma, beta, delta : float
         Reflection α > 0, expansion γ > 1, contraction 0 < β < 1, shrink
         0 < δ < 1 (scipy's ρ, χ, ψ, σ). Defaults are the paper's 1, 2, 1/2, 1/2.
-    xtol : float
-        Stop when the diameter ``max_i d(x_1, x_i) < xtol`` (the paper's test).
-    ftol : float
-        Also stop when ``f(x_{n+1}) − f(x_1) < ftol``; the default 0 turns this off.
+    xtol, ftol : float
+        Stop when the diameter ``max_i d(x_1, x_i) < xtol`` (the paper's test) or
+        ``f(x_{n+1}) − f(x_1) < ftol`` (default 0: off).
     maxiter, maxfev : int, optional
-        Caps on iterations and on calls of f. If neither is given both are
-        ``200·dim`` (scipy's rule); if one is given the other is unlimited. An
-        iteration that would exceed ``maxfev`` is abandoned (as in scipy): its
-        calls are counted, the simplex stays as it was.
+        Caps on iterations and on calls of f: both ``200·dim`` if neither is given
+        (scipy's rule), else the other unlimited. An iteration that would exceed
+        ``maxfev`` is abandoned, as in scipy.
     initial_simplex : array, shape ``(dim + 1,) + group.shape``, optional
         Start vertices (group elements); overrides ``x0`` and ``steps``.
     adaptive : bool
-        Use the dimension-dependent coefficients of Gao & Han (2012), as
-        scipy's ``adaptive=True``: α = 1, γ = 1 + 2/n, β = 3/4 − 1/(2n),
-        δ = 1 − 1/n. The four coefficients must then be left at their defaults.
+        Gao & Han's (2012) dimension-dependent coefficients, as scipy's.
     callback : callable, optional
-        Called as ``callback(record)`` with the :class:`IterationRecord` after
-        every iteration. Raising ``StopIteration`` stops the run
-        (``message="callback: ..."``).
+        ``callback(record)`` after every iteration; ``StopIteration`` stops the run.
     restart : bool
-        When the simplex collapses (see ``collapse_tol``), rebuild it around
-        the best vertex with the original start offsets and continue, instead
-        of stopping.
+        Rebuild a collapsed simplex around x_1 with the start offsets and go on.
     collapse_tol : float
-        The simplex counts as collapsed when its vertices are numerically
-        affinely dependent: the smallest singular value of the n×n matrix of
-        tangent coordinates ``log_at(x_1, x_i)`` is below ``collapse_tol``
-        times the largest. 0 turns the test off (scipy has none).
+        Collapsed: smallest/largest singular value of ``log_at(x_1, x_i)`` below
+        this (0: off; scipy has no such test).
 
     Returns
     -------
     NelderMeadResult
-        With ``message="interrupted"`` when a KeyboardInterrupt (a student
-        pressing stop in Jupyter) arrived: the best simplex of the last
-        completed iteration is returned instead of raising. When f was never
-        finite the run is not ``converged`` (message ``"nonfinite: ..."``).
+        Also after a KeyboardInterrupt (``message="interrupted"``); not
+        ``converged`` when f was never finite (``"nonfinite: ..."``).
 
     Raises
     ------
     NotInGroupError
         ``x0`` or a vertex of ``initial_simplex`` is not in the group.
-    TypeError
-        ``group`` is not a group, a group class or a group's name; ``f`` or
-        ``callback`` is not callable; ``f`` returned something that is not one
-        real number.
-    ValueError
-        An unknown group name; bad steps, coefficients, tolerances, caps or
-        chart; a degenerate start simplex.
+    TypeError, ValueError
+        A bad group, f, callback, return value of f, step, coefficient,
+        tolerance, cap or chart; a degenerate start simplex.
     Exception
-        Whatever ``f`` (or ``callback``) raised, unchanged, with the result so
-        far attached as ``err.partial_result`` (a :class:`NelderMeadResult`
-        whose message starts with ``"error"``).
+        Whatever ``f`` or ``callback`` raised, with the result so far attached
+        as ``err.partial_result`` (message ``"error: ..."``).
     """
-    group = _as_group(group)
-    if not callable(f):
-        raise TypeError(f"f must be callable (the objective), got {type(f).__name__}")
-    if callback is not None and not callable(callback):
-        raise TypeError(f"callback must be callable, got {type(callback).__name__}")
-    if chart is not None and chart not in group.charts:
-        raise ValueError(f"{group.name} has no chart {chart!r}; choose one of "
-                         f"{list(group.charts)} (or chart=None for the geometric search)")
+    group = _checked_call(group, f, callback, chart)
     options = NelderMeadOptions.for_dimension(
         group.dim, adaptive=adaptive, maxiter=maxiter, maxfev=maxfev, alpha=alpha,
         gamma=gamma, beta=beta, delta=delta, xtol=xtol, ftol=ftol, restart=bool(restart),
@@ -402,6 +385,19 @@ def nelder_mead(
     vertices, offsets = _start_simplex(group, space, chart, x0, steps, initial_simplex,
                                        options.collapse_tol)
     return _Run(f, group, space, chart, options, callback).search(vertices, offsets)
+
+
+def _checked_call(group: object, f: object, callback: object, chart: str | None) -> LieGroup:
+    """The group of a :func:`nelder_mead` call, after refusing a bad f, callback or chart."""
+    group = _as_group(group)
+    if not callable(f):
+        raise TypeError(f"f must be callable (the objective), got {type(f).__name__}")
+    if callback is not None and not callable(callback):
+        raise TypeError(f"callback must be callable, got {type(callback).__name__}")
+    if chart is not None and chart not in group.charts:
+        raise ValueError(f"{group.name} has no chart {chart!r}; choose one of "
+                         f"{list(group.charts)} (or chart=None for the geometric search)")
+    return group
 
 
 def _as_group(group: object) -> LieGroup:

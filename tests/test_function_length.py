@@ -1,10 +1,8 @@
 """No function body in liegeo/ is longer than 80 lines (issue 11).
 
 A function is counted as issue 11 counts it ("``register`` (151 lines)"): from
-its ``def`` to its last line, signature and docstring included.
-``nelder_mead.py`` and ``liegeo/groups/`` are being rewritten by other work of
-issue 11 (the Nelder–Mead step, the group kernels) and are left out here until
-then; every other module is checked.
+its ``def`` to its last line, signature and docstring included. Every module
+of liegeo/ is checked, ``nelder_mead.py`` and ``liegeo/groups/`` included.
 """
 
 import ast
@@ -18,10 +16,6 @@ ROOT = pathlib.Path(liegeo.__file__).parent
 
 #: The brief's limit on a function body (lines).
 MAX_BODY = 80
-
-#: Modules another part of issue 11 is rewriting (see the module docstring).
-NOT_YET = {pathlib.Path("nelder_mead.py")}
-
 
 def body_lengths(source: str) -> dict[str, int]:
     """``{qualified name: lines from def to end}`` of every function in ``source``."""
@@ -45,8 +39,13 @@ def test_the_counter_counts_whole_definitions():
     assert body_lengths(src) == {"f": 6, "C.g": 2}
 
 
-MODULES = [p for p in sorted(ROOT.rglob("*.py"))
-           if p.relative_to(ROOT).parts[0] != "groups" and p.relative_to(ROOT) not in NOT_YET]
+MODULES = sorted(ROOT.rglob("*.py"))
+
+
+def test_every_module_is_checked():
+    names = {str(p.relative_to(ROOT)) for p in MODULES}
+    assert {"nelder_mead.py", "groups/_kernels.py", "groups/similarity.py",
+            "history.py", "registration.py"} <= names
 
 
 @pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(ROOT)) for p in MODULES])

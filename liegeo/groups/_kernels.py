@@ -645,26 +645,57 @@ def _nearest_unimodular_diagonal(sig: list[float], s_last: float) -> list[float]
     conditions (21)–(23) ``d_i² − s_i σ_i d_i = λ`` define a curve; at a minimum
     at most the smallest coordinate is on the lower root (the Hessian of the
     Lagrangian must be positive on the constraint plane), so the curve is
-    parametrised by ``x = d_n``: ``λ = x² − s_n σ_n x`` and
-    ``d_j = (σ_j + √(σ_j² − σ_n² + (2x − s_n σ_n)²)) / 2``. The constraint
+    parametrised by ``x = d_n`` (:class:`_Prop1Curve`). The constraint
     ``F(x) = log x + Σ log d_j = 0`` is solved for every root, and the root of
     least cost is returned.
 
     * ``F`` increases for ``x ≥ x* = max(0, s_n σ_n / 2)`` and ``F(1) ≥ 0``: one
-      root in ``[x*, 1]``, found by safeguarded Newton.
+      root in ``[x*, 1]``, found by safeguarded Newton (:func:`_prop1_root`).
     * On ``(0, x*)`` (only if ``s_n = +1``) ``F < log(Π σ / 2)``, so roots there
       exist only if ``Π σ > 2`` (far from the group); they are bracketed on a
-      grid of 128 points and polished the same way. ``F`` may have three roots
-      (e.g. ``σ = (1.95, 1.95, 1.95)``), hence the comparison of costs.
+      grid of 128 points and polished the same way (:func:`_prop1_roots_below`).
+      ``F`` may have three roots (e.g. ``σ = (1.95, 1.95, 1.95)``), hence the
+      comparison of costs.
     """
-    last = sig[-1]
-    others = sig[:-1]
-    gaps = [s * s - last * last for s in others]
+    curve = _Prop1Curve(sig, s_last)
+    x_star = max(0.0, 0.5 * s_last * curve.last)
+    candidates = []
+    if x_star < 1.0:
+        f_star = curve(x_star)[0] if x_star > 0.0 else -math.inf
+        if f_star < 0.0:
+            candidates.append(_prop1_root(curve, x_star, 1.0, f_star))
+        elif f_star == 0.0:
+            candidates.append(x_star)
+    if s_last > 0 and math.prod(sig) > 2.0 and x_star > 0.0:
+        candidates += _prop1_roots_below(curve, x_star)
+    best, best_cost = None, math.inf
+    signs = [1.0] * len(curve.others) + [s_last]
+    for x in candidates:
+        ds = curve(x)[2] + [x]
+        cost = sum((s - e * d) ** 2 for s, e, d in zip(sig, signs, ds, strict=True))
+        if cost < best_cost:
+            best, best_cost = ds, cost
+    # Exact unit product: distribute the rounding of Π d over all coordinates.
+    scale = math.prod(best) ** (-1.0 / len(best))
+    return [d * scale for d in best]
 
-    def curve(x: float) -> tuple[float, float, list[float]]:
-        dl = 2.0 * x - s_last * last
+
+class _Prop1Curve:
+    """The stationarity curve of Proposition 1 parametrised by ``x = d_n``.
+
+    ``λ = x² − s_n σ_n x`` and ``d_j = (σ_j + √(σ_j² − σ_n² + (2x − s_n σ_n)²)) / 2``;
+    calling it at ``x`` gives ``(F(x), F'(x), [d_1 … d_{n−1}])`` with
+    ``F(x) = log x + Σ log d_j``.
+    """
+
+    def __init__(self, sig: list[float], s_last: float) -> None:
+        self.sig, self.s_last, self.last, self.others = sig, s_last, sig[-1], sig[:-1]
+        self.gaps = [s * s - self.last * self.last for s in self.others]
+
+    def __call__(self, x: float) -> tuple[float, float, list[float]]:
+        dl = 2.0 * x - self.s_last * self.last
         F, dF, ds = math.log(x), 1.0 / x, []
-        for s, g in zip(others, gaps, strict=True):
+        for s, g in zip(self.others, self.gaps, strict=True):
             r = math.sqrt(g + dl * dl)
             d = 0.5 * (s + r)
             ds.append(d)
@@ -673,59 +704,49 @@ def _nearest_unimodular_diagonal(sig: list[float], s_last: float) -> list[float]
                 dF += dl / (r * d)
         return F, dF, ds
 
-    def root(lo: float, hi: float, f_lo: float) -> float:
-        det = math.prod(sig)
-        x = min(max(last / det ** (1.0 / len(sig)), lo), hi) if det > 0.0 else lo
-        if not lo < x < hi:
-            x = 0.5 * (lo + hi)
-        for _ in range(200):
-            F, dF, _ = curve(x)
-            if F == 0.0:
-                return x
-            if (F < 0) == (f_lo < 0):
-                lo = x
-            else:
-                hi = x
-            step = F / dF if dF != 0.0 else 0.0
-            if abs(step) <= 4e-16 * x:     # converged (before the bracket test: x may be lo)
-                return x - step
-            xn = x - step
-            if not lo < xn < hi:
-                xn = 0.5 * (lo + hi)
-            if hi - lo <= 4e-16 * hi:
-                return xn
-            x = xn
-        return x
 
-    x_star = max(0.0, 0.5 * s_last * last)
-    candidates = []
-    if x_star < 1.0:
-        f_star = curve(x_star)[0] if x_star > 0.0 else -math.inf
-        if f_star < 0.0:
-            candidates.append(root(x_star, 1.0, f_star))
-        elif f_star == 0.0:
-            candidates.append(x_star)
-    if s_last > 0 and math.prod(sig) > 2.0 and x_star > 0.0:
-        grid = np.linspace(0.0, x_star, 129)[1:]
-        dl = 2.0 * grid - last
-        Fg = np.log(grid) + sum(np.log(0.5 * (s + np.sqrt(g + dl * dl)))
-                                for s, g in zip(others, gaps, strict=True))
-        Fg = np.concatenate([[-np.inf], Fg])
-        xs = np.concatenate([[0.0], grid])
-        for i in np.flatnonzero(np.sign(Fg[:-1]) != np.sign(Fg[1:])):
-            if Fg[i + 1] == 0.0:
-                candidates.append(float(xs[i + 1]))
-            else:
-                lo = float(xs[i])
-                candidates.append(root(lo, float(xs[i + 1]),
-                                       float(Fg[i]) if lo > 0.0 else -math.inf))
-    best, best_cost = None, math.inf
-    for x in candidates:
-        ds = curve(x)[2] + [x]
-        signs = [1.0] * len(others) + [s_last]
-        cost = sum((s - e * d) ** 2 for s, e, d in zip(sig, signs, ds, strict=True))
-        if cost < best_cost:
-            best, best_cost = ds, cost
-    # Exact unit product: distribute the rounding of Π d over all coordinates.
-    scale = math.prod(best) ** (-1.0 / len(best))
-    return [d * scale for d in best]
+def _prop1_root(curve: _Prop1Curve, lo: float, hi: float, f_lo: float) -> float:
+    """The root of ``F`` in the bracket ``[lo, hi]`` (``F(lo) = f_lo``): safeguarded Newton."""
+    sig, last = curve.sig, curve.last
+    det = math.prod(sig)
+    x = min(max(last / det ** (1.0 / len(sig)), lo), hi) if det > 0.0 else lo
+    if not lo < x < hi:
+        x = 0.5 * (lo + hi)
+    for _ in range(200):
+        F, dF, _ = curve(x)
+        if F == 0.0:
+            return x
+        if (F < 0) == (f_lo < 0):
+            lo = x
+        else:
+            hi = x
+        step = F / dF if dF != 0.0 else 0.0
+        if abs(step) <= 4e-16 * x:     # converged (before the bracket test: x may be lo)
+            return x - step
+        xn = x - step
+        if not lo < xn < hi:
+            xn = 0.5 * (lo + hi)
+        if hi - lo <= 4e-16 * hi:
+            return xn
+        x = xn
+    return x
+
+
+def _prop1_roots_below(curve: _Prop1Curve, x_star: float) -> list[float]:
+    """The roots of ``F`` on ``(0, x*)``: sign changes on a 128-point grid, each polished."""
+    last = curve.last
+    grid = np.linspace(0.0, x_star, 129)[1:]
+    dl = 2.0 * grid - last
+    Fg = np.log(grid) + sum(np.log(0.5 * (s + np.sqrt(g + dl * dl)))
+                            for s, g in zip(curve.others, curve.gaps, strict=True))
+    Fg = np.concatenate([[-np.inf], Fg])
+    xs = np.concatenate([[0.0], grid])
+    roots = []
+    for i in np.flatnonzero(np.sign(Fg[:-1]) != np.sign(Fg[1:])):
+        if Fg[i + 1] == 0.0:
+            roots.append(float(xs[i + 1]))
+        else:
+            lo = float(xs[i])
+            roots.append(_prop1_root(curve, lo, float(xs[i + 1]),
+                                     float(Fg[i]) if lo > 0.0 else -math.inf))
+    return roots
