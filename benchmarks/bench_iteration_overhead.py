@@ -5,6 +5,7 @@ Run from the repository root::
     .venv/bin/python benchmarks/bench_iteration_overhead.py [--repeats 30] [--iterations 150]
     .venv/bin/python benchmarks/bench_iteration_overhead.py --kernels    # the _one/_many pairs
     .venv/bin/python benchmarks/bench_iteration_overhead.py --checks     # membership checks
+    .venv/bin/python benchmarks/bench_iteration_overhead.py --engine --engine-repeats 11
 
 Measured, each as the median over ``--repeats`` (the machine may be loaded; medians
 resist the other processes better than means):
@@ -146,6 +147,17 @@ def check_costs(repeats: int) -> None:
             print(f"| {group.name} | {name} | {c:.1f} | {u:.1f} | {c - u:.1f} |")
 
 
+def engine_rows(mi: tuple[float, float], iterations: int, repeats: int) -> None:
+    """The engine columns only, for the group as given and for ``group.unchecked``."""
+    print("| group | passed | engine / iteration | engine / MI (wall) | engine / MI (CPU) |")
+    print("|---|---|---|---|---|")
+    for group in (liegeo.SE3(), liegeo.SL3()):
+        for label, g in (("as given", group), ("unchecked", group.unchecked)):
+            eng = engine_cost(g, iterations, repeats)
+            print(f"| {group.name} | {label} | {eng[0]:.0f} / {eng[1]:.0f} | "
+                  f"{eng[0] / mi[0]:.1%} | {eng[1] / mi[1]:.1%} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30)
@@ -153,6 +165,10 @@ def main() -> None:
     parser.add_argument("--kernels", action="store_true", help="time the _one/_many pairs")
     parser.add_argument("--checks", action="store_true",
                         help="time checked public calls against group.unchecked")
+    parser.add_argument("--engine", action="store_true",
+                        help="only MI and the engine rows (seconds, not minutes)")
+    parser.add_argument("--engine-repeats", type=int, default=None,
+                        help="runs of the engine per row (default max(3, repeats // 6))")
     args = parser.parse_args()
     if args.kernels:
         kernel_pairs(args.repeats)
@@ -160,6 +176,7 @@ def main() -> None:
     if args.checks:
         check_costs(args.repeats)
         return
+    engine_repeats = args.engine_repeats or max(3, args.repeats // 6)
     mi = mi_cost(args.repeats)
     print(f"liegeo from {liegeo.__file__}; load average {os.getloadavg()[0]:.1f} "
           f"on {os.cpu_count()} cores")
@@ -167,6 +184,9 @@ def main() -> None:
           f"(all threads; median of {args.repeats})\n")
     print("µs per call, median; wall / CPU. engine: one nelder_mead iteration with a trivial "
           "objective.\n")
+    if args.engine:
+        engine_rows(mi, args.iterations, engine_repeats)
+        return
     print("| group | calls | mean | geodesic | log_at (n edges) | group ops | engine / iteration "
           "| engine / MI (wall) | engine / MI (CPU) |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -176,7 +196,7 @@ def main() -> None:
             variants.append(("unchecked", group.unchecked))
         for label, g in variants:
             ops = group_ops(g, args.repeats)
-            eng = engine_cost(g, args.iterations, max(3, args.repeats // 6))
+            eng = engine_cost(g, args.iterations, engine_repeats)
             cells = " | ".join(f"{ops[k][0]:.0f} / {ops[k][1]:.0f}"
                                for k in ("mean", "geodesic", "log_at", "total"))
             print(f"| {group.name} | {label} | {cells} | {eng[0]:.0f} / {eng[1]:.0f} | "
