@@ -17,6 +17,7 @@ IO = ["tests/test_image_io.py"]
 WARP = ["tests/test_warp.py"]
 REG = ["tests/test_registration.py"]
 HIST = ["tests/test_history.py", "tests/test_nelder_mead_robustness.py"]
+INIT = ["tests/test_initialise.py"]
 
 #: Ids of the survivors named in issue 14.
 ISSUE_14 = {"nm-expand-alpha", "nm-outside-contraction-alpha", "nm-inside-contraction-alpha",
@@ -77,9 +78,11 @@ MUTANTS = [
     ("sl2-exp-series-coefficient", "liegeo/groups/special_linear.py",
      "1.0 + d * (1 / 2 + d * (1 / 24 + d / 720))", "1.0 + d * (1 / 2 + d * (1 / 12 + d / 720))",
      SL, "Taylor series of cosh: wrong 4th-order coefficient"),
-    ("sl2-log-series-sign", "liegeo/groups/special_linear.py",
-     "u * (-1 / 3 + u * (2 / 15 - u * 2 / 35))", "u * (-1 / 3 + u * (2 / 15 + u * 2 / 35))",
-     SL, "log series: wrong sign of the cubic term"),
+    # (the sign of the series' cubic term would be an equivalent mutant: with
+    # |u| < LOG_SERIES_TOL = 1e-5 it changes f by < 1.2e-16, below rounding)
+    ("sl2-log-series-linear", "liegeo/groups/special_linear.py",
+     "u * (-1 / 3 + u * (2 / 15 - u * 2 / 35))", "u * (-1 / 6 + u * (2 / 15 - u * 2 / 35))",
+     SL, "log series near the identity: wrong linear coefficient"),
     # ------------------------------------------------------------ images, MI
     ("mi-bin-scale", "liegeo/mutual_information.py",
      "scale = bins / (hi - lo)", "scale = (bins - 1) / (hi - lo)", MI,
@@ -123,4 +126,12 @@ MUTANTS = [
     ("register-init-not-scaled", "liegeo/registration.py",
      "return g.check(S_inv @ init @ S)", "return g.check(init)", REG,
      "init translation taken in search units"),
+    # ------------------------------------------------------------ initialisation
+    ("init-translation-direction", "liegeo/initialise.py",
+     "T[:d, d] = c_moving - R @ c_fixed", "T[:d, d] = c_fixed - R @ c_moving", INIT,
+     "start maps moving to fixed (the inverse)"),
+    ("init-moments-no-sign-choice", "liegeo/initialise.py",
+     "        if np.linalg.det(R) > 0:\n            out.append(R)\n",
+     "        if np.linalg.det(R) > 0:\n            out.append(R)\n            break\n", INIT,
+     "principal axes: only the first proper sign choice tried"),
 ]

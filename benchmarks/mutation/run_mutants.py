@@ -162,7 +162,13 @@ def write_report(rows, score: str, seconds: float) -> None:
         result = f"**{status}**" if status == "survived" else status
         lines.append(f"| `{mid}`{mark} | `{file}` | {note} | {short} | {result} | {secs:.0f} |")
     survivors = [r[0] for r in rows if r[4] == "survived"]
-    lines += ["", "Survivors: " + (", ".join(f"`{s}`" for s in survivors) or "none") + "."]
+    lines += ["", "Survivors: " + (", ".join(f"`{s}`" for s in survivors) or "none") + ".",
+              "", "A survivor is a test to write: a bug of that kind would pass `make test`.",
+              "The ◆ rows are being covered by the issue-14 work on other branches; run",
+              "this again after merging them. To add a mutant, append a line to",
+              "`MUTANTS` in `benchmarks/mutation/mutants.py` (the original snippet must",
+              "occur exactly once in its file; avoid equivalent mutants, which no test",
+              "can catch)."]
     (REPO / "docs" / "MUTATION.md").write_text("\n".join(lines) + "\n")
 
 
