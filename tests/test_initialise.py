@@ -216,3 +216,21 @@ def test_bad_input_is_refused_by_name():
     with pytest.raises(ValueError, match="constant"):
         initial_transform(F, Image(np.full((8, 8), 3.0), name="flat"), "centre-of-mass")
     assert set(HOW) == {"identity", "centre", "centre-of-mass", "moments", "search"}
+
+
+@pytest.mark.slow
+def test_search_start_recovers_a_turned_off_centre_crop_in_3d():
+    a, s = data.mri_t1("volume", 2).array, 2.0                  # 98×116×94 at 2 mm
+    F = Image(a[5:93, 8:108, 5:89], s, "fixed")
+    start, size = (0, 30, 20), (70, 80, 70)
+    crop = np.eye(4)
+    crop[:3, 3] = s * (np.subtract((5, 8, 5), start)
+                       + (np.subtract((88, 100, 84), 1) - np.subtract(size, 1)) / 2)
+    axis = np.array([0.3, 0.8, -0.5])
+    turn = _rigid(Rotation.from_rotvec(np.radians(50) * axis / np.linalg.norm(axis))
+                  .as_matrix(), np.zeros(3))
+    cropped = a[tuple(slice(b, b + n) for b, n in zip(start, size, strict=True))]
+    M = Image(warp(Image(np.pad(cropped, 15), s), np.linalg.inv(turn), fill=0.0)[0].array, s)
+    res = register(F, M, "SE3", init=initial_transform(F, M, "search"), progress=False)
+    angle, shift = _errors(res.matrix, turn @ crop)
+    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM

@@ -90,6 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     mutants = [m for m in MUTANTS if not args.only or m[0] in args.only]
     started = time.perf_counter()
+    state = source_state()                      # of the tree the scratch copy is taken from
     rows = []
     with tempfile.TemporaryDirectory(prefix="liegeo-mutants-") as tmp:
         copy = scratch_copy(Path(tmp))
@@ -126,15 +127,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"score: {score} caught; {len(rows) - len(counted)} not counted "
           f"(stale or baseline failed); {time.perf_counter() - started:.0f} s")
     if args.write:
-        write_report(rows, score, time.perf_counter() - started)
+        write_report(rows, score, time.perf_counter() - started, state)
     return 0
 
 
-def write_report(rows, score: str, seconds: float) -> None:
+def source_state() -> str:
+    """``"commit abc1234"``, plus a note when the worktree has uncommitted edits."""
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
                             capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
                            capture_output=True, text=True).stdout.strip()
+    return f"commit {commit}" + (" (with uncommitted edits)" if dirty else "")
+
+
+def write_report(rows, score: str, seconds: float, state: str) -> None:
     lines = [
         "# Mutation testing: do the tests catch realistic bugs?",
         "",
@@ -149,7 +155,7 @@ def write_report(rows, score: str, seconds: float) -> None:
         "nice -n 10 .venv/bin/python benchmarks/mutation/run_mutants.py --write",
         "```",
         "",
-        f"**Score: {score} caught.** Commit {commit}{' (with uncommitted edits)' if dirty else ''},"
+        f"**Score: {score} caught.** Source: {state},"
         f" {datetime.date.today().isoformat()}, python {platform.python_version()},"
         f" {os.cpu_count()} cores, {seconds / 60:.0f} min.",
         "",
