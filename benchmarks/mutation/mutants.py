@@ -135,3 +135,39 @@ MUTANTS = [
      "        if np.linalg.det(R) > 0:\n            out.append(R)\n            break\n", INIT,
      "principal axes: only the first proper sign choice tried"),
 ]
+
+#: The same bugs where the code has since been rewritten (main after the
+#: vocab/edges merges): ``id → [(file, original, mutated), ...]``. The runner
+#: uses the first of the mutant's own snippet and these that occurs exactly
+#: once, so one list serves the branch and the merged code.
+_K = "liegeo/groups/_kernels.py"
+_N = "liegeo/nelder_mead.py"
+VARIANTS = {
+    "nm-expand-alpha": [(_N, "np.array([-a, -(a * g), -(a * b), b])",
+                         "np.array([-a, -g, -(a * b), b])")],
+    "nm-outside-contraction-alpha": [(_N, "np.array([-a, -(a * g), -(a * b), b])",
+                                      "np.array([-a, -(a * g), -b, b])")],
+    "nm-inside-contraction-alpha": [(_N, "np.array([-a, -(a * g), -(a * b), b])",
+                                     "np.array([-a, -(a * g), -(a * b), a * b])")],
+    "nm-shrink-dropped": [(_N, "g.exp_at(X[0], self.o.delta * g.log_at(X[0], X[1:]))",
+                           "g.exp_at(X[0], g.log_at(X[0], X[1:]))")],
+    "nm-outside-accept-strict": [(_N, "if f_oc <= f_r:", "if f_oc < f_r:")],
+    "nm-expand-accept-tie": [(_N, "if f_e < f_r:", "if f_e <= f_r:")],
+    "nm-reflect-accept-tie": [(_N, "elif f_r < f_n:", "elif f_r <= f_n:")],
+    "nm-inside-accept-tie": [(_N, "if f_ic < f_w:", "if f_ic <= f_w:")],
+    "nm-centroid-all-vertices": [(_N, "c = g.mean(X[:-1])", "c = g.mean(X)")],
+    "so3-log-sign-branch-one": [(_K, "x, y, z, s = (-c for c in q) if q[3] < 0.0 else q",
+                                 "x, y, z, s = q")],
+    "so3-log-sign-branch-many": [(_K, "q = np.where(q[..., 3:] < 0.0, -q, q)",
+                                  "q = np.where(q[..., 3:] > 0.0, -q, q)")],
+    "so2-log-half-turn": [(_K, "np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]) + 0.0,",
+                           "np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]),")],
+    "se2-vinv-sign": [(_K, "[..., None] * p - h[..., None] * Jp",
+                       "[..., None] * p + h[..., None] * Jp")],
+    "sl2-exp-series-coefficient": [(_K, "1.0 + d * (1 / 2 + d * (1 / 24 + d / 720))",
+                                    "1.0 + d * (1 / 2 + d * (1 / 12 + d / 720))")],
+    "dicom-row-col-swapped": [("liegeo/io.py", 'return array, {"spacing": (row, col)}',
+                               'return array, {"spacing": (col, row)}')],
+    "warp-inside-open-upper": [("liegeo/warp.py", "(j <= upper + EDGE_TOL)", "(j < upper)")],
+    "to-matrix-order": [("liegeo/warp.py", "        out = out @ m\n", "        out = m @ out\n")],
+}

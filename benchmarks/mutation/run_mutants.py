@@ -7,8 +7,9 @@ with a timeout. A mutant is
 
 * **caught** when the tests fail (or time out: a bug that hangs is noticed),
 * **survived** when they pass,
-* **stale** when its original snippet is no longer found exactly once (the
-  code moved on; not counted).
+* **stale** when neither its original snippet nor any of its ``VARIANTS``
+  (the same bug in rewritten code) is found exactly once (the code moved on;
+  not counted).
 
 Before any mutant, every test-file set runs once on the unmutated copy; a set
 that fails there makes its mutants "baseline failed" (not counted).
@@ -33,7 +34,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mutants import ISSUE_14, MUTANTS
+from mutants import ISSUE_14, MUTANTS, VARIANTS
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -74,6 +75,15 @@ def run_tests(copy: Path, tests: list[str], timeout: float) -> tuple[str, float]
     return ("pass" if code == 0 else "fail"), time.perf_counter() - t0
 
 
+def applicable(copy: Path, variants: list[tuple[str, str, str]]):
+    """The first ``(file, original, mutated)`` whose original occurs exactly once, else None."""
+    for file, original, mutated in variants:
+        path = copy / file
+        if path.is_file() and path.read_text().count(original) == 1:
+            return file, original, mutated
+    return None
+
+
 def check_import_location(copy: Path) -> None:
     """The copy's liegeo must be the one imported (not the editable install)."""
     out = subprocess.run([sys.executable, "-c", "import liegeo; print(liegeo.__file__)"],
@@ -101,15 +111,16 @@ def main(argv: list[str] | None = None) -> int:
             print(f"baseline {' '.join(tests)}: {baseline[tests][0]} "
                   f"({baseline[tests][1]:.0f} s)", flush=True)
         for mid, file, original, mutated, tests, note in mutants:
-            path = copy / file
-            text = path.read_text()
-            count = text.count(original)
             status, seconds = "stale", 0.0
-            if count != 1:
-                status = "stale" if count == 0 else "stale (ambiguous)"
+            found = applicable(copy, [(file, original, mutated), *VARIANTS.get(mid, [])])
+            if found is None:
+                pass
             elif baseline[tuple(tests)][0] != "pass":
                 status = "baseline failed"
             else:
+                file, original, mutated = found
+                path = copy / file
+                text = path.read_text()
                 path.write_text(text.replace(original, mutated))
                 try:
                     limit = max(MIN_TIMEOUT_S, TIMEOUT_FACTOR * baseline[tuple(tests)][1])
