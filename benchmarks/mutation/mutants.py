@@ -9,9 +9,13 @@ tests that catch them).
 
 # test_nelder_mead_geometric.py is left out: 140 s a run on 2 shared cores
 NM = ["tests/test_nelder_mead_trial_points.py", "tests/test_nelder_mead_scipy_parity.py"]
-GROUPS3 = ["tests/test_rotations.py", "tests/test_group_properties_rigid.py"]
-RIGID = ["tests/test_rigid.py", "tests/test_group_properties_rigid.py"]
-SL = ["tests/test_special_linear.py", "tests/test_group_properties_sl.py"]
+# (test files missing from the tree are dropped: the property tests are
+# test_group_properties_*.py on this branch, test_group_laws.py after the merge)
+GROUPS3 = ["tests/test_rotations.py", "tests/test_group_properties_rigid.py",
+           "tests/test_group_laws.py"]
+RIGID = ["tests/test_rigid.py", "tests/test_group_properties_rigid.py", "tests/test_group_laws.py"]
+SL = ["tests/test_special_linear.py", "tests/test_group_properties_sl.py",
+      "tests/test_group_laws.py"]
 MI = ["tests/test_mutual_information.py", "tests/test_image_io.py"]
 IO = ["tests/test_image_io.py"]
 WARP = ["tests/test_warp.py"]

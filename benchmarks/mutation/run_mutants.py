@@ -99,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="*", help="mutant ids to run")
     args = ap.parse_args(argv)
     mutants = [m for m in MUTANTS if not args.only or m[0] in args.only]
+    # test files that do not exist here (renamed or merged on another branch) are dropped
+    mutants = [(*m[:4], [t for t in m[4] if (REPO / t).is_file()], m[5]) for m in mutants]
     started = time.perf_counter()
     state = source_state()                      # of the tree the scratch copy is taken from
     rows = []
@@ -106,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         copy = scratch_copy(Path(tmp))
         check_import_location(copy)
         baseline = {}
-        for tests in {tuple(m[4]) for m in mutants}:
+        for tests in {tuple(m[4]) for m in mutants if m[4]}:
             baseline[tests] = run_tests(copy, list(tests), timeout=1800)
             print(f"baseline {' '.join(tests)}: {baseline[tests][0]} "
                   f"({baseline[tests][1]:.0f} s)", flush=True)
@@ -115,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
             found = applicable(copy, [(file, original, mutated), *VARIANTS.get(mid, [])])
             if found is None:
                 pass
+            elif not tests:
+                status = "stale (no tests)"
             elif baseline[tuple(tests)][0] != "pass":
                 status = "baseline failed"
             else:
