@@ -9,14 +9,19 @@ tests that catch them).
 
 # test_nelder_mead_geometric.py is left out: 140 s a run on 2 shared cores
 NM = ["tests/test_nelder_mead_trial_points.py", "tests/test_nelder_mead_scipy_parity.py"]
-GROUPS3 = ["tests/test_rotations.py", "tests/test_group_properties_rigid.py"]
-RIGID = ["tests/test_rigid.py", "tests/test_group_properties_rigid.py"]
-SL = ["tests/test_special_linear.py", "tests/test_group_properties_sl.py"]
+# (test files missing from the tree are dropped: the property tests are
+# test_group_properties_*.py on this branch, test_group_laws.py after the merge)
+GROUPS3 = ["tests/test_rotations.py", "tests/test_group_properties_rigid.py",
+           "tests/test_group_laws.py"]
+RIGID = ["tests/test_rigid.py", "tests/test_group_properties_rigid.py", "tests/test_group_laws.py"]
+SL = ["tests/test_special_linear.py", "tests/test_group_properties_sl.py",
+      "tests/test_group_laws.py"]
 MI = ["tests/test_mutual_information.py", "tests/test_image_io.py"]
 IO = ["tests/test_image_io.py"]
 WARP = ["tests/test_warp.py"]
 REG = ["tests/test_registration.py"]
 HIST = ["tests/test_history.py", "tests/test_nelder_mead_robustness.py"]
+INIT = ["tests/test_initialise.py"]
 
 #: Ids of the survivors named in issue 14.
 ISSUE_14 = {"nm-expand-alpha", "nm-outside-contraction-alpha", "nm-inside-contraction-alpha",
@@ -77,9 +82,11 @@ MUTANTS = [
     ("sl2-exp-series-coefficient", "liegeo/groups/special_linear.py",
      "1.0 + d * (1 / 2 + d * (1 / 24 + d / 720))", "1.0 + d * (1 / 2 + d * (1 / 12 + d / 720))",
      SL, "Taylor series of cosh: wrong 4th-order coefficient"),
-    ("sl2-log-series-sign", "liegeo/groups/special_linear.py",
-     "u * (-1 / 3 + u * (2 / 15 - u * 2 / 35))", "u * (-1 / 3 + u * (2 / 15 + u * 2 / 35))",
-     SL, "log series: wrong sign of the cubic term"),
+    # (the sign of the series' cubic term would be an equivalent mutant: with
+    # |u| < LOG_SERIES_TOL = 1e-5 it changes f by < 1.2e-16, below rounding)
+    ("sl2-log-series-linear", "liegeo/groups/special_linear.py",
+     "u * (-1 / 3 + u * (2 / 15 - u * 2 / 35))", "u * (-1 / 6 + u * (2 / 15 - u * 2 / 35))",
+     SL, "log series near the identity: wrong linear coefficient"),
     # ------------------------------------------------------------ images, MI
     ("mi-bin-scale", "liegeo/mutual_information.py",
      "scale = bins / (hi - lo)", "scale = (bins - 1) / (hi - lo)", MI,
@@ -123,4 +130,48 @@ MUTANTS = [
     ("register-init-not-scaled", "liegeo/registration.py",
      "return g.check(S_inv @ init @ S)", "return g.check(init)", REG,
      "init translation taken in search units"),
+    # ------------------------------------------------------------ initialisation
+    ("init-translation-direction", "liegeo/initialise.py",
+     "T[:d, d] = c_moving - R @ c_fixed", "T[:d, d] = c_fixed - R @ c_moving", INIT,
+     "start maps moving to fixed (the inverse)"),
+    ("init-moments-no-sign-choice", "liegeo/initialise.py",
+     "        if np.linalg.det(R) > 0:\n            out.append(R)\n",
+     "        if np.linalg.det(R) > 0:\n            out.append(R)\n            break\n", INIT,
+     "principal axes: only the first proper sign choice tried"),
 ]
+
+#: The same bugs where the code has since been rewritten (main after the
+#: vocab/edges merges): ``id → [(file, original, mutated), ...]``. The runner
+#: uses the first of the mutant's own snippet and these that occurs exactly
+#: once, so one list serves the branch and the merged code.
+_K = "liegeo/groups/_kernels.py"
+_N = "liegeo/nelder_mead.py"
+VARIANTS = {
+    "nm-expand-alpha": [(_N, "np.array([-a, -(a * g), -(a * b), b])",
+                         "np.array([-a, -g, -(a * b), b])")],
+    "nm-outside-contraction-alpha": [(_N, "np.array([-a, -(a * g), -(a * b), b])",
+                                      "np.array([-a, -(a * g), -b, b])")],
+    "nm-inside-contraction-alpha": [(_N, "np.array([-a, -(a * g), -(a * b), b])",
+                                     "np.array([-a, -(a * g), -(a * b), a * b])")],
+    "nm-shrink-dropped": [(_N, "g.exp_at(X[0], self.o.delta * g.log_at(X[0], X[1:]))",
+                           "g.exp_at(X[0], g.log_at(X[0], X[1:]))")],
+    "nm-outside-accept-strict": [(_N, "if f_oc <= f_r:", "if f_oc < f_r:")],
+    "nm-expand-accept-tie": [(_N, "if f_e < f_r:", "if f_e <= f_r:")],
+    "nm-reflect-accept-tie": [(_N, "elif f_r < f_n:", "elif f_r <= f_n:")],
+    "nm-inside-accept-tie": [(_N, "if f_ic < f_w:", "if f_ic <= f_w:")],
+    "nm-centroid-all-vertices": [(_N, "c = g.mean(X[:-1])", "c = g.mean(X)")],
+    "so3-log-sign-branch-one": [(_K, "x, y, z, s = (-c for c in q) if q[3] < 0.0 else q",
+                                 "x, y, z, s = q")],
+    "so3-log-sign-branch-many": [(_K, "q = np.where(q[..., 3:] < 0.0, -q, q)",
+                                  "q = np.where(q[..., 3:] > 0.0, -q, q)")],
+    "so2-log-half-turn": [(_K, "np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]) + 0.0,",
+                           "np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]),")],
+    "se2-vinv-sign": [(_K, "[..., None] * p - h[..., None] * Jp",
+                       "[..., None] * p + h[..., None] * Jp")],
+    "sl2-exp-series-coefficient": [(_K, "1.0 + d * (1 / 2 + d * (1 / 24 + d / 720))",
+                                    "1.0 + d * (1 / 2 + d * (1 / 12 + d / 720))")],
+    "dicom-row-col-swapped": [("liegeo/io.py", 'return array, {"spacing": (row, col)}',
+                               'return array, {"spacing": (col, row)}')],
+    "warp-inside-open-upper": [("liegeo/warp.py", "(j <= upper + EDGE_TOL)", "(j < upper)")],
+    "to-matrix-order": [("liegeo/warp.py", "        out = out @ m\n", "        out = m @ out\n")],
+}

@@ -7,8 +7,9 @@ with a timeout. A mutant is
 
 * **caught** when the tests fail (or time out: a bug that hangs is noticed),
 * **survived** when they pass,
-* **stale** when its original snippet is no longer found exactly once (the
-  code moved on; not counted).
+* **stale** when neither its original snippet nor any of its ``VARIANTS``
+  (the same bug in rewritten code) is found exactly once (the code moved on;
+  not counted).
 
 Before any mutant, every test-file set runs once on the unmutated copy; a set
 that fails there makes its mutants "baseline failed" (not counted).
@@ -33,7 +34,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mutants import ISSUE_14, MUTANTS
+from mutants import ISSUE_14, MUTANTS, VARIANTS
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -74,6 +75,15 @@ def run_tests(copy: Path, tests: list[str], timeout: float) -> tuple[str, float]
     return ("pass" if code == 0 else "fail"), time.perf_counter() - t0
 
 
+def applicable(copy: Path, variants: list[tuple[str, str, str]]):
+    """The first ``(file, original, mutated)`` whose original occurs exactly once, else None."""
+    for file, original, mutated in variants:
+        path = copy / file
+        if path.is_file() and path.read_text().count(original) == 1:
+            return file, original, mutated
+    return None
+
+
 def check_import_location(copy: Path) -> None:
     """The copy's liegeo must be the one imported (not the editable install)."""
     out = subprocess.run([sys.executable, "-c", "import liegeo; print(liegeo.__file__)"],
@@ -89,26 +99,32 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="*", help="mutant ids to run")
     args = ap.parse_args(argv)
     mutants = [m for m in MUTANTS if not args.only or m[0] in args.only]
+    # test files that do not exist here (renamed or merged on another branch) are dropped
+    mutants = [(*m[:4], [t for t in m[4] if (REPO / t).is_file()], m[5]) for m in mutants]
     started = time.perf_counter()
+    state = source_state()                      # of the tree the scratch copy is taken from
     rows = []
     with tempfile.TemporaryDirectory(prefix="liegeo-mutants-") as tmp:
         copy = scratch_copy(Path(tmp))
         check_import_location(copy)
         baseline = {}
-        for tests in {tuple(m[4]) for m in mutants}:
+        for tests in {tuple(m[4]) for m in mutants if m[4]}:
             baseline[tests] = run_tests(copy, list(tests), timeout=1800)
             print(f"baseline {' '.join(tests)}: {baseline[tests][0]} "
                   f"({baseline[tests][1]:.0f} s)", flush=True)
         for mid, file, original, mutated, tests, note in mutants:
-            path = copy / file
-            text = path.read_text()
-            count = text.count(original)
             status, seconds = "stale", 0.0
-            if count != 1:
-                status = "stale" if count == 0 else "stale (ambiguous)"
+            found = applicable(copy, [(file, original, mutated), *VARIANTS.get(mid, [])])
+            if found is None:
+                pass
+            elif not tests:
+                status = "stale (no tests)"
             elif baseline[tuple(tests)][0] != "pass":
                 status = "baseline failed"
             else:
+                file, original, mutated = found
+                path = copy / file
+                text = path.read_text()
                 path.write_text(text.replace(original, mutated))
                 try:
                     limit = max(MIN_TIMEOUT_S, TIMEOUT_FACTOR * baseline[tuple(tests)][1])
@@ -126,15 +142,20 @@ def main(argv: list[str] | None = None) -> int:
     print(f"score: {score} caught; {len(rows) - len(counted)} not counted "
           f"(stale or baseline failed); {time.perf_counter() - started:.0f} s")
     if args.write:
-        write_report(rows, score, time.perf_counter() - started)
+        write_report(rows, score, time.perf_counter() - started, state)
     return 0
 
 
-def write_report(rows, score: str, seconds: float) -> None:
+def source_state() -> str:
+    """``"commit abc1234"``, plus a note when the worktree has uncommitted edits."""
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
                             capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
                            capture_output=True, text=True).stdout.strip()
+    return f"commit {commit}" + (" (with uncommitted edits)" if dirty else "")
+
+
+def write_report(rows, score: str, seconds: float, state: str) -> None:
     lines = [
         "# Mutation testing: do the tests catch realistic bugs?",
         "",
@@ -149,7 +170,7 @@ def write_report(rows, score: str, seconds: float) -> None:
         "nice -n 10 .venv/bin/python benchmarks/mutation/run_mutants.py --write",
         "```",
         "",
-        f"**Score: {score} caught.** Commit {commit}{' (with uncommitted edits)' if dirty else ''},"
+        f"**Score: {score} caught.** Source: {state},"
         f" {datetime.date.today().isoformat()}, python {platform.python_version()},"
         f" {os.cpu_count()} cores, {seconds / 60:.0f} min.",
         "",
@@ -162,7 +183,13 @@ def write_report(rows, score: str, seconds: float) -> None:
         result = f"**{status}**" if status == "survived" else status
         lines.append(f"| `{mid}`{mark} | `{file}` | {note} | {short} | {result} | {secs:.0f} |")
     survivors = [r[0] for r in rows if r[4] == "survived"]
-    lines += ["", "Survivors: " + (", ".join(f"`{s}`" for s in survivors) or "none") + "."]
+    lines += ["", "Survivors: " + (", ".join(f"`{s}`" for s in survivors) or "none") + ".",
+              "", "A survivor is a test to write: a bug of that kind would pass `make test`.",
+              "The ◆ rows are being covered by the issue-14 work on other branches; run",
+              "this again after merging them. To add a mutant, append a line to",
+              "`MUTANTS` in `benchmarks/mutation/mutants.py` (the original snippet must",
+              "occur exactly once in its file; avoid equivalent mutants, which no test",
+              "can catch)."]
     (REPO / "docs" / "MUTATION.md").write_text("\n".join(lines) + "\n")
 
 
