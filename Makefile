@@ -37,14 +37,16 @@ comma := ,
 ## make lab: set up and open the course in JupyterLab (no test tools installed)
 lab: $(LAB)
 	@scripts/system-deps.sh gl
-	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) notebooks/
+	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) --ServerApp.root_dir=. \
+	  notebooks/00_start_here.ipynb
 
-## make test: set up and run the whole suite, lint included
+## make test: set up and run the whole suite, lint included. One BLAS thread: the tests'
+## tiny LAPACK calls ran up to 100x slower with OpenBLAS's thread pool on a busy 2-core box.
 test: $(STAMP)
 	@REQUIRED=1 scripts/system-deps.sh gl browser
 	$(BIN)/ruff check .
 	$(BIN)/python tests/check_notebooks_clean.py
-	$(BIN)/python -m pytest
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest
 
 ## make demo: the headless main job; figures go to demo-output/
 demo: $(LAB)

@@ -48,12 +48,16 @@ def _lock(path: str) -> dict[str, str]:
 
 
 def _declared(*groups: str) -> list[Requirement]:
-    """pyproject.toml's requirements: ``"core"`` and/or extras by name."""
+    """pyproject.toml's requirements: ``"core"`` and/or extras by name.
+
+    An extra that names liegeo's own extras (``liegeo[parallel]``) brings theirs.
+    """
     out = []
     for g in groups:
         lines = (PYPROJECT["project"]["dependencies"] if g == "core"
                  else PYPROJECT["project"]["optional-dependencies"][g])
-        out += [Requirement(r) for r in lines]
+        for r in map(Requirement, lines):
+            out += _declared(*sorted(r.extras)) if r.name == "liegeo" else [r]
     return out
 
 
