@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib
 import json
 import os
 import pathlib
@@ -55,7 +54,7 @@ SUMMARY_SAMPLES = 2 ** 20
 SLAB_VOXELS = 2 ** 23
 
 #: The ``--init`` choices (see :func:`_start_transform`).
-INITS = ("centre", "identity", "moments")
+INITS = ("centre", "identity", "centre-of-mass", "moments", "search")
 
 _DESCRIPTION = """\
 Register MOVING to FIXED by maximising mutual information with Nelder-Mead on a
@@ -111,8 +110,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--init", choices=INITS, default="centre",
                    help="start: centre (default) puts the two image centres together, axes as "
                         "the files orient them; identity trusts the scanner coordinates as "
-                        "they are; moments aligns the centres of mass and principal axes "
-                        "(needs liegeo.initialise)")
+                        "they are; centre-of-mass, moments (centres of mass and principal "
+                        "axes) and search (a coarse rotation and translation search) start "
+                        "from the images' contents")
     p.add_argument("--samples", metavar="N", type=int, default=None,
                    help="fixed voxels sampled per level (default "
                         f"{DEFAULT_SAMPLES[2]} in 2-D, {DEFAULT_SAMPLES[3]} in 3-D)")
@@ -213,26 +213,18 @@ def _load(path: str, role: str) -> Image:
 
 
 def _start_transform(fixed: Image, moving: Image, how: str) -> np.ndarray:
-    """The start matrix (centred coordinates) for ``--init``."""
-    from liegeo.world import initial_transform
+    """The start matrix (centred coordinates) for ``--init``: from the files' geometry
+    (:func:`liegeo.world.scanner_start`) or from the contents
+    (:func:`liegeo.initialise.initial_transform`)."""
+    from liegeo.initialise import initial_transform
+    from liegeo.world import scanner_start
 
-    if how != "moments":
-        try:
-            return initial_transform(fixed, moving, how)
-        except ValueError as err:
-            raise CommandError(f"--init {how}: {_one_line(err)}") from err
     try:
-        initialise = importlib.import_module("liegeo.initialise")
-    except ModuleNotFoundError as err:
-        if err.name != "liegeo.initialise":          # it exists but lacks a dependency
-            raise CommandError(f"--init moments: {_one_line(err)}") from err
-        raise CommandError("--init moments needs the module liegeo.initialise, which this "
-                           "installation of liegeo does not have; use --init centre or "
-                           "--init identity") from err
-    try:
-        return np.asarray(initialise.initial_transform(fixed, moving, how), dtype=float)
+        if how in ("centre", "identity"):
+            return scanner_start(fixed, moving, how)
+        return np.asarray(initial_transform(fixed, moving, how), dtype=float)
     except ValueError as err:
-        raise CommandError(f"--init moments: {_one_line(err)}") from err
+        raise CommandError(f"--init {how}: {_one_line(err)}") from err
 
 
 def _evaluator(fixed: Image, moving: Image, bins: int):

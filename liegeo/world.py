@@ -169,8 +169,11 @@ def nearest_rotation(a: ArrayLike) -> NDArray[np.float64]:
     return r
 
 
-def initial_transform(fixed: Image, moving: Image, how: str = "centre") -> NDArray[np.float64]:
+def scanner_start(fixed: Image, moving: Image, how: str = "centre") -> NDArray[np.float64]:
     """A start transform (centred coordinates) from the scanner geometry of both images.
+
+    Starts from the images' contents (centre of mass, moments, a coarse search) are
+    :func:`liegeo.initialise.initial_transform`'s; this one reads only the files' geometry.
 
     Parameters
     ----------

@@ -183,10 +183,13 @@ def png_pair(tmp_path_factory):
     return str(folder / "t1.png"), str(folder / "pd.png"), truth
 
 
-def test_two_pngs_register_and_the_2d_tfm_maps_as_itk_sees_them(png_pair, tmp_path, capsys):
+@pytest.mark.parametrize("init", ["centre", "moments"])
+def test_two_pngs_register_and_the_2d_tfm_maps_as_itk_sees_them(png_pair, tmp_path, capsys,
+                                                                 init):
     fixed, moving, truth = png_pair
     out = tmp_path / "r2"
-    assert main(["register", fixed, moving, "--out", str(out), "--quiet"]) == 0
+    assert main(["register", fixed, moving, "--init", init, "--out", str(out), "--quiet"]) == 0
+    assert json.loads((out / "transform.json").read_text())["init"] == init
     tfm = sitk.ReadTransform(str(out / "transform.tfm"))
     img = sitk.ReadImage(fixed)
     yx = np.argwhere(sitk.GetArrayFromImage(img) > HEAD)[::5]
@@ -255,14 +258,9 @@ def test_options_register_refuses_are_one_line(tmp_path, capsys, png_pair, optio
     assert status == 1 and len(err) == 1 and message in err[0], err
 
 
-def test_moments_without_its_module_says_so(tmp_path, capsys, png_pair, monkeypatch):
-    args = build_parser().parse_args(["register", "a", "b", "--init", "moments"])
-    assert args.init == "moments"
-    monkeypatch.setitem(sys.modules, "liegeo.initialise", None)     # as if not installed
-    status, err = run_failing(["register", *png_pair[:2], "--init", "moments", "--out",
-                               str(tmp_path / "o"), "--quiet"], capsys)
-    assert status == 1 and len(err) == 1
-    assert "--init moments needs the module liegeo.initialise" in err[0]
+def test_init_choices():
+    for how in ("centre", "identity", "centre-of-mass", "moments", "search"):
+        assert build_parser().parse_args(["register", "a", "b", "--init", how]).init == how
     with pytest.raises(SystemExit) as info:
         build_parser().parse_args(["register", "a", "b", "--init", "sideways"])
     assert info.value.code == 2

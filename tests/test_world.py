@@ -22,8 +22,8 @@ from liegeo.world import (
     centred_to_world,
     centred_transform,
     index_to_world,
-    initial_transform,
     reorient_like,
+    scanner_start,
     world_transform,
     write_itk_transform,
 )
@@ -236,7 +236,7 @@ def test_reorienting_keeps_every_voxel_where_it_was_in_the_world():
     assert same is fixed and axes == (0, 1, 2) and signs == (1, 1, 1)
 
 
-def test_initial_transforms_centre_and_identity():
+def test_scanner_starts_centre_and_identity():
     fixed, moving = two_oblique_images()
     f_ref, m_ref = sitk_image(fixed), sitk_image(moving)
     centre_f = (np.asarray(fixed.shape) - 1) / 2
@@ -251,20 +251,20 @@ def test_initial_transforms_centre_and_identity():
                          for c in j.T])
 
     # identity: every fixed point lands on its own world position (SimpleITK's geometry)
-    np.testing.assert_allclose(moving_world(initial_transform(fixed, moving, "identity")), p,
+    np.testing.assert_allclose(moving_world(scanner_start(fixed, moving, "identity")), p,
                                atol=1e-9)
     # centre: the fixed centre lands on the moving centre, and the world steps are kept
     # (a pure translation in the scanner's frame)
-    q = moving_world(initial_transform(fixed, moving, "centre"))
+    q = moving_world(scanner_start(fixed, moving, "centre"))
     centre_m = (np.asarray(moving.shape) - 1) / 2
     np.testing.assert_allclose(q[0], m_ref.TransformContinuousIndexToPhysicalPoint(
         centre_m.tolist()), atol=1e-9)
     np.testing.assert_allclose(q[1:] - q[0], p[1:] - p[0], atol=1e-9)
     # two axis-aligned images: the identity, register's own default start
     a, b = Image(np.zeros((4, 5))), Image(np.zeros((6, 3)), 2.0, origin=(7.0, 1.0))
-    np.testing.assert_array_equal(initial_transform(a, b, "centre"), np.eye(3))
+    np.testing.assert_array_equal(scanner_start(a, b, "centre"), np.eye(3))
     with pytest.raises(ValueError, match="how must be"):
-        initial_transform(a, b, "moments")
+        scanner_start(a, b, "moments")
 
 
 def test_a_warped_image_sits_on_the_reference_grid_in_the_world():

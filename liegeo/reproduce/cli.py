@@ -8,6 +8,7 @@ The subcommand interface of ``liegeo.__main__``: :func:`add_parser` adds the
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import sys
 import time
@@ -27,11 +28,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``reproduce`` subcommand to an ``argparse`` subparsers object."""
     p = subparsers.add_parser(
         "reproduce", help="reproduce the paper's Section IV (Table I, Figs. 1-5) with statistics",
-        description=__doc__.split("\n\n")[0])
+        description="Run the paper's experiments (Section IV: Table I, Figs. 1-5, the chart "
+                    "singularities and a sweep over the misalignment) as MI registrations with "
+                    "known truth; write one CSV per experiment, the figures and summary.md "
+                    "under --out.")
     p.add_argument("experiment", choices=CHOICES,
                    help="what to run ('all': every experiment, then summary.md)")
     p.add_argument("--trials", type=int, default=50, help="trials per group (default 50)")
-    p.add_argument("--jobs", type=int, default=1, help="parallel worker processes (default 1)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help=f"parallel worker processes (default: the {os.cpu_count()} cores)")
     p.add_argument("--backend", choices=("loky", "dask"), default="loky",
                    help="joblib's loky processes (default) or a Dask cluster")
     p.add_argument("--scheduler", default=None,
