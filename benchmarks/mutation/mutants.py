@@ -11,10 +11,10 @@ tests that catch them).
 NM = ["tests/test_nelder_mead_trial_points.py", "tests/test_nelder_mead_scipy_parity.py"]
 # (test files missing from the tree are dropped: the property tests are
 # test_group_properties_*.py on this branch, test_group_laws.py after the merge)
-GROUPS3 = ["tests/test_rotations.py", "tests/test_group_properties_rigid.py",
+GROUPS3 = ["tests/test_rotations.py", "tests/test_group_laws.py",
            "tests/test_group_laws.py"]
-RIGID = ["tests/test_rigid.py", "tests/test_group_properties_rigid.py", "tests/test_group_laws.py"]
-SL = ["tests/test_special_linear.py", "tests/test_group_properties_sl.py",
+RIGID = ["tests/test_rigid.py", "tests/test_group_laws.py", "tests/test_group_laws.py"]
+SL = ["tests/test_special_linear.py", "tests/test_group_laws.py",
       "tests/test_group_laws.py"]
 MI = ["tests/test_mutual_information.py", "tests/test_image_io.py"]
 IO = ["tests/test_image_io.py"]
