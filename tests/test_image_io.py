@@ -289,6 +289,23 @@ def test_invalid_voxels_holding_extremes_do_not_change_mi(order):
                                                              abs=1e-12)
 
 
+@pytest.mark.parametrize("fast", [False, True])
+def test_invalid_moving_voxels_leave_the_histogram_like_invalid_fixed_ones(fast):
+    # At the identity, a block marked invalid in the moving image must drop the same
+    # voxel pairs as the same block marked invalid in the fixed image (which sampling
+    # skips); the block holds neither image's extreme, so the bin ranges agree too.
+    ct = data.ct_head()
+    masked = _masked_ct(0.0)
+    block = ct.array[~masked.valid]
+    assert ct.array.min() < block.min() and block.max() < ct.array.max()
+    masked_ct = Image(ct.array, ct.spacing, "masked", valid=masked.valid)
+    a = MutualInformation(ct, masked_ct, order=1, sampling=None, fast=fast)(np.eye(3))
+    b = MutualInformation(masked_ct, ct, order=1, sampling=None, fast=fast)(np.eye(3))
+    everything = MutualInformation(ct, ct, order=1, sampling=None, fast=fast)(np.eye(3))
+    assert a == pytest.approx(b, abs=1e-12)          # the same counts, summed in another order
+    assert abs(a - everything) > 1e-6                # the block does change MI when it counts
+
+
 # ------------------------------------------------------------ messages
 def test_an_empty_dicom_file_says_it_is_empty_without_pydicom_advice(tmp_path):
     empty = tmp_path / "empty.dcm"

@@ -17,7 +17,7 @@ RIGID = ["tests/test_rigid.py", "tests/test_group_laws.py", "tests/test_group_la
 SL = ["tests/test_special_linear.py", "tests/test_group_laws.py",
       "tests/test_group_laws.py"]
 MI = ["tests/test_mutual_information.py", "tests/test_image_io.py"]
-IO = ["tests/test_image_io.py"]
+IO = ["tests/test_image_io.py", "tests/test_world.py"]
 WARP = ["tests/test_warp.py"]
 REG = ["tests/test_registration.py"]
 HIST = ["tests/test_history.py", "tests/test_nelder_mead_robustness.py"]
