@@ -273,3 +273,20 @@ def test_a_warped_image_sits_on_the_reference_grid_in_the_world():
     fixed, moving = two_oblique_images()
     warped, _ = warp(moving, np.eye(4), reference=fixed)
     np.testing.assert_array_equal(index_to_world(warped), index_to_world(fixed))
+
+
+def test_multiframe_dicom_slices_are_spaced_by_spacing_between_slices(tmp_path):
+    # Overlapping slices (5 mm thick, 2.5 mm apart): the grid step is the spacing between
+    # slices, not the thickness.
+    ds = pydicom.dcmread(CT_SMALL)
+    ds.file_meta.TransferSyntaxUID = ExplicitVRLittleEndian
+    frames = np.stack([np.roll(ds.pixel_array, 5 * k, axis=1) for k in range(3)])
+    ds.NumberOfFrames = 3
+    ds.PixelData = frames.tobytes()
+    ds.SliceThickness = 5.0
+    ds.SpacingBetweenSlices = 2.5
+    path = tmp_path / "frames.dcm"
+    ds.save_as(path, enforce_file_format=True)
+    img = load(path)
+    assert img.shape == frames.shape
+    assert img.spacing[0] == pytest.approx(2.5)
