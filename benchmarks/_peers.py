@@ -1,7 +1,7 @@
-"""SimpleITK and dipy set-ups for :mod:`bench_registration`, on liegeo's conventions.
+"""SimpleITK, dipy, elastix and ANTs set-ups for the benchmarks, on liegeo's conventions.
 
-Both peers are optional (the ``bench`` extra); this module imports them only
-inside the functions, so the liegeo side of the benchmark runs without them.
+Every peer is optional (the ``bench`` extra); this module imports them only
+inside the functions, so the liegeo side of the benchmarks runs without them.
 
 Conventions are made identical to liegeo's (:mod:`liegeo.warp`):
 
@@ -187,6 +187,111 @@ def sitk_amoeba(fixed: Image, moving: Image, steps: Sequence[float], *, bins: in
     inner = sitk.CompositeTransform(out).GetNthTransform(0).Downcast()
     return dict(matrix=sitk_matrix(inner, d), seconds=seconds, nfev=count[0],
                 stop=reg.GetOptimizerStopConditionDescription())
+
+
+def matrix_from_points(apply, d: int) -> NDArray[np.float64]:
+    """Homogeneous ``(d+1, d+1)`` matrix of an affine point map, read off by mapping points.
+
+    ``apply`` maps a physical point (sequence of ``d`` floats, mm) to a point;
+    column ``d`` is ``apply(0)``, column ``i`` is ``apply(e_i) − apply(0)``.
+    """
+    m = np.eye(d + 1)
+    origin = np.asarray(apply([0.0] * d), dtype=float)
+    m[:d, d] = origin
+    for i in range(d):
+        e = [0.0] * d
+        e[i] = 1.0
+        m[:d, i] = np.asarray(apply(e), dtype=float) - origin
+    return m
+
+
+# -------------------------------------------------------------------- elastix
+def itk_image(img: Image):
+    """The :class:`liegeo.image.Image` as an ``itk.Image[itk.F, d]`` on the same physical grid."""
+    import itk
+
+    out = itk.image_from_array(np.ascontiguousarray(np.asarray(img.array, np.float32).T))
+    spacing = np.asarray(img.spacing, dtype=float)
+    out.SetSpacing(tuple(float(s) for s in spacing))
+    out.SetOrigin(tuple(float(o) for o in -(np.asarray(img.shape) - 1) / 2 * spacing))
+    return out
+
+
+def elastix_transform_matrix(parameters: Sequence[float], centre: Sequence[float],
+                             compute_zyx: bool = False) -> NDArray[np.float64]:
+    """Fixed→moving matrix of elastix's Euler transform (its ``TransformParameters``, centre)."""
+    import itk
+
+    d = len(centre)
+    t = (itk.Euler2DTransform if d == 2 else itk.Euler3DTransform)[itk.D].New()
+    t.SetCenter([float(c) for c in centre])
+    if d == 3:
+        t.SetComputeZYX(bool(compute_zyx))
+    p = t.GetParameters()
+    for i, v in enumerate(parameters):
+        p[i] = float(v)
+    t.SetParameters(p)
+    return matrix_from_points(lambda x: list(t.TransformPoint([float(v) for v in x])), d)
+
+
+def elastix_rigid(fixed: Image, moving: Image, threads: int | None = None) -> dict:
+    """elastix's default rigid parameter map (ASGD, Mattes MI, random samples, 4 levels).
+
+    The map is ``GetDefaultParameterMap("rigid")`` except ``WriteResultImage
+    = false``: liegeo returns no resampled image, so neither does elastix
+    (its time would include resampling the whole moving image).
+
+    Returns a dict: ``matrix`` (fixed→moving, mm), ``seconds`` (the
+    registration call only), ``nfev`` (iterations, all levels; each is one
+    metric derivative on a fresh random sample of 2048 points).
+    """
+    import itk
+
+    po = itk.ParameterObject.New()
+    pm = po.GetDefaultParameterMap("rigid")
+    pm["WriteResultImage"] = ["false"]
+    po.AddParameterMap(pm)
+    f, m = itk_image(fixed), itk_image(moving)
+    kw = {} if threads is None else {"number_of_threads": threads}
+    t = time.perf_counter()
+    _, tp = itk.elastix_registration_method(f, m, parameter_object=po, log_to_console=False,
+                                            **kw)
+    seconds = time.perf_counter() - t
+    params = [float(v) for v in tp.GetParameter(0, "TransformParameters")]
+    centre = [float(v) for v in tp.GetParameter(0, "CenterOfRotationPoint")]
+    zyx = tuple(tp.GetParameter(0, "ComputeZYX")) if fixed.ndim == 3 else ()
+    nfev = int(pm["MaximumNumberOfIterations"][0]) * int(pm["NumberOfResolutions"][0])
+    return dict(matrix=elastix_transform_matrix(params, centre, zyx == ("true",)),
+                seconds=seconds, nfev=nfev)
+
+
+# ----------------------------------------------------------------------- ANTs
+def ants_image(img: Image):
+    """The :class:`liegeo.image.Image` as an ANTs image on the same physical grid."""
+    import ants
+
+    spacing = np.asarray(img.spacing, dtype=float)
+    origin = -(np.asarray(img.shape) - 1) / 2 * spacing
+    return ants.from_numpy(np.asarray(img.array, np.float32), origin=tuple(origin.tolist()),
+                           spacing=tuple(spacing.tolist()))
+
+
+def ants_rigid(fixed: Image, moving: Image, seed: int | None = None) -> dict:
+    """``ants.registration(type_of_transform="Rigid")`` with its defaults.
+
+    Returns a dict: ``matrix`` (fixed→moving, mm), ``seconds`` (the
+    registration call only), ``nfev`` 0 (ANTs does not report its iterations).
+    """
+    import ants
+
+    f, m = ants_image(fixed), ants_image(moving)
+    kw = {} if seed is None else {"random_seed": seed}
+    t = time.perf_counter()
+    out = ants.registration(f, m, type_of_transform="Rigid", **kw)
+    seconds = time.perf_counter() - t
+    tx = ants.read_transform(out["fwdtransforms"][0])
+    matrix = matrix_from_points(lambda x: tx.apply_to_point(tuple(x)), fixed.ndim)
+    return dict(matrix=matrix, seconds=seconds, nfev=0)
 
 
 # ---------------------------------------------------------------------- dipy

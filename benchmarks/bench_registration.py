@@ -154,6 +154,16 @@ def build_case(name: str) -> Case:
     elif name == "mni2mm":
         truth = rigid_matrix(3, 5.0, 5.0)
         img, label = data.mri_t1("volume", 2), "MNI T1 volume 98×116×94, 2 mm; truth 5°, 5 mm"
+    elif name == "crop_tissue":        # multimodal: T1 fixed, the tissue contrast moving
+        fixed, moving, truth = make_case(data.mri_t1("crop", 1), rigid_matrix(3, 5.0, 5.0),
+                                         other=data.mri_tissue("crop", 1))
+        return Case(name, fixed, moving, truth, "MNI T1 crop 128×128×70, 1 mm, against the "
+                    "tissue contrast (GM + 0.45 WM) of the same crop; truth 5°, 5 mm")
+    elif name == "brainweb":           # multimodal: BrainWeb T1 fixed, PD moving
+        fixed, moving, truth = make_case(data.brainweb_t1(), rigid_matrix(2, 10.0, 8.0),
+                                         other=data.brainweb_pd())
+        return Case(name, fixed, moving, truth, "BrainWeb T1 slice 217×181, 1 mm, against "
+                    "the PD slice of the same anatomy; truth 10°, 8 mm")
     else:
         raise KeyError(name)
     fixed, moving, truth = make_case(img, truth)
@@ -325,10 +335,21 @@ def run_contender(case: Case, contender: str) -> dict:
                      sampling=SAMPLES[d], bins=BINS, progress=False,
                      order=1 if contender.endswith("order 1") else 3)
         seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
-    elif contender == "liegeo geometric, default pyramid":
+    elif contender in ("liegeo geometric, default pyramid", "liegeo default"):
         t = time.perf_counter()
         r = register(case.fixed, case.moving, group, progress=False)
         seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
+    elif contender.startswith("liegeo default, init "):
+        t = time.perf_counter()
+        r = register(case.fixed, case.moving, group, progress=False,
+                     init=contender[len("liegeo default, init "):])
+        seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
+    elif contender in ("elastix rigid", "ANTs Rigid"):
+        import _peers
+
+        run = _peers.elastix_rigid if contender == "elastix rigid" else _peers.ants_rigid
+        out = run(case.fixed, case.moving)
+        seconds, matrix, nfev = out["seconds"], out["matrix"], out["nfev"]
     elif contender.startswith("liegeo rigid+SL"):
         # "liegeo rigid+SL <method>[, sampling <n>]": the defaults, or a 2-D voxel subset.
         head, _, tail = contender.partition(", sampling ")
@@ -338,17 +359,20 @@ def run_contender(case: Case, contender: str) -> dict:
                      sampling=int(tail) if tail else None)
         seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
     elif contender.startswith("SimpleITK Amoeba"):
+        # "SimpleITK Amoeba[, own RANDOM points][, at most <n> evaluations]"
         import _peers
 
         steps, xtol = _search_scales(case)
-        if contender.endswith("own RANDOM points"):
+        head, _, cap = contender.partition(", at most ")
+        if head.endswith("own RANDOM points"):
             sample = SAMPLES[d]
         else:
             mi = MutualInformation(case.fixed, case.moving, bins=BINS, order=3,
                                    sampling=SAMPLES[d], seed=SUBSET_SEED)
             sample = subset_indices(mi, case.fixed)
         out = _peers.sitk_amoeba(case.fixed, case.moving, steps, bins=BINS, order=3,
-                                 sample=sample, xtol=xtol, ftol=FTOL)
+                                 sample=sample, xtol=xtol, ftol=FTOL,
+                                 max_evaluations=int(cap.split()[0]) if cap else 2000)
         seconds, matrix, nfev = out["seconds"], out["matrix"], out["nfev"]
     elif contender == "scipy Nelder-Mead":
         seconds, matrix, nfev = _scipy_nm(case)
@@ -408,8 +432,19 @@ def peak_rss_mb() -> float:
 
 
 def _worker(spec: dict) -> None:
-    """Subprocess entry: one registration, its numbers and peak memory, as one JSON line."""
+    """Subprocess entry: one registration, its numbers and peak memory, as one JSON line.
+
+    With ``spec["warm"]``, the contender first registers the case downsampled
+    by 4 (same dimension, same code paths), so the timed run pays no
+    first-call costs: library loading (ITK's lazy modules), numba's cache.
+    """
     case = load_case(Path(spec["case"]))
+    if spec.get("warm"):
+        from liegeo.registration import downsample
+
+        small = Case(case.name, downsample(case.fixed, 4), downsample(case.moving, 4),
+                     case.truth, case.label)
+        run_contender(small, spec["contender"])
     before = peak_rss_mb()
     out = run_contender(case, spec["contender"])
     out["rss_before_mb"] = before
@@ -417,8 +452,8 @@ def _worker(spec: dict) -> None:
     print("RESULT " + json.dumps(out), flush=True)
 
 
-def in_subprocess(case_path: Path, contender: str) -> dict:
-    spec = json.dumps({"case": str(case_path), "contender": contender})
+def in_subprocess(case_path: Path, contender: str, warm: bool = False) -> dict:
+    spec = json.dumps({"case": str(case_path), "contender": contender, "warm": warm})
     proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", spec],
                           capture_output=True, text=True, cwd=ROOT,
                           env={**os.environ, "PYTHONWARNINGS": "ignore"})
@@ -429,12 +464,13 @@ def in_subprocess(case_path: Path, contender: str) -> dict:
 
 
 def registrations(case_paths: dict[str, Path], plan: list[tuple[str, str]],
-                  repeats: int) -> list[dict]:
-    """Alternate the (case, contender) runs of ``plan``, each in its own subprocess."""
+                  repeats: int, warm: bool = False) -> list[dict]:
+    """Alternate the (case, contender) runs of ``plan``, each in its own subprocess
+    (``warm``: after a warm-up run, see :func:`_worker`)."""
     runs: dict[tuple[str, str], list[dict]] = {key: [] for key in plan}
     for rep in range(repeats):
         for case_name, contender in plan:
-            out = in_subprocess(case_paths[case_name], contender)
+            out = in_subprocess(case_paths[case_name], contender, warm)
             runs[(case_name, contender)].append(out)
             print(f"[reg {rep + 1}/{repeats}] {case_name} {contender}: {out['seconds']:.2f} s, "
                   f"{out['nfev']} evaluations, error {out['error_mm']:.4f} mm, "
@@ -544,7 +580,8 @@ def machine() -> dict:
     info["numpy"], info["scipy"] = np.__version__, scipy.__version__
     # Versions from the installed metadata: nothing is imported for them.
     for dist, label in (("SimpleITK", "SimpleITK"), ("dipy", "dipy"),
-                        ("numba", "numba")):
+                        ("numba", "numba"), ("itk-elastix", "itk-elastix"),
+                        ("antspyx", "antspyx")):
         try:
             info[label] = metadata.version(dist)
         except metadata.PackageNotFoundError:

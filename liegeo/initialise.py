@@ -18,7 +18,7 @@ fixed one and ``register(fixed, moving, "SE2", init=T)`` starts from it.
 Moments
 -------
 With intensity weights ``w(x) ≥ 0`` (the intensity above the image's
-minimum), the centre of mass is ``c = Σ w x / Σ w`` and the second moments
+background, :func:`image_moments`), the centre of mass is ``c = Σ w x / Σ w`` and the second moments
 ``C = Σ w (x − c)(x − c)ᵀ / Σ w = U Λ Uᵀ`` (``U`` the principal axes). If the
 moving image is the fixed one turned by ``R`` and moved, ``C_m = R C_f Rᵀ``,
 so ``R = U_m S U_fᵀ`` for a diagonal ``S`` of signs ±1 — the axes' directions
@@ -50,6 +50,23 @@ from numpy.typing import NDArray
 
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation
+
+#: Background level of :func:`image_moments`: this percentile of the valid
+#: intensities (the image minimum is not robust: a cubic resampling leaves
+#: ringing below the background — the MNI T1 volume turned by 90° has 24 % of
+#: its voxels below 0, down to −23 — and weights ``I − min`` then gave every
+#: background voxel weight 23, doubling the second moments).
+BACKGROUND_PERCENTILE = 1.0
+
+#: Voxels within this fraction of the intensity range above the background
+#: weigh nothing in :func:`image_moments` (background, noise, ringing).
+MASS_FLOOR = 0.05
+
+#: :func:`image_moments` reads every k-th voxel along each axis, the smallest k
+#: that leaves at most this many: a start needs the centre and the axes to well
+#: under a voxel, not exactly (the registration refines them), and on the
+#: 128×128×70 crop (k = 2) that cut the moments from 0.16 to 0.03 s.
+MOMENT_VOXELS = 2 ** 18
 
 #: The ways :func:`initial_transform` knows, in increasing order of work.
 HOW = ("identity", "centre", "centre-of-mass", "moments", "search")
@@ -166,7 +183,11 @@ def image_moments(image: Image) -> tuple[NDArray[np.float64], NDArray[np.float64
     Parameters
     ----------
     image : Image
-        Weights are ``intensity − min`` over the valid voxels (invalid ones weigh 0).
+        Weights are ``intensity − b`` over the valid voxels brighter than
+        ``b + MASS_FLOOR · (max − b)``, ``b`` the background (the
+        :data:`BACKGROUND_PERCENTILE` th percentile); other voxels weigh 0.
+        Images of more than :data:`MOMENT_VOXELS` voxels are read on every
+        k-th voxel along each axis.
 
     Returns
     -------
@@ -180,19 +201,26 @@ def image_moments(image: Image) -> tuple[NDArray[np.float64], NDArray[np.float64
     ValueError
         The image is constant on its valid voxels (no mass).
     """
-    lo, _ = image.intensity_range()                  # refuses a constant image, by name
-    w = np.asarray(image.array, dtype=np.float64) - lo
-    if image.valid is not None:
-        w = np.where(image.valid, w, 0.0)
-    axes = [(np.arange(n) - (n - 1) / 2) * s for n, s in zip(image.shape, image.spacing,
-                                                                strict=True)]
+    _, hi = image.intensity_range()                  # refuses a constant image, by name
+    k = 1
+    while np.prod([-(-n // k) for n in image.shape]) > MOMENT_VOXELS:
+        k += 1
+    every = (slice(None, None, k),) * image.ndim
+    a = np.asarray(image.array)[every]
+    valid = np.isfinite(a) if image.valid is None else image.valid[every] & np.isfinite(a)
+    lo = float(np.percentile(a[valid], BACKGROUND_PERCENTILE))
+    # only the voxels that weigh: their indices, then centred mm coordinates (d, n)
+    idx = np.nonzero(valid & (a > lo + MASS_FLOOR * (hi - lo)))
+    if not idx[0].size:
+        raise ValueError(f"image {image.name!r} has no mass above its background "
+                         f"({BACKGROUND_PERCENTILE:g}th percentile {lo:g})")
+    w = a[idx].astype(np.float64) - lo
+    x = np.stack([(k * i - (n - 1) / 2) * s for i, n, s in zip(idx, image.shape, image.spacing,
+                                                                strict=True)])
     total = w.sum()
-    # Marginal sums per axis give the centre; the covariance needs the full grid.
-    centre = np.array([np.tensordot(w.sum(axis=tuple(a for a in range(image.ndim) if a != k)),
-                                    axes[k], 1) for k in range(image.ndim)]) / total
-    grid = np.meshgrid(*[ax - c for ax, c in zip(axes, centre, strict=True)], indexing="ij")
-    flat = np.stack([g.ravel() for g in grid])                       # (d, N)
-    covariance = (flat * w.ravel()) @ flat.T / total
+    centre = x @ w / total
+    x -= centre[:, None]
+    covariance = (x * w) @ x.T / total
     return centre, covariance
 
 

@@ -79,8 +79,23 @@ DEFAULT_SAMPLES = {2: 2 ** 14, 3: 2 ** 15}
 #: a voxel: they stop at this many (coarse) voxels.
 COARSE_XTOL_VOXELS = 0.05
 
+#: Fixed voxels sampled on the coarse levels when ``sampling`` is not given:
+#: their answer is only the next level's start. 3-D: 2¹³ instead of 2¹⁵ cut
+#: the whole registration of the MNI crop and the T1/tissue crop by a fifth to
+#: a third, the final error unchanged within its run-to-run spread (0.01–0.05
+#: mm). 2-D: unchanged (2¹³ made the CT slice's error 0.012 instead of 0.007 mm).
+COARSE_SAMPLES = {2: 2 ** 14, 3: 2 ** 13}
+
 #: Steps of the refinement passes of a pipeline, relative to the first pass.
 REFINE_STEP = 0.25
+
+#: Start of the first stage when ``init`` is not given and that stage's group
+#: has a translation part (:func:`liegeo.initialise.initial_transform`): the
+#: centres of mass and principal axes, the candidate of highest MI. From the
+#: identity a rigid search recovers about 30° (benchmarks/bench_peers.py,
+#: capture range); from the moments' start nearly every rotation. Groups with
+#: no translation (SO(n), SL(n)) start at the identity.
+DEFAULT_INIT = "moments"
 
 
 def _stages(group: str | LieGroup | type[LieGroup], ndim: int) -> list[LieGroup]:
@@ -449,6 +464,7 @@ class _Problem:
     maxiter: int | None
     L: float
     evaluators: dict[int, MutualInformation] = field(default_factory=dict)
+    coarse_sampling: float | int | None = None      # None: ``sampling`` on every level
 
     @property
     def S(self) -> NDArray:
@@ -473,7 +489,9 @@ class _Problem:
         if f not in self.evaluators:
             self.evaluators[f] = MutualInformation(
                 downsample(self.fixed, f), downsample(self.moving, f), bins=self.bins,
-                order=self.order if step.finest else 1, sampling=self.sampling,
+                order=self.order if step.finest else 1,
+                sampling=self.sampling if step.finest or self.coarse_sampling is None
+                else self.coarse_sampling,
                 mask=_downsample_mask(self.mask, self.fixed, f), seed=self.seed + f)
         return self.evaluators[f]
 
@@ -482,7 +500,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
              group: str | LieGroup | type[LieGroup], *,
              method: str = "geometric", spacing: float | Sequence[float] | None = None,
              bins: int = 32, order: int = 3, levels: Sequence[int] | None = None,
-             sampling: float | int | None = None, init: ArrayLike | None = None,
+             sampling: float | int | None = None, init: ArrayLike | str | None = None,
              steps: float | ArrayLike | None = None, seed: int = 0, progress: bool = True,
              xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int = 3,
              mask: ArrayLike | None = None) -> RegistrationResult:
@@ -510,10 +528,15 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         :func:`make_plan`), each leaving ≥ :data:`liegeo.validation.MIN_LEVEL_VOXELS`
         voxels per axis.
     sampling, seed : float or int, optional; int
-        Fixed voxels per level (fraction or count; default :data:`DEFAULT_SAMPLES`)
-        and the seed of their subsets.
-    init : array_like, shape ``(d+1, d+1)``, optional
-        Start (mm) of the first stage: the matrix of one of its elements.
+        Fixed voxels per level (fraction or count; default :data:`DEFAULT_SAMPLES`
+        on the finest level, :data:`COARSE_SAMPLES` on coarser ones) and the
+        seed of their subsets.
+    init : array_like, shape ``(d+1, d+1)``, or str, optional
+        Start (mm) of the first stage: the matrix of one of its elements, or how
+        to compute one from the images (:func:`liegeo.initialise.initial_transform`):
+        ``"identity"``, ``"centre"``, ``"centre-of-mass"``, ``"moments"``,
+        ``"search"``. Default :data:`DEFAULT_INIT` when the first stage's group
+        has a translation part, else the identity.
     steps : float or array of shape ``(dim,)``, optional
         Start-simplex steps, search units (default :data:`DEFAULT_STEP`).
     progress : bool
@@ -582,16 +605,31 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     if maxiter is not None and (isinstance(maxiter, bool) or int(maxiter) != maxiter
                                 or maxiter < 0):
         raise ValueError(f"maxiter must be None or an integer ≥ 0, got {maxiter!r}")
+    coarse = COARSE_SAMPLES[d] if sampling is None else None
     sampling = DEFAULT_SAMPLES[d] if sampling is None else sampling
     check_sampling(sampling)
     problem = _Problem(fixed, moving, groups, method, bins, order, sampling,
                        check_mask(mask, fixed.shape), seed, float(xtol_mm), maxiter,
-                       rms_radius(fixed))
+                       rms_radius(fixed), coarse_sampling=coarse)
     x = [g.identity() for g in groups]                       # search units
+    if init is None and groups[0].has_translation:
+        init = DEFAULT_INIT
+    if isinstance(init, str):
+        init = _initial_matrix(init, fixed, moving)
     if init is not None:
         x[0] = problem.from_mm(0, np.asarray(init, dtype=float))
     h0 = DEFAULT_STEP if steps is None else np.asarray(steps, dtype=float)
     return problem, make_plan(len(groups), levels, h0, int(rounds)), x
+
+
+def _initial_matrix(how: str, fixed: Image, moving: Image) -> NDArray:
+    """The start matrix (mm) :func:`liegeo.initialise.initial_transform` computes for ``how``."""
+    from liegeo.initialise import HOW, initial_transform
+
+    if how not in HOW:
+        raise ValueError(f"init must be a ({fixed.ndim + 1}, {fixed.ndim + 1}) matrix or one "
+                         f"of {', '.join(repr(h) for h in HOW)}, got {how!r}")
+    return initial_transform(fixed, moving, how)
 
 
 def _solve(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress,

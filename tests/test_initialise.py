@@ -133,7 +133,8 @@ def test_plain_register_misses_the_minus_80_degree_case_the_moments_start_catche
     F = _mri_slice_padded()
     truth = _rigid(_rot2(-80), [6.0, -9.0])
     M = Image(warp(F, np.linalg.inv(truth), fill=0.0)[0].array, F.spacing, "moving")
-    angle, _ = _errors(register(F, M, "SE2", progress=False).matrix, truth)
+    # from the identity (register's default start is now the moments', issue 12)
+    angle, _ = _errors(register(F, M, "SE2", init="identity", progress=False).matrix, truth)
     assert angle > 30.0                                       # measured: 87.7° off
 
 
@@ -171,7 +172,8 @@ def _crop_case(a, s, start, size):
 def test_off_centre_crop_plain_register_lands_wrong_and_the_moments_start_recovers_it():
     a, s = _ct_256()
     F, M, truth = _crop_case(a, s, (103, 72), (150, 157))    # truth (−43.1, −19.4) mm
-    assert _errors(register(F, M, "SE2", progress=False).matrix, truth)[1] > 5.0  # 19.5 mm
+    plain = register(F, M, "SE2", init="identity", progress=False).matrix   # from the identity
+    assert _errors(plain, truth)[1] > 5.0                                    # 19.5 mm
     res = register(F, M, "SE2", init=initial_transform(F, M, "moments"), progress=False)
     angle, shift = _errors(res.matrix, truth)
     assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM

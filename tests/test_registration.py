@@ -365,7 +365,9 @@ def test_mi_constant_across_the_start_simplex_is_reported_not_converged():
     fixed = Image(rng.random((64, 64)), (1.0, 1.0))
     halves = np.zeros((80, 80))
     halves[40:] = 1.0
-    res = _blind(fixed, Image(halves, (1.0, 1.0)), steps=5e-4, levels=(1,), order=1)
+    # from the identity: the moments' default start would move off the flat halves' edge
+    res = _blind(fixed, Image(halves, (1.0, 1.0)), init="identity", steps=5e-4, levels=(1,),
+                 order=1)
     assert res.nit > 0
     assert "MI is" in res.message and "at every vertex" in res.message
 

@@ -1,0 +1,99 @@
+"""register(init=...) by name, the default start, and moments that ignore a ringing background.
+
+Expected values come from how the images were made (known rotations,
+placements) or from scipy (``ndimage.center_of_mass``), not from the code
+under test; ``initial_transform`` is liegeo.initialise's own public function,
+tested against known truth in tests/test_initialise.py, and here only the
+wiring of ``register`` to it is checked.
+"""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from liegeo import data, register, warp
+from liegeo.image import Image
+from liegeo.initialise import HOW, image_moments, initial_transform
+from liegeo.registration import DEFAULT_INIT
+
+
+def _rot2(deg):
+    a = np.radians(deg)
+    return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+
+
+def _case(deg, shift):
+    """The MNI T1 2 mm slice padded by 20 voxels, and itself turned by ``deg`` and moved."""
+    img = data.mri_t1("slice", 2)
+    F = Image(np.pad(img.array, 20), img.spacing, "fixed")
+    truth = np.eye(3)
+    truth[:2, :2], truth[:2, 2] = _rot2(deg), shift
+    M = Image(warp(F, np.linalg.inv(truth), fill=0.0)[0].array, F.spacing, "moving")
+    return F, M, truth
+
+
+def _angle_deg(found, truth):
+    E = np.linalg.inv(truth) @ found
+    return abs(np.degrees(np.arctan2(E[1, 0], E[0, 0])))
+
+
+@pytest.mark.parametrize("how", HOW[:4])
+def test_an_init_name_starts_where_initial_transform_says(how):
+    F, M, _ = _case(30, [4.0, -6.0])
+    # no iteration and a start simplex of 1e-9 search units (L ≈ 0.1 m: 1e-7 mm, 1e-9 rad):
+    # the answer, the best vertex, is the start to within that
+    res = register(F, M, "SE2", init=how, levels=(1,), maxiter=0, steps=1e-9, progress=False)
+    np.testing.assert_allclose(res.matrix, initial_transform(F, M, how), atol=1e-6)
+
+
+def test_the_default_start_is_default_init_for_a_group_with_translation():
+    F, M, _ = _case(30, [4.0, -6.0])
+    res = register(F, M, "SE2", levels=(1,), maxiter=0, steps=1e-9, progress=False)
+    np.testing.assert_allclose(res.matrix, initial_transform(F, M, DEFAULT_INIT), atol=1e-6)
+    assert not np.allclose(res.matrix, np.eye(3), atol=1e-3)   # the test can fail
+
+
+def test_a_group_without_translation_starts_at_the_identity_by_default():
+    F, M, _ = _case(30, [0.0, 0.0])
+    res = register(F, M, "SL2", levels=(1,), maxiter=0, steps=1e-9, progress=False)
+    np.testing.assert_allclose(res.matrix, np.eye(3), atol=1e-8)
+
+
+def test_the_default_recovers_a_turn_the_identity_start_misses():
+    F, M, truth = _case(-80, [6.0, -9.0])
+    # from the identity: measured 87.7° off (tests/test_initialise.py)
+    assert _angle_deg(register(F, M, "SE2", init="identity", progress=False).matrix,
+                      truth) > 30
+    found = register(F, M, "SE2", progress=False).matrix
+    # a captured run ends within ~0.04°; a wrong optimum is tens of degrees away
+    assert _angle_deg(found, truth) < 0.25
+    assert np.linalg.norm(found[:2, 2] - truth[:2, 2]) < 0.25
+
+
+def test_an_unknown_init_name_is_refused_by_name():
+    F, M, _ = _case(0, [0.0, 0.0])
+    with pytest.raises(ValueError, match=r"init must be a \(3, 3\) matrix or one of "
+                                         r"'identity'.*'search', got 'moment'"):
+        register(F, M, "SE2", init="moment", progress=False)
+
+
+def test_moments_ignore_a_background_that_rings_below_zero():
+    # a bright object on 0, then a quarter of the background pushed down by up to
+    # 4 % of the range (as a cubic resampling's ringing does: the MNI T1 turned by 90°
+    # had 24 % of its voxels below 0): with weights ``I − min`` the whole background weighs
+    rng = np.random.default_rng(5)
+    a = np.zeros((60, 50))
+    a[10:25, 30:45] = 1.0 + rng.random((15, 15))
+    ringing = a.copy()
+    background = (a == 0) & (rng.random(a.shape) < 0.25)
+    ringing[background] = -0.08 * rng.random(background.sum())
+    spacing = (1.0, 2.0)
+    ref = (np.array(ndimage.center_of_mass(a)) - (np.array(a.shape) - 1) / 2) * spacing
+    centre, _ = image_moments(Image(ringing, spacing))
+    # the object's own centre of mass (scipy, clean image): only the object weighs; the
+    # weights are I − b with b the 1st percentile (−0.08 here) instead of I: measured
+    # 0.002 mm off (the naive centre: 9.6 mm)
+    np.testing.assert_allclose(centre, ref, atol=0.1)
+    naive = (np.array(ndimage.center_of_mass(ringing - ringing.min()))
+             - (np.array(a.shape) - 1) / 2) * spacing
+    assert np.abs(naive - ref).max() > 2.0           # what the minimum as background gives
