@@ -766,6 +766,11 @@ def main(argv: list[str] | None = None) -> None:
     print(text)
     out = args.out or str(ROOT / "docs" / "PERFORMANCE.md")
     if out != "none":
+        # keep the section benchmarks/bench_peers.py writes (between its markers)
+        old = Path(out).read_text() if Path(out).exists() else ""
+        begin, end = "<!-- bench_peers: begin -->", "<!-- bench_peers: end -->"
+        if begin in old and end in old:
+            text += "\n" + begin + old.split(begin, 1)[1].split(end, 1)[0] + end + "\n"
         Path(out).write_text(text)
         print(f"wrote {out}")
 

@@ -149,3 +149,16 @@ def test_a_peer_s_matrix_maps_points_like_the_truth(peers, easy_case, tool):
     assert br.displacement_error(case, out["matrix"]) < 0.1
     # the other direction (moving→fixed) is far off at this truth: the test can fail
     assert br.displacement_error(case, np.linalg.inv(out["matrix"])) > 5.0
+
+
+# ------------------------------------------------------------ smoke, liegeo only
+def test_one_capture_run_and_the_report_without_peers(bp, tmp_path):
+    row = bp._capture_one((bp.LIEGEO, 10.0, 3))
+    assert row["error_mm"] < bp.SUCCESS_MM          # 10° and ≤ 30 mm: well inside capture
+    part = {"command": "cmd", "date": "today", "loads": ("1", "2"), "minutes": 0.1,
+            "rows": [row]}
+    text = bp.section({"cores": 2}, None, part)
+    assert "| liegeo default | 1/1 | " in text and "shared with other jobs" in text
+    out = tmp_path / "P.md"
+    bp.main(["--no-peers", "--parts", "", "--out", str(out)])
+    assert "## 6. Against elastix and ANTs" in out.read_text()
