@@ -208,6 +208,9 @@ def section(info: dict, speed_part: dict | None, capture_part: dict | None) -> s
     speed_rows = speed_part["rows"] if speed_part else []
     capture_rows = capture_part["rows"] if capture_part else []
     table = success_table(capture_rows)
+    rank = [LIEGEO, LIEGEO_IDENTITY, "elastix rigid", "ANTs Rigid", CAPTURE_AMOEBA]
+    table = dict(sorted(table.items(), key=lambda kv: rank.index(kv[0]) if kv[0] in rank
+                        else len(rank)))
     out = [BEGIN, "", "## 6. Against elastix and ANTs (issue 12)", "",
            "Written by `benchmarks/bench_peers.py` from `benchmarks/results/*.json`; do not "
            "edit by hand (the script replaces the text between its markers).", "",
@@ -305,6 +308,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--starts", type=int, default=None,
                         help="seeded starts per rotation size (default 4: 36 in all)")
     parser.add_argument("--processes", type=int, default=2, help="capture workers")
+    parser.add_argument("--contenders", default=None,
+                        help="capture only these (comma-separated); their rows replace "
+                             "theirs in the saved results, the others' are kept")
     parser.add_argument("--parts", default="12", help="1: speed, 2: capture")
     parser.add_argument("--no-peers", action="store_true", help="liegeo only")
     parser.add_argument("--out", default=None,
@@ -331,15 +337,24 @@ def main(argv: list[str] | None = None) -> None:
         t0, load0 = time.perf_counter(), br._load()
         contenders = [LIEGEO, LIEGEO_IDENTITY,
                       *(("elastix rigid", "ANTs Rigid", CAPTURE_AMOEBA) if peers else ())]
+        order = list(contenders)
+        if args.contenders:
+            contenders = args.contenders.split(",")
         degrees = (30, 60, 90) if args.quick else CAPTURE_DEGREES
         starts = args.starts or (1 if args.quick else 4)
         rows = capture(contenders, degrees, starts, args.processes)
-        parts["capture"] = {"command": command, "date": time.strftime("%Y-%m-%d %H:%M UTC"),
-                            "loads": (load0, br._load()),
-                            "minutes": round((time.perf_counter() - t0) / 60, 1), "rows": rows}
+        part = {"command": command, "date": time.strftime("%Y-%m-%d %H:%M UTC"),
+                "loads": (load0, br._load()),
+                "minutes": round((time.perf_counter() - t0) / 60, 1), "rows": rows}
+        old = load_part("capture") if keep and args.contenders else None
+        if old:                 # the other contenders' rows from the saved run
+            part["rows"] = [r for r in old["rows"] if r["contender"] not in contenders] + rows
+            part["command"] = f"{old['command']}` ({old['date']}), then `{command}"
+            part["minutes"] = round(old["minutes"] + part["minutes"], 1)
+        parts["capture"] = part
         out_fig = FIGURE if keep else Path(tempfile.gettempdir()) / FIGURE.name
-        table = success_table(rows)
-        plot_capture({c: table[c] for c in contenders}, out_fig)
+        table = success_table(part["rows"])
+        plot_capture({c: table[c] for c in order if c in table}, out_fig)
         print(f"wrote {out_fig}")
     for name, part in parts.items():
         print("RAW " + json.dumps({name: part}))

@@ -89,13 +89,15 @@ COARSE_SAMPLES = {2: 2 ** 14, 3: 2 ** 13}
 #: Steps of the refinement passes of a pipeline, relative to the first pass.
 REFINE_STEP = 0.25
 
-#: Start of the first stage when ``init`` is not given and that stage's group
+#: Starts of the first stage when ``init`` is not given and that stage's group
 #: has a translation part (:func:`liegeo.initialise.initial_transform`): the
-#: centres of mass and principal axes, the candidate of highest MI. From the
-#: identity a rigid search recovers about 30° (benchmarks/bench_peers.py,
-#: capture range); from the moments' start nearly every rotation. Groups with
-#: no translation (SO(n), SL(n)) start at the identity.
-DEFAULT_INIT = "moments"
+#: first level runs from each, the run of highest MI is kept. From the identity
+#: alone 26 of 36 random starts of 10–90° were recovered on the MNI volume,
+#: from the moments' start 36/36 (benchmarks/bench_peers.py, capture range);
+#: the identity stays a candidate for other fields of view, where the centres
+#: of mass mislead (benchmarks/bench_initialise.py: off-centre crops, identity
+#: 14/24, moments 12/24). Groups with no translation start at the identity.
+DEFAULT_INIT = ("identity", "moments")
 
 
 def _stages(group: str | LieGroup | type[LieGroup], ndim: int) -> list[LieGroup]:
@@ -465,6 +467,8 @@ class _Problem:
     L: float
     evaluators: dict[int, MutualInformation] = field(default_factory=dict)
     coarse_sampling: float | int | None = None      # None: ``sampling`` on every level
+    starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
+    extra_nfev: int = 0                             # evaluations of the starts not kept
 
     @property
     def S(self) -> NDArray:
@@ -535,7 +539,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Start (mm) of the first stage: the matrix of one of its elements, or how
         to compute one from the images (:func:`liegeo.initialise.initial_transform`):
         ``"identity"``, ``"centre"``, ``"centre-of-mass"``, ``"moments"``,
-        ``"search"``. Default :data:`DEFAULT_INIT` when the first stage's group
+        ``"search"``; or a tuple of names: the first level runs from each and
+        the run of highest MI is kept (all their evaluations count in
+        ``nfev``). Default :data:`DEFAULT_INIT` when the first stage's group
         has a translation part, else the identity.
     steps : float or array of shape ``(dim,)``, optional
         Start-simplex steps, search units (default :data:`DEFAULT_STEP`).
@@ -569,18 +575,25 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     start = time.perf_counter()
     problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
                                 sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask)
-    runs: list[Run] = []
-    reason = None
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
-        for step in plan:
-            run = _solve(problem, step, x, bar, first=sum(r.nit for r in runs))
-            runs.append(run)
-            x[step.stage] = run.result.x
-            reason = _blind(run, problem)
-            if reason is not None:
-                warnings.warn(reason, BlindObjectiveWarning, stacklevel=2)
-                break
+        runs, reason = _run_plan(problem, plan, x, bar)
     return _result(problem, runs, x, time.perf_counter() - start, reason)
+
+
+def _run_plan(problem: _Problem, plan: list[Step], x: list[NDArray], bar: _Progress
+              ) -> tuple[list[Run], str | None]:
+    """The runs of ``plan`` in order (``x`` updated), stopping at a blind one (its reason)."""
+    runs: list[Run] = []
+    for k, step in enumerate(plan):
+        run = _first_run(problem, step, x, bar) if k == 0 else \
+            _solve(problem, step, x, bar, first=sum(r.nit for r in runs))
+        runs.append(run)
+        x[step.stage] = run.result.x
+        reason = _blind(run, problem)
+        if reason is not None:
+            warnings.warn(reason, BlindObjectiveWarning, stacklevel=3)
+            return runs, reason
+    return runs, None
 
 
 def _prepare(fixed, moving, group, method, spacing, bins, order, levels, sampling, init,
@@ -614,10 +627,12 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     x = [g.identity() for g in groups]                       # search units
     if init is None and groups[0].has_translation:
         init = DEFAULT_INIT
-    if isinstance(init, str):
-        init = _initial_matrix(init, fixed, moving)
-    if init is not None:
-        x[0] = problem.from_mm(0, np.asarray(init, dtype=float))
+    names = (init,) if isinstance(init, str) else init
+    if isinstance(names, (tuple, list)) and names and all(isinstance(n, str) for n in names):
+        inits = [_initial_matrix(n, fixed, moving) for n in names]
+    else:
+        inits = [None if init is None else np.asarray(init, dtype=float)]
+    problem.starts = [x[0] if m is None else problem.from_mm(0, m) for m in inits]
     h0 = DEFAULT_STEP if steps is None else np.asarray(steps, dtype=float)
     return problem, make_plan(len(groups), levels, h0, int(rounds)), x
 
@@ -630,6 +645,22 @@ def _initial_matrix(how: str, fixed: Image, moving: Image) -> NDArray:
         raise ValueError(f"init must be a ({fixed.ndim + 1}, {fixed.ndim + 1}) matrix or one "
                          f"of {', '.join(repr(h) for h in HOW)}, got {how!r}")
     return initial_transform(fixed, moving, how)
+
+
+def _first_run(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress) -> Run:
+    """The plan's first run from each of ``problem.starts``; the one of highest MI is kept
+    (and the only one the progress shows, when there are several)."""
+    if len(problem.starts) == 1:
+        x[0] = problem.starts[0]
+        return _solve(problem, step, x, bar, first=0)
+    tried = []
+    for start in problem.starts:
+        x[0] = start
+        tried.append(_solve(problem, step, x, _Progress(False, ""), first=0))
+    best = min(tried, key=lambda run: run.result.fun)
+    problem.extra_nfev = sum(run.result.nfev for run in tried) - best.result.nfev
+    bar.replay(best)
+    return best
 
 
 def _solve(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress,
@@ -705,7 +736,8 @@ def _result(problem: _Problem, runs: list[Run], x: list[NDArray], seconds: float
         matrix=functools.reduce(np.matmul, matrices), transform=transforms,
         groups=[g.name for g in problem.groups],
         mi=np.array([-rec.fvals[0] for rec in history]), nit=len(history),
-        nfev=sum(run.result.nfev for run in runs), history=history, runs=runs,
+        nfev=sum(run.result.nfev for run in runs) + problem.extra_nfev, history=history,
+        runs=runs,
         seconds=seconds, method=problem.method, length_scale=problem.L,
         converged=reason is None, message=reason or runs[-1].result.message)
 
@@ -750,11 +782,17 @@ class _Progress:
 
         def callback(record: IterationRecord) -> None:
             bar.update(1)
-            bar.set_postfix_str(f"{name} /{factor} it {record.iteration} "
-                                f"MI {-record.fvals[0]:.4f} diam {record.diameter:.2e}",
-                                refresh=False)
+            bar.set_postfix_str(_postfix(name, factor, record), refresh=False)
 
         return callback
+
+    def replay(self, run: Run) -> None:
+        """Show a finished run that ran without this progress (its iterations, its line)."""
+        if self.bar is not None and run.result.history:
+            self.bar.set_postfix_str(_postfix(run.group, run.factor, run.result.history[-1]),
+                                     refresh=False)
+            self.bar.update(run.nit)
+        self.run_done(run)
 
     def run_done(self, run: Run) -> None:
         """One line for the finished run when there is no bar."""
@@ -766,6 +804,11 @@ class _Progress:
                          f"diam {res.history[-1].diameter if res.history else 0.0:.2e}, "
                          f"{run.seconds:.1f} s, {res.message.split(':')[0]}\n")
         self.lines.flush()
+
+
+def _postfix(name: str, factor: int, record: IterationRecord) -> str:
+    return (f"{name} /{factor} it {record.iteration} MI {-record.fvals[0]:.4f} "
+            f"diam {record.diameter:.2e}")
 
 
 def _interactive(stream) -> bool:

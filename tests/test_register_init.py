@@ -46,11 +46,25 @@ def test_an_init_name_starts_where_initial_transform_says(how):
     np.testing.assert_allclose(res.matrix, initial_transform(F, M, how), atol=1e-6)
 
 
-def test_the_default_start_is_default_init_for_a_group_with_translation():
-    F, M, _ = _case(30, [4.0, -6.0])
+def test_the_default_runs_the_first_level_from_each_default_start_and_keeps_the_best():
+    F, M, truth = _case(30, [4.0, -6.0])
+    assert DEFAULT_INIT == ("identity", "moments")
     res = register(F, M, "SE2", levels=(1,), maxiter=0, steps=1e-9, progress=False)
-    np.testing.assert_allclose(res.matrix, initial_transform(F, M, DEFAULT_INIT), atol=1e-6)
-    assert not np.allclose(res.matrix, np.eye(3), atol=1e-3)   # the test can fail
+    # the moments' start is the one near the truth (30° away from the identity)
+    np.testing.assert_allclose(res.matrix, initial_transform(F, M, "moments"), atol=1e-6)
+    assert _angle_deg(res.matrix, truth) < 5 < _angle_deg(np.eye(3), truth)
+    # both runs' evaluations are counted: 2 × (dim + 1) start vertices
+    assert res.nfev == 2 * res.runs[0].result.nfev == 8
+    assert len(res.runs) == 1
+
+
+def test_a_tuple_of_names_keeps_the_start_of_highest_mi():
+    F, M, _ = _case(30, [4.0, -6.0])
+    one = register(F, M, "SE2", init="moments", levels=(1,), progress=False)
+    both = register(F, M, "SE2", init=("identity", "moments"), levels=(1,), progress=False)
+    alone = register(F, M, "SE2", init="identity", levels=(1,), progress=False)
+    assert both.mi[-1] == max(one.mi[-1], alone.mi[-1])
+    assert both.nfev == one.nfev + alone.nfev
 
 
 def test_a_group_without_translation_starts_at_the_identity_by_default():
