@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import statistics
 import sys
 import tempfile
@@ -322,8 +323,8 @@ def main(argv: list[str] | None = None) -> None:
         for m in ("itk", "ants", "SimpleITK"))
     if not args.no_peers and not peers:
         print("elastix/ANTs/SimpleITK not installed (pip install -e '.[bench]'): liegeo only")
-    command = ".venv/bin/python benchmarks/bench_peers.py" + (
-        " " + " ".join(argv if argv is not None else sys.argv[1:])).rstrip()
+    command = shlex.join([".venv/bin/python", "benchmarks/bench_peers.py",
+                          *(argv if argv is not None else sys.argv[1:])])
     keep = args.out in (None, str(ROOT / "docs" / "PERFORMANCE.md"))   # the committed report
     parts = {}
     if "1" in args.parts:
