@@ -133,7 +133,10 @@ def test_ants_image_puts_every_voxel_at_liegeo_s_physical_point(peers):
 # ------------------------------------------------------------------ end to end
 @pytest.fixture(scope="module")
 def easy_case():
-    pytest.importorskip("SimpleITK")       # part of the same extra
+    # part of the same extra; looked up, not imported (test_bench_smoke checks that the
+    # liegeo side of the benchmark imports no SimpleITK)
+    if importlib.util.find_spec("SimpleITK") is None:
+        pytest.skip("SimpleITK (bench extra) not installed")
     sys.path.insert(0, str(BENCH))
     br = _load("bench_registration")
     sys.path.remove(str(BENCH))
