@@ -89,7 +89,9 @@ def _sitk_method(fixed: Image, bins: int, order: int, threads: int | None,
     reg.SetMetricAsMattesMutualInformation(numberOfHistogramBins=bins)
     if isinstance(sample, (int, np.integer)):
         reg.SetMetricSamplingStrategy(reg.RANDOM)
-        reg.SetMetricSamplingPercentage(float(sample) / float(np.prod(fixed.shape)), seed=1)
+        # at most every voxel (ITK refuses a percentage above 1; the warm-up's small images)
+        reg.SetMetricSamplingPercentage(min(1.0, float(sample) / float(np.prod(fixed.shape))),
+                                        seed=1)
     else:
         reg.SetMetricSamplingStrategy(reg.NONE)
         if sample is not None:
