@@ -16,9 +16,9 @@ Parts
    default, elastix's default rigid map, ANTs ``type_of_transform="Rigid"``,
    SimpleITK's Amoeba with Mattes MI (its own random points, from the
    identity). Each run is a fresh subprocess (``bench_registration``'s
-   worker) that first registers the case downsampled by 4 (warm-up: library
-   loading and numba's compiled-code cache are first-call costs, paid once
-   per process, 0.4 s CPU for liegeo), then the timed run; contenders
+   worker) that first runs the same registration once, untimed (warm-up:
+   library loading and numba's compiled-code cache are first-call costs, paid
+   once per process, 0.4 s CPU for liegeo), then the timed run; contenders
    alternate inside every repeat; medians.
 2. **Capture range** (``--parts 2``, not timed). On the MNI T1 2 mm volume
    (the whole head in the field of view), seeded random truths: rotations of
@@ -222,10 +222,10 @@ def section(info: dict, speed_part: dict | None, capture_part: dict | None) -> s
     out += _targets(speed_rows, table)
     if speed_rows:
         out += ["", "### Speed and accuracy", "", _provenance(speed_part), "",
-                "Medians over the runs, each a fresh subprocess after a warm-up run on the "
-                "case downsampled by 4 (first-call costs — library loading, numba's cache, "
-                "0.4 s CPU for liegeo — excluded for every contender alike), contenders "
-                "alternating. "
+                "Medians over the runs, each a fresh subprocess after an untimed warm-up run "
+                "of the same registration (first-call costs — library loading, numba's "
+                "cache, 0.4 s CPU for liegeo — excluded for every contender alike), "
+                "contenders alternating. "
                 "liegeo: `register(fixed, moving, \"SE3\")` (or SE2) with every default. "
                 "elastix: `GetDefaultParameterMap(\"rigid\")` (ASGD, Mattes MI, 2048 random "
                 "points per iteration, 4 levels × 256 iterations; `WriteResultImage` off). "

@@ -434,17 +434,14 @@ def peak_rss_mb() -> float:
 def _worker(spec: dict) -> None:
     """Subprocess entry: one registration, its numbers and peak memory, as one JSON line.
 
-    With ``spec["warm"]``, the contender first registers the case downsampled
-    by 4 (same dimension, same code paths), so the timed run pays no
-    first-call costs: library loading (ITK's lazy modules), numba's cache.
+    With ``spec["warm"]``, the contender first runs the same registration once,
+    untimed, so the timed run pays no first-call costs: library loading (ITK's
+    lazy modules), numba's compiled-code cache. (A warm-up on a smaller image
+    is not enough: liegeo picks its MI kernel by the number of voxels.)
     """
     case = load_case(Path(spec["case"]))
     if spec.get("warm"):
-        from liegeo.registration import downsample
-
-        small = Case(case.name, downsample(case.fixed, 4), downsample(case.moving, 4),
-                     case.truth, case.label)
-        run_contender(small, spec["contender"])
+        run_contender(case, spec["contender"])
     before = peak_rss_mb()
     out = run_contender(case, spec["contender"])
     out["rss_before_mb"] = before
