@@ -323,6 +323,10 @@ def main(argv: list[str] | None = None) -> None:
         for m in ("itk", "ants", "SimpleITK"))
     if not args.no_peers and not peers:
         print("elastix/ANTs/SimpleITK not installed (pip install -e '.[bench]'): liegeo only")
+    if peers:
+        import peer_conventions
+
+        peer_conventions.check_all()          # conventions first: a wrong one voids the tables
     command = shlex.join([".venv/bin/python", "benchmarks/bench_peers.py",
                           *(argv if argv is not None else sys.argv[1:])])
     keep = args.out in (None, str(ROOT / "docs" / "PERFORMANCE.md"))   # the committed report

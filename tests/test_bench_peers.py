@@ -1,11 +1,8 @@
-"""The peers' conventions in benchmarks/_peers.py (elastix, ANTs) and bench_peers.py's bookkeeping.
+"""bench_peers.py's bookkeeping and the peer-free parts of benchmarks/_peers.py.
 
-A peer's transform converted to liegeo's fixed→moving matrix must map points
-as the truth does: checked piece by piece against independent references
-(scipy's Rotation for ITK's Euler angles, liegeo's own physical grid for the
-images' index→point maps) and end to end on an easy case. elastix and ANTs
-are in the ``bench`` extra only: those tests skip without them (``make
-test``); the bookkeeping tests run everywhere.
+The conventions that need elastix or ANTs (``bench`` extra only) are checked by
+``benchmarks/peer_conventions.py``, which ``bench_peers.py`` runs before it
+measures: under ``make test`` they could only be skipped.
 """
 
 from __future__ import annotations
@@ -17,8 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-
-from liegeo.image import Image
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
@@ -43,11 +38,6 @@ def bp():
     sys.path.insert(0, str(BENCH))
     yield _load("bench_peers")
     sys.path.remove(str(BENCH))
-
-
-def _volume():
-    rng = np.random.default_rng(3)
-    return Image(rng.random((5, 6, 7)).astype(np.float32), (0.5, 1.5, 2.0), "v")
 
 
 # ------------------------------------------------------------- no peer needed
@@ -85,73 +75,6 @@ def test_the_section_replaces_only_its_own_text(bp, tmp_path):
     text = path.read_text()
     assert "keep me" in text and "someone else's" in text and "second" in text
     assert "first" not in text and text.count(bp.BEGIN) == 1
-
-
-# ---------------------------------------------------------------- elastix / ITK
-def test_itk_image_puts_every_voxel_at_liegeo_s_physical_point(peers):
-    itk = pytest.importorskip("itk")
-    img = _volume()
-    out = peers.itk_image(img)
-    grid = img.physical_grid()
-    for idx in [(0, 0, 0), (4, 5, 6), (1, 3, 2)]:
-        # ITK indices are (x, y, z) = liegeo's array axes after the transpose
-        p = out.TransformIndexToPhysicalPoint([int(i) for i in idx])
-        np.testing.assert_allclose(list(p), grid[idx], atol=1e-12)
-        assert out.GetPixel([int(i) for i in idx]) == img.array[idx]
-    assert itk.size(out)[0] == img.shape[0]
-
-
-def test_elastix_euler_matrix_matches_scipy_zxy_angles_about_the_centre(peers):
-    pytest.importorskip("itk")
-    angles = np.array([0.3, -0.2, 0.5])                   # about x, y, z (ITK's order)
-    t, c = np.array([4.0, -2.0, 1.0]), np.array([10.0, 20.0, -5.0])
-    m = peers.elastix_transform_matrix([*angles, *t], c)
-    # ITK's Euler3DTransform (ComputeZYX off) is R = Rz · Rx · Ry: intrinsic "ZXY"
-    R = Rotation.from_euler("ZXY", angles[[2, 0, 1]]).as_matrix()
-    np.testing.assert_allclose(m[:3, :3], R, atol=1e-12)
-    np.testing.assert_allclose(m[:3, 3], c + t - R @ c, atol=1e-12)
-    m2 = peers.elastix_transform_matrix([0.4, 3.0, -1.0], [1.0, 2.0])
-    c2, s2 = np.cos(0.4), np.sin(0.4)
-    R2 = np.array([[c2, -s2], [s2, c2]])
-    np.testing.assert_allclose(m2[:2, :2], R2, atol=1e-12)
-    np.testing.assert_allclose(m2[:2, 2], [1.0, 2.0] + np.array([3.0, -1.0])
-                               - R2 @ [1.0, 2.0], atol=1e-12)
-
-
-# ------------------------------------------------------------------------ ANTs
-def test_ants_image_puts_every_voxel_at_liegeo_s_physical_point(peers):
-    ants = pytest.importorskip("ants")
-    img = _volume()
-    out = peers.ants_image(img)
-    np.testing.assert_array_equal(out.numpy(), img.array)    # no transpose
-    grid = img.physical_grid()
-    for idx in [(0, 0, 0), (4, 5, 6), (1, 3, 2)]:
-        p = ants.transform_index_to_physical_point(out, idx)
-        np.testing.assert_allclose(p, grid[idx], atol=1e-6)  # ANTs reports float32 points
-
-
-# ------------------------------------------------------------------ end to end
-@pytest.fixture(scope="module")
-def easy_case():
-    # part of the same extra; looked up, not imported (test_bench_smoke checks that the
-    # liegeo side of the benchmark imports no SimpleITK)
-    if importlib.util.find_spec("SimpleITK") is None:
-        pytest.skip("SimpleITK (bench extra) not installed")
-    sys.path.insert(0, str(BENCH))
-    br = _load("bench_registration")
-    sys.path.remove(str(BENCH))
-    return br, br.build_case("ct256")      # 10° and 8 mm on the 256² head CT
-
-
-@pytest.mark.parametrize("tool", ["elastix_rigid", "ants_rigid"])
-def test_a_peer_s_matrix_maps_points_like_the_truth(peers, easy_case, tool):
-    pytest.importorskip("itk" if tool == "elastix_rigid" else "ants")
-    br, case = easy_case
-    out = getattr(peers, tool)(case.fixed, case.moving)
-    # measured 0.005–0.008 mm for both; 0.1 mm is issue 4's 2-D accuracy target
-    assert br.displacement_error(case, out["matrix"]) < 0.1
-    # the other direction (moving→fixed) is far off at this truth: the test can fail
-    assert br.displacement_error(case, np.linalg.inv(out["matrix"])) > 5.0
 
 
 # ------------------------------------------------------------ smoke, liegeo only
