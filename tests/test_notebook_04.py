@@ -10,8 +10,17 @@ settings; at the θ seam, a truth across the wall of the one-period chart is nev
 
 import re
 
+import nbformat
 import pytest
-from notebook_runner import PNG, code_cells, count, course_outputs, executed, text
+from notebook_runner import (
+    NOTEBOOK_DIR,
+    PNG,
+    code_cells,
+    count,
+    course_outputs,
+    executed,
+    text,
+)
 
 NAME = "04_geometric_vs_local.ipynb"
 
@@ -29,7 +38,7 @@ def test_notebook_04_teaches_with_thin_cells_and_figures():
     nb = executed(NAME)
     outputs = course_outputs(nb)
     last = nb.cells[-1].source
-    assert "Exercises" in last and last.rstrip().splitlines()[-1].startswith("* `docs/")
+    assert last.rstrip().splitlines()[-1].startswith("* `docs/")
     assert "## References" in last and last.index("## References") > last.index("What to remember")
     # §1 toy convergence, trial curves, Fig. 4 and Fig. 3 pictures
     assert count(outputs, PNG) >= 4
@@ -77,3 +86,14 @@ def test_notebook_04_seam_rows_obey_the_wall():
             # the truth is at θ ≡ 2π − |θ|, beyond the wall θ = 0 the search cannot cross:
             # its answer is off by about the rotation of |θ| at the image's edge (≥ 1 mm here)
             assert ok == "False" and float(err) > 0.5
+
+
+def test_notebook_04_every_exercise_has_a_starter_cell():
+    nb = nbformat.read(NOTEBOOK_DIR / NAME, as_version=4)
+    start = next(i for i, c in enumerate(nb.cells) if "· Exercises" in c.source)
+    exercises = [i for i, c in enumerate(nb.cells) if i >= start and c.cell_type == "markdown"
+                 and re.search(r"^\*\*\d\.", c.source, re.M)]
+    assert len(exercises) == 4
+    for i in exercises:
+        starter = nb.cells[i + 1]
+        assert starter.cell_type == "code" and "your code here" in starter.source, i

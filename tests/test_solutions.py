@@ -6,6 +6,8 @@ logm and Rotation, the Nelder–Mead rules written out again).
 Executed by tests/notebook_runner.py (one run per session, ``LIEGEO_FAST=1``).
 """
 
+import csv
+import pathlib
 import re
 
 import nbformat
@@ -24,10 +26,10 @@ from notebook_runner import (
 from scipy.linalg import expm, logm
 from scipy.spatial.transform import Rotation
 
-#: Course notebooks whose exercises are solved here (04 is rebuilt elsewhere; its exercises
-#: are listed in the report, not solved yet).
+#: Course notebooks whose exercises are solved here.
 SOLVED = {"01": "01_groups_and_exponentials", "02": "02_geodesics_means_projections",
-          "03": "03_nelder_mead_step_by_step", "05": "05_registration"}
+          "03": "03_nelder_mead_step_by_step", "04": "04_geometric_vs_local",
+          "05": "05_registration"}
 
 
 def _run(nn: str) -> nbformat.NotebookNode:
@@ -53,7 +55,7 @@ def test_every_notebook_with_exercises_has_a_solution_notebook_that_links_back()
         nb = nbformat.read(path, as_version=4)
         sets_exercises = any("Exercise" in c.source for c in nb.cells if c.cell_type == "markdown")
         nn = path.name[:2]
-        if not sets_exercises or nn == "04":
+        if not sets_exercises:
             continue
         solution = SOLUTION_DIR / f"{nn}_solutions.ipynb"
         assert solution.exists(), f"{path.name} sets exercises but {solution.name} is missing"
@@ -212,6 +214,116 @@ def test_03_every_answer_follows_from_the_printed_numbers():
         assert f"the iteration did: {op}" in block, block
         operations.add(op)
     assert "shrink" in operations
+
+
+# ------------------------------------------------------------------------------ 04
+def _csv(path: pathlib.Path) -> list[dict]:
+    """A reproduction CSV read with the csv module (not liegeo's reader); numbers as floats."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for key in ("trial", "nit", "nfev", "seconds", "error", "start_error", "size",
+                    "truth_angle_deg"):
+            r[key] = float(r[key]) if r.get(key) not in (None, "") else np.nan
+    return rows
+
+
+def _folder_04() -> pathlib.Path:
+    m = re.search(r"results in (\S+)", _out("04", "RunOptions("))
+    assert m, "the solution prints where its CSVs are"
+    return pathlib.Path(m.group(1))
+
+
+def _diff(rows, key, **equal):
+    """Paired geometric − local of ``key`` by trial, from plain dict rows."""
+    chosen = [r for r in rows if all(str(r[k]) == str(v) for k, v in equal.items())]
+    by = {m: {r["trial"]: r[key] for r in chosen if r["method"] == m}
+          for m in ("geometric", "local")}
+    trials = sorted(set(by["geometric"]) & set(by["local"]))
+    return np.array([by["geometric"][t] - by["local"][t] for t in trials])
+
+
+@pytest.mark.slow
+def test_04_the_one_period_chart_ends_on_the_wall_across_the_seam():
+    out = _out("04", "sing = select(experiments.singularities(")
+    rows = [r for r in _csv(_folder_04() / "singularities.csv") if r["group"] == "SL2"]
+    lines = re.findall(r"trial (\d+): true θ = ([-+]\d+\.\d+)° \((across the seam|inside \[0, 2π\))"
+                       r"\); error \(mm\): one-period (\d+\.\d+), unbounded (\d+\.\d+), geometric "
+                       r"(\d+\.\d+), start (\d+\.\d+)", out)
+    assert len(lines) == len({r["trial"] for r in rows}) >= 2, out
+    across = 0
+    for k, theta, side, one, free, geo, start in lines:
+        mine = {(r["method"], r["domain"]): r for r in rows if r["trial"] == float(k)}
+        ref = mine["local", "one-period"]
+        assert float(theta) == pytest.approx(ref["truth_angle_deg"], abs=5e-3)   # 2 decimals
+        for printed, key in ((one, ("local", "one-period")), (free, ("local", "unbounded")),
+                             (geo, ("geometric", "unbounded"))):
+            assert float(printed) == pytest.approx(mine[key]["error"], abs=5e-4)  # 3 decimals
+        assert float(start) == pytest.approx(ref["start_error"], abs=5e-4)
+        assert (side == "across the seam") == (ref["truth_angle_deg"] < 0)
+        if ref["truth_angle_deg"] < 0:
+            across += 1
+            # the wall: the restricted search does not undo the rotation the others undo
+            assert float(one) > max(float(free), float(geo)) and float(one) > 0.5
+    assert across, "seed 0 draws a truth across the seam; without one this proves nothing"
+
+
+@pytest.mark.slow
+def test_04_more_trials_paired_differences_recomputed_from_the_csv():
+    out = _out("04", "MORE = dataclasses.replace(")
+    few_n = int(_after(_out("04", "RunOptions("), "trials per group:"))
+    rows = _csv(_folder_04() / "more" / "table1.csv")
+    lines = re.findall(r"^(\w+) (paper|ours): (\d+) trials Δnit = ([-+]\d+\.\d+); (\d+) trials "
+                       r"Δnit = ([-+]\d+\.\d+), 95 % CI \[([-+]\d+\.\d+), ([-+]\d+\.\d+)\] "
+                       r"\((below 0|above 0|contains 0)\); sign changed: (True|False)$", out, re.M)
+    assert len(lines) == 2 * len({r["group"] for r in rows}) >= 2, out
+    for group, setting, n_few, few, n_all, mean, lo, hi, verdict, changed in lines:
+        d = _diff(rows, "nit", group=group, setting=setting)
+        d_few = _diff([r for r in rows if r["trial"] < few_n], "nit", group=group,
+                      setting=setting)
+        assert (int(n_few), int(n_all)) == (len(d_few), len(d)) and len(d) > len(d_few)
+        assert float(mean) == pytest.approx(d.mean(), abs=5e-3)            # 2 decimals
+        assert float(few) == pytest.approx(d_few.mean(), abs=5e-3)
+        # a percentile-bootstrap interval of a mean lies within the range of the differences
+        assert d.min() - 5e-3 <= float(lo) <= float(hi) <= d.max() + 5e-3
+        expected = "below 0" if float(hi) < 0 else "above 0" if float(lo) > 0 else "contains 0"
+        assert verdict == expected
+        assert (changed == "True") == (np.sign(d_few.mean()) != np.sign(d.mean()))
+
+
+@pytest.mark.slow
+def test_04_sweep_savings_recomputed_from_the_csv():
+    c = cell(_run("04"), "swept = experiments.sweep(OPTS)")
+    assert count(c, PNG) == 1
+    rows = _csv(_folder_04() / "sweep.csv")
+    lines = re.findall(r"^(SE3|SL2) (rotation|stretch) (\d+\.?\d*): (\d+) trials, iterations saved "
+                       r"([-+]\d+\.\d+), 95 % CI \[([-+]\d+\.\d+), ([-+]\d+\.\d+)\], leaves 0: "
+                       r"(True|False)$", text(c), re.M)
+    assert len(lines) == len({(r["group"], r["sweep"], r["size"]) for r in rows}) >= 3
+    for group, kind, size, n, saved, lo, hi, leaves in lines:
+        chosen = [r for r in rows if r["group"] == group and r["sweep"] == kind
+                  and r["size"] == pytest.approx(float(size))]
+        saved_by_trial = -_diff(chosen, "nit")                        # local − geometric
+        assert int(n) == len(saved_by_trial)
+        assert float(saved) == pytest.approx(saved_by_trial.mean(), abs=5e-3)
+        assert saved_by_trial.min() - 5e-3 <= float(lo) <= float(hi) <= saved_by_trial.max() + 5e-3
+        assert (leaves == "True") == (float(lo) > 0 or float(hi) < 0)
+
+
+@pytest.mark.slow
+def test_04_seconds_per_evaluation_recomputed_from_the_csv():
+    out = _out("04", "evaluations per iteration")
+    rows = _csv(_folder_04() / "more" / "table1.csv")
+    lines = re.findall(r"^(\w+) (geometric|local)\s*: median (\d+\.\d) iterations, (\d+\.\d+) "
+                       r"evaluations per iteration, (\d+\.\d+) ms per evaluation$", out, re.M)
+    assert len(lines) == 2 * len({r["group"] for r in rows}) >= 2, out
+    for group, method, nit, per_it, ms in lines:
+        mine = [r for r in rows if r["group"] == group and r["method"] == method]
+        assert float(nit) == pytest.approx(np.median([r["nit"] for r in mine]), abs=0.05)
+        assert float(per_it) == pytest.approx(
+            np.median([r["nfev"] / r["nit"] for r in mine]), abs=5e-3)
+        assert float(ms) == pytest.approx(
+            1e3 * np.median([r["seconds"] / r["nfev"] for r in mine]), abs=5e-4)
 
 
 # ------------------------------------------------------------------------------ 05
