@@ -32,7 +32,7 @@ def test_notebook_00_links_resolve_and_map_every_notebook():
     links = LINK.findall(_markdown(nb))
     missing = [t for t in links if not t.startswith("http") and not (NOTEBOOK_DIR / t).exists()]
     assert not missing, f"links to files the repository does not contain: {missing}"
-    course = sorted(p.name for p in NOTEBOOK_DIR.glob("[0-9][0-9]_*.ipynb"))
+    course = sorted(p.name for p in NOTEBOOK_DIR.glob("[0-9][0-9]*_*.ipynb"))
     assert set(course) <= set(links), f"not in the map: {set(course) - set(links)}"
     assert "../docs/GLOSSARY.md" in links
     # the map gives every notebook a time (a table row per notebook, last column minutes/hours)

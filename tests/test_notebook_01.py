@@ -1,5 +1,5 @@
-"""Notebook 01 (groups and exponentials): objectives first, thin cells, its figures, and
-the numbers it prints checked against independent computations (scipy, closed forms).
+"""Notebook 01 (groups and exponentials: SO(3) and SE(3)): objectives first, thin cells, its
+figures, and the numbers it prints checked against independent computations (scipy, closed forms).
 
 The executed copy comes from tests/notebook_runner.py (one run per session).
 """
@@ -32,13 +32,10 @@ def test_notebook_01_teaches_with_thin_cells_and_figures():
     nb = executed(NAME)
     course_outputs(nb)
     code = code_cells(nb)
-    # near-π error plot, SE(3) paths, no-log map, Fig. 1, out to 3, SL(3), Iwasawa, cube
-    assert sum(count(c, PNG) for c in code) >= 8
-    assert count(_cell("show(sl3_cube("), PNG) == 1, "the SL(3) cube is shown as a picture"
-    for marker in ("eps / gaps**2", "screw[:, :3, 3].T", "paper_line.plot(",
-                   "plot_iwasawa_factors(q)"):
+    # near-π error plot, SE(3) paths
+    assert sum(count(c, PNG) for c in code) >= 2
+    for marker in ("eps / gaps**2", "screw[:, :3, 3].T"):
         assert count(_cell(marker), PNG) == 1, marker
-    assert "NoRealLogError:" in _stdout("sl2.log(A)")
     assert "NotInGroupError:" in _stdout("so3.check(R1 + 1e-3)")
 
 
@@ -66,43 +63,6 @@ def test_notebook_01_screw_translation_is_scipy_expm_of_the_twist():
     # printed to 3 decimals (mm)
     assert np.allclose(screw, expm(twist)[:3, 3], rtol=0, atol=6e-4)
     assert np.allclose(straight, [40.0, 0.0, 10.0], rtol=0, atol=6e-4)
-
-
-@pytest.mark.slow
-def test_notebook_01_no_log_region_counted_from_the_trace_formula():
-    text = _stdout("sl2.try_log(A_grid)")
-    assert "log fails exactly where tr A < −2: True" in text
-    count = int(re.search(r"\((\d+) of (\d+) grid points\)", text).group(1))
-    theta, a = np.meshgrid(np.linspace(-np.pi, np.pi, 201), np.linspace(-1.5, 1.5, 121))
-    # on b = 0, tr(Rot(θ) diag(eᵃ, e⁻ᵃ)) = 2 cos θ cosh a; no grid point is within
-    # rounding of the boundary except θ = ±π, a = 0 (tr = −2 exactly, −I, which has a log)
-    assert count == np.count_nonzero(2 * np.cos(theta) * np.cosh(a) < -2)
-
-
-@pytest.mark.slow
-def test_notebook_01_fig1_errors_are_near_machine_precision():
-    sl2 = _numbers(_stdout("study_sl2 = injectivity_study").split("largest error")[1])[0]
-    sl3 = _numbers(_stdout("study_sl3 = injectivity_study").split("largest error")[1])[0]
-    # the paper's claim: near machine precision; 2×2 and 3×3 round trips of entries up
-    # to e^1.5·(1 + 1.5) ≈ 11 lose a few hundred ulp at most
-    assert sl2 < 1e-13 and sl3 < 1e-12
-    far = _stdout("far = injectivity_study")
-    assert int(re.search(r"out to 3: (\d+) of", far).group(1)) > 0
-
-
-@pytest.mark.slow
-def test_notebook_01_exercise_verdicts_follow_the_determinant():
-    text = _stdout("candidates = {")
-    matrices = {"rotation by 1 rad": [[np.cos(1), -np.sin(1)], [np.sin(1), np.cos(1)]],
-                "diag(2, 0.5)": [[2, 0], [0, 0.5]], "reflection diag(1, −1)": [[1, 0], [0, -1]],
-                "−I": [[-1, 0], [0, -1]], "[[1, 1], [1, 1]]": [[1, 1], [1, 1]],
-                "[[2, 1], [1, 1]]": [[2, 1], [1, 1]],
-                "shear [[1, 0.3], [0, 1]]": [[1, 0.3], [0, 1]]}
-    for name, m in matrices.items():
-        line = next(ln for ln in text.splitlines() if ln.startswith(name + " "))
-        det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
-        inside = abs(det - 1) <= 1e-8            # CHECK_TOL, the tolerance of check()
-        assert line.split(name, 1)[1].strip().startswith("in SL(2)" if inside else "not"), line
 
 
 @pytest.mark.slow

@@ -27,9 +27,9 @@ from scipy.linalg import expm, logm
 from scipy.spatial.transform import Rotation
 
 #: Course notebooks whose exercises are solved here.
-SOLVED = {"01": "01_groups_and_exponentials", "02": "02_geodesics_means_projections",
-          "03": "03_nelder_mead_step_by_step", "04": "04_geometric_vs_local",
-          "05": "05_registration"}
+SOLVED = {"01": "01_groups_and_exponentials", "01b": "01b_special_linear_and_charts",
+          "02": "02_geodesics_means_projections", "03": "03_nelder_mead_step_by_step",
+          "04": "04_geometric_vs_local", "05": "05_registration"}
 
 
 def _run(nn: str) -> nbformat.NotebookNode:
@@ -51,10 +51,10 @@ def _floats(s: str) -> list[float]:
 
 
 def test_every_notebook_with_exercises_has_a_solution_notebook_that_links_back():
-    for path in sorted(NOTEBOOK_DIR.glob("[0-9][0-9]_*.ipynb")):
+    for path in sorted(NOTEBOOK_DIR.glob("[0-9][0-9]*_*.ipynb")):
         nb = nbformat.read(path, as_version=4)
         sets_exercises = any("Exercise" in c.source for c in nb.cells if c.cell_type == "markdown")
-        nn = path.name[:2]
+        nn = path.name.split("_")[0]
         if not sets_exercises:
             continue
         solution = SOLUTION_DIR / f"{nn}_solutions.ipynb"
@@ -70,7 +70,7 @@ def test_solution_notebook_runs_cleanly(nn):
     checked_outputs(nb)
 
 
-# ------------------------------------------------------------------------------ 01
+# ------------------------------------------------------------------------------ 01b
 CANDIDATES = {"rotation by 1 rad": [[np.cos(1), -np.sin(1)], [np.sin(1), np.cos(1)]],
               "diag(2, 0.5)": [[2, 0], [0, 0.5]], "reflection diag(1, −1)": [[1, 0], [0, -1]],
               "−I": [[-1, 0], [0, -1]], "[[1, 1], [1, 1]]": [[1, 1], [1, 1]],
@@ -82,14 +82,14 @@ def _line(s: str, start: str) -> str:
 
 
 @pytest.mark.slow
-def test_01_membership_and_real_logs():
-    out = _out("01", "verdict = \"in SL(2)\"")
+def test_01b_membership_and_real_logs():
+    out = _out("01b", "verdict = \"in SL(2)\"")
     for name, m in CANDIDATES.items():
         line = _line(out, name)
         det = np.linalg.det(m)
         assert _after(line, "det =") == pytest.approx(det, abs=5e-5)      # 4 decimals
         assert line.endswith("not in SL(2)") != (abs(det - 1) <= 1e-8), line
-    out = _out("01", "sl2.try_log(np.stack(")
+    out = _out("01b", "sl2.try_log(np.stack(")
     for name, m in CANDIDATES.items():
         m = np.array(m, float)
         if abs(np.linalg.det(m) - 1) > 1e-8:
@@ -103,6 +103,7 @@ def test_01_membership_and_real_logs():
     assert "−diag(2, 0.5): tr = −2.5, real log: False" in out
 
 
+# ------------------------------------------------------------------------------ 01
 @pytest.mark.slow
 def test_01_screw_and_line_agree_only_along_the_axis():
     out = _out("01", "translation across the axis")
