@@ -29,3 +29,9 @@ class NoRealLogError(ValueError):
 class BlindObjectiveWarning(UserWarning):
     """A registration's objective cannot see the alignment (no overlap, or MI the same
     at every vertex of the start simplex); the result says ``converged=False``."""
+
+
+class WrongOptimumWarning(UserWarning):
+    """A registration ended where a cheap coarse search finds a clearly higher MI: it
+    is most likely in a wrong optimum (e.g. an off-centre crop); the result says
+    ``converged=False``, and ``init="search"`` is the remedy."""

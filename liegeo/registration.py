@@ -23,6 +23,7 @@ and :attr:`~RegistrationResult.matrix` are in millimetres; the Nelder–Mead
 from __future__ import annotations
 
 import functools
+import itertools
 import json
 import math
 import os
@@ -37,7 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from liegeo.errors import BlindObjectiveWarning
+from liegeo.errors import BlindObjectiveWarning, WrongOptimumWarning
 from liegeo.groups import GROUPS, by_name
 from liegeo.groups.base import LieGroup
 from liegeo.history import IterationRecord
@@ -522,7 +523,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
              sampling: float | int | None = None, init: ArrayLike | str | None = None,
              steps: float | ArrayLike | None = None, seed: int = 0, progress: bool = True,
              xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int = 3,
-             mask: ArrayLike | None = None) -> RegistrationResult:
+             mask: ArrayLike | None = None, check_optimum: bool = True) -> RegistrationResult:
     """Register ``moving`` to ``fixed`` by maximising mutual information (eq. 48).
 
     Parameters
@@ -570,6 +571,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Passes over the stages of a pipeline (:func:`make_plan`).
     mask : array_like of bool, optional
         Fixed voxels used for MI (coarse levels subsample it).
+    check_optimum : bool
+        After the runs, compare the result's MI with a cheap coarse search of
+        translations about it (:func:`_wrong_optimum`); never changes the result.
 
     Returns
     -------
@@ -577,7 +581,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         ``converged=False``, the reason in ``message`` and a
         :class:`~liegeo.errors.BlindObjectiveWarning` if a run was blind at its
         start simplex (no overlap at any vertex, or the same MI at all, e.g.
-        spacings 0.01 against 100 mm): the runs stop there.
+        spacings 0.01 against 100 mm): the runs stop there. ``converged=False``
+        and a :class:`~liegeo.errors.WrongOptimumWarning` if ``check_optimum``
+        finds a clearly higher MI elsewhere (a wrong optimum).
 
     Raises
     ------
@@ -588,10 +594,14 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         ``mask``; ``NotInGroupError`` for an ``init`` outside the group.
     """
     start = time.perf_counter()
+    if not isinstance(check_optimum, (bool, np.bool_)):
+        raise ValueError(f"check_optimum must be True or False, got {check_optimum!r}")
     problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
                                 sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask)
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
         runs, reason = _run_plan(problem, plan, x, bar)
+    if reason is None and check_optimum:
+        reason = _wrong_optimum(problem, x)
     return _result(problem, runs, x, time.perf_counter() - start, reason)
 
 
@@ -732,6 +742,65 @@ def _blind(run: Run, problem: _Problem) -> str | None:
                 "the start simplex, so the search cannot tell transforms apart; check the "
                 "spacings (are both in mm?), the overlap and the intensity ranges")
     return None
+
+
+#: :func:`_wrong_optimum` scores on images downsampled by this factor (at most; less
+#: if an axis would keep fewer than :data:`OPTIMUM_MIN_VOXELS`): a wide basin for a
+#: coarse grid, and cheap. Measured on the 24 crops of benchmarks/bench_initialise.py
+#: (factor 4, 1024 voxels, the 2-D grid below): 10–16 ms a check, ≈ 12 % of the
+#: 0.06–0.13 s default SE2 registration.
+OPTIMUM_FACTOR = 4
+OPTIMUM_MIN_VOXELS = 16
+
+#: Fixed voxels sampled for that check: the grid points differ by tens of mm.
+OPTIMUM_SAMPLES = 1024
+
+#: The check's translation grid about the result: ``2k+1`` points per axis, ``L / k``
+#: apart (``L`` the fixed RMS radius): 81 points in 2-D, 125 in 3-D.
+OPTIMUM_STEPS = {2: 4, 3: 2}
+
+#: The check warns when a grid point's normalised MI exceeds the result's by more
+#: than this. Measured on those 24 crops: every correct registration was itself the
+#: best point (difference 0: refined beats a grid point); 4 of the 7 wrong ones
+#: differed by 0.069–0.114 (the other 3 by 0: their truth lies off this grid).
+OPTIMUM_MARGIN = 0.02
+
+
+def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
+    """Why the result ``x`` looks like a wrong optimum (and a warning), or None.
+
+    Ranks the result's matrix shifted over a grid of :data:`OPTIMUM_STEPS`
+    translations by the normalised MI of :func:`liegeo.initialise.coarse_search`
+    (:data:`OPTIMUM_SAMPLES` voxels, downsampling :data:`OPTIMUM_FACTOR`); a
+    point higher by :data:`OPTIMUM_MARGIN` is reported. Skipped for a first stage
+    with no translation part (its groups cannot reach a shifted point).
+    """
+    from liegeo.initialise import CANDIDATE_BINS, _scores
+
+    fixed, moving = problem.fixed, problem.moving
+    d = fixed.ndim
+    if not problem.groups[0].has_translation:
+        return None
+    f = OPTIMUM_FACTOR
+    while f > 1 and min(fixed.shape + moving.shape) < f * OPTIMUM_MIN_VOXELS:
+        f //= 2
+    mi = MutualInformation(downsample(fixed, f), downsample(moving, f), bins=CANDIDATE_BINS,
+                           order=1, sampling=OPTIMUM_SAMPLES, seed=0, fast=False)
+    T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
+    k = OPTIMUM_STEPS[d]
+    grid = np.array(list(itertools.product(range(-k, k + 1), repeat=d))) * problem.L / k
+    candidates = [T.copy() for _ in grid]
+    for C, o in zip(candidates, grid, strict=True):
+        C[:d, d] += o
+    scores = _scores(mi, candidates)
+    here, best = scores[len(grid) // 2], int(np.argmax(scores))       # grid[len // 2] = 0
+    if not scores[best] > here + OPTIMUM_MARGIN:
+        return None
+    reason = (f"wrong optimum? the result's normalised MI is {here:.3f}, a coarse search "
+              f"finds {scores[best]:.3f} with the translation moved by "
+              f"{_mm(np.round(grid[best], 1))} mm; try init=\"search\"")
+    warnings.warn(reason, WrongOptimumWarning, stacklevel=3)
+    return reason
 
 
 def _mm(spacing: Sequence[float]) -> str:
