@@ -746,9 +746,9 @@ def _blind(run: Run, problem: _Problem) -> str | None:
 
 #: :func:`_wrong_optimum` scores on images downsampled by this factor (at most; less
 #: if an axis would keep fewer than :data:`OPTIMUM_MIN_VOXELS`): a wide basin for a
-#: coarse grid, and cheap. Measured on the 24 crops of benchmarks/bench_initialise.py
-#: (factor 4, 1024 voxels, the 2-D grid below): 10–16 ms a check, ≈ 12 % of the
-#: 0.06–0.13 s default SE2 registration.
+#: coarse grid, and cheap. Measured (benchmarks/bench_optimum_check.py, best
+#: of 7, default register of a 5°/4 mm move): 9 ms a check on the CT and MNI slices (SE2,
+#: 0.09–0.10 s: 9–10 %), 50 ms on the MNI crop and 2 mm volume (SE3, 0.6–0.7 s: 7–9 %).
 OPTIMUM_FACTOR = 4
 OPTIMUM_MIN_VOXELS = 16
 
@@ -775,7 +775,7 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
     point higher by :data:`OPTIMUM_MARGIN` is reported. Skipped for a first stage
     with no translation part (its groups cannot reach a shifted point).
     """
-    from liegeo.initialise import CANDIDATE_BINS, _scores
+    from liegeo.initialise import CANDIDATE_BINS, MIN_OVERLAP, _scores
 
     fixed, moving = problem.fixed, problem.moving
     d = fixed.ndim
@@ -784,8 +784,10 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
     f = OPTIMUM_FACTOR
     while f > 1 and min(fixed.shape + moving.shape) < f * OPTIMUM_MIN_VOXELS:
         f //= 2
+    # the compiled kernel if the runs loaded it (1.7× faster here), else numpy (no load)
+    fast = any(e.uses_fused for e in problem.evaluators.values())
     mi = MutualInformation(downsample(fixed, f), downsample(moving, f), bins=CANDIDATE_BINS,
-                           order=1, sampling=OPTIMUM_SAMPLES, seed=0, fast=False)
+                           order=1, sampling=OPTIMUM_SAMPLES, seed=0, fast=fast)
     T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
     k = OPTIMUM_STEPS[d]
     grid = np.array(list(itertools.product(range(-k, k + 1), repeat=d))) * problem.L / k
@@ -796,7 +798,9 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
     here, best = scores[len(grid) // 2], int(np.argmax(scores))       # grid[len // 2] = 0
     if not scores[best] > here + OPTIMUM_MARGIN:
         return None
-    reason = (f"wrong optimum? the result's normalised MI is {here:.3f}, a coarse search "
+    now = (f"is {here:.3f}" if np.isfinite(here) else f"cannot be ranked (it overlaps the "
+           f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
+    reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
               f"finds {scores[best]:.3f} with the translation moved by "
               f"{_mm(np.round(grid[best], 1))} mm; try init=\"search\"")
     warnings.warn(reason, WrongOptimumWarning, stacklevel=3)

@@ -1,0 +1,93 @@
+"""register's wrong-optimum check: its cost, and what it catches on off-centre crops.
+
+1. Cost: the default register of each image moved by 5° and (4, −3[, 2]) mm, with
+   the check off, against the time of the check itself (best of 7, after a warm-up).
+2. The 24 off-centre crops of benchmarks/bench_initialise.py, default register:
+   right or wrong (error < 1 mm and < 0.5°) against warned or not.
+
+    nice -n 10 .venv/bin/python benchmarks/bench_optimum_check.py      # ≈ 30 s on 2 cores
+
+Result (commit of the check, load ≈ 2): check 9 ms on the CT/MNI slices (SE2 register
+0.09–0.10 s), 50 ms on the MNI crop / 2 mm volume (SE3 0.6–0.7 s); crops: see the
+commit message and OPTIMUM_MARGIN in liegeo/registration.py.
+"""
+
+import time
+import warnings
+
+import numpy as np
+
+from liegeo import data, register, warp
+from liegeo import registration as R
+from liegeo.data import _block_mean
+from liegeo.errors import WrongOptimumWarning
+from liegeo.image import Image
+
+
+def _moved(F, T):
+    return Image(warp(F, np.linalg.inv(T), fill=0.0)[0].array, F.spacing)
+
+
+def cost() -> None:
+    a = np.radians(5.0)
+    T2 = np.array([[np.cos(a), -np.sin(a), 4.0], [np.sin(a), np.cos(a), -3.0], [0, 0, 1]])
+    T3 = np.eye(4)
+    T3[:2, :2], T3[:3, 3] = T2[:2, :2], [4.0, -3.0, 2.0]
+    cases = [("CT slice SE2", data.ct_head(), T2, "SE2"),
+             ("MNI slice 1 mm SE2", data.mri_t1("slice", 1), T2, "SE2"),
+             ("MNI crop SE3", data.mri_t1("crop", 1), T3, "SE3"),
+             ("MNI 2 mm volume SE3", data.mri_t1("volume", 2), T3, "SE3")]
+    check = R._wrong_optimum
+    for name, F, T, g in cases:
+        M = _moved(F, T)
+        register(F, M, g, progress=False, check_optimum=False)          # warm-up
+        spent = []
+
+        def timed(problem, x, spent=spent):
+            t0 = time.perf_counter()
+            out = check(problem, x)
+            spent.append(time.perf_counter() - t0)
+            return out
+
+        R._wrong_optimum = timed
+        for _ in range(7):
+            register(F, M, g, progress=False)
+        R._wrong_optimum = check
+        off = min(register(F, M, g, progress=False, check_optimum=False).seconds
+                  for _ in range(7))
+        print(f"{name}: register {off:.3f} s (check off), check {1e3 * min(spent):.0f} ms "
+              f"= {min(spent) / off:.0%}", flush=True)
+
+
+def crops() -> None:
+    raw = data.ct_head(full=True)
+    sources = {"ct": (_block_mean(raw.array, 2), 2 * raw.spacing[0]),
+               "mri": (data.mri_t1("slice", 1).array, 1.0)}
+    table = {(ok, w): 0 for ok in (True, False) for w in (True, False)}
+    for seed in (0, 1):
+        rng = np.random.default_rng(seed)
+        for name, (a, s) in sources.items():
+            fz = tuple(n - 40 for n in a.shape)
+            F = Image(a[20:20 + fz[0], 20:20 + fz[1]], s)
+            for _ in range(6):
+                mz = tuple(int(rng.integers(int(0.55 * n), int(0.85 * n))) for n in fz)
+                ms = tuple(int(rng.integers(0, n - m + 1)) for n, m in zip(a.shape, mz,
+                                                                            strict=True))
+                M = Image(a[ms[0]:ms[0] + mz[0], ms[1]:ms[1] + mz[1]], s)
+                t = s * (20 - np.array(ms) + (np.array(fz) - 1) / 2 - (np.array(mz) - 1) / 2)
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    m = register(F, M, "SE2", progress=False).matrix
+                warned = any(issubclass(c.category, WrongOptimumWarning) for c in caught)
+                err = float(np.linalg.norm(m[:2, 2] - t))
+                ok = err < 1 and abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5
+                table[ok, warned] += 1
+                print(f"{name} crop {mz} at {ms}: {'ok' if ok else 'WRONG'} {err:5.1f} mm, "
+                      f"{'warned' if warned else 'silent'}", flush=True)
+    print(f"right & silent {table[True, False]}, right & warned {table[True, True]}, "
+          f"wrong & warned {table[False, True]}, wrong & silent {table[False, False]}")
+
+
+if __name__ == "__main__":
+    cost()
+    crops()
