@@ -8,8 +8,8 @@
     nice -n 10 .venv/bin/python benchmarks/bench_optimum_check.py      # ≈ 30 s on 2 cores
 
 Result (commit of the check, load ≈ 2): check 9 ms on the CT/MNI slices (SE2 register
-0.09–0.10 s), 50 ms on the MNI crop / 2 mm volume (SE3 0.6–0.7 s); crops: see the
-commit message and OPTIMUM_MARGIN in liegeo/registration.py.
+0.09–0.10 s: 9–10 %), 53 ms on the MNI crop / 2 mm volume (SE3 0.64–0.73 s: 7–8 %);
+crops: right & silent 17, right & warned 0, wrong & warned 4, wrong & silent 3.
 """
 
 import time

@@ -760,9 +760,11 @@ OPTIMUM_SAMPLES = 1024
 OPTIMUM_STEPS = {2: 4, 3: 2}
 
 #: The check warns when a grid point's normalised MI exceeds the result's by more
-#: than this. Measured on those 24 crops: every correct registration was itself the
-#: best point (difference 0: refined beats a grid point); 4 of the 7 wrong ones
-#: differed by 0.069–0.114 (the other 3 by 0: their truth lies off this grid).
+#: than this. Measured on the 24 off-centre crops of benchmarks/bench_optimum_check.py:
+#: every right registration (17) was itself the best point (difference 0: a refined
+#: optimum beats grid points); 4 of the 7 wrong ones differed by 0.069–0.114. The other
+#: 3 by 0: at their truth the NMI is 0.37–0.39 higher, but its peak is narrower than
+#: the grid spacing (≈ 18 mm), and hill-climbing the 3 best grid points did not find it.
 OPTIMUM_MARGIN = 0.02
 
 
@@ -787,7 +789,8 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
     # the compiled kernel if the runs loaded it (1.7× faster here), else numpy (no load)
     fast = any(e.uses_fused for e in problem.evaluators.values())
     mi = MutualInformation(downsample(fixed, f), downsample(moving, f), bins=CANDIDATE_BINS,
-                           order=1, sampling=OPTIMUM_SAMPLES, seed=0, fast=fast)
+                           order=1, sampling=OPTIMUM_SAMPLES, seed=0, fast=fast,
+                           mask=_downsample_mask(problem.mask, fixed, f))
     T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
     k = OPTIMUM_STEPS[d]
     grid = np.array(list(itertools.product(range(-k, k + 1), repeat=d))) * problem.L / k

@@ -83,3 +83,17 @@ def test_check_optimum_must_be_a_bool(bad):
     F, M, _ = _moved_ct()
     with pytest.raises(ValueError, match="check_optimum"):
         register(F, M, "SE2", progress=False, check_optimum=bad)
+
+
+def test_a_start_150_mm_off_that_ends_far_from_the_truth_warns():
+    # a capped run from 150 mm off (the slice is 173 mm tall) ends where it overlaps the
+    # moving image less than half as much as shifted points do: "cannot be ranked"
+    F, M, T = _moved_ct()
+    init = np.eye(3)
+    init[0, 2] = 150.0
+    with pytest.warns(WrongOptimumWarning, match="cannot be ranked"):
+        res = register(F, M, "SE2", init=init, steps=1.5, levels=(1,), progress=False,
+                       maxiter=60)
+    assert np.linalg.norm(res.matrix[:2, 2] - T[:2, 2]) > WRONG_MM
+    assert not res.converged
+
