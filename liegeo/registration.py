@@ -763,7 +763,7 @@ OPTIMUM_STEPS = {2: 4, 3: 2}
 #: than this. Measured on the 24 off-centre crops of benchmarks/bench_optimum_check.py:
 #: every right registration (17) was itself the best point (difference 0: a refined
 #: optimum beats grid points); 4 of the 7 wrong ones differed by 0.069–0.114. The other
-#: 3 by 0: their NMI is 0.37–0.51 below the truth's, but they are also turned by 156°,
+#: 3 by 0: their NMI (×4) is 0.37–0.39 below the truth's, but they are also turned by 156°,
 #: 159° and −50°, which a grid of translations cannot undo (tried, no gain: a grid half
 #: as wide, hill-climbing the 3 best points, 90° turns with 25 shifts each at 2× cost).
 OPTIMUM_MARGIN = 0.02
