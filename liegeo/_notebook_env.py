@@ -94,3 +94,17 @@ def backend_3d() -> tuple[str, str]:
 
 
 configure_offscreen_vtk()
+
+
+def redraws_in_place(stream) -> bool:
+    """Whether ``stream`` redraws a bar in place: a terminal, or a Jupyter kernel's output."""
+    try:
+        if stream.isatty():
+            return True
+    except (AttributeError, ValueError):
+        return False
+    shell = sys.modules.get("IPython")
+    if shell is None:
+        return False
+    ip = shell.get_ipython()
+    return ip is not None and "IPKernelApp" in getattr(ip, "config", {})

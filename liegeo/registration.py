@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from liegeo._notebook_env import redraws_in_place
 from liegeo.errors import BlindObjectiveWarning, WrongOptimumWarning
 from liegeo.groups import GROUPS, by_name
 from liegeo.groups.base import LieGroup
@@ -852,7 +853,7 @@ class _Progress:
         if not enabled:
             return
         stream = sys.stderr if stream is None else stream
-        if _interactive(stream):
+        if redraws_in_place(stream):
             from tqdm.auto import tqdm
 
             self.bar = tqdm(desc=desc, unit="it", leave=True, file=stream)
@@ -901,17 +902,3 @@ class _Progress:
 def _postfix(name: str, factor: int, record: IterationRecord) -> str:
     return (f"{name} /{factor} it {record.iteration} MI {-record.fvals[0]:.4f} "
             f"diam {record.diameter:.2e}")
-
-
-def _interactive(stream) -> bool:
-    """Whether ``stream`` redraws a bar in place: a terminal, or a Jupyter kernel's output."""
-    try:
-        if stream.isatty():
-            return True
-    except (AttributeError, ValueError):
-        return False
-    shell = sys.modules.get("IPython")
-    if shell is None:
-        return False
-    ip = shell.get_ipython()
-    return ip is not None and "IPKernelApp" in getattr(ip, "config", {})

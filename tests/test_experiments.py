@@ -154,8 +154,11 @@ def test_register_in_one_period_unbounded_is_registers_local_method():
     b = register_in_one_period(fixed, moving, "SL2", lower=-math.inf, upper=math.inf, seed=3)
     # the same objective, start, steps and tolerance: the same steps, to the bit
     assert (a.nit, a.nfev) == (b.nit, b.nfev)
-    np.testing.assert_array_equal(a.matrix, b.matrix)
     np.testing.assert_array_equal(a.mi, b.mi)
+    # register assembles its final matrix as S·M·S⁻¹ (S scales translations by the search's
+    # length unit), which rounds the linear block by up to an ulp of its entries (≤ 1.1e-16
+    # here); the steps themselves are identical to the bit (nit, nfev and the MI above)
+    np.testing.assert_allclose(a.matrix, b.matrix, rtol=0, atol=4.5e-16)
 
 
 def test_one_period_chart_cannot_cross_the_seam():

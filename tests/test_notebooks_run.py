@@ -30,16 +30,7 @@ def test_notebook_runs_top_to_bottom(name):
     course_outputs(nb)
 
 
-def _references_case(name):
-    if name.startswith("04_"):
-        return pytest.param(name, marks=pytest.mark.xfail(
-            reason="notebook 04 is being rebuilt (helper 'reproduce'); its References come "
-                   "with it", strict=False))
-    return name
-
-
-@pytest.mark.parametrize("name", [_references_case(n) for n in NOTEBOOKS
-                                  if not n.startswith("00_")])
+@pytest.mark.parametrize("name", [n for n in NOTEBOOKS if not n.startswith("00_")])
 def test_notebook_ends_with_references(name):
     nb = nbformat.read(NOTEBOOK_DIR / name, as_version=4)
     assert ends_with_references(nb), f"{name}: the last markdown cell has no '## References'"

@@ -349,6 +349,8 @@ def test_05_a_40_degree_truth_is_not_found_from_the_identity():
     peaks = _floats(out.split("local maxima of MI along θ (rad):")[1].split("highest")[0])
     assert any(abs(p) < 0.06 for p in peaks), "a local maximum at the identity"
     assert _after(out, "highest:") == pytest.approx(np.radians(40.0), abs=0.1)  # 0.05 grid
+    # register's default start (identity or moments, the better) does find it: half a voxel
+    assert _after(out.split("default start")[1], "error mean") < 0.5 * 0.862
 
 
 @pytest.mark.slow

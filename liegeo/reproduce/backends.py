@@ -28,9 +28,12 @@ BACKENDS = ("loky", "dask")
 
 
 def _bar(total: int, desc: str):
-    if not sys.stderr.isatty():
+    """A tqdm bar on a terminal or in a notebook (a widget there, not stderr text), else None."""
+    from liegeo._notebook_env import redraws_in_place
+
+    if not redraws_in_place(sys.stderr):
         return None
-    from tqdm import tqdm
+    from tqdm.auto import tqdm
 
     return tqdm(total=total, desc=desc, unit="trial", leave=True)
 

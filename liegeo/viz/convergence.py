@@ -23,7 +23,9 @@ def best_values(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     result : NelderMeadResult or RegistrationResult
         A registration's Nelder–Mead runs (``result.runs``) are taken one
         after another: each run's start simplex appears at the iteration
-        number where the previous run stopped.
+        number where the previous run stopped. Evaluations a registration
+        spent on start transforms it tried and did not keep (its ``nfev``
+        beyond its runs') are counted first, so the last count is ``nfev``.
 
     Returns
     -------
@@ -41,7 +43,8 @@ def best_values(result: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if not runs:
         raise ValueError("the result has no iteration history")
     iterations, evaluations, best = [], [], []
-    done_it = done_ev = 0
+    done_it = 0
+    done_ev = result.nfev - sum(run.nfev for run in runs) if hasattr(result, "runs") else 0
     for run in runs:
         history = run.history
         trials = np.cumsum([len(r.trials) for r in history])
