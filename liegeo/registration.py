@@ -529,10 +529,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
 
     Parameters
     ----------
-    fixed, moving : Image or array_like
-        Images of the same dimension (2-D or 3-D).
-    spacing : float or sequence, optional
-        Voxel size (mm) of plain-array images.
+    fixed, moving, spacing : Image or array_like; float or sequence, optional
+        Images of the same dimension (2-D or 3-D); the voxel size (mm) of plain arrays.
     group : str, LieGroup or LieGroup class
         A group of :data:`liegeo.groups.GROUPS` acting on images of this
         dimension ("SE2", "SL3", "Sim3", …) or a pipeline of :data:`PIPELINES`:
@@ -563,40 +561,34 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     steps : float or array of shape ``(dim,)``, optional
         Start-simplex steps, search units (default :data:`DEFAULT_STEP`).
     progress : bool
-        A tqdm bar on a terminal or in a notebook; one line per run otherwise.
-    xtol_mm : float
-        The finest level stops at a simplex diameter of ``xtol_mm / L``.
-    maxiter : int, optional
-        Iteration cap per run (default: the optimiser's ``200·dim``).
+        A tqdm bar on a terminal or in a notebook, else one line per run.
+    xtol_mm, maxiter : float; int, optional
+        The finest level stops at a simplex diameter of ``xtol_mm / L``; the
+        iteration cap per run (default: the optimiser's ``200·dim``).
     rounds : int
         Passes over the stages of a pipeline (:func:`make_plan`).
     mask : array_like of bool, optional
-        Fixed voxels used for MI (coarse levels subsample it).
+        Fixed voxels used for MI (subsampled on coarse levels).
     check_optimum : bool
-        After the runs, compare the result's MI with a cheap coarse search of
-        translations about it (:func:`_wrong_optimum`); never changes the result.
+        Compare the result's MI with a cheap search of translations about it
+        (:func:`_wrong_optimum`) and warn; never changes the result.
 
     Returns
     -------
     RegistrationResult
-        ``converged=False``, the reason in ``message`` and a
-        :class:`~liegeo.errors.BlindObjectiveWarning` if a run was blind at its
-        start simplex (no overlap at any vertex, or the same MI at all, e.g.
-        spacings 0.01 against 100 mm): the runs stop there. ``converged=False``
-        and a :class:`~liegeo.errors.WrongOptimumWarning` if ``check_optimum``
-        finds a clearly higher MI elsewhere (a wrong optimum).
+        ``converged=False`` with the reason in ``message``, and a warning, when a
+        run was blind at its start simplex (:class:`~liegeo.errors.BlindObjectiveWarning`:
+        no overlap, or one MI at every vertex) or ``check_optimum`` finds a clearly
+        higher MI elsewhere (:class:`~liegeo.errors.WrongOptimumWarning`).
 
     Raises
     ------
     ValueError
-        Before any work, naming the argument: an unknown group or method, a
-        group or image of another dimension, a constant image, bad ``order``,
-        ``levels``, ``rounds``, ``sampling``, ``bins``, ``xtol_mm``, ``maxiter``,
-        ``mask``; ``NotInGroupError`` for an ``init`` outside the group.
+        Before any work, naming the bad argument (group, method, dimension, a constant
+        image, order, levels, …); ``NotInGroupError`` for an ``init`` outside the group.
     """
     start = time.perf_counter()
-    if not isinstance(check_optimum, (bool, np.bool_)):
-        raise ValueError(f"check_optimum must be True or False, got {check_optimum!r}")
+    _check_flag("check_optimum", check_optimum)
     problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
                                 sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask)
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
@@ -604,6 +596,11 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     if reason is None and check_optimum:
         reason = _wrong_optimum(problem, x)
     return _result(problem, runs, x, time.perf_counter() - start, reason)
+
+
+def _check_flag(name: str, value: object) -> None:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
 
 
 def _run_plan(problem: _Problem, plan: list[Step], x: list[NDArray], bar: _Progress
@@ -807,7 +804,8 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
     reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
               f"finds {scores[best]:.3f} with the translation moved by "
-              f"{_mm(np.round(grid[best], 1))} mm; try init=\"search\"")
+              f"({', '.join(f'{v:g}' for v in np.round(grid[best], 1))}) mm; "
+              "try init=\"search\"")
     warnings.warn(reason, WrongOptimumWarning, stacklevel=3)
     return reason
 

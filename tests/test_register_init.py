@@ -37,6 +37,9 @@ def _angle_deg(found, truth):
     return abs(np.degrees(np.arctan2(E[1, 0], E[0, 0])))
 
 
+# A start simplex of 1e-9 search units is blind by design (one MI at every vertex): the
+# warning it raises is register telling the truth, not what these tests check.
+@pytest.mark.filterwarnings("ignore::liegeo.errors.BlindObjectiveWarning")
 @pytest.mark.parametrize("how", HOW[:4])
 def test_an_init_name_starts_where_initial_transform_says(how):
     F, M, _ = _case(30, [4.0, -6.0])
@@ -46,6 +49,7 @@ def test_an_init_name_starts_where_initial_transform_says(how):
     np.testing.assert_allclose(res.matrix, initial_transform(F, M, how), atol=1e-6)
 
 
+@pytest.mark.filterwarnings("ignore::liegeo.errors.BlindObjectiveWarning")
 def test_the_default_runs_the_first_level_from_each_default_start_and_keeps_the_best():
     F, M, truth = _case(30, [4.0, -6.0])
     assert DEFAULT_INIT == ("identity", "moments")
