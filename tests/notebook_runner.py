@@ -69,7 +69,9 @@ def cell(nb: nbformat.NotebookNode, marker: str):
 def text(cells) -> str:
     """Everything the given cells (or one cell) printed, joined."""
     cells = [cells] if hasattr(cells, "outputs") else cells
-    return "\n".join(o.get("text", "") for c in cells for o in c.outputs)
+    # A cell's stream outputs are chunks of one stream (the kernel may split one print
+    # into several under load): joined as they are; cells are joined by a newline.
+    return "\n".join("".join(o.get("text", "") for o in c.outputs) for c in cells)
 
 
 def count(outputs, mime: str) -> int:
