@@ -194,18 +194,13 @@ class _SpecialEuclidean(LieGroup):
         return np.concatenate([w, x[..., :n, n] - base[..., :n, n]], axis=-1)
 
     def norm(self, v: ArrayLike) -> Array:
-        """``√(‖hat(w)‖_F² + ‖v_p‖²/L²) = √(2|w|² + |v_p|²/L²)`` (eq. 10)."""
+        """``√(‖hat(w)‖_F² + ‖v_p‖²/L²) = √(2|w|² + |v_p|²/L²)`` (eq. 10).
+
+        The inherited :meth:`distance` is then the left-invariant (10):
+        ``√(‖log(R_aᵀR_b)‖_F² + ‖p_b − p_a‖²/L²)``.
+        """
         v = np.asarray(v, dtype=float)
         return np.sqrt((v * v) @ self._metric)
-
-    def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
-        """Left-invariant distance (10): ``√(‖log(R_aᵀR_b)‖_F² + ‖p_b − p_a‖²/L²)``.
-
-        ``a``, ``b``: homogeneous ``(..., n+1, n+1)`` (broadcast); returns ``(...)``.
-        A non-member raises NotInGroupError (not on :attr:`unchecked`).
-        """
-        u = self.unchecked
-        return self._guarded(lambda: u.norm(u.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,

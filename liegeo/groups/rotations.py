@@ -264,18 +264,13 @@ class _SpecialOrthogonal(LieGroup):
         return self._log_kernel(np.matmul(_swap(np.asarray(base, dtype=float)), x))
 
     def norm(self, v: ArrayLike) -> Array:
-        """``‖hat(v)‖_F = √2 |v|``: √2 times the rotation angle (eq. 6)."""
+        """``‖hat(v)‖_F = √2 |v|``: √2 times the rotation angle (eq. 6).
+
+        The inherited :meth:`distance` is then the bi-invariant
+        ``‖log(aᵀ b)‖_F = √2 · angle(aᵀ b)``, in [0, √2 π].
+        """
         v = np.asarray(v, dtype=float)
         return np.sqrt((v * v) @ self._metric)
-
-    def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
-        """Bi-invariant distance ``‖log(aᵀ b)‖_F = √2 · angle(aᵀ b)`` (eq. 6), in [0, √2 π].
-
-        ``a``, ``b``: rotations ``(..., n, n)`` (broadcast); returns ``(...)``, radians·√2.
-        A non-member raises NotInGroupError (not on :attr:`unchecked`).
-        """
-        u = self.unchecked
-        return self._guarded(lambda: u.norm(u.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,

@@ -307,18 +307,13 @@ class _Similarity(LieGroup):
                                x[..., :n, n] - base[..., :n, n]], axis=-1)
 
     def norm(self, v: ArrayLike) -> Array:
-        """``√(2|w|² + n σ² + |u|²/L²) = √(‖hat(w) + σI‖_F² + |u|²/L²)``."""
+        """``√(2|w|² + n σ² + |u|²/L²) = √(‖hat(w) + σI‖_F² + |u|²/L²)``.
+
+        The inherited :meth:`distance` is then the product distance
+        ``√(‖log(R_aᵀR_b)‖_F² + n log²(s_b/s_a) + ‖t_b − t_a‖²/L²)``.
+        """
         v = np.asarray(v, dtype=float)
         return np.sqrt((v * v) @ self._metric)
-
-    def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
-        """Product distance ``√(‖log(R_aᵀR_b)‖_F² + n log²(s_b/s_a) + ‖t_b − t_a‖²/L²)``.
-
-        ``a``, ``b``: homogeneous ``(..., n+1, n+1)`` (broadcast); returns ``(...)``.
-        A non-member raises NotInGroupError (not on :attr:`unchecked`).
-        """
-        u = self.unchecked
-        return self._guarded(lambda: u.norm(u.log_at(a, b)), a, b)
 
     def mean(self, xs: ArrayLike, weights: ArrayLike | None = None,
              kind: str = "extrinsic", *, tol: float = KARCHER_TOL,
