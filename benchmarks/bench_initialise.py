@@ -22,12 +22,16 @@ from liegeo.initialise import initial_transform
 HOWS = ("identity", "moments", "search")
 
 
-def main() -> None:
+def crop_cases():
+    """The 24 off-centre crops: ``(name, crop size, crop start, fixed, moving, truth t)``.
+
+    For seeds 0 and 1 and each source (CT, MRI slice): the slice less a 20-voxel
+    border is fixed; six random crops of 55–85 % of its size, anywhere, are moving;
+    ``t`` (mm) is the fixed→moving translation the crop implies.
+    """
     raw = data.ct_head(full=True)
     sources = {"ct": (_block_mean(raw.array, 2), 2 * raw.spacing[0]),
                "mri": (data.mri_t1("slice", 1).array, 1.0)}
-    wins = {how: 0 for how in HOWS}
-    total = 0
     for seed in (0, 1):
         rng = np.random.default_rng(seed)
         for name, (a, s) in sources.items():
@@ -39,20 +43,27 @@ def main() -> None:
                                                                             strict=True))
                 M = Image(a[ms[0]:ms[0] + mz[0], ms[1]:ms[1] + mz[1]], s)
                 t = s * (20 - np.array(ms) + (np.array(fz) - 1) / 2 - (np.array(mz) - 1) / 2)
-                total += 1
-                row = []
-                for how in HOWS:
-                    t0 = time.perf_counter()
-                    T0 = initial_transform(F, M, how)
-                    init_s = time.perf_counter() - t0
-                    m = register(F, M, "SE2", init=T0, progress=False).matrix
-                    err = float(np.linalg.norm(m[:2, 2] - t))
-                    ang = abs(np.degrees(np.arctan2(m[1, 0], m[0, 0])))
-                    ok = err < 1 and ang < 0.5
-                    wins[how] += ok
-                    row.append(f"{how} {'ok' if ok else 'FAIL'} {err:5.1f} mm ({init_s:.2f} s)")
-                print(f"{name} crop {mz} at {ms}, truth {np.round(t, 1)}: " + " | ".join(row),
-                      flush=True)
+                yield name, mz, ms, F, M, t
+
+
+def main() -> None:
+    wins = {how: 0 for how in HOWS}
+    total = 0
+    for name, mz, ms, F, M, t in crop_cases():
+        total += 1
+        row = []
+        for how in HOWS:
+            t0 = time.perf_counter()
+            T0 = initial_transform(F, M, how)
+            init_s = time.perf_counter() - t0
+            m = register(F, M, "SE2", init=T0, progress=False).matrix
+            err = float(np.linalg.norm(m[:2, 2] - t))
+            ang = abs(np.degrees(np.arctan2(m[1, 0], m[0, 0])))
+            ok = err < 1 and ang < 0.5
+            wins[how] += ok
+            row.append(f"{how} {'ok' if ok else 'FAIL'} {err:5.1f} mm ({init_s:.2f} s)")
+        print(f"{name} crop {mz} at {ms}, truth {np.round(t, 1)}: " + " | ".join(row),
+              flush=True)
     print(", ".join(f"{how} {wins[how]}/{total}" for how in HOWS))
 
 

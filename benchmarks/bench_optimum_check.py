@@ -16,10 +16,10 @@ import time
 import warnings
 
 import numpy as np
+from bench_initialise import crop_cases  # the same 24 crops (run from benchmarks/)
 
 from liegeo import data, register, warp
 from liegeo import registration as R
-from liegeo.data import _block_mean
 from liegeo.errors import WrongOptimumWarning
 from liegeo.image import Image
 
@@ -60,30 +60,17 @@ def cost() -> None:
 
 
 def crops() -> None:
-    raw = data.ct_head(full=True)
-    sources = {"ct": (_block_mean(raw.array, 2), 2 * raw.spacing[0]),
-               "mri": (data.mri_t1("slice", 1).array, 1.0)}
     table = {(ok, w): 0 for ok in (True, False) for w in (True, False)}
-    for seed in (0, 1):
-        rng = np.random.default_rng(seed)
-        for name, (a, s) in sources.items():
-            fz = tuple(n - 40 for n in a.shape)
-            F = Image(a[20:20 + fz[0], 20:20 + fz[1]], s)
-            for _ in range(6):
-                mz = tuple(int(rng.integers(int(0.55 * n), int(0.85 * n))) for n in fz)
-                ms = tuple(int(rng.integers(0, n - m + 1)) for n, m in zip(a.shape, mz,
-                                                                            strict=True))
-                M = Image(a[ms[0]:ms[0] + mz[0], ms[1]:ms[1] + mz[1]], s)
-                t = s * (20 - np.array(ms) + (np.array(fz) - 1) / 2 - (np.array(mz) - 1) / 2)
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always")
-                    m = register(F, M, "SE2", progress=False).matrix
-                warned = any(issubclass(c.category, WrongOptimumWarning) for c in caught)
-                err = float(np.linalg.norm(m[:2, 2] - t))
-                ok = err < 1 and abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5
-                table[ok, warned] += 1
-                print(f"{name} crop {mz} at {ms}: {'ok' if ok else 'WRONG'} {err:5.1f} mm, "
-                      f"{'warned' if warned else 'silent'}", flush=True)
+    for name, mz, ms, F, M, t in crop_cases():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            m = register(F, M, "SE2", progress=False).matrix
+        warned = any(issubclass(c.category, WrongOptimumWarning) for c in caught)
+        err = float(np.linalg.norm(m[:2, 2] - t))
+        ok = err < 1 and abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5
+        table[ok, warned] += 1
+        print(f"{name} crop {mz} at {ms}: {'ok' if ok else 'WRONG'} {err:5.1f} mm, "
+              f"{'warned' if warned else 'silent'}", flush=True)
     print(f"right & silent {table[True, False]}, right & warned {table[True, True]}, "
           f"wrong & warned {table[False, True]}, wrong & silent {table[False, False]}")
 
