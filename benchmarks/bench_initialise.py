@@ -46,6 +46,28 @@ def crop_cases():
                 yield name, mz, ms, F, M, t
 
 
+def crop_cases_3d():
+    """Off-centre crops in 3-D: ``(name, crop size, crop start, fixed, moving, truth t)``.
+
+    Fixed: the MNI T1 2 mm volume (98×116×94, the whole head) less a 6-voxel
+    border; moving: four random crops (seed 0) of 55–85 % of its size, anywhere,
+    of the same T1 volume ("t1") and two of the tissue contrast ("tissue",
+    :func:`liegeo.data.mri_tissue`, multimodal); ``t`` (mm) as in :func:`crop_cases`.
+    """
+    b = 6
+    sources = {"t1": data.mri_t1("volume", 2).array, "tissue": data.mri_tissue("volume", 2).array}
+    a, s = sources["t1"], 2.0
+    fz = tuple(n - 2 * b for n in a.shape)
+    F = Image(a[b:b + fz[0], b:b + fz[1], b:b + fz[2]], s)
+    rng = np.random.default_rng(0)
+    for name in ("t1",) * 4 + ("tissue",) * 2:
+        mz = tuple(int(rng.integers(int(0.55 * n), int(0.85 * n))) for n in fz)
+        ms = tuple(int(rng.integers(0, n - m + 1)) for n, m in zip(a.shape, mz, strict=True))
+        M = Image(sources[name][tuple(slice(o, o + m) for o, m in zip(ms, mz, strict=True))], s)
+        t = s * (b - np.array(ms) + (np.array(fz) - 1) / 2 - (np.array(mz) - 1) / 2)
+        yield name, mz, ms, F, M, t
+
+
 def main() -> None:
     wins = {how: 0 for how in HOWS}
     total = 0

@@ -16,7 +16,7 @@ import time
 import warnings
 
 import numpy as np
-from bench_initialise import crop_cases  # the same 24 crops (run from benchmarks/)
+from bench_initialise import crop_cases, crop_cases_3d  # the same crops (run from benchmarks/)
 
 from liegeo import data, register, warp
 from liegeo import registration as R
@@ -59,22 +59,48 @@ def cost() -> None:
               f"= {min(spent) / off:.0%}", flush=True)
 
 
-def crops() -> None:
+def _gains():
+    """Record, per registration, how far each check grid beats the result (NMI ×4)."""
+    found, scores = [], R._optimum_scores
+
+    def recorded(problem, x):
+        offsets, sc = scores(problem, x)
+        here = sc[0, sc.shape[1] // 2]
+        found.append((sc[0].max() - here, sc[1].max() - here))
+        return offsets, sc
+
+    return found, recorded
+
+
+def crops(init, cases, group) -> None:
+    """Right or wrong against warned or silent, with each grid's gain over the result."""
     table = {(ok, w): 0 for ok in (True, False) for w in (True, False)}
-    for name, mz, ms, F, M, t in crop_cases():
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            m = register(F, M, "SE2", progress=False).matrix
-        warned = any(issubclass(c.category, WrongOptimumWarning) for c in caught)
-        err = float(np.linalg.norm(m[:2, 2] - t))
-        ok = err < 1 and abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5
-        table[ok, warned] += 1
-        print(f"{name} crop {mz} at {ms}: {'ok' if ok else 'WRONG'} {err:5.1f} mm, "
-              f"{'warned' if warned else 'silent'}", flush=True)
-    print(f"right & silent {table[True, False]}, right & warned {table[True, True]}, "
-          f"wrong & warned {table[False, True]}, wrong & silent {table[False, False]}")
+    found, recorded = _gains()
+    scores, R._optimum_scores = R._optimum_scores, recorded
+    d = int(group[-1])
+    try:
+        for name, mz, ms, F, M, t in cases:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                m = register(F, M, group, progress=False, init=init).matrix
+            warned = any(issubclass(c.category, WrongOptimumWarning) for c in caught)
+            err = float(np.linalg.norm(m[:d, d] - t))
+            c = np.clip((np.trace(m[:d, :d]) - (d - 2)) / 2, -1, 1)    # cos of the angle
+            ok = err < 1 and np.degrees(np.arccos(c)) < 0.5
+            table[ok, warned] += 1
+            g = found[-1]
+            print(f"{name} crop {mz} at {ms}: {'ok' if ok else 'WRONG'} {err:5.1f} mm, "
+                  f"{'warned' if warned else 'silent'}, gains {g[0]:.3f} (shifted) "
+                  f"{g[1]:.3f} (unrotated)", flush=True)
+    finally:
+        R._optimum_scores = scores
+    print(f"init={init}: right & silent {table[True, False]}, right & warned "
+          f"{table[True, True]}, wrong & warned {table[False, True]}, wrong & silent "
+          f"{table[False, False]}", flush=True)
 
 
 if __name__ == "__main__":
     cost()
-    crops()
+    for init in (None, ("identity", "moments")):              # the default, the old default
+        crops(init, crop_cases(), "SE2")
+        crops(init, crop_cases_3d(), "SE3")

@@ -69,7 +69,7 @@ MASS_FLOOR = 0.05
 MOMENT_VOXELS = 2 ** 18
 
 #: The ways :func:`initial_transform` knows, in increasing order of work.
-HOW = ("identity", "centre", "centre-of-mass", "moments", "search")
+HOW = ("identity", "centre", "centre-of-mass", "moments", "shift", "search")
 
 #: Fixed voxels sampled to compare candidate starts: the candidates differ by
 #: tens of degrees or mm, which 4096 voxels tell apart (the registration itself
@@ -85,6 +85,32 @@ CANDIDATE_BINS = 16
 #: best candidate's are not ranked: MI over a sliver of the image can be high
 #: by chance.
 MIN_OVERLAP = 0.5
+
+#: ``how="shift"`` ranks translations on images downsampled by this factor (at most;
+#: less if an axis would keep fewer than :data:`SHIFT_MIN_VOXELS`): a grid L/4 apart
+#: needs a basin that wide, and a 4× coarser image costs 16× (2-D) to 64× (3-D) less.
+SHIFT_FACTOR = 4
+SHIFT_MIN_VOXELS = 16
+
+#: Fixed voxels sampled to rank the ``how="shift"`` grid: its points are tens of mm
+#: apart, and 1024 voxels tell them apart at ~0.1 ms a point (2-D, numpy).
+SHIFT_SAMPLES = 1024
+
+#: ``how="shift"``: ``2k+1`` translations per axis, ``L / k`` apart (``L`` the fixed
+#: RMS radius, ±L in all): 81 points in 2-D (≈ 18 mm apart on the slices), 125 in 3-D.
+SHIFT_STEPS = {2: 4, 3: 2}
+
+#: ``how="shift"`` ranks only translations overlapping the moving image at least this
+#: fraction as much as the best-overlapping one: normalised MI rises where background
+#: meets background (few voxels, a biased estimate). Measured, ``how="shift"`` alone on
+#: the off-centre crops (benchmarks/bench_initialise.py): with :data:`MIN_OVERLAP`
+#: (0.5) 21/24 in 2-D, 5/6 in 3-D, each failure a grid point 60–130 mm off at overlap
+#: ratio 0.50–0.57; with 0.6 21/24; with 0.7 23/24 and 6/6.
+SHIFT_MIN_OVERLAP = 0.7
+
+#: :func:`refine_translation`: grids of half, then a quarter of the coarse spacing
+#: (≈ 9 then 4.5 mm on the slices), ``3^d`` points each.
+REFINE_ROUNDS = 2
 
 #: ``how="search"``: rotations kept from the first pass for the translation grid.
 SEARCH_KEEP = 3
@@ -119,7 +145,7 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
         2-D or 3-D images of the same dimension ``d`` (shapes and spacings may
         differ). Intensities are used as mass above each image's minimum, so
         the background should be the darkest tissue (air in CT, MRI).
-    how : {"identity", "centre", "centre-of-mass", "moments", "search"}
+    how : {"identity", "centre", "centre-of-mass", "moments", "shift", "search"}
         * ``"identity"``: ``I``.
         * ``"centre"``: align the array centres — what :func:`register` does
           with no ``init``. In liegeo's coordinates (origin at each array's
@@ -131,6 +157,9 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
           principal axes to the moving ones; the sign ambiguity of the axes
           (2 proper choices in 2-D, 4 in 3-D) and the no-rotation choice are
           decided by the highest mutual information (module docstring).
+        * ``"shift"``: the pure translation of highest normalised MI on a
+          coarse grid spanning ± the fixed RMS radius (:func:`shift_search`) —
+          for another field of view, where the centres of mass mislead.
         * ``"search"``: the moments' candidates plus a coarse grid of
           rotations about the centres of mass (every 10° in 2-D,
           :data:`SEARCH_ROTATIONS_3D` rotations in 3-D), the best MI kept —
@@ -167,6 +196,8 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
     d = fixed.ndim
     if how in ("identity", "centre"):
         return np.eye(d + 1)
+    if how == "shift":
+        return shift_search(fixed, moving)
     c_f, cov_f = image_moments(fixed)
     c_m, cov_m = image_moments(moving)
     if how == "centre-of-mass":
@@ -278,17 +309,18 @@ def _candidate_mi(fixed: Image, moving: Image) -> MutualInformation:
                              sampling=CANDIDATE_SAMPLES, seed=0, fast=False)
 
 
-def _scores(mi: MutualInformation, candidates: list[NDArray]) -> NDArray[np.float64]:
+def _scores(mi: MutualInformation, candidates: list[NDArray],
+            min_overlap: float = MIN_OVERLAP) -> NDArray[np.float64]:
     """Normalised MI ``(H(F) + H(M)) / H(F, M)`` of each candidate (Studholme et al. 1999).
 
     Candidates overlap the moving image by different amounts, and plain MI
     estimated from fewer voxels is biased upwards, so it favours small
     overlaps; the normalised form is far less sensitive to the overlap.
-    Candidates overlapping less than :data:`MIN_OVERLAP` of the largest
-    overlap among them score ``−inf``.
+    Candidates overlapping less than ``min_overlap`` of the largest overlap
+    among them score ``−inf``.
     """
     overlap = np.array([mi.overlap(T) for T in candidates])
-    keep = overlap >= MIN_OVERLAP * overlap.max()
+    keep = overlap >= min_overlap * overlap.max()
     out = np.full(len(candidates), -np.inf)
     for i in np.flatnonzero(keep):
         ha, hb, hab = mi.entropies(candidates[i])
@@ -300,6 +332,143 @@ def _best_by_mi(fixed: Image, moving: Image, candidates: list[NDArray]) -> NDArr
     """The candidate fixed→moving matrix of highest MI."""
     scores = _scores(_candidate_mi(fixed, moving), candidates)
     return np.array(candidates[int(np.argmax(scores))])
+
+
+def coarse_factor(fixed: Image, moving: Image, factor: int) -> int:
+    """``factor``, halved while an axis of either image would keep fewer than
+    :data:`SHIFT_MIN_VOXELS` voxels (1 at least)."""
+    f = factor
+    while f > 1 and min(fixed.shape + moving.shape) < f * SHIFT_MIN_VOXELS:
+        f //= 2
+    return f
+
+
+def coarse_mi(fixed: Image, moving: Image, samples: int, *, fast: bool = False,
+              mask: NDArray | None = None) -> MutualInformation:
+    """The cheap MI that ranks a coarse grid of candidates, on images already downsampled.
+
+    Parameters
+    ----------
+    fixed, moving : Image
+        Coarse images (:func:`liegeo.registration.downsample` by :func:`coarse_factor`).
+    samples : int
+        Fixed voxels sampled (seed 0); :data:`CANDIDATE_BINS` bins, linear interpolation.
+    fast : bool
+        The compiled kernel (``MutualInformation(fast=True)``): worth it once loaded.
+    mask : ndarray of bool, optional
+        Fixed voxels eligible, shape ``fixed.shape``.
+    """
+    return MutualInformation(fixed, moving, bins=CANDIDATE_BINS, order=1, sampling=samples,
+                             seed=0, fast=fast, mask=mask)
+
+
+def shifted_scores(mi: MutualInformation, centres: NDArray, L: float, k: int,
+                   min_overlap: float = MIN_OVERLAP
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Normalised MI of each centre matrix with its translation moved over a ``(2k+1)^d`` grid.
+
+    Parameters
+    ----------
+    mi : MutualInformation
+        The ranking MI (:func:`coarse_mi`).
+    centres : ndarray, shape ``(d+1, d+1)`` or ``(m, d+1, d+1)``
+        Fixed→moving matrices (mm) at the grids' centres.
+    L : float
+        Half a grid's width (mm); points ``L / k`` apart.
+    k : int
+        Points each side of the centre, per axis.
+    min_overlap : float
+        Points overlapping the moving image less than this fraction of the
+        best-overlapping point of all grids score ``−inf`` (:func:`_scores`).
+
+    Returns
+    -------
+    offsets : ndarray, shape ``(n, d)``, ``n = (2k+1)^d``
+        The translations added (mm); the centre, 0, is row ``n // 2``.
+    scores : ndarray, shape ``(m, n)`` (``(n,)`` for one centre)
+        As :func:`_scores`.
+    """
+    centres = np.asarray(centres, dtype=float)
+    one = centres.ndim == 2
+    centres = centres.reshape(-1, *centres.shape[-2:])
+    d = centres.shape[-1] - 1
+    offsets = np.array(list(itertools.product(range(-k, k + 1), repeat=d))) * L / k
+    candidates = np.repeat(centres, len(offsets), axis=0)
+    candidates[:, :d, d] += np.tile(offsets, (len(centres), 1))
+    scores = _scores(mi, list(candidates), min_overlap).reshape(len(centres), len(offsets))
+    return offsets, scores[0] if one else scores
+
+
+def refine_translation(mi: MutualInformation, T: NDArray, step: float,
+                       rounds: int = REFINE_ROUNDS) -> tuple[NDArray[np.float64], float]:
+    """Hill-climb ``T``'s translation on ``3^d`` grids of halving steps; the best kept.
+
+    Parameters
+    ----------
+    mi : MutualInformation
+        The ranking MI (:func:`coarse_mi`).
+    T : ndarray, shape ``(d+1, d+1)``
+        Fixed→moving start matrix (mm).
+    step : float
+        The spacing (mm) of the grid ``T`` was picked from; the rounds use
+        ``step / 2``, ``step / 4``, …
+    rounds : int
+        Grids to climb.
+
+    Returns
+    -------
+    T : ndarray, shape ``(d+1, d+1)``
+        The best point found (``T`` itself if none beats it).
+    score : float
+        Its normalised MI (:func:`_scores`).
+    """
+    best = np.asarray(T, dtype=float)
+    for r in range(1, rounds + 1):
+        offsets, scores = shifted_scores(mi, best, step / 2 ** r, 1)
+        best = best.copy()
+        best[:-1, -1] += offsets[int(np.argmax(scores))]
+    return best, float(np.max(scores))
+
+
+def shift_search(fixed: Image, moving: Image, coarse: tuple[Image, Image] | None = None,
+                 fast: bool = False) -> NDArray[np.float64]:
+    """The pure translation of highest normalised MI on a coarse grid (``how="shift"``).
+
+    A grid of :data:`SHIFT_STEPS` translations spanning ± the fixed RMS radius ``L``,
+    ranked on images downsampled by :data:`SHIFT_FACTOR` (:data:`SHIFT_SAMPLES`
+    voxels, points overlapping less than :data:`SHIFT_MIN_OVERLAP` of the best
+    left out): for another field of view of the same anatomy, where the centres of
+    mass mislead, at a few percent of a registration's cost. Its centre point is the
+    identity.
+
+    Parameters
+    ----------
+    fixed, moving : Image
+        2-D or 3-D, same dimension ``d``.
+    coarse : (Image, Image), optional
+        Both images already downsampled by ``coarse_factor(fixed, moving, SHIFT_FACTOR)``
+        (:func:`liegeo.register` shares them with its wrong-optimum check; the
+        smoothing is most of the cost in 3-D).
+    fast : bool
+        Rank with the compiled MI kernel.
+
+    Returns
+    -------
+    ndarray, shape ``(d+1, d+1)``
+        ``[[I, t], [0, 1]]``, ``t`` in mm (fixed→moving).
+    """
+    from liegeo.registration import downsample, rms_radius
+
+    d = fixed.ndim
+    if coarse is None:
+        f = coarse_factor(fixed, moving, SHIFT_FACTOR)
+        coarse = downsample(fixed, f), downsample(moving, f)
+    mi = coarse_mi(*coarse, SHIFT_SAMPLES, fast=fast)
+    offsets, scores = shifted_scores(mi, np.eye(d + 1), rms_radius(fixed), SHIFT_STEPS[d],
+                                     SHIFT_MIN_OVERLAP)
+    T = np.eye(d + 1)
+    T[:d, d] = offsets[int(np.argmax(scores))]
+    return T
 
 
 def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: list[NDArray],

@@ -23,7 +23,6 @@ and :attr:`~RegistrationResult.matrix` are in millimetres; the Nelder–Mead
 from __future__ import annotations
 
 import functools
-import itertools
 import json
 import math
 import os
@@ -93,13 +92,16 @@ REFINE_STEP = 0.25
 
 #: Starts of the first stage when ``init`` is not given and that stage's group
 #: has a translation part (:func:`liegeo.initialise.initial_transform`): the
-#: first level runs from each, the run of highest MI is kept. From the identity
-#: alone 26 of 36 random starts of 10–90° were recovered on the MNI volume,
-#: from the moments' start 36/36 (benchmarks/bench_peers.py, capture range);
-#: the identity stays a candidate for other fields of view, where the centres
-#: of mass mislead (benchmarks/bench_initialise.py: off-centre crops, identity
-#: 14/24, moments 12/24). Groups with no translation start at the identity.
-DEFAULT_INIT = ("identity", "moments")
+#: first level runs from each, the run of highest MI is kept. The moments' start
+#: carries the capture range: from the identity alone 26 of 36 random starts of
+#: 10–90° were recovered on the MNI volume, with the moments' start 36/36
+#: (benchmarks/bench_peers.py). The coarse translation grid ("shift", which holds
+#: the identity as its centre point) covers other fields of view, where the centres
+#: of mass mislead: on the off-centre crops of benchmarks/bench_initialise.py
+#: ("identity", "moments") recovered 17/24 in 2-D and 5/6 in 3-D, ("shift",
+#: "moments") 24/24 and 6/6, for ~10–50 ms more a registration (the grid's 81 or
+#: 125 points). Groups with no translation start at the identity.
+DEFAULT_INIT = ("shift", "moments")
 
 
 def _stages(group: str | LieGroup | type[LieGroup], ndim: int) -> list[LieGroup]:
@@ -486,6 +488,7 @@ class _Problem:
     coarse_sampling: float | int | None = None      # None: ``sampling`` on every level
     starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
     extra_nfev: int = 0                             # evaluations of the starts not kept
+    coarse: dict[int, tuple[Image, Image]] = field(default_factory=dict)   # factor → images
 
     @property
     def S(self) -> NDArray:
@@ -503,6 +506,14 @@ class _Problem:
         if m.shape == (d + 1, d + 1):
             m = _scale(d, 1.0 / self.L) @ m @ self.S
         return self.groups[k].from_matrix(m)
+
+    def coarse_images(self, factor: int) -> tuple[Image, Image]:
+        """Fixed and moving downsampled by ``factor`` (built once; the ``"shift"`` start
+        and the wrong-optimum check share them)."""
+        if factor not in self.coarse:
+            self.coarse[factor] = (downsample(self.fixed, factor),
+                                   downsample(self.moving, factor))
+        return self.coarse[factor]
 
     def evaluator(self, step: Step) -> MutualInformation:
         """The MI of the level ``step.factor`` (built once per factor)."""
@@ -652,7 +663,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
         init = DEFAULT_INIT
     names = (init,) if isinstance(init, str) else init
     if isinstance(names, (tuple, list)) and names and all(isinstance(n, str) for n in names):
-        inits = [_initial_matrix(n, fixed, moving) for n in names]
+        inits = [_initial_matrix(n, problem) for n in names]
     else:
         inits = [None if init is None else np.asarray(init, dtype=float)]
     problem.starts = [x[0] if m is None else problem.from_mm(0, m) for m in inits]
@@ -660,13 +671,18 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     return problem, make_plan(len(groups), levels, h0, int(rounds)), x
 
 
-def _initial_matrix(how: str, fixed: Image, moving: Image) -> NDArray:
-    """The start matrix (mm) :func:`liegeo.initialise.initial_transform` computes for ``how``."""
-    from liegeo.initialise import HOW, initial_transform
+def _initial_matrix(how: str, problem: _Problem) -> NDArray:
+    """The start matrix (mm) :func:`liegeo.initialise.initial_transform` computes for ``how``
+    (``"shift"`` on the problem's shared coarse images)."""
+    from liegeo.initialise import HOW, SHIFT_FACTOR, coarse_factor, initial_transform, shift_search
 
+    fixed, moving = problem.fixed, problem.moving
     if how not in HOW:
         raise ValueError(f"init must be a ({fixed.ndim + 1}, {fixed.ndim + 1}) matrix or one "
                          f"of {', '.join(repr(h) for h in HOW)}, got {how!r}")
+    if how == "shift":
+        f = coarse_factor(fixed, moving, SHIFT_FACTOR)
+        return shift_search(fixed, moving, problem.coarse_images(f))
     return initial_transform(fixed, moving, how)
 
 
@@ -743,69 +759,81 @@ def _blind(run: Run, problem: _Problem) -> str | None:
 
 
 #: :func:`_wrong_optimum` scores on images downsampled by this factor (at most; less
-#: if an axis would keep fewer than :data:`OPTIMUM_MIN_VOXELS`): a wide basin for a
-#: coarse grid, and cheap. Measured (benchmarks/bench_optimum_check.py, best
-#: of 7, default register of a 5°/4 mm move): 9 ms a check on the CT and MNI slices (SE2,
-#: 0.09–0.10 s: 9–10 %), 50 ms on the MNI crop and 2 mm volume (SE3, 0.6–0.7 s: 7–9 %).
+#: if an axis would keep fewer than :data:`liegeo.initialise.SHIFT_MIN_VOXELS`): a wide
+#: basin for a coarse grid, and cheap; the same images as the ``"shift"`` start, shared.
 OPTIMUM_FACTOR = 4
-OPTIMUM_MIN_VOXELS = 16
 
 #: Fixed voxels sampled for that check: the grid points differ by tens of mm.
 OPTIMUM_SAMPLES = 1024
 
-#: The check's translation grid about the result: ``2k+1`` points per axis, ``L / k``
-#: apart (``L`` the fixed RMS radius): 81 points in 2-D, 125 in 3-D.
+#: The check's translation grids: ``2k+1`` points per axis, ``L / k`` apart (``L`` the
+#: fixed RMS radius): 81 points in 2-D, 125 in 3-D, each grid.
 OPTIMUM_STEPS = {2: 4, 3: 2}
 
 #: The check warns when a grid point's normalised MI exceeds the result's by more
-#: than this. Measured on the 24 off-centre crops of benchmarks/bench_optimum_check.py:
-#: every right registration (17) was itself the best point (difference 0: a refined
-#: optimum beats grid points); 4 of the 7 wrong ones differed by 0.069–0.114. The other
-#: 3 by 0: their NMI (×4) is 0.37–0.39 below the truth's, but they are also turned by 156°,
-#: 159° and −50°, which a grid of translations cannot undo (tried, no gain: a grid half
-#: as wide, hill-climbing the 3 best points, 90° turns with 25 shifts each at 2× cost).
+#: than this. Measured on the 24 off-centre crops of benchmarks/bench_optimum_check.py
+#: with the old default start ("identity", "moments"): every right registration (17)
+#: was itself the best point (difference 0: a refined optimum beats grid points); 4 of
+#: the 7 wrong ones were beaten by their own shifted grid by 0.069–0.114. The other 3,
+#: turned by 156°, 159° and −50°, only by the unrotated grid (the second grid).
 OPTIMUM_MARGIN = 0.02
+
+
+def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[NDArray, NDArray]:
+    """The grids of :func:`_wrong_optimum`: offsets ``(2, n, d)`` mm and normalised MI
+    ``(2, n)``, row 0 the result shifted, row 1 the identity shifted (its best point
+    replaced by :func:`liegeo.initialise.refine_translation`'s)."""
+    from liegeo.initialise import coarse_factor, coarse_mi, refine_translation, shifted_scores
+
+    fixed, moving = problem.fixed, problem.moving
+    d = fixed.ndim
+    f = coarse_factor(fixed, moving, OPTIMUM_FACTOR)
+    # the compiled kernel if the runs loaded it (1.7× faster here), else numpy (no load)
+    fast = any(e.uses_fused for e in problem.evaluators.values())
+    mi = coarse_mi(*problem.coarse_images(f), OPTIMUM_SAMPLES, fast=fast,
+                   mask=_downsample_mask(problem.mask, fixed, f))
+    T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
+    k = OPTIMUM_STEPS[d]
+    offsets, scores = shifted_scores(mi, np.stack([T, np.eye(d + 1)]), problem.L, k)
+    # the unrotated grid's best point climbed closer (its neighbours L/k apart can lie
+    # ~L/2k from the truth, where the coarse NMI has lost most of its peak)
+    j = int(np.argmax(scores[1]))
+    U = np.eye(d + 1)
+    U[:d, d] = offsets[j]
+    U, top = refine_translation(mi, U, problem.L / k)
+    scores[1, j] = max(scores[1, j], top)
+    offsets = np.repeat(offsets[None], 2, axis=0)
+    offsets[1, j] = U[:d, d]
+    return offsets, scores
 
 
 def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
     """Why the result ``x`` looks like a wrong optimum (and a warning), or None.
 
-    Ranks the result's matrix shifted over a grid of :data:`OPTIMUM_STEPS`
-    translations by the normalised MI of :func:`liegeo.initialise.coarse_search`
-    (:data:`OPTIMUM_SAMPLES` voxels, downsampling :data:`OPTIMUM_FACTOR`); a
-    point higher by :data:`OPTIMUM_MARGIN` is reported. Skipped for a first stage
-    with no translation part (its groups cannot reach a shifted point).
+    Ranks two grids of :data:`OPTIMUM_STEPS` translations by the normalised MI of
+    :func:`liegeo.initialise.shifted_scores` (:data:`OPTIMUM_SAMPLES` voxels,
+    downsampling :data:`OPTIMUM_FACTOR`): the result's matrix shifted, and the
+    unrotated grid about the identity (the ``"shift"`` start's: a result turned into
+    a wrong optimum is not beaten by shifts of itself). A point higher than the result
+    by :data:`OPTIMUM_MARGIN` is reported. Skipped for a first stage with no
+    translation part (its groups cannot reach a shifted point).
     """
-    from liegeo.initialise import CANDIDATE_BINS, MIN_OVERLAP, _scores
+    from liegeo.initialise import MIN_OVERLAP
 
-    fixed, moving = problem.fixed, problem.moving
-    d = fixed.ndim
     if not problem.groups[0].has_translation:
         return None
-    f = OPTIMUM_FACTOR
-    while f > 1 and min(fixed.shape + moving.shape) < f * OPTIMUM_MIN_VOXELS:
-        f //= 2
-    # the compiled kernel if the runs loaded it (1.7× faster here), else numpy (no load)
-    fast = any(e.uses_fused for e in problem.evaluators.values())
-    mi = MutualInformation(downsample(fixed, f), downsample(moving, f), bins=CANDIDATE_BINS,
-                           order=1, sampling=OPTIMUM_SAMPLES, seed=0, fast=fast,
-                           mask=_downsample_mask(problem.mask, fixed, f))
-    T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
-    k = OPTIMUM_STEPS[d]
-    grid = np.array(list(itertools.product(range(-k, k + 1), repeat=d))) * problem.L / k
-    candidates = [T.copy() for _ in grid]
-    for C, o in zip(candidates, grid, strict=True):
-        C[:d, d] += o
-    scores = _scores(mi, candidates)
-    here, best = scores[len(grid) // 2], int(np.argmax(scores))       # grid[len // 2] = 0
-    if not scores[best] > here + OPTIMUM_MARGIN:
+    offsets, scores = _optimum_scores(problem, x)
+    here = scores[0, scores.shape[1] // 2]               # offsets[0, n // 2] = 0
+    grid, best = np.unravel_index(int(np.argmax(scores)), scores.shape)
+    if not scores[grid, best] > here + OPTIMUM_MARGIN:
         return None
     now = (f"is {here:.3f}" if np.isfinite(here) else f"cannot be ranked (it overlaps the "
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
+    shift = ", ".join(f"{v:g}" for v in np.round(offsets[grid, best], 1))
+    where = (f"with the translation moved by ({shift}) mm" if grid == 0 else
+             f"with no rotation and the translation ({shift}) mm")
     reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
-              f"finds {scores[best]:.3f} with the translation moved by "
-              f"({', '.join(f'{v:g}' for v in np.round(grid[best], 1))}) mm; "
-              "try init=\"search\"")
+              f"finds {scores[grid, best]:.3f} {where}; try init=\"search\"")
     warnings.warn(reason, WrongOptimumWarning, stacklevel=3)
     return reason
 

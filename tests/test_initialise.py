@@ -13,7 +13,14 @@ from scipy.spatial.transform import Rotation
 from liegeo import data, register, warp
 from liegeo.data import _block_mean
 from liegeo.image import Image
-from liegeo.initialise import HOW, image_moments, initial_transform, principal_axis_rotations
+from liegeo.initialise import (
+    HOW,
+    SHIFT_STEPS,
+    image_moments,
+    initial_transform,
+    principal_axis_rotations,
+)
+from liegeo.registration import rms_radius
 
 #: Accuracy asked of a registration that was captured: its own stopping
 #: diameter is 0.005 mm and the CT/MRI cases here end within ~0.04 mm and
@@ -172,7 +179,10 @@ def _crop_case(a, s, start, size):
 def test_off_centre_crop_plain_register_lands_wrong_and_the_moments_start_recovers_it():
     a, s = _ct_256()
     F, M, truth = _crop_case(a, s, (103, 72), (150, 157))    # truth (−43.1, −19.4) mm
-    plain = register(F, M, "SE2", init="identity", progress=False).matrix   # from the identity
+    from liegeo.errors import WrongOptimumWarning
+
+    with pytest.warns(WrongOptimumWarning, match="no rotation"):          # and says so
+        plain = register(F, M, "SE2", init="identity", progress=False).matrix
     assert _errors(plain, truth)[1] > 5.0                                    # 19.5 mm
     res = register(F, M, "SE2", init=initial_transform(F, M, "moments"), progress=False)
     angle, shift = _errors(res.matrix, truth)
@@ -208,6 +218,67 @@ def test_search_start_recovers_a_rotated_off_centre_crop():
     assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
 
 
+# Off-centre crops the old default start ("identity", "moments": best first-level MI
+# kept) registered wrong, measured: turned by −162° (42 mm off), by 159° (11 mm), and
+# unturned 15 mm off (benchmarks/bench_initialise.py).
+HARD_CROPS = [("mri", (0, 15), (104, 107)), ("mri", (2, 42), (90, 156)),
+              ("ct", (8, 2), (159, 153))]
+
+
+@pytest.mark.parametrize("source, start, size", HARD_CROPS)
+def test_the_default_start_recovers_crops_the_old_default_missed(source, start, size):
+    import warnings
+
+    from liegeo.errors import WrongOptimumWarning
+
+    a, s = _ct_256() if source == "ct" else (data.mri_t1("slice", 1).array, 1.0)
+    F, M, truth = _crop_case(a, s, start, size)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", WrongOptimumWarning)
+        old = register(F, M, "SE2", init=("identity", "moments"), progress=False)
+    assert max(_errors(old.matrix, truth)) > 5.0              # the case is hard
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", WrongOptimumWarning)    # and nothing is reported
+        res = register(F, M, "SE2", progress=False)            # the default start
+    angle, shift = _errors(res.matrix, truth)
+    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
+    assert res.converged
+
+
+@pytest.mark.parametrize("source, start, size", HARD_CROPS)
+def test_shift_start_is_within_a_grid_cell_of_the_crop_s_translation(source, start, size):
+    a, s = _ct_256() if source == "ct" else (data.mri_t1("slice", 1).array, 1.0)
+    F, M, truth = _crop_case(a, s, start, size)
+    T = initial_transform(F, M, "shift")
+    np.testing.assert_array_equal(T[:2, :2], np.eye(2))       # a pure translation
+    # the grid's points are L/k apart: the nearest is within half a cell's diagonal of
+    # the truth; the one picked may be its neighbour (the coarse NMI is flat near the
+    # peak), so within one and a half diagonals
+    cell = rms_radius(F) / SHIFT_STEPS[2]
+    assert np.linalg.norm(T[:2, 2] - truth[:2, 2]) < 1.5 * np.sqrt(2) * cell
+
+
+def test_a_3d_off_centre_crop_the_old_default_turned_is_recovered_by_default():
+    import warnings
+
+    from liegeo.errors import WrongOptimumWarning
+
+    a, s, b = data.mri_t1("volume", 2).array, 2.0, 6              # 98×116×94 at 2 mm
+    fz = tuple(n - 2 * b for n in a.shape)
+    F = Image(a[b:-b, b:-b, b:-b], s, "fixed")
+    start, size = (41, 38, 41), (48, 57, 49)                      # bench_initialise 3-D crop
+    M = Image(a[tuple(slice(o, o + n) for o, n in zip(start, size, strict=True))], s, "crop")
+    truth = _rigid(np.eye(3), s * (b - np.array(start) + (np.subtract(fz, 1)
+                                                           - np.subtract(size, 1)) / 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", WrongOptimumWarning)
+        old = register(F, M, "SE3", init=("identity", "moments"), progress=False)
+    assert _errors(old.matrix, truth)[0] > 90.0                   # measured: 137° off
+    res = register(F, M, "SE3", progress=False)
+    angle, shift = _errors(res.matrix, truth)
+    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
+
+
 # --------------------------------------------------------------- bad input
 def test_bad_input_is_refused_by_name():
     F = Image(np.random.default_rng(0).random((10, 10)))
@@ -217,7 +288,7 @@ def test_bad_input_is_refused_by_name():
         initial_transform(F, Image(np.ones((4, 4, 4)) + np.arange(4)), "moments")
     with pytest.raises(ValueError, match="constant"):
         initial_transform(F, Image(np.full((8, 8), 3.0), name="flat"), "centre-of-mass")
-    assert set(HOW) == {"identity", "centre", "centre-of-mass", "moments", "search"}
+    assert set(HOW) == {"identity", "centre", "centre-of-mass", "moments", "shift", "search"}
 
 
 @pytest.mark.slow

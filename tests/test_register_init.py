@@ -39,8 +39,11 @@ def _angle_deg(found, truth):
 
 # A start simplex of 1e-9 search units is blind by design (one MI at every vertex): the
 # warning it raises is register telling the truth, not what these tests check.
+# With no iteration the result is the start itself, not an optimum: the check may rightly
+# find a better point near it (WrongOptimumWarning); that is not what is tested here either.
 @pytest.mark.filterwarnings("ignore::liegeo.errors.BlindObjectiveWarning")
-@pytest.mark.parametrize("how", HOW[:4])
+@pytest.mark.filterwarnings("ignore::liegeo.errors.WrongOptimumWarning")
+@pytest.mark.parametrize("how", HOW[:5])
 def test_an_init_name_starts_where_initial_transform_says(how):
     F, M, _ = _case(30, [4.0, -6.0])
     # no iteration and a start simplex of 1e-9 search units (L ≈ 0.1 m: 1e-7 mm, 1e-9 rad):
@@ -52,7 +55,7 @@ def test_an_init_name_starts_where_initial_transform_says(how):
 @pytest.mark.filterwarnings("ignore::liegeo.errors.BlindObjectiveWarning")
 def test_the_default_runs_the_first_level_from_each_default_start_and_keeps_the_best():
     F, M, truth = _case(30, [4.0, -6.0])
-    assert DEFAULT_INIT == ("identity", "moments")
+    assert DEFAULT_INIT == ("shift", "moments")
     res = register(F, M, "SE2", levels=(1,), maxiter=0, steps=1e-9, progress=False)
     # the moments' start is the one near the truth (30° away from the identity)
     np.testing.assert_allclose(res.matrix, initial_transform(F, M, "moments"), atol=1e-6)

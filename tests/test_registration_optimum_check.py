@@ -32,10 +32,19 @@ def _mri():
     return data.mri_t1("slice", 1).array, 1.0
 
 
+#: The default start before the "shift" grid: it lands these crops in wrong optima,
+#: so they exercise the check (the default itself now recovers them).
+OLD_DEFAULT = ("identity", "moments")
+
+
+def _angle_deg(m):
+    return abs(np.degrees(np.arctan2(m[1, 0], m[0, 0])))
+
+
 def test_an_off_centre_crop_in_a_wrong_optimum_warns_and_is_not_converged():
     F, M, t = _crop_case(*_mri(), (0, 15), (104, 107))
     with pytest.warns(WrongOptimumWarning, match='init="search"'):
-        res = register(F, M, "SE2", progress=False)
+        res = register(F, M, "SE2", init=OLD_DEFAULT, progress=False)
     assert np.linalg.norm(res.matrix[:2, 2] - t) > WRONG_MM       # it did land wrong
     assert not res.converged
     assert "wrong optimum" in res.message
@@ -45,6 +54,29 @@ def test_an_off_centre_crop_in_a_wrong_optimum_warns_and_is_not_converged():
         good = register(F, M, "SE2", init="search", progress=False)
     assert np.linalg.norm(good.matrix[:2, 2] - t) < RIGHT_MM
     assert good.converged
+
+
+# Crops the old default left turned by 159° (MRI) and by −50° (CT), measured: a
+# grid of shifts of the result cannot undo a turn, and these were silent before the
+# unrotated grid (benchmarks/bench_optimum_check.py).
+TURNED = [("mri", (2, 42), (90, 156)), ("ct", (112, 123), (120, 127))]
+
+
+def _ct_256():
+    from liegeo.data import _block_mean
+
+    raw = data.ct_head(full=True)
+    return _block_mean(raw.array, 2), 2 * raw.spacing[0]
+
+
+@pytest.mark.parametrize("source, start, size", TURNED)
+def test_a_turned_wrong_optimum_warns(source, start, size):
+    F, M, t = _crop_case(*(_mri() if source == "mri" else _ct_256()), start, size)
+    with pytest.warns(WrongOptimumWarning, match="with no rotation"):
+        res = register(F, M, "SE2", init=OLD_DEFAULT, progress=False)
+    # the truth is a pure translation (a crop): the result is turned away from it
+    assert _angle_deg(res.matrix) > 30.0
+    assert not res.converged and "wrong optimum" in res.message
 
 
 def _moved_ct():
@@ -71,10 +103,11 @@ def test_a_normal_case_does_not_warn_and_the_check_does_not_change_the_result():
 
 
 def test_check_off_keeps_the_wrong_optimum_silent():
-    F, M, _ = _crop_case(*_mri(), (0, 15), (104, 107))
+    F, M, t = _crop_case(*_mri(), (0, 15), (104, 107))
     with warnings.catch_warnings():
         warnings.simplefilter("error", WrongOptimumWarning)
-        res = register(F, M, "SE2", progress=False, check_optimum=False)
+        res = register(F, M, "SE2", init=OLD_DEFAULT, progress=False, check_optimum=False)
+    assert np.linalg.norm(res.matrix[:2, 2] - t) > WRONG_MM       # wrong, yet silent
     assert "wrong optimum" not in res.message
 
 
