@@ -1,25 +1,39 @@
-"""Capture of off-centre crops: register with no init, with "moments", with "search".
+"""Off-centre crops: register from each start of liegeo.initialise, and by default.
 
-For seeds 0 and 1, six random crops (55–85 % of the size, anywhere) of the CT
+2-D: for seeds 0 and 1, six random crops (55–85 % of the size, anywhere) of the CT
 slice (256×256 block means of pydicom's head CT, 0.862 mm) and of the MNI T1
 slice (197×233, 1 mm) are registered (SE2) to the same slice less a 20-voxel
-border; the truth is known from the crop. Success: error < 1 mm and < 0.5°.
+border. 3-D: six crops of the MNI 2 mm volume (four T1, two of the tissue contrast)
+registered (SE3) to the T1 volume less a 6-voxel border. The truth is known from
+the crop. Success: error < 1 mm and < 0.5°. Also the cost of a default registration
+against the old default start ("identity", "moments"), alternated runs.
 
-    nice -n 10 .venv/bin/python benchmarks/bench_initialise.py      # ≈ 1 min on 2 cores
+    nice -n 10 .venv/bin/python benchmarks/bench_initialise.py      # ≈ 3 min on 2 cores
 
-Result (commit of liegeo/initialise.py): no init 14/24, moments 12/24, search 24/24.
+Result (commit of the "shift" default, load ≈ 3): SE2 identity 14/24, moments 12/24,
+shift 23/24, search 24/24, old default 17/24, default 24/24; SE3 identity 5/6, moments
+2/6, shift 6/6, search 2/6, old default 5/6, default 6/6. Same nfev as the old default
+when the grid picks the identity; the extra time is the grid (9 ms on the slices, 52 ms
+on the MNI crop, most of it the ×4 smoothing, which the check then reuses).
 """
 
 import time
+import warnings
 
 import numpy as np
 
 from liegeo import data, register
 from liegeo.data import _block_mean
+from liegeo.errors import WrongOptimumWarning
 from liegeo.image import Image
 from liegeo.initialise import initial_transform
 
-HOWS = ("identity", "moments", "search")
+#: The default start before the "shift" grid (``register(init=...)``), compared.
+OLD_DEFAULT = ("identity", "moments")
+
+#: The starts compared, each given as ``init=initial_transform(F, M, how)``; "default"
+#: (no ``init``: :data:`liegeo.registration.DEFAULT_INIT`) is run too.
+HOWS = ("identity", "moments", "shift", "search")
 
 
 def crop_cases():
@@ -68,25 +82,72 @@ def crop_cases_3d():
         yield name, mz, ms, F, M, t
 
 
-def main() -> None:
-    wins = {how: 0 for how in HOWS}
+def score(cases, group: str) -> None:
+    """Each start of :data:`HOWS` and the default (no ``init``) on ``cases``: wins and time."""
+    d = int(group[-1])
+    wins = {how: 0 for how in (*HOWS, "old default", "default")}
+    seconds = {how: 0.0 for how in wins}
     total = 0
-    for name, mz, ms, F, M, t in crop_cases():
+    for name, mz, ms, F, M, t in cases:
         total += 1
         row = []
-        for how in HOWS:
+        for how in wins:
             t0 = time.perf_counter()
-            T0 = initial_transform(F, M, how)
+            init = ({"default": None, "old default": OLD_DEFAULT}[how] if "default" in how
+                    else initial_transform(F, M, how))
             init_s = time.perf_counter() - t0
-            m = register(F, M, "SE2", init=T0, progress=False).matrix
-            err = float(np.linalg.norm(m[:2, 2] - t))
-            ang = abs(np.degrees(np.arctan2(m[1, 0], m[0, 0])))
-            ok = err < 1 and ang < 0.5
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", WrongOptimumWarning)    # counted elsewhere
+                res = register(F, M, group, init=init, progress=False)
+            m = res.matrix
+            err = float(np.linalg.norm(m[:d, d] - t))
+            c = np.clip((np.trace(m[:d, :d]) - (d - 2)) / 2, -1, 1)     # cos of the angle
+            ok = err < 1 and np.degrees(np.arccos(c)) < 0.5
             wins[how] += ok
+            seconds[how] += init_s + res.seconds
             row.append(f"{how} {'ok' if ok else 'FAIL'} {err:5.1f} mm ({init_s:.2f} s)")
         print(f"{name} crop {mz} at {ms}, truth {np.round(t, 1)}: " + " | ".join(row),
               flush=True)
-    print(", ".join(f"{how} {wins[how]}/{total}" for how in HOWS))
+    print(f"{group}: " + ", ".join(f"{how} {wins[how]}/{total} ({seconds[how] / total:.2f} s)"
+                                  for how in wins), flush=True)
+
+
+def cost(repeats: int = 9) -> None:
+    """Seconds of a default registration against the old default start (best and median).
+
+    The CT and MNI slices (SE2) and the MNI crop, T1 against T1 and against the
+    tissue contrast (SE3), each moved by 5° and (4, −3[, 2]) mm; check on and off.
+    """
+    from liegeo import warp
+
+    a = np.radians(5.0)
+    T2 = np.array([[np.cos(a), -np.sin(a), 4.0], [np.sin(a), np.cos(a), -3.0], [0, 0, 1]])
+    T3 = np.eye(4)
+    T3[:2, :2], T3[:3, 3] = T2[:2, :2], [4.0, -3.0, 2.0]
+    crop = data.mri_t1("crop", 1)
+    cases = [("CT slice", data.ct_head(), data.ct_head(), T2, "SE2"),
+             ("MNI slice 1 mm", data.mri_t1("slice", 1), data.mri_t1("slice", 1), T2, "SE2"),
+             ("MNI crop", crop, crop, T3, "SE3"),
+             ("T1/tissue crop", crop, data.mri_tissue("crop", 1), T3, "SE3")]
+    for name, F, src, T, g in cases:
+        M = Image(warp(src, np.linalg.inv(T), fill=0.0)[0].array, F.spacing)
+        register(F, M, g, progress=False)                                # warm-up
+        for check in (False, True):
+            s = {"old": [], "new": []}
+            for _ in range(repeats):                # alternated: the load hits both alike
+                for key, init in (("old", OLD_DEFAULT), ("new", None)):
+                    s[key].append(register(F, M, g, init=init, progress=False,
+                                           check_optimum=check).seconds)
+            extra = np.median(s["new"]) - np.median(s["old"])
+            print(f"{name} {g}, check {'on' if check else 'off'}: "
+                  + ", ".join(f"{k} {min(v):.3f} / {np.median(v):.3f} s" for k, v in s.items())
+                  + f" (best / median); new − old {extra:+.3f} s median", flush=True)
+
+
+def main() -> None:
+    cost()
+    score(crop_cases(), "SE2")
+    score(crop_cases_3d(), "SE3")
 
 
 if __name__ == "__main__":

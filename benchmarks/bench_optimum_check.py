@@ -2,14 +2,19 @@
 
 1. Cost: the default register of each image moved by 5° and (4, −3[, 2]) mm, with
    the check off, against the time of the check itself (best of 7, after a warm-up).
-2. The 24 off-centre crops of benchmarks/bench_initialise.py, default register:
-   right or wrong (error < 1 mm and < 0.5°) against warned or not.
+2. The off-centre crops of benchmarks/bench_initialise.py (24 in 2-D, 6 in 3-D),
+   registered with the default start and with the old one ("identity", "moments"):
+   right or wrong (error < 1 mm and < 0.5°) against warned or not, and how much the
+   best point of each check grid beats the result (normalised MI, ×4).
 
-    nice -n 10 .venv/bin/python benchmarks/bench_optimum_check.py      # ≈ 30 s on 2 cores
+    cd benchmarks && nice -n 10 ../.venv/bin/python bench_optimum_check.py   # ≈ 2 min
 
-Result (commit of the check, load ≈ 2): check 9 ms on the CT/MNI slices (SE2 register
-0.09–0.10 s: 9–10 %), 53 ms on the MNI crop / 2 mm volume (SE3 0.64–0.73 s: 7–8 %);
-crops: right & silent 17, right & warned 0, wrong & warned 4, wrong & silent 3.
+Result (commit of the unrotated grid, load ≈ 3): check 17–18 ms on the CT/MNI slices
+(SE2 register 0.13–0.16 s: 11–13 %), 20–21 ms on the MNI crop / 2 mm volume (SE3
+0.68–1.0 s: 2–3 %). Crops, default: right & silent 24 + 6, nothing warned. Old default:
+2-D right & silent 17, wrong & warned 7, wrong & silent 0 (before the unrotated grid:
+3 silent); 3-D right & silent 5, wrong & warned 1. Gains: right ones ≤ −0.024
+(unrotated grid) and 0 (shifted); wrong ones ≥ 0.131.
 """
 
 import time

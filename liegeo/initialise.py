@@ -32,12 +32,18 @@ Fields of view
 --------------
 Moments see only what is in the field of view: when the moving image is a
 crop of the anatomy the fixed image shows whole, its centre of mass is that
-of the part cropped, tens of mm from the anatomy's. ``how="search"`` does
-not rely on it: it ranks a grid of rotations and translations by normalised
-MI. Measured (24 random off-centre crops, 55–85 % of the size, of the CT and
-MRI slices; success = registration error < 1 mm and 0.5°,
-``benchmarks/bench_initialise.py``): no init 14/24, ``"moments"`` 12/24,
-``"search"`` 24/24. With the whole anatomy in both images and large
+of the part cropped, tens of mm from the anatomy's. ``how="shift"`` does not
+rely on it: it ranks a coarse grid of pure translations (± the fixed RMS
+radius, 81 points in 2-D, 125 in 3-D, on 4× coarser images) by normalised MI,
+in 9 ms on the slices and 52 ms on the 128×128×70 MNI crop. ``how="search"``
+ranks a grid of rotations and translations the same way (0.3–0.5 s in 2-D, 2–4 s
+in 3-D). Measured (off-centre crops, 55–85 % of the size: 24 of the CT and MRI
+slices, 6 of the MNI 2 mm volume; success = registration error < 1 mm and
+0.5°, ``benchmarks/bench_initialise.py``), 2-D / 3-D: ``"identity"`` 14/24, 5/6;
+``"moments"`` 12/24, 2/6; ``"shift"`` 23/24, 6/6; ``"search"`` 24/24, 2/6 (its
+3-D rotation grid picks wrong turns of a crop); :func:`liegeo.register`'s
+default, ``("shift", "moments")``, 24/24 and 6/6 (the old default ``("identity",
+"moments")``: 17/24, 5/6). With the whole anatomy in both images and large
 rotations, ``"moments"`` suffices (60–90° in 2-D and 3-D).
 """
 
@@ -68,7 +74,8 @@ MASS_FLOOR = 0.05
 #: 128×128×70 crop (k = 2) that cut the moments from 0.16 to 0.03 s.
 MOMENT_VOXELS = 2 ** 18
 
-#: The ways :func:`initial_transform` knows, in increasing order of work.
+#: The ways :func:`initial_transform` knows, in increasing order of work (in 3-D
+#: "shift" costs more than "moments": 52 against 28 ms on the MNI crop).
 HOW = ("identity", "centre", "centre-of-mass", "moments", "shift", "search")
 
 #: Fixed voxels sampled to compare candidate starts: the candidates differ by

@@ -565,7 +565,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Start (mm) of the first stage: the matrix of one of its elements, or how
         to compute one from the images (:func:`liegeo.initialise.initial_transform`):
         ``"identity"``, ``"centre"``, ``"centre-of-mass"``, ``"moments"``,
-        ``"search"``; or a tuple of names: the first level runs from each and
+        ``"shift"``, ``"search"``; or a tuple of names: the first level runs from each and
         the run of highest MI is kept (all their evaluations count in
         ``nfev``). Default :data:`DEFAULT_INIT` when the first stage's group
         has a translation part, else the identity.
@@ -581,8 +581,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     mask : array_like of bool, optional
         Fixed voxels used for MI (subsampled on coarse levels).
     check_optimum : bool
-        Compare the result's MI with a cheap search of translations about it
-        (:func:`_wrong_optimum`) and warn; never changes the result.
+        Compare the result's normalised MI with a cheap coarse search — translations
+        about the result and about the identity (:func:`_wrong_optimum`) — and warn;
+        never changes the result.
 
     Returns
     -------
@@ -760,7 +761,12 @@ def _blind(run: Run, problem: _Problem) -> str | None:
 
 #: :func:`_wrong_optimum` scores on images downsampled by this factor (at most; less
 #: if an axis would keep fewer than :data:`liegeo.initialise.SHIFT_MIN_VOXELS`): a wide
-#: basin for a coarse grid, and cheap; the same images as the ``"shift"`` start, shared.
+#: basin for a coarse grid, and cheap; the same images as the ``"shift"`` start, shared
+#: (their smoothing was most of the check's cost in 3-D). Measured
+#: (benchmarks/bench_optimum_check.py, best of 7, default register of a 5°/4 mm move,
+#: load ≈ 3): 17–18 ms a check on the CT and MNI slices (SE2, ≈ 0.13 s: 11–13 %),
+#: 20–21 ms on the MNI crop and 2 mm volume (SE3, 0.7–1.0 s: 2–3 %; 50 ms before the
+#: images were shared, with one grid).
 OPTIMUM_FACTOR = 4
 
 #: Fixed voxels sampled for that check: the grid points differ by tens of mm.
@@ -771,11 +777,13 @@ OPTIMUM_SAMPLES = 1024
 OPTIMUM_STEPS = {2: 4, 3: 2}
 
 #: The check warns when a grid point's normalised MI exceeds the result's by more
-#: than this. Measured on the 24 off-centre crops of benchmarks/bench_optimum_check.py
-#: with the old default start ("identity", "moments"): every right registration (17)
-#: was itself the best point (difference 0: a refined optimum beats grid points); 4 of
-#: the 7 wrong ones were beaten by their own shifted grid by 0.069–0.114. The other 3,
-#: turned by 156°, 159° and −50°, only by the unrotated grid (the second grid).
+#: than this. Measured on the off-centre crops of benchmarks/bench_optimum_check.py
+#: (24 in 2-D, 6 in 3-D), with the old default start ("identity", "moments", which
+#: lands 7 and 1 of them wrong) and the default: every right registration (47) was
+#: the best point of its own shifted grid (gain 0: a refined optimum beats grid
+#: points) and beat the unrotated grid by 0.024 at least; every wrong one was beaten
+#: by 0.131 at least. Of the 8 wrong, 4 were turned (156°, 159°, −50°, 137°): only
+#: the unrotated grid beats those — the shifted one alone left them silent.
 OPTIMUM_MARGIN = 0.02
 
 
