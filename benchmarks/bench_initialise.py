@@ -14,7 +14,9 @@ Result (commit of the "shift" default, load ≈ 3): SE2 identity 14/24, moments 
 shift 23/24, search 24/24, old default 17/24, default 24/24; SE3 identity 5/6, moments
 2/6, shift 6/6, search 2/6, old default 5/6, default 6/6. Same nfev as the old default
 when the grid picks the identity; the extra time is the grid (9 ms on the slices, 52 ms
-on the MNI crop, most of it the ×4 smoothing, which the check then reuses).
+on the MNI crop, most of it the ×4 smoothing, which the check then reuses). Not solved:
+crops that are also turned by 20–120° (:func:`turned_crops`): default 2/12 (6 of its 10
+wrong ones warned), search 8/12.
 """
 
 import time
@@ -112,6 +114,43 @@ def score(cases, group: str) -> None:
                                   for how in wins), flush=True)
 
 
+def turned_crops() -> None:
+    """Crops of the MNI slice turned as well (20–120°): the default and "search", warned or not.
+
+    Not solved by either (measured: default 2/12, 6 of the 10 wrong warned; search 8/12):
+    a crop moves the
+    principal axes and the centre of mass, and the default's grid has no rotation.
+    """
+    from liegeo import warp
+
+    a = data.mri_t1("slice", 1).array
+    fz = tuple(n - 40 for n in a.shape)
+    F = Image(a[20:20 + fz[0], 20:20 + fz[1]], 1.0)
+    wins = {"default": 0, "search": 0}
+    for ms, mz in [((30, 20), (130, 150)), ((0, 15), (104, 107)), ((2, 42), (90, 156))]:
+        crop = np.eye(3)
+        crop[:2, 2] = 20 - np.array(ms) + (np.array(fz) - 1) / 2 - (np.array(mz) - 1) / 2
+        big = Image(np.pad(a[ms[0]:ms[0] + mz[0], ms[1]:ms[1] + mz[1]], 30), 1.0)
+        for deg in (20, 45, 70, 120):
+            c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+            turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0, 0, 1]])
+            M = Image(warp(big, np.linalg.inv(turn), fill=0.0)[0].array, 1.0)
+            row = []
+            for how in wins:
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    m = register(F, M, "SE2", init=None if how == "default" else how,
+                                 progress=False).matrix
+                E = np.linalg.inv(turn @ crop) @ m
+                ok = (np.linalg.norm(E[:2, 2]) < 1
+                      and abs(np.degrees(np.arctan2(E[1, 0], E[0, 0]))) < 0.5)
+                wins[how] += ok
+                warned = any(issubclass(w.category, WrongOptimumWarning) for w in caught)
+                row.append(f"{how} {'ok' if ok else 'WRONG'}{', warned' if warned else ''}")
+            print(f"turned crop {mz} at {ms} by {deg}°: " + " | ".join(row), flush=True)
+    print("turned crops: " + ", ".join(f"{h} {n}/12" for h, n in wins.items()), flush=True)
+
+
 def cost(repeats: int = 9) -> None:
     """Seconds of a default registration against the old default start (best and median).
 
@@ -148,6 +187,7 @@ def main() -> None:
     cost()
     score(crop_cases(), "SE2")
     score(crop_cases_3d(), "SE3")
+    turned_crops()
 
 
 if __name__ == "__main__":
