@@ -258,6 +258,32 @@ def test_shift_start_is_within_a_grid_cell_of_the_crop_s_translation(source, sta
     assert np.linalg.norm(T[:2, 2] - truth[:2, 2]) < 1.5 * np.sqrt(2) * cell
 
 
+@pytest.mark.parametrize("source, start, size", HARD_CROPS)
+def test_refine_translation_climbs_towards_the_crop_s_translation(source, start, size):
+    from liegeo.initialise import (
+        SHIFT_FACTOR,
+        SHIFT_SAMPLES,
+        coarse_factor,
+        coarse_mi,
+        refine_translation,
+    )
+    from liegeo.registration import downsample
+
+    a, s = _ct_256() if source == "ct" else (data.mri_t1("slice", 1).array, 1.0)
+    F, M, truth = _crop_case(a, s, start, size)
+    T = initial_transform(F, M, "shift")
+    f = coarse_factor(F, M, SHIFT_FACTOR)
+    mi = coarse_mi(downsample(F, f), downsample(M, f), SHIFT_SAMPLES)
+    step = rms_radius(F) / SHIFT_STEPS[2]
+    U, _ = refine_translation(mi, T, step)
+    np.testing.assert_array_equal(U[:2, :2], np.eye(2))
+    before = np.linalg.norm(T[:2, 2] - truth[:2, 2])
+    after = np.linalg.norm(U[:2, 2] - truth[:2, 2])
+    # the last grid is step/4 ≈ 4.5 mm apart: its best point is within about that of the
+    # truth (measured 1.7–2.6 mm, from 4.2–12.1 mm)
+    assert after < min(before, step / 4)
+
+
 def test_a_3d_off_centre_crop_the_old_default_turned_is_recovered_by_default():
     import warnings
 
