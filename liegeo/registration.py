@@ -99,8 +99,9 @@ REFINE_STEP = 0.25
 #: the identity as its centre point) covers other fields of view, where the centres
 #: of mass mislead: on the off-centre crops of benchmarks/bench_initialise.py
 #: ("identity", "moments") recovered 17/24 in 2-D and 5/6 in 3-D, ("shift",
-#: "moments") 24/24 and 6/6, for ~10–50 ms more a registration (the grid's 81 or
-#: 125 points). Groups with no translation start at the identity.
+#: "moments") 24/24 and 6/6, for ~10 ms (2-D slices) to ~50 ms (3-D crop) more a
+#: registration (the grid's 81 or 125 points on 4× coarser images; the wrong-optimum
+#: check reuses those images). Groups with no translation start at the identity.
 DEFAULT_INIT = ("shift", "moments")
 
 
@@ -779,7 +780,7 @@ OPTIMUM_STEPS = {2: 4, 3: 2}
 #: The check warns when a grid point's normalised MI exceeds the result's by more
 #: than this. Measured on the off-centre crops of benchmarks/bench_optimum_check.py
 #: (24 in 2-D, 6 in 3-D), with the old default start ("identity", "moments", which
-#: lands 7 and 1 of them wrong) and the default: every right registration (47) was
+#: lands 7 and 1 of them wrong) and the default: every right registration (52) was
 #: the best point of its own shifted grid (gain 0: a refined optimum beats grid
 #: points) and beat the unrotated grid by 0.024 at least; every wrong one was beaten
 #: by 0.131 at least. Of the 8 wrong, 4 were turned (156°, 159°, −50°, 137°): only
