@@ -15,7 +15,7 @@ shift 23/24, search 24/24, old default 17/24, default 24/24; SE3 identity 5/6, m
 2/6, shift 6/6, search 2/6, old default 5/6, default 6/6. Same nfev as the old default
 when the grid picks the identity; the extra time is the grid (9 ms on the slices, 52 ms
 on the MNI crop, most of it the ×4 smoothing, which the check then reuses). Not solved:
-crops that are also turned by 20–120° (:func:`turned_crops`): default 2/12 (6 of its 10
+crops that are also turned by 20–120° (:func:`turned_crops`): default 2/12 (8 of its 10
 wrong ones warned), search 8/12.
 """
 
@@ -117,7 +117,7 @@ def score(cases, group: str) -> None:
 def turned_crops() -> None:
     """Crops of the MNI slice turned as well (20–120°): the default and "search", warned or not.
 
-    Not solved by either (measured: default 2/12, 6 of the 10 wrong warned; search 8/12):
+    Not solved by either (measured: default 2/12, 8 of the 10 wrong warned; search 8/12):
     a crop moves the
     principal axes and the centre of mass, and the default's grid has no rotation.
     """

@@ -9,12 +9,12 @@
 
     cd benchmarks && nice -n 10 ../.venv/bin/python bench_optimum_check.py   # ≈ 2 min
 
-Result (commit of the unrotated grid, load ≈ 3): check 17–18 ms on the CT/MNI slices
-(SE2 register 0.13–0.16 s: 11–13 %), 20–21 ms on the MNI crop / 2 mm volume (SE3
-0.68–1.0 s: 2–3 %). Crops, default: right & silent 24 + 6, nothing warned. Old default:
-2-D right & silent 17, wrong & warned 7, wrong & silent 0 (before the unrotated grid:
-3 silent); 3-D right & silent 5, wrong & warned 1. Gains: right ones ≤ −0.024
-(unrotated grid) and 0 (shifted); wrong ones ≥ 0.131.
+Result (commit of the turned grids, load ≈ 2–3): check 20–21 ms on the CT/MNI slices
+(SE2 register 0.10–0.17 s: 12–21 %), 51–53 ms on the MNI crop / 2 mm volume (SE3
+0.8–1.1 s: 5–7 %). Crops, default: right & silent 24 + 6, nothing warned. Old default:
+2-D right & silent 17, wrong & warned 7, wrong & silent 0 (with the shifted grid alone:
+3 silent); 3-D right & silent 5, wrong & warned 1. Gains of the 52 right ones: 0
+(shifted), ≤ −0.024 (unrotated), ≤ −0.207 (turned); of the 8 wrong ones ≥ 0.131.
 """
 
 import time
@@ -69,10 +69,12 @@ def _gains():
     found, scores = [], R._optimum_scores
 
     def recorded(problem, x):
-        offsets, sc = scores(problem, x)
-        here = sc[0, sc.shape[1] // 2]
-        found.append((sc[0].max() - here, sc[1].max() - here))
-        return offsets, sc
+        here, grids = scores(problem, x)
+        gains = {}
+        for name, top, _ in grids:
+            gains[name] = max(gains.get(name, -np.inf), top - here)
+        found.append(gains)
+        return here, grids
 
     return found, recorded
 
@@ -93,10 +95,9 @@ def crops(init, cases, group) -> None:
             c = np.clip((np.trace(m[:d, :d]) - (d - 2)) / 2, -1, 1)    # cos of the angle
             ok = err < 1 and np.degrees(np.arccos(c)) < 0.5
             table[ok, warned] += 1
-            g = found[-1]
+            gains = ", ".join(f"{k} {v:.3f}" for k, v in found[-1].items())
             print(f"{name} crop {mz} at {ms}: {'ok' if ok else 'WRONG'} {err:5.1f} mm, "
-                  f"{'warned' if warned else 'silent'}, gains {g[0]:.3f} (shifted) "
-                  f"{g[1]:.3f} (unrotated)", flush=True)
+                  f"{'warned' if warned else 'silent'}, gains: {gains}", flush=True)
     finally:
         R._optimum_scores = scores
     print(f"init={init}: right & silent {table[True, False]}, right & warned "

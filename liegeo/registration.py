@@ -23,6 +23,7 @@ and :attr:`~RegistrationResult.matrix` are in millimetres; the Nelder–Mead
 from __future__ import annotations
 
 import functools
+import itertools
 import json
 import math
 import os
@@ -765,9 +766,9 @@ def _blind(run: Run, problem: _Problem) -> str | None:
 #: basin for a coarse grid, and cheap; the same images as the ``"shift"`` start, shared
 #: (their smoothing was most of the check's cost in 3-D). Measured
 #: (benchmarks/bench_optimum_check.py, best of 7, default register of a 5°/4 mm move,
-#: load ≈ 3): 17–18 ms a check on the CT and MNI slices (SE2, ≈ 0.13 s: 11–13 %),
-#: 20–21 ms on the MNI crop and 2 mm volume (SE3, 0.7–1.0 s: 2–3 %; 50 ms before the
-#: images were shared, with one grid).
+#: load ≈ 2–3): 20–21 ms a check on the CT and MNI slices (SE2, 0.10–0.17 s: 12–21 %;
+#: 9 ms with the shifted grid alone), 51–53 ms on the MNI crop and 2 mm volume (SE3,
+#: 0.8–1.1 s: 5–7 %; 50 ms with the shifted grid alone on unshared images).
 OPTIMUM_FACTOR = 4
 
 #: Fixed voxels sampled for that check: the grid points differ by tens of mm.
@@ -777,21 +778,35 @@ OPTIMUM_SAMPLES = 1024
 #: fixed RMS radius): 81 points in 2-D, 125 in 3-D, each grid.
 OPTIMUM_STEPS = {2: 4, 3: 2}
 
+#: The grids about the result turned by 180°: coarser (25 points in 2-D, 27 for each of
+#: the 3 half-turns in 3-D), their best point then climbed: the turn is about the
+#: overlap's centre, so its translation is near already.
+OPTIMUM_TURN_STEPS = {2: 2, 3: 1}
+
 #: The check warns when a grid point's normalised MI exceeds the result's by more
 #: than this. Measured on the off-centre crops of benchmarks/bench_optimum_check.py
 #: (24 in 2-D, 6 in 3-D), with the old default start ("identity", "moments", which
 #: lands 7 and 1 of them wrong) and the default: every right registration (52) was
 #: the best point of its own shifted grid (gain 0: a refined optimum beats grid
-#: points) and beat the unrotated grid by 0.024 at least; every wrong one was beaten
-#: by 0.131 at least. Of the 8 wrong, 4 were turned (156°, 159°, −50°, 137°): only
-#: the unrotated grid beats those — the shifted one alone left them silent.
+#: points) and beat the unrotated grid by 0.024 at least, the turned ones by 0.207;
+#: every wrong one was beaten by 0.131 at least. Of the 8 wrong, 4 were turned (156°,
+#: 159°, −50°, 137°): only the unrotated grid beats those. Crops turned as well
+#: (bench_initialise.turned_crops) the default leaves upside down are beaten only by
+#: the turned grids (gains 0.05–0.14).
 OPTIMUM_MARGIN = 0.02
 
 
-def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[NDArray, NDArray]:
-    """The grids of :func:`_wrong_optimum`: offsets ``(2, n, d)`` mm and normalised MI
-    ``(2, n)``, row 0 the result shifted, row 1 the identity shifted (its best point
-    replaced by :func:`liegeo.initialise.refine_translation`'s)."""
+def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tuple]]:
+    """The result's normalised MI and the best point of each grid of :func:`_wrong_optimum`.
+
+    Returns
+    -------
+    here : float
+        The result's score (``−inf`` if it overlaps too little to be ranked).
+    grids : list of (str, float, str)
+        Per grid — ``"shifted"``, ``"unrotated"``, then one ``"turned"`` per half-turn —
+        its name, its best score and where that point is (for the warning).
+    """
     from liegeo.initialise import coarse_factor, coarse_mi, refine_translation, shifted_scores
 
     fixed, moving = problem.fixed, problem.moving
@@ -804,45 +819,74 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[NDArray, NDArr
     T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
     k = OPTIMUM_STEPS[d]
     offsets, scores = shifted_scores(mi, np.stack([T, np.eye(d + 1)]), problem.L, k)
+    here = float(scores[0, len(offsets) // 2])                # offsets[n // 2] = 0
+    grids = [("shifted", scores[0].max(), "with the translation moved by "
+              f"({_mm_vector(offsets[int(np.argmax(scores[0]))])}) mm")]
     # the unrotated grid's best point climbed closer (its neighbours L/k apart can lie
     # ~L/2k from the truth, where the coarse NMI has lost most of its peak)
-    j = int(np.argmax(scores[1]))
     U = np.eye(d + 1)
-    U[:d, d] = offsets[j]
+    U[:d, d] = offsets[int(np.argmax(scores[1]))]
     U, top = refine_translation(mi, U, problem.L / k)
-    scores[1, j] = max(scores[1, j], top)
-    offsets = np.repeat(offsets[None], 2, axis=0)
-    offsets[1, j] = U[:d, d]
-    return offsets, scores
+    grids.append(("unrotated", max(top, scores[1].max()),
+                  f"with no rotation and the translation ({_mm_vector(U[:d, d])}) mm"))
+    _, inside = mi.moving_indices(T)
+    if inside.any():
+        c = mi.points[:, inside].mean(axis=1)           # the overlap's centre, fixed mm
+        for i, A in enumerate(_half_turns(d, c)):
+            kt = OPTIMUM_TURN_STEPS[d]
+            off, sc = shifted_scores(mi, T @ A, problem.L, kt)
+            V = T @ A
+            V[:d, d] += off[int(np.argmax(sc))]
+            V, top = refine_translation(mi, V, problem.L / kt)
+            axis = "" if d == 2 else f" about axis {i}"
+            grids.append(("turned", max(top, sc.max()), f"with the result turned by 180°{axis}"
+                          " about the overlap's centre"))
+    return here, grids
+
+
+def _half_turns(d: int, c: NDArray) -> list[NDArray]:
+    """The half-turns ``x ↦ S (x − c) + c`` (``S`` diagonal ±1, ``det S = 1``, ``S ≠ I``):
+    one in 2-D, three (about the axes) in 3-D."""
+    out = []
+    for signs in itertools.product((1.0, -1.0), repeat=d):
+        if np.prod(signs) > 0 and min(signs) < 0:
+            A = np.eye(d + 1)
+            A[:d, :d] = np.diag(signs)
+            A[:d, d] = c - np.diag(signs) @ c
+            out.append(A)
+    return out
+
+
+def _mm_vector(v: NDArray) -> str:
+    return ", ".join(f"{x:g}" for x in np.round(v, 1))
 
 
 def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
     """Why the result ``x`` looks like a wrong optimum (and a warning), or None.
 
-    Ranks two grids of :data:`OPTIMUM_STEPS` translations by the normalised MI of
+    Ranks grids of translations by the normalised MI of
     :func:`liegeo.initialise.shifted_scores` (:data:`OPTIMUM_SAMPLES` voxels,
-    downsampling :data:`OPTIMUM_FACTOR`): the result's matrix shifted, and the
-    unrotated grid about the identity (the ``"shift"`` start's: a result turned into
-    a wrong optimum is not beaten by shifts of itself). A point higher than the result
-    by :data:`OPTIMUM_MARGIN` is reported. Skipped for a first stage with no
-    translation part (its groups cannot reach a shifted point).
+    downsampling :data:`OPTIMUM_FACTOR`): the result's matrix shifted
+    (:data:`OPTIMUM_STEPS`); the unrotated grid about the identity (the ``"shift"``
+    start's: a result turned into a wrong optimum is not beaten by shifts of itself);
+    and the result turned by 180° about the centre of its overlap
+    (:data:`OPTIMUM_TURN_STEPS`; the principal axes' sign ambiguity). The last two
+    grids' best points are climbed (:func:`liegeo.initialise.refine_translation`). A
+    point higher than the result by :data:`OPTIMUM_MARGIN` is reported. Skipped for a
+    first stage with no translation part (its groups cannot reach a shifted point).
     """
     from liegeo.initialise import MIN_OVERLAP
 
     if not problem.groups[0].has_translation:
         return None
-    offsets, scores = _optimum_scores(problem, x)
-    here = scores[0, scores.shape[1] // 2]               # offsets[0, n // 2] = 0
-    grid, best = np.unravel_index(int(np.argmax(scores)), scores.shape)
-    if not scores[grid, best] > here + OPTIMUM_MARGIN:
+    here, grids = _optimum_scores(problem, x)
+    _, top, where = max(grids, key=lambda g: g[1])
+    if not top > here + OPTIMUM_MARGIN:
         return None
     now = (f"is {here:.3f}" if np.isfinite(here) else f"cannot be ranked (it overlaps the "
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
-    shift = ", ".join(f"{v:g}" for v in np.round(offsets[grid, best], 1))
-    where = (f"with the translation moved by ({shift}) mm" if grid == 0 else
-             f"with no rotation and the translation ({shift}) mm")
     reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
-              f"finds {scores[grid, best]:.3f} {where}; try init=\"search\"")
+              f"finds {top:.3f} {where}; try init=\"search\"")
     warnings.warn(reason, WrongOptimumWarning, stacklevel=3)
     return reason
 

@@ -130,3 +130,22 @@ def test_a_start_150_mm_off_that_ends_far_from_the_truth_warns():
     assert np.linalg.norm(res.matrix[:2, 2] - T[:2, 2]) > WRONG_MM
     assert not res.converged
 
+
+
+def test_a_turned_crop_left_upside_down_warns():
+    # a crop of the MNI slice turned by 70°: the default ends turned by 180° from the
+    # truth (measured 179.6°: the principal axes' sign), where neither shifts of the
+    # result nor the unrotated grid beat it, only the result turned back by 180°
+    from liegeo import warp
+
+    F, M0, t = _crop_case(*_mri(), (30, 20), (130, 150))
+    a = np.radians(70.0)
+    turn = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0, 0, 1]])
+    big = Image(np.pad(M0.array, 30), 1.0)
+    M = Image(warp(big, np.linalg.inv(turn), fill=0.0)[0].array, 1.0, "turned crop")
+    crop = np.eye(3)
+    crop[:2, 2] = t
+    with pytest.warns(WrongOptimumWarning, match="turned by 180°"):
+        res = register(F, M, "SE2", progress=False)
+    assert _angle_deg(np.linalg.inv(turn @ crop) @ res.matrix) > 150.0     # upside down
+    assert not res.converged
