@@ -584,8 +584,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Fixed voxels used for MI (subsampled on coarse levels).
     check_optimum : bool
         Compare the result's normalised MI with a cheap coarse search — translations
-        about the result and about the identity (:func:`_wrong_optimum`) — and warn;
-        never changes the result.
+        about the result, about the identity and about the result turned by 180°
+        (:func:`_wrong_optimum`) — and warn; never changes the result.
 
     Returns
     -------
