@@ -15,6 +15,7 @@ Result (commit of the turned grids, load ≈ 2–3): check 20–21 ms on the CT/
 2-D right & silent 17, wrong & warned 7, wrong & silent 0 (with the shifted grid alone:
 3 silent); 3-D right & silent 5, wrong & warned 1. Gains of the 52 right ones: 0
 (shifted), ≤ −0.024 (unrotated), ≤ −0.207 (turned); of the 8 wrong ones ≥ 0.131.
+Registered again from the warning's ``.start`` (its remedy), the 8 wrong ones: 8 right.
 """
 
 import time
@@ -71,7 +72,7 @@ def _gains():
     def recorded(problem, x):
         here, grids = scores(problem, x)
         gains = {}
-        for name, top, _ in grids:
+        for name, top, *_ in grids:
             gains[name] = max(gains.get(name, -np.inf), top - here)
         found.append(gains)
         return here, grids
@@ -79,9 +80,17 @@ def _gains():
     return found, recorded
 
 
+def _right(m, t, d) -> tuple[bool, float]:
+    """Within 1 mm and 0.5° of the crop's pure translation ``t``; and the error in mm."""
+    err = float(np.linalg.norm(m[:d, d] - t))
+    c = np.clip((np.trace(m[:d, :d]) - (d - 2)) / 2, -1, 1)    # cos of the angle
+    return bool(err < 1 and np.degrees(np.arccos(c)) < 0.5), err
+
+
 def crops(init, cases, group) -> None:
     """Right or wrong against warned or silent, with each grid's gain over the result."""
     table = {(ok, w): 0 for ok in (True, False) for w in (True, False)}
+    table["again"] = 0
     found, recorded = _gains()
     scores, R._optimum_scores = R._optimum_scores, recorded
     d = int(group[-1])
@@ -90,19 +99,26 @@ def crops(init, cases, group) -> None:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 m = register(F, M, group, progress=False, init=init).matrix
-            warned = any(issubclass(c.category, WrongOptimumWarning) for c in caught)
-            err = float(np.linalg.norm(m[:d, d] - t))
-            c = np.clip((np.trace(m[:d, :d]) - (d - 2)) / 2, -1, 1)    # cos of the angle
-            ok = err < 1 and np.degrees(np.arccos(c)) < 0.5
+            starts = [c.message.start for c in caught
+                      if issubclass(c.category, WrongOptimumWarning)]
+            warned = bool(starts)
+            ok, err = _right(m, t, d)
             table[ok, warned] += 1
             gains = ", ".join(f"{k} {v:.3f}" for k, v in found[-1].items())
+            again = ""
+            if warned and not ok:                   # the remedy the warning names
+                fixed = _right(register(F, M, group, progress=False, init=starts[0]).matrix,
+                               t, d)[0]
+                table["again"] += fixed
+                again = f", again from .start: {'ok' if fixed else 'WRONG'}"
             print(f"{name} crop {mz} at {ms}: {'ok' if ok else 'WRONG'} {err:5.1f} mm, "
-                  f"{'warned' if warned else 'silent'}, gains: {gains}", flush=True)
+                  f"{'warned' if warned else 'silent'}, gains: {gains}{again}", flush=True)
     finally:
         R._optimum_scores = scores
     print(f"init={init}: right & silent {table[True, False]}, right & warned "
           f"{table[True, True]}, wrong & warned {table[False, True]}, wrong & silent "
-          f"{table[False, False]}", flush=True)
+          f"{table[False, False]}; wrong & warned, then right when registered again from "
+          f"the warning's .start: {table['again']}", flush=True)
 
 
 if __name__ == "__main__":

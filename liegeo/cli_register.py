@@ -54,7 +54,7 @@ SUMMARY_SAMPLES = 2 ** 20
 SLAB_VOXELS = 2 ** 23
 
 #: The ``--init`` choices (see :func:`_start_transform`).
-INITS = ("centre", "identity", "centre-of-mass", "moments", "search")
+INITS = ("centre", "identity", "centre-of-mass", "moments", "shift", "search")
 
 _DESCRIPTION = """\
 Register MOVING to FIXED by maximising mutual information with Nelder-Mead on a
@@ -111,7 +111,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="start: centre (default) puts the two image centres together, axes as "
                         "the files orient them; identity trusts the scanner coordinates as "
                         "they are; centre-of-mass, moments (centres of mass and principal "
-                        "axes) and search (a coarse rotation and translation search) start "
+                        "axes), shift (a coarse translation search: another field of view) "
+                        "and search (a coarse rotation and translation search) start "
                         "from the images' contents")
     p.add_argument("--samples", metavar="N", type=int, default=None,
                    help="fixed voxels sampled per level (default "
@@ -194,6 +195,11 @@ def run(args: argparse.Namespace) -> str:
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """A warning as one line, without the source line Python would print under it."""
+    from liegeo.errors import WrongOptimumWarning
+
+    if isinstance(message, WrongOptimumWarning):        # the command line's own remedy
+        message = (f"{message.reason}; try --init shift (another field of view) or "
+                   "--init search")
     print(f"liegeo register: warning: {_one_line(message)}", file=sys.stderr)
 
 

@@ -34,4 +34,14 @@ class BlindObjectiveWarning(UserWarning):
 class WrongOptimumWarning(UserWarning):
     """A registration ended where a cheap coarse search finds a clearly higher MI: it
     is most likely in a wrong optimum (e.g. an off-centre crop); the result says
-    ``converged=False``, and ``init="search"`` is the remedy."""
+    ``converged=False``.
+
+    ``start``: the better point the search found, a ``(d + 1, d + 1)`` matrix in the
+    convention of ``register``'s ``init`` (fixed → moving mm about the array centres);
+    ``register(..., init=warning.start)`` is the remedy. ``reason``: the message
+    without that remedy (the command line names its own).
+    """
+
+    def __init__(self, reason: str, start) -> None:
+        super().__init__(f"{reason}; register again from there: init=<this warning's .start>")
+        self.reason, self.start = reason, start

@@ -803,9 +803,10 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
     -------
     here : float
         The result's score (``−inf`` if it overlaps too little to be ranked).
-    grids : list of (str, float, str)
+    grids : list of (str, float, str, array)
         Per grid — ``"shifted"``, ``"unrotated"``, then one ``"turned"`` per half-turn —
-        its name, its best score and where that point is (for the warning).
+        its name, its best score, where that point is (for the warning) and the point
+        itself, a ``(d + 1, d + 1)`` matrix in ``init``'s convention.
     """
     from liegeo.initialise import coarse_factor, coarse_mi, refine_translation, shifted_scores
 
@@ -820,15 +821,17 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
     k = OPTIMUM_STEPS[d]
     offsets, scores = shifted_scores(mi, np.stack([T, np.eye(d + 1)]), problem.L, k)
     here = float(scores[0, len(offsets) // 2])                # offsets[n // 2] = 0
+    S = T.copy()
+    S[:d, d] += offsets[int(np.argmax(scores[0]))]
     grids = [("shifted", scores[0].max(), "with the translation moved by "
-              f"({_mm_vector(offsets[int(np.argmax(scores[0]))])}) mm")]
+              f"({_mm_vector(offsets[int(np.argmax(scores[0]))])}) mm", S)]
     # the unrotated grid's best point climbed closer (its neighbours L/k apart can lie
     # ~L/2k from the truth, where the coarse NMI has lost most of its peak)
     U = np.eye(d + 1)
     U[:d, d] = offsets[int(np.argmax(scores[1]))]
     U, top = refine_translation(mi, U, problem.L / k)
     grids.append(("unrotated", max(top, scores[1].max()),
-                  f"with no rotation and the translation ({_mm_vector(U[:d, d])}) mm"))
+                  f"with no rotation and the translation ({_mm_vector(U[:d, d])}) mm", U))
     _, inside = mi.moving_indices(T)
     if inside.any():
         c = mi.points[:, inside].mean(axis=1)           # the overlap's centre, fixed mm
@@ -840,7 +843,7 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
             V, top = refine_translation(mi, V, problem.L / kt)
             axis = "" if d == 2 else f" about axis {i}"
             grids.append(("turned", max(top, sc.max()), f"with the result turned by 180°{axis}"
-                          " about the overlap's centre"))
+                          " about the overlap's centre", V))
     return here, grids
 
 
@@ -880,15 +883,16 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
     if not problem.groups[0].has_translation:
         return None
     here, grids = _optimum_scores(problem, x)
-    _, top, where = max(grids, key=lambda g: g[1])
+    _, top, where, better = max(grids, key=lambda g: g[1])
     if not top > here + OPTIMUM_MARGIN:
         return None
     now = (f"is {here:.3f}" if np.isfinite(here) else f"cannot be ranked (it overlaps the "
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
     reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
-              f"finds {top:.3f} {where}; try init=\"search\"")
-    warnings.warn(reason, WrongOptimumWarning, stacklevel=3)
-    return reason
+              f"finds {top:.3f} {where}")
+    warning = WrongOptimumWarning(reason, better)
+    warnings.warn(warning, stacklevel=3)
+    return str(warning)
 
 
 def _mm(spacing: Sequence[float]) -> str:

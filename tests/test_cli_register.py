@@ -259,7 +259,7 @@ def test_options_register_refuses_are_one_line(tmp_path, capsys, png_pair, optio
 
 
 def test_init_choices():
-    for how in ("centre", "identity", "centre-of-mass", "moments", "search"):
+    for how in ("centre", "identity", "centre-of-mass", "moments", "shift", "search"):
         assert build_parser().parse_args(["register", "a", "b", "--init", how]).init == how
     with pytest.raises(SystemExit) as info:
         build_parser().parse_args(["register", "a", "b", "--init", "sideways"])
@@ -423,3 +423,28 @@ def test_the_overlay_of_a_large_volume_shows_its_own_middle_slice(monkeypatch):
             full = warp(moving, m, reference=fixed)[0].array[:, :, n // 2]
             part = warp(moving, m, reference=shown)[0].array[:, :, shown.shape[2] // 2]
             np.testing.assert_allclose(part, full, atol=1e-6)
+
+
+def test_an_off_centre_crop_warns_with_the_command_line_remedy_and_shift_recovers_it(
+        tmp_path, capsys):
+    # the MNI slice less a 20-pixel border, and a 104×107 crop of it at (0, 15): from the
+    # files' centres (--init centre) the search ends tens of mm off (measured 68 mm);
+    # --init shift, the remedy the warning names, lands on the crop's own translation
+    a = np.clip(data.mri_t1("slice", 1).array, 0, 255).astype(np.uint8)
+    PILImage.fromarray(a[20:-20, 20:-20]).save(tmp_path / "fixed.png")
+    PILImage.fromarray(a[0:104, 15:122]).save(tmp_path / "crop.png")
+    fz = np.subtract(a.shape, 40)
+    t = np.subtract((20, 20), (0, 15)) + (fz - 1) / 2 - (np.subtract((104, 107), 1)) / 2
+    files = [str(tmp_path / "fixed.png"), str(tmp_path / "crop.png")]
+    status, err = run_failing(["register", *files, "--out", str(tmp_path / "a"), "--quiet"],
+                              capsys)
+    assert status == 0
+    assert any("wrong optimum?" in e and "try --init shift" in e for e in err), err
+    assert not any(".start" in e for e in err)            # the library's remedy, not ours
+    assert main(["register", *files, "--init", "shift", "--out", str(tmp_path / "b"),
+                 "--quiet"]) == 0
+    m = np.array(json.loads((tmp_path / "b" / "transform.json").read_text())["liegeo_matrix"])
+    # liegeo's matrix: array axes (row, column), mm about the array centres (1 mm pixels);
+    # 0.25 mm: a captured 2-D registration ends within ~0.05 mm (tests/test_initialise.py)
+    assert np.linalg.norm(m[:2, 2] - t) < 0.25, (m, t)
+    assert abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5

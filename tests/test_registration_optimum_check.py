@@ -43,17 +43,25 @@ def _angle_deg(m):
 
 def test_an_off_centre_crop_in_a_wrong_optimum_warns_and_is_not_converged():
     F, M, t = _crop_case(*_mri(), (0, 15), (104, 107))
-    with pytest.warns(WrongOptimumWarning, match='init="search"'):
+    with pytest.warns(WrongOptimumWarning, match="init=<this warning's .start>") as caught:
         res = register(F, M, "SE2", init=OLD_DEFAULT, progress=False)
     assert np.linalg.norm(res.matrix[:2, 2] - t) > WRONG_MM       # it did land wrong
     assert not res.converged
     assert "wrong optimum" in res.message
     # the remedy the warning names recovers the truth, and then nothing is reported
+    start = _better_start(caught)
     with warnings.catch_warnings():
         warnings.simplefilter("error", WrongOptimumWarning)
-        good = register(F, M, "SE2", init="search", progress=False)
+        good = register(F, M, "SE2", init=start, progress=False)
     assert np.linalg.norm(good.matrix[:2, 2] - t) < RIGHT_MM
     assert good.converged
+
+
+def _better_start(caught):
+    """The ``.start`` of the one WrongOptimumWarning caught, checked for shape."""
+    (w,) = [c.message for c in caught if isinstance(c.message, WrongOptimumWarning)]
+    assert w.start.shape == (3, 3) and np.all(np.isfinite(w.start))
+    return w.start
 
 
 # Crops the old default left turned by 159° (MRI) and by −50° (CT), measured: a
@@ -72,11 +80,16 @@ def _ct_256():
 @pytest.mark.parametrize("source, start, size", TURNED)
 def test_a_turned_wrong_optimum_warns(source, start, size):
     F, M, t = _crop_case(*(_mri() if source == "mri" else _ct_256()), start, size)
-    with pytest.warns(WrongOptimumWarning, match="with no rotation"):
+    with pytest.warns(WrongOptimumWarning, match="with no rotation") as caught:
         res = register(F, M, "SE2", init=OLD_DEFAULT, progress=False)
     # the truth is a pure translation (a crop): the result is turned away from it
     assert _angle_deg(res.matrix) > 30.0
     assert not res.converged and "wrong optimum" in res.message
+    # registered again from the point the check found: the truth, no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", WrongOptimumWarning)
+        good = register(F, M, "SE2", init=_better_start(caught), progress=False)
+    assert np.linalg.norm(good.matrix[:2, 2] - t) < RIGHT_MM and _angle_deg(good.matrix) < 0.5
 
 
 def _moved_ct():
@@ -145,7 +158,11 @@ def test_a_turned_crop_left_upside_down_warns():
     M = Image(warp(big, np.linalg.inv(turn), fill=0.0)[0].array, 1.0, "turned crop")
     crop = np.eye(3)
     crop[:2, 2] = t
-    with pytest.warns(WrongOptimumWarning, match="turned by 180°"):
+    with pytest.warns(WrongOptimumWarning, match="turned by 180°") as caught:
         res = register(F, M, "SE2", progress=False)
     assert _angle_deg(np.linalg.inv(turn @ crop) @ res.matrix) > 150.0     # upside down
     assert not res.converged
+    # from the point the check found (the result turned back): the truth
+    good = register(F, M, "SE2", init=_better_start(caught), progress=False)
+    assert np.linalg.norm(good.matrix[:2, 2] - (turn @ crop)[:2, 2]) < RIGHT_MM
+    assert _angle_deg(np.linalg.inv(turn @ crop) @ good.matrix) < 0.5
