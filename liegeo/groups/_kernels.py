@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
@@ -31,7 +32,7 @@ EXP_SERIES_TOL = 1e-4
 #: backward error is at most this.
 NEG_SCALAR_TOL = 1e-12
 #: Inverse scaling and squaring: square roots until ``‖A − I‖_F`` is below this;
-#: the Gregory series then needs at most 17 terms (:func:`_log_series`, ``‖Y‖ ≤ 1/3``),
+#: the Gregory series then needs at most 17 terms (:func:`_log_series_many`, ``‖Y‖ ≤ 1/3``),
 #: ~35 µs — cheaper than one more square root (~70 µs by Denman–Beavers).
 ISS_RADIUS = 0.5
 #: Denman–Beavers iteration: once ``‖M − I‖_F`` is below this, one more step
@@ -96,6 +97,123 @@ def _dispatch(one, many, x: Array, core: int) -> Array:
         out = np.array([one(e) for e in x.reshape((-1,) + x.shape[x.ndim - core:]).tolist()])
         return out.reshape(batch + out.shape[1:])
     return many(x)
+
+
+# ------------------------------------------------ compiled small-matrix kernels
+# A 3×3 product, solve or SVD costs ~1–10 µs as a numpy call (its Python wrapper and
+# dispatch), ~0.05–2 µs compiled: the optimiser's inner loop makes a few dozen of them
+# per iteration (docs/PERFORMANCE.md §5b). The kernels below take C-contiguous float64
+# batches ``(B, n, n)`` (so numba compiles one specialisation each) and are cached in
+# ``__pycache__`` (numba falls back to a user cache directory where that is read-only).
+_jit = numba.njit(cache=True, error_model="numpy", nogil=True)
+
+
+@_jit
+def _mm(A: Array, B: Array, C: Array) -> Array:
+    """``C ← A @ B`` for n×n matrices, ``C`` distinct from both (loops, no allocation:
+    BLAS's call overhead and a new array each cost more than the work here)."""
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = 0.0
+        for k in range(n):
+            a = A[i, k]
+            for j in range(n):
+                C[i, j] += a * B[k, j]
+    return C
+
+
+@_jit
+def _sumsq(A: Array) -> float:
+    """``‖A‖_F²`` of one matrix (no temporary)."""
+    s = 0.0
+    for v in A.flat:
+        s += v * v
+    return s
+
+
+@_jit
+def _lu_solve(A: Array, B: Array) -> Array:
+    """``A⁻¹ B`` for one n×n ``A`` by Gaussian elimination with partial pivoting.
+
+    A singular ``A`` gives inf/NaN entries (``error_model="numpy"``), not an exception.
+    """
+    n = A.shape[0]
+    L, X = A.copy(), B.copy()
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(L[r, c]) > abs(L[p, c]):
+                p = r
+        if p != c:
+            for j in range(n):
+                L[c, j], L[p, j] = L[p, j], L[c, j]
+                X[c, j], X[p, j] = X[p, j], X[c, j]
+        for r in range(c + 1, n):
+            f = L[r, c] / L[c, c]
+            for j in range(c + 1, n):
+                L[r, j] -= f * L[c, j]
+            for j in range(n):
+                X[r, j] -= f * X[c, j]
+    for c in range(n - 1, -1, -1):
+        for j in range(n):
+            s = X[c, j]
+            for k in range(c + 1, n):
+                s -= L[c, k] * X[k, j]
+            X[c, j] = s / L[c, c]
+    return X
+
+
+@_jit
+def _det(A: Array) -> float:
+    """``det A`` of one n×n matrix: the product of the pivots of partial-pivoting elimination."""
+    n = A.shape[0]
+    L = A.copy()
+    det = 1.0
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(L[r, c]) > abs(L[p, c]):
+                p = r
+        if p != c:
+            det = -det
+            for j in range(n):
+                L[c, j], L[p, j] = L[p, j], L[c, j]
+        det *= L[c, c]
+        if L[c, c] == 0.0:
+            return 0.0
+        for r in range(c + 1, n):
+            f = L[r, c] / L[c, c]
+            for j in range(c + 1, n):
+                L[r, j] -= f * L[c, j]
+    return det
+
+
+@_jit
+def _solve_many(A: Array, B: Array) -> Array:
+    """``A[i]⁻¹ B[i]`` for ``(Na, n, n)`` and ``(Nb, n, n)``, ``Na`` or ``Nb`` 1 or equal."""
+    N = max(A.shape[0], B.shape[0])
+    out = np.empty((N, A.shape[1], A.shape[2]))
+    for i in range(N):
+        out[i] = _lu_solve(A[min(i, A.shape[0] - 1)], B[min(i, B.shape[0] - 1)])
+    return out
+
+
+def _batch3(x: Array) -> Array:
+    """``x`` ``(..., n, n)`` as a C-contiguous float64 ``(B, n, n)`` (a view where it can be)."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    return x.reshape((-1,) + x.shape[-2:])
+
+
+def _left_divide(a: Array, b: Array) -> Array:
+    """``a⁻¹ b`` for ``(..., n, n)`` matrices, broadcasting like ``np.linalg.solve``."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.ndim == 2 or b.ndim == 2 or a.shape == b.shape:
+        shape = a.shape if a.ndim >= b.ndim else b.shape
+    else:                                   # a general broadcast: copy both to its shape
+        shape = np.broadcast_shapes(a.shape, b.shape)
+        a, b = np.broadcast_to(a, shape), np.broadcast_to(b, shape)
+    return _solve_many(_batch3(a), _batch3(b)).reshape(shape)
 
 
 # --------------------------------------------------------------- so(2), so(3)
@@ -248,17 +366,28 @@ def _log_so2(R: Array) -> Array:
                       0.5 * (R[..., 0, 0] + R[..., 1, 1]))[..., None]
 
 
-def _project_so(m: Array) -> Array:
-    """Nearest rotation (eq. 13): ``U diag(1, …, 1, det(UVᵀ)) Vᵀ`` for ``m = U Σ Vᵀ``.
+@_jit
+def _project_so_many(M: Array) -> Array:
+    """Nearest rotations to ``(B, n, n)`` (eq. 13): ``U diag(1, …, 1, det(UVᵀ)) Vᵀ``, M = UΣVᵀ.
 
-    Written ``UVᵀ − 2 uₙ vₙᵀ [if det(UVᵀ) < 0]``: orthogonal to ~1e-15 whatever ``m`` is.
+    Written ``UVᵀ − 2 uₙ vₙᵀ [if det(UVᵀ) < 0]``: orthogonal to ~1e-15 whatever ``M`` is.
     """
-    U, _, Vt = np.linalg.svd(m)
-    R = U @ Vt
-    flip = np.linalg.det(R) < 0.0
-    if flip.ndim == 0:
-        return R - 2.0 * np.outer(U[:, -1], Vt[-1]) if flip else R
-    return np.where(flip[..., None, None], R - 2.0 * U[..., :, -1:] * Vt[..., -1:, :], R)
+    N, n = M.shape[0], M.shape[1]
+    out = np.empty_like(M)
+    for b in range(N):
+        U, _, Vt = np.linalg.svd(M[b])
+        R = _mm(U, Vt, out[b])
+        if _det(R) < 0.0:
+            for i in range(n):
+                for j in range(n):
+                    R[i, j] -= 2.0 * U[i, n - 1] * Vt[n - 1, j]
+    return out
+
+
+def _project_so(m: Array) -> Array:
+    """Nearest rotations ``(..., n, n)`` to the matrices ``m`` (:func:`_project_so_many`)."""
+    m = np.asarray(m, dtype=float)
+    return _project_so_many(_batch3(m)).reshape(m.shape)
 
 
 # ---------------------------------------------------------- SE(2), SE(3): V
@@ -425,41 +554,46 @@ def _log_sl2(A: Array) -> tuple[Array, Array]:
 
 
 # ------------------------------------------------ SL(n): expm, sqrtm, logm
-_TAYLOR = 1.0 / np.cumprod(np.concatenate([[1.0], np.arange(1.0, 17.0)]))   # 1/k!, k ≤ 16
+#: ``1/k!``, k = 0 … 16: the Taylor coefficients of :func:`_expm_many`.
+_TAYLOR = 1.0 / np.cumprod(np.concatenate([[1.0], np.arange(1.0, 17.0)]))
+
+
+@_jit
+def _expm_many(X: Array, taylor: Array) -> Array:
+    """``exp X = (T₁₆(X / 2ˢ))^(2ˢ)`` for each of ``(B, n, n)``: scaling and squaring.
+
+    ``s`` (the exponent of ``ρ = 2‖X‖_F = m 2ᵉ``, ``m ∈ [½, 1)``, when ``ρ > 1``) makes
+    ``‖X / 2ˢ‖_F ≤ 1/2``; ``T₁₆`` is the Taylor polynomial of degree 16 (coefficients
+    ``taylor``, remainder ``< 0.5¹⁷/17! ≈ 2e-20``) by Horner's rule.
+    """
+    N, n = X.shape[0], X.shape[1]
+    out = np.empty_like(X)
+    Y, T = np.empty((n, n)), np.empty((n, n))
+    for b in range(N):
+        P = out[b]
+        rho = 2.0 * math.sqrt(_sumsq(X[b]))
+        scale = 2.0 ** -math.frexp(rho)[1] if rho > 1.0 else 1.0      # exact: a power of 2
+        for i in range(n):
+            for j in range(n):
+                Y[i, j] = X[b, i, j] * scale
+                P[i, j] = 0.0
+            P[i, i] = taylor[16]
+        for k in range(15, -1, -1):
+            _mm(Y, P, T)
+            P[:] = T
+            for i in range(n):
+                P[i, i] += taylor[k]
+        while scale < 1.0:
+            _mm(P, P, T)
+            P[:] = T
+            scale *= 2.0
+    return out
 
 
 def _expm(X: Array) -> Array:
-    """``exp X = (T₁₆(X / 2ˢ))^(2ˢ)``: scaling and squaring, vectorised over ``(..., n, n)``.
-
-    ``s`` makes ``‖X / 2ˢ‖_F ≤ 1/2`` per matrix; ``T₁₆`` is the Taylor polynomial
-    of degree 16 (remainder ``< 0.5¹⁷/17! ≈ 2e-20``) by Paterson–Stockmeyer.
-    ``scipy.linalg.expm`` loops over a batch in Python (~0.4 ms a matrix); this is one pass.
-    """
-    n = X.shape[-1]
-    batch = X.shape[:-2]
-    Y = X.reshape(-1, n, n)
-    rho = 2.0 * _fro(Y)
-    if rho.max(initial=0.0) <= 1.0:             # the usual case near the identity: no scaling
-        s = np.zeros(len(Y), dtype=int)
-    else:
-        mant, e = np.frexp(rho)
-        s = np.where(mant * 2.0 ** e > 1.0, e, 0)
-        Y = np.ldexp(Y, -s[:, None, None])
-    powers = np.empty((4,) + Y.shape)           # I, Y, Y², Y³ (Paterson–Stockmeyer blocks)
-    powers[0] = _eye(n)
-    powers[1] = Y
-    np.matmul(Y, Y, out=powers[2])
-    np.matmul(powers[2], Y, out=powers[3])
-    flat = powers.reshape(4, -1)
-    Y4 = powers[2] @ powers[2]
-    c = _TAYLOR
-    P = c[16] * _eye(n)
-    for j in (3, 2, 1, 0):                      # block j: Σᵢ c₄ⱼ₊ᵢ Yⁱ as one product
-        P = (c[4 * j:4 * j + 4] @ flat).reshape(Y.shape) + Y4 @ P
-    for r in range(int(s.max(initial=0))):
-        sq = s > r
-        P[sq] = P[sq] @ P[sq]
-    return P.reshape(batch + (n, n))
+    """Matrix exponentials of ``(..., n, n)`` (compiled :func:`_expm_many`)."""
+    X = np.asarray(X, dtype=float)
+    return _expm_many(_batch3(X), _TAYLOR).reshape(X.shape)
 
 
 def _inv_or_nan(M: Array) -> Array:
@@ -503,69 +637,84 @@ def _sqrtm_db(A: Array) -> tuple[Array, Array]:
     return Y, ok & (residual <= SQRT_RESIDUAL_TOL * np.sum(Y * Y, axis=(-2, -1)))
 
 
-#: Relative truncation error allowed in the series of :func:`_log_series` and :func:`_expm`:
+#: Relative truncation error allowed in the series of :func:`_log_series_many`:
 #: below the rounding of the result (2⁻⁵³ ≈ 1.1e-16), so the series adds nothing to it.
 SERIES_TOL = 1e-17
 
 
-#: ``I / (2j + 1)``, j = 0 … 39, for n = 2, 3, 4 (precomputed: an in-place add is the
-#: cheapest way to add a multiple of the identity to a small matrix).
-_GREGORY = {n: np.eye(n) / np.arange(1.0, 81.0, 2.0)[:, None, None] for n in (2, 3, 4)}
+@_jit
+def _log_series_many(R: Array, radius: float) -> tuple[Array, Array, bool]:
+    """``log R[b]`` where ``‖R[b] − I‖_F ≤ radius``: ``(X, done, all done)``, X zero elsewhere.
 
-
-def _log_series(E: Array, k: Array) -> Array:
-    """``2ᵏ log(I + E) = 2ᵏ⁺¹ atanh(Y) = 2ᵏ⁺¹ Σⱼ Y²ʲ⁺¹/(2j + 1)``, ``Y = E (2I + E)⁻¹`` (Gregory).
-
-    ``A = I + E`` with ``‖E‖_F ≤ ISS_RADIUS``, so ``‖Y‖ ≤ ‖E‖/(2 − ‖E‖) ≤ 1/3``:
-    only odd powers, Horner's form in ``Y²``, truncated where the tail
-    ``y²ᵐ⁺³/((2m + 3)(1 − y²))`` is below ``SERIES_TOL·y`` (≤ 17 terms at the
-    radius, ~6 for the ‖E‖ ≈ 0.05 of a Nelder–Mead simplex). ``2I + E`` is
-    within 1/2 of 2I: the solve is well-conditioned. For 3×3 this is ~15–35
-    small numpy calls, against 8 batched solves for a Padé approximant.
+    ``log(I + E) = 2 atanh(Y) = 2 Σⱼ Y²ʲ⁺¹/(2j + 1)``, ``Y = (2I + E)⁻¹ E`` (Gregory;
+    E and Y commute). With ``‖E‖_F ≤ ISS_RADIUS``, ``‖Y‖ ≤ ‖E‖/(2 − ‖E‖) ≤ 1/3``: only
+    odd powers, Horner's form in ``Y²``, truncated where the tail
+    ``y²ᵐ⁺³/((2m + 3)(1 − y²))`` is below ``SERIES_TOL·y`` (≤ 17 terms at the radius,
+    ~6 for the ‖E‖ ≈ 0.05 of a Nelder–Mead simplex), per matrix. ``2I + E`` is
+    within 1/2 of 2I: the solve is well-conditioned (κ ≤ 3).
     """
-    n = E.shape[-1]
-    Y = np.linalg.inv(2.0 * _eye(n) + E) @ E       # = E (2I + E)⁻¹ (they commute); κ ≤ 3
-    y = float(_fro(Y).max(initial=0.0))
-    m = 0
-    while y ** (2 * m + 2) / ((2 * m + 3) * (1.0 - y * y)) > SERIES_TOL:
-        m += 1
-    Y2 = Y @ Y
-    P = _GREGORY[n][m].copy()
-    for j in range(m - 1, -1, -1):
-        P = Y2 @ P
-        P += _GREGORY[n][j]                      # the identity times 1/(2j + 1)
-    X = Y @ P
-    if not k.any():
-        return X + X                                # 2 atanh(Y), no square roots taken
-    return np.ldexp(X, (k + 1)[:, None, None].astype(int))
+    N, n = R.shape[0], R.shape[1]
+    X = np.zeros_like(R)
+    done = np.zeros(N, dtype=np.bool_)
+    E, M, Y2, T = np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    for b in range(N):
+        E[:] = R[b]
+        for i in range(n):
+            E[i, i] -= 1.0
+        if not math.sqrt(_sumsq(E)) <= radius:        # NaN too
+            continue
+        done[b] = True
+        M[:] = E
+        for i in range(n):
+            M[i, i] += 2.0
+        Y = _lu_solve(M, E)
+        y = math.sqrt(_sumsq(Y))
+        m = 0
+        while y ** (2 * m + 2) / ((2 * m + 3) * (1.0 - y * y)) > SERIES_TOL:
+            m += 1
+        _mm(Y, Y, Y2)
+        P = X[b]
+        for i in range(n):
+            P[i, i] = 1.0 / (2 * m + 1)
+        for j in range(m - 1, -1, -1):
+            _mm(Y2, P, T)
+            P[:] = T
+            for i in range(n):
+                P[i, i] += 1.0 / (2 * j + 1)
+        _mm(Y, P, T)
+        P[:] = 2.0 * T
+    return X, done, done.all()
 
 
 def _logm_iss(A: Array) -> tuple[Array, Array]:
     """Principal log of ``(B, n, n)`` by inverse scaling and squaring (Higham): ``(X, ok)``.
 
     ``log A = 2ᵏ log(A^(1/2ᵏ))`` with ``k`` square roots (:func:`_sqrtm_db`) until
-    ``‖A^(1/2ᵏ) − I‖_F ≤ ISS_RADIUS``, then :func:`_log_series`. ``ok`` False
-    where a root failed its residual test (the caller decides what then).
+    ``‖A^(1/2ᵏ) − I‖_F ≤ ISS_RADIUS``, then the series :func:`_log_series_many`
+    (compiled; near the identity, the optimiser's case, no root is taken). ``ok``
+    False (``X`` zero) where a root failed its residual test (the caller decides what
+    then). The square roots stay numpy: they run only far from the identity, where
+    each costs ~70 µs anyway, and their residual test is what sends an eigenvalue
+    near −1 to the real Schur form (:func:`_logm_schur3`).
     """
-    eye = _eye(A.shape[-1])
-    E = A - eye
-    todo = _fro(E) > ISS_RADIUS
-    k = np.zeros(len(A))
-    if not todo.any():                          # near the identity: no square root needed
-        return _log_series(E, k), np.ones(len(A), dtype=bool)
+    X, done, near = _log_series_many(A, ISS_RADIUS)
+    if near:
+        return X, done
+    ok = np.ones(len(A), dtype=bool)
     R = A.copy()
-    ok = np.ones(len(R), dtype=bool)
+    k = np.zeros(len(A))
+    todo = ~done
     while np.any(todo):
         idx = np.flatnonzero(todo)
         root, conv = _sqrtm_db(R[idx])
         R[idx] = root
         k[idx] += 1
+        sub, close, _ = _log_series_many(_batch3(root), ISS_RADIUS)
+        X[idx] = sub * 2.0 ** k[idx][:, None, None]          # exact: powers of 2
         ok[idx[~conv]] = False
-        todo[idx] = conv & (_fro(root - eye) > ISS_RADIUS) & (k[idx] < 64)
-        ok[idx[k[idx] >= 64]] = False
-    X = np.zeros_like(R)
-    if np.any(ok):
-        X[ok] = _log_series(R[ok] - eye, k[ok])
+        todo[idx] = conv & ~close & (k[idx] < 64)
+        ok[idx[conv & ~close & (k[idx] >= 64)]] = False
+    X[~ok] = 0.0
     return X, ok
 
 
@@ -629,23 +778,45 @@ def _logm_real(A: Array) -> tuple[Array, Array]:
     """
     n = A.shape[-1]
     batch = A.shape[:-2]
-    R = A.reshape(-1, n, n)
+    R = _batch3(A)
     X, ok = _logm_iss(R)
-    if n == 3:
+    if n == 3 and not ok.all():
         for i in np.flatnonzero(~ok):
             X[i], ok[i] = _logm_schur3(R[i])
     return X.reshape(batch + (n, n)), ok.reshape(batch)
 
 
 # ------------------------------------------------ SL(n): Proposition 1
-def _nearest_unimodular_diagonal(sig: list[float], s_last: float) -> list[float]:
+@_jit
+def _project_sl_many(M: Array) -> Array:
+    """Nearest elements of SL(n) to ``(B, n, n)`` (Proposition 1, eqs. (20)–(23)).
+
+    ``U S D Vᵀ`` from the SVD ``M = U Σ Vᵀ``, ``S = diag(1, …, 1, s)``,
+    ``s = sign det(UVᵀ)``, ``D`` from :func:`_nearest_unimodular_diagonal`.
+    """
+    N, n = M.shape[0], M.shape[1]
+    out = np.empty_like(M)
+    for b in range(N):
+        U, sig, Vt = np.linalg.svd(M[b])
+        s = -1.0 if _det(U) * _det(Vt) < 0.0 else 1.0
+        d = _nearest_unimodular_diagonal(sig, s)
+        d[n - 1] *= s
+        for i in range(n):
+            for j in range(n):
+                U[i, j] *= d[j]
+        _mm(U, Vt, out[b])
+    return out
+
+
+@_jit
+def _nearest_unimodular_diagonal(sig: Array, s_last: float) -> Array:
     """Positive ``d`` with ``Π d = 1`` minimising ``Σ (σ_i − s_i d_i)²`` (Proposition 1).
 
     ``σ`` is sorted decreasingly, ``s = (1, …, 1, s_last)``. The stationarity
     conditions (21)–(23) ``d_i² − s_i σ_i d_i = λ`` define a curve; at a minimum
     at most the smallest coordinate is on the lower root (the Hessian of the
     Lagrangian must be positive on the constraint plane), so the curve is
-    parametrised by ``x = d_n`` (:class:`_Prop1Curve`). The constraint
+    parametrised by ``x = d_n`` (:func:`_prop1_curve`). The constraint
     ``F(x) = log x + Σ log d_j = 0`` is solved for every root, and the root of
     least cost is returned.
 
@@ -657,63 +828,63 @@ def _nearest_unimodular_diagonal(sig: list[float], s_last: float) -> list[float]
       ``F`` may have three roots (e.g. ``σ = (1.95, 1.95, 1.95)``), hence the
       comparison of costs.
     """
-    curve = _Prop1Curve(sig, s_last)
-    x_star = max(0.0, 0.5 * s_last * curve.last)
-    candidates = []
+    n = len(sig)
+    ds = np.empty(n - 1)
+    x_star = max(0.0, 0.5 * s_last * sig[n - 1])
+    candidates = np.empty(0)
     if x_star < 1.0:
-        f_star = curve(x_star)[0] if x_star > 0.0 else -math.inf
+        f_star = _prop1_curve(sig, s_last, x_star, ds)[0] if x_star > 0.0 else -math.inf
         if f_star < 0.0:
-            candidates.append(_prop1_root(curve, x_star, 1.0, f_star))
+            candidates = np.array([_prop1_root(sig, s_last, x_star, 1.0, f_star, ds)])
         elif f_star == 0.0:
-            candidates.append(x_star)
-    if s_last > 0 and math.prod(sig) > 2.0 and x_star > 0.0:
-        candidates += _prop1_roots_below(curve, x_star)
-    best, best_cost = None, math.inf
-    signs = [1.0] * len(curve.others) + [s_last]
+            candidates = np.array([x_star])
+    if s_last > 0 and np.prod(sig) > 2.0 and x_star > 0.0:
+        candidates = np.concatenate((candidates, _prop1_roots_below(sig, x_star, ds)))
+    best, best_cost = np.empty(n), math.inf
     for x in candidates:
-        ds = curve(x)[2] + [x]
-        cost = sum((s - e * d) ** 2 for s, e, d in zip(sig, signs, ds, strict=True))
+        _prop1_curve(sig, s_last, x, ds)
+        cost = (sig[n - 1] - s_last * x) ** 2
+        for j in range(n - 1):
+            cost += (sig[j] - ds[j]) ** 2
         if cost < best_cost:
-            best, best_cost = ds, cost
+            best[:n - 1] = ds
+            best[n - 1], best_cost = x, cost
     # Exact unit product: distribute the rounding of Π d over all coordinates.
-    scale = math.prod(best) ** (-1.0 / len(best))
-    return [d * scale for d in best]
+    return best * np.prod(best) ** (-1.0 / n)
 
 
-class _Prop1Curve:
-    """The stationarity curve of Proposition 1 parametrised by ``x = d_n``.
+@_jit
+def _prop1_curve(sig: Array, s_last: float, x: float, ds: Array) -> tuple[float, float]:
+    """``(F(x), F'(x))`` on the stationarity curve of Proposition 1, ``x = d_n``; ``ds`` ← d_j.
 
-    ``λ = x² − s_n σ_n x`` and ``d_j = (σ_j + √(σ_j² − σ_n² + (2x − s_n σ_n)²)) / 2``;
-    calling it at ``x`` gives ``(F(x), F'(x), [d_1 … d_{n−1}])`` with
+    ``λ = x² − s_n σ_n x`` and ``d_j = (σ_j + √(σ_j² − σ_n² + (2x − s_n σ_n)²)) / 2``,
     ``F(x) = log x + Σ log d_j``.
     """
-
-    def __init__(self, sig: list[float], s_last: float) -> None:
-        self.sig, self.s_last, self.last, self.others = sig, s_last, sig[-1], sig[:-1]
-        self.gaps = [s * s - self.last * self.last for s in self.others]
-
-    def __call__(self, x: float) -> tuple[float, float, list[float]]:
-        dl = 2.0 * x - self.s_last * self.last
-        F, dF, ds = math.log(x), 1.0 / x, []
-        for s, g in zip(self.others, self.gaps, strict=True):
-            r = math.sqrt(g + dl * dl)
-            d = 0.5 * (s + r)
-            ds.append(d)
-            F += math.log(d)
-            if r > 0.0:
-                dF += dl / (r * d)
-        return F, dF, ds
+    n = len(sig)
+    last = sig[n - 1]
+    dl = 2.0 * x - s_last * last
+    F, dF = math.log(x), 1.0 / x
+    for j in range(n - 1):
+        r = math.sqrt(sig[j] * sig[j] - last * last + dl * dl)
+        d = 0.5 * (sig[j] + r)
+        ds[j] = d
+        F += math.log(d)
+        if r > 0.0:
+            dF += dl / (r * d)
+    return F, dF
 
 
-def _prop1_root(curve: _Prop1Curve, lo: float, hi: float, f_lo: float) -> float:
+@_jit
+def _prop1_root(sig: Array, s_last: float, lo: float, hi: float, f_lo: float,
+                ds: Array) -> float:
     """The root of ``F`` in the bracket ``[lo, hi]`` (``F(lo) = f_lo``): safeguarded Newton."""
-    sig, last = curve.sig, curve.last
-    det = math.prod(sig)
-    x = min(max(last / det ** (1.0 / len(sig)), lo), hi) if det > 0.0 else lo
+    n = len(sig)
+    det = np.prod(sig)
+    x = min(max(sig[n - 1] / det ** (1.0 / n), lo), hi) if det > 0.0 else lo
     if not lo < x < hi:
         x = 0.5 * (lo + hi)
     for _ in range(200):
-        F, dF, _ = curve(x)
+        F, dF = _prop1_curve(sig, s_last, x, ds)
         if F == 0.0:
             return x
         if (F < 0) == (f_lo < 0):
@@ -732,21 +903,17 @@ def _prop1_root(curve: _Prop1Curve, lo: float, hi: float, f_lo: float) -> float:
     return x
 
 
-def _prop1_roots_below(curve: _Prop1Curve, x_star: float) -> list[float]:
-    """The roots of ``F`` on ``(0, x*)``: sign changes on a 128-point grid, each polished."""
-    last = curve.last
-    grid = np.linspace(0.0, x_star, 129)[1:]
-    dl = 2.0 * grid - last
-    Fg = np.log(grid) + sum(np.log(0.5 * (s + np.sqrt(g + dl * dl)))
-                            for s, g in zip(curve.others, curve.gaps, strict=True))
-    Fg = np.concatenate([[-np.inf], Fg])
-    xs = np.concatenate([[0.0], grid])
-    roots = []
-    for i in np.flatnonzero(np.sign(Fg[:-1]) != np.sign(Fg[1:])):
-        if Fg[i + 1] == 0.0:
-            roots.append(float(xs[i + 1]))
-        else:
-            lo = float(xs[i])
-            roots.append(_prop1_root(curve, lo, float(xs[i + 1]),
-                                     float(Fg[i]) if lo > 0.0 else -math.inf))
-    return roots
+@_jit
+def _prop1_roots_below(sig: Array, x_star: float, ds: Array) -> Array:
+    """The roots of ``F`` on ``(0, x*)`` (``s_n = +1``): sign changes on a 128-point grid."""
+    roots = np.empty(128)
+    count = 0
+    x_prev, f_prev = 0.0, -math.inf
+    for i in range(1, 129):
+        x = x_star * i / 128.0
+        f = _prop1_curve(sig, 1.0, x, ds)[0]
+        if np.sign(f_prev) != np.sign(f):
+            roots[count] = x if f == 0.0 else _prop1_root(sig, 1.0, x_prev, x, f_prev, ds)
+            count += 1
+        x_prev, f_prev = x, f
+    return roots[:count]

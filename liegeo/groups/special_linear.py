@@ -52,7 +52,7 @@ Numerics
   :class:`NoRealLogError` with that reason. Backward error ≤ 1e-10 relative
   (measured ~1e-15) up to π − 1e-9 (tests/test_group_edges.py, against scipy).
 * ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly; see
-  :func:`_nearest_unimodular_diagonal`. ``method="normalize"`` is (24)–(25).
+  :func:`_kernels._nearest_unimodular_diagonal`. ``method="normalize"`` is (24)–(25).
 * ``check``: ``|det − 1| ≤ tol · max(1, ‖A‖_F ‖cof A‖_F / n)``, relative to the
   entries (see :meth:`_SpecialLinear.check`).
 
@@ -76,15 +76,17 @@ from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
     ISS_RADIUS,
     NEG_SCALAR_TOL,
     SQRT_RESIDUAL_TOL,
+    _batch3,
     _exp_sl2,
     _exp_so3,
     _expm,
     _fro,
     _hat_so3,
+    _left_divide,
     _log_sl2,
     _log_so3,
     _logm_real,
-    _nearest_unimodular_diagonal,
+    _project_sl_many,
     _swap,
     _vee_so3,
 )
@@ -235,7 +237,7 @@ class _SpecialLinear(LieGroup):
 
     def _log_or_raise(self, A: Array) -> Array:
         X, ok = self._log_matrix(A)
-        if not np.all(ok):
+        if not np.asarray(ok).all():
             bad = np.flatnonzero(~np.asarray(ok).ravel())
             first = A.reshape(-1, self.n, self.n)[bad[0]]
             raise NoRealLogError(
@@ -253,7 +255,7 @@ class _SpecialLinear(LieGroup):
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Direction ``log(base⁻¹ x)`` from ``base`` to ``x``; may raise NoRealLogError."""
         base, x = self._member(base), self._member(x)
-        return self._vee(self._log_or_raise(np.linalg.solve(base, np.asarray(x, dtype=float))))
+        return self._vee(self._log_or_raise(_left_divide(base, x)))
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
         """``‖log(a⁻¹ b)‖_F`` (MATH.md §2, **choice**).
@@ -270,7 +272,7 @@ class _SpecialLinear(LieGroup):
         NotInGroupError (not on :attr:`unchecked`).
         """
         return self._guarded(lambda: _fro(self._log_or_raise(
-            np.linalg.solve(a, np.asarray(b, dtype=float)))), a, b)
+            _left_divide(a, b))), a, b)
 
     def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike,
                  kind: str = "subgroup") -> Array:
@@ -295,7 +297,7 @@ class _SpecialLinear(LieGroup):
         a = np.asarray(a, dtype=float)
         if kind == "subgroup":
             def curve():
-                X = self._log_or_raise(np.linalg.solve(a, np.asarray(b, dtype=float)))
+                X = self._log_or_raise(_left_divide(a, b))
                 return np.matmul(a, self._exp(t[..., None, None] * X))
             return self._guarded(curve, a, b)
         if kind == "riemannian":
@@ -320,7 +322,7 @@ class _SpecialLinear(LieGroup):
         """
         a = self._member(a)
         b = self._member(b)
-        B = np.linalg.solve(a, b)
+        B = _left_divide(a, b)
         X0, ok = self._log_matrix(B)
         v0 = self._vee(X0) if ok else np.zeros(self.dim)
 
@@ -391,7 +393,7 @@ class _SpecialLinear(LieGroup):
             Frobenius norm, for any ``m`` (``det m`` of either sign, even 0):
             ``U S D Vᵀ`` from the SVD ``m = U Σ Vᵀ``,
             ``S = diag(1, …, 1, sign det(UVᵀ))``, D positive diagonal with
-            det 1 minimising ``Σ (σ_i − s_i d_i)²``. ~30 µs for 3×3.
+            det 1 minimising ``Σ (σ_i − s_i d_i)²``. ~5 µs for 3×3 (compiled).
             ``"normalize"``: the cheap projection (24)–(25) ``m / det(m)^(1/n)``,
             close to optimal only when ``det m ≈ 1``; needs ``det m > 0``.
 
@@ -418,18 +420,7 @@ class _SpecialLinear(LieGroup):
             return m / (det ** (1.0 / self.n))[..., None, None]
         if method != "optimal":
             raise ValueError(f"method must be 'optimal' or 'normalize', got {method!r}")
-        U, sig, Vt = np.linalg.svd(m)
-        if m.ndim == 2:                         # one matrix: no batch bookkeeping (~10 µs)
-            s = -1.0 if np.linalg.det(U @ Vt) < 0.0 else 1.0
-            d = _nearest_unimodular_diagonal(sig.tolist(), s)
-            d[-1] *= s
-            return (U * d) @ Vt
-        s_last = np.where(np.linalg.det(U) * np.linalg.det(Vt) < 0, -1.0, 1.0)
-        D = np.empty_like(sig)
-        for i in np.ndindex(sig.shape[:-1]):
-            D[i] = _nearest_unimodular_diagonal(sig[i].tolist(), float(s_last[i]))
-        D[..., -1] *= s_last
-        return (U * D[..., None, :]) @ Vt
+        return _project_sl_many(_batch3(m)).reshape(m.shape)
 
     def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
         """Validate ``x`` ``(..., n, n)``: shape, finite entries, det x = 1 to ``tol`` (relative).
