@@ -112,25 +112,6 @@ def test_exp_agrees_with_the_matrix_exponential():
         np.testing.assert_allclose(SO3_.exp(w), expm(SO3_.hat(w)), rtol=0, atol=1e-14)
 
 
-def test_scalar_and_vectorised_kernels_agree():
-    w = np.concatenate([random_rotvecs(60, np.pi, seed=7), np.zeros((1, 3)),
-                        np.pi * unit_axes(4, seed=8)])
-    R = Rotation.from_rotvec(w).as_matrix()
-    R[-4:] = 2.0 * (w[-4:, :, None] * w[-4:, None, :]) / np.pi ** 2 - np.eye(3)  # exact π
-    one_log = np.array([rot._log_so3_one(r) for r in R.tolist()])
-    one_exp = np.array([rot._exp_so3_one(v) for v in w.tolist()])
-    # Same expressions, numpy vs math library ufuncs: a few ulp apart.
-    np.testing.assert_allclose(rot._log_so3_many(R), one_log, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(rot._exp_so3_many(w), one_exp, rtol=0, atol=1e-15)
-    theta = np.linspace(-4.0, 4.0, 9)[:, None]
-    np.testing.assert_allclose(rot._exp_so2_many(theta),
-                               [rot._exp_so2_one(t) for t in theta.tolist()], rtol=0, atol=1e-16)
-    # SO(2) log has no scalar twin (the vectorised form is as fast, PERFORMANCE.md);
-    # against atan2 of the angle itself:
-    np.testing.assert_allclose(rot._log_so2(rot._exp_so2_many(theta))[:, 0],
-                               np.angle(np.exp(1j * theta[:, 0])), rtol=0, atol=4e-16)
-
-
 def test_batch_shapes_are_kept():
     w = random_rotvecs(70, 3.0, seed=9).reshape(2, 35, 3)
     assert SO3_.exp(w).shape == (2, 35, 3, 3)

@@ -5,10 +5,11 @@ ModernRobotics writes ``MatrixExp3``: a student can put MATH.md and this file
 side by side. Nothing here validates its input; the group classes in
 :mod:`liegeo.groups` check membership first and then call these.
 
-Where a kernel has a scalar twin (``_one``, nested Python lists) next to its
-vectorised form (``_many``), :func:`_dispatch` picks one by batch size; the
-pair is kept only where ``benchmarks/bench_iteration_overhead.py --kernels``
-shows the scalar form pays for one element or a small batch (docs/PERFORMANCE.md).
+The small-matrix kernels of the optimiser's inner loop (the exp and log of SO(3) and
+SL(n), the projections, ``a⁻¹ b``) are compiled with numba (``_many``: a loop over a
+batch ``(B, …)`` written as the formula for one element, so a batch and its elements
+give the same bits); one such call costs ~1 µs against ~1–10 µs for each numpy call of a
+chain (docs/PERFORMANCE.md §5). The rest is numpy.
 """
 
 from __future__ import annotations
@@ -45,8 +46,6 @@ DB_MAXITER = 60
 #: A root spoiled by an eigenvalue near −1 (Denman–Beavers inverts a nearly
 #: singular ``(A + I)/2`` there) fails this test and goes to :func:`_logm_schur3`.
 SQRT_RESIDUAL_TOL = 1e-12
-#: Largest batch that :func:`_dispatch` loops over with the scalar kernels.
-LOOP_MAX = 32
 
 
 # ------------------------------------------------------------------ helpers
@@ -81,22 +80,6 @@ def _norm3(v: Array) -> Array:
 def _sinc(h: Array) -> Array:
     """``sinc(h) = sin(h)/h``, 1 at ``h = 0`` (accurate to a few ulp for all h)."""
     return np.divide(np.sin(h), h, out=np.ones_like(h), where=h != 0)
-
-
-def _dispatch(one, many, x: Array, core: int) -> Array:
-    """Apply a kernel to ``x`` whose last ``core`` axes are one element.
-
-    One element or a batch of at most :data:`LOOP_MAX` goes through ``one``
-    (nested lists of Python floats, ~1 µs an element, where numpy costs
-    ~0.5–2 µs per call on 3×3 arrays); a larger batch through the vectorised ``many``.
-    """
-    if x.ndim == core:
-        return np.array(one(x.tolist()))
-    batch = x.shape[:x.ndim - core]
-    if 0 < math.prod(batch) <= LOOP_MAX:
-        out = np.array([one(e) for e in x.reshape((-1,) + x.shape[x.ndim - core:]).tolist()])
-        return out.reshape(batch + out.shape[1:])
-    return many(x)
 
 
 # ------------------------------------------------ compiled small-matrix kernels
@@ -246,63 +229,37 @@ def _vee_so2(X: Array) -> Array:
 
 
 # ------------------------------------------------------------ SO(3) exp, log
-def _exp_so3_one(w: list) -> list:
-    """Scalar twin of :func:`_exp_so3_many` (the same expressions on Python floats)."""
-    x, y, z = w
-    h = 0.5 * math.hypot(x, y, z)
-    sh = math.sin(h) / h if h else 1.0
-    a = sh * math.cos(h)                       # sin θ / θ
-    b = 0.5 * sh * sh                          # (1 − cos θ) / θ²
-    c = math.cos(2.0 * h)                      # cos θ
-    bx, by, bz = b * x, b * y, b * z
-    return [[c + bx * x, bx * y - a * z, bx * z + a * y],
-            [bx * y + a * z, c + by * y, by * z - a * x],
-            [bx * z - a * y, by * z + a * x, c + bz * z]]
-
-
+@_jit
 def _exp_so3_many(w: Array) -> Array:
-    """Rodrigues (4), half-angle form: ``R = cos θ I + a [w]× + b w wᵀ``, ``θ = |w|``.
+    """Rodrigues (4), half-angle form: ``R = cos θ I + a [w]× + b w wᵀ``, ``θ = |w|``, ``(B, 3)``.
 
     ``a = sin θ/θ = sinc(θ/2) cos(θ/2)``, ``b = (1 − cos θ)/θ² = sinc(θ/2)²/2``:
-    no cancellation in either coefficient, no Taylor branch (``sinc`` is exact at 0).
+    no cancellation in either coefficient, no Taylor branch (``sinc(0) = 1`` exactly).
+    ``θ = hypot(hypot(w₀, w₁), w₂)``: no underflow of the squares down to 1e-300.
     """
-    h = 0.5 * _norm3(w)
-    sh = _sinc(h)
-    a = (sh * np.cos(h))[..., None, None]
-    b = (0.5 * sh * sh)[..., None, None]
-    R = a * _hat_so3(w) + b * (w[..., :, None] * w[..., None, :])
-    c = np.cos(2.0 * h)
-    for i in range(3):
-        R[..., i, i] += c
-    return R
+    out = np.empty((w.shape[0], 3, 3))
+    for i in range(w.shape[0]):
+        x, y, z = w[i, 0], w[i, 1], w[i, 2]
+        h = 0.5 * math.hypot(math.hypot(x, y), z)
+        sh = math.sin(h) / h if h != 0.0 else 1.0
+        a = sh * math.cos(h)
+        b = 0.5 * sh * sh
+        c = math.cos(2.0 * h)
+        bx, by, bz = b * x, b * y, b * z
+        R = out[i]
+        R[0, 0], R[0, 1], R[0, 2] = c + bx * x, bx * y - a * z, bx * z + a * y
+        R[1, 0], R[1, 1], R[1, 2] = bx * y + a * z, c + by * y, by * z - a * x
+        R[2, 0], R[2, 1], R[2, 2] = bx * z - a * y, by * z + a * x, c + bz * z
+    return out
 
 
 def _exp_so3(w: Array) -> Array:
     """Rotation matrices ``(..., 3, 3)`` of the rotation vectors ``w`` ``(..., 3)`` (eq. 4)."""
-    return _dispatch(_exp_so3_one, _exp_so3_many, np.asarray(w, dtype=float), 1)
+    w = np.ascontiguousarray(w, dtype=np.float64)
+    return _exp_so3_many(w.reshape(-1, 3)).reshape(w.shape + (3,))
 
 
-def _log_so3_one(R: list) -> list:
-    """Scalar twin of :func:`_log_so3_many`."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
-    tr = r00 + r11 + r22
-    ax, ay, az = r21 - r12, r02 - r20, r10 - r01
-    pivots = (r00, r11, r22, tr)
-    k = pivots.index(max(pivots))
-    if k == 0:
-        q = (1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, ax)
-    elif k == 1:
-        q = (r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, ay)
-    elif k == 2:
-        q = (r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, az)
-    else:
-        q = (ax, ay, az, 1.0 + tr)
-    x, y, z, s = (-c for c in q) if q[3] < 0.0 else q
-    nv = math.hypot(x, y, z)
-    f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
-    return [f * x, f * y, f * z]
-
-
+@_jit
 def _log_so3_many(R: Array) -> Array:
     """Quaternion route (5): ``w = 2 atan2(|v|, s) v/|v|`` for the quaternion ``(v, s)`` of R.
 
@@ -310,50 +267,53 @@ def _log_so3_many(R: Array) -> Array:
     largest diagonal entry (the first largest of R₀₀, R₁₁, R₂₂, tr R) is
     ``4 q_k q`` with ``|q_k| ≥ 1/2``, so q comes without cancellation for every
     rotation. The sign with s ≥ 0 gives θ ∈ [0, π]; at θ = π (s = 0) the
-    pivot's component stays positive, so the answer is deterministic.
+    pivot's component stays positive, so the answer is deterministic. ``(B, 3, 3)``
+    → ``(B, 3)``.
     """
-    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    K = np.empty(R.shape[:-2] + (4, 4))
-    K[..., :3, :3] = R + _swap(R)
-    for i in range(3):
-        K[..., i, i] += 1.0 - tr
-    a = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
-                  R[..., 1, 0] - R[..., 0, 1]], axis=-1)
-    K[..., :3, 3] = a
-    K[..., 3, :3] = a
-    K[..., 3, 3] = 1.0 + tr
-    pivots = np.stack([R[..., 0, 0], R[..., 1, 1], R[..., 2, 2], tr], axis=-1)
-    k = np.argmax(pivots, axis=-1)
-    q = np.take_along_axis(K, k[..., None, None], axis=-1)[..., 0]
-    q = np.where(q[..., 3:] < 0.0, -q, q)
-    v = q[..., :3]
-    nv = _norm3(v)
-    f = np.divide(2.0 * np.arctan2(nv, q[..., 3]), nv, out=np.zeros_like(nv), where=nv > 0.0)
-    return f[..., None] * v
+    out = np.empty((R.shape[0], 3))
+    for i in range(R.shape[0]):
+        r00, r01, r02 = R[i, 0, 0], R[i, 0, 1], R[i, 0, 2]
+        r10, r11, r12 = R[i, 1, 0], R[i, 1, 1], R[i, 1, 2]
+        r20, r21, r22 = R[i, 2, 0], R[i, 2, 1], R[i, 2, 2]
+        tr = r00 + r11 + r22
+        ax, ay, az = r21 - r12, r02 - r20, r10 - r01
+        if r00 >= r11 and r00 >= r22 and r00 >= tr:
+            x, y, z, s = 1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, ax
+        elif r11 >= r22 and r11 >= tr:
+            x, y, z, s = r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, ay
+        elif r22 >= tr:
+            x, y, z, s = r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, az
+        else:
+            x, y, z, s = ax, ay, az, 1.0 + tr
+        if s < 0.0:
+            x, y, z, s = -x, -y, -z, -s
+        nv = math.hypot(math.hypot(x, y), z)
+        f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
+        out[i, 0], out[i, 1], out[i, 2] = f * x, f * y, f * z
+    return out
 
 
 def _log_so3(R: Array) -> Array:
     """Rotation vectors ``(..., 3)``, angle in [0, π], of rotations ``(..., 3, 3)`` (eq. 5)."""
-    return _dispatch(_log_so3_one, _log_so3_many, np.asarray(R, dtype=float), 2)
+    R = np.ascontiguousarray(R, dtype=np.float64)
+    return _log_so3_many(R.reshape(-1, 3, 3)).reshape(R.shape[:-1])
 
 
 # ------------------------------------------------------------ SO(2) exp, log
-def _exp_so2_one(theta: list) -> list:
-    """Scalar twin of :func:`_exp_so2_many`."""
-    c, s = math.cos(theta[0]), math.sin(theta[0])
-    return [[c, -s], [s, c]]
-
-
+@_jit
 def _exp_so2_many(theta: Array) -> Array:
-    """``Rot(θ) = [[cos θ, −sin θ], [sin θ, cos θ]]``, ``(..., 1)`` → ``(..., 2, 2)``."""
-    t = theta[..., 0]
-    c, s = np.cos(t), np.sin(t)
-    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+    """``Rot(θ) = [[cos θ, −sin θ], [sin θ, cos θ]]``, ``(B,)`` → ``(B, 2, 2)``."""
+    out = np.empty((theta.shape[0], 2, 2))
+    for i in range(theta.shape[0]):
+        c, s = math.cos(theta[i]), math.sin(theta[i])
+        out[i, 0, 0], out[i, 0, 1], out[i, 1, 0], out[i, 1, 1] = c, -s, s, c
+    return out
 
 
 def _exp_so2(theta: Array) -> Array:
     """Rotation matrices ``(..., 2, 2)`` of the angles ``theta`` ``(..., 1)``."""
-    return _dispatch(_exp_so2_one, _exp_so2_many, np.asarray(theta, dtype=float), 1)
+    theta = np.ascontiguousarray(theta, dtype=np.float64)
+    return _exp_so2_many(theta.reshape(-1)).reshape(theta.shape[:-1] + (2, 2))
 
 
 def _log_so2(R: Array) -> Array:

@@ -38,17 +38,12 @@ from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
 from liegeo.groups._kernels import (  # noqa: F401  (re-exported for similarity.py)
-    _dispatch,
     _exp_so2,
     _exp_so3,
-    _exp_so3_many,
-    _exp_so3_one,
     _hat_so2,
     _hat_so3,
     _log_so2,
     _log_so3,
-    _log_so3_many,
-    _log_so3_one,
     _norm3,
     _project_so,
     _sinc,
