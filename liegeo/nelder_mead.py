@@ -79,6 +79,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.groups import Rn, by_name, from_repr
+from liegeo.groups._kernels import _det
 from liegeo.groups.base import Array, LieGroup
 from liegeo.history import (
     IterationRecord,
@@ -435,14 +436,15 @@ def _collapse_ratio(edges: Array, collapse_tol: float) -> float:
     """The singular-value ratio of ``edges`` (n×n) where the collapse test needs it.
 
     ``σ_n/σ_1 ≥ |det E| / σ_1ⁿ ≥ |det E| / ‖E‖_Fⁿ`` (since ``|det E| = Π σ_i ≤
-    σ_n σ_1ⁿ⁻¹``). When that bound — one LU, a third of an SVD's cost — is at
-    least twice ``collapse_tol``, the test cannot fire and the bound is returned;
-    otherwise the exact ratio (the margin 2 covers the rounding of the
+    σ_n σ_1ⁿ⁻¹``). When that bound — one LU (compiled, ~0.5 µs), against ~7 µs for an
+    SVD — is at least twice ``collapse_tol``, the test cannot fire and the bound is
+    returned; otherwise the exact ratio (the margin 2 covers the rounding of the
     determinant, relative ~n·ε·κ, far below 1 wherever the bound reaches 2e-10).
     """
-    size = float(np.sum(edges * edges)) ** (0.5 * len(edges))
+    flat = edges.ravel()
+    size = float(flat @ flat) ** (0.5 * len(edges))
     if size > 0.0:
-        bound = abs(float(np.linalg.det(edges))) / size
+        bound = abs(_det(np.ascontiguousarray(edges))) / size
         if bound >= 2.0 * collapse_tol:          # False for NaN: then the exact ratio
             return bound
     return _shape_of_ratio(edges)
@@ -578,7 +580,8 @@ class _Run:
     def set_simplex(self, X, E, F, order=None, edges=None):
         """Sort by f (``np.argsort``, scipy's ties) and measure; ``edges`` if already known."""
         order = np.argsort(F) if order is None else order
-        self.X, self.E, self.F = X[order], E[order], F[order]
+        self.X, self.F = X[order], F[order]
+        self.E = self.X if self.chart is None else E[order]    # the elements are the points
         self.edges = self.g.log_at(self.X[0], self.X[1:]) if edges is None else edges
         # the exact diameter of _shape_of; the ratio exact where the collapse test needs it
         self.diameter = float(self.g.norm(self.edges).max())
@@ -701,11 +704,16 @@ class _Run:
         When x_1 keeps its place only the edge to the new vertex is new, so the
         other tangent coordinates ``log_at(x_1, x_i)`` are reused.
         """
-        X, E, F = self.X.copy(), self.E.copy(), self.F.copy()
-        X[-1], E[-1], F[-1] = x, e, v
+        X, F = self.X.copy(), self.F.copy()
+        X[-1], F[-1] = x, v
+        if self.chart is None:
+            E = X
+        else:
+            E = self.E.copy()
+            E[-1] = e
         order = np.argsort(F)
         edges = None
-        if order[0] == 0:
-            edges = np.concatenate([np.zeros((1, self.g.dim)), self.edges[:-1],
-                                    self.g.log_at(X[0], x[None])])[order][1:]
+        if order[0] == 0:                 # edges[i − 1] = log_at(x_1, X[i]), re-sorted
+            edges = np.concatenate([self.edges[:-1], self.g.log_at(X[0], x[None])])
+            edges = edges[order[1:] - 1]
         self.set_simplex(X, E, F, order, edges)

@@ -89,24 +89,25 @@ def _sinc(h: Array) -> Array:
 # batches ``(B, n, n)`` (so numba compiles one specialisation each) and are cached in
 # ``__pycache__`` (numba falls back to a user cache directory where that is read-only).
 _jit = numba.njit(cache=True, error_model="numpy", nogil=True)
+#: For the few-line helpers called in the kernels' inner loops (a call costs more than them).
+_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
 
 
-@_jit
+@_inline
 def _mm(A: Array, B: Array, C: Array) -> Array:
     """``C ← A @ B`` for n×n matrices, ``C`` distinct from both (loops, no allocation:
     BLAS's call overhead and a new array each cost more than the work here)."""
     n = A.shape[0]
     for i in range(n):
         for j in range(n):
-            C[i, j] = 0.0
-        for k in range(n):
-            a = A[i, k]
-            for j in range(n):
-                C[i, j] += a * B[k, j]
+            s = 0.0
+            for k in range(n):
+                s += A[i, k] * B[k, j]
+            C[i, j] = s
     return C
 
 
-@_jit
+@_inline
 def _sumsq(A: Array) -> float:
     """``‖A‖_F²`` of one matrix (no temporary)."""
     s = 0.0
@@ -188,15 +189,22 @@ def _batch3(x: Array) -> Array:
     return x.reshape((-1,) + x.shape[-2:])
 
 
-def _left_divide(a: Array, b: Array) -> Array:
-    """``a⁻¹ b`` for ``(..., n, n)`` matrices, broadcasting like ``np.linalg.solve``."""
+def _broadcast3(a: Array, b: Array) -> tuple[Array, Array, tuple[int, ...]]:
+    """``a``, ``b`` ``(..., n, n)`` as ``(Na, n, n)``, ``(Nb, n, n)`` with ``Na``, ``Nb`` 1 or
+    equal (what the ``_many`` kernels of two arguments take), and their broadcast shape."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.ndim == 2 or b.ndim == 2 or a.shape == b.shape:
         shape = a.shape if a.ndim >= b.ndim else b.shape
     else:                                   # a general broadcast: copy both to its shape
         shape = np.broadcast_shapes(a.shape, b.shape)
         a, b = np.broadcast_to(a, shape), np.broadcast_to(b, shape)
-    return _solve_many(_batch3(a), _batch3(b)).reshape(shape)
+    return _batch3(a), _batch3(b), shape
+
+
+def _left_divide(a: Array, b: Array) -> Array:
+    """``a⁻¹ b`` for ``(..., n, n)`` matrices, broadcasting like ``np.linalg.solve``."""
+    a3, b3, shape = _broadcast3(a, b)
+    return _solve_many(a3, b3).reshape(shape)
 
 
 # --------------------------------------------------------------- so(2), so(3)
@@ -519,34 +527,63 @@ _TAYLOR = 1.0 / np.cumprod(np.concatenate([[1.0], np.arange(1.0, 17.0)]))
 
 
 @_jit
-def _expm_many(X: Array, taylor: Array) -> Array:
-    """``exp X = (T₁₆(X / 2ˢ))^(2ˢ)`` for each of ``(B, n, n)``: scaling and squaring.
+def _expm_into(X: Array, P: Array, taylor: Array, Y: Array, T: Array) -> None:
+    """``P ← exp X = (Tₘ(X / 2ˢ))^(2ˢ)`` for one n×n ``X``: scaling and squaring.
 
     ``s`` (the exponent of ``ρ = 2‖X‖_F = m 2ᵉ``, ``m ∈ [½, 1)``, when ``ρ > 1``) makes
-    ``‖X / 2ˢ‖_F ≤ 1/2``; ``T₁₆`` is the Taylor polynomial of degree 16 (coefficients
-    ``taylor``, remainder ``< 0.5¹⁷/17! ≈ 2e-20``) by Horner's rule.
+    ``y = ‖X / 2ˢ‖_F ≤ 1/2``; the Taylor polynomial (coefficients ``taylor``) by Horner's
+    rule, of the least degree m ≤ 16 whose tail bound ``y^(m+1)/(m+1)! / (1 − y/(m+2))``
+    is below :data:`SERIES_TOL` (m = 16 leaves ``< 0.5¹⁷/17! ≈ 2e-20``; ~12 for the
+    ‖X‖ ≈ 0.1 of a Nelder–Mead trial point). ``Y``, ``T``: n×n work arrays.
     """
-    N, n = X.shape[0], X.shape[1]
-    out = np.empty_like(X)
-    Y, T = np.empty((n, n)), np.empty((n, n))
-    for b in range(N):
-        P = out[b]
-        rho = 2.0 * math.sqrt(_sumsq(X[b]))
-        scale = 2.0 ** -math.frexp(rho)[1] if rho > 1.0 else 1.0      # exact: a power of 2
+    n = X.shape[0]
+    rho = 2.0 * math.sqrt(_sumsq(X))
+    scale = 2.0 ** -math.frexp(rho)[1] if rho > 1.0 else 1.0      # exact: a power of 2
+    y = 0.5 * rho * scale                                           # ‖Y‖_F ≤ 1/2
+    m, term = 0, y                      # degree m: tail ≤ y^(m+1)/(m+1)! / (1 − y/(m+2))
+    while m < 16 and term / (1.0 - y / (m + 2)) > SERIES_TOL:
+        m += 1
+        term *= y / (m + 1)
+    for i in range(n):
+        for j in range(n):
+            Y[i, j] = X[i, j] * scale
+            P[i, j] = 0.0
+        P[i, i] = taylor[m]
+    for k in range(m - 1, -1, -1):
+        _mm(Y, P, T)
         for i in range(n):
             for j in range(n):
-                Y[i, j] = X[b, i, j] * scale
-                P[i, j] = 0.0
-            P[i, i] = taylor[16]
-        for k in range(15, -1, -1):
-            _mm(Y, P, T)
-            P[:] = T
-            for i in range(n):
-                P[i, i] += taylor[k]
-        while scale < 1.0:
-            _mm(P, P, T)
-            P[:] = T
-            scale *= 2.0
+                P[i, j] = T[i, j]
+            P[i, i] += taylor[k]
+    while scale < 1.0:
+        _mm(P, P, T)
+        P[:] = T
+        scale *= 2.0
+
+
+@_jit
+def _expm_many(X: Array, taylor: Array) -> Array:
+    """``exp X[b]`` for each of ``(B, n, n)`` (:func:`_expm_into`)."""
+    n = X.shape[1]
+    out = np.empty_like(X)
+    Y, T = np.empty((n, n)), np.empty((n, n))
+    for b in range(X.shape[0]):
+        _expm_into(X[b], out[b], taylor, Y, T)
+    return out
+
+
+@_jit
+def _curve_points(a: Array, X: Array, t: Array, taylor: Array) -> Array:
+    """``a · exp(t_k X)`` for one n×n ``a`` and ``X``, ``t`` ``(m,)``: ``(m, n, n)``."""
+    n = X.shape[0]
+    out = np.empty((t.shape[0], n, n))
+    Z, E, Y, T = np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
+    for k in range(t.shape[0]):
+        for i in range(n):
+            for j in range(n):
+                Z[i, j] = t[k] * X[i, j]
+        _expm_into(Z, E, taylor, Y, T)
+        _mm(a, E, out[k])
     return out
 
 
@@ -597,53 +634,73 @@ def _sqrtm_db(A: Array) -> tuple[Array, Array]:
     return Y, ok & (residual <= SQRT_RESIDUAL_TOL * np.sum(Y * Y, axis=(-2, -1)))
 
 
-#: Relative truncation error allowed in the series of :func:`_log_series_many`:
+#: Relative truncation error allowed in the series of :func:`_log_near_identity` and
+#: :func:`_expm_into`:
 #: below the rounding of the result (2⁻⁵³ ≈ 1.1e-16), so the series adds nothing to it.
 SERIES_TOL = 1e-17
 
 
 @_jit
-def _log_series_many(R: Array, radius: float) -> tuple[Array, Array, bool]:
-    """``log R[b]`` where ``‖R[b] − I‖_F ≤ radius``: ``(X, done, all done)``, X zero elsewhere.
+def _log_near_identity(A: Array, X: Array, radius: float) -> bool:
+    """``X ← log A`` if ``‖A − I‖_F ≤ radius`` (True), else False and ``X`` untouched.
 
     ``log(I + E) = 2 atanh(Y) = 2 Σⱼ Y²ʲ⁺¹/(2j + 1)``, ``Y = (2I + E)⁻¹ E`` (Gregory;
     E and Y commute). With ``‖E‖_F ≤ ISS_RADIUS``, ``‖Y‖ ≤ ‖E‖/(2 − ‖E‖) ≤ 1/3``: only
     odd powers, Horner's form in ``Y²``, truncated where the tail
     ``y²ᵐ⁺³/((2m + 3)(1 − y²))`` is below ``SERIES_TOL·y`` (≤ 17 terms at the radius,
-    ~6 for the ‖E‖ ≈ 0.05 of a Nelder–Mead simplex), per matrix. ``2I + E`` is
-    within 1/2 of 2I: the solve is well-conditioned (κ ≤ 3).
+    ~6 for the ‖E‖ ≈ 0.05 of a Nelder–Mead simplex). ``2I + E`` is within 1/2 of 2I:
+    the solve is well-conditioned (κ ≤ 3).
     """
-    N, n = R.shape[0], R.shape[1]
+    n = A.shape[0]
+    E = A.copy()
+    for i in range(n):
+        E[i, i] -= 1.0
+    if not math.sqrt(_sumsq(E)) <= radius:        # NaN too
+        return False
+    M = E.copy()
+    for i in range(n):
+        M[i, i] += 2.0
+    Y = _lu_solve(M, E)
+    y = math.sqrt(_sumsq(Y))
+    m = 0
+    while y ** (2 * m + 2) / ((2 * m + 3) * (1.0 - y * y)) > SERIES_TOL:
+        m += 1
+    Y2, T = _mm(Y, Y, M), E                        # (M and E are free again)
+    X[:] = 0.0
+    for i in range(n):
+        X[i, i] = 1.0 / (2 * m + 1)
+    for j in range(m - 1, -1, -1):
+        _mm(Y2, X, T)
+        X[:] = T
+        for i in range(n):
+            X[i, i] += 1.0 / (2 * j + 1)
+    _mm(Y, X, T)
+    X[:] = 2.0 * T
+    return True
+
+
+@_jit
+def _log_series_many(R: Array, radius: float) -> tuple[Array, Array, bool]:
+    """``log R[b]`` where ``‖R[b] − I‖_F ≤ radius``: ``(X, done, all done)``, X zero elsewhere
+    (:func:`_log_near_identity`)."""
     X = np.zeros_like(R)
-    done = np.zeros(N, dtype=np.bool_)
-    E, M, Y2, T = np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((n, n))
-    for b in range(N):
-        E[:] = R[b]
-        for i in range(n):
-            E[i, i] -= 1.0
-        if not math.sqrt(_sumsq(E)) <= radius:        # NaN too
-            continue
-        done[b] = True
-        M[:] = E
-        for i in range(n):
-            M[i, i] += 2.0
-        Y = _lu_solve(M, E)
-        y = math.sqrt(_sumsq(Y))
-        m = 0
-        while y ** (2 * m + 2) / ((2 * m + 3) * (1.0 - y * y)) > SERIES_TOL:
-            m += 1
-        _mm(Y, Y, Y2)
-        P = X[b]
-        for i in range(n):
-            P[i, i] = 1.0 / (2 * m + 1)
-        for j in range(m - 1, -1, -1):
-            _mm(Y2, P, T)
-            P[:] = T
-            for i in range(n):
-                P[i, i] += 1.0 / (2 * j + 1)
-        _mm(Y, P, T)
-        P[:] = 2.0 * T
+    done = np.zeros(R.shape[0], dtype=np.bool_)
+    for b in range(R.shape[0]):
+        done[b] = _log_near_identity(R[b], X[b], radius)
     return X, done, done.all()
+
+
+@_jit
+def _log_quotient_many(A: Array, B: Array, radius: float) -> tuple[Array, bool]:
+    """``log(A[i]⁻¹ B[i])`` (``Na`` or ``Nb`` 1 or equal) where all quotients are within
+    ``radius`` of I: ``(X, True)``; ``(_, False)`` as soon as one is not."""
+    N, n = max(A.shape[0], B.shape[0]), A.shape[1]
+    X = np.empty((N, n, n))
+    for i in range(N):
+        Q = _lu_solve(A[min(i, A.shape[0] - 1)], B[min(i, B.shape[0] - 1)])
+        if not _log_near_identity(Q, X[i], radius):
+            return X, False
+    return X, True
 
 
 def _logm_iss(A: Array) -> tuple[Array, Array]:

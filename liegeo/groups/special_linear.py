@@ -70,6 +70,7 @@ from numpy.typing import ArrayLike
 
 from liegeo.errors import NoRealLogError
 from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
+    _TAYLOR,
     DB_MAXITER,
     DB_TOL,
     EXP_SERIES_TOL,
@@ -77,16 +78,20 @@ from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
     NEG_SCALAR_TOL,
     SQRT_RESIDUAL_TOL,
     _batch3,
+    _broadcast3,
+    _curve_points,
     _exp_sl2,
     _exp_so3,
     _expm,
     _fro,
     _hat_so3,
     _left_divide,
+    _log_quotient_many,
     _log_sl2,
     _log_so3,
     _logm_real,
     _project_sl_many,
+    _solve_many,
     _swap,
     _vee_so3,
 )
@@ -158,6 +163,9 @@ class _SpecialLinear(LieGroup):
         self.dim = n * n - 1
         self.shape = (n, n)
         self.name = f"SL{n}"
+        H = self._hat(np.eye(self.dim)).reshape(self.dim, n * n)
+        #: Gram matrix ``tr(hat(e_i)ᵀ hat(e_j))`` of the basis: ``‖hat(v)‖_F² = vᵀ G v``.
+        self._gram = H @ H.T
 
     # ----------------------------------------------------------------- algebra
     def identity(self) -> Array:
@@ -176,9 +184,12 @@ class _SpecialLinear(LieGroup):
         return self._hat(self._check_coords(v))
 
     def norm(self, v: ArrayLike) -> Array:
-        """``‖hat(v)‖_F`` (the base class's), without re-checking coordinates when unchecked."""
-        X = self._hat(self._coords(v))
-        return np.sqrt(np.sum(X * X, axis=(-2, -1)))
+        """``‖hat(v)‖_F = √(vᵀ G v)`` with the basis' Gram matrix ``G`` (MATH.md eqs. 6, 10).
+
+        The coordinates are not re-checked on the unchecked view.
+        """
+        v = self._coords(v)
+        return np.sqrt(np.add.reduce((v @ self._gram) * v, axis=-1))
 
     def vee(self, X: ArrayLike, tol: float = CHECK_TOL) -> Array:
         """Coordinates ``(..., dim)`` of the traceless matrix ``X``.
@@ -255,7 +266,7 @@ class _SpecialLinear(LieGroup):
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Direction ``log(base⁻¹ x)`` from ``base`` to ``x``; may raise NoRealLogError."""
         base, x = self._member(base), self._member(x)
-        return self._vee(self._log_or_raise(_left_divide(base, x)))
+        return self._vee(self._log_quotient(base, x))
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
         """``‖log(a⁻¹ b)‖_F`` (MATH.md §2, **choice**).
@@ -271,8 +282,7 @@ class _SpecialLinear(LieGroup):
         ``a``, ``b``: ``(..., n, n)``; returns ``(...)``. A non-member raises
         NotInGroupError (not on :attr:`unchecked`).
         """
-        return self._guarded(lambda: _fro(self._log_or_raise(
-            _left_divide(a, b))), a, b)
+        return self._guarded(lambda: _fro(self._log_quotient(a, b)), a, b)
 
     def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike,
                  kind: str = "subgroup") -> Array:
@@ -296,10 +306,7 @@ class _SpecialLinear(LieGroup):
         t = np.asarray(t, dtype=float)
         a = np.asarray(a, dtype=float)
         if kind == "subgroup":
-            def curve():
-                X = self._log_or_raise(_left_divide(a, b))
-                return np.matmul(a, self._exp(t[..., None, None] * X))
-            return self._guarded(curve, a, b)
+            return self._guarded(lambda: self._curve(a, self._log_quotient(a, b), t), a, b)
         if kind == "riemannian":
             X = self.hat(self.riemannian_log(a, b))
             return _riemannian_curve(a, X, t)
@@ -445,6 +452,14 @@ class _SpecialLinear(LieGroup):
         return x
 
     # -------------------------------------------------- per-n implementations
+    def _log_quotient(self, a: Array, b: Array) -> Array:
+        """``log(a⁻¹ b)`` as matrices ``(..., n, n)``; NoRealLogError where there is none."""
+        return self._log_or_raise(_left_divide(a, b))
+
+    def _curve(self, a: Array, X: Array, t: Array) -> Array:
+        """``a · exp(t X)``: ``(n, n)`` or ``(m, n, n)`` for ``t`` ``()`` or ``(m,)``."""
+        return np.matmul(a, self._exp(t[..., None, None] * X))
+
     def _hat(self, v: Array) -> Array:
         raise NotImplementedError
 
@@ -589,6 +604,24 @@ class SL3(_SpecialLinear):
 
     def _log_matrix(self, A: Array) -> tuple[Array, Array]:
         return _logm_real(A)
+
+    def _log_quotient(self, a: Array, b: Array) -> Array:
+        """``log(a⁻¹ b)``: one compiled call (solve and series, :func:`_log_quotient_many`)
+        when every quotient is within ``ISS_RADIUS`` of I (the optimiser's case); the
+        general :func:`_logm_real` otherwise."""
+        a3, b3, shape = _broadcast3(a, b)
+        X, near = _log_quotient_many(a3, b3, ISS_RADIUS)
+        if not near:
+            X = self._log_or_raise(_solve_many(a3, b3))
+        return X.reshape(shape)
+
+    def _curve(self, a: Array, X: Array, t: Array) -> Array:
+        """``a · exp(t X)``, one compiled call (:func:`_curve_points`) for one ``a`` and
+        ``X`` and ``t`` of at most one axis (the optimiser's trial points)."""
+        if a.ndim != 2 or X.ndim != 2 or t.ndim > 1:
+            return super()._curve(a, X, t)
+        out = _curve_points(np.ascontiguousarray(a), X, np.atleast_1d(t), _TAYLOR)
+        return out[0] if t.ndim == 0 else out
 
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         """Iwasawa element ``K D N`` of ``q = (w1, w2, w3, a1, a2, b1, b2, b3)``."""
