@@ -183,3 +183,34 @@ def test_so2_exp_matches_complex_exponential():
     np.testing.assert_allclose(R[:, 1, 0], z.imag, rtol=0, atol=4e-16)
     np.testing.assert_array_equal(R[:, 0, 1], -R[:, 1, 0])
     assert K._exp_so2(np.array([0.3])).shape == (2, 2)
+
+
+def test_rigid3_curve_is_exp_at_of_t_log_at():
+    """The fused SE(3) trial points equal the base class's ``exp_at(a, t · log_at(a, b))``."""
+    from liegeo import SE3
+    from liegeo.groups.base import LieGroup
+
+    g = SE3(length_scale=7.0)
+    rng = np.random.default_rng(80)
+    a, b = g.random(rng, scale=0.8), g.random(rng, scale=0.8)
+    t = np.array([-1.0, -2.0, -0.5, 0.5, 0.0, 1.0])
+    ref = LieGroup.geodesic(g, a, b, t)                       # the generic composition
+    np.testing.assert_allclose(g.geodesic(a, b, t), ref, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(g.geodesic(a, b, t)[-1], b, rtol=0, atol=1e-13)
+    np.testing.assert_array_equal(g.geodesic(a, b, 0.5), g.geodesic(a, b, t)[3])
+    assert g.geodesic(a, b, np.zeros((2, 3))).shape == (2, 3, 4, 4)        # generic path
+
+
+def test_rigid3_log_at_matches_the_composition_and_scipy():
+    from liegeo import SE3
+
+    g = SE3()
+    rng = np.random.default_rng(81)
+    a, X = g.random(rng, scale=1.0), g.random(rng, scale=1.0, size=5)
+    v = g.log_at(a, X)
+    Q = np.swapaxes(a[:3, :3], -1, -2) @ X[:, :3, :3]
+    np.testing.assert_allclose(v[:, :3], Rotation.from_matrix(Q).as_rotvec(), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v[:, 3:], X[:, :3, 3] - a[:3, 3], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(g.log_at(a, X[2]), v[2])
+    np.testing.assert_allclose(g.exp_at(a, v), X, rtol=0, atol=1e-13)
+    assert g.log_at(X[:2], X[2:4]).shape == (2, 6)                  # batched base: generic

@@ -237,27 +237,32 @@ def _vee_so2(X: Array) -> Array:
 
 
 # ------------------------------------------------------------ SO(3) exp, log
-@_jit
-def _exp_so3_many(w: Array) -> Array:
-    """Rodrigues (4), half-angle form: ``R = cos θ I + a [w]× + b w wᵀ``, ``θ = |w|``, ``(B, 3)``.
+@_inline
+def _rodrigues(x: float, y: float, z: float, R: Array) -> None:
+    """``R ← exp [w]×`` for ``w = (x, y, z)``: Rodrigues (4), half-angle form,
+    ``R = cos θ I + a [w]× + b w wᵀ``, ``θ = |w|``.
 
     ``a = sin θ/θ = sinc(θ/2) cos(θ/2)``, ``b = (1 − cos θ)/θ² = sinc(θ/2)²/2``:
     no cancellation in either coefficient, no Taylor branch (``sinc(0) = 1`` exactly).
     ``θ = hypot(hypot(w₀, w₁), w₂)``: no underflow of the squares down to 1e-300.
     """
+    h = 0.5 * math.hypot(math.hypot(x, y), z)
+    sh = math.sin(h) / h if h != 0.0 else 1.0
+    a = sh * math.cos(h)
+    b = 0.5 * sh * sh
+    c = math.cos(2.0 * h)
+    bx, by, bz = b * x, b * y, b * z
+    R[0, 0], R[0, 1], R[0, 2] = c + bx * x, bx * y - a * z, bx * z + a * y
+    R[1, 0], R[1, 1], R[1, 2] = bx * y + a * z, c + by * y, by * z - a * x
+    R[2, 0], R[2, 1], R[2, 2] = bx * z - a * y, by * z + a * x, c + bz * z
+
+
+@_jit
+def _exp_so3_many(w: Array) -> Array:
+    """Rotation matrices ``(B, 3, 3)`` of the rotation vectors ``(B, 3)`` (:func:`_rodrigues`)."""
     out = np.empty((w.shape[0], 3, 3))
     for i in range(w.shape[0]):
-        x, y, z = w[i, 0], w[i, 1], w[i, 2]
-        h = 0.5 * math.hypot(math.hypot(x, y), z)
-        sh = math.sin(h) / h if h != 0.0 else 1.0
-        a = sh * math.cos(h)
-        b = 0.5 * sh * sh
-        c = math.cos(2.0 * h)
-        bx, by, bz = b * x, b * y, b * z
-        R = out[i]
-        R[0, 0], R[0, 1], R[0, 2] = c + bx * x, bx * y - a * z, bx * z + a * y
-        R[1, 0], R[1, 1], R[1, 2] = bx * y + a * z, c + by * y, by * z - a * x
-        R[2, 0], R[2, 1], R[2, 2] = bx * z - a * y, by * z + a * x, c + bz * z
+        _rodrigues(w[i, 0], w[i, 1], w[i, 2], out[i])
     return out
 
 
@@ -267,37 +272,82 @@ def _exp_so3(w: Array) -> Array:
     return _exp_so3_many(w.reshape(-1, 3)).reshape(w.shape + (3,))
 
 
-@_jit
-def _log_so3_many(R: Array) -> Array:
-    """Quaternion route (5): ``w = 2 atan2(|v|, s) v/|v|`` for the quaternion ``(v, s)`` of R.
+@_inline
+def _rotation_vector(R: Array) -> tuple[float, float, float]:
+    """The rotation vector, angle in [0, π], of one rotation ``R`` ``(3, 3)``: quaternion
+    route (5), ``w = 2 atan2(|v|, s) v/|v|`` for the quaternion ``(v, s)`` of R.
 
     ``K = 4 q qᵀ`` (q = (x, y, z, s)) is linear in R; its column with the
     largest diagonal entry (the first largest of R₀₀, R₁₁, R₂₂, tr R) is
     ``4 q_k q`` with ``|q_k| ≥ 1/2``, so q comes without cancellation for every
     rotation. The sign with s ≥ 0 gives θ ∈ [0, π]; at θ = π (s = 0) the
-    pivot's component stays positive, so the answer is deterministic. ``(B, 3, 3)``
-    → ``(B, 3)``.
+    pivot's component stays positive, so the answer is deterministic.
     """
+    r00, r01, r02 = R[0, 0], R[0, 1], R[0, 2]
+    r10, r11, r12 = R[1, 0], R[1, 1], R[1, 2]
+    r20, r21, r22 = R[2, 0], R[2, 1], R[2, 2]
+    tr = r00 + r11 + r22
+    ax, ay, az = r21 - r12, r02 - r20, r10 - r01
+    if r00 >= r11 and r00 >= r22 and r00 >= tr:
+        x, y, z, s = 1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, ax
+    elif r11 >= r22 and r11 >= tr:
+        x, y, z, s = r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, ay
+    elif r22 >= tr:
+        x, y, z, s = r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, az
+    else:
+        x, y, z, s = ax, ay, az, 1.0 + tr
+    if s < 0.0:
+        x, y, z, s = -x, -y, -z, -s
+    nv = math.hypot(math.hypot(x, y), z)
+    f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
+    return f * x, f * y, f * z
+
+
+@_jit
+def _log_so3_many(R: Array) -> Array:
+    """Rotation vectors ``(B, 3)`` of the rotations ``(B, 3, 3)`` (:func:`_rotation_vector`)."""
     out = np.empty((R.shape[0], 3))
     for i in range(R.shape[0]):
-        r00, r01, r02 = R[i, 0, 0], R[i, 0, 1], R[i, 0, 2]
-        r10, r11, r12 = R[i, 1, 0], R[i, 1, 1], R[i, 1, 2]
-        r20, r21, r22 = R[i, 2, 0], R[i, 2, 1], R[i, 2, 2]
-        tr = r00 + r11 + r22
-        ax, ay, az = r21 - r12, r02 - r20, r10 - r01
-        if r00 >= r11 and r00 >= r22 and r00 >= tr:
-            x, y, z, s = 1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, ax
-        elif r11 >= r22 and r11 >= tr:
-            x, y, z, s = r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, ay
-        elif r22 >= tr:
-            x, y, z, s = r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, az
-        else:
-            x, y, z, s = ax, ay, az, 1.0 + tr
-        if s < 0.0:
-            x, y, z, s = -x, -y, -z, -s
-        nv = math.hypot(math.hypot(x, y), z)
-        f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
-        out[i, 0], out[i, 1], out[i, 2] = f * x, f * y, f * z
+        out[i, 0], out[i, 1], out[i, 2] = _rotation_vector(R[i])
+    return out
+
+
+@_jit
+def _rigid3_log_at(a: Array, X: Array) -> Array:
+    """``(log(R_aᵀ R_x), p_x − p_a)`` for one 4×4 ``a`` and ``X`` ``(B, 4, 4)``: ``(B, 6)``."""
+    out = np.empty((X.shape[0], 6))
+    Q = np.empty((3, 3))
+    for k in range(X.shape[0]):
+        b = X[k]
+        for i in range(3):
+            for j in range(3):
+                Q[i, j] = a[0, i] * b[0, j] + a[1, i] * b[1, j] + a[2, i] * b[2, j]
+            out[k, 3 + i] = b[i, 3] - a[i, 3]
+        out[k, 0], out[k, 1], out[k, 2] = _rotation_vector(Q)
+    return out
+
+
+@_jit
+def _rigid3_curve(a: Array, b: Array, t: Array) -> Array:
+    """The SE(3) product-geometry curve from ``a`` to ``b`` (4×4) at ``t`` ``(m,)``:
+    ``[[R_a exp(t w), p_a + t (p_b − p_a)], [0, 1]]``, ``w = log(R_aᵀ R_b)`` (eq. 9):
+    ``exp_at(a, t · log_at(a, b))`` in one call. ``(m, 4, 4)``.
+    """
+    Q, E = np.empty((3, 3)), np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            Q[i, j] = a[0, i] * b[0, j] + a[1, i] * b[1, j] + a[2, i] * b[2, j]
+    x, y, z = _rotation_vector(Q)
+    out = np.zeros((t.shape[0], 4, 4))
+    for k in range(t.shape[0]):
+        s = t[k]
+        _rodrigues(s * x, s * y, s * z, E)
+        T = out[k]
+        for i in range(3):
+            for j in range(3):
+                T[i, j] = a[i, 0] * E[0, j] + a[i, 1] * E[1, j] + a[i, 2] * E[2, j]
+            T[i, 3] = a[i, 3] + s * (b[i, 3] - a[i, 3])
+        T[3, 3] = 1.0
     return out
 
 

@@ -36,6 +36,8 @@ from liegeo.groups._kernels import (
     TAYLOR_ANGLE,  # noqa: F401  (re-exported: tests read the switch angle)
     _hat_so2,
     _hat_so3,
+    _rigid3_curve,
+    _rigid3_log_at,
     _swap,
     _V_inv_se2,
     _V_inv_se3,
@@ -384,6 +386,31 @@ class SE3(_SpecialEuclidean):
 
     def _V(self, w: Array, t: Array) -> Array:
         return _V_se3(w, t)
+
+    def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
+        """``(log(R_baseᵀ R_x), p_x − p_base)``; one compiled call
+        (:func:`_kernels._rigid3_log_at`) for one ``base`` and ``x`` ``(4, 4)`` or
+        ``(B, 4, 4)``, the SE(n) composition otherwise."""
+        base, x = self._member(base), self._member(x)
+        if np.shape(base) != (4, 4) or np.ndim(x) not in (2, 3):
+            return super().log_at(base, x)
+        x = np.ascontiguousarray(x, dtype=float)
+        out = _rigid3_log_at(np.ascontiguousarray(base, dtype=float), x.reshape(-1, 4, 4))
+        return out[0] if x.ndim == 2 else out
+
+    def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:
+        """``exp_at(a, t · log_at(a, b))`` (the base class's curve; module docstring).
+
+        For one ``a`` and ``b`` and ``t`` of at most one axis (the optimiser's trial
+        points) one compiled call, :func:`_kernels._rigid3_curve`; otherwise the base
+        class's composition of :meth:`log_at` and :meth:`exp_at`.
+        """
+        t = np.asarray(t, dtype=float)
+        if np.shape(a) != (4, 4) or np.shape(b) != (4, 4) or t.ndim > 1:
+            return super().geodesic(a, b, t)
+        a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
+        out = self._guarded(lambda: _rigid3_curve(a, b, np.atleast_1d(t)), a, b)
+        return out[0] if t.ndim == 0 else out
 
     def _V_inv(self, w: Array, p: Array) -> Array:
         return _V_inv_se3(w, p)
