@@ -3,7 +3,7 @@
 Run from the repository root::
 
     .venv/bin/python benchmarks/bench_iteration_overhead.py [--repeats 30] [--iterations 150]
-    .venv/bin/python benchmarks/bench_iteration_overhead.py --kernels    # the _one/_many pairs
+    .venv/bin/python benchmarks/bench_iteration_overhead.py --first-call # numba compile / load
     .venv/bin/python benchmarks/bench_iteration_overhead.py --checks     # membership checks
     .venv/bin/python benchmarks/bench_iteration_overhead.py --engine --engine-repeats 11
 
@@ -106,23 +106,41 @@ def engine_cost(group, iterations: int, repeats: int) -> tuple[float, float]:
     return 1e6 * statistics.median(wall), 1e6 * statistics.median(cpu)
 
 
-def kernel_pairs(repeats: int) -> None:
-    """µs per call of the scalar twin (through _dispatch) vs the vectorised kernel."""
-    from liegeo.groups import _kernels as K
+_FIRST_CALL = """
+import time
+t0, c0 = time.perf_counter(), time.process_time()
+import numpy as np
+import liegeo
+t1 = time.perf_counter()
+print(f"import liegeo: {t1 - t0:.2f} s")
+for group in (liegeo.SE3(), liegeo.SL3()):
+    target = group.exp(0.2 * np.linspace(1.0, -1.0, group.dim))
+    liegeo.nelder_mead(lambda x: float(np.sum((x - target) ** 2)), group.identity(), group,
+                       steps=0.05, maxiter=20)
+    t2 = time.perf_counter()
+    print(f"first nelder_mead on {group.name}: {t2 - t1:.2f} s")
+    t1 = t2
+print(f"total: {time.perf_counter() - t0:.2f} s wall, {time.process_time() - c0:.2f} s CPU")
+"""
 
-    rng = np.random.default_rng(0)
-    rows = []
-    for name, one, many, shape in (("exp_so3", K._exp_so3, K._exp_so3_many, (3,)),
-                                   ("log_so3", K._log_so3, K._log_so3_many, None),
-                                   ("exp_so2", K._exp_so2, K._exp_so2_many, (1,))):
-        for batch in (1, 8, 100):
-            w = rng.standard_normal(((batch,) if batch > 1 else ()) + (shape or (3,)))
-            x = w if shape else K._exp_so3_many(w)
-            rows.append((name, batch, _median_us(lambda f=one, x=x: f(x), repeats, 50)[1],
-                         _median_us(lambda f=many, x=x: f(x), repeats, 50)[1]))
-    print("| kernel | batch | scalar twin (µs CPU) | vectorised (µs CPU) |\n|---|---|---|---|")
-    for name, batch, a, b in rows:
-        print(f"| {name} | {batch} | {a:.1f} | {b:.1f} |")
+
+def first_call_cost() -> None:
+    """numba's first-call cost of the compiled group kernels, each in a fresh process.
+
+    ``NUMBA_CACHE_DIR`` points at a new empty directory: the first process compiles
+    every kernel (what a fresh install pays once), the second loads them from that
+    cache (what every later process pays: a notebook kernel, each loky worker).
+    """
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("cold cache (compile)", "warm cache (load)"):
+            out = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
+                                 capture_output=True, text=True).stdout
+            print(f"{label}:\n  " + out.strip().replace("\n", "\n  "))
 
 
 def _public_calls(a, b, v, xs) -> dict:
@@ -162,7 +180,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--iterations", type=int, default=150)
-    parser.add_argument("--kernels", action="store_true", help="time the _one/_many pairs")
+    parser.add_argument("--first-call", action="store_true",
+                        help="numba's first-call cost, cold and warm cache (subprocesses)")
     parser.add_argument("--checks", action="store_true",
                         help="time checked public calls against group.unchecked")
     parser.add_argument("--engine", action="store_true",
@@ -170,8 +189,8 @@ def main() -> None:
     parser.add_argument("--engine-repeats", type=int, default=None,
                         help="runs of the engine per row (default max(3, repeats // 6))")
     args = parser.parse_args()
-    if args.kernels:
-        kernel_pairs(args.repeats)
+    if args.first_call:
+        first_call_cost()
         return
     if args.checks:
         check_costs(args.repeats)

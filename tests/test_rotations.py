@@ -40,9 +40,9 @@ def test_exp_log_round_trip_to_1e14_at_every_angle(angle, batched):
     # R from scipy's quaternion route: an independent, accurate construction.
     axes = unit_axes(100, seed=1)
     R = Rotation.from_rotvec(angle * axes).as_matrix()
-    if batched:      # 100 > _LOOP_MAX: the vectorised kernels
+    if batched:      # one compiled call over the batch
         back = SO3_.exp(SO3_.log(R))
-    else:            # the scalar kernels
+    else:            # one call per element
         back = np.array([SO3_.exp(SO3_.log(r)) for r in R])
     # Issue requirement 1e-14; measured ≤ 1.5e-15 at every angle.
     assert fro(back - R).max() <= 1e-14
@@ -96,7 +96,7 @@ def random_rotvecs(n, max_angle, seed):
     return unit_axes(n, seed) * rng.uniform(0.0, max_angle, (n, 1))
 
 
-@pytest.mark.parametrize("n", [5, 400], ids=["scalar-kernels", "vectorised-kernels"])
+@pytest.mark.parametrize("n", [5, 400], ids=["small-batch", "large-batch"])
 def test_exp_log_agree_with_scipy_away_from_pi(n):
     w = random_rotvecs(n, np.pi - 1e-3, seed=5)
     R = Rotation.from_rotvec(w).as_matrix()

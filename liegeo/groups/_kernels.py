@@ -108,6 +108,15 @@ def _mm(A: Array, B: Array, C: Array) -> Array:
 
 
 @_inline
+def _scaled_copy(src: Array, dst: Array, scale: float) -> None:
+    """``dst ← scale · src`` (n×n; explicit loops compile in a fraction of the time of an
+    array assignment, which pulls in numba's whole broadcasting machinery)."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[i, j] = scale * src[i, j]
+
+
+@_inline
 def _sumsq(A: Array) -> float:
     """``‖A‖_F²`` of one matrix (no temporary)."""
     s = 0.0
@@ -117,13 +126,15 @@ def _sumsq(A: Array) -> float:
 
 
 @_jit
-def _lu_solve(A: Array, B: Array) -> Array:
-    """``A⁻¹ B`` for one n×n ``A`` by Gaussian elimination with partial pivoting.
+def _lu_solve(A: Array, B: Array, X: Array) -> Array:
+    """``X ← A⁻¹ B`` for one n×n ``A`` by Gaussian elimination with partial pivoting
+    (``X`` distinct from ``A``; it may be ``B``).
 
     A singular ``A`` gives inf/NaN entries (``error_model="numpy"``), not an exception.
     """
     n = A.shape[0]
-    L, X = A.copy(), B.copy()
+    L = A.copy()
+    _scaled_copy(B, X, 1.0)
     for c in range(n):
         p = c
         for r in range(c + 1, n):
@@ -179,7 +190,7 @@ def _solve_many(A: Array, B: Array) -> Array:
     N = max(A.shape[0], B.shape[0])
     out = np.empty((N, A.shape[1], A.shape[2]))
     for i in range(N):
-        out[i] = _lu_solve(A[min(i, A.shape[0] - 1)], B[min(i, B.shape[0] - 1)])
+        _lu_solve(A[min(i, A.shape[0] - 1)], B[min(i, B.shape[0] - 1)], out[i])
     return out
 
 
@@ -607,7 +618,7 @@ def _expm_into(X: Array, P: Array, taylor: Array, Y: Array, T: Array) -> None:
             P[i, i] += taylor[k]
     while scale < 1.0:
         _mm(P, P, T)
-        P[:] = T
+        _scaled_copy(T, P, 1.0)
         scale *= 2.0
 
 
@@ -710,22 +721,22 @@ def _log_near_identity(A: Array, X: Array, radius: float) -> bool:
     M = E.copy()
     for i in range(n):
         M[i, i] += 2.0
-    Y = _lu_solve(M, E)
+    Y = _lu_solve(M, E, np.empty((n, n)))
     y = math.sqrt(_sumsq(Y))
     m = 0
     while y ** (2 * m + 2) / ((2 * m + 3) * (1.0 - y * y)) > SERIES_TOL:
         m += 1
     Y2, T = _mm(Y, Y, M), E                        # (M and E are free again)
-    X[:] = 0.0
+    _scaled_copy(Y2, X, 0.0)
     for i in range(n):
         X[i, i] = 1.0 / (2 * m + 1)
     for j in range(m - 1, -1, -1):
         _mm(Y2, X, T)
-        X[:] = T
+        _scaled_copy(T, X, 1.0)
         for i in range(n):
             X[i, i] += 1.0 / (2 * j + 1)
     _mm(Y, X, T)
-    X[:] = 2.0 * T
+    _scaled_copy(T, X, 2.0)
     return True
 
 
@@ -735,9 +746,11 @@ def _log_series_many(R: Array, radius: float) -> tuple[Array, Array, bool]:
     (:func:`_log_near_identity`)."""
     X = np.zeros_like(R)
     done = np.zeros(R.shape[0], dtype=np.bool_)
+    every = True
     for b in range(R.shape[0]):
         done[b] = _log_near_identity(R[b], X[b], radius)
-    return X, done, done.all()
+        every = every and done[b]
+    return X, done, every
 
 
 @_jit
@@ -745,9 +758,9 @@ def _log_quotient_many(A: Array, B: Array, radius: float) -> tuple[Array, bool]:
     """``log(A[i]⁻¹ B[i])`` (``Na`` or ``Nb`` 1 or equal) where all quotients are within
     ``radius`` of I: ``(X, True)``; ``(_, False)`` as soon as one is not."""
     N, n = max(A.shape[0], B.shape[0]), A.shape[1]
-    X = np.empty((N, n, n))
+    X, Q = np.empty((N, n, n)), np.empty((n, n))
     for i in range(N):
-        Q = _lu_solve(A[min(i, A.shape[0] - 1)], B[min(i, B.shape[0] - 1)])
+        _lu_solve(A[min(i, A.shape[0] - 1)], B[min(i, B.shape[0] - 1)], Q)
         if not _log_near_identity(Q, X[i], radius):
             return X, False
     return X, True
@@ -875,6 +888,15 @@ def _project_sl_many(M: Array) -> Array:
     return out
 
 
+@_inline
+def _product(v: Array) -> float:
+    """``Π v_i`` of a vector."""
+    p = 1.0
+    for x in v:
+        p *= x
+    return p
+
+
 @_jit
 def _nearest_unimodular_diagonal(sig: Array, s_last: float) -> Array:
     """Positive ``d`` with ``Π d = 1`` minimising ``Σ (σ_i − s_i d_i)²`` (Proposition 1).
@@ -898,26 +920,30 @@ def _nearest_unimodular_diagonal(sig: Array, s_last: float) -> Array:
     n = len(sig)
     ds = np.empty(n - 1)
     x_star = max(0.0, 0.5 * s_last * sig[n - 1])
-    candidates = np.empty(0)
+    candidates, count = np.empty(130), 0      # ≤ 1 root above x*, ≤ 129 below (grid)
     if x_star < 1.0:
         f_star = _prop1_curve(sig, s_last, x_star, ds)[0] if x_star > 0.0 else -math.inf
         if f_star < 0.0:
-            candidates = np.array([_prop1_root(sig, s_last, x_star, 1.0, f_star, ds)])
+            candidates[0], count = _prop1_root(sig, s_last, x_star, 1.0, f_star, ds), 1
         elif f_star == 0.0:
-            candidates = np.array([x_star])
-    if s_last > 0 and np.prod(sig) > 2.0 and x_star > 0.0:
-        candidates = np.concatenate((candidates, _prop1_roots_below(sig, x_star, ds)))
+            candidates[0], count = x_star, 1
+    if s_last > 0 and _product(sig) > 2.0 and x_star > 0.0:
+        count = _prop1_roots_below(sig, x_star, ds, candidates, count)
     best, best_cost = np.empty(n), math.inf
-    for x in candidates:
+    for x in candidates[:count]:
         _prop1_curve(sig, s_last, x, ds)
         cost = (sig[n - 1] - s_last * x) ** 2
         for j in range(n - 1):
             cost += (sig[j] - ds[j]) ** 2
         if cost < best_cost:
-            best[:n - 1] = ds
+            for j in range(n - 1):
+                best[j] = ds[j]
             best[n - 1], best_cost = x, cost
     # Exact unit product: distribute the rounding of Π d over all coordinates.
-    return best * np.prod(best) ** (-1.0 / n)
+    scale = _product(best) ** (-1.0 / n)
+    for j in range(n):
+        best[j] *= scale
+    return best
 
 
 @_jit
@@ -946,7 +972,7 @@ def _prop1_root(sig: Array, s_last: float, lo: float, hi: float, f_lo: float,
                 ds: Array) -> float:
     """The root of ``F`` in the bracket ``[lo, hi]`` (``F(lo) = f_lo``): safeguarded Newton."""
     n = len(sig)
-    det = np.prod(sig)
+    det = _product(sig)
     x = min(max(sig[n - 1] / det ** (1.0 / n), lo), hi) if det > 0.0 else lo
     if not lo < x < hi:
         x = 0.5 * (lo + hi)
@@ -971,16 +997,16 @@ def _prop1_root(sig: Array, s_last: float, lo: float, hi: float, f_lo: float,
 
 
 @_jit
-def _prop1_roots_below(sig: Array, x_star: float, ds: Array) -> Array:
-    """The roots of ``F`` on ``(0, x*)`` (``s_n = +1``): sign changes on a 128-point grid."""
-    roots = np.empty(128)
-    count = 0
+def _prop1_roots_below(sig: Array, x_star: float, ds: Array, roots: Array, count: int) -> int:
+    """The roots of ``F`` on ``(0, x*)`` (``s_n = +1``): sign changes on a 128-point grid,
+    each polished by :func:`_prop1_root`; written to ``roots[count:]``, the new count returned.
+    """
     x_prev, f_prev = 0.0, -math.inf
     for i in range(1, 129):
         x = x_star * i / 128.0
         f = _prop1_curve(sig, 1.0, x, ds)[0]
-        if np.sign(f_prev) != np.sign(f):
+        if (f_prev > 0.0) - (f_prev < 0.0) != (f > 0.0) - (f < 0.0):     # sign change
             roots[count] = x if f == 0.0 else _prop1_root(sig, 1.0, x_prev, x, f_prev, ds)
             count += 1
         x_prev, f_prev = x, f
-    return roots[:count]
+    return count
