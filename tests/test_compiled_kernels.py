@@ -214,3 +214,10 @@ def test_rigid3_log_at_matches_the_composition_and_scipy():
     np.testing.assert_array_equal(g.log_at(a, X[2]), v[2])
     np.testing.assert_allclose(g.exp_at(a, v), X, rtol=0, atol=1e-13)
     assert g.log_at(X[:2], X[2:4]).shape == (2, 6)                  # batched base: generic
+
+
+def test_expm_propagates_nan():
+    """A NaN argument gives NaN, not a truncated series that looks finite (the checked
+    geodesic turns a NaN curve parameter into a ValueError from this)."""
+    assert np.isnan(K._expm(np.full((2, 3, 3), np.nan))).all()
+    assert np.isnan(K._expm(np.nan * np.zeros((3, 3)))).all()

@@ -33,8 +33,8 @@ EXP_SERIES_TOL = 1e-4
 #: backward error is at most this.
 NEG_SCALAR_TOL = 1e-12
 #: Inverse scaling and squaring: square roots until ``‖A − I‖_F`` is below this;
-#: the Gregory series then needs at most 17 terms (:func:`_log_series_many`, ``‖Y‖ ≤ 1/3``),
-#: ~35 µs — cheaper than one more square root (~70 µs by Denman–Beavers).
+#: the Gregory series then needs at most 17 terms (:func:`_log_near_identity`, ``‖Y‖ ≤ 1/3``),
+#: ~1 µs compiled, against ~70 µs for one more square root (Denman–Beavers, numpy).
 ISS_RADIUS = 0.5
 #: Denman–Beavers iteration: once ``‖M − I‖_F`` is below this, one more step
 #: (M → I quadratically) brings the square root to rounding level.
@@ -602,7 +602,7 @@ def _expm_into(X: Array, P: Array, taylor: Array, Y: Array, T: Array) -> None:
     scale = 2.0 ** -math.frexp(rho)[1] if rho > 1.0 else 1.0      # exact: a power of 2
     y = 0.5 * rho * scale                                           # ‖Y‖_F ≤ 1/2
     m, term = 0, y                      # degree m: tail ≤ y^(m+1)/(m+1)! / (1 − y/(m+2))
-    while m < 16 and term / (1.0 - y / (m + 2)) > SERIES_TOL:
+    while m < 16 and not term / (1.0 - y / (m + 2)) <= SERIES_TOL:     # NaN: degree 16
         m += 1
         term *= y / (m + 1)
     for i in range(n):

@@ -40,19 +40,22 @@ Numerics
   ``log A = f N``, ``f = atan2(√−q, c)/√−q`` or ``atanh(√q/c)/√q``. A real log
   exists iff ``q < 0`` or ``c > 0``, or ``A = −I`` (``log(−I) = (π, 0, 0)``, also
   returned within ``NEG_SCALAR_TOL`` of −I); otherwise :class:`NoRealLogError`.
-* SL(3) ``exp``: scaling and squaring of a Taylor polynomial, vectorised
+* SL(3) ``exp``: scaling and squaring of a Taylor polynomial, compiled
   (:func:`_expm`; the tests compare with ``scipy.linalg.expm``). ``log``:
-  inverse scaling and squaring — Denman–Beavers square roots until
+  inverse scaling and squaring — Denman–Beavers square roots (numpy) until
   ``‖A − I‖_F ≤ ISS_RADIUS``, each accepted only if its residual ``‖Y² − A‖``
-  is at rounding level, then the Gregory series; where a root fails (an
+  is at rounding level, then the Gregory series (compiled; near the identity,
+  the optimiser's case, it is all there is, and ``log(a⁻¹ b)`` is one compiled
+  call with the solve); where a root fails (an
   eigenvalue pair near −1: rotations by ≈ π and their conjugates) the real
   Schur form and the closed-form 2×2 log (:func:`_kernels._logm_schur3`). A
   rotation by exactly π gets the real log ±π·axis; a matrix without any real
   logarithm (distinct negative eigenvalues, a negative Jordan block) raises
   :class:`NoRealLogError` with that reason. Backward error ≤ 1e-10 relative
   (measured ~1e-15) up to π − 1e-9 (tests/test_group_edges.py, against scipy).
-* ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly; see
-  :func:`_kernels._nearest_unimodular_diagonal`. ``method="normalize"`` is (24)–(25).
+* ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly, compiled
+  (SVD and root finding); see :func:`_kernels._nearest_unimodular_diagonal`.
+  ``method="normalize"`` is (24)–(25).
 * ``check``: ``|det − 1| ≤ tol · max(1, ‖A‖_F ‖cof A‖_F / n)``, relative to the
   entries (see :meth:`_SpecialLinear.check`).
 
