@@ -579,7 +579,7 @@ class _Run:
 
     def set_simplex(self, X, E, F, order=None, edges=None):
         """Sort by f (``np.argsort``, scipy's ties) and measure; ``edges`` if already known."""
-        order = np.argsort(F) if order is None else order
+        order = F.argsort() if order is None else order
         self.X, self.F = X[order], F[order]
         self.E = self.X if self.chart is None else E[order]    # the elements are the points
         self.edges = self.g.log_at(self.X[0], self.X[1:]) if edges is None else edges
@@ -711,7 +711,7 @@ class _Run:
         else:
             E = self.E.copy()
             E[-1] = e
-        order = np.argsort(F)
+        order = F.argsort()      # np.argsort without its Python wrapper
         edges = None
         if order[0] == 0:                 # edges[i − 1] = log_at(x_1, X[i]), re-sorted
             edges = np.concatenate([self.edges[:-1], self.g.log_at(X[0], x[None])])
