@@ -221,3 +221,30 @@ def test_expm_propagates_nan():
     geodesic turns a NaN curve parameter into a ValueError from this)."""
     assert np.isnan(K._expm(np.full((2, 3, 3), np.nan))).all()
     assert np.isnan(K._expm(np.nan * np.zeros((3, 3)))).all()
+
+
+def test_sl3_log_at_and_trial_points_near_and_far_from_identity():
+    """``log(a⁻¹ b)`` by the one compiled call (near I) and by the square-root path (far),
+    and the trial points ``a exp(t X)``, against scipy's logm / expm."""
+    from liegeo import SL3
+
+    g = SL3()
+    rng = np.random.default_rng(90)
+    a = g.random(rng, scale=0.3)
+    near = a @ g.exp(0.02 * rng.standard_normal((4, 8)))       # ‖a⁻¹b − I‖ ≈ 0.1
+    far = a @ g.exp(0.6 * rng.standard_normal((4, 8)))         # ‖a⁻¹b − I‖ > 1/2
+    for b in (near, far):
+        Q = np.linalg.solve(a, b)
+        ref = np.array([scipy.linalg.logm(q).real for q in Q])
+        # well-conditioned logs of moderate matrices: both methods ~1e-15 relative
+        assert _rel(g.hat(g.log_at(a, b)), ref) <= 1e-12
+        # the logs themselves: batch = elements (vee's BLAS product may differ in one ulp)
+        np.testing.assert_array_equal(g._log_quotient(a, b[1]), g._log_quotient(a, b)[1])
+    X = scipy.linalg.logm(np.linalg.solve(a, near[0])).real
+    t = np.array([-1.0, -2.0, -0.5, 0.5])
+    pts = g.geodesic(a, near[0], t)
+    assert _rel(pts, np.array([a @ scipy.linalg.expm(s * X) for s in t])) <= 1e-13
+    np.testing.assert_array_equal(g.geodesic(a, near[0], 0.5), pts[3])
+    batched = g.geodesic(a, near[0], t[:, None])                # t (4, 1): the general path
+    assert batched.shape == (4, 1, 3, 3)
+    assert _rel(batched[:, 0], pts) <= 1e-14
