@@ -40,9 +40,9 @@ def test_exp_log_round_trip_to_1e14_at_every_angle(angle, batched):
     # R from scipy's quaternion route: an independent, accurate construction.
     axes = unit_axes(100, seed=1)
     R = Rotation.from_rotvec(angle * axes).as_matrix()
-    if batched:      # 100 > _LOOP_MAX: the vectorised kernels
+    if batched:      # one compiled call over the batch
         back = SO3_.exp(SO3_.log(R))
-    else:            # the scalar kernels
+    else:            # one call per element
         back = np.array([SO3_.exp(SO3_.log(r)) for r in R])
     # Issue requirement 1e-14; measured ≤ 1.5e-15 at every angle.
     assert fro(back - R).max() <= 1e-14
@@ -96,7 +96,7 @@ def random_rotvecs(n, max_angle, seed):
     return unit_axes(n, seed) * rng.uniform(0.0, max_angle, (n, 1))
 
 
-@pytest.mark.parametrize("n", [5, 400], ids=["scalar-kernels", "vectorised-kernels"])
+@pytest.mark.parametrize("n", [5, 400], ids=["small-batch", "large-batch"])
 def test_exp_log_agree_with_scipy_away_from_pi(n):
     w = random_rotvecs(n, np.pi - 1e-3, seed=5)
     R = Rotation.from_rotvec(w).as_matrix()
@@ -110,25 +110,6 @@ def test_exp_agrees_with_the_matrix_exponential():
     for w in random_rotvecs(20, 3.0, seed=6):
         # expm (Padé) is accurate to ~1e-15 on these small matrices.
         np.testing.assert_allclose(SO3_.exp(w), expm(SO3_.hat(w)), rtol=0, atol=1e-14)
-
-
-def test_scalar_and_vectorised_kernels_agree():
-    w = np.concatenate([random_rotvecs(60, np.pi, seed=7), np.zeros((1, 3)),
-                        np.pi * unit_axes(4, seed=8)])
-    R = Rotation.from_rotvec(w).as_matrix()
-    R[-4:] = 2.0 * (w[-4:, :, None] * w[-4:, None, :]) / np.pi ** 2 - np.eye(3)  # exact π
-    one_log = np.array([rot._log_so3_one(r) for r in R.tolist()])
-    one_exp = np.array([rot._exp_so3_one(v) for v in w.tolist()])
-    # Same expressions, numpy vs math library ufuncs: a few ulp apart.
-    np.testing.assert_allclose(rot._log_so3_many(R), one_log, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(rot._exp_so3_many(w), one_exp, rtol=0, atol=1e-15)
-    theta = np.linspace(-4.0, 4.0, 9)[:, None]
-    np.testing.assert_allclose(rot._exp_so2_many(theta),
-                               [rot._exp_so2_one(t) for t in theta.tolist()], rtol=0, atol=1e-16)
-    # SO(2) log has no scalar twin (the vectorised form is as fast, PERFORMANCE.md);
-    # against atan2 of the angle itself:
-    np.testing.assert_allclose(rot._log_so2(rot._exp_so2_many(theta))[:, 0],
-                               np.angle(np.exp(1j * theta[:, 0])), rtol=0, atol=4e-16)
 
 
 def test_batch_shapes_are_kept():

@@ -40,19 +40,22 @@ Numerics
   ``log A = f N``, ``f = atan2(√−q, c)/√−q`` or ``atanh(√q/c)/√q``. A real log
   exists iff ``q < 0`` or ``c > 0``, or ``A = −I`` (``log(−I) = (π, 0, 0)``, also
   returned within ``NEG_SCALAR_TOL`` of −I); otherwise :class:`NoRealLogError`.
-* SL(3) ``exp``: scaling and squaring of a Taylor polynomial, vectorised
+* SL(3) ``exp``: scaling and squaring of a Taylor polynomial, compiled
   (:func:`_expm`; the tests compare with ``scipy.linalg.expm``). ``log``:
-  inverse scaling and squaring — Denman–Beavers square roots until
+  inverse scaling and squaring — Denman–Beavers square roots (numpy) until
   ``‖A − I‖_F ≤ ISS_RADIUS``, each accepted only if its residual ``‖Y² − A‖``
-  is at rounding level, then the Gregory series; where a root fails (an
+  is at rounding level, then the Gregory series (compiled; near the identity,
+  the optimiser's case, it is all there is, and ``log(a⁻¹ b)`` is one compiled
+  call with the solve); where a root fails (an
   eigenvalue pair near −1: rotations by ≈ π and their conjugates) the real
   Schur form and the closed-form 2×2 log (:func:`_kernels._logm_schur3`). A
   rotation by exactly π gets the real log ±π·axis; a matrix without any real
   logarithm (distinct negative eigenvalues, a negative Jordan block) raises
   :class:`NoRealLogError` with that reason. Backward error ≤ 1e-10 relative
   (measured ~1e-15) up to π − 1e-9 (tests/test_group_edges.py, against scipy).
-* ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly; see
-  :func:`_nearest_unimodular_diagonal`. ``method="normalize"`` is (24)–(25).
+* ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly, compiled
+  (SVD and root finding); see :func:`_kernels._nearest_unimodular_diagonal`.
+  ``method="normalize"`` is (24)–(25).
 * ``check``: ``|det − 1| ≤ tol · max(1, ‖A‖_F ‖cof A‖_F / n)``, relative to the
   entries (see :meth:`_SpecialLinear.check`).
 
@@ -70,21 +73,28 @@ from numpy.typing import ArrayLike
 
 from liegeo.errors import NoRealLogError
 from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
+    _TAYLOR,
     DB_MAXITER,
     DB_TOL,
     EXP_SERIES_TOL,
     ISS_RADIUS,
     NEG_SCALAR_TOL,
     SQRT_RESIDUAL_TOL,
+    _batch3,
+    _broadcast3,
+    _curve_points,
     _exp_sl2,
     _exp_so3,
     _expm,
     _fro,
     _hat_so3,
+    _left_divide,
+    _log_quotient_many,
     _log_sl2,
     _log_so3,
     _logm_real,
-    _nearest_unimodular_diagonal,
+    _project_sl_many,
+    _solve_many,
     _swap,
     _vee_so3,
 )
@@ -156,6 +166,9 @@ class _SpecialLinear(LieGroup):
         self.dim = n * n - 1
         self.shape = (n, n)
         self.name = f"SL{n}"
+        H = self._hat(np.eye(self.dim)).reshape(self.dim, n * n)
+        #: Gram matrix ``tr(hat(e_i)ᵀ hat(e_j))`` of the basis: ``‖hat(v)‖_F² = vᵀ G v``.
+        self._gram = H @ H.T
 
     # ----------------------------------------------------------------- algebra
     def identity(self) -> Array:
@@ -174,9 +187,12 @@ class _SpecialLinear(LieGroup):
         return self._hat(self._check_coords(v))
 
     def norm(self, v: ArrayLike) -> Array:
-        """``‖hat(v)‖_F`` (the base class's), without re-checking coordinates when unchecked."""
-        X = self._hat(self._coords(v))
-        return np.sqrt(np.sum(X * X, axis=(-2, -1)))
+        """``‖hat(v)‖_F = √(vᵀ G v)`` with the basis' Gram matrix ``G`` (MATH.md eqs. 6, 10).
+
+        The coordinates are not re-checked on the unchecked view.
+        """
+        v = self._coords(v)
+        return np.sqrt(np.add.reduce((v @ self._gram) * v, axis=-1))
 
     def vee(self, X: ArrayLike, tol: float = CHECK_TOL) -> Array:
         """Coordinates ``(..., dim)`` of the traceless matrix ``X``.
@@ -235,7 +251,7 @@ class _SpecialLinear(LieGroup):
 
     def _log_or_raise(self, A: Array) -> Array:
         X, ok = self._log_matrix(A)
-        if not np.all(ok):
+        if not np.asarray(ok).all():
             bad = np.flatnonzero(~np.asarray(ok).ravel())
             first = A.reshape(-1, self.n, self.n)[bad[0]]
             raise NoRealLogError(
@@ -253,7 +269,7 @@ class _SpecialLinear(LieGroup):
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Direction ``log(base⁻¹ x)`` from ``base`` to ``x``; may raise NoRealLogError."""
         base, x = self._member(base), self._member(x)
-        return self._vee(self._log_or_raise(np.linalg.solve(base, np.asarray(x, dtype=float))))
+        return self._vee(self._log_quotient(base, x))
 
     def distance(self, a: ArrayLike, b: ArrayLike) -> Array:
         """``‖log(a⁻¹ b)‖_F`` (MATH.md §2, **choice**).
@@ -269,8 +285,7 @@ class _SpecialLinear(LieGroup):
         ``a``, ``b``: ``(..., n, n)``; returns ``(...)``. A non-member raises
         NotInGroupError (not on :attr:`unchecked`).
         """
-        return self._guarded(lambda: _fro(self._log_or_raise(
-            np.linalg.solve(a, np.asarray(b, dtype=float)))), a, b)
+        return self._guarded(lambda: _fro(self._log_quotient(a, b)), a, b)
 
     def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike,
                  kind: str = "subgroup") -> Array:
@@ -294,10 +309,7 @@ class _SpecialLinear(LieGroup):
         t = np.asarray(t, dtype=float)
         a = np.asarray(a, dtype=float)
         if kind == "subgroup":
-            def curve():
-                X = self._log_or_raise(np.linalg.solve(a, np.asarray(b, dtype=float)))
-                return np.matmul(a, self._exp(t[..., None, None] * X))
-            return self._guarded(curve, a, b)
+            return self._guarded(lambda: self._curve(a, self._log_quotient(a, b), t), a, b)
         if kind == "riemannian":
             X = self.hat(self.riemannian_log(a, b))
             return _riemannian_curve(a, X, t)
@@ -320,7 +332,7 @@ class _SpecialLinear(LieGroup):
         """
         a = self._member(a)
         b = self._member(b)
-        B = np.linalg.solve(a, b)
+        B = _left_divide(a, b)
         X0, ok = self._log_matrix(B)
         v0 = self._vee(X0) if ok else np.zeros(self.dim)
 
@@ -391,7 +403,7 @@ class _SpecialLinear(LieGroup):
             Frobenius norm, for any ``m`` (``det m`` of either sign, even 0):
             ``U S D Vᵀ`` from the SVD ``m = U Σ Vᵀ``,
             ``S = diag(1, …, 1, sign det(UVᵀ))``, D positive diagonal with
-            det 1 minimising ``Σ (σ_i − s_i d_i)²``. ~30 µs for 3×3.
+            det 1 minimising ``Σ (σ_i − s_i d_i)²``. ~5 µs for 3×3 (compiled).
             ``"normalize"``: the cheap projection (24)–(25) ``m / det(m)^(1/n)``,
             close to optimal only when ``det m ≈ 1``; needs ``det m > 0``.
 
@@ -418,18 +430,7 @@ class _SpecialLinear(LieGroup):
             return m / (det ** (1.0 / self.n))[..., None, None]
         if method != "optimal":
             raise ValueError(f"method must be 'optimal' or 'normalize', got {method!r}")
-        U, sig, Vt = np.linalg.svd(m)
-        if m.ndim == 2:                         # one matrix: no batch bookkeeping (~10 µs)
-            s = -1.0 if np.linalg.det(U @ Vt) < 0.0 else 1.0
-            d = _nearest_unimodular_diagonal(sig.tolist(), s)
-            d[-1] *= s
-            return (U * d) @ Vt
-        s_last = np.where(np.linalg.det(U) * np.linalg.det(Vt) < 0, -1.0, 1.0)
-        D = np.empty_like(sig)
-        for i in np.ndindex(sig.shape[:-1]):
-            D[i] = _nearest_unimodular_diagonal(sig[i].tolist(), float(s_last[i]))
-        D[..., -1] *= s_last
-        return (U * D[..., None, :]) @ Vt
+        return _project_sl_many(_batch3(m)).reshape(m.shape)
 
     def check(self, x: ArrayLike, tol: float = CHECK_TOL) -> Array:
         """Validate ``x`` ``(..., n, n)``: shape, finite entries, det x = 1 to ``tol`` (relative).
@@ -454,6 +455,14 @@ class _SpecialLinear(LieGroup):
         return x
 
     # -------------------------------------------------- per-n implementations
+    def _log_quotient(self, a: Array, b: Array) -> Array:
+        """``log(a⁻¹ b)`` as matrices ``(..., n, n)``; NoRealLogError where there is none."""
+        return self._log_or_raise(_left_divide(a, b))
+
+    def _curve(self, a: Array, X: Array, t: Array) -> Array:
+        """``a · exp(t X)``: ``(n, n)`` or ``(m, n, n)`` for ``t`` ``()`` or ``(m,)``."""
+        return np.matmul(a, self._exp(t[..., None, None] * X))
+
     def _hat(self, v: Array) -> Array:
         raise NotImplementedError
 
@@ -598,6 +607,24 @@ class SL3(_SpecialLinear):
 
     def _log_matrix(self, A: Array) -> tuple[Array, Array]:
         return _logm_real(A)
+
+    def _log_quotient(self, a: Array, b: Array) -> Array:
+        """``log(a⁻¹ b)``: one compiled call (solve and series, :func:`_log_quotient_many`)
+        when every quotient is within ``ISS_RADIUS`` of I (the optimiser's case); the
+        general :func:`_logm_real` otherwise."""
+        a3, b3, shape = _broadcast3(a, b)
+        X, near = _log_quotient_many(a3, b3, ISS_RADIUS)
+        if not near:
+            X = self._log_or_raise(_solve_many(a3, b3))
+        return X.reshape(shape)
+
+    def _curve(self, a: Array, X: Array, t: Array) -> Array:
+        """``a · exp(t X)``, one compiled call (:func:`_curve_points`) for one ``a`` and
+        ``X`` and ``t`` of at most one axis (the optimiser's trial points)."""
+        if a.ndim != 2 or X.ndim != 2 or t.ndim > 1:
+            return super()._curve(a, X, t)
+        out = _curve_points(np.ascontiguousarray(a), X, np.atleast_1d(t), _TAYLOR)
+        return out[0] if t.ndim == 0 else out
 
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         """Iwasawa element ``K D N`` of ``q = (w1, w2, w3, a1, a2, b1, b2, b3)``."""
