@@ -132,12 +132,37 @@ def _bin(v, lo, scale, bins):
     return min(int(x), bins - 1)
 
 
+@njit(inline="always", cache=True)
+def _count(hist, row, v, lo, scale, bins, parzen, w):
+    """Add one sample of moving value ``v`` to row ``row`` of the flat joint histogram.
+
+    Plain: 1 to its bin (:func:`_bin`). Parzen: the cubic B-spline window
+    ``β³(x − k − ½)`` at the bin coordinate ``x = (v − lo)·scale`` to the
+    four bins ``k`` it reaches, those beyond either end added to the end bin
+    (as ``parzen_weights`` does).
+    """
+    if not parzen:
+        hist[row * bins + _bin(v, lo, scale, bins)] += 1.0
+        return
+    x = (np.float64(np.float32(v)) - lo) * scale
+    if not x >= -2.0:                         # all four taps below bin 0 (also NaN)
+        x = -2.0
+    elif x > bins + 2.0:                      # all four above the last bin
+        x = bins + 2.0
+    u = x - 0.5
+    f = int(np.floor(u))
+    _weights(u - f, 3, w)
+    for a in range(4):
+        k = min(max(f - 1 + a, 0), bins - 1)
+        hist[row * bins + k] += w[a]
+
+
 @njit(cache=True, nogil=True)
 def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
-              tol):
+              tol, parzen):
     n0, n1 = coeffs.shape
-    hist = np.zeros(bins * bins, np.int64)
-    w0, w1 = np.empty(4), np.empty(4)
+    hist = np.zeros(bins * bins)
+    w0, w1, wp = np.empty(4), np.empty(4), np.empty(4)
     i0, i1 = np.empty(4, np.intp), np.empty(4, np.intp)
     for p in range(points.shape[1]):
         x, y = points[0, p], points[1, p]
@@ -154,16 +179,16 @@ def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
             v = _sum_2d(coeffs, w0, w1, i0, i1, 4)
         else:
             v = _sum_2d(coeffs, w0, w1, i0, i1, 2)
-        hist[fixed_bins[p] * bins + _bin(v, lo, scale, bins)] += 1
+        _count(hist, fixed_bins[p], v, lo, scale, bins, parzen, wp)
     return hist
 
 
 @njit(cache=True, nogil=True)
 def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
-              tol):
+              tol, parzen):
     n0, n1, n2 = coeffs.shape
-    hist = np.zeros(bins * bins, np.int64)
-    w0, w1, w2 = np.empty(4), np.empty(4), np.empty(4)
+    hist = np.zeros(bins * bins)
+    w0, w1, w2, wp = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     i0, i1, i2 = np.empty(4, np.intp), np.empty(4, np.intp), np.empty(4, np.intp)
     for p in range(points.shape[1]):
         x, y, z = points[0, p], points[1, p], points[2, p]
@@ -184,13 +209,14 @@ def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
             v = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, 4)
         else:
             v = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, 2)
-        hist[fixed_bins[p] * bins + _bin(v, lo, scale, bins)] += 1
+        _count(hist, fixed_bins[p], v, lo, scale, bins, parzen, wp)
     return hist
 
 
 def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
                 fixed_bins: NDArray[np.intp], matrix: NDArray, spacing, valid: NDArray | None,
-                order: int, moving_range: tuple[float, float], bins: int) -> NDArray[np.int64]:
+                order: int, moving_range: tuple[float, float], bins: int,
+                parzen: bool = False) -> NDArray:
     """Joint histogram ``(bins, bins)`` of fixed bins and the warped moving image's bins.
 
     Parameters
@@ -212,11 +238,16 @@ def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
     moving_range : (lo, hi)
         The moving image's intensity range, binned into ``bins`` equal bins.
     bins : int
+    parzen : bool
+        Spread each sample over the moving bins with the cubic B-spline
+        window (:func:`liegeo.mutual_information.parzen_weights`) instead of
+        counting it in one bin.
 
     Returns
     -------
-    ndarray of int64, shape ``(bins, bins)``
-        Counts over the samples that map inside (all zero for zero overlap).
+    ndarray, shape ``(bins, bins)``
+        int64 counts over the samples that map inside (all zero for zero
+        overlap); with ``parzen``, float64 window weights (each sample adds 1).
     """
     d = points.shape[0]
     scale = 1.0 / np.asarray(spacing, dtype=float)
@@ -229,8 +260,10 @@ def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
         valid = np.ones((1,) * d, np.bool_)
     kernel = _joint_3d if d == 3 else _joint_2d
     hist = kernel(coeffs, valid, use_valid, points, fixed_bins, A, b, int(order),
-                  np.float32(lo), np.float32(bins / (hi - lo)), int(bins), EDGE_TOL)
-    return hist.reshape(bins, bins)
+                  np.float32(lo), np.float32(bins / (hi - lo)), int(bins), EDGE_TOL,
+                  bool(parzen))
+    hist = hist.reshape(bins, bins)
+    return hist if parzen else hist.astype(np.int64)   # whole counts: exact in float64
 
 
 __all__ = ["fused_joint"]

@@ -46,8 +46,72 @@ def bin_index(values: NDArray, lo: float, hi: float, bins: int) -> NDArray[np.in
     return idx
 
 
+#: Names of the joint-histogram estimators of :class:`MutualInformation`.
+HISTOGRAMS = ("plain", "parzen")
+
+
+def check_histogram(histogram: object) -> str:
+    """``histogram`` if it names an estimator of :data:`HISTOGRAMS`, else ``ValueError``."""
+    if not isinstance(histogram, str) or histogram not in HISTOGRAMS:
+        raise ValueError(f"histogram must be one of {', '.join(map(repr, HISTOGRAMS))}, "
+                         f"got {histogram!r}")
+    return histogram
+
+
+def parzen_weights(values: NDArray, lo: float, hi: float, bins: int
+                   ) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """Cubic B-spline Parzen window of each value over ``bins`` equal bins of ``[lo, hi]``.
+
+    With the bin coordinate ``x = (v − lo) · bins / (hi − lo)`` and bin ``k``
+    centred at ``k + ½``, value ``v`` puts ``β³(x − k − ½)`` into bin ``k``
+    (``β³`` the cubic B-spline, support ``(−2, 2)``, partition of unity);
+    the taps beyond either end go to the end bin, so each value adds exactly
+    1 in all. The weights are C² in ``v`` (Thévenaz & Unser 2000; Mattes et
+    al. 2003), so a histogram of them is smooth in the pose, where plain
+    bins make a staircase.
+
+    Parameters
+    ----------
+    values : ndarray, shape ``(N,)``
+    lo, hi : float
+        The intensity range; ``lo`` and ``bins / (hi − lo)`` are rounded to
+        float32 first, as the plain bins and the fused kernel do.
+    bins : int
+
+    Returns
+    -------
+    idx : ndarray of intp, shape ``(4, N)``
+        The four bins each value reaches (clipped to ``0 … bins − 1``).
+    weights : ndarray of float64, shape ``(4, N)``
+        Their weights; each column sums to 1.
+    """
+    lo32, scale32 = np.float32(lo), np.float32(bins / (hi - lo))
+    x = (np.asarray(values, np.float32).astype(np.float64) - float(lo32)) * float(scale32)
+    u = np.clip(np.nan_to_num(x, nan=-2.0), -2.0, bins + 2.0) - 0.5   # beyond: all in an end bin
+    f = np.floor(u)
+    t = u - f
+    s = 1.0 - t
+    weights = np.stack([s ** 3 / 6.0, (3.0 * t ** 3 - 6.0 * t ** 2 + 4.0) / 6.0,
+                        (-3.0 * t ** 3 + 3.0 * t ** 2 + 3.0 * t + 1.0) / 6.0, t ** 3 / 6.0])
+    idx = f.astype(np.intp)[None, :] + np.arange(-1, 3)[:, None]
+    np.clip(idx, 0, bins - 1, out=idx)
+    return idx, weights
+
+
+def parzen_joint_histogram(ia: NDArray[np.intp], values: NDArray, lo: float, hi: float,
+                           bins: int) -> NDArray[np.float64]:
+    """Joint histogram ``(bins, bins)``: fixed bins ``ia`` × the Parzen window of ``values``.
+
+    The fixed image's side is its plain bin (zero-order window: the fixed
+    samples do not move); the moving side is :func:`parzen_weights`.
+    """
+    idx, weights = parzen_weights(values, lo, hi, bins)
+    flat = (np.asarray(ia, np.intp)[None, :] * bins + idx).ravel()
+    return np.bincount(flat, weights=weights.ravel(), minlength=bins * bins).reshape(bins, bins)
+
+
 def _entropy(counts: NDArray) -> float:
-    """Entropy in nats of a histogram of counts (zero bins contribute nothing)."""
+    """Entropy in nats of a histogram of counts or weights (zero bins contribute nothing)."""
     c = counts[counts > 0].astype(float)
     n = c.sum()
     return float(np.log(n) - np.dot(c, np.log(c)) / n)
@@ -188,6 +252,13 @@ class MutualInformation:
         Fixed-image voxels eligible for sampling.
     seed : int
         Seed of the voxel subset.
+    histogram : {"plain", "parzen"}
+        How a sample enters the joint histogram. ``"plain"``: one count in the
+        bin of its moving value, so MI is a fine staircase in the pose.
+        ``"parzen"``: the moving value spread over four bins by a cubic
+        B-spline window (:func:`parzen_weights`; the fixed side stays a plain
+        bin), so MI is C¹ in the pose (Mattes et al. 2003), at ~10 % more
+        time per sample.
     fast : bool or None
         The backend. ``False``: the numpy reference. ``True``: the fused
         kernel (numba), tested against the reference in
@@ -211,12 +282,13 @@ class MutualInformation:
 
     def __init__(self, fixed: Image, moving: Image, bins: int = 32, order: int = 3,
                  sampling: float | int | None = None, mask: ArrayLike | None = None,
-                 seed: int = 0, fast: bool | None = None):
+                 seed: int = 0, fast: bool | None = None, histogram: str = "plain"):
         from liegeo.warp import spline_coefficients
 
         fixed, moving = as_image(fixed), as_image(moving)
         self.ndim = check_same_ndim(fixed, moving)
         self.bins, self.order = check_bins(bins), check_order(order)
+        self.histogram = check_histogram(histogram)
         if fast not in (None, True, False):
             raise ValueError(f"fast must be None, True or False, got {fast!r}")
         self.fixed, self.moving = fixed, moving
@@ -268,11 +340,12 @@ class MutualInformation:
         """Fraction of the sampled fixed voxels that ``matrix`` maps inside the moving image."""
         return float(self.moving_indices(matrix)[1].mean())
 
-    def joint(self, matrix: NDArray) -> NDArray[np.intp]:
+    def joint(self, matrix: NDArray) -> NDArray:
         """Joint histogram ``(bins, bins)`` of fixed and moving∘T over the overlap.
 
-        The matrix is checked (shape ``(d+1, d+1)``, finite) once, then the
-        backend chosen at construction counts.
+        Integer counts (``histogram="plain"``) or float64 window weights
+        (``"parzen"``, each sample adding 1). The matrix is checked (shape
+        ``(d+1, d+1)``, finite) once, then the backend chosen at construction counts.
         """
         m = np.asarray(matrix, dtype=float)
         d = self.ndim
@@ -328,9 +401,11 @@ class NumpyJoint:
         everywhere = bool(inside.all())         # the common case: skip two copies
         values = map_coordinates(mi._coeffs, j if everywhere else j[:, inside],
                                  order=mi.order, mode="mirror", prefilter=False)
-        ib = bin_index(values, *mi.moving_range, mi.bins)
         fixed_bins = mi.fixed_bins[part]
-        return joint_histogram(fixed_bins if everywhere else fixed_bins[inside], ib, mi.bins)
+        fixed_bins = fixed_bins if everywhere else fixed_bins[inside]
+        if mi.histogram == "parzen":
+            return parzen_joint_histogram(fixed_bins, values, *mi.moving_range, mi.bins)
+        return joint_histogram(fixed_bins, bin_index(values, *mi.moving_range, mi.bins), mi.bins)
 
 
 class FusedJoint:
@@ -358,7 +433,7 @@ class FusedJoint:
         mi = self.mi
         return _sum_in_threads(lambda slab: self._kernel(
             mi._coeffs, slab[0], slab[1], matrix, mi.moving.spacing, self._valid, mi.order,
-            mi.moving_range, mi.bins), self.slabs)
+            mi.moving_range, mi.bins, mi.histogram == "parzen"), self.slabs)
 
 
 #: Below this many samples one thread evaluates; above it the samples are split
@@ -403,5 +478,6 @@ def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> 
     return np.sort(rng.choice(flat, size=n, replace=False))
 
 
-__all__: Sequence[str] = ["FusedJoint", "MutualInformation", "NumpyJoint", "bin_index", "entropies",
-                          "entropies_from_indices", "mutual_information"]
+__all__: Sequence[str] = ["FusedJoint", "HISTOGRAMS", "MutualInformation", "NumpyJoint",
+                          "bin_index", "check_histogram", "entropies", "entropies_from_indices",
+                          "mutual_information", "parzen_joint_histogram", "parzen_weights"]

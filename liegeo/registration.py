@@ -44,7 +44,7 @@ from liegeo.groups import GROUPS, by_name
 from liegeo.groups.base import LieGroup
 from liegeo.history import IterationRecord
 from liegeo.image import Image, as_image
-from liegeo.mutual_information import MutualInformation
+from liegeo.mutual_information import MutualInformation, check_histogram
 from liegeo.nelder_mead import NelderMeadResult, nelder_mead
 from liegeo.validation import (
     check_bins,
@@ -100,6 +100,10 @@ REFINE_STEP = 0.25
 #: of mass mislead (benchmarks/bench_initialise.py: off-centre crops, identity
 #: 14/24, moments 12/24). Groups with no translation start at the identity.
 DEFAULT_INIT = ("identity", "moments")
+
+#: Joint-histogram estimator of :func:`register`'s MI by default
+#: (:data:`liegeo.mutual_information.HISTOGRAMS`).
+DEFAULT_HISTOGRAM = "plain"
 
 
 def _stages(group: str | LieGroup | type[LieGroup], ndim: int) -> list[LieGroup]:
@@ -484,6 +488,7 @@ class _Problem:
     L: float
     evaluators: dict[int, MutualInformation] = field(default_factory=dict)
     coarse_sampling: float | int | None = None      # None: ``sampling`` on every level
+    histogram: str = "plain"                        # MutualInformation's estimator
     starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
     extra_nfev: int = 0                             # evaluations of the starts not kept
 
@@ -513,7 +518,8 @@ class _Problem:
                 order=self.order if step.finest else 1,
                 sampling=self.sampling if step.finest or self.coarse_sampling is None
                 else self.coarse_sampling,
-                mask=_downsample_mask(self.mask, self.fixed, f), seed=self.seed + f)
+                mask=_downsample_mask(self.mask, self.fixed, f), seed=self.seed + f,
+                histogram=self.histogram)
         return self.evaluators[f]
 
 
@@ -524,7 +530,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
              sampling: float | int | None = None, init: ArrayLike | str | None = None,
              steps: float | ArrayLike | None = None, seed: int = 0, progress: bool = True,
              xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int = 3,
-             mask: ArrayLike | None = None, check_optimum: bool = True) -> RegistrationResult:
+             mask: ArrayLike | None = None, check_optimum: bool = True,
+             histogram: str = DEFAULT_HISTOGRAM) -> RegistrationResult:
     """Register ``moving`` to ``fixed`` by maximising mutual information (eq. 48).
 
     Parameters
@@ -538,18 +545,17 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     method : {"geometric", "local"}
         Nelder–Mead on the group, or the paper's baseline: the classical
         algorithm on the group's first chart (Euler angles, Iwasawa, …).
-    bins : int
-        Histogram bins per image, 2 … :data:`liegeo.validation.MAX_BINS`.
+    bins, histogram : int; {"plain", "parzen"}
+        Bins per image (2 … :data:`liegeo.validation.MAX_BINS`) and MI's estimator
+        (:class:`~liegeo.mutual_information.MutualInformation`; :data:`DEFAULT_HISTOGRAM`).
     order : {1, 3}
         Interpolation of the moving image at the finest level (3: cubic B-spline).
     levels : sequence of int, optional
-        Downsampling factors, coarse to fine (default ``(2, 1)``; see
-        :func:`make_plan`), each leaving ≥ :data:`liegeo.validation.MIN_LEVEL_VOXELS`
-        voxels per axis.
+        Downsampling factors, coarse to fine (default ``(2, 1)``; :func:`make_plan`),
+        each leaving ≥ :data:`liegeo.validation.MIN_LEVEL_VOXELS` voxels per axis.
     sampling, seed : float or int, optional; int
-        Fixed voxels per level (fraction or count; default :data:`DEFAULT_SAMPLES`
-        on the finest level, :data:`COARSE_SAMPLES` on coarser ones) and the
-        seed of their subsets.
+        Fixed voxels per level (fraction or count; default :data:`DEFAULT_SAMPLES` on the
+        finest level, :data:`COARSE_SAMPLES` on coarser ones) and their subsets' seed.
     init : array_like, shape ``(d+1, d+1)``, or str, optional
         Start (mm) of the first stage: the matrix of one of its elements, or how
         to compute one from the images (:func:`liegeo.initialise.initial_transform`):
@@ -562,11 +568,10 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Start-simplex steps, search units (default :data:`DEFAULT_STEP`).
     progress : bool
         A tqdm bar on a terminal or in a notebook, else one line per run.
-    xtol_mm, maxiter : float; int, optional
-        The finest level stops at a simplex diameter of ``xtol_mm / L``; the
-        iteration cap per run (default: the optimiser's ``200·dim``).
-    rounds : int
-        Passes over the stages of a pipeline (:func:`make_plan`).
+    xtol_mm, maxiter, rounds : float; int, optional; int
+        The finest level stops at a simplex diameter of ``xtol_mm / L``; the iteration cap
+        per run (default: the optimiser's ``200·dim``); passes over the stages of a
+        pipeline (:func:`make_plan`).
     mask : array_like of bool, optional
         Fixed voxels used for MI (subsampled on coarse levels).
     check_optimum : bool
@@ -589,8 +594,10 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     """
     start = time.perf_counter()
     _check_flag("check_optimum", check_optimum)
+    histogram = check_histogram(histogram)             # before any work, as _prepare's checks
     problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
                                 sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask)
+    problem.histogram = histogram
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
         runs, reason = _run_plan(problem, plan, x, bar)
     if reason is None and check_optimum:
