@@ -386,7 +386,13 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
     from liegeo.groups import Rn, by_name
     from liegeo.image import as_image
     from liegeo.mutual_information import MutualInformation
-    from liegeo.registration import DEFAULT_SAMPLES, DEFAULT_STEP, XTOL_MM, rms_radius
+    from liegeo.registration import (
+        DEFAULT_HISTOGRAM,
+        DEFAULT_SAMPLES,
+        DEFAULT_STEP,
+        XTOL_MM,
+        rms_radius,
+    )
 
     fixed, moving = as_image(fixed), as_image(moving)
     g, d = by_name(group), fixed.ndim
@@ -397,7 +403,7 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
     # register() seeds level `factor` with seed + factor; one level: factor 1
     mi = MutualInformation(fixed, moving, bins=bins, order=order,
                            sampling=DEFAULT_SAMPLES[d] if sampling is None else sampling,
-                           seed=seed + 1)
+                           seed=seed + 1, histogram=DEFAULT_HISTOGRAM)
 
     def cost(a: NDArray) -> float:
         m = np.eye(d + 1)

@@ -78,8 +78,19 @@ XTOL_MM = 0.005
 DEFAULT_SAMPLES = {2: 2 ** 14, 3: 2 ** 15}
 
 #: Coarse levels only need to hand the next level a start within a fraction of
-#: a voxel: they stop at this many (coarse) voxels.
-COARSE_XTOL_VOXELS = 0.05
+#: a voxel: they stop at this many (coarse) voxels. 0.5 instead of 0.05 (with
+#: :data:`FINE_STEP` and the Parzen MI, issue 12): 30–40 % fewer coarse
+#: evaluations, the final error unchanged over 4 subset seeds on the five
+#: cases of benchmarks/bench_peers.py (docs/PERFORMANCE.md §6b).
+COARSE_XTOL_VOXELS = 0.5
+
+#: The finest level, when it follows a coarser one, starts its simplex at this
+#: fraction of the level-scaled step (:func:`make_plan`): it only refines the
+#: coarse answer. With the Parzen MI (smooth in the pose) 0.25 saved 25–50
+#: finest evaluations of ~140–190 at the same mean error over 4 seeds; with
+#: plain bins a small finest simplex stopped on a step of the staircase
+#: (docs/PERFORMANCE.md §6b).
+FINE_STEP = 0.25
 
 #: Fixed voxels sampled on the coarse levels when ``sampling`` is not given:
 #: their answer is only the next level's start. 3-D: 2¹³ instead of 2¹⁵ cut
@@ -102,8 +113,13 @@ REFINE_STEP = 0.25
 DEFAULT_INIT = ("identity", "moments")
 
 #: Joint-histogram estimator of :func:`register`'s MI by default
-#: (:data:`liegeo.mutual_information.HISTOGRAMS`).
-DEFAULT_HISTOGRAM = "plain"
+#: (:data:`liegeo.mutual_information.HISTOGRAMS`): the cubic B-spline Parzen
+#: window. Mean error over 4 subset seeds (with :data:`FINE_STEP` and
+#: :data:`COARSE_XTOL_VOXELS`; plain bins and the old stops in brackets): MNI
+#: 2 mm volume 0.015 (0.033) mm, BrainWeb T1/PD 0.031 (0.060), CT slice 0.004
+#: (0.012), T1/tissue crop 0.036 (0.041), MNI crop 0.012 (0.011), at 30–35 %
+#: fewer evaluations (docs/PERFORMANCE.md §6b).
+DEFAULT_HISTOGRAM = "parzen"
 
 
 def _stages(group: str | LieGroup | type[LieGroup], ndim: int) -> list[LieGroup]:
@@ -221,16 +237,18 @@ class Step:
 
 
 def make_plan(n_stages: int, levels: Sequence[int], steps: float | NDArray,
-              rounds: int = 1) -> list[Step]:
+              rounds: int = 1, fine: float = 1.0) -> list[Step]:
     """The runs of a registration, in order: every stage coarse to fine, then refinements.
 
     Each level starts from the previous level's answer, its steps scaled by
-    ``factor / levels[0]``. For a pipeline (``n_stages > 1``), ``rounds − 1``
-    more passes run every stage at the finest level with steps ×
-    :data:`REFINE_STEP`, the other stages held fixed: the SL stage cannot
-    move the rigid stage's translation, so the paper's single pass leaves its
-    error in place (0.40 mm on the CT slice with a 5 % stretch; 0.021 mm after
-    two passes, 0.023 mm after three — more passes change little).
+    ``factor / levels[0]``, and by ``fine`` more at the finest level when it
+    follows a coarser one (:func:`register` passes :data:`FINE_STEP`). For a
+    pipeline (``n_stages > 1``), ``rounds − 1`` more passes run every stage at
+    the finest level with steps × :data:`REFINE_STEP`, the other stages held
+    fixed: the SL stage cannot move the rigid stage's translation, so the
+    paper's single pass leaves its error in place (0.40 mm on the CT slice
+    with a 5 % stretch; 0.021 mm after two passes, 0.023 mm after three —
+    more passes change little).
 
     Examples
     --------
@@ -238,8 +256,9 @@ def make_plan(n_stages: int, levels: Sequence[int], steps: float | NDArray,
     [(0, 2), (0, 1), (1, 2), (1, 1), (0, 1), (1, 1)]
     """
     finest = levels[-1]
-    plan = [Step(k, f, steps * f / levels[0], f == finest) for k in range(n_stages)
-            for f in levels]
+    plan = [Step(k, f, steps * f / levels[0] * (fine if f == finest and len(levels) > 1
+                                                 else 1.0), f == finest)
+            for k in range(n_stages) for f in levels]
     if n_stages > 1:
         plan += [Step(k, finest, steps * REFINE_STEP, True) for _ in range(rounds - 1)
                  for k in range(n_stages)]
@@ -664,7 +683,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
         inits = [None if init is None else np.asarray(init, dtype=float)]
     problem.starts = [x[0] if m is None else problem.from_mm(0, m) for m in inits]
     h0 = DEFAULT_STEP if steps is None else np.asarray(steps, dtype=float)
-    return problem, make_plan(len(groups), levels, h0, int(rounds)), x
+    return problem, make_plan(len(groups), levels, h0, int(rounds), FINE_STEP), x
 
 
 def _initial_matrix(how: str, fixed: Image, moving: Image) -> NDArray:

@@ -172,9 +172,12 @@ def _crop_case(a, s, start, size):
 def test_off_centre_crop_plain_register_lands_wrong_and_the_moments_start_recovers_it():
     a, s = _ct_256()
     F, M, truth = _crop_case(a, s, (103, 72), (150, 157))    # truth (−43.1, −19.4) mm
-    plain = register(F, M, "SE2", init="identity", progress=False).matrix   # from the identity
+    # plain-bin MI (histogram="plain"): from the identity it lands 19.5 mm off; the default
+    # Parzen MI recovers this crop from the identity too (0.009 mm, issue 12 §6b)
+    plain = register(F, M, "SE2", init="identity", progress=False, histogram="plain").matrix
     assert _errors(plain, truth)[1] > 5.0                                    # 19.5 mm
-    res = register(F, M, "SE2", init=initial_transform(F, M, "moments"), progress=False)
+    res = register(F, M, "SE2", init=initial_transform(F, M, "moments"), progress=False,
+                   histogram="plain")
     angle, shift = _errors(res.matrix, truth)
     assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
 

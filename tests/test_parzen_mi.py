@@ -162,3 +162,12 @@ def test_register_takes_the_estimator_by_name():
         register(fixed, moving, "SE2", histogram="mattes", progress=False)
     with pytest.raises(ValueError, match="histogram must be"):
         MutualInformation(fixed, moving, histogram=None)
+
+
+def test_make_plan_shrinks_only_a_finest_level_that_follows_a_coarser_one():
+    from liegeo.registration import make_plan
+
+    two = make_plan(1, (2, 1), 0.08, fine=0.25)
+    assert [p.steps for p in two] == pytest.approx([0.08, 0.04 * 0.25])
+    one = make_plan(1, (1,), 0.08, fine=0.25)             # a single level starts wide
+    assert [p.steps for p in one] == pytest.approx([0.08])

@@ -7,6 +7,7 @@ independently of the library.
 
 import io
 import math
+import re
 import sys
 import warnings
 
@@ -348,7 +349,13 @@ def test_spacings_that_cannot_be_compared_are_reported_not_converged():
     a = data.ct_head().array
     res = _blind(Image(a, (0.01, 0.01)), Image(a, (100.0, 100.0)))
     assert "0.01×0.01 mm" in res.message and "100×100 mm" in res.message
-    assert "MI is 0 nats at every vertex" in res.message
+    # all samples fall within 0.03 of a moving voxel: plain bins see one value (MI 0
+    # exactly); the Parzen window (the default) sees the cubic interpolation's tiny
+    # variation, ~1e-8 nats: still the same at every vertex, still blind
+    value = re.search(r"MI is (\S+) nats at every vertex", res.message)
+    assert value is not None and 0.0 <= float(value.group(1)) < 1e-6
+    plain = _blind(Image(a, (0.01, 0.01)), Image(a, (100.0, 100.0)), histogram="plain")
+    assert "MI is 0 nats at every vertex" in plain.message
     assert len(res.runs) == 1                         # it stopped at the blind run
 
 
@@ -369,9 +376,11 @@ def test_mi_constant_across_the_start_simplex_is_reported_not_converged():
     fixed = Image(rng.random((64, 64)), (1.0, 1.0))
     halves = np.zeros((80, 80))
     halves[40:] = 1.0
-    # from the identity: the moments' default start would move off the flat halves' edge
+    # from the identity: the moments' default start would move off the flat halves' edge.
+    # Plain bins: the staircase this blindness comes from (the default Parzen window sees
+    # the 0.015 moves, so there the objective is not blind)
     res = _blind(fixed, Image(halves, (1.0, 1.0)), init="identity", steps=5e-4, levels=(1,),
-                 order=1)
+                 order=1, histogram="plain")
     assert res.nit > 0
     assert "MI is" in res.message and "at every vertex" in res.message
 
