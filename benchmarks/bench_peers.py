@@ -314,6 +314,9 @@ def main(argv: list[str] | None = None) -> None:
                              "theirs in the saved results, the others' are kept")
     parser.add_argument("--parts", default="12", help="1: speed, 2: capture")
     parser.add_argument("--no-peers", action="store_true", help="liegeo only")
+    parser.add_argument("--cases", default=None,
+                        help=f"part 1 on these cases only (comma-separated, of "
+                             f"{', '.join(SPEED_CASES)}); printed, not saved")
     parser.add_argument("--out", default=None,
                         help="Markdown file whose section is replaced (default "
                              "docs/PERFORMANCE.md; 'none' to print only)")
@@ -329,12 +332,17 @@ def main(argv: list[str] | None = None) -> None:
         peer_conventions.check_all()          # conventions first: a wrong one voids the tables
     command = shlex.join([".venv/bin/python", "benchmarks/bench_peers.py",
                           *(argv if argv is not None else sys.argv[1:])])
-    keep = args.out in (None, str(ROOT / "docs" / "PERFORMANCE.md"))   # the committed report
+    # the committed report; a run on some cases only never replaces it
+    keep = args.out in (None, str(ROOT / "docs" / "PERFORMANCE.md")) and not args.cases
+    cases = tuple(args.cases.split(",")) if args.cases else (
+        QUICK_CASES if args.quick else SPEED_CASES)
+    if not set(cases) <= set(SPEED_CASES):
+        parser.error(f"--cases: unknown {sorted(set(cases) - set(SPEED_CASES))}")
     parts = {}
     if "1" in args.parts:
         t0, load0 = time.perf_counter(), br._load()
         repeats = args.repeats or (1 if args.quick else 3)
-        rows = speed(QUICK_CASES if args.quick else SPEED_CASES, repeats, peers)
+        rows = speed(cases, repeats, peers)
         parts["speed"] = {"command": command, "date": time.strftime("%Y-%m-%d %H:%M UTC"),
                           "loads": (load0, br._load()),
                           "minutes": round((time.perf_counter() - t0) / 60, 1), "rows": rows}
@@ -369,7 +377,7 @@ def main(argv: list[str] | None = None) -> None:
         parts = {name: parts.get(name) or load_part(name) for name in ("speed", "capture")}
     text = section(br.machine(), parts.get("speed"), parts.get("capture"))
     print(text)
-    if args.out != "none":
+    if keep or args.out not in (None, "none"):         # not for a run on some cases only
         path = Path(args.out) if args.out else ROOT / "docs" / "PERFORMANCE.md"
         write_section(path, text)
         print(f"wrote {path}")
