@@ -310,7 +310,7 @@ def main(argv: list[str] | None = None) -> None:
                         help="seeded starts per rotation size (default 4: 36 in all)")
     parser.add_argument("--processes", type=int, default=2, help="capture workers")
     parser.add_argument("--contenders", default=None,
-                        help="capture only these (comma-separated); their rows replace "
+                        help="capture only these (comma- or ;-separated); their rows replace "
                              "theirs in the saved results, the others' are kept")
     parser.add_argument("--parts", default="12", help="1: speed, 2: capture")
     parser.add_argument("--no-peers", action="store_true", help="liegeo only")
@@ -352,7 +352,9 @@ def main(argv: list[str] | None = None) -> None:
                       *(("elastix rigid", "ANTs Rigid", CAPTURE_AMOEBA) if peers else ())]
         order = list(contenders)
         if args.contenders:
-            contenders = args.contenders.split(",")
+            # ";" separates when a name has a comma ("liegeo default, init identity")
+            contenders = [c for c in args.contenders.split(";" if ";" in args.contenders
+                                                            else ",") if c]
         degrees = (30, 60, 90) if args.quick else CAPTURE_DEGREES
         starts = args.starts or (1 if args.quick else 4)
         rows = capture(contenders, degrees, starts, args.processes)
