@@ -78,18 +78,18 @@ XTOL_MM = 0.005
 DEFAULT_SAMPLES = {2: 2 ** 14, 3: 2 ** 15}
 
 #: Coarse levels only need to hand the next level a start within a fraction of
-#: a voxel: they stop at this many (coarse) voxels. 0.5 instead of 0.05 (with
-#: :data:`FINE_STEP` and the Parzen MI, issue 12): 30–40 % fewer coarse
-#: evaluations, the final error unchanged over 4 subset seeds on the five
-#: cases of benchmarks/bench_peers.py (docs/PERFORMANCE.md §6b).
+#: a voxel: they stop at this many (coarse) voxels. 0.5 instead of 0.05, with
+#: :data:`FINE_STEP` and the Parzen MI (issue 12): 30–35 % fewer evaluations in
+#: all on the five cases of benchmarks/bench_peers.py (e.g. MNI crop 436 → 290,
+#: mean of 4 subset seeds), the final error not worse (docs/PERFORMANCE.md §6b).
 COARSE_XTOL_VOXELS = 0.5
 
 #: The finest level, when it follows a coarser one, starts its simplex at this
 #: fraction of the level-scaled step (:func:`make_plan`): it only refines the
-#: coarse answer. With the Parzen MI (smooth in the pose) 0.25 saved 25–50
-#: finest evaluations of ~140–190 at the same mean error over 4 seeds; with
-#: plain bins a small finest simplex stopped on a step of the staircase
-#: (docs/PERFORMANCE.md §6b).
+#: coarse answer. With the Parzen MI (smooth in the pose) 0.25 and
+#: :data:`COARSE_XTOL_VOXELS` 0.5 cut the evaluations by 30–35 % at the same
+#: mean error over 4 seeds; with plain bins the same settings kept the
+#: staircase's errors (2 mm volume 0.029 mm, docs/PERFORMANCE.md §6b).
 FINE_STEP = 0.25
 
 #: Fixed voxels sampled on the coarse levels when ``sampling`` is not given:
