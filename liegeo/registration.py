@@ -44,7 +44,7 @@ from liegeo.groups import GROUPS, by_name
 from liegeo.groups.base import LieGroup
 from liegeo.history import IterationRecord
 from liegeo.image import Image, as_image
-from liegeo.mutual_information import MutualInformation
+from liegeo.mutual_information import MutualInformation, check_histogram
 from liegeo.nelder_mead import NelderMeadResult, nelder_mead
 from liegeo.validation import (
     check_bins,
@@ -78,8 +78,19 @@ XTOL_MM = 0.005
 DEFAULT_SAMPLES = {2: 2 ** 14, 3: 2 ** 15}
 
 #: Coarse levels only need to hand the next level a start within a fraction of
-#: a voxel: they stop at this many (coarse) voxels.
-COARSE_XTOL_VOXELS = 0.05
+#: a voxel: they stop at this many (coarse) voxels. 0.5 instead of 0.05, with
+#: :data:`FINE_STEP` and the Parzen MI (issue 12): 30–35 % fewer evaluations in
+#: all on the five cases of benchmarks/bench_peers.py (e.g. MNI crop 436 → 290,
+#: mean of 4 subset seeds), the final error not worse (docs/PERFORMANCE.md §6b).
+COARSE_XTOL_VOXELS = 0.5
+
+#: The finest level, when it follows a coarser one, starts its simplex at this
+#: fraction of the level-scaled step (:func:`make_plan`): it only refines the
+#: coarse answer. With the Parzen MI (smooth in the pose) 0.25 and
+#: :data:`COARSE_XTOL_VOXELS` 0.5 cut the evaluations by 30–35 % at the same
+#: mean error over 4 seeds; with plain bins the same settings kept the
+#: staircase's errors (2 mm volume 0.029 mm, docs/PERFORMANCE.md §6b).
+FINE_STEP = 0.25
 
 #: Fixed voxels sampled on the coarse levels when ``sampling`` is not given:
 #: their answer is only the next level's start. 3-D: 2¹³ instead of 2¹⁵ cut
@@ -104,6 +115,15 @@ REFINE_STEP = 0.25
 #: registration (the grid's 81 or 125 points on 4× coarser images; the wrong-optimum
 #: check reuses those images). Groups with no translation start at the identity.
 DEFAULT_INIT = ("shift", "moments")
+
+#: Joint-histogram estimator of :func:`register`'s MI by default
+#: (:data:`liegeo.mutual_information.HISTOGRAMS`): the cubic B-spline Parzen
+#: window. Mean error over 4 subset seeds (with :data:`FINE_STEP` and
+#: :data:`COARSE_XTOL_VOXELS`; plain bins and the old stops in brackets): MNI
+#: 2 mm volume 0.015 (0.033) mm, BrainWeb T1/PD 0.031 (0.060), CT slice 0.004
+#: (0.012), T1/tissue crop 0.036 (0.041), MNI crop 0.012 (0.011), at 30–35 %
+#: fewer evaluations (docs/PERFORMANCE.md §6b).
+DEFAULT_HISTOGRAM = "parzen"
 
 
 def _stages(group: str | LieGroup | type[LieGroup], ndim: int) -> list[LieGroup]:
@@ -221,16 +241,18 @@ class Step:
 
 
 def make_plan(n_stages: int, levels: Sequence[int], steps: float | NDArray,
-              rounds: int = 1) -> list[Step]:
+              rounds: int = 1, fine: float = 1.0) -> list[Step]:
     """The runs of a registration, in order: every stage coarse to fine, then refinements.
 
     Each level starts from the previous level's answer, its steps scaled by
-    ``factor / levels[0]``. For a pipeline (``n_stages > 1``), ``rounds − 1``
-    more passes run every stage at the finest level with steps ×
-    :data:`REFINE_STEP`, the other stages held fixed: the SL stage cannot
-    move the rigid stage's translation, so the paper's single pass leaves its
-    error in place (0.40 mm on the CT slice with a 5 % stretch; 0.021 mm after
-    two passes, 0.023 mm after three — more passes change little).
+    ``factor / levels[0]``, and by ``fine`` more at the finest level when it
+    follows a coarser one (:func:`register` passes :data:`FINE_STEP`). For a
+    pipeline (``n_stages > 1``), ``rounds − 1`` more passes run every stage at
+    the finest level with steps × :data:`REFINE_STEP`, the other stages held
+    fixed: the SL stage cannot move the rigid stage's translation, so the
+    paper's single pass leaves its error in place (0.40 mm on the CT slice
+    with a 5 % stretch; 0.021 mm after two passes, 0.023 mm after three —
+    more passes change little).
 
     Examples
     --------
@@ -238,8 +260,9 @@ def make_plan(n_stages: int, levels: Sequence[int], steps: float | NDArray,
     [(0, 2), (0, 1), (1, 2), (1, 1), (0, 1), (1, 1)]
     """
     finest = levels[-1]
-    plan = [Step(k, f, steps * f / levels[0], f == finest) for k in range(n_stages)
-            for f in levels]
+    plan = [Step(k, f, steps * f / levels[0] * (fine if f == finest and len(levels) > 1
+                                                 else 1.0), f == finest)
+            for k in range(n_stages) for f in levels]
     if n_stages > 1:
         plan += [Step(k, finest, steps * REFINE_STEP, True) for _ in range(rounds - 1)
                  for k in range(n_stages)]
@@ -488,6 +511,7 @@ class _Problem:
     L: float
     evaluators: dict[int, MutualInformation] = field(default_factory=dict)
     coarse_sampling: float | int | None = None      # None: ``sampling`` on every level
+    histogram: str = "plain"                        # MutualInformation's estimator
     starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
     extra_nfev: int = 0                             # evaluations of the starts not kept
     coarse: dict[int, tuple[Image, Image]] = field(default_factory=dict)   # factor → images
@@ -526,7 +550,8 @@ class _Problem:
                 order=self.order if step.finest else 1,
                 sampling=self.sampling if step.finest or self.coarse_sampling is None
                 else self.coarse_sampling,
-                mask=_downsample_mask(self.mask, self.fixed, f), seed=self.seed + f)
+                mask=_downsample_mask(self.mask, self.fixed, f), seed=self.seed + f,
+                histogram=self.histogram)
         return self.evaluators[f]
 
 
@@ -537,7 +562,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
              sampling: float | int | None = None, init: ArrayLike | str | None = None,
              steps: float | ArrayLike | None = None, seed: int = 0, progress: bool = True,
              xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int = 3,
-             mask: ArrayLike | None = None, check_optimum: bool = True) -> RegistrationResult:
+             mask: ArrayLike | None = None, check_optimum: bool = True,
+             histogram: str = DEFAULT_HISTOGRAM) -> RegistrationResult:
     """Register ``moving`` to ``fixed`` by maximising mutual information (eq. 48).
 
     Parameters
@@ -551,18 +577,17 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     method : {"geometric", "local"}
         Nelder–Mead on the group, or the paper's baseline: the classical
         algorithm on the group's first chart (Euler angles, Iwasawa, …).
-    bins : int
-        Histogram bins per image, 2 … :data:`liegeo.validation.MAX_BINS`.
+    bins, histogram : int; {"plain", "parzen"}
+        Bins per image (2 … :data:`liegeo.validation.MAX_BINS`) and MI's estimator
+        (:class:`~liegeo.mutual_information.MutualInformation`; :data:`DEFAULT_HISTOGRAM`).
     order : {1, 3}
         Interpolation of the moving image at the finest level (3: cubic B-spline).
     levels : sequence of int, optional
-        Downsampling factors, coarse to fine (default ``(2, 1)``; see
-        :func:`make_plan`), each leaving ≥ :data:`liegeo.validation.MIN_LEVEL_VOXELS`
-        voxels per axis.
+        Downsampling factors, coarse to fine (default ``(2, 1)``; :func:`make_plan`),
+        each leaving ≥ :data:`liegeo.validation.MIN_LEVEL_VOXELS` voxels per axis.
     sampling, seed : float or int, optional; int
-        Fixed voxels per level (fraction or count; default :data:`DEFAULT_SAMPLES`
-        on the finest level, :data:`COARSE_SAMPLES` on coarser ones) and the
-        seed of their subsets.
+        Fixed voxels per level (fraction or count; default :data:`DEFAULT_SAMPLES` on the
+        finest level, :data:`COARSE_SAMPLES` on coarser ones) and their subsets' seed.
     init : array_like, shape ``(d+1, d+1)``, or str, optional
         Start (mm) of the first stage: the matrix of one of its elements, or how
         to compute one from the images (:func:`liegeo.initialise.initial_transform`):
@@ -575,11 +600,10 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Start-simplex steps, search units (default :data:`DEFAULT_STEP`).
     progress : bool
         A tqdm bar on a terminal or in a notebook, else one line per run.
-    xtol_mm, maxiter : float; int, optional
-        The finest level stops at a simplex diameter of ``xtol_mm / L``; the
-        iteration cap per run (default: the optimiser's ``200·dim``).
-    rounds : int
-        Passes over the stages of a pipeline (:func:`make_plan`).
+    xtol_mm, maxiter, rounds : float; int, optional; int
+        The finest level stops at a simplex diameter of ``xtol_mm / L``; the iteration cap
+        per run (default: the optimiser's ``200·dim``); passes over the stages of a
+        pipeline (:func:`make_plan`).
     mask : array_like of bool, optional
         Fixed voxels used for MI (subsampled on coarse levels).
     check_optimum : bool
@@ -603,8 +627,10 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     """
     start = time.perf_counter()
     _check_flag("check_optimum", check_optimum)
+    histogram = check_histogram(histogram)             # before any work, as _prepare's checks
     problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
                                 sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask)
+    problem.histogram = histogram
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
         runs, reason = _run_plan(problem, plan, x, bar)
     if reason is None and check_optimum:
@@ -671,7 +697,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
         inits = [None if init is None else np.asarray(init, dtype=float)]
     problem.starts = [x[0] if m is None else problem.from_mm(0, m) for m in inits]
     h0 = DEFAULT_STEP if steps is None else np.asarray(steps, dtype=float)
-    return problem, make_plan(len(groups), levels, h0, int(rounds)), x
+    return problem, make_plan(len(groups), levels, h0, int(rounds), FINE_STEP), x
 
 
 def _initial_matrix(how: str, problem: _Problem) -> NDArray:

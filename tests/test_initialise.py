@@ -181,10 +181,14 @@ def test_off_centre_crop_plain_register_lands_wrong_and_the_moments_start_recove
     F, M, truth = _crop_case(a, s, (103, 72), (150, 157))    # truth (−43.1, −19.4) mm
     from liegeo.errors import WrongOptimumWarning
 
+    # plain-bin MI (histogram="plain"): from the identity it lands 19.5 mm off; the default
+    # Parzen MI recovers this crop from the identity too (0.009 mm, issue 12 §6b)
     with pytest.warns(WrongOptimumWarning, match="no rotation"):          # and says so
-        plain = register(F, M, "SE2", init="identity", progress=False).matrix
+        plain = register(F, M, "SE2", init="identity", progress=False,
+                         histogram="plain").matrix
     assert _errors(plain, truth)[1] > 5.0                                    # 19.5 mm
-    res = register(F, M, "SE2", init=initial_transform(F, M, "moments"), progress=False)
+    res = register(F, M, "SE2", init=initial_transform(F, M, "moments"), progress=False,
+                   histogram="plain")
     angle, shift = _errors(res.matrix, truth)
     assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
 
@@ -233,16 +237,20 @@ def test_the_default_start_recovers_crops_the_old_default_missed(source, start, 
 
     a, s = _ct_256() if source == "ct" else (data.mri_t1("slice", 1).array, 1.0)
     F, M, truth = _crop_case(a, s, start, size)
+    # the starts compared with the estimator they were measured with (plain bins: the
+    # Parzen MI, register's default since, recovers some of these from the old start too)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", WrongOptimumWarning)
-        old = register(F, M, "SE2", init=("identity", "moments"), progress=False)
+        old = register(F, M, "SE2", init=("identity", "moments"), progress=False,
+                       histogram="plain")
     assert max(_errors(old.matrix, truth)) > 5.0              # the case is hard
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", WrongOptimumWarning)    # and nothing is reported
-        res = register(F, M, "SE2", progress=False)            # the default start
-    angle, shift = _errors(res.matrix, truth)
-    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
-    assert res.converged
+    for histogram in ("plain", "parzen"):                       # the new start; the default
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", WrongOptimumWarning)    # and nothing is reported
+            res = register(F, M, "SE2", progress=False, histogram=histogram)
+        angle, shift = _errors(res.matrix, truth)
+        assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM, histogram
+        assert res.converged
 
 
 @pytest.mark.parametrize("source, start, size", HARD_CROPS)
@@ -298,11 +306,13 @@ def test_a_3d_off_centre_crop_the_old_default_turned_is_recovered_by_default():
                                                            - np.subtract(size, 1)) / 2))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", WrongOptimumWarning)
-        old = register(F, M, "SE3", init=("identity", "moments"), progress=False)
+        old = register(F, M, "SE3", init=("identity", "moments"), progress=False,
+                       histogram="plain")                         # as measured (see above)
     assert _errors(old.matrix, truth)[0] > 90.0                   # measured: 137° off
-    res = register(F, M, "SE3", progress=False)
-    angle, shift = _errors(res.matrix, truth)
-    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
+    for histogram in ("plain", "parzen"):
+        res = register(F, M, "SE3", progress=False, histogram=histogram)
+        angle, shift = _errors(res.matrix, truth)
+        assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM, histogram
 
 
 # --------------------------------------------------------------- bad input
