@@ -478,31 +478,52 @@ def _V_inv_se3(w: Array, p: Array) -> Array:
 
 
 # ---------------------------------------------------------- SL(2): exp, log
-def _exp_sl2(X: Array) -> Array:
-    """Closed form (19): ``exp X = C(δ) I + S(δ) X`` for traceless 2×2 ``X``, ``δ = −det X``.
+@_inline
+def _exp_sl2_into(x00: float, x01: float, x10: float, x11: float, E: Array) -> None:
+    """``E ← exp X = C(δ) I + S(δ) X`` (19) for one traceless ``X = [[x00, x01], [x10, x11]]``,
+    ``δ = −det X``.
 
     ``X² = δ I``, so ``C = cosh √δ``, ``S = sinh √δ / √δ`` (δ > 0), ``cos``/``sin``
-    of ``√−δ`` (δ < 0), and their Taylor series for ``|δ| < EXP_SERIES_TOL``.
+    of ``√−δ`` (δ < 0), and their Taylor series for ``|δ| < EXP_SERIES_TOL``
+    (NaN: the trigonometric branch, NaN out).
     """
-    d = -(X[..., 0, 0] * X[..., 1, 1] - X[..., 0, 1] * X[..., 1, 0])
-    small = np.abs(d) < EXP_SERIES_TOL
-    r = np.where(small, 1.0, np.sqrt(np.abs(d)))
-    pos = d > 0
-    C = np.where(pos, np.cosh(r), np.cos(r))
-    S = np.where(pos, np.sinh(r), np.sin(r)) / r
-    C = np.where(small, 1.0 + d * (1 / 2 + d * (1 / 24 + d / 720)), C)
-    S = np.where(small, 1.0 + d * (1 / 6 + d * (1 / 120 + d / 5040)), S)
-    out = S[..., None, None] * X
-    out[..., 0, 0] += C
-    out[..., 1, 1] += C
+    d = -(x00 * x11 - x01 * x10)
+    if abs(d) < EXP_SERIES_TOL:
+        C = 1.0 + d * (1.0 / 2.0 + d * (1.0 / 24.0 + d / 720.0))
+        S = 1.0 + d * (1.0 / 6.0 + d * (1.0 / 120.0 + d / 5040.0))
+    elif d > 0.0:
+        r = math.sqrt(d)
+        C, S = math.cosh(r), math.sinh(r) / r
+    else:
+        r = math.sqrt(-d)
+        C, S = math.cos(r), math.sin(r) / r
+    E[0, 0], E[0, 1] = S * x00 + C, S * x01
+    E[1, 0], E[1, 1] = S * x10, S * x11 + C
+
+
+@_jit
+def _exp_sl2_many(X: Array) -> Array:
+    """``exp X[b]`` for traceless ``(B, 2, 2)`` (:func:`_exp_sl2_into`)."""
+    out = np.empty_like(X)
+    for b in range(X.shape[0]):
+        x = X[b]
+        _exp_sl2_into(x[0, 0], x[0, 1], x[1, 0], x[1, 1], out[b])
     return out
+
+
+def _exp_sl2(X: Array) -> Array:
+    """Closed form (19) of ``exp X`` for traceless ``(..., 2, 2)`` (:func:`_exp_sl2_into`)."""
+    X = np.asarray(X, dtype=float)
+    return _exp_sl2_many(_batch3(X)).reshape(X.shape)
 
 
 _J2 = np.array([[0.0, -1.0], [1.0, 0.0]])
 
 
-def _log_2x2(B: Array, unimodular: bool = False) -> tuple[Array, Array]:
-    """Real logarithm of 2×2 matrices with ``det B > 0``: ``(X, ok)``, ``ok`` False where none.
+@_inline
+def _log_2x2_into(b00: float, b01: float, b10: float, b11: float, unimodular: bool,
+                  X: Array) -> bool:
+    """``X ← log B`` for one 2×2 ``B`` with ``det B > 0``; False where there is no real log.
 
     With ``B = c I + N``, ``c = tr B / 2``, ``N = [[h, u], [l, −h]]`` (traceless,
     ``N² = q I``) and the discriminant ``q = h² + u l = c² − det B``::
@@ -512,10 +533,10 @@ def _log_2x2(B: Array, unimodular: bool = False) -> tuple[Array, Array]:
         f = atanh(√q / c) / √q               q ≥ 0, c > 0: eigenvalues c ± √q > 0
 
     (``atanh`` written as ``½ log(λ₊²/det B)`` when ``√q/c > ½``, where ``1 − √q/c``
-    would cancel). ``q`` is taken from the entries, not as ``c² − det B``: near
-    ``B = ±√det·I`` (a rotation by ≈ π) the trace alone has lost the digits of
-    ``sin`` that the off-diagonal entries still hold, and ``f`` is then exactly
-    consistent with ``N``, so ``exp(log B) = B`` to rounding even where log is
+    would cancel; ``f = 1/c`` at ``q = 0``). ``q`` is taken from the entries, not as
+    ``c² − det B``: near ``B = ±√det·I`` (a rotation by ≈ π) the trace alone has lost
+    the digits of ``sin`` that the off-diagonal entries still hold, and ``f`` is then
+    exactly consistent with ``N``, so ``exp(log B) = B`` to rounding even where log is
     ill-conditioned (MATH.md §2, issue 11). ``f N`` is formed from ``h, u, l``:
     ``f B − f c I`` would cancel.
 
@@ -528,45 +549,67 @@ def _log_2x2(B: Array, unimodular: bool = False) -> tuple[Array, Array]:
 
     ``q ≥ 0, c ≤ 0`` (real eigenvalues ≤ 0) has no principal logarithm. Of
     those, the scalar ``B = c I`` (``c < 0``) has the real logarithms
-    ``log|c| I ± π J``, ``J = [[0, −1], [1, 0]]``; ``+π J`` is returned (``ok``
-    True). Any other such B has no real logarithm at all (Culver: its negative
+    ``log|c| I ± π J``, ``J = [[0, −1], [1, 0]]``; ``+π J`` is returned (True).
+    Any other such B has no real logarithm at all (Culver: its negative
     eigenvalues are distinct or form one Jordan block). Within
     :data:`NEG_SCALAR_TOL` of a negative scalar — where rounding decides
     whether the eigenvalues are complex or real, and the log of a complex pair
     would be any conjugate of ``πJ`` — ``log|c| I + π J`` is returned too, so
     that the answer near a half turn is the one of least norm, deterministically.
+    Where False, ``X`` holds ``g I + 0·N`` (``g`` the trace term, 0 for a bad det).
     """
-    c = 0.5 * (B[..., 0, 0] + B[..., 1, 1])
-    h = 0.5 * (B[..., 0, 0] - B[..., 1, 1])
-    u, l = B[..., 0, 1], B[..., 1, 0]
+    c, h = 0.5 * (b00 + b11), 0.5 * (b00 - b11)
+    u, l = b01, b10
     q = h * h + u * l
-    size = np.sqrt(2.0 * h * h + u * u + l * l)                  # ‖N‖_F
-    scalar = (c < 0.0) & (size <= NEG_SCALAR_TOL * np.abs(c))
+    size = math.sqrt(2.0 * h * h + u * u + l * l)                 # ‖N‖_F
+    if c < 0.0 and size <= NEG_SCALAR_TOL * abs(c):              # near a negative scalar
+        g = 0.0 if unimodular else math.log(-c)
+        X[0, 0], X[0, 1], X[1, 0], X[1, 1] = g, -math.pi, math.pi, g
+        return True
     if unimodular:
-        det = np.ones_like(c)
-        fix = (np.abs(c) * size > 2.0) & (1.0 + q > 0.0)
-        c = np.where(fix, np.copysign(np.sqrt(np.maximum(1.0 + q, 0.0)), c), c)
+        det = 1.0
+        if abs(c) * size > 2.0 and 1.0 + q > 0.0:
+            c = math.copysign(math.sqrt(1.0 + q), c)
     else:
-        det = B[..., 0, 0] * B[..., 1, 1] - u * l
-    elliptic = q < 0.0
-    hyper = ~elliptic & (c > 0.0)
-    s = np.sqrt(np.abs(q))
-    safe_s = np.where(s > 0.0, s, 1.0)
-    x = np.divide(s, c, out=np.zeros_like(s), where=hyper)
-    lam = np.where(hyper, c + s, 1.0)
-    safe_det = np.where(det > 0.0, det, 1.0)
-    f_hyp = np.where(x <= 0.5, np.arctanh(np.minimum(x, 0.5)),
-                     0.5 * np.log(lam * lam / safe_det)) / safe_s
-    f_hyp = np.where(s > 0.0, f_hyp, 1.0 / np.where(hyper, c, 1.0))
-    f = np.where(elliptic, np.arctan2(s, c) / safe_s, np.where(hyper, f_hyp, 0.0))
-    g = 0.0 if unimodular else 0.5 * np.log(safe_det)
-    X = np.stack([np.stack([f * h + g, f * u], -1), np.stack([f * l, g - f * h], -1)], -2)
-    ok = (elliptic | hyper) & (det > 0.0)
-    if np.any(scalar):
-        log_c = 0.0 if unimodular else np.log(-c[scalar])[..., None, None]
-        X[scalar] = log_c * np.eye(2) + np.pi * _J2
-        ok = ok | scalar
+        det = b00 * b11 - u * l
+    s = math.sqrt(abs(q))
+    safe_det = det if det > 0.0 else 1.0
+    ok = det > 0.0
+    if q < 0.0:                                                  # elliptic
+        f = math.atan2(s, c) / s
+    elif c > 0.0:                                                # hyperbolic
+        if not s > 0.0:
+            f = 1.0 / c
+        elif s / c <= 0.5:
+            f = math.atanh(s / c) / s
+        else:
+            lam = c + s
+            f = 0.5 * math.log(lam * lam / safe_det) / s
+    else:                                                        # real eigenvalues ≤ 0 (or NaN)
+        f, ok = 0.0, False
+    g = 0.0 if unimodular else 0.5 * math.log(safe_det)
+    X[0, 0], X[0, 1] = f * h + g, f * u
+    X[1, 0], X[1, 1] = f * l, g - f * h
+    return ok
+
+
+@_jit
+def _log_2x2_many(B: Array, unimodular: bool) -> tuple[Array, Array]:
+    """``(log B[b], ok[b])`` for ``(N, 2, 2)`` (:func:`_log_2x2_into`)."""
+    X = np.empty_like(B)
+    ok = np.empty(B.shape[0], dtype=np.bool_)
+    for b in range(B.shape[0]):
+        m = B[b]
+        ok[b] = _log_2x2_into(m[0, 0], m[0, 1], m[1, 0], m[1, 1], unimodular, X[b])
     return X, ok
+
+
+def _log_2x2(B: Array, unimodular: bool = False) -> tuple[Array, Array]:
+    """Real logarithm of 2×2 matrices ``(..., 2, 2)`` with ``det B > 0``: ``(X, ok)``,
+    ``ok`` ``(...)`` False where there is none (compiled :func:`_log_2x2_into`)."""
+    B = np.asarray(B, dtype=float)
+    X, ok = _log_2x2_many(_batch3(B), unimodular)
+    return X.reshape(B.shape), ok.reshape(B.shape[:-2])
 
 
 def _near_negative_scalar(B: Array) -> Array:
@@ -580,6 +623,38 @@ def _near_negative_scalar(B: Array) -> Array:
 def _log_sl2(A: Array) -> tuple[Array, Array]:
     """``log A`` in sl(2) for ``det A = 1``: :func:`_log_2x2` with ``unimodular=True``."""
     return _log_2x2(A, unimodular=True)
+
+
+@_jit
+def _log_quotient_sl2_many(A: Array, B: Array) -> tuple[Array, Array, bool]:
+    """``(log(A[i]⁻¹ B[i]), ok[i], all ok)`` for 2×2 ``A``, ``B`` (``Na`` or ``Nb`` 1 or equal):
+    ``A⁻¹ = adj A / det A`` (closed form, no solve), then :func:`_log_2x2_into` (unimodular)."""
+    N = max(A.shape[0], B.shape[0])
+    X = np.empty((N, 2, 2))
+    ok = np.empty(N, dtype=np.bool_)
+    every = True
+    for i in range(N):
+        a, b = A[min(i, A.shape[0] - 1)], B[min(i, B.shape[0] - 1)]
+        r = 1.0 / (a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0])
+        i00, i01, i10, i11 = a[1, 1] * r, -a[0, 1] * r, -a[1, 0] * r, a[0, 0] * r
+        ok[i] = _log_2x2_into(i00 * b[0, 0] + i01 * b[1, 0], i00 * b[0, 1] + i01 * b[1, 1],
+                              i10 * b[0, 0] + i11 * b[1, 0], i10 * b[0, 1] + i11 * b[1, 1],
+                              True, X[i])
+        every = every and ok[i]
+    return X, ok, every
+
+
+@_jit
+def _curve_sl2(a: Array, X: Array, t: Array) -> Array:
+    """``a · exp(t_k X)`` for one 2×2 ``a`` and traceless ``X``, ``t`` ``(m,)``: ``(m, 2, 2)``
+    (:func:`_exp_sl2_into`)."""
+    out = np.empty((t.shape[0], 2, 2))
+    E = np.empty((2, 2))
+    for k in range(t.shape[0]):
+        s = t[k]
+        _exp_sl2_into(s * X[0, 0], s * X[0, 1], s * X[1, 0], s * X[1, 1], E)
+        _mm(a, E, out[k])
+    return out
 
 
 # ------------------------------------------------ SL(n): expm, sqrtm, logm

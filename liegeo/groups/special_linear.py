@@ -83,6 +83,7 @@ from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
     _batch3,
     _broadcast3,
     _curve_points,
+    _curve_sl2,
     _exp_sl2,
     _exp_so3,
     _expm,
@@ -90,6 +91,7 @@ from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
     _hat_so3,
     _left_divide,
     _log_quotient_many,
+    _log_quotient_sl2_many,
     _log_sl2,
     _log_so3,
     _logm_real,
@@ -251,6 +253,11 @@ class _SpecialLinear(LieGroup):
 
     def _log_or_raise(self, A: Array) -> Array:
         X, ok = self._log_matrix(A)
+        self._raise_if_no_log(A, ok)
+        return X
+
+    def _raise_if_no_log(self, A: Array, ok: Array) -> None:
+        """NoRealLogError naming the first ``A`` ``(..., n, n)`` where ``ok`` is False."""
         if not np.asarray(ok).all():
             bad = np.flatnonzero(~np.asarray(ok).ravel())
             first = A.reshape(-1, self.n, self.n)[bad[0]]
@@ -259,7 +266,6 @@ class _SpecialLinear(LieGroup):
                 f"(first: index {bad[0]}, eigenvalues {np.round(np.linalg.eigvals(first), 6)}): "
                 "real eigenvalues ≤ 0 that are not one negative value with a 2-D eigenspace "
                 f"(such as −I); exp is not surjective on {self.name} (MATH.md §2)")
-        return X
 
     # --------------------------------------------------------------- geometry
     def exp_at(self, base: ArrayLike, v: ArrayLike) -> Array:
@@ -482,6 +488,11 @@ def _riemannian_curve(a: Array, X: Array, t: Array) -> Array:
     return a @ _expm(tt * X.T) @ _expm(tt * (X - X.T))
 
 
+#: The 4×3 map ``vee(X) = X.ravel() @ dual`` of SL(2) (entries ±½, 0: exact products).
+_SL2_DUAL = 0.5 * np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 1.0], [1.0, 0.0, 1.0],
+                            [0.0, -1.0, 0.0]])
+
+
 class SL2(_SpecialLinear):
     """SL(2): area-preserving linear maps of the plane (dim 3).
 
@@ -513,14 +524,33 @@ class SL2(_SpecialLinear):
         return X
 
     def _vee(self, X: Array) -> Array:
-        return 0.5 * np.stack([X[..., 1, 0] - X[..., 0, 1], X[..., 0, 0] - X[..., 1, 1],
-                               X[..., 0, 1] + X[..., 1, 0]], axis=-1)
+        """``½ (X₁₀ − X₀₁, X₀₀ − X₁₁, X₀₁ + X₁₀)`` as one product with :data:`_SL2_DUAL`."""
+        return X.reshape(X.shape[:-2] + (4,)) @ _SL2_DUAL
 
     def _exp(self, X: Array) -> Array:
         return _exp_sl2(X)
 
     def _log_matrix(self, A: Array) -> tuple[Array, Array]:
         return _log_sl2(A)
+
+    def _log_quotient(self, a: Array, b: Array) -> Array:
+        """``log(a⁻¹ b)``: one compiled call (adjugate and closed-form log,
+        :func:`_log_quotient_sl2_many`)."""
+        a3, b3, shape = _broadcast3(a, b)
+        X, ok, every = _log_quotient_sl2_many(a3, b3)
+        if not every:
+            self._raise_if_no_log(_solve_many(a3, b3), ok)
+        return X.reshape(shape)
+
+    def _curve(self, a: Array, X: Array, t: Array) -> Array:
+        """``a · exp(t X)``, one compiled call (:func:`_curve_sl2`) for one ``a`` and ``X``
+        and ``t`` of at most one axis (the optimiser's trial points)."""
+        if a.ndim != 2 or X.ndim != 2 or t.ndim > 1:
+            return super()._curve(a, X, t)
+        out = _curve_sl2(np.ascontiguousarray(a, dtype=float),
+                         np.ascontiguousarray(X, dtype=float),
+                         np.atleast_1d(np.asarray(t, dtype=float)))
+        return out[0] if t.ndim == 0 else out
 
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         """Iwasawa element ``Rot(θ) diag(eᵃ, e⁻ᵃ) [[1, b], [0, 1]]`` of ``q = (θ, a, b)``."""
