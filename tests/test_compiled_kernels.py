@@ -248,3 +248,141 @@ def test_sl3_log_at_and_trial_points_near_and_far_from_identity():
     batched = g.geodesic(a, near[0], t[:, None])                # t (4, 1): the general path
     assert batched.shape == (4, 1, 3, 3)
     assert _rel(batched[:, 0], pts) <= 1e-14
+
+
+# ------------------------------------------------------------ SL(2) closed forms
+def _rot2(theta):
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-8, 3e-3, 1e-2, 0.3, 3.0])
+def test_exp_sl2_matches_scipy_both_discriminant_signs(scale):
+    rng = np.random.default_rng(7)
+    X = _traceless(rng, 2, 60, scale)
+    d = -np.linalg.det(X / scale)                   # (δ itself underflows at 1e-300)
+    assert (d > 0).any() and (d < 0).any()          # hyperbolic and elliptic both
+    ref = np.array([scipy.linalg.expm(x) for x in X])
+    # (19) is exact up to rounding of cosh/sinh or cos/sin and of the series (first
+    # omitted term < 3e-21); the condition of exp at ‖X‖ ≈ 4 (scale 3) is ≲ e^{2‖X‖}.
+    tol = 1e-15 if scale <= 1e-2 else 4e-15 if scale <= 0.3 else 1e-12
+    assert _rel(K._exp_sl2(X), ref) <= tol
+    np.testing.assert_array_equal(K._exp_sl2(X[:1])[0], K._exp_sl2(X[0]))
+    np.testing.assert_array_equal(K._exp_sl2(X)[11], K._exp_sl2(X[11]))
+
+
+def test_exp_sl2_across_the_series_switch_and_nan():
+    # |δ| just below and above EXP_SERIES_TOL: the series and the closed form agree with
+    # scipy to rounding on either side (δ = ±a² for X = [[a, 0], [0, −a]], [[0, −a], [a, 0]])
+    for a in np.sqrt(K.EXP_SERIES_TOL) * np.array([0.999, 1.001]):
+        for X in (np.diag([a, -a]), np.array([[0.0, -a], [a, 0.0]])):
+            assert _rel(K._exp_sl2(X), scipy.linalg.expm(X)) <= 2e-16
+    out = K._exp_sl2(np.array([[[np.nan, 0.0], [0.0, 0.0]], [[0.1, 0.2], [0.3, -0.1]]]))
+    assert np.isnan(out[0]).all() and np.isfinite(out[1]).all()
+
+
+# scipy's logm warns of its own ~2e-13 error estimate on a few of the scale-1.5 matrices;
+# the comparison still holds at 1e-13 relative there.
+@pytest.mark.filterwarnings("ignore:logm result may be inaccurate")
+@pytest.mark.parametrize("unimodular", [True, False])
+@pytest.mark.parametrize("scale", [1e-12, 1e-3, 0.3, 1.5])
+def test_log_2x2_matches_scipy_logm(unimodular, scale):
+    rng = np.random.default_rng(21)
+    X = _traceless(rng, 2, 60, scale)
+    if not unimodular:
+        X = X + scale * rng.standard_normal(60)[:, None, None] * np.eye(2)
+    B = np.array([scipy.linalg.expm(x) for x in X])
+    L, ok = K._log_2x2(B, unimodular=unimodular)
+    assert ok.all() and ok.shape == (60,)
+    ref = np.array([scipy.linalg.logm(b).real for b in B])
+    # log is well-conditioned here (eigenvalue angles ≤ ~2.2 < π, stretches ≤ e^4);
+    # B = expm(X) carries ~ε‖B‖ of rounding that both logs see: 1e-13 relative + 1e-15.
+    err = np.linalg.norm(L - ref, axis=(-2, -1))
+    assert np.all(err <= 1e-13 * np.linalg.norm(ref, axis=(-2, -1)) + 1e-15)
+    np.testing.assert_array_equal(K._log_2x2(B[:1], unimodular)[0][0],
+                                  K._log_2x2(B[0], unimodular)[0])
+    np.testing.assert_array_equal(L[5], K._log_2x2(B[5], unimodular)[0])
+
+
+@pytest.mark.parametrize("a", [0.5493 - 1e-3, 0.5493 + 1e-3, 1e-9, 12.0])
+def test_log_2x2_hyperbolic_atanh_and_log_branches(a):
+    # tanh(a) = √q/c for B = R diag(eᵃ, e⁻ᵃ) Rᵀ: the switch at ½ is at a = atanh(½) ≈ 0.5493.
+    # Brute-force reference: log B = R diag(a, −a) Rᵀ exactly.
+    R = _rot2(0.7)
+    B = R @ np.diag([np.exp(a), np.exp(-a)]) @ R.T
+    ref = R @ np.diag([a, -a]) @ R.T
+    for unimodular in (True, False):
+        L, ok = K._log_2x2(B, unimodular)
+        assert ok
+        # B's entries carry ~ε·e^a of rounding (ε absolute at a ≈ 0, where log B ≈ B − I),
+        # which the log passes on at a condition ~1 relative to a (a ≤ 12).
+        assert np.linalg.norm(L - ref) <= 1e-14 * a + 1e-15
+    # a Jordan block at 1 (q = 0, c = 1): log [[1, b], [0, 1]] = [[0, b], [0, 0]]
+    L, ok = K._log_2x2(np.array([[1.0, 2.5], [0.0, 1.0]]), True)
+    assert ok
+    np.testing.assert_allclose(L, [[0.0, 2.5], [0.0, 0.0]], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("k", [1, 4, 8, 12, 15])
+def test_log_2x2_near_trace_minus_two(k):
+    # conjugated rotations by π − 10⁻ᵏ (tr B → −2): the brute-force log P (θJ) P⁻¹
+    theta = np.pi - 10.0 ** -k
+    P = np.array([[2.0, 0.3], [0.0, 0.5]])
+    Pi = np.linalg.inv(P)
+    B = P @ _rot2(theta) @ Pi
+    L, ok = K._log_2x2(B, unimodular=True)
+    assert ok
+    ref = P @ (theta * np.array([[0.0, -1.0], [1.0, 0.0]])) @ Pi
+    # The log is ill-conditioned near tr = −2 (~1/sin θ = 10ᵏ), but exp(log B) = B holds
+    # to rounding (issue 11): the backward error is what is asked; the forward one ≲ 10ᵏ ε.
+    assert np.linalg.norm(scipy.linalg.expm(L) - B) <= 1e-14 * np.linalg.norm(B)
+    assert np.linalg.norm(L - ref) <= max(1e-13, 10.0 ** k * 4e-15) * np.linalg.norm(ref)
+
+
+def test_log_2x2_negative_eigenvalues_scalar_and_nan():
+    J = np.array([[0.0, -1.0], [1.0, 0.0]])
+    B = np.stack([-2.0 * np.eye(2),                          # scalar: log 2 I + π J
+                  -np.eye(2) + 1e-14 * np.array([[1.0, 2.0], [-1.0, 0.5]]),   # within tol
+                  np.diag([-2.0, -0.5]),                     # distinct negative: none
+                  np.array([[-1.0, 1.0], [0.0, -1.0]]),      # negative Jordan block: none
+                  np.full((2, 2), np.nan),
+                  np.diag([2.0, -0.5])])                     # det < 0: none
+    L, ok = K._log_2x2(B)
+    np.testing.assert_array_equal(ok, [True, True, False, False, False, False])
+    np.testing.assert_allclose(L[0], np.log(2.0) * np.eye(2) + np.pi * J, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(L[1], np.pi * J, rtol=0, atol=1e-13)
+    # (scipy's expm of a ‖L‖ ≈ 3.2 argument is itself right to ~1e-14 only)
+    np.testing.assert_allclose(scipy.linalg.expm(L[0]), B[0], rtol=0, atol=1e-13)
+    Lu, oku = K._log_2x2(B[:2], unimodular=True)              # SL(2): the trace term dropped
+    assert oku.all()
+    np.testing.assert_allclose(Lu[0], np.pi * J, rtol=0, atol=0)
+    # a non-contiguous view (the SL(3) real-Schur path passes T[:2, :2])
+    T = np.arange(9.0).reshape(3, 3) * 0.01 + np.eye(3)
+    np.testing.assert_array_equal(K._log_2x2(T[:2, :2])[0],
+                                  K._log_2x2(np.ascontiguousarray(T[:2, :2]))[0])
+
+
+def test_sl2_log_quotient_and_curve_match_scipy():
+    rng = np.random.default_rng(5)
+    A = np.array([scipy.linalg.expm(x) for x in _traceless(rng, 2, 8, 0.6)])
+    X = _traceless(rng, 2, 8, 0.4)
+    B = A @ np.array([scipy.linalg.expm(x) for x in X])
+    L, ok, every = K._log_quotient_sl2_many(A, B)
+    assert every and ok.all()
+    ref = np.array([scipy.linalg.logm(scipy.linalg.solve(a, b)).real
+                    for a, b in zip(A, B, strict=True)])
+    # log of a well-conditioned quotient (‖X‖ ≲ 1): ~1e-15 either way; 1e-13 relative
+    assert _rel(L, ref) <= 1e-13
+    L1, _, _ = K._log_quotient_sl2_many(A[2:3], B)          # one base, many points
+    assert _rel(L1[4], scipy.linalg.logm(scipy.linalg.solve(A[2], B[4])).real) <= 1e-13
+    np.testing.assert_array_equal(L1[2], L[2])
+    bad = np.stack([B[0], A[1] @ np.diag([-2.0, -0.5])])
+    _, ok, every = K._log_quotient_sl2_many(A[:2], bad)
+    np.testing.assert_array_equal(ok, [True, False])
+    assert not every
+    t = np.array([-1.0, -2.0, -0.5, 0.5, 0.0, 1.0])
+    pts = K._curve_sl2(A[0], X[0], t)
+    ref = np.array([A[0] @ scipy.linalg.expm(s * X[0]) for s in t])
+    assert _rel(pts, ref) <= 1e-14                          # exp at ‖2X‖ ≲ 2: a few ulp
+    np.testing.assert_array_equal(pts[4], A[0] @ np.eye(2))
+    np.testing.assert_array_equal(K._curve_sl2(A[0], X[0], t[3:4])[0], pts[3])
