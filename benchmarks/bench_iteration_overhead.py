@@ -13,7 +13,9 @@ resist the other processes better than means):
 * **MI**: one evaluation of :class:`liegeo.MutualInformation` at ``register``'s
   default sampling (``liegeo.registration.DEFAULT_SAMPLES[3]`` = 2¹⁵ samples)
   on the MNI crop (``liegeo.data.mri_t1("crop", 1)`` against ``mri_tissue("crop", 1)``,
-  128×128×70), at a small rigid transform.
+  128×128×70), at a small rigid transform; for the planar groups (SE2, SL2) one 2-D
+  evaluation instead (``DEFAULT_SAMPLES[2]`` = 2¹⁴ samples of the 201×201 CT slice
+  ``liegeo.data.ct_head()`` against itself, the paper's CT experiment).
 * **group ops**: the group calls the engine makes in one iteration — the centroid
   ``mean(X[:-1])``, the trial points ``geodesic(c, x_w, t)`` for the four
   parameters, and the tangent edges ``log_at(x_1, X[1:])`` (the stopping test;
@@ -67,6 +69,36 @@ def mi_cost(repeats: int) -> float:
     for _ in range(3):
         mi(T)                                           # JIT compile, caches, threads
     return _median_us(lambda: mi(T), repeats)
+
+
+def mi_cost_2d(repeats: int) -> tuple[float, float]:
+    """One 2-D MI evaluation: the CT slice against itself at ``DEFAULT_SAMPLES[2]``."""
+    from liegeo.data import ct_head
+    from liegeo.mutual_information import MutualInformation
+    from liegeo.registration import DEFAULT_SAMPLES
+
+    ct = ct_head()
+    mi = MutualInformation(ct, ct, sampling=DEFAULT_SAMPLES[2], seed=1)
+    T = np.eye(3)
+    T[:2, :2] = liegeo.SO2().exp([0.03])
+    T[:2, 2] = [1.0, -0.5]
+    for _ in range(3):
+        mi(T)
+    return _median_us(lambda: mi(T), repeats)
+
+
+#: The groups of each table, by the dimension of the images they register.
+GROUPS = {3: ("SE3", "SL3"), 2: ("SE2", "SL2")}
+
+
+def mi_costs(repeats: int) -> dict[int, tuple[float, float]]:
+    """µs (wall, CPU) of one MI evaluation for 3-D and 2-D images."""
+    return {3: mi_cost(repeats), 2: mi_cost_2d(repeats)}
+
+
+def _groups():
+    """``(group, its space dimension)`` for every row of the tables."""
+    return [(liegeo.groups.by_name(n), d) for d, names in GROUPS.items() for n in names]
 
 
 def simplex(group, h: float = 0.05) -> np.ndarray:
@@ -165,11 +197,13 @@ def check_costs(repeats: int) -> None:
             print(f"| {group.name} | {name} | {c:.1f} | {u:.1f} | {c - u:.1f} |")
 
 
-def engine_rows(mi: tuple[float, float], iterations: int, repeats: int) -> None:
-    """The engine columns only, for the group as given and for ``group.unchecked``."""
+def engine_rows(mis: dict[int, tuple[float, float]], iterations: int, repeats: int) -> None:
+    """The engine columns only, for the group as given and for ``group.unchecked``,
+    against one MI evaluation of the group's image dimension."""
     print("| group | passed | engine / iteration | engine / MI (wall) | engine / MI (CPU) |")
     print("|---|---|---|---|---|")
-    for group in (liegeo.SE3(), liegeo.SL3()):
+    for group, d in _groups():
+        mi = mis[d]
         for label, g in (("as given", group), ("unchecked", group.unchecked)):
             eng = engine_cost(g, iterations, repeats)
             print(f"| {group.name} | {label} | {eng[0]:.0f} / {eng[1]:.0f} | "
@@ -196,20 +230,23 @@ def main() -> None:
         check_costs(args.repeats)
         return
     engine_repeats = args.engine_repeats or max(3, args.repeats // 6)
-    mi = mi_cost(args.repeats)
+    mis = mi_costs(args.repeats)
     print(f"liegeo from {liegeo.__file__}; load average {os.getloadavg()[0]:.1f} "
           f"on {os.cpu_count()} cores")
-    print(f"one MI evaluation (2^15 samples, MNI crop): {mi[0]:.0f} µs wall, {mi[1]:.0f} µs CPU "
-          f"(all threads; median of {args.repeats})\n")
+    for d, what in ((3, "2^15 samples, MNI crop"), (2, "2^14 samples, 201×201 CT slice")):
+        print(f"one {d}-D MI evaluation ({what}): {mis[d][0]:.0f} µs wall, {mis[d][1]:.0f} µs "
+              f"CPU (all threads; median of {args.repeats})")
+    print()
     print("µs per call, median; wall / CPU. engine: one nelder_mead iteration with a trivial "
           "objective.\n")
     if args.engine:
-        engine_rows(mi, args.iterations, engine_repeats)
+        engine_rows(mis, args.iterations, engine_repeats)
         return
     print("| group | calls | mean | geodesic | log_at (n edges) | group ops | engine / iteration "
           "| engine / MI (wall) | engine / MI (CPU) |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for group in (liegeo.SE3(), liegeo.SL3()):
+    for group, d in _groups():
+        mi = mis[d]
         variants = [("checked", group)]
         if hasattr(group, "unchecked"):
             variants.append(("unchecked", group.unchecked))

@@ -386,3 +386,41 @@ def test_sl2_log_quotient_and_curve_match_scipy():
     assert _rel(pts, ref) <= 1e-14                          # exp at ‖2X‖ ≲ 2: a few ulp
     np.testing.assert_array_equal(pts[4], A[0] @ np.eye(2))
     np.testing.assert_array_equal(K._curve_sl2(A[0], X[0], t[3:4])[0], pts[3])
+
+
+# ------------------------------------------------------------ SE(2) fused calls
+def _angle(R):
+    """The angle of 2×2 rotations by complex numbers: ``arg(R₀₀ + i R₁₀)``."""
+    return np.angle(R[..., 0, 0] + 1j * R[..., 1, 0])
+
+
+def test_rigid2_log_at_and_curve_match_complex_arithmetic():
+    from liegeo import SE2
+
+    g = SE2(length_scale=5.0)
+    rng = np.random.default_rng(82)
+    a, X = g.random(rng, scale=1.2), g.random(rng, scale=1.2, size=6)
+    v = g.log_at(a, X)
+    # reference: the angle of conj(z_a) z_x, z = e^{iθ} of each rotation block
+    za, zx = np.exp(1j * _angle(a[:2, :2])), np.exp(1j * _angle(X[:, :2, :2]))
+    np.testing.assert_allclose(v[:, 0], np.angle(np.conj(za) * zx), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(v[:, 1:], X[:, :2, 2] - a[:2, 2], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(g.log_at(a, X[2]), v[2])                  # batch = element
+    assert g.log_at(X[:2], X[2:4]).shape == (2, 3)                          # generic path
+    # the half turn: +π, as _log_so2 gives
+    half = g.from_coords([np.pi, 0.0, 0.0])
+    assert g.log_at(g.identity(), half)[0] == np.pi
+    t = np.array([-1.0, -2.0, -0.5, 0.5, 0.0, 1.0])
+    b = X[0]
+    pts = g.geodesic(a, b, t)
+    th = np.angle(np.conj(za) * zx[0])
+    ang = np.angle(za * np.exp(1j * t * th))
+    np.testing.assert_allclose(_angle(pts[:, :2, :2]), ang, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(pts[:, :2, 2], a[:2, 2] + t[:, None] * (b[:2, 2] - a[:2, 2]),
+                               rtol=0, atol=1e-14)
+    np.testing.assert_allclose(pts[:, :2, :2] @ np.swapaxes(pts[:, :2, :2], 1, 2),
+                               np.broadcast_to(np.eye(2), (6, 2, 2)), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(pts[:, 2], np.broadcast_to([0.0, 0.0, 1.0], (6, 3)))
+    np.testing.assert_allclose(pts[-1], b, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(g.geodesic(a, b, 0.5), pts[3])
+    assert g.geodesic(a, b, np.zeros((2, 3))).shape == (2, 3, 3, 3)        # generic path

@@ -395,6 +395,47 @@ def _log_so2(R: Array) -> Array:
                       0.5 * (R[..., 0, 0] + R[..., 1, 1]))[..., None]
 
 
+@_inline
+def _angle_of_quotient(a: Array, b: Array) -> float:
+    """``log(R_aᵀ R_b)`` of the 2×2 rotation blocks of ``a``, ``b``: the formula of
+    :func:`_log_so2` (``+ 0.0``: the half turn gives π, not −π)."""
+    q00 = a[0, 0] * b[0, 0] + a[1, 0] * b[1, 0]
+    q01 = a[0, 0] * b[0, 1] + a[1, 0] * b[1, 1]
+    q10 = a[0, 1] * b[0, 0] + a[1, 1] * b[1, 0]
+    q11 = a[0, 1] * b[0, 1] + a[1, 1] * b[1, 1]
+    return math.atan2(0.5 * (q10 - q01) + 0.0, 0.5 * (q00 + q11))
+
+
+@_jit
+def _rigid2_log_at(a: Array, X: Array) -> Array:
+    """``(log(R_aᵀ R_x), p_x − p_a)`` for one 3×3 ``a`` and ``X`` ``(B, 3, 3)``: ``(B, 3)``."""
+    out = np.empty((X.shape[0], 3))
+    for k in range(X.shape[0]):
+        b = X[k]
+        out[k, 0] = _angle_of_quotient(a, b)
+        out[k, 1], out[k, 2] = b[0, 2] - a[0, 2], b[1, 2] - a[1, 2]
+    return out
+
+
+@_jit
+def _rigid2_curve(a: Array, b: Array, t: Array) -> Array:
+    """The SE(2) product-geometry curve from ``a`` to ``b`` (3×3) at ``t`` ``(m,)``:
+    ``[[R_a Rot(t θ), p_a + t (p_b − p_a)], [0, 1]]``, ``θ = log(R_aᵀ R_b)`` (eq. 9). ``(m, 3, 3)``.
+    """
+    theta = _angle_of_quotient(a, b)
+    out = np.zeros((t.shape[0], 3, 3))
+    for k in range(t.shape[0]):
+        s = t[k]
+        c, n = math.cos(s * theta), math.sin(s * theta)
+        T = out[k]
+        for i in range(2):
+            T[i, 0] = a[i, 0] * c + a[i, 1] * n
+            T[i, 1] = a[i, 1] * c - a[i, 0] * n
+            T[i, 2] = a[i, 2] + s * (b[i, 2] - a[i, 2])
+        T[2, 2] = 1.0
+    return out
+
+
 @_jit
 def _project_so_many(M: Array) -> Array:
     """Nearest rotations to ``(B, n, n)`` (eq. 13): ``U diag(1, …, 1, det(UVᵀ)) Vᵀ``, M = UΣVᵀ.

@@ -36,6 +36,8 @@ from liegeo.groups._kernels import (
     TAYLOR_ANGLE,  # noqa: F401  (re-exported: tests read the switch angle)
     _hat_so2,
     _hat_so3,
+    _rigid2_curve,
+    _rigid2_log_at,
     _rigid3_curve,
     _rigid3_log_at,
     _swap,
@@ -188,12 +190,38 @@ class _SpecialEuclidean(LieGroup):
                          base[..., :n, n] + v[..., k:])
 
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
-        """Inverse of :meth:`exp_at`: ``(log(R_baseᵀ R_x), p_x − p_base)``."""
+        """Inverse of :meth:`exp_at`: ``(log(R_baseᵀ R_x), p_x − p_base)``.
+
+        One compiled call (``_log_at_many``: :func:`_kernels._rigid2_log_at`,
+        :func:`_kernels._rigid3_log_at`) for one ``base`` and ``x`` ``(n+1, n+1)`` or
+        ``(B, n+1, n+1)`` (the optimiser's edges); the composition of the rotation log
+        and the translation difference otherwise.
+        """
         base = np.asarray(self._member(base), dtype=float)
         x = np.asarray(self._member(x), dtype=float)
         n = self.n
+        if base.shape == (n + 1, n + 1) and x.ndim in (2, 3):
+            out = self._log_at_many(np.ascontiguousarray(base),
+                                    np.ascontiguousarray(x).reshape(-1, n + 1, n + 1))
+            return out[0] if x.ndim == 2 else out
         w = self.rot._log_kernel(_swap(base[..., :n, :n]) @ x[..., :n, :n])
         return np.concatenate([w, x[..., :n, n] - base[..., :n, n]], axis=-1)
+
+    def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:
+        """``exp_at(a, t · log_at(a, b))`` (the base class's curve; module docstring).
+
+        For one ``a`` and ``b`` and ``t`` of at most one axis (the optimiser's trial
+        points) one compiled call (``_curve_many``: :func:`_kernels._rigid2_curve`,
+        :func:`_kernels._rigid3_curve`); otherwise the base class's composition of
+        :meth:`log_at` and :meth:`exp_at`.
+        """
+        t = np.asarray(t, dtype=float)
+        shape = (self.n + 1, self.n + 1)
+        if np.shape(a) != shape or np.shape(b) != shape or t.ndim > 1:
+            return super().geodesic(a, b, t)
+        a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
+        out = self._guarded(lambda: self._curve_many(a, b, np.atleast_1d(t)), a, b)
+        return out[0] if t.ndim == 0 else out
 
     def norm(self, v: ArrayLike) -> Array:
         """``√(‖hat(w)‖_F² + ‖v_p‖²/L²) = √(2|w|² + |v_p|²/L²)`` (eq. 10).
@@ -337,6 +365,8 @@ class SE2(_SpecialEuclidean):
     view = "planar"
     _hat_rot = staticmethod(_hat_so2)
     _vee_rot = staticmethod(_vee_so2)
+    _log_at_many = staticmethod(_rigid2_log_at)
+    _curve_many = staticmethod(_rigid2_curve)
 
     def _V(self, w: Array, t: Array) -> Array:
         return _V_se2(w, t)
@@ -383,34 +413,11 @@ class SE3(_SpecialEuclidean):
     view = "rotation"
     _hat_rot = staticmethod(_hat_so3)
     _vee_rot = staticmethod(_vee_so3)
+    _log_at_many = staticmethod(_rigid3_log_at)
+    _curve_many = staticmethod(_rigid3_curve)
 
     def _V(self, w: Array, t: Array) -> Array:
         return _V_se3(w, t)
-
-    def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
-        """``(log(R_baseᵀ R_x), p_x − p_base)``; one compiled call
-        (:func:`_kernels._rigid3_log_at`) for one ``base`` and ``x`` ``(4, 4)`` or
-        ``(B, 4, 4)``, the SE(n) composition otherwise."""
-        base, x = self._member(base), self._member(x)
-        if np.shape(base) != (4, 4) or np.ndim(x) not in (2, 3):
-            return super().log_at(base, x)
-        x = np.ascontiguousarray(x, dtype=float)
-        out = _rigid3_log_at(np.ascontiguousarray(base, dtype=float), x.reshape(-1, 4, 4))
-        return out[0] if x.ndim == 2 else out
-
-    def geodesic(self, a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:
-        """``exp_at(a, t · log_at(a, b))`` (the base class's curve; module docstring).
-
-        For one ``a`` and ``b`` and ``t`` of at most one axis (the optimiser's trial
-        points) one compiled call, :func:`_kernels._rigid3_curve`; otherwise the base
-        class's composition of :meth:`log_at` and :meth:`exp_at`.
-        """
-        t = np.asarray(t, dtype=float)
-        if np.shape(a) != (4, 4) or np.shape(b) != (4, 4) or t.ndim > 1:
-            return super().geodesic(a, b, t)
-        a, b = np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float)
-        out = self._guarded(lambda: _rigid3_curve(a, b, np.atleast_1d(t)), a, b)
-        return out[0] if t.ndim == 0 else out
 
     def _V_inv(self, w: Array, p: Array) -> Array:
         return _V_inv_se3(w, p)
