@@ -357,7 +357,8 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
                            lower: float = 0.0, upper: float = 2 * math.pi, bins: int = 32,
                            order: int = 3, sampling: float | int | None = None, seed: int = 0,
                            steps: float | ArrayLike | None = None, xtol_mm: float | None = None,
-                           maxiter: int | None = None) -> PeriodResult:
+                           maxiter: int | None = None,
+                           histogram: str | None = None) -> PeriodResult:
     """``register(fixed, moving, group, method="local", levels=(1,))``, the chart in one period.
 
     The same objective (−MI with the same voxel sample, bins, interpolation),
@@ -376,8 +377,9 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
         :mod:`liegeo.registration`) and are refused.
     index, lower, upper : int, float, float
         The restricted chart coordinate and its domain (0, [0, 2π): SL(2)'s θ).
-    bins, order, sampling, seed, steps, xtol_mm, maxiter
-        As in :func:`liegeo.register` (``xtol_mm`` default its ``XTOL_MM``).
+    bins, order, sampling, seed, steps, xtol_mm, maxiter, histogram
+        As in :func:`liegeo.register` (``xtol_mm`` default its ``XTOL_MM``,
+        ``histogram`` its ``DEFAULT_HISTOGRAM``).
 
     Returns
     -------
@@ -403,7 +405,8 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
     # register() seeds level `factor` with seed + factor; one level: factor 1
     mi = MutualInformation(fixed, moving, bins=bins, order=order,
                            sampling=DEFAULT_SAMPLES[d] if sampling is None else sampling,
-                           seed=seed + 1, histogram=DEFAULT_HISTOGRAM)
+                           seed=seed + 1,
+                           histogram=DEFAULT_HISTOGRAM if histogram is None else histogram)
 
     def cost(a: NDArray) -> float:
         m = np.eye(d + 1)

@@ -592,10 +592,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Start (mm) of the first stage: the matrix of one of its elements, or how
         to compute one from the images (:func:`liegeo.initialise.initial_transform`):
         ``"identity"``, ``"centre"``, ``"centre-of-mass"``, ``"moments"``,
-        ``"shift"``, ``"search"``; or a tuple of names: the first level runs from each and
-        the run of highest MI is kept (all their evaluations count in
-        ``nfev``). Default :data:`DEFAULT_INIT` when the first stage's group
-        has a translation part, else the identity.
+        ``"shift"``, ``"search"``; or a tuple of names: the first level runs from each, the
+        run of highest MI is kept (all evaluations count in ``nfev``). Default
+        :data:`DEFAULT_INIT` if the first stage's group translates, else the identity.
     steps : float or array of shape ``(dim,)``, optional
         Start-simplex steps, search units (default :data:`DEFAULT_STEP`).
     progress : bool

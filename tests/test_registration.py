@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from liegeo import data
 from liegeo.cases import make_case
-from liegeo.errors import BlindObjectiveWarning, NotInGroupError
+from liegeo.errors import BlindObjectiveWarning, NotInGroupError, WrongOptimumWarning
 from liegeo.groups import SE2, SO2, Rn
 from liegeo.image import Image, NonFiniteVoxelsWarning
 from liegeo.registration import (
@@ -179,8 +179,11 @@ def test_zero_overlap_costs_inf_and_the_search_goes_on():
     # start 150 mm off along axis 0 (the image is 173 mm tall) with 1.5 L steps:
     # some start vertices and trial points see no overlap at all
     init = rigid_2d(0.0, 150.0, 0.0)
-    res = register(fixed, moving, "SE2", init=init, steps=1.5, levels=(1,), progress=False,
-                   maxiter=60)
+    # capped at 60 iterations it ends far off, and the wrong-optimum check says so
+    # (tests/test_registration_optimum_check.py tests that warning)
+    with pytest.warns(WrongOptimumWarning):
+        res = register(fixed, moving, "SE2", init=init, steps=1.5, levels=(1,),
+                       progress=False, maxiter=60)
     values = [t.f for rec in res.history for t in rec.trials]
     start_values = res.history[0].fvals_before
     assert math.inf in values or math.inf in list(start_values)

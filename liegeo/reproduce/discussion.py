@@ -157,12 +157,16 @@ def settings_paragraph(rows: list[dict]) -> str:
             changed.append(group)
     if not changed:
         return ("**The two settings.** The iteration verdict is the same with one cubic level "
-                "(paper) and with our pyramid, in every group.")
+                "and plain bins (paper) and with our pyramid and the Parzen-window MI, in "
+                "every group.")
+    from liegeo.registration import FINE_STEP
+
     return ("**The two settings.** The iteration verdict differs between one cubic level "
-            f"(paper) and our pyramid for: {_list(changed)}. The pyramid adds a coarse, "
-            "linearly interpolated level and restarts the fine level's simplex, with half the "
-            "step, from the coarse answer; both change the search's path, and these runs do "
-            "not tell which one moves the verdict.")
+            f"with plain bins (paper) and our pyramid with the Parzen-window MI for: "
+            f"{_list(changed)}. The pyramid adds a coarse, linearly interpolated level and "
+            f"restarts the fine level's simplex from the coarse answer with {FINE_STEP / 2:g} "
+            "of the coarse level's step; the Parzen window smooths the objective. Each changes "
+            "the search's path, and these runs do not tell which one moves the verdict.")
 
 
 def seam_paragraph(rows: list[dict]) -> str:

@@ -9,9 +9,14 @@ diameter, the voxel sample and the objective; only ``method`` differs.
 Settings (:data:`SETTINGS`):
 
 * ``paper`` — one resolution level, cubic B-spline interpolation (the paper's
-  cubic kernel), the paper's stopping rule *max_i d(x_1, x_i) < ε* with
+  cubic kernel), MI from the normalised joint histogram (the paper's estimator,
+  ``histogram="plain"``), the paper's stopping rule *max_i d(x_1, x_i) < ε* with
   register's ε (the paper's value is lost in its text).
-* ``ours`` — register's default pyramid (levels 2, 1; the coarse level linear).
+* ``ours`` — register's default pyramid (levels 2, 1; the coarse level linear) and
+  its default MI estimator (``DEFAULT_HISTOGRAM``, the Parzen window).
+
+In both, register's wrong-optimum check is off: it is no part of the search, costs
+the same for both methods, and would only dilute the measured difference in seconds.
 
 Both use register's default voxel sample (2¹⁴ in 2-D, 2¹⁵ in 3-D), its steps
 and its iteration cap: the paper probably used all voxels, which here would
@@ -27,8 +32,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from liegeo.registration import DEFAULT_HISTOGRAM
+
 #: The two settings compared: register() options of each.
-SETTINGS = {"paper": {"levels": (1,), "order": 3}, "ours": {"levels": None, "order": 3}}
+SETTINGS = {"paper": {"levels": (1,), "order": 3, "histogram": "plain"},
+            "ours": {"levels": None, "order": 3, "histogram": DEFAULT_HISTOGRAM}}
 
 #: The image each group is registered on (the paper's: CT slice for SL(2), MRI for 3-D).
 IMAGE_OF_GROUP = {"SE3": "mri", "SL3": "mri", "SL2": "ct", "SE2": "ct"}
@@ -166,11 +174,12 @@ def run_trial(spec: TrialSpec) -> dict:
             raise ValueError("the one-period chart is for the local method, paper setting, "
                              "identity start")
         res = register_in_one_period(fixed, moving, spec.group, order=options["order"],
-                                     seed=spec.seed, xtol_mm=options.get("xtol_mm"))
+                                     seed=spec.seed, xtol_mm=options.get("xtol_mm"),
+                                     histogram=options["histogram"])
         converged = res.converged
     elif spec.domain == "unbounded":
         res = register(fixed, moving, spec.group, method=spec.method, init=start,
-                       seed=spec.seed, progress=False, **options)
+                       seed=spec.seed, progress=False, check_optimum=False, **options)
         converged = res.converged
     else:
         raise ValueError(f"domain must be 'unbounded' or 'one-period', got {spec.domain!r}")
