@@ -10,8 +10,9 @@ Run from the repository root::
 Measured, each as the median over ``--repeats`` (the machine may be loaded; medians
 resist the other processes better than means):
 
-* **MI**: one evaluation of :class:`liegeo.MutualInformation` at ``register``'s
-  default sampling (``liegeo.registration.DEFAULT_SAMPLES[3]`` = 2¹⁵ samples)
+* **MI**: one evaluation of :class:`liegeo.MutualInformation` with ``register``'s
+  default estimator (``DEFAULT_HISTOGRAM``, the Parzen window) and default sampling
+  (``liegeo.registration.DEFAULT_SAMPLES[3]`` = 2¹⁵ samples)
   on the MNI crop (``liegeo.data.mri_t1("crop", 1)`` against ``mri_tissue("crop", 1)``,
   128×128×70), at a small rigid transform; for the planar groups (SE2, SL2) one 2-D
   evaluation instead (``DEFAULT_SAMPLES[2]`` = 2¹⁴ samples of the 201×201 CT slice
@@ -59,10 +60,10 @@ def _median_us(fn, repeats: int, number: int = 1) -> tuple[float, float]:
 def mi_cost(repeats: int) -> float:
     from liegeo.data import mri_t1, mri_tissue
     from liegeo.mutual_information import MutualInformation
-    from liegeo.registration import DEFAULT_SAMPLES
+    from liegeo.registration import DEFAULT_HISTOGRAM, DEFAULT_SAMPLES
 
     mi = MutualInformation(mri_t1("crop", 1), mri_tissue("crop", 1),
-                                  sampling=DEFAULT_SAMPLES[3], seed=1)
+                           sampling=DEFAULT_SAMPLES[3], seed=1, histogram=DEFAULT_HISTOGRAM)
     T = np.eye(4)
     T[:3, :3] = liegeo.SO3().exp([0.02, -0.01, 0.03])
     T[:3, 3] = [1.0, -0.5, 0.7]
@@ -75,10 +76,11 @@ def mi_cost_2d(repeats: int) -> tuple[float, float]:
     """One 2-D MI evaluation: the CT slice against itself at ``DEFAULT_SAMPLES[2]``."""
     from liegeo.data import ct_head
     from liegeo.mutual_information import MutualInformation
-    from liegeo.registration import DEFAULT_SAMPLES
+    from liegeo.registration import DEFAULT_HISTOGRAM, DEFAULT_SAMPLES
 
     ct = ct_head()
-    mi = MutualInformation(ct, ct, sampling=DEFAULT_SAMPLES[2], seed=1)
+    mi = MutualInformation(ct, ct, sampling=DEFAULT_SAMPLES[2], seed=1,
+                           histogram=DEFAULT_HISTOGRAM)
     T = np.eye(3)
     T[:2, :2] = liegeo.SO2().exp([0.03])
     T[:2, 2] = [1.0, -0.5]
