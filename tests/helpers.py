@@ -18,6 +18,16 @@ from scipy.spatial.transform import Rotation
 from liegeo import SE2, SE3, SL2, SO2, SO3, Image, Rn, make_case, nelder_mead, register
 
 
+def turn_about_axis_0_1(d, angle, shift):
+    """The ``(d + 1)²`` homogeneous matrix turning by ``angle`` (rad) in the plane of axes 0, 1
+    and shifting by ``shift`` (mm): a rigid transform for the MI tests."""
+    m = np.eye(d + 1)
+    c, s = np.cos(angle), np.sin(angle)
+    m[:2, :2] = [[c, -s], [s, c]]
+    m[:d, d] = shift
+    return m
+
+
 def rosenbrock(x):
     return float((1 - x[0]) ** 2 + 10 * (x[1] - x[0] ** 2) ** 2)
 

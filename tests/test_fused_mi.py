@@ -15,6 +15,7 @@ voxel out of N ≥ 9 000 in a neighbouring cell moves MI by about
 
 import numpy as np
 import pytest
+from helpers import turn_about_axis_0_1
 from scipy.ndimage import gaussian_filter
 
 from liegeo.image import Image
@@ -41,14 +42,6 @@ def _images(d):
     return fixed, moving, masked
 
 
-def _rigid(d, angle, shift):
-    m = np.eye(d + 1)
-    c, s = np.cos(angle), np.sin(angle)
-    m[:2, :2] = [[c, -s], [s, c]]
-    m[:d, d] = shift
-    return m
-
-
 def _pair(fixed, moving, **kw):
     return (MutualInformation(fixed, moving, bins=32, fast=False, **kw),
             MutualInformation(fixed, moving, bins=32, fast=True, **kw))
@@ -70,13 +63,13 @@ def test_fused_joint_histogram_equals_the_numpy_one(d, order):
         ref, fu = _pair(fixed, mov, order=order)
         assert not ref.uses_fused and fu.uses_fused
         for matrix in (np.eye(d + 1),                                 # borders: mirror taps
-                       _rigid(d, 0.15, [1.5] * d),                   # small motion
-                       _rigid(d, 0.3, [9.0] + [0.0] * (d - 1))):     # partial overlap
+                       turn_about_axis_0_1(d, 0.15, [1.5] * d),                   # small motion
+                       turn_about_axis_0_1(d, 0.3, [9.0] + [0.0] * (d - 1))):     # partial overlap
             a, _ = _agree(ref, fu, matrix)
             assert a.sum() > 0
             assert abs(ref(matrix) - fu(matrix)) <= 1e-4
         if mov is masked:        # the valid mask really left voxels out of both
-            part = _rigid(d, 0.0, [0.0] * d)
+            part = turn_about_axis_0_1(d, 0.0, [0.0] * d)
             full = MutualInformation(fixed, moving, bins=32, order=order, fast=True)
             assert fu.joint(part).sum() < full.joint(part).sum()
 
@@ -85,7 +78,7 @@ def test_fused_joint_histogram_equals_the_numpy_one(d, order):
 def test_partial_overlap_and_sampling(d):
     fixed, moving, _ = _images(d)
     ref, fu = _pair(fixed, moving, order=3, sampling=0.5, seed=3)
-    matrix = _rigid(d, -0.2, [-12.0] + [4.0] * (d - 1))
+    matrix = turn_about_axis_0_1(d, -0.2, [-12.0] + [4.0] * (d - 1))
     assert 0.1 < ref.overlap(matrix) < 0.9
     _agree(ref, fu, matrix)
     assert abs(ref(matrix) - fu(matrix)) <= 1e-4
@@ -96,7 +89,7 @@ def test_partial_overlap_and_sampling(d):
 def test_zero_overlap_gives_nan_on_both_paths(d, order):
     fixed, moving, _ = _images(d)
     ref, fu = _pair(fixed, moving, order=order)
-    far = _rigid(d, 0.0, [500.0] * d)
+    far = turn_about_axis_0_1(d, 0.0, [500.0] * d)
     assert fu.joint(far).sum() == 0 == ref.joint(far).sum()
     assert np.isnan(fu(far)) and np.isnan(ref(far))
     with pytest.raises(ValueError, match="empty overlap"):
@@ -108,7 +101,7 @@ def test_mirror_boundary_on_a_two_voxel_axis():
     fixed = Image(_smooth((40, 40), 4))
     moving = Image(_smooth((2, 40), 5), spacing=(19.5, 1.0))
     ref, fu = _pair(fixed, moving, order=3)
-    for matrix in (np.eye(3), _rigid(2, 0.05, [0.3, -0.7])):
+    for matrix in (np.eye(3), turn_about_axis_0_1(2, 0.05, [0.3, -0.7])):
         _agree(ref, fu, matrix)
 
 
@@ -147,7 +140,7 @@ def test_threaded_slabs_of_the_fused_kernel_count_the_same(d, monkeypatch):
     slabs = MutualInformation(fixed, masked, bins=32, order=3, fast=True)
     assert len(one._backend.slabs) == 1 and len(slabs._backend.slabs) == 3
     assert sum(p.shape[1] for p, _ in slabs._backend.slabs) == slabs.n_samples
-    for matrix in (np.eye(d + 1), _rigid(d, 0.3, [9.0] + [0.0] * (d - 1))):
+    for matrix in (np.eye(d + 1), turn_about_axis_0_1(d, 0.3, [9.0] + [0.0] * (d - 1))):
         np.testing.assert_array_equal(slabs.joint(matrix), one.joint(matrix))
 
 

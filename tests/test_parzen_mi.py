@@ -15,6 +15,7 @@ Three independent ties:
 
 import numpy as np
 import pytest
+from helpers import turn_about_axis_0_1
 from scipy.ndimage import gaussian_filter
 
 from liegeo.image import Image
@@ -65,14 +66,6 @@ def _smooth(shape, seed, sigma=1.5):
     return gaussian_filter(np.random.default_rng(seed).random(shape), sigma) * 1000.0
 
 
-def _rigid(d, angle, shift):
-    m = np.eye(d + 1)
-    c, s = np.cos(angle), np.sin(angle)
-    m[:2, :2] = [[c, -s], [s, c]]
-    m[:d, d] = shift
-    return m
-
-
 def test_parzen_weights_are_a_partition_of_unity_and_match_the_definition():
     v = np.array([-50.0, 0.0, 3.3, 17.5, 50.0, 99.9, 100.0, 180.0, np.nan])
     idx, w = parzen_weights(v, 0.0, 100.0, 10)
@@ -86,8 +79,8 @@ def test_parzen_weights_are_a_partition_of_unity_and_match_the_definition():
     assert np.all(idx[:, 0] == 0) and np.all(idx[:, 7] == 9)   # far outside: the end bins
 
 
-@pytest.mark.parametrize("matrix", [np.eye(3), _rigid(2, 0.2, [0.7, -1.3]),
-                                    _rigid(2, -0.4, [3.0, 1.0])])
+@pytest.mark.parametrize("matrix", [np.eye(3), turn_about_axis_0_1(2, 0.2, [0.7, -1.3]),
+                                    turn_about_axis_0_1(2, -0.4, [3.0, 1.0])])
 def test_numpy_reference_equals_a_brute_force_loop(matrix):
     fixed = Image(_smooth((9, 10), 0, 1.0), spacing=(1.0, 1.2))
     moving = Image(_smooth((11, 9), 1, 1.0), spacing=(1.1, 1.0))
@@ -119,8 +112,8 @@ def test_fused_parzen_histogram_equals_the_numpy_one(d, order):
     for moving in (Image(arr, spacing=(1.1,) * d), Image(arr, spacing=(1.1,) * d, valid=valid)):
         ref, fu = _pair(fixed, moving, order=order)
         assert not ref.uses_fused and fu.uses_fused
-        for matrix in (np.eye(d + 1), _rigid(d, 0.15, [1.5] * d),
-                       _rigid(d, 0.3, [9.0] + [0.0] * (d - 1))):
+        for matrix in (np.eye(d + 1), turn_about_axis_0_1(d, 0.15, [1.5] * d),
+                       turn_about_axis_0_1(d, 0.3, [9.0] + [0.0] * (d - 1))):
             a, b = ref.joint(matrix), fu.joint(matrix)
             assert a.dtype == b.dtype == np.float64 and a.sum() > 1000
             # as test_fused_mi: at most one sample may fall on the other side of the grid
@@ -136,7 +129,7 @@ def test_parzen_mi_is_smooth_in_the_pose_where_plain_bins_make_a_staircase():
     curves = {}
     for histogram in ("plain", "parzen"):
         mi = MutualInformation(fixed, moving, bins=32, order=3, histogram=histogram)
-        curves[histogram] = np.array([mi(_rigid(2, 0.0, [s, 0.0])) for s in shifts])
+        curves[histogram] = np.array([mi(turn_about_axis_0_1(2, 0.0, [s, 0.0])) for s in shifts])
     # a C¹ curve sampled at step h: second differences ~h² f'' ≪ first differences ~h f'
     # (here f' ≠ 0: 0.3 mm off the optimum). A staircase: second differences as large as
     # the jumps themselves.
@@ -151,7 +144,7 @@ def test_parzen_mi_is_smooth_in_the_pose_where_plain_bins_make_a_staircase():
 
 def test_register_takes_the_estimator_by_name():
     fixed = Image(_smooth((80, 80), 3, 2.5), spacing=(1.0, 1.0))
-    truth = _rigid(2, np.deg2rad(3.0), [1.5, -1.0])
+    truth = turn_about_axis_0_1(2, np.deg2rad(3.0), [1.5, -1.0])
     from liegeo.cases import make_case
 
     fixed, moving, truth = make_case(fixed, truth)

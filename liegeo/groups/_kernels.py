@@ -125,6 +125,16 @@ def _sumsq(A: Array) -> float:
     return s
 
 
+@_inline
+def _pivot_row(L: Array, c: int) -> int:
+    """Partial pivoting: the row ``p ≥ c`` of largest ``|L[p, c]|`` (the first of ties)."""
+    p = c
+    for r in range(c + 1, L.shape[0]):
+        if abs(L[r, c]) > abs(L[p, c]):
+            p = r
+    return p
+
+
 @_jit
 def _lu_solve(A: Array, B: Array, X: Array) -> Array:
     """``X ← A⁻¹ B`` for one n×n ``A`` by Gaussian elimination with partial pivoting
@@ -136,10 +146,7 @@ def _lu_solve(A: Array, B: Array, X: Array) -> Array:
     L = A.copy()
     _scaled_copy(B, X, 1.0)
     for c in range(n):
-        p = c
-        for r in range(c + 1, n):
-            if abs(L[r, c]) > abs(L[p, c]):
-                p = r
+        p = _pivot_row(L, c)
         if p != c:
             for j in range(n):
                 L[c, j], L[p, j] = L[p, j], L[c, j]
@@ -166,10 +173,7 @@ def _det(A: Array) -> float:
     L = A.copy()
     det = 1.0
     for c in range(n):
-        p = c
-        for r in range(c + 1, n):
-            if abs(L[r, c]) > abs(L[p, c]):
-                p = r
+        p = _pivot_row(L, c)
         if p != c:
             det = -det
             for j in range(n):
