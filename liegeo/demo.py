@@ -78,6 +78,15 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _warm_up(case: Case) -> None:
+    """A few iterations of each method on the case, untimed: the first calls in a process
+    load numba's compiled kernels (0.2–0.4 s), which would otherwise be charged to
+    whichever method runs first."""
+    for method in ("geometric", "local"):
+        register(case.fixed, case.moving, "rigid+SL", method=method, progress=False,
+                 **{**case.options, "maxiter": 3, "rounds": 1, "check_optimum": False})
+
+
 def run(out_dir: str | os.PathLike = "demo-output", fast: bool | None = None,
         progress: bool = True) -> list[dict]:
     """Run the demo, print the table, write the figures; return the table rows.
@@ -99,6 +108,7 @@ def run(out_dir: str | os.PathLike = "demo-output", fast: bool | None = None,
     rows = []
     for k, case in enumerate(cases(fast), start=1):
         results = {}
+        _warm_up(case)
         for method in ("geometric", "local"):
             res = register(case.fixed, case.moving, "rigid+SL", method=method,
                            progress=progress, **case.options)
