@@ -55,7 +55,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from liegeo.image import Image, as_image
-from liegeo.mutual_information import MutualInformation
+from liegeo.mutual_information import MutualInformation, entropies_from_joint
 
 #: Background level of :func:`image_moments`: this percentile of the valid
 #: intensities (the image minimum is not robust: a cubic resampling leaves
@@ -326,11 +326,14 @@ def _scores(mi: MutualInformation, candidates: list[NDArray],
     Candidates overlapping less than ``min_overlap`` of the largest overlap
     among them score ``−inf``.
     """
-    overlap = np.array([mi.overlap(T) for T in candidates])
+    joints = [mi.joint(T) for T in candidates]
+    # a joint histogram's total is the number of samples inside (each adds 1): the
+    # overlap, without a second pass over the samples
+    overlap = np.array([j.sum() for j in joints])
     keep = overlap >= min_overlap * overlap.max()
     out = np.full(len(candidates), -np.inf)
     for i in np.flatnonzero(keep):
-        ha, hb, hab = mi.entropies(candidates[i])
+        ha, hb, hab = entropies_from_joint(joints[i])
         out[i] = (ha + hb) / hab
     return out
 
