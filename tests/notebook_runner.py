@@ -17,6 +17,7 @@ connection" into its outputs, and :func:`course_outputs` fails on it.
 import functools
 import os
 import pathlib
+import re
 
 import nbformat
 from nbclient import NotebookClient
@@ -64,6 +65,11 @@ def cell(nb: nbformat.NotebookNode, marker: str):
     cells = [c for c in code_cells(nb) if marker in c.source]
     assert len(cells) == 1, f"{len(cells)} cells contain {marker!r}"
     return cells[0]
+
+
+def numbers(s: str) -> list[float]:
+    """The decimal numbers (with a point or an exponent) printed in ``s``, in order."""
+    return [float(x) for x in re.findall(r"[-+]?\d+\.\d*(?:e[-+]?\d+)?|[-+]?\d+e[-+]?\d+", s)]
 
 
 def text(cells) -> str:

@@ -8,7 +8,7 @@ import re
 
 import numpy as np
 import pytest
-from notebook_runner import PNG, cell, code_cells, count, course_outputs, executed, text
+from notebook_runner import PNG, cell, code_cells, count, course_outputs, executed, numbers, text
 from scipy.linalg import expm
 from scipy.spatial.transform import Rotation
 
@@ -21,10 +21,6 @@ def _cell(marker: str):
 
 def _stdout(marker: str) -> str:
     return text(_cell(marker))
-
-
-def _numbers(text: str) -> list[float]:
-    return [float(x) for x in re.findall(r"[-+]?\d+\.\d*(?:e[-+]?\d+)?|[-+]?\d+e[-+]?\d+", text)]
 
 
 @pytest.mark.slow
@@ -42,21 +38,21 @@ def test_notebook_01_teaches_with_thin_cells_and_figures():
 @pytest.mark.slow
 def test_notebook_01_log_near_pi_matches_the_exact_rotation_vector():
     text = _stdout('print("liegeo  :", so3.log(R))')
-    liegeo = _numbers(text.splitlines()[0])
+    liegeo = numbers(text.splitlines()[0])
     axis = np.array([1.0, 2.0, -0.5]) / np.linalg.norm([1.0, 2.0, -0.5])
     w = (np.pi - 1e-9) * axis
     # printed with numpy's default 8 decimals
     assert np.allclose(liegeo, w, rtol=0, atol=1e-8)
     assert np.allclose(liegeo, Rotation.from_rotvec(w).as_rotvec(), rtol=0, atol=1e-8)
-    textbook = _numbers(text.splitlines()[2])
+    textbook = numbers(text.splitlines()[2])
     assert np.linalg.norm(np.array(textbook) - w) > 1e-3, "the textbook formula fails here"
 
 
 @pytest.mark.slow
 def test_notebook_01_screw_translation_is_scipy_expm_of_the_twist():
     lines = _stdout("screw[:, :3, 3].T").splitlines()
-    screw = _numbers(lines[1].split(":")[1])
-    straight = _numbers(lines[2].split(":")[1])
+    screw = numbers(lines[1].split(":")[1])
+    straight = numbers(lines[2].split(":")[1])
     twist = np.zeros((4, 4))
     twist[:3, :3] = [[0.0, -np.pi / 2, 0.0], [np.pi / 2, 0.0, 0.0], [0.0, 0.0, 0.0]]
     twist[:3, 3] = [40.0, 0.0, 10.0]

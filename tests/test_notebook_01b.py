@@ -8,7 +8,7 @@ import re
 
 import numpy as np
 import pytest
-from notebook_runner import PNG, cell, code_cells, count, course_outputs, executed, text
+from notebook_runner import PNG, cell, code_cells, count, course_outputs, executed, numbers, text
 
 NAME = "01b_special_linear_and_charts.ipynb"
 
@@ -19,10 +19,6 @@ def _cell(marker: str):
 
 def _stdout(marker: str) -> str:
     return text(_cell(marker))
-
-
-def _numbers(text: str) -> list[float]:
-    return [float(x) for x in re.findall(r"[-+]?\d+\.\d*(?:e[-+]?\d+)?|[-+]?\d+e[-+]?\d+", text)]
 
 
 @pytest.mark.slow
@@ -51,8 +47,8 @@ def test_notebook_01b_no_log_region_counted_from_the_trace_formula():
 
 @pytest.mark.slow
 def test_notebook_01b_fig1_errors_are_near_machine_precision():
-    sl2 = _numbers(_stdout("study_sl2 = injectivity_study").split("largest error")[1])[0]
-    sl3 = _numbers(_stdout("study_sl3 = injectivity_study").split("largest error")[1])[0]
+    sl2 = numbers(_stdout("study_sl2 = injectivity_study").split("largest error")[1])[0]
+    sl3 = numbers(_stdout("study_sl3 = injectivity_study").split("largest error")[1])[0]
     # the paper's claim: near machine precision; 2×2 and 3×3 round trips of entries up
     # to e^1.5·(1 + 1.5) ≈ 11 lose a few hundred ulp at most
     assert sl2 < 1e-13 and sl3 < 1e-12

@@ -119,8 +119,7 @@ def cost_paragraph(rows: list[dict]) -> str:
         parts.append(f"{group} {1e3 * per['geometric']:.2f} vs {1e3 * per['local']:.2f} ms")
         ratios[group] = per["geometric"] / per["local"]
         st = report.table1_stats(rows, group, "paper")["seconds"]
-        time_words.append(f"{group} {st.percent_saved_mean:+.1f} % "
-                          f"[{st.ci_percent_saved[0]:+.1f}, {st.ci_percent_saved[1]:+.1f}] "
+        time_words.append(f"{group} {report.saved_with_ci(st, '+.1f')} "
                           f"(paper {paper['seconds']:+.1f} %)")
     if not parts:
         return ""

@@ -36,6 +36,12 @@ def _p(p: float) -> str:
     return "–" if math.isnan(p) else (f"{p:.2g}" if p >= 1e-4 else "<1e-4")
 
 
+def saved_with_ci(st, fmt: str = ".1f") -> str:
+    """``"m % [lo, hi]"``: a paired result's mean percent saved and its 95 % interval."""
+    lo, hi = st.ci_percent_saved
+    return f"{st.percent_saved_mean:{fmt}} % [{lo:{fmt}}, {hi:{fmt}}]"
+
+
 def _rate(rows: Sequence[dict]) -> str:
     if not rows:
         return "–"

@@ -62,11 +62,9 @@ def table1_verdicts(rows: list[dict]) -> list[str]:
             it, sec = st["nit"], st["seconds"]
             out.append(
                 f"- **{group}, {setting} setting** (n = {it.n}): iterations saved "
-                f"{it.percent_saved_mean:.1f} % [{it.ci_percent_saved[0]:.1f}, "
-                f"{it.ci_percent_saved[1]:.1f}] (paper {paper['nit']} %) — "
+                f"{report.saved_with_ci(it)} (paper {paper['nit']} %) — "
                 f"{verdict(it, paper['nit'])} (p = {report._p(it.wilcoxon_p)}); time saved "
-                f"{sec.percent_saved_mean:.1f} % [{sec.ci_percent_saved[0]:.1f}, "
-                f"{sec.ci_percent_saved[1]:.1f}] (paper {paper['seconds']} %) — "
+                f"{report.saved_with_ci(sec)} (paper {paper['seconds']} %) — "
                 f"{verdict(sec, paper['seconds'])} (p = {report._p(sec.wilcoxon_p)}).")
     return out
 
@@ -96,8 +94,7 @@ def seam_verdicts(rows: list[dict]) -> list[str]:
                                         select(gimbal, method="local"), "nit"))
         out.append(f"- SE(3) at pitch ≈ ±90° (n = {s.n}): mean iterations geometric "
                    f"{s.mean_geometric:.1f} vs local {s.mean_local:.1f}, saved "
-                   f"{s.percent_saved_mean:.1f} % [{s.ci_percent_saved[0]:.1f}, "
-                   f"{s.ci_percent_saved[1]:.1f}] — {verdict(s)} "
+                   f"{report.saved_with_ci(s)} — {verdict(s)} "
                    f"(Wilcoxon p = {report._p(s.wilcoxon_p)}).")
     return out
 
@@ -114,8 +111,7 @@ def sweep_verdicts(rows: list[dict]) -> list[str]:
             g, loc = pair_by_trial(select(cell, size=size, method="geometric"),
                                    select(cell, size=size, method="local"), "nit")
             s = stats.paired(g, loc)
-            words.append(f"{size:g}: {s.percent_saved_mean:+.0f} % "
-                         f"[{s.ci_percent_saved[0]:+.0f}, {s.ci_percent_saved[1]:+.0f}]")
+            words.append(f"{size:g}: {report.saved_with_ci(s, '+.0f')}")
         out.append(f"- {group}, {kind} (iterations saved, % [95 % CI]): " + "; ".join(words)
                    + ".")
     return out
