@@ -791,9 +791,9 @@ def _blind(run: Run, problem: _Problem) -> str | None:
 #: basin for a coarse grid, and cheap; the same images as the ``"shift"`` start, shared
 #: (their smoothing was most of the check's cost in 3-D). Measured
 #: (benchmarks/bench_optimum_check.py, best of 7, default register of a 5°/4 mm move,
-#: load ≈ 2–3): 20–21 ms a check on the CT and MNI slices (SE2, 0.10–0.17 s: 12–21 %;
-#: 9 ms with the shifted grid alone), 51–53 ms on the MNI crop and 2 mm volume (SE3,
-#: 0.8–1.1 s: 5–7 %; 50 ms with the shifted grid alone on unshared images).
+#: load ≈ 1, after one joint histogram per grid point gave its overlap too): 12 ms a
+#: check on the CT and MNI slices (SE2, 0.10–0.11 s: 11–12 %), 21–24 ms on the MNI crop
+#: and 2 mm volume (SE3, 0.6–0.8 s: 3 %).
 OPTIMUM_FACTOR = 4
 
 #: Fixed voxels sampled for that check: the grid points differ by tens of mm.
@@ -846,15 +846,13 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
     k = OPTIMUM_STEPS[d]
     offsets, scores = shifted_scores(mi, np.stack([T, np.eye(d + 1)]), problem.L, k)
     here = float(scores[0, len(offsets) // 2])                # offsets[n // 2] = 0
-    S = T.copy()
-    S[:d, d] += offsets[int(np.argmax(scores[0]))]
+    S = _best_shift(T, offsets, scores[0])
     grids = [("shifted", scores[0].max(), "with the translation moved by "
-              f"({_mm_vector(offsets[int(np.argmax(scores[0]))])}) mm", S)]
+              f"({_mm_vector(S[:d, d] - T[:d, d])}) mm", S)]
     # the unrotated grid's best point climbed closer (its neighbours L/k apart can lie
     # ~L/2k from the truth, where the coarse NMI has lost most of its peak)
-    U = np.eye(d + 1)
-    U[:d, d] = offsets[int(np.argmax(scores[1]))]
-    U, top = refine_translation(mi, U, problem.L / k)
+    U, top = refine_translation(mi, _best_shift(np.eye(d + 1), offsets, scores[1]),
+                                problem.L / k)
     grids.append(("unrotated", max(top, scores[1].max()),
                   f"with no rotation and the translation ({_mm_vector(U[:d, d])}) mm", U))
     _, inside = mi.moving_indices(T)
@@ -863,13 +861,18 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
         for i, A in enumerate(_half_turns(d, c)):
             kt = OPTIMUM_TURN_STEPS[d]
             off, sc = shifted_scores(mi, T @ A, problem.L, kt)
-            V = T @ A
-            V[:d, d] += off[int(np.argmax(sc))]
-            V, top = refine_translation(mi, V, problem.L / kt)
+            V, top = refine_translation(mi, _best_shift(T @ A, off, sc), problem.L / kt)
             axis = "" if d == 2 else f" about axis {i}"
             grids.append(("turned", max(top, sc.max()), f"with the result turned by 180°{axis}"
                           " about the overlap's centre", V))
     return here, grids
+
+
+def _best_shift(T: NDArray, offsets: NDArray, scores: NDArray) -> NDArray:
+    """``T`` with the offset of highest score added to its translation (a new matrix)."""
+    B = np.array(T, dtype=float)
+    B[:-1, -1] += offsets[int(np.argmax(scores))]
+    return B
 
 
 def _half_turns(d: int, c: NDArray) -> list[NDArray]:
