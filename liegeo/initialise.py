@@ -435,9 +435,16 @@ def refine_translation(mi: MutualInformation, T: NDArray, step: float,
     best = np.asarray(T, dtype=float)
     for r in range(1, rounds + 1):
         offsets, scores = shifted_scores(mi, best, step / 2 ** r, 1)
-        best = best.copy()
-        best[:-1, -1] += offsets[int(np.argmax(scores))]
+        best = best_shift(best, offsets, scores)
     return best, float(np.max(scores))
+
+
+def best_shift(T: NDArray, offsets: NDArray, scores: NDArray) -> NDArray[np.float64]:
+    """``T`` ``(d+1, d+1)`` with the offset of highest score added to its translation
+    (a new matrix; ``offsets`` and ``scores`` as :func:`shifted_scores` gives them)."""
+    B = np.array(T, dtype=float)
+    B[:-1, -1] += offsets[int(np.argmax(scores))]
+    return B
 
 
 def shift_search(fixed: Image, moving: Image, coarse: tuple[Image, Image] | None = None,
@@ -476,9 +483,7 @@ def shift_search(fixed: Image, moving: Image, coarse: tuple[Image, Image] | None
     mi = coarse_mi(*coarse, SHIFT_SAMPLES, fast=fast)
     offsets, scores = shifted_scores(mi, np.eye(d + 1), rms_radius(fixed), SHIFT_STEPS[d],
                                      SHIFT_MIN_OVERLAP)
-    T = np.eye(d + 1)
-    T[:d, d] = offsets[int(np.argmax(scores))]
-    return T
+    return best_shift(np.eye(d + 1), offsets, scores)
 
 
 def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: list[NDArray],
@@ -519,15 +524,9 @@ def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: l
     first = [_rigid(R, c_fixed, c_moving) for R in grid]
     kept = [_rigid(R, c_fixed, c_moving) for R in rotations]
     kept += [first[i] for i in np.argsort(_scores(mi, first))[::-1][:SEARCH_KEEP]]
-    k = SEARCH_STEPS[d]
-    offsets = np.array(list(itertools.product(range(-k, k + 1), repeat=d))) * rms_radius(fixed) / k
-    moved = []
-    for start in kept:
-        for o in offsets:
-            T = start.copy()
-            T[:d, d] += o
-            moved.append(T)
-    best = moved[int(np.argmax(_scores(mi, moved)))]
+    offsets, scores = shifted_scores(mi, np.stack(kept), rms_radius(fixed), SEARCH_STEPS[d])
+    i = int(np.argmax(scores)) // len(offsets)                  # the kept start of the best
+    best = best_shift(kept[i], offsets, scores[i])
     # the point of the moving image the best motion takes the fixed centre of mass to
     c_best = best[:d, :d] @ c_fixed + best[:d, d]
     last = [best] + [_rigid(R, c_fixed, c_best) for R in rotations + grid]

@@ -833,7 +833,13 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
         its name, its best score, where that point is (for the warning) and the point
         itself, a ``(d + 1, d + 1)`` matrix in ``init``'s convention.
     """
-    from liegeo.initialise import coarse_factor, coarse_mi, refine_translation, shifted_scores
+    from liegeo.initialise import (
+        best_shift,
+        coarse_factor,
+        coarse_mi,
+        refine_translation,
+        shifted_scores,
+    )
 
     fixed, moving = problem.fixed, problem.moving
     d = fixed.ndim
@@ -846,12 +852,12 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
     k = OPTIMUM_STEPS[d]
     offsets, scores = shifted_scores(mi, np.stack([T, np.eye(d + 1)]), problem.L, k)
     here = float(scores[0, len(offsets) // 2])                # offsets[n // 2] = 0
-    S = _best_shift(T, offsets, scores[0])
+    S = best_shift(T, offsets, scores[0])
     grids = [("shifted", scores[0].max(), "with the translation moved by "
               f"({_mm_vector(S[:d, d] - T[:d, d])}) mm", S)]
     # the unrotated grid's best point climbed closer (its neighbours L/k apart can lie
     # ~L/2k from the truth, where the coarse NMI has lost most of its peak)
-    U, top = refine_translation(mi, _best_shift(np.eye(d + 1), offsets, scores[1]),
+    U, top = refine_translation(mi, best_shift(np.eye(d + 1), offsets, scores[1]),
                                 problem.L / k)
     grids.append(("unrotated", max(top, scores[1].max()),
                   f"with no rotation and the translation ({_mm_vector(U[:d, d])}) mm", U))
@@ -861,18 +867,11 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
         for i, A in enumerate(_half_turns(d, c)):
             kt = OPTIMUM_TURN_STEPS[d]
             off, sc = shifted_scores(mi, T @ A, problem.L, kt)
-            V, top = refine_translation(mi, _best_shift(T @ A, off, sc), problem.L / kt)
+            V, top = refine_translation(mi, best_shift(T @ A, off, sc), problem.L / kt)
             axis = "" if d == 2 else f" about axis {i}"
             grids.append(("turned", max(top, sc.max()), f"with the result turned by 180°{axis}"
                           " about the overlap's centre", V))
     return here, grids
-
-
-def _best_shift(T: NDArray, offsets: NDArray, scores: NDArray) -> NDArray:
-    """``T`` with the offset of highest score added to its translation (a new matrix)."""
-    B = np.array(T, dtype=float)
-    B[:-1, -1] += offsets[int(np.argmax(scores))]
-    return B
 
 
 def _half_turns(d: int, c: NDArray) -> list[NDArray]:
