@@ -308,7 +308,7 @@ class RegistrationExplorer(_IterationPlayer):
         ax_mi.set_ylabel("mutual information (nats)")
         ax_mi.set_title("MI per iteration (dashed: next run)", fontsize=10)
         ax_mi.grid(True, lw=0.4, alpha=0.5)
-        ax_mi.legend(fontsize=8, loc="lower right")
+        ax_mi.legend(fontsize=8, loc="best")      # re-placed at each draw: the marker moves
         self._start()
 
     def _warped(self, i: int) -> Any:
