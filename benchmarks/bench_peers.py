@@ -128,7 +128,7 @@ def _capture_case(degrees: float, seed: int) -> br.Case:
 
 def _one_thread() -> None:
     for var in ("ITK_GLOBAL_DEFAULT_NUMBER_OF_THREADS", "OMP_NUM_THREADS",
-                "NUMBA_NUM_THREADS"):
+                "NUMBA_NUM_THREADS", "LIEGEO_THREADS"):
         os.environ[var] = "1"
 
 

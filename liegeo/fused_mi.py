@@ -21,7 +21,9 @@ One pass over the sampled fixed points, nothing of size N allocated:
 3. interpolate the spline coefficients: linear, or cubic B-spline with mirror
    boundaries — what ``map_coordinates(order, mode="mirror", prefilter=False)``
    computes — summed in float64 and rounded to float32 like
-   ``map_coordinates``' float32 output;
+   ``map_coordinates``' float32 output. A sample whose taps all lie inside the
+   grid (nearly all) takes a branch with no reflection and its weights in
+   registers (1.3× faster cubic, 1.6× linear in 3-D than the general one);
 4. bin in float32 arithmetic exactly as ``bin_index`` does on that float32
    array (``(v − lo) · scale``, truncated, clipped) and count.
 
@@ -31,10 +33,13 @@ within rounding of the edge of the moving grid (BLAS versus scalar
 arithmetic): a handful of voxels in a million, far below 1e-4 nats of MI.
 
 Each call runs on one thread and releases the GIL (``nogil=True``), so
-:class:`~liegeo.mutual_information.MutualInformation` runs large sample sets
-as one slab per core in Python threads and adds the histograms. numba's own
-``parallel=True`` (``prange`` over chunks) was measured slower on the
-project's 2-core machine for the dense 3-D crop (24 → 31 ms, linear). The
+:class:`~liegeo.mutual_information.MutualInformation` cuts the samples into
+slabs of :data:`~liegeo.mutual_information.SLAB_SAMPLES` and runs them on a
+kept pool of Python threads, adding the histograms in slab order. numba's own
+``parallel=True`` (``prange`` over the same slabs, OpenMP layer) was measured
+no faster on the project's 2-core machine (2¹⁵ cubic samples in 3-D: 2.6 ms
+against 2.1–2.3 ms for the thread pool, 4.0 ms on one thread), and its
+workqueue layer, numba's fallback, aborts on calls from two threads at once. The
 compiled code is cached (``cache=True``) in ``__pycache__``, so the JIT cost
 (a few seconds) is paid once per machine, not once per session.
 
@@ -63,17 +68,60 @@ def _mirror(i, n):
 
 
 @njit(inline="always", cache=True)
+def _linear(t):
+    """The two linear interpolation weights at fraction ``t`` ∈ [0, 1)."""
+    return (1.0 - t, t)
+
+
+@njit(inline="always", cache=True)
+def _cubic(t):
+    """The four cubic B-spline weights at fraction ``t`` ∈ [0, 1)."""
+    s = 1.0 - t
+    return (s * s * s / 6.0, (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0,
+            (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0, t * t * t / 6.0)
+
+
+@njit(inline="always", cache=True)
 def _weights(t, order, w):
-    """Interpolation weights at fraction ``t`` ∈ [0, 1): linear (2) or cubic B-spline (4)."""
+    """Interpolation weights at fraction ``t`` into ``w``: linear (2) or cubic B-spline (4)."""
     if order == 1:
-        w[0] = 1.0 - t
-        w[1] = t
+        w[0], w[1] = _linear(t)
     else:
-        s = 1.0 - t
-        w[0] = s * s * s / 6.0
-        w[1] = (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0
-        w[2] = (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0
-        w[3] = t * t * t / 6.0
+        w[0], w[1], w[2], w[3] = _cubic(t)
+
+
+@njit(inline="always", cache=True)
+def _inside(f, order, n):
+    """Whether the taps around ``floor(j) = f`` all lie in ``0 … n − 1`` (no reflection)."""
+    start = f if order == 1 else f - 1
+    return start >= 0 and start + order < n
+
+
+@njit(inline="always", cache=True)
+def _interior_2d(c, i, j, w0, w1):
+    """``Σ w0[a] Σ w1[b] c[i + a, j + b]``: taps from ``(i, j)``, weights as tuples."""
+    v = 0.0
+    for a in range(len(w0)):
+        line = 0.0
+        for b in range(len(w1)):
+            line += w1[b] * c[i + a, j + b]
+        v += w0[a] * line
+    return v
+
+
+@njit(inline="always", cache=True)
+def _interior_3d(c, i, j, k, w0, w1, w2):
+    """``Σ w0[a] Σ w1[b] Σ w2[e] c[i + a, j + b, k + e]``: taps from ``(i, j, k)``."""
+    v = 0.0
+    for a in range(len(w0)):
+        plane = 0.0
+        for b in range(len(w1)):
+            line = 0.0
+            for e in range(len(w2)):
+                line += w2[e] * c[i + a, j + b, k + e]
+            plane += w1[b] * line
+        v += w0[a] * plane
+    return v
 
 
 @njit(inline="always", cache=True)
@@ -133,7 +181,7 @@ def _bin(v, lo, scale, bins):
 
 
 @njit(inline="always", cache=True)
-def _count(hist, row, v, lo, scale, bins, parzen, w):
+def _count(hist, row, v, lo, scale, bins, parzen):
     """Add one sample of moving value ``v`` to row ``row`` of the flat joint histogram.
 
     Plain: 1 to its bin (:func:`_bin`). Parzen: the cubic B-spline window
@@ -151,7 +199,7 @@ def _count(hist, row, v, lo, scale, bins, parzen, w):
         x = bins + 2.0
     u = x - 0.5
     f = int(np.floor(u))
-    _weights(u - f, 3, w)
+    w = _cubic(u - f)
     for a in range(4):
         k = min(max(f - 1 + a, 0), bins - 1)
         hist[row * bins + k] += w[a]
@@ -162,7 +210,7 @@ def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
               tol, parzen):
     n0, n1 = coeffs.shape
     hist = np.zeros(bins * bins)
-    w0, w1, wp = np.empty(4), np.empty(4), np.empty(4)
+    w0, w1 = np.empty(4), np.empty(4)
     i0, i1 = np.empty(4, np.intp), np.empty(4, np.intp)
     for p in range(points.shape[1]):
         x, y = points[0, p], points[1, p]
@@ -173,13 +221,17 @@ def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
         j0, j1 = _clamp(j0, n0), _clamp(j1, n1)
         if use_valid and not valid[int(np.rint(j0)), int(np.rint(j1))]:
             continue
-        _support(j0, order, n0, w0, i0)
-        _support(j1, order, n1, w1, i1)
-        if order == 3:
-            v = _sum_2d(coeffs, w0, w1, i0, i1, 4)
+        f0, f1 = int(np.floor(j0)), int(np.floor(j1))
+        # weights as tuples, the tap counts constant per branch: LLVM unrolls the loops
+        if not (_inside(f0, order, n0) and _inside(f1, order, n1)):
+            _support(j0, order, n0, w0, i0)              # near an edge: mirrored taps
+            _support(j1, order, n1, w1, i1)
+            v = _sum_2d(coeffs, w0, w1, i0, i1, order + 1)
+        elif order == 3:
+            v = _interior_2d(coeffs, f0 - 1, f1 - 1, _cubic(j0 - f0), _cubic(j1 - f1))
         else:
-            v = _sum_2d(coeffs, w0, w1, i0, i1, 2)
-        _count(hist, fixed_bins[p], v, lo, scale, bins, parzen, wp)
+            v = _interior_2d(coeffs, f0, f1, _linear(j0 - f0), _linear(j1 - f1))
+        _count(hist, fixed_bins[p], v, lo, scale, bins, parzen)
     return hist
 
 
@@ -188,7 +240,7 @@ def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
               tol, parzen):
     n0, n1, n2 = coeffs.shape
     hist = np.zeros(bins * bins)
-    w0, w1, w2, wp = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    w0, w1, w2 = np.empty(4), np.empty(4), np.empty(4)
     i0, i1, i2 = np.empty(4, np.intp), np.empty(4, np.intp), np.empty(4, np.intp)
     for p in range(points.shape[1]):
         x, y, z = points[0, p], points[1, p], points[2, p]
@@ -201,22 +253,43 @@ def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
         j0, j1, j2 = _clamp(j0, n0), _clamp(j1, n1), _clamp(j2, n2)
         if use_valid and not valid[int(np.rint(j0)), int(np.rint(j1)), int(np.rint(j2))]:
             continue
-        _support(j0, order, n0, w0, i0)
-        _support(j1, order, n1, w1, i1)
-        _support(j2, order, n2, w2, i2)
-        # a constant tap count per branch lets LLVM unroll the loops
-        if order == 3:
-            v = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, 4)
+        f0, f1, f2 = int(np.floor(j0)), int(np.floor(j1)), int(np.floor(j2))
+        if not (_inside(f0, order, n0) and _inside(f1, order, n1) and _inside(f2, order, n2)):
+            _support(j0, order, n0, w0, i0)              # near an edge: mirrored taps
+            _support(j1, order, n1, w1, i1)
+            _support(j2, order, n2, w2, i2)
+            v = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, order + 1)
+        elif order == 3:
+            v = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,
+                             _cubic(j0 - f0), _cubic(j1 - f1), _cubic(j2 - f2))
         else:
-            v = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, 2)
-        _count(hist, fixed_bins[p], v, lo, scale, bins, parzen, wp)
+            v = _interior_3d(coeffs, f0, f1, f2,
+                             _linear(j0 - f0), _linear(j1 - f1), _linear(j2 - f2))
+        _count(hist, fixed_bins[p], v, lo, scale, bins, parzen)
     return hist
 
 
+def voxel_map(matrix: NDArray, spacing, shape) -> tuple[NDArray, NDArray]:
+    """``(A, b)`` with ``j = A p + b``: fixed mm → moving voxel indices (one evaluation).
+
+    Parameters
+    ----------
+    matrix : ndarray, shape ``(d+1, d+1)``
+        Fixed→moving homogeneous transform (mm; already checked finite).
+    spacing, shape : sequence of float; sequence of int
+        The moving image's voxel spacing (mm) and shape.
+    """
+    d = len(shape)
+    scale = 1.0 / np.asarray(spacing, dtype=float)
+    centre = (np.asarray(shape) - 1) / 2
+    return (np.ascontiguousarray(matrix[:d, :d] * scale[:, None]),
+            np.ascontiguousarray(matrix[:d, d] * scale + centre))
+
+
 def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
-                fixed_bins: NDArray[np.intp], matrix: NDArray, spacing, valid: NDArray | None,
-                order: int, moving_range: tuple[float, float], bins: int,
-                parzen: bool = False) -> NDArray:
+                fixed_bins: NDArray[np.intp], voxels: tuple[NDArray, NDArray],
+                valid: NDArray | None, order: int, moving_range: tuple[float, float],
+                bins: int, parzen: bool = False) -> NDArray:
     """Joint histogram ``(bins, bins)`` of fixed bins and the warped moving image's bins.
 
     Parameters
@@ -227,10 +300,8 @@ def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
         Physical coordinates (mm) of the sampled fixed voxels.
     fixed_bins : ndarray of int, shape ``(N,)``
         Their fixed-image bins.
-    matrix : ndarray, shape ``(d+1, d+1)``
-        Fixed→moving homogeneous transform (already checked finite).
-    spacing : sequence of float
-        The moving image's voxel spacing.
+    voxels : (ndarray ``(d, d)``, ndarray ``(d,)``)
+        :func:`voxel_map` of the fixed→moving transform.
     valid : ndarray of bool or None
         The moving image's valid mask; a sample whose nearest moving voxel is
         invalid is left out.
@@ -250,20 +321,20 @@ def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
         overlap); with ``parzen``, float64 window weights (each sample adds 1).
     """
     d = points.shape[0]
-    scale = 1.0 / np.asarray(spacing, dtype=float)
-    centre = (np.asarray(coeffs.shape) - 1) / 2
-    A = np.ascontiguousarray(matrix[:d, :d] * scale[:, None])
-    b = np.ascontiguousarray(matrix[:d, d] * scale + centre)
     lo, hi = moving_range
     use_valid = valid is not None
     if valid is None:
-        valid = np.ones((1,) * d, np.bool_)
+        valid = _NO_MASK[d]
     kernel = _joint_3d if d == 3 else _joint_2d
-    hist = kernel(coeffs, valid, use_valid, points, fixed_bins, A, b, int(order),
+    hist = kernel(coeffs, valid, use_valid, points, fixed_bins, *voxels, int(order),
                   np.float32(lo), np.float32(bins / (hi - lo)), int(bins), EDGE_TOL,
                   bool(parzen))
     hist = hist.reshape(bins, bins)
     return hist if parzen else hist.astype(np.int64)   # whole counts: exact in float64
 
 
-__all__ = ["fused_joint"]
+#: The stand-in ``valid`` array of an unmasked moving image, per dimension (never read).
+_NO_MASK = {d: np.ones((1,) * d, np.bool_) for d in (2, 3)}
+
+
+__all__ = ["fused_joint", "voxel_map"]

@@ -22,6 +22,7 @@ voxels and counts.
 
 from __future__ import annotations
 
+import functools
 import os
 import warnings
 from collections.abc import Sequence
@@ -375,17 +376,17 @@ class NumpyJoint:
     """The readable reference backend of :meth:`MutualInformation.joint`.
 
     Per slab of samples: moving indices (one matrix product), values
-    (:func:`scipy.ndimage.map_coordinates`), bins and one ``bincount``. Above
-    :data:`THREADED_SAMPLES` samples there is one slab per core, run in
-    threads (numpy and scipy release the GIL there), and the slabs'
-    histograms are added: the same counts.
+    (:func:`scipy.ndimage.map_coordinates`), bins and one ``bincount``. The
+    slabs (:data:`SLAB_SAMPLES` each) run in threads (numpy and scipy release
+    the GIL there) and their histograms are added in slab order, as the fused
+    backend's.
     """
 
     name = "numpy"
 
     def __init__(self, mi: MutualInformation):
         self.mi = mi
-        #: The sample slices, one per core above THREADED_SAMPLES.
+        #: The sample slices (:func:`_slab_parts`).
         self.parts = _slab_parts(mi.n_samples)
 
     def joint(self, matrix: NDArray) -> NDArray[np.intp]:
@@ -411,9 +412,10 @@ class NumpyJoint:
 class FusedJoint:
     """The compiled backend of :meth:`MutualInformation.joint` (:mod:`liegeo.fused_mi`).
 
-    The samples are cut once into one contiguous slab per core (one slab below
-    :data:`THREADED_SAMPLES`); each slab is one GIL-free kernel call in a
-    thread and the histograms are added.
+    The samples are cut once into contiguous slabs of about
+    :data:`SLAB_SAMPLES` (:func:`_slab_parts`); each slab is one GIL-free
+    kernel call, the slabs run on up to :func:`threads` threads and their
+    histograms are added in slab order.
     """
 
     name = "fused"
@@ -421,7 +423,8 @@ class FusedJoint:
     def __init__(self, mi: MutualInformation):
         from liegeo import fused_mi  # imports numba: only when the kernel is used
 
-        self.mi, self._kernel = mi, fused_mi.fused_joint
+        self.mi = mi
+        self._kernel, self._voxel_map = fused_mi.fused_joint, fused_mi.voxel_map
         self._valid = (None if mi.moving.valid is None
                        else np.ascontiguousarray(mi.moving.valid, dtype=bool))
         #: ``(points (d, n), fixed_bins (n,))`` of each slab.
@@ -431,15 +434,25 @@ class FusedJoint:
     def joint(self, matrix: NDArray) -> NDArray[np.intp]:
         """Joint histogram ``(bins, bins)`` of all samples (matrix already checked)."""
         mi = self.mi
+        voxels = self._voxel_map(matrix, mi.moving.spacing, mi._coeffs.shape)
         return _sum_in_threads(lambda slab: self._kernel(
-            mi._coeffs, slab[0], slab[1], matrix, mi.moving.spacing, self._valid, mi.order,
+            mi._coeffs, slab[0], slab[1], voxels, self._valid, mi.order,
             mi.moving_range, mi.bins, mi.histogram == "parzen"), self.slabs)
 
 
-#: Below this many samples one thread evaluates; above it the samples are split
-#: over the cores (see MutualInformation.joint). At 2¹⁵ samples (register's 3-D
-#: default) threads gained nothing measurable on 2 cores.
-THREADED_SAMPLES = 2 ** 17
+#: Samples per slab: a sample set is cut into ``ceil(N / SLAB_SAMPLES)``
+#: contiguous slabs, whose histograms are added in slab order. The cut depends
+#: on ``N`` only, never on the machine, so the Parzen sums (float64) and hence
+#: every registration path are the same bits on any number of cores. 2¹³: a
+#: slab is 0.3–0.5 ms of kernel work in 3-D (the coarse levels' 2¹³ linear
+#: samples, one slab) and 1–1.3 ms at the finest level's 2¹⁵ cubic ones (four
+#: slabs), against ~30 µs to hand one to a thread (docs/PERFORMANCE.md §6b).
+SLAB_SAMPLES = 2 ** 13
+
+#: Environment variable that caps the threads an evaluation uses (default: the
+#: cores this process may run on, at most 8). Set it to 1 where processes
+#: already fill the cores (``liegeo reproduce``'s workers, benchmarks' pools).
+THREADS_ENV = "LIEGEO_THREADS"
 
 
 #: With ``fast=None``, from this many samples on the compiled fused kernel is
@@ -447,21 +460,51 @@ THREADED_SAMPLES = 2 ** 17
 FUSED_SAMPLES = 2 ** 12
 
 
+def threads() -> int:
+    """Threads an evaluation may use: ``$LIEGEO_THREADS``, else the usable cores (≤ 8)."""
+    value = os.environ.get(THREADS_ENV, "").strip()
+    if value:
+        if not value.isdigit() or int(value) < 1:
+            raise ValueError(f"{THREADS_ENV} must be a positive integer, got {value!r}")
+        return int(value)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return min(cores or 1, 8)
+
+
 def _slab_parts(n: int) -> list[slice]:
-    """One slice of the ``n`` samples per core, or a single one below THREADED_SAMPLES."""
-    workers = min(os.cpu_count() or 1, 8)
-    if n < THREADED_SAMPLES or workers == 1:
-        return [slice(0, n)]
-    edges = np.linspace(0, n, workers + 1).astype(int)
+    """The ``n`` samples cut into contiguous slices of about :data:`SLAB_SAMPLES` each."""
+    count = max(1, -(-n // SLAB_SAMPLES))
+    edges = np.linspace(0, n, count + 1).astype(int)
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
-def _sum_in_threads(histogram, parts: list) -> NDArray[np.intp]:
-    """``sum(histogram(p) for p in parts)``, the parts run in threads when there are several."""
-    if len(parts) == 1:
-        return histogram(parts[0])
-    with ThreadPoolExecutor(len(parts)) as pool:
-        return sum(pool.map(histogram, parts))
+_POOL: dict[int, ThreadPoolExecutor] = {}
+
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """A process-wide pool of ``workers`` threads, made on first use and kept."""
+    if workers not in _POOL:
+        _POOL[workers] = ThreadPoolExecutor(workers, thread_name_prefix="liegeo-mi")
+    return _POOL[workers]
+
+
+def _sum_in_threads(histogram, parts: list) -> NDArray:
+    """``histogram(parts[0]) + histogram(parts[1]) + …``, added in that order.
+
+    With several parts and threads the parts are dealt into one contiguous run
+    per thread; the calling thread computes the first run while the pool
+    computes the others (the kernels release the GIL).
+    """
+    workers = min(threads(), len(parts))
+    if workers == 1:
+        return functools.reduce(np.add, map(histogram, parts))
+    runs = np.array_split(np.arange(len(parts)), workers)
+    pending = [_pool(workers - 1).submit(lambda run: [histogram(parts[i]) for i in run], run)
+               for run in runs[1:]]
+    hists = [histogram(parts[i]) for i in runs[0]]
+    for future in pending:
+        hists += future.result()
+    return functools.reduce(np.add, hists)
 
 
 def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:

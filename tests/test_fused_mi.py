@@ -128,20 +128,35 @@ def test_fast_none_picks_the_fused_kernel_from_the_documented_threshold():
 
 @pytest.mark.parametrize("d", [2, 3])
 def test_threaded_slabs_of_the_fused_kernel_count_the_same(d, monkeypatch):
-    # Large sample sets run as one slab per core in threads; the counts must be those of
-    # one pass (integer histograms: exactly equal), with the moving valid mask honoured.
+    # Samples run as slabs of SLAB_SAMPLES on up to LIEGEO_THREADS threads; the counts must
+    # be those of one pass (integer histograms: exactly equal), with the moving valid mask
+    # honoured. Parzen weights are float sums added slab by slab in slab order: the same
+    # bits on any number of threads (so a registration's path does not depend on the
+    # machine's cores), and within float64 rounding (1e-12 of a count) of one pass.
     import sys
 
     module = sys.modules["liegeo.mutual_information"]
     fixed, _, masked = _images(d)
-    one = MutualInformation(fixed, masked, bins=32, order=3, fast=True)
-    monkeypatch.setattr(module, "THREADED_SAMPLES", 1000)
-    monkeypatch.setattr(module.os, "cpu_count", lambda: 3)
-    slabs = MutualInformation(fixed, masked, bins=32, order=3, fast=True)
-    assert len(one._backend.slabs) == 1 and len(slabs._backend.slabs) == 3
-    assert sum(p.shape[1] for p, _ in slabs._backend.slabs) == slabs.n_samples
+    monkeypatch.setattr(module, "SLAB_SAMPLES", 10 ** 9)
+    one = {h: MutualInformation(fixed, masked, bins=32, order=3, fast=True, histogram=h)
+           for h in ("plain", "parzen")}
+    monkeypatch.setattr(module, "SLAB_SAMPLES", 1000)
+    slabs = {h: MutualInformation(fixed, masked, bins=32, order=3, fast=True, histogram=h)
+             for h in ("plain", "parzen")}
+    n = slabs["plain"].n_samples
+    assert len(one["plain"]._backend.slabs) == 1
+    assert len(slabs["plain"]._backend.slabs) == -(-n // 1000) >= 3
+    assert sum(p.shape[1] for p, _ in slabs["plain"]._backend.slabs) == n
     for matrix in (np.eye(d + 1), turn_about_axis_0_1(d, 0.3, [9.0] + [0.0] * (d - 1))):
-        np.testing.assert_array_equal(slabs.joint(matrix), one.joint(matrix))
+        by_threads = {}
+        for count in ("1", "2", "3"):
+            monkeypatch.setenv("LIEGEO_THREADS", count)
+            np.testing.assert_array_equal(slabs["plain"].joint(matrix),
+                                          one["plain"].joint(matrix))
+            by_threads[count] = slabs["parzen"].joint(matrix)
+        assert all(np.array_equal(h, by_threads["1"]) for h in by_threads.values())
+        np.testing.assert_allclose(by_threads["1"], one["parzen"].joint(matrix),
+                                   rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("spacing", [0.7, 0.8, 0.9, 1.1])

@@ -1,6 +1,8 @@
 """Mutual information against the definitions (eqs. 43–47), computed independently here."""
 
 import math
+import os
+import threading
 
 import numpy as np
 import pytest
@@ -166,23 +168,50 @@ def test_evaluator_sampling_is_deterministic_and_zero_overlap_is_nan(ct):
 
 
 def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
-    # Splitting the samples over threads must not change a single count.
+    # Cutting the samples into slabs and running them in threads must not change a single
+    # count: the reference is one slab in the calling thread (SLAB_SAMPLES above N).
     import sys
 
     from liegeo import SE2
 
     module = sys.modules["liegeo.mutual_information"]
     fixed, moving, truth = make_case(ct, SE2().exp([0.14, 3.0, -2.0]))
+    monkeypatch.setattr(module, "SLAB_SAMPLES", 10 ** 9)
     serial_eval = MutualInformation(fixed, moving, bins=32, order=3, fast=False)
     serial, serial_mi = serial_eval.joint(truth), serial_eval(truth)
-    monkeypatch.setattr(module, "THREADED_SAMPLES", 1000)
-    monkeypatch.setattr(module.os, "cpu_count", lambda: 3)
-    mi = MutualInformation(fixed, moving, bins=32, order=3, fast=False)  # backend cut here
     assert len(serial_eval._backend.parts) == 1
-    slabs = []
+    monkeypatch.setattr(module, "SLAB_SAMPLES", 10_000)
+    monkeypatch.setenv("LIEGEO_THREADS", "3")
+    mi = MutualInformation(fixed, moving, bins=32, order=3, fast=False)  # backend cut here
+    slabs, used = [], set()
     one_slab = mi._backend.slab
-    monkeypatch.setattr(mi._backend, "slab", lambda m, part: slabs.append(part)
-                        or one_slab(m, part))
+
+    def spy(m, part):
+        slabs.append(part)
+        used.add(threading.get_ident())
+        return one_slab(m, part)
+
+    monkeypatch.setattr(mi._backend, "slab", spy)
     np.testing.assert_array_equal(mi.joint(truth), serial)
-    assert len(slabs) == 3 and sum(p.stop - p.start for p in slabs) == mi.n_samples
+    assert len(slabs) == -(-mi.n_samples // 10_000) >= 3
+    assert sum(p.stop - p.start for p in slabs) == mi.n_samples
+    assert len(used) == 3                  # the calling thread and two of the pool's
     assert mi(truth) == serial_mi
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "two", "1.5"])
+def test_a_bad_thread_count_in_the_environment_is_refused_by_name(ct, value, monkeypatch):
+    fixed, moving, truth = make_case(ct, np.eye(3))
+    mi = MutualInformation(fixed, moving, bins=32)
+    monkeypatch.setenv("LIEGEO_THREADS", value)
+    with pytest.raises(ValueError, match=f"LIEGEO_THREADS must be a positive integer.*{value}"):
+        mi(truth)
+
+
+def test_the_thread_count_defaults_to_the_usable_cores(monkeypatch):
+    from liegeo.mutual_information import threads
+
+    monkeypatch.delenv("LIEGEO_THREADS", raising=False)
+    assert threads() == min(len(os.sched_getaffinity(0)), 8)
+    monkeypatch.setenv("LIEGEO_THREADS", " 5 ")
+    assert threads() == 5

@@ -322,6 +322,31 @@ def test_downsample_puts_coarse_centres_on_fine_centres(shape, factor):
         np.testing.assert_allclose(line[interior], expected[interior], rtol=0, atol=1e-5)
 
 
+@pytest.mark.parametrize("shape,factor", [((40, 42), 2), ((39, 30), 3), ((24, 26, 29), 2),
+                                          ((33, 20, 27), 4)])
+def test_downsample_is_the_full_gaussian_then_linear_resampling(shape, factor):
+    # downsample smooths and resamples axis by axis; the reference is scipy's whole-image
+    # gaussian_filter (σ = factor/2, mode "nearest") then map_coordinates(order=1) at the
+    # coarse centres (whole or half fine voxels), and the valid mask read at the nearest
+    # fine voxel. Both compute in float32 storage: agreement to a few float32 ulps of the
+    # range (1e-6 relative), the mask exactly.
+    from scipy.ndimage import gaussian_filter, map_coordinates
+
+    rng = np.random.default_rng(len(shape) + factor)
+    a = rng.random(shape).astype(np.float32) * 100.0
+    valid = rng.random(shape) > 0.3
+    small = downsample(Image(a, (0.9,) * len(shape), valid=valid), factor)
+    coarse_shape = [(n - 1) // factor + 1 for n in shape]
+    grids = np.meshgrid(*[((n - 1) - (m - 1) * factor) / 2 + factor * np.arange(m)
+                          for n, m in zip(shape, coarse_shape)], indexing="ij")
+    expected = map_coordinates(gaussian_filter(a, factor / 2, mode="nearest"), grids,
+                               order=1, mode="nearest")
+    assert small.shape == tuple(coarse_shape) and small.array.dtype == np.float32
+    np.testing.assert_allclose(small.array, expected, rtol=0, atol=1e-6 * 100.0)
+    np.testing.assert_array_equal(small.valid,
+                                  valid[tuple(np.rint(g).astype(np.intp) for g in grids)])
+
+
 def test_bins_and_levels_are_refused_by_name_before_any_work(ct_case):
     fixed, moving, _ = ct_case
     with pytest.raises(ValueError, match=r"bins must be an integer from 2 to 1024.*1000000"):

@@ -2,6 +2,7 @@
 bad options refused."""
 
 import operator
+import os
 
 import pytest
 
@@ -18,8 +19,25 @@ def test_loky_returns_results_in_task_order():
     assert run_tasks(_square_tag, tasks, jobs=1) == [(x, x * x) for x in tasks]
 
 
-def test_dask_uses_an_existing_scheduler_and_keeps_task_order():
+def _threads(_):
+    from liegeo.mutual_information import threads
+
+    return threads()
+
+
+def test_worker_processes_evaluate_on_one_thread_and_this_process_keeps_its_setting(
+        monkeypatch):
+    # Two worker processes already fill two cores: an MI evaluation in a worker must not
+    # start threads of its own. In this process (jobs=1) the user's setting stays.
+    monkeypatch.setenv("LIEGEO_THREADS", "3")
+    assert run_tasks(_threads, list(range(4)), jobs=2) == [1, 1, 1, 1]
+    assert run_tasks(_threads, [0], jobs=1) == [3]
+    assert os.environ["LIEGEO_THREADS"] == "3"
+
+
+def test_dask_uses_an_existing_scheduler_and_keeps_task_order(monkeypatch):
     distributed = pytest.importorskip("distributed")
+    monkeypatch.delenv("LIEGEO_THREADS", raising=False)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   dashboard_address=None) as cluster:
         lines = []
@@ -27,6 +45,7 @@ def test_dask_uses_an_existing_scheduler_and_keeps_task_order():
                         scheduler=cluster.scheduler_address, log=lines.append)
         assert out == [-3, -1, -2]
         assert lines and "3 trials" in lines[0] and "dask" in lines[0]
+        assert "LIEGEO_THREADS" not in os.environ     # in-process workers: nothing set here
 
 
 def test_bad_options_are_refused():

@@ -11,6 +11,9 @@ so the rows of an experiment do not depend on how it was run.
   otherwise a :class:`~distributed.LocalCluster` of ``jobs`` single-threaded
   worker processes is started for the call and closed after it.
 
+In worker processes each trial evaluates MI on one thread (``LIEGEO_THREADS=1``):
+the processes already fill the cores, and a trial's timing is then that of one core.
+
 Progress: a tqdm bar over the tasks on a terminal; otherwise (a log file, CI)
 one line per call when it ends, ``<desc>: <n> trials in <s> s``.
 """
@@ -18,6 +21,9 @@ one line per call when it ends, ``<desc>: <n> trials in <s> s``.
 from __future__ import annotations
 
 import contextlib
+import functools
+import multiprocessing
+import os
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -47,11 +53,24 @@ def _check(jobs: int, backend: str, scheduler: str | None) -> None:
         raise ValueError("--scheduler is an address of a Dask scheduler; use --backend dask")
 
 
+def _in_one_thread(func: Callable, task: Any) -> Any:
+    """``func(task)``, its MI evaluations on one thread when this is a worker process: the
+    workers already fill the cores (:data:`liegeo.mutual_information.THREADS_ENV`). A
+    thread of this process (a Dask cluster with ``processes=False``) keeps the setting."""
+    from liegeo.mutual_information import THREADS_ENV
+
+    if multiprocessing.parent_process() is not None:
+        os.environ[THREADS_ENV] = "1"
+    return func(task)
+
+
 def _loky_map(jobs: int):
     from joblib import Parallel, delayed
 
     def run(func: Callable, tasks: Sequence, bar) -> list:
         # a generator in task order (loky's reusable executor keeps its workers between calls)
+        if jobs > 1:
+            func = functools.partial(_in_one_thread, func)
         out = []
         for r in Parallel(n_jobs=jobs, backend="loky", return_as="generator")(
                 delayed(func)(t) for t in tasks):
@@ -67,7 +86,7 @@ def _dask_map(client):
     from distributed import as_completed
 
     def run(func: Callable, tasks: Sequence, bar) -> list:
-        futures = client.map(func, list(tasks), pure=False)
+        futures = client.map(functools.partial(_in_one_thread, func), list(tasks), pure=False)
         for _ in as_completed(futures):
             if bar is not None:
                 bar.update(1)
