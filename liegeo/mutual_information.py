@@ -23,15 +23,14 @@ voxels and counts.
 from __future__ import annotations
 
 import functools
-import os
 import warnings
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from liegeo.image import Image, NonFiniteVoxelsWarning, as_image
+from liegeo.parallel import in_parallel
 from liegeo.validation import check_bins, check_mask, check_order, check_same_ndim, check_sampling
 
 
@@ -304,7 +303,7 @@ class MutualInformation:
         centre_f = (np.asarray(fixed.shape) - 1) / 2
         #: Physical coordinates (mm) of the sampled fixed voxels, shape (d, N).
         self.points = (idx - centre_f[:, None]) * np.asarray(fixed.spacing)[:, None]
-        self.fixed_bins = bin_index(fixed.array.ravel()[flat], *fixed.intensity_range(),
+        self.fixed_bins = bin_index(fixed.array[tuple(idx)], *fixed.intensity_range(),
                                     self.bins)
         self.moving_range = moving.intensity_range()
         self._coeffs = spline_coefficients(moving.interpolation_array(), self.order)
@@ -414,7 +413,7 @@ class FusedJoint:
 
     The samples are cut once into contiguous slabs of about
     :data:`SLAB_SAMPLES` (:func:`_slab_parts`); each slab is one GIL-free
-    kernel call, the slabs run on up to :func:`threads` threads and their
+    kernel call, the slabs run on the process's threads (:mod:`liegeo.parallel`) and their
     histograms are added in slab order.
     """
 
@@ -449,26 +448,9 @@ class FusedJoint:
 #: slabs), against ~30 µs to hand one to a thread (docs/PERFORMANCE.md §6b).
 SLAB_SAMPLES = 2 ** 13
 
-#: Environment variable that caps the threads an evaluation uses (default: the
-#: cores this process may run on, at most 8). Set it to 1 where processes
-#: already fill the cores (``liegeo reproduce``'s workers, benchmarks' pools).
-THREADS_ENV = "LIEGEO_THREADS"
-
-
 #: With ``fast=None``, from this many samples on the compiled fused kernel is
 #: used (measured ≥ 2× faster than the numpy path there; see MutualInformation).
 FUSED_SAMPLES = 2 ** 12
-
-
-def threads() -> int:
-    """Threads an evaluation may use: ``$LIEGEO_THREADS``, else the usable cores (≤ 8)."""
-    value = os.environ.get(THREADS_ENV, "").strip()
-    if value:
-        if not value.isdigit() or int(value) < 1:
-            raise ValueError(f"{THREADS_ENV} must be a positive integer, got {value!r}")
-        return int(value)
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return min(cores or 1, 8)
 
 
 def _slab_parts(n: int) -> list[slice]:
@@ -478,33 +460,11 @@ def _slab_parts(n: int) -> list[slice]:
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
-_POOL: dict[int, ThreadPoolExecutor] = {}
-
-
-def _pool(workers: int) -> ThreadPoolExecutor:
-    """A process-wide pool of ``workers`` threads, made on first use and kept."""
-    if workers not in _POOL:
-        _POOL[workers] = ThreadPoolExecutor(workers, thread_name_prefix="liegeo-mi")
-    return _POOL[workers]
-
-
 def _sum_in_threads(histogram, parts: list) -> NDArray:
-    """``histogram(parts[0]) + histogram(parts[1]) + …``, added in that order.
-
-    With several parts and threads the parts are dealt into one contiguous run
-    per thread; the calling thread computes the first run while the pool
-    computes the others (the kernels release the GIL).
-    """
-    workers = min(threads(), len(parts))
-    if workers == 1:
-        return functools.reduce(np.add, map(histogram, parts))
-    runs = np.array_split(np.arange(len(parts)), workers)
-    pending = [_pool(workers - 1).submit(lambda run: [histogram(parts[i]) for i in run], run)
-               for run in runs[1:]]
-    hists = [histogram(parts[i]) for i in runs[0]]
-    for future in pending:
-        hists += future.result()
-    return functools.reduce(np.add, hists)
+    """``histogram(parts[0]) + histogram(parts[1]) + …``, added in that order, the parts
+    computed on the process's threads (:func:`liegeo.parallel.in_parallel`)."""
+    return functools.reduce(np.add, in_parallel([functools.partial(histogram, p)
+                                                 for p in parts]))
 
 
 def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:

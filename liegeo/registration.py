@@ -46,6 +46,7 @@ from liegeo.history import IterationRecord
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation, check_histogram
 from liegeo.nelder_mead import NelderMeadResult, nelder_mead
+from liegeo.parallel import in_parallel
 from liegeo.validation import (
     check_bins,
     check_levels,
@@ -96,8 +97,11 @@ FINE_STEP = 0.25
 #: their answer is only the next level's start. 3-D: 2¹³ instead of 2¹⁵ cut
 #: the whole registration of the MNI crop and the T1/tissue crop by a fifth to
 #: a third, the final error unchanged within its run-to-run spread (0.01–0.05
-#: mm). 2-D: unchanged (2¹³ made the CT slice's error 0.012 instead of 0.007 mm).
-COARSE_SAMPLES = {2: 2 ** 14, 3: 2 ** 13}
+#: mm); 2¹² instead of 2¹³ (with the Parzen MI, 4 subset seeds): MNI crop
+#: 0.72 → 0.65 s, error 0.0121 → 0.0115 mm; 2 mm volume 0.58 → 0.56 s, 0.0145 mm
+#: both; T1/tissue crop 0.0361 mm both, 318 → 297 evaluations. 2-D: unchanged
+#: (2¹³ made the CT slice's error 0.012 instead of 0.007 mm).
+COARSE_SAMPLES = {2: 2 ** 14, 3: 2 ** 12}
 
 #: Steps of the refinement passes of a pipeline, relative to the first pass.
 REFINE_STEP = 0.25
@@ -216,6 +220,12 @@ def downsample(image: Image, factor: int) -> Image:
             valid = valid.take(np.rint(start + factor * np.arange(m)).astype(np.intp), axis)
     return Image(coarse, tuple(s * factor for s in image.spacing),
                  f"{image.name} /{factor}", valid=valid)
+
+
+def _downsample_both(fixed: Image, moving: Image, factor: int) -> list[Image]:
+    """``[downsample(fixed, factor), downsample(moving, factor)]``, on two threads."""
+    return in_parallel([functools.partial(downsample, image, factor)
+                        for image in (fixed, moving)])
 
 
 def _every(a: NDArray, axis: int, start: float, step: int, count: int) -> NDArray:
@@ -550,8 +560,7 @@ class _Problem:
         """Fixed and moving downsampled by ``factor`` (built once; the ``"shift"`` start
         and the wrong-optimum check share them)."""
         if factor not in self.coarse:
-            self.coarse[factor] = (downsample(self.fixed, factor),
-                                   downsample(self.moving, factor))
+            self.coarse[factor] = tuple(_downsample_both(self.fixed, self.moving, factor))
         return self.coarse[factor]
 
     def evaluator(self, step: Step) -> MutualInformation:
@@ -559,7 +568,7 @@ class _Problem:
         f = step.factor
         if f not in self.evaluators:
             self.evaluators[f] = MutualInformation(
-                downsample(self.fixed, f), downsample(self.moving, f), bins=self.bins,
+                *_downsample_both(self.fixed, self.moving, f), bins=self.bins,
                 order=self.order if step.finest else 1,
                 sampling=self.sampling if step.finest or self.coarse_sampling is None
                 else self.coarse_sampling,
@@ -729,14 +738,19 @@ def _initial_matrix(how: str, problem: _Problem) -> NDArray:
 
 def _first_run(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress) -> Run:
     """The plan's first run from each of ``problem.starts``; the one of highest MI is kept
-    (and the only one the progress shows, when there are several)."""
+    (and the only one the progress shows, when there are several).
+
+    The runs are independent: they run at once on the process's threads
+    (:func:`liegeo.parallel.in_parallel`), each evaluating on its own thread, so
+    each is the very run it would be alone.
+    """
     if len(problem.starts) == 1:
         x[0] = problem.starts[0]
         return _solve(problem, step, x, bar, first=0)
-    tried = []
-    for start in problem.starts:
-        x[0] = start
-        tried.append(_solve(problem, step, x, _Progress(False, ""), first=0))
+    problem.evaluator(step)                      # built once, before the runs share it
+    tried = in_parallel([functools.partial(_solve, problem, step, [start, *x[1:]],
+                                           _Progress(False, ""), 0)
+                         for start in problem.starts])
     best = min(tried, key=lambda run: run.result.fun)
     problem.extra_nfev = sum(run.result.nfev for run in tried) - best.result.nfev
     bar.replay(best)

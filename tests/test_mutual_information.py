@@ -1,7 +1,6 @@
 """Mutual information against the definitions (eqs. 43–47), computed independently here."""
 
 import math
-import os
 import threading
 
 import numpy as np
@@ -197,21 +196,3 @@ def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
     assert sum(p.stop - p.start for p in slabs) == mi.n_samples
     assert len(used) == 3                  # the calling thread and two of the pool's
     assert mi(truth) == serial_mi
-
-
-@pytest.mark.parametrize("value", ["0", "-2", "two", "1.5"])
-def test_a_bad_thread_count_in_the_environment_is_refused_by_name(ct, value, monkeypatch):
-    fixed, moving, truth = make_case(ct, np.eye(3))
-    mi = MutualInformation(fixed, moving, bins=32)
-    monkeypatch.setenv("LIEGEO_THREADS", value)
-    with pytest.raises(ValueError, match=f"LIEGEO_THREADS must be a positive integer.*{value}"):
-        mi(truth)
-
-
-def test_the_thread_count_defaults_to_the_usable_cores(monkeypatch):
-    from liegeo.mutual_information import threads
-
-    monkeypatch.delenv("LIEGEO_THREADS", raising=False)
-    assert threads() == min(len(os.sched_getaffinity(0)), 8)
-    monkeypatch.setenv("LIEGEO_THREADS", " 5 ")
-    assert threads() == 5

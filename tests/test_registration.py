@@ -83,6 +83,23 @@ def test_ct_se2_from_10_degrees_8_mm(ct_case, method):
     np.testing.assert_allclose(res.matrix, res.transform[0], atol=0)
 
 
+def test_a_registration_is_the_same_on_one_thread_and_on_several(ct_case, monkeypatch):
+    # The default start runs the first level from two starts at once and each evaluation
+    # spreads its sample slabs over the threads; the result must not depend on how many
+    # threads there are: the same matrix to the bit, the same evaluations, the same path.
+    fixed, moving, _ = ct_case
+    runs = {}
+    for count in ("1", "2", "3"):
+        monkeypatch.setenv("LIEGEO_THREADS", count)
+        runs[count] = register(fixed, moving, "SE2", progress=False)
+    one = runs["1"]
+    assert one.nfev > sum(run.result.nfev for run in one.runs)   # a second start ran too
+    assert one.runs[-1].n_samples > 8192                          # in several slabs
+    for res in runs.values():
+        np.testing.assert_array_equal(res.matrix, one.matrix)
+        assert res.nfev == one.nfev and np.array_equal(res.mi, one.mi)
+
+
 @pytest.mark.parametrize("method", ["geometric", "local"])
 def test_ct_rigid_plus_sl_with_stretch_and_shear(method):
     stretch_shear = expm(np.array([[0.04, 0.05], [0.01, -0.04]]))   # traceless: det 1
@@ -338,7 +355,7 @@ def test_downsample_is_the_full_gaussian_then_linear_resampling(shape, factor):
     small = downsample(Image(a, (0.9,) * len(shape), valid=valid), factor)
     coarse_shape = [(n - 1) // factor + 1 for n in shape]
     grids = np.meshgrid(*[((n - 1) - (m - 1) * factor) / 2 + factor * np.arange(m)
-                          for n, m in zip(shape, coarse_shape)], indexing="ij")
+                          for n, m in zip(shape, coarse_shape, strict=True)], indexing="ij")
     expected = map_coordinates(gaussian_filter(a, factor / 2, mode="nearest"), grids,
                                order=1, mode="nearest")
     assert small.shape == tuple(coarse_shape) and small.array.dtype == np.float32

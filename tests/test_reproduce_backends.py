@@ -20,7 +20,7 @@ def test_loky_returns_results_in_task_order():
 
 
 def _threads(_):
-    from liegeo.mutual_information import threads
+    from liegeo.parallel import threads
 
     return threads()
 

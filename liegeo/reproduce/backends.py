@@ -55,9 +55,9 @@ def _check(jobs: int, backend: str, scheduler: str | None) -> None:
 
 def _in_one_thread(func: Callable, task: Any) -> Any:
     """``func(task)``, its MI evaluations on one thread when this is a worker process: the
-    workers already fill the cores (:data:`liegeo.mutual_information.THREADS_ENV`). A
+    workers already fill the cores (:data:`liegeo.parallel.THREADS_ENV`). A
     thread of this process (a Dask cluster with ``processes=False``) keeps the setting."""
-    from liegeo.mutual_information import THREADS_ENV
+    from liegeo.parallel import THREADS_ENV
 
     if multiprocessing.parent_process() is not None:
         os.environ[THREADS_ENV] = "1"
