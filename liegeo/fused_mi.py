@@ -269,39 +269,16 @@ def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
     return hist
 
 
-def voxel_map(matrix: NDArray, spacing, shape) -> tuple[NDArray, NDArray]:
-    """``(A, b)`` with ``j = A p + b``: fixed mm → moving voxel indices (one evaluation).
-
-    Parameters
-    ----------
-    matrix : ndarray, shape ``(d+1, d+1)``
-        Fixed→moving homogeneous transform (mm; already checked finite).
-    spacing, shape : sequence of float; sequence of int
-        The moving image's voxel spacing (mm) and shape.
-    """
-    d = len(shape)
-    scale = 1.0 / np.asarray(spacing, dtype=float)
-    centre = (np.asarray(shape) - 1) / 2
-    return (np.ascontiguousarray(matrix[:d, :d] * scale[:, None]),
-            np.ascontiguousarray(matrix[:d, d] * scale + centre))
-
-
-def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
-                fixed_bins: NDArray[np.intp], voxels: tuple[NDArray, NDArray],
-                valid: NDArray | None, order: int, moving_range: tuple[float, float],
-                bins: int, parzen: bool = False) -> NDArray:
-    """Joint histogram ``(bins, bins)`` of fixed bins and the warped moving image's bins.
+class FusedKernel:
+    """The fused kernel bound to one moving image and one histogram: what does not change
+    between calls is converted once.
 
     Parameters
     ----------
     coeffs : ndarray of float32, the moving image's shape
         Interpolation coefficients (:func:`liegeo.warp.spline_coefficients`).
-    points : ndarray, shape ``(d, N)``
-        Physical coordinates (mm) of the sampled fixed voxels.
-    fixed_bins : ndarray of int, shape ``(N,)``
-        Their fixed-image bins.
-    voxels : (ndarray ``(d, d)``, ndarray ``(d,)``)
-        :func:`voxel_map` of the fixed→moving transform.
+    spacing : sequence of float
+        The moving image's voxel spacing (mm).
     valid : ndarray of bool or None
         The moving image's valid mask; a sample whose nearest moving voxel is
         invalid is left out.
@@ -313,28 +290,56 @@ def fused_joint(coeffs: NDArray[np.float32], points: NDArray[np.float64],
         Spread each sample over the moving bins with the cubic B-spline
         window (:func:`liegeo.mutual_information.parzen_weights`) instead of
         counting it in one bin.
-
-    Returns
-    -------
-    ndarray, shape ``(bins, bins)``
-        int64 counts over the samples that map inside (all zero for zero
-        overlap); with ``parzen``, float64 window weights (each sample adds 1).
     """
-    d = points.shape[0]
-    lo, hi = moving_range
-    use_valid = valid is not None
-    if valid is None:
-        valid = _NO_MASK[d]
-    kernel = _joint_3d if d == 3 else _joint_2d
-    hist = kernel(coeffs, valid, use_valid, points, fixed_bins, *voxels, int(order),
-                  np.float32(lo), np.float32(bins / (hi - lo)), int(bins), EDGE_TOL,
-                  bool(parzen))
-    hist = hist.reshape(bins, bins)
-    return hist if parzen else hist.astype(np.int64)   # whole counts: exact in float64
+
+    def __init__(self, coeffs: NDArray[np.float32], spacing, valid: NDArray | None, order: int,
+                 moving_range: tuple[float, float], bins: int, parzen: bool):
+        d = coeffs.ndim
+        self.coeffs, self.order = coeffs, int(order)
+        self.bins, self.parzen = int(bins), bool(parzen)
+        self._scale = 1.0 / np.asarray(spacing, dtype=float)
+        self._centre = (np.asarray(coeffs.shape) - 1) / 2
+        self._use_valid = valid is not None
+        self._valid = (np.ascontiguousarray(valid, dtype=np.bool_) if valid is not None
+                       else np.ones((1,) * d, np.bool_))        # never read
+        lo, hi = moving_range
+        self._lo, self._bin_scale = np.float32(lo), np.float32(bins / (hi - lo))
+        self._kernel = _joint_3d if d == 3 else _joint_2d
+
+    def voxel_map(self, matrix: NDArray) -> tuple[NDArray, NDArray]:
+        """``(A, b)`` with ``j = A p + b``: fixed mm → moving voxel indices.
+
+        ``matrix`` is the fixed→moving homogeneous transform ``(d+1, d+1)`` in mm
+        (already checked finite).
+        """
+        d = self.coeffs.ndim
+        return (np.ascontiguousarray(matrix[:d, :d] * self._scale[:, None]),
+                matrix[:d, d] * self._scale + self._centre)
+
+    def joint(self, points: NDArray[np.float64], fixed_bins: NDArray[np.intp],
+              voxels: tuple[NDArray, NDArray]) -> NDArray:
+        """Joint histogram ``(bins, bins)`` of fixed bins and the warped moving image's bins.
+
+        Parameters
+        ----------
+        points : ndarray, shape ``(d, N)``
+            Physical coordinates (mm) of the sampled fixed voxels.
+        fixed_bins : ndarray of int, shape ``(N,)``
+            Their fixed-image bins.
+        voxels : (ndarray ``(d, d)``, ndarray ``(d,)``)
+            :meth:`voxel_map` of the fixed→moving transform.
+
+        Returns
+        -------
+        ndarray, shape ``(bins, bins)``
+            int64 counts over the samples that map inside (all zero for zero
+            overlap); with ``parzen``, float64 window weights (each sample adds 1).
+        """
+        bins = self.bins
+        hist = self._kernel(self.coeffs, self._valid, self._use_valid, points, fixed_bins,
+                            voxels[0], voxels[1], self.order, self._lo, self._bin_scale, bins,
+                            EDGE_TOL, self.parzen).reshape(bins, bins)
+        return hist if self.parzen else hist.astype(np.int64)   # whole counts: exact
 
 
-#: The stand-in ``valid`` array of an unmasked moving image, per dimension (never read).
-_NO_MASK = {d: np.ones((1,) * d, np.bool_) for d in (2, 3)}
-
-
-__all__ = ["fused_joint", "voxel_map"]
+__all__ = ["FusedKernel"]

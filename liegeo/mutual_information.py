@@ -420,23 +420,18 @@ class FusedJoint:
     name = "fused"
 
     def __init__(self, mi: MutualInformation):
-        from liegeo import fused_mi  # imports numba: only when the kernel is used
+        from liegeo.fused_mi import FusedKernel  # imports numba: only when the kernel is used
 
-        self.mi = mi
-        self._kernel, self._voxel_map = fused_mi.fused_joint, fused_mi.voxel_map
-        self._valid = (None if mi.moving.valid is None
-                       else np.ascontiguousarray(mi.moving.valid, dtype=bool))
+        self.kernel = FusedKernel(mi._coeffs, mi.moving.spacing, mi.moving.valid, mi.order,
+                                  mi.moving_range, mi.bins, mi.histogram == "parzen")
         #: ``(points (d, n), fixed_bins (n,))`` of each slab.
         self.slabs = [(np.ascontiguousarray(mi.points[:, part]), mi.fixed_bins[part])
                       for part in _slab_parts(mi.n_samples)]
 
     def joint(self, matrix: NDArray) -> NDArray[np.intp]:
         """Joint histogram ``(bins, bins)`` of all samples (matrix already checked)."""
-        mi = self.mi
-        voxels = self._voxel_map(matrix, mi.moving.spacing, mi._coeffs.shape)
-        return _sum_in_threads(lambda slab: self._kernel(
-            mi._coeffs, slab[0], slab[1], voxels, self._valid, mi.order,
-            mi.moving_range, mi.bins, mi.histogram == "parzen"), self.slabs)
+        voxels = self.kernel.voxel_map(matrix)
+        return _sum_in_threads(lambda slab: self.kernel.joint(*slab, voxels), self.slabs)
 
 
 #: Samples per slab: a sample set is cut into ``ceil(N / SLAB_SAMPLES)``
@@ -463,6 +458,8 @@ def _slab_parts(n: int) -> list[slice]:
 def _sum_in_threads(histogram, parts: list) -> NDArray:
     """``histogram(parts[0]) + histogram(parts[1]) + …``, added in that order, the parts
     computed on the process's threads (:func:`liegeo.parallel.in_parallel`)."""
+    if len(parts) == 1:                 # the common small case: no task to hand out
+        return histogram(parts[0])
     return functools.reduce(np.add, in_parallel([functools.partial(histogram, p)
                                                  for p in parts]))
 

@@ -15,6 +15,7 @@ deadlock), and two concurrent tasks do not queue behind each other.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -40,6 +41,12 @@ def threads() -> int:
         if not value.isdigit() or int(value) < 1:
             raise ValueError(f"{THREADS_ENV} must be a positive integer, got {value!r}")
         return int(value)
+    return _cores()
+
+
+@functools.cache
+def _cores() -> int:
+    """The cores this process may run on, at most 8 (read once: a system call)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return min(cores or 1, 8)
 

@@ -534,6 +534,7 @@ class _Problem:
     L: float
     evaluators: dict[int, MutualInformation] = field(default_factory=dict)
     coarse_sampling: float | int | None = None      # None: ``sampling`` on every level
+    finest_factor: int = 1                          # the last pyramid level's factor
     histogram: str = "plain"                        # MutualInformation's estimator
     starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
     extra_nfev: int = 0                             # evaluations of the starts not kept
@@ -563,14 +564,15 @@ class _Problem:
             self.coarse[factor] = tuple(_downsample_both(self.fixed, self.moving, factor))
         return self.coarse[factor]
 
-    def evaluator(self, step: Step) -> MutualInformation:
-        """The MI of the level ``step.factor`` (built once per factor)."""
-        f = step.factor
+    def evaluator(self, factor: int, finest: bool) -> MutualInformation:
+        """The MI of the level ``factor`` (built once per factor; ``finest``: the last level,
+        interpolated at :attr:`order` with :attr:`sampling`, else linear and coarse)."""
+        f = factor
         if f not in self.evaluators:
             self.evaluators[f] = MutualInformation(
                 *_downsample_both(self.fixed, self.moving, f), bins=self.bins,
-                order=self.order if step.finest else 1,
-                sampling=self.sampling if step.finest or self.coarse_sampling is None
+                order=self.order if finest else 1,
+                sampling=self.sampling if finest or self.coarse_sampling is None
                 else self.coarse_sampling,
                 mask=_downsample_mask(self.mask, self.fixed, f), seed=self.seed + f,
                 histogram=self.histogram)
@@ -650,8 +652,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     _check_flag("check_optimum", check_optimum)
     histogram = check_histogram(histogram)             # before any work, as _prepare's checks
     problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
-                                sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask)
-    problem.histogram = histogram
+                                sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask,
+                                histogram)
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
         runs, reason = _run_plan(problem, plan, x, bar)
     if reason is None and check_optimum:
@@ -681,7 +683,7 @@ def _run_plan(problem: _Problem, plan: list[Step], x: list[NDArray], bar: _Progr
 
 
 def _prepare(fixed, moving, group, method, spacing, bins, order, levels, sampling, init,
-             steps, seed, xtol_mm, maxiter, rounds, mask
+             steps, seed, xtol_mm, maxiter, rounds, mask, histogram
              ) -> tuple[_Problem, list[Step], list[NDArray]]:
     """Check every argument of :func:`register` by name, before any work; build the plan."""
     fixed = as_image(fixed, spacing, "fixed")
@@ -707,7 +709,8 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     check_sampling(sampling)
     problem = _Problem(fixed, moving, groups, method, bins, order, sampling,
                        check_mask(mask, fixed.shape), seed, float(xtol_mm), maxiter,
-                       rms_radius(fixed), coarse_sampling=coarse)
+                       rms_radius(fixed), coarse_sampling=coarse, finest_factor=levels[-1],
+                       histogram=histogram)
     x = [g.identity() for g in groups]                       # search units
     if init is None and groups[0].has_translation:
         init = DEFAULT_INIT
@@ -732,7 +735,9 @@ def _initial_matrix(how: str, problem: _Problem) -> NDArray:
                          f"of {', '.join(repr(h) for h in HOW)}, got {how!r}")
     if how == "shift":
         f = coarse_factor(fixed, moving, SHIFT_FACTOR)
-        return shift_search(fixed, moving, problem.coarse_images(f))
+        # the compiled kernel when the finest level will load it anyway (3× faster here)
+        finest = problem.evaluator(problem.finest_factor, True)
+        return shift_search(fixed, moving, problem.coarse_images(f), fast=finest.uses_fused)
     return initial_transform(fixed, moving, how)
 
 
@@ -747,7 +752,7 @@ def _first_run(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress) 
     if len(problem.starts) == 1:
         x[0] = problem.starts[0]
         return _solve(problem, step, x, bar, first=0)
-    problem.evaluator(step)                      # built once, before the runs share it
+    problem.evaluator(step.factor, step.finest)  # built once, before the runs share it
     tried = in_parallel([functools.partial(_solve, problem, step, [start, *x[1:]],
                                            _Progress(False, ""), 0)
                          for start in problem.starts])
@@ -760,7 +765,7 @@ def _first_run(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress) 
 def _solve(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress,
            first: int) -> Run:
     """Run Nelder–Mead on stage ``step.stage`` at level ``step.factor``, the others fixed."""
-    mi = problem.evaluator(step)
+    mi = problem.evaluator(step.factor, step.finest)
     k = step.stage
     mats = [problem.to_mm(i, e) for i, e in enumerate(x)]
     left = functools.reduce(np.matmul, mats[:k], np.eye(len(mats[0])))
@@ -860,13 +865,7 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
         its name, its best score, where that point is (for the warning) and the point
         itself, a ``(d + 1, d + 1)`` matrix in ``init``'s convention.
     """
-    from liegeo.initialise import (
-        best_shift,
-        coarse_factor,
-        coarse_mi,
-        refine_translation,
-        shifted_scores,
-    )
+    from liegeo.initialise import coarse_factor, coarse_mi
 
     fixed, moving = problem.fixed, problem.moving
     d = fixed.ndim
@@ -876,29 +875,44 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
     mi = coarse_mi(*problem.coarse_images(f), OPTIMUM_SAMPLES, fast=fast,
                    mask=_downsample_mask(problem.mask, fixed, f))
     T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
+    _, inside = mi.moving_indices(T)
+    # the half-turns about the overlap's centre (fixed mm)
+    turns = _half_turns(d, mi.points[:, inside].mean(axis=1)) if inside.any() else []
+    here, grids = _about_result(mi, T, problem.L)
+    return here, grids + [_turned(mi, T @ A, problem.L, i) for i, A in enumerate(turns)]
+
+
+def _about_result(mi: MutualInformation, T: NDArray, L: float) -> tuple[float, list[tuple]]:
+    """The result's score, and the best points of the grids of translations about the
+    result (``"shifted"``) and about the identity (``"unrotated"``, climbed closer)."""
+    from liegeo.initialise import best_shift, refine_translation, shifted_scores
+
+    d = T.shape[0] - 1
     k = OPTIMUM_STEPS[d]
-    offsets, scores = shifted_scores(mi, np.stack([T, np.eye(d + 1)]), problem.L, k)
+    offsets, scores = shifted_scores(mi, np.stack([T, np.eye(d + 1)]), L, k)
     here = float(scores[0, len(offsets) // 2])                # offsets[n // 2] = 0
     S = best_shift(T, offsets, scores[0])
-    grids = [("shifted", scores[0].max(), "with the translation moved by "
-              f"({_mm_vector(S[:d, d] - T[:d, d])}) mm", S)]
     # the unrotated grid's best point climbed closer (its neighbours L/k apart can lie
     # ~L/2k from the truth, where the coarse NMI has lost most of its peak)
-    U, top = refine_translation(mi, best_shift(np.eye(d + 1), offsets, scores[1]),
-                                problem.L / k)
-    grids.append(("unrotated", max(top, scores[1].max()),
-                  f"with no rotation and the translation ({_mm_vector(U[:d, d])}) mm", U))
-    _, inside = mi.moving_indices(T)
-    if inside.any():
-        c = mi.points[:, inside].mean(axis=1)           # the overlap's centre, fixed mm
-        for i, A in enumerate(_half_turns(d, c)):
-            kt = OPTIMUM_TURN_STEPS[d]
-            off, sc = shifted_scores(mi, T @ A, problem.L, kt)
-            V, top = refine_translation(mi, best_shift(T @ A, off, sc), problem.L / kt)
-            axis = "" if d == 2 else f" about axis {i}"
-            grids.append(("turned", max(top, sc.max()), f"with the result turned by 180°{axis}"
-                          " about the overlap's centre", V))
-    return here, grids
+    U, top = refine_translation(mi, best_shift(np.eye(d + 1), offsets, scores[1]), L / k)
+    return here, [("shifted", scores[0].max(), "with the translation moved by "
+                   f"({_mm_vector(S[:d, d] - T[:d, d])}) mm", S),
+                  ("unrotated", max(top, scores[1].max()),
+                   f"with no rotation and the translation ({_mm_vector(U[:d, d])}) mm", U)]
+
+
+def _turned(mi: MutualInformation, TA: NDArray, L: float, i: int) -> tuple:
+    """The best point of the grid of translations about the result turned by ``TA``
+    (half-turn ``i``), climbed closer."""
+    from liegeo.initialise import best_shift, refine_translation, shifted_scores
+
+    d = TA.shape[0] - 1
+    kt = OPTIMUM_TURN_STEPS[d]
+    off, sc = shifted_scores(mi, TA, L, kt)
+    V, top = refine_translation(mi, best_shift(TA, off, sc), L / kt)
+    axis = "" if d == 2 else f" about axis {i}"
+    return ("turned", max(top, sc.max()), f"with the result turned by 180°{axis}"
+            " about the overlap's centre", V)
 
 
 def _half_turns(d: int, c: NDArray) -> list[NDArray]:

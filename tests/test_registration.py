@@ -83,6 +83,29 @@ def test_ct_se2_from_10_degrees_8_mm(ct_case, method):
     np.testing.assert_allclose(res.matrix, res.transform[0], atol=0)
 
 
+@pytest.mark.parametrize("histogram", [None, "plain", "parzen"])
+def test_every_level_uses_the_estimator_asked_for(ct_case, histogram, monkeypatch):
+    # The finest level's MI is built before the first level runs (the translation grid
+    # asks it which kernel to load): it must still be built with register's estimator.
+    import sys
+
+    from liegeo.registration import DEFAULT_HISTOGRAM
+
+    module = sys.modules["liegeo.registration"]
+    built = []
+    real = module.MutualInformation
+
+    def spy(*args, **kwargs):
+        built.append(kwargs["histogram"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, "MutualInformation", spy)
+    fixed, moving, _ = ct_case
+    kw = {} if histogram is None else {"histogram": histogram}
+    register(fixed, moving, "SE2", progress=False, **kw)
+    assert built == [histogram or DEFAULT_HISTOGRAM] * 2       # the two levels
+
+
 def test_a_registration_is_the_same_on_one_thread_and_on_several(ct_case, monkeypatch):
     # The default start runs the first level from two starts at once and each evaluation
     # spreads its sample slabs over the threads; the result must not depend on how many
