@@ -216,9 +216,9 @@ def section(info: dict, speed_part: dict | None, capture_part: dict | None) -> s
            "Written by `benchmarks/bench_peers.py` from `benchmarks/results/*.json`; do not "
            "edit by hand (the script replaces the text between its markers).", "",
            "Machine: " + ", ".join(f"{k} {v}" for k, v in info.items()) + ". "
-           "**The machine was shared with other jobs while this ran** (2 cores, load "
-           "averages below): wall times are inflated and noisy; elastix, ANTs and SimpleITK "
-           "use both cores, liegeo one.", ""]
+           "Load averages are below each part (2 cores; the machine is a VM whose speed "
+           "also moves between runs). Every contender may use both cores: elastix, ANTs and "
+           "SimpleITK with their default threads, liegeo with `liegeo.parallel.threads()`.", ""]
     out += _targets(speed_rows, table)
     if speed_rows:
         out += ["", "### Speed and accuracy", "", _provenance(speed_part), "",

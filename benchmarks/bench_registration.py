@@ -644,7 +644,7 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
                 "(3-D) fixed voxels (liegeo's defaults; a fixed mask for SimpleITK), "
                 f"start simplex {STEP} rad and {STEP}·L mm per parameter, stopping diameter "
                 f"{XTOL_MM} mm-equivalent (SimpleITK and scipy: the same tolerance in units "
-                f"of a step, function tolerance {FTOL:g}). SimpleITK uses both cores; liegeo and "
+                f"of a step, function tolerance {FTOL:g}). SimpleITK and liegeo use both cores, "
                 "scipy one. Ratio = liegeo geometric time / contender time. rigid+SL rows: "
                 "`register(..., \"rigid+SL\")` defaults (levels (2, 1), 3 rounds, "
                 f"{SAMPLES[2]} voxels in 2-D) or with the voxel subset named.", "",

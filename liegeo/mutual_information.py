@@ -437,10 +437,10 @@ class FusedJoint:
 #: Samples per slab: a sample set is cut into ``ceil(N / SLAB_SAMPLES)``
 #: contiguous slabs, whose histograms are added in slab order. The cut depends
 #: on ``N`` only, never on the machine, so the Parzen sums (float64) and hence
-#: every registration path are the same bits on any number of cores. 2¹³: a
-#: slab is 0.3–0.5 ms of kernel work in 3-D (the coarse levels' 2¹³ linear
-#: samples, one slab) and 1–1.3 ms at the finest level's 2¹⁵ cubic ones (four
-#: slabs), against ~30 µs to hand one to a thread (docs/PERFORMANCE.md §6b).
+#: every registration path are the same bits on any number of cores. 2¹³: the
+#: finest level's 2¹⁵ cubic samples are four slabs of ~0.8–1.1 ms each, against
+#: ~0.02–0.16 ms to start the other thread; slabs of 2¹², 2¹³ and 2¹⁴ gave the
+#: same whole-registration times (MNI crop 0.73 s, CT slice 0.20–0.22 s, 5 runs).
 SLAB_SAMPLES = 2 ** 13
 
 #: With ``fast=None``, from this many samples on the compiled fused kernel is
