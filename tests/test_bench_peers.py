@@ -84,7 +84,7 @@ def test_one_capture_run_and_the_report_without_peers(bp, tmp_path):
     part = {"command": "cmd", "date": "today", "loads": ("1", "2"), "minutes": 0.1,
             "rows": [row]}
     text = bp.section({"cores": 2}, None, part)
-    assert "| liegeo default | 1/1 | " in text and "shared with other jobs" in text
+    assert "| liegeo default | 1/1 | " in text and "may use both cores" in text
     out = tmp_path / "P.md"
     bp.main(["--no-peers", "--parts", "", "--out", str(out)])
     assert "## 6. Against elastix and ANTs" in out.read_text()
