@@ -166,7 +166,7 @@ def plot_capture(table: dict, path: Path) -> None:
     from liegeo.viz.style import OKABE_ITO
 
     colours = list(OKABE_ITO.values())
-    fig, ax = plt.subplots(figsize=(6.5, 4), layout="constrained")
+    fig, ax = plt.subplots(figsize=(6.5, 4.6), layout="constrained")
     for i, (name, cells) in enumerate(table.items()):
         deg = list(cells)
         rate = [100 * s / n for s, n in cells.values()]
@@ -177,7 +177,7 @@ def plot_capture(table: dict, path: Path) -> None:
     ax.set_ylabel(f"success (%): error < {SUCCESS_MM:g} mm")
     ax.set_title(f"Capture range, MNI T1 2 mm volume ({n} seeded starts per size)")
     ax.set_ylim(-3, 103)
-    ax.legend(fontsize=8, loc="lower left")
+    fig.legend(fontsize=8, loc="outside lower center", ncol=2)   # below: no line hidden
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
