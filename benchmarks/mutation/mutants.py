@@ -125,7 +125,7 @@ MUTANTS = [
      "((n * n - 1) / 12.0) * s * s", "((n * n) / 12.0) * s * s", REG,
      "RMS radius of a continuum, not of the voxel centres"),
     ("downsample-even-floor", "liegeo/registration.py",
-     "starts = [((n - 1) - (m - 1) * factor) / 2", "starts = [((n - 1) - (m - 1) * factor) // 2",
+     "start = ((n - 1) - (m - 1) * factor) / 2", "start = ((n - 1) - (m - 1) * factor) // 2",
      REG, "coarse centres off by half a voxel on even sizes"),
     ("register-init-not-scaled", "liegeo/registration.py",
      "return g.check(S_inv @ init @ S)", "return g.check(init)", REG,
@@ -149,9 +149,18 @@ MUTANTS = [
      "bins + 2.0) - 0.5", "bins + 2.0)", ["tests/test_parzen_mi.py"],
      "reference Parzen window centred on the bin edge, not its centre"),
     ("check-no-half-turn", "liegeo/registration.py",
-     "enumerate(_half_turns(d, c))", "enumerate(_half_turns(d, c)[:0])",
+     "for i, A in enumerate(turns)]", "for i, A in enumerate(turns[:0])]",
      ["tests/test_registration_optimum_check.py"],
      "the wrong-optimum check never tries the result turned by 180°"),
+    # ------------------------------------------------------------ both cores (issue 12)
+    ("fused-interior-cubic-offset", "liegeo/fused_mi.py",
+     "v = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,",
+     "v = _interior_3d(coeffs, f0, f1 - 1, f2 - 1,", ["tests/test_fused_mi.py"],
+     "3-D cubic interior taps start one voxel late along axis 0"),
+    ("parallel-runs-reversed", "liegeo/parallel.py",
+     "    return first + [r for run in rest for r in run]",
+     "    return [r for run in rest for r in run] + first", ["tests/test_parallel.py"],
+     "in_parallel puts the pool's results before the calling thread's"),
 ]
 
 #: The same bugs where the code has since been rewritten (main after the
