@@ -301,7 +301,7 @@ class FusedKernel:
         self._centre = (np.asarray(coeffs.shape) - 1) / 2
         self._use_valid = valid is not None
         self._valid = (np.ascontiguousarray(valid, dtype=np.bool_) if valid is not None
-                       else np.ones((1,) * d, np.bool_))        # never read
+                       else np.ones((1,) * d, np.bool_))        # a stand-in, never read
         lo, hi = moving_range
         self._lo, self._bin_scale = np.float32(lo), np.float32(bins / (hi - lo))
         self._kernel = _joint_3d if d == 3 else _joint_2d

@@ -14,11 +14,10 @@ deadlock), and two concurrent tasks do not queue behind each other.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import os
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -51,20 +50,15 @@ def _cores() -> int:
     return min(cores or 1, 8)
 
 
-@contextlib.contextmanager
-def _as_task() -> Iterator[None]:
-    """Mark the current thread as running a task (its own in_parallel calls go serial)."""
+def _run(task: Callable[[], Any]) -> Any:
+    """``task()``, this thread marked as running a task meanwhile (its own
+    :func:`in_parallel` calls then run serially)."""
     before = getattr(_LOCAL, "in_task", False)
     _LOCAL.in_task = True
     try:
-        yield
+        return task()
     finally:
         _LOCAL.in_task = before
-
-
-def _run(task: Callable[[], Any]) -> Any:
-    with _as_task():
-        return task()
 
 
 def _pool(workers: int) -> ThreadPoolExecutor:

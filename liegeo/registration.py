@@ -564,10 +564,9 @@ class _Problem:
             self.coarse[factor] = tuple(_downsample_both(self.fixed, self.moving, factor))
         return self.coarse[factor]
 
-    def evaluator(self, factor: int, finest: bool) -> MutualInformation:
-        """The MI of the level ``factor`` (built once per factor; ``finest``: the last level,
-        interpolated at :attr:`order` with :attr:`sampling`, else linear and coarse)."""
-        f = factor
+    def evaluator(self, f: int, finest: bool) -> MutualInformation:
+        """The MI of the level of factor ``f`` (built once per factor; ``finest``: the last
+        level, interpolated at :attr:`order` with :attr:`sampling`, else linear and coarse)."""
         if f not in self.evaluators:
             self.evaluators[f] = MutualInformation(
                 *_downsample_both(self.fixed, self.moving, f), bins=self.bins,
