@@ -10,7 +10,9 @@ for the values, :func:`~liegeo.mutual_information.bin_index` and one
 ≥ 2×, keeping the numpy path as the reference it is tested against
 (``tests/test_fused_mi.py``). This module is that kernel.
 
-One pass over the sampled fixed points, nothing of size N allocated:
+Two loops over the sampled fixed points of a slab: the first finds each
+point's moving value (steps 1–3), the second counts them (step 4); between
+them only a float32 value and a flag per point are kept:
 
 1. ``j = A p + b`` (the fixed→moving matrix in voxel units, as
    :func:`liegeo.warp.moving_indices`);
@@ -27,8 +29,9 @@ One pass over the sampled fixed points, nothing of size N allocated:
 4. bin in float32 arithmetic exactly as ``bin_index`` does on that float32
    array (``(v − lo) · scale``, truncated, clipped) and count.
 
-The two paths therefore agree except where float64 summation order moves a
-value across a float32 rounding step that sits on a bin edge, or ``j`` lands
+The two paths therefore agree except where float64 summation order (the
+loops may reorder and fuse the taps' sums, :data:`FASTMATH`) moves a value
+across a float32 rounding step that sits on a bin edge, or ``j`` lands
 within rounding of the edge of the moving grid (BLAS versus scalar
 arithmetic): a handful of voxels in a million, far below 1e-4 nats of MI.
 
@@ -205,17 +208,29 @@ def _count(hist, row, v, lo, scale, bins, parzen):
         hist[row * bins + k] += w[a]
 
 
-@njit(cache=True, nogil=True)
-def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
-              tol, parzen):
+#: LLVM's fast-math flags for the compiled loops: contract (fused multiply-add),
+#: reassoc, nsz, arcp — the taps' float64 sums may be reordered, which moves a
+#: value by ~1e-16 relative, far inside the float32 rounding that follows.
+#: NaN and infinity keep their meaning (no ``nnan``/``ninf``): ``_bin`` and
+#: ``_count`` test for NaN. One call of 2¹⁵ cubic Parzen samples in 3-D on one
+#: thread (MNI crop, warm loop, median of 200): one fused loop 3.2–3.5 ms; the
+#: values and the counting in two loops 2.9 ms; two loops with these flags
+#: 2.2–2.5 ms. A whole MI call on two threads: 1.72 → 1.23 ms (linear, 2¹²
+#: samples: 0.30 → 0.17 ms).
+FASTMATH = {"contract", "reassoc", "nsz", "arcp"}
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _values_2d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
+    """Interpolated moving values at ``A p + b`` into ``values``; ``inside[p]`` whether counted."""
     n0, n1 = coeffs.shape
-    hist = np.zeros(bins * bins)
+    a00, a01, a10, a11, b0, b1 = A[0, 0], A[0, 1], A[1, 0], A[1, 1], b[0], b[1]
     w0, w1 = np.empty(4), np.empty(4)
     i0, i1 = np.empty(4, np.intp), np.empty(4, np.intp)
     for p in range(points.shape[1]):
         x, y = points[0, p], points[1, p]
-        j0 = A[0, 0] * x + A[0, 1] * y + b[0]
-        j1 = A[1, 0] * x + A[1, 1] * y + b[1]
+        j0, j1 = a00 * x + a01 * y + b0, a10 * x + a11 * y + b1
+        inside[p] = False
         if not (-tol <= j0 <= n0 - 1 + tol and -tol <= j1 <= n1 - 1 + tol):
             continue
         j0, j1 = _clamp(j0, n0), _clamp(j1, n1)
@@ -226,27 +241,28 @@ def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
         if not (_inside(f0, order, n0) and _inside(f1, order, n1)):
             _support(j0, order, n0, w0, i0)              # near an edge: mirrored taps
             _support(j1, order, n1, w1, i1)
-            v = _sum_2d(coeffs, w0, w1, i0, i1, order + 1)
+            values[p] = _sum_2d(coeffs, w0, w1, i0, i1, order + 1)
         elif order == 3:
-            v = _interior_2d(coeffs, f0 - 1, f1 - 1, _cubic(j0 - f0), _cubic(j1 - f1))
+            values[p] = _interior_2d(coeffs, f0 - 1, f1 - 1, _cubic(j0 - f0), _cubic(j1 - f1))
         else:
-            v = _interior_2d(coeffs, f0, f1, _linear(j0 - f0), _linear(j1 - f1))
-        _count(hist, fixed_bins[p], v, lo, scale, bins, parzen)
-    return hist
+            values[p] = _interior_2d(coeffs, f0, f1, _linear(j0 - f0), _linear(j1 - f1))
+        inside[p] = True
 
 
-@njit(cache=True, nogil=True)
-def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
-              tol, parzen):
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _values_3d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
+    """:func:`_values_2d` in 3-D."""
     n0, n1, n2 = coeffs.shape
-    hist = np.zeros(bins * bins)
+    a00, a01, a02, a10, a11, a12 = A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2]
+    a20, a21, a22, b0, b1, b2 = A[2, 0], A[2, 1], A[2, 2], b[0], b[1], b[2]
     w0, w1, w2 = np.empty(4), np.empty(4), np.empty(4)
     i0, i1, i2 = np.empty(4, np.intp), np.empty(4, np.intp), np.empty(4, np.intp)
     for p in range(points.shape[1]):
         x, y, z = points[0, p], points[1, p], points[2, p]
-        j0 = A[0, 0] * x + A[0, 1] * y + A[0, 2] * z + b[0]
-        j1 = A[1, 0] * x + A[1, 1] * y + A[1, 2] * z + b[1]
-        j2 = A[2, 0] * x + A[2, 1] * y + A[2, 2] * z + b[2]
+        j0 = a00 * x + a01 * y + a02 * z + b0
+        j1 = a10 * x + a11 * y + a12 * z + b1
+        j2 = a20 * x + a21 * y + a22 * z + b2
+        inside[p] = False
         if not (-tol <= j0 <= n0 - 1 + tol and -tol <= j1 <= n1 - 1 + tol
                 and -tol <= j2 <= n2 - 1 + tol):
             continue
@@ -258,15 +274,42 @@ def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, sca
             _support(j0, order, n0, w0, i0)              # near an edge: mirrored taps
             _support(j1, order, n1, w1, i1)
             _support(j2, order, n2, w2, i2)
-            v = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, order + 1)
+            values[p] = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, order + 1)
         elif order == 3:
-            v = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,
-                             _cubic(j0 - f0), _cubic(j1 - f1), _cubic(j2 - f2))
+            values[p] = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,
+                                     _cubic(j0 - f0), _cubic(j1 - f1), _cubic(j2 - f2))
         else:
-            v = _interior_3d(coeffs, f0, f1, f2,
-                             _linear(j0 - f0), _linear(j1 - f1), _linear(j2 - f2))
-        _count(hist, fixed_bins[p], v, lo, scale, bins, parzen)
+            values[p] = _interior_3d(coeffs, f0, f1, f2,
+                                     _linear(j0 - f0), _linear(j1 - f1), _linear(j2 - f2))
+        inside[p] = True
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _histogram(values, inside, fixed_bins, lo, scale, bins, parzen):
+    """The flat joint histogram of the samples ``inside``: fixed bin × moving value."""
+    hist = np.zeros(bins * bins)
+    for p in range(values.shape[0]):
+        if inside[p]:
+            _count(hist, fixed_bins[p], values[p], lo, scale, bins, parzen)
     return hist
+
+
+@njit(cache=True, nogil=True)
+def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
+              tol, parzen):
+    n = points.shape[1]
+    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
+    _values_2d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside)
+    return _histogram(values, inside, fixed_bins, lo, scale, bins, parzen)
+
+
+@njit(cache=True, nogil=True)
+def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
+              tol, parzen):
+    n = points.shape[1]
+    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
+    _values_3d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside)
+    return _histogram(values, inside, fixed_bins, lo, scale, bins, parzen)
 
 
 class FusedKernel:
