@@ -39,7 +39,7 @@ from importlib import metadata
 import numpy as np
 
 from liegeo.image import Image
-from liegeo.registration import DEFAULT_SAMPLES
+from liegeo.registration import DEFAULT_SAMPLES, FINEST_BINS
 
 #: Where the results go without ``--out``.
 DEFAULT_OUT = "registration-output"
@@ -105,8 +105,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--levels", metavar="FACTOR", type=int, nargs="+", default=None,
                    help="downsampling factors, coarse to fine, e.g. --levels 4 2 1 "
                         "(default 2 1)")
-    p.add_argument("--bins", type=int, default=32,
-                   help="intensity bins per image for mutual information (default 32)")
+    p.add_argument("--bins", type=int, default=None,
+                   help="intensity bins per image for mutual information on every level "
+                        "(default: register's, 32 on coarse levels and 128 at the finest "
+                        "in 3-D)")
     p.add_argument("--init", choices=INITS, default="centre",
                    help="start: centre (default) puts the two image centres together, axes as "
                         "the files orient them; identity trusts the scanner coordinates as "
@@ -158,7 +160,8 @@ def run(args: argparse.Namespace) -> str:
     group = args.group if args.group is not None else f"SE{fixed.ndim}"
     moving_reoriented, axes, signs = reorient_like(moving, fixed)
     start = _start_transform(fixed, moving_reoriented, args.init)
-    mi = _evaluator(fixed, moving_reoriented, args.bins)
+    mi = _evaluator(fixed, moving_reoriented,
+                    FINEST_BINS[fixed.ndim] if args.bins is None else args.bins)
     mi_before = float(mi(start))
     if not np.isfinite(mi_before):
         raise CommandError(f"the images do not overlap at the start (--init {args.init}): no "
@@ -176,7 +179,8 @@ def run(args: argparse.Namespace) -> str:
         raise CommandError("the registration ended where the images no longer overlap")
     record = {"group": group, "method": args.method, "init": args.init,
               "levels": list(dict.fromkeys(run.factor for run in result.runs)),
-              "bins": args.bins, "samples_per_run": [run.n_samples for run in result.runs],
+              "bins_per_run": [run.bins for run in result.runs],
+              "samples_per_run": [run.n_samples for run in result.runs],
               "mi_before": mi_before, "mi_after": mi_after,
               "mi_measured_on": f"up to {SUMMARY_SAMPLES} fixed voxels, cubic interpolation",
               "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,
@@ -332,7 +336,7 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     save(fixed.with_array(_resample(moving, result.matrix, fixed), name="moving resampled"),
          tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
     shown, note = _overlay_images(fixed)
-    fig = plot_overlays(shown, moving, result.matrix, bins=args.bins)
+    fig = plot_overlays(shown, moving, result.matrix, bins=result.runs[-1].bins)
     fig.suptitle(f"{pathlib.Path(args.fixed).name} (fixed) vs {pathlib.Path(args.moving).name} "
                  f"(moving){note}", fontsize=12)
     fig.savefig(tmp / "overlay.png", dpi=80)

@@ -120,6 +120,21 @@ REFINE_STEP = 0.25
 #: check reuses those images). Groups with no translation start at the identity.
 DEFAULT_INIT = ("shift", "moments")
 
+#: Histogram bins per image when :func:`register` is not given ``bins``: the coarse
+#: levels' (their answer is only the next level's start; 2¹² voxels in 3-D fill
+#: 32² cells) and the finest level's, per image dimension. 3-D at the finest
+#: level, 128 instead of 32 (coarse levels kept at 32; mean error over subset
+#: seeds 0–3): MNI 2 mm volume 0.0145 → 0.0085 mm, MNI crop 0.0115 → 0.0033,
+#: T1/tissue crop 0.0361 → 0.0269, the same evaluations, each ~5 % dearer; 64 bins
+#: gave 0.0095 / 0.0072 / 0.0316, 192–256 no better than 128. The narrower
+#: window in intensity sharpens the MI's peak while 2¹⁵ samples still fill the
+#: cells that matter. 2-D keeps 32: at 128 bins the CT slice gained (0.0041 →
+#: 0.0020 mm) but the BrainWeb T1/PD pair lost (0.031 → 0.084 mm; 64 bins: 0.052),
+#: its 2¹⁴ samples of two contrasts too few for the finer cells
+#: (docs/PERFORMANCE.md §6b).
+COARSE_BINS = 32
+FINEST_BINS = {2: 32, 3: 128}
+
 #: Joint-histogram estimator of :func:`register`'s MI by default
 #: (:data:`liegeo.mutual_information.HISTOGRAMS`): the cubic B-spline Parzen
 #: window. Mean error over 4 subset seeds (with :data:`FINE_STEP` and
@@ -308,6 +323,8 @@ class Run:
         The run (search units).
     n_samples : int
         Fixed voxels the MI was computed from.
+    bins : int or None
+        Histogram bins per image of that MI (``None``: a file saved before it was recorded).
     seconds : float
         Wall-clock time of the run.
     first : int
@@ -320,6 +337,7 @@ class Run:
     factor: int
     result: NelderMeadResult
     n_samples: int
+    bins: int | None
     seconds: float
     first: int = 0
 
@@ -331,7 +349,8 @@ class Run:
     def meta(self) -> dict:
         """The run without its Nelder–Mead result, as JSON-able values."""
         return {"group": self.group, "stage": self.stage, "factor": self.factor,
-                "n_samples": self.n_samples, "seconds": self.seconds, "first": self.first}
+                "n_samples": self.n_samples, "bins": self.bins, "seconds": self.seconds,
+                "first": self.first}
 
 
 @dataclass
@@ -487,7 +506,7 @@ class RegistrationResult:
             stage = run.get("stage", meta["groups"].index(run["group"]))  # older files
             runs.append(Run(run["group"], stage, run["factor"],
                             NelderMeadResult.load(_run_path(path, k)), run["n_samples"],
-                            run["seconds"], first))
+                            run.get("bins"), run["seconds"], first))    # bins: older files
             first += runs[-1].nit
         history = [rec for run in runs for rec in run.result.history]
         return cls(matrix=matrix, transform=transform, groups=meta["groups"], mi=mi,
@@ -524,7 +543,8 @@ class _Problem:
     moving: Image
     groups: list[LieGroup]
     method: str
-    bins: int
+    bins: int                                       # coarse levels
+    finest_bins: int
     order: int
     sampling: float | int
     mask: NDArray | None
@@ -569,7 +589,8 @@ class _Problem:
         level, interpolated at :attr:`order` with :attr:`sampling`, else linear and coarse)."""
         if f not in self.evaluators:
             self.evaluators[f] = MutualInformation(
-                *_downsample_both(self.fixed, self.moving, f), bins=self.bins,
+                *_downsample_both(self.fixed, self.moving, f),
+                bins=self.finest_bins if finest else self.bins,
                 order=self.order if finest else 1,
                 sampling=self.sampling if finest or self.coarse_sampling is None
                 else self.coarse_sampling,
@@ -581,7 +602,7 @@ class _Problem:
 def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
              group: str | LieGroup | type[LieGroup], *,
              method: str = "geometric", spacing: float | Sequence[float] | None = None,
-             bins: int = 32, order: int = 3, levels: Sequence[int] | None = None,
+             bins: int | None = None, order: int = 3, levels: Sequence[int] | None = None,
              sampling: float | int | None = None, init: ArrayLike | str | None = None,
              steps: float | ArrayLike | None = None, seed: int = 0, progress: bool = True,
              xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int = 3,
@@ -600,9 +621,11 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     method : {"geometric", "local"}
         Nelder–Mead on the group, or the paper's baseline: the classical
         algorithm on the group's first chart (Euler angles, Iwasawa, …).
-    bins, histogram : int; {"plain", "parzen"}
-        Bins per image (2 … :data:`liegeo.validation.MAX_BINS`) and MI's estimator
-        (:class:`~liegeo.mutual_information.MutualInformation`; :data:`DEFAULT_HISTOGRAM`).
+    bins, histogram : int, optional; {"plain", "parzen"}
+        Bins per image on every level (2 … :data:`liegeo.validation.MAX_BINS`; default
+        :data:`COARSE_BINS` on coarse levels, :data:`FINEST_BINS` at the finest) and
+        MI's estimator (:class:`~liegeo.mutual_information.MutualInformation`;
+        :data:`DEFAULT_HISTOGRAM`).
     order : {1, 3}
         Interpolation of the moving image at the finest level (3: cubic B-spline).
     levels : sequence of int, optional
@@ -691,7 +714,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     if method not in ("geometric", "local"):
         raise ValueError(f"method must be 'geometric' or 'local', got {method!r}")
     order = check_order(order)                  # coarse levels use 1: check before any work
-    bins = check_bins(bins)
+    bins = (COARSE_BINS, FINEST_BINS[d]) if bins is None else (check_bins(bins),) * 2
     groups = _stages(group, d)
     fixed.intensity_range()                     # refuse constant images before any work
     moving.intensity_range()
@@ -706,7 +729,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     coarse = COARSE_SAMPLES[d] if sampling is None else None
     sampling = DEFAULT_SAMPLES[d] if sampling is None else sampling
     check_sampling(sampling)
-    problem = _Problem(fixed, moving, groups, method, bins, order, sampling,
+    problem = _Problem(fixed, moving, groups, method, *bins, order, sampling,
                        check_mask(mask, fixed.shape), seed, float(xtol_mm), maxiter,
                        rms_radius(fixed), coarse_sampling=coarse, finest_factor=levels[-1],
                        histogram=histogram)
@@ -777,7 +800,8 @@ def _solve(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress,
                       chart=g.charts[0] if problem.method == "local" else None,
                       xtol=xtol / problem.L, maxiter=problem.maxiter,
                       callback=bar.callback(g.name, step.factor))
-    run = Run(g.name, k, step.factor, res, mi.n_samples, time.perf_counter() - t0, first)
+    run = Run(g.name, k, step.factor, res, mi.n_samples, mi.bins, time.perf_counter() - t0,
+              first)
     bar.run_done(run)
     return run
 

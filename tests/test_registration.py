@@ -106,6 +106,37 @@ def test_every_level_uses_the_estimator_asked_for(ct_case, histogram, monkeypatc
     assert built == [histogram or DEFAULT_HISTOGRAM] * 2       # the two levels
 
 
+@pytest.mark.parametrize("bins", [None, 48])
+def test_every_level_uses_the_bins_asked_for_and_the_runs_record_them(ct_case, mri_volume,
+                                                                       bins, monkeypatch):
+    # Default: 32 bins on the coarse level, FINEST_BINS[d] at the finest (3-D: 128), the
+    # paper setting's 32 unchanged; a given number holds on every level.
+    import sys
+
+    from liegeo.registration import COARSE_BINS, FINEST_BINS
+
+    assert COARSE_BINS == 32 and FINEST_BINS == {2: 32, 3: 128}   # as the docstring says
+    module = sys.modules["liegeo.registration"]
+    built = []
+    real = module.MutualInformation
+
+    def spy(*args, **kwargs):
+        built.append((args[0].shape, kwargs["bins"]))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, "MutualInformation", spy)
+    fixed3, moving3, _ = make_case(mri_volume, rigid_3d(3.0, [1, 2, 2], 2.0, [2, -1, 2]))
+    for fixed, moving in (ct_case[:2], (fixed3, moving3)):
+        built.clear()
+        res = register(fixed, moving, f"SE{fixed.ndim}", progress=False, bins=bins,
+                       xtol_mm=0.05)
+        coarse, finest = ((COARSE_BINS, FINEST_BINS[fixed.ndim]) if bins is None
+                          else (bins, bins))
+        half = tuple(-(-s // 2) for s in fixed.shape)            # the ×2 level's shape
+        assert sorted(built) == sorted([(half, coarse), (fixed.shape, finest)])
+        assert [run.bins for run in res.runs] == [coarse, finest]
+
+
 def test_a_registration_is_the_same_on_one_thread_and_on_several(ct_case, monkeypatch):
     # The default start runs the first level from two starts at once and each evaluation
     # spreads its sample slabs over the threads; the result must not depend on how many

@@ -34,8 +34,9 @@ from numpy.typing import NDArray
 
 from liegeo.registration import DEFAULT_HISTOGRAM
 
-#: The two settings compared: register() options of each.
-SETTINGS = {"paper": {"levels": (1,), "order": 3, "histogram": "plain"},
+#: The two settings compared: register() options of each (``"ours"``: register's
+#: defaults, whose finest level in 3-D has :data:`~liegeo.registration.FINEST_BINS` bins).
+SETTINGS = {"paper": {"levels": (1,), "order": 3, "histogram": "plain", "bins": 32},
             "ours": {"levels": None, "order": 3, "histogram": DEFAULT_HISTOGRAM}}
 
 #: The image each group is registered on (the paper's: CT slice for SL(2), MRI for 3-D).

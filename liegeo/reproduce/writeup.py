@@ -129,7 +129,8 @@ def _status(done: dict[str, list[dict]], run: pathlib.Path) -> str:
 
 
 def _setup() -> str:
-    from liegeo.registration import DEFAULT_HISTOGRAM, DEFAULT_SAMPLES, DEFAULT_STEP, XTOL_MM
+    from liegeo.registration import (COARSE_BINS, DEFAULT_HISTOGRAM, DEFAULT_SAMPLES, DEFAULT_STEP,
+                                     FINEST_BINS, XTOL_MM)
     from liegeo.reproduce import draws, experiments, trials
 
     return (
@@ -148,16 +149,17 @@ def _setup() -> str:
         f"start), with the same steps ({DEFAULT_STEP} in search units), stopping rule "
         f"(simplex diameter below {XTOL_MM} mm-equivalent), iteration cap (200·dim per run), "
         f"voxel sample ({DEFAULT_SAMPLES[2]} pixels in 2-D, {DEFAULT_SAMPLES[3]} voxels in 3-D, "
-        "the same sample for both) and objective (−MI, 32 bins; register's wrong-optimum "
+        "the same sample for both) and objective (−MI; register's wrong-optimum "
         "check off). Only the method differs: "
         "`liegeo.register(..., method=\"geometric\")` or `method=\"local\"` (the classical "
         "Nelder–Mead on Euler z-y-x angles + translation, or Iwasawa coordinates).\n"
         "- Settings: **paper** — one resolution level, cubic B-spline interpolation (the "
         "paper's cubic kernel), MI from the normalised joint histogram (the paper's "
-        "estimator, `histogram=\"plain\"`), its stopping rule max_i d(x_1, x_i) < ε (its ε is "
-        "not in the text; we use register's); **ours** — register's default pyramid (levels "
-        f"2, 1) and its default MI estimator (`histogram=\"{DEFAULT_HISTOGRAM}\"`, a cubic "
-        "B-spline Parzen window; docs/MATH.md §4).\n"
+        "estimator, `histogram=\"plain\"`), 32 bins, its stopping rule max_i d(x_1, x_i) < ε "
+        "(its ε is not in the text; we use register's); **ours** — register's default pyramid "
+        f"(levels 2, 1), its default MI estimator (`histogram=\"{DEFAULT_HISTOGRAM}\"`, a cubic "
+        f"B-spline Parzen window; docs/MATH.md §4) and bins ({COARSE_BINS} on the coarse level, "
+        f"{FINEST_BINS[2]} / {FINEST_BINS[3]} at the finest in 2-D / 3-D).\n"
         f"- Singularities and the sweep use the paper setting. The sweep runs "
         f"{experiments.SWEEP_TRIAL_FRACTION:.0%} of the trials per size.\n"
         "- Statistics: per trial the paired difference geometric − local; means and medians; "
