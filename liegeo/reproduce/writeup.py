@@ -129,8 +129,14 @@ def _status(done: dict[str, list[dict]], run: pathlib.Path) -> str:
 
 
 def _setup() -> str:
-    from liegeo.registration import (COARSE_BINS, DEFAULT_HISTOGRAM, DEFAULT_SAMPLES, DEFAULT_STEP,
-                                     FINEST_BINS, XTOL_MM)
+    from liegeo.registration import (
+        COARSE_BINS,
+        DEFAULT_HISTOGRAM,
+        DEFAULT_SAMPLES,
+        DEFAULT_STEP,
+        FINEST_BINS,
+        XTOL_MM,
+    )
     from liegeo.reproduce import draws, experiments, trials
 
     return (
