@@ -90,7 +90,7 @@ def speed(cases: tuple[str, ...], repeats: int, peers: bool) -> list[dict]:
     plan = [(c, k) for c in cases for k in contenders]
     with tempfile.TemporaryDirectory() as tmp:
         paths = {c: br.save_case(br.build_case(c), Path(tmp)) for c in cases}
-        return br.registrations(paths, plan, repeats, warm=True)
+        return br.registrations(paths, plan, repeats, warm=True, seeds=True)
 
 
 # ===================================================================== part 2
@@ -226,7 +226,9 @@ def section(info: dict, speed_part: dict | None, capture_part: dict | None) -> s
                 "of the same registration (first-call costs — library loading, numba's "
                 "cache, 0.4 s CPU for liegeo — excluded for every contender alike), "
                 "contenders alternating. "
-                "liegeo: `register(fixed, moving, \"SE3\")` (or SE2) with every default. "
+                "liegeo: `register(fixed, moving, \"SE3\")` (or SE2) with every default "
+                "except `seed`: run k draws its voxel subsets with seed k, so its median "
+                "error is over subset draws, as ANTs' is over its own random samples. "
                 "elastix: `GetDefaultParameterMap(\"rigid\")` (ASGD, Mattes MI, 2048 random "
                 "points per iteration, 4 levels × 256 iterations; `WriteResultImage` off). "
                 "ANTs: `ants.registration(type_of_transform=\"Rigid\")`. SimpleITK: Amoeba, "

@@ -324,8 +324,11 @@ def _search_scales(case: Case) -> tuple[NDArray, float]:
     return steps, (XTOL_MM / L) / STEP
 
 
-def run_contender(case: Case, contender: str) -> dict:
-    """One registration; returns matrix, seconds, nfev, error (mm)."""
+def run_contender(case: Case, contender: str, seed: int = 0) -> dict:
+    """One registration; returns matrix, seconds, nfev, error (mm).
+
+    ``seed``: ``register``'s seed for the ``"liegeo default"`` contenders (its default 0).
+    """
     d = case.fixed.ndim
     group = f"SE{d}"
     if contender in ("liegeo geometric", "liegeo local", "liegeo geometric, order 1"):
@@ -337,11 +340,11 @@ def run_contender(case: Case, contender: str) -> dict:
         seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
     elif contender in ("liegeo geometric, default pyramid", "liegeo default"):
         t = time.perf_counter()
-        r = register(case.fixed, case.moving, group, progress=False)
+        r = register(case.fixed, case.moving, group, progress=False, seed=seed)
         seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
     elif contender.startswith("liegeo default, init "):
         t = time.perf_counter()
-        r = register(case.fixed, case.moving, group, progress=False,
+        r = register(case.fixed, case.moving, group, progress=False, seed=seed,
                      init=contender[len("liegeo default, init "):])
         seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
     elif contender in ("elastix rigid", "ANTs Rigid"):
@@ -440,17 +443,20 @@ def _worker(spec: dict) -> None:
     is not enough: liegeo picks its MI kernel by the number of voxels.)
     """
     case = load_case(Path(spec["case"]))
+    seed = spec.get("seed", 0)
     if spec.get("warm"):
-        run_contender(case, spec["contender"])
+        run_contender(case, spec["contender"], seed)
     before = peak_rss_mb()
-    out = run_contender(case, spec["contender"])
+    out = run_contender(case, spec["contender"], seed)
     out["rss_before_mb"] = before
     out["rss_peak_mb"] = peak_rss_mb()
     print("RESULT " + json.dumps(out), flush=True)
 
 
-def in_subprocess(case_path: Path, contender: str, warm: bool = False) -> dict:
-    spec = json.dumps({"case": str(case_path), "contender": contender, "warm": warm})
+def in_subprocess(case_path: Path, contender: str, warm: bool = False,
+                  seed: int = 0) -> dict:
+    spec = json.dumps({"case": str(case_path), "contender": contender, "warm": warm,
+                       "seed": seed})
     proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", spec],
                           capture_output=True, text=True, cwd=ROOT,
                           env={**os.environ, "PYTHONWARNINGS": "ignore"})
@@ -461,13 +467,14 @@ def in_subprocess(case_path: Path, contender: str, warm: bool = False) -> dict:
 
 
 def registrations(case_paths: dict[str, Path], plan: list[tuple[str, str]],
-                  repeats: int, warm: bool = False) -> list[dict]:
+                  repeats: int, warm: bool = False, seeds: bool = False) -> list[dict]:
     """Alternate the (case, contender) runs of ``plan``, each in its own subprocess
-    (``warm``: after a warm-up run, see :func:`_worker`)."""
+    (``warm``: after a warm-up run, see :func:`_worker`; ``seeds``: repeat ``k`` passes
+    ``seed=k`` to liegeo's default ``register``, else every repeat its default 0)."""
     runs: dict[tuple[str, str], list[dict]] = {key: [] for key in plan}
     for rep in range(repeats):
         for case_name, contender in plan:
-            out = in_subprocess(case_paths[case_name], contender, warm)
+            out = in_subprocess(case_paths[case_name], contender, warm, rep if seeds else 0)
             runs[(case_name, contender)].append(out)
             print(f"[reg {rep + 1}/{repeats}] {case_name} {contender}: {out['seconds']:.2f} s, "
                   f"{out['nfev']} evaluations, error {out['error_mm']:.4f} mm, "

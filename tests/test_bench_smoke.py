@@ -87,6 +87,34 @@ def test_registrations_and_report(bench, case, tmp_path):
     assert "## 1. One MI evaluation" in text
 
 
+def test_seeded_repeats_pass_their_index_to_liegeo_default(bench, case, tmp_path,
+                                                           monkeypatch):
+    # bench_peers' repeats draw liegeo's voxel subsets anew (seed k for run k); other
+    # benchmarks keep register's default seed 0 in every repeat.
+    real, given = bench.register, []
+
+    def spy(*args, **kwargs):
+        given.append(kwargs["seed"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(bench, "register", spy)
+    bench.run_contender(case, "liegeo default", seed=7)
+    bench.run_contender(case, "liegeo default")
+    assert given == [7, 0]
+    seen = []
+
+    def fake(path, contender, warm=False, seed=0):
+        seen.append(seed)
+        return {"seconds": 1.0, "nfev": 1, "error_mm": 0.1, "rss_before_mb": 1.0,
+                "rss_peak_mb": 1.0}
+
+    monkeypatch.setattr(bench, "in_subprocess", fake)
+    plan = [(case.name, "liegeo default")]
+    bench.registrations({case.name: tmp_path}, plan, repeats=3, seeds=True)
+    bench.registrations({case.name: tmp_path}, plan, repeats=2)
+    assert seen == [0, 1, 2, 0, 0]
+
+
 def test_main_writes_the_report(bench, tmp_path):
     # The command-line wiring: cases built, machine described, report written (no part run).
     out = tmp_path / "PERFORMANCE.md"
