@@ -39,7 +39,7 @@ from importlib import metadata
 import numpy as np
 
 from liegeo.image import Image
-from liegeo.registration import DEFAULT_SAMPLES, FINEST_BINS
+from liegeo.registration import COARSE_BINS, DEFAULT_SAMPLES, FINEST_BINS
 
 #: Where the results go without ``--out``.
 DEFAULT_OUT = "registration-output"
@@ -107,8 +107,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "(default 2 1)")
     p.add_argument("--bins", type=int, default=None,
                    help="intensity bins per image for mutual information on every level "
-                        "(default: register's, 32 on coarse levels and 128 at the finest "
-                        "in 3-D)")
+                        f"(default: register's, {COARSE_BINS} on coarse levels and "
+                        f"{FINEST_BINS[3]} at the finest in 3-D)")
     p.add_argument("--init", choices=INITS, default="centre",
                    help="start: centre (default) puts the two image centres together, axes as "
                         "the files orient them; identity trusts the scanner coordinates as "

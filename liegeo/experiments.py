@@ -354,11 +354,12 @@ class PeriodResult:
 
 
 def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index: int = 0,
-                           lower: float = 0.0, upper: float = 2 * math.pi, bins: int = 32,
-                           order: int = 3, sampling: float | int | None = None, seed: int = 0,
+                           lower: float = 0.0, upper: float = 2 * math.pi,
+                           bins: int | None = None, order: int = 3,
+                           sampling: float | int | None = None, seed: int = 0,
                            steps: float | ArrayLike | None = None, xtol_mm: float | None = None,
-                           maxiter: int | None = None,
-                           histogram: str | None = None) -> PeriodResult:
+                           maxiter: int | None = None, histogram: str | None = None,
+                           foreground: bool = True) -> PeriodResult:
     """``register(fixed, moving, group, method="local", levels=(1,))``, the chart in one period.
 
     The same objective (−MI with the same voxel sample, bins, interpolation),
@@ -377,9 +378,10 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
         :mod:`liegeo.registration`) and are refused.
     index, lower, upper : int, float, float
         The restricted chart coordinate and its domain (0, [0, 2π): SL(2)'s θ).
-    bins, order, sampling, seed, steps, xtol_mm, maxiter, histogram
-        As in :func:`liegeo.register` (``xtol_mm`` default its ``XTOL_MM``,
-        ``histogram`` its ``DEFAULT_HISTOGRAM``).
+    bins, order, sampling, seed, steps, xtol_mm, maxiter, histogram, foreground
+        As in :func:`liegeo.register` at its finest level (``bins`` default its
+        ``FINEST_BINS``, ``xtol_mm`` its ``XTOL_MM``, ``histogram`` its
+        ``DEFAULT_HISTOGRAM``; ``foreground``: :func:`~liegeo.registration.foreground_mask`).
 
     Returns
     -------
@@ -392,7 +394,9 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
         DEFAULT_HISTOGRAM,
         DEFAULT_SAMPLES,
         DEFAULT_STEP,
+        FINEST_BINS,
         XTOL_MM,
+        foreground_mask,
         rms_radius,
     )
 
@@ -403,8 +407,10 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
                          f"linear group of {d}×{d} matrices here")
     start = time.perf_counter()
     # register() seeds level `factor` with seed + factor; one level: factor 1
-    mi = MutualInformation(fixed, moving, bins=bins, order=order,
+    mi = MutualInformation(fixed, moving, bins=FINEST_BINS[d] if bins is None else bins,
+                           order=order,
                            sampling=DEFAULT_SAMPLES[d] if sampling is None else sampling,
+                           mask=foreground_mask(None, fixed) if foreground else None,
                            seed=seed + 1,
                            histogram=DEFAULT_HISTOGRAM if histogram is None else histogram)
 

@@ -215,17 +215,59 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
     return coarse_search(fixed, moving, rotations, _rotation_grid(d), c_f, c_m)
 
 
+def _every_kth(image: Image) -> tuple[NDArray, NDArray[np.bool_], int]:
+    """The image read on every k-th voxel along each axis (k the smallest leaving at most
+    :data:`MOMENT_VOXELS`), its valid finite voxels, and k."""
+    k = 1
+    while np.prod([-(-n // k) for n in image.shape]) > MOMENT_VOXELS:
+        k += 1
+    every = (slice(None, None, k),) * image.ndim
+    a = np.asarray(image.array)[every]
+    valid = np.isfinite(a) if image.valid is None else image.valid[every] & np.isfinite(a)
+    return a, valid, k
+
+
+def mass_threshold(image: Image) -> tuple[float, float]:
+    """The background level ``b`` and the level ``t`` above which a voxel carries mass.
+
+    ``b`` is the :data:`BACKGROUND_PERCENTILE` th percentile of the valid
+    intensities (read on every k-th voxel as :func:`image_moments` reads them),
+    ``t = b + MASS_FLOOR · (max − b)``.
+
+    Examples
+    --------
+    >>> img = Image(np.r_[np.zeros(90), np.full(10, 100.0)].reshape(10, 10))
+    >>> mass_threshold(img)
+    (0.0, 5.0)
+    """
+    _, hi = image.intensity_range()                  # refuses a constant image, by name
+    a, valid, _ = _every_kth(image)
+    lo = float(np.percentile(a[valid], BACKGROUND_PERCENTILE))
+    return lo, lo + MASS_FLOOR * (hi - lo)
+
+
+def foreground(image: Image) -> NDArray[np.bool_]:
+    """The valid voxels brighter than :func:`mass_threshold`'s ``t``, shape ``image.shape``.
+
+    :func:`liegeo.register` draws its finest level's fixed samples among them.
+    """
+    _, t = mass_threshold(image)
+    with np.errstate(invalid="ignore"):
+        inside = np.asarray(image.array) > t                  # NaN: False
+    return inside if image.valid is None else inside & image.valid
+
+
 def image_moments(image: Image) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Centre of mass and second central moments of an image, intensity-weighted.
 
     Parameters
     ----------
     image : Image
-        Weights are ``intensity − b`` over the valid voxels brighter than
-        ``b + MASS_FLOOR · (max − b)``, ``b`` the background (the
-        :data:`BACKGROUND_PERCENTILE` th percentile); other voxels weigh 0.
-        Images of more than :data:`MOMENT_VOXELS` voxels are read on every
-        k-th voxel along each axis.
+        Weights are ``intensity − b`` over the valid voxels brighter than ``t``
+        (:func:`mass_threshold`: ``b`` the background, the
+        :data:`BACKGROUND_PERCENTILE` th percentile, ``t = b + MASS_FLOOR · (max − b)``);
+        other voxels weigh 0. Images of more than :data:`MOMENT_VOXELS` voxels are
+        read on every k-th voxel along each axis.
 
     Returns
     -------
@@ -239,16 +281,10 @@ def image_moments(image: Image) -> tuple[NDArray[np.float64], NDArray[np.float64
     ValueError
         The image is constant on its valid voxels (no mass).
     """
-    _, hi = image.intensity_range()                  # refuses a constant image, by name
-    k = 1
-    while np.prod([-(-n // k) for n in image.shape]) > MOMENT_VOXELS:
-        k += 1
-    every = (slice(None, None, k),) * image.ndim
-    a = np.asarray(image.array)[every]
-    valid = np.isfinite(a) if image.valid is None else image.valid[every] & np.isfinite(a)
-    lo = float(np.percentile(a[valid], BACKGROUND_PERCENTILE))
+    lo, t = mass_threshold(image)
+    a, valid, k = _every_kth(image)
     # only the voxels that weigh: their indices, then centred mm coordinates (d, n)
-    idx = np.nonzero(valid & (a > lo + MASS_FLOOR * (hi - lo)))
+    idx = np.nonzero(valid & (a > t))
     if not idx[0].size:
         raise ValueError(f"image {image.name!r} has no mass above its background "
                          f"({BACKGROUND_PERCENTILE:g}th percentile {lo:g})")
@@ -533,4 +569,5 @@ def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: l
     return np.array(last[int(np.argmax(_scores(mi, last)))])
 
 
-__all__ = ["HOW", "image_moments", "initial_transform", "principal_axis_rotations"]
+__all__ = ["HOW", "foreground", "image_moments", "initial_transform", "mass_threshold",
+           "principal_axis_rotations"]

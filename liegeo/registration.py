@@ -122,18 +122,20 @@ DEFAULT_INIT = ("shift", "moments")
 
 #: Histogram bins per image when :func:`register` is not given ``bins``: the coarse
 #: levels' (their answer is only the next level's start; 2¹² voxels in 3-D fill
-#: 32² cells) and the finest level's, per image dimension. 3-D at the finest
-#: level, 128 instead of 32 (coarse levels kept at 32; mean error over subset
-#: seeds 0–3): MNI 2 mm volume 0.0145 → 0.0085 mm, MNI crop 0.0115 → 0.0033,
-#: T1/tissue crop 0.0361 → 0.0269, the same evaluations, each ~5 % dearer; 64 bins
-#: gave 0.0095 / 0.0072 / 0.0316, 192–256 no better than 128. The narrower
-#: window in intensity sharpens the MI's peak while 2¹⁵ samples still fill the
-#: cells that matter. 2-D keeps 32: at 128 bins the CT slice gained (0.0041 →
-#: 0.0020 mm) but the BrainWeb T1/PD pair lost (0.031 → 0.084 mm; 64 bins: 0.052),
-#: its 2¹⁴ samples of two contrasts too few for the finer cells
-#: (docs/PERFORMANCE.md §6b).
+#: 32² cells) and the finest level's, per image dimension. Mean error (mm) over
+#: subset seeds 0–5 with the finest level sampling the foreground
+#: (:func:`foreground_mask`), finest bins in 3-D 32 / 64 / 96 / 128: MNI 2 mm volume
+#: 0.0081 / 0.0053 / 0.0046 / 0.0048, MNI crop 0.0105 / 0.0053 / 0.0043 / 0.0037,
+#: T1/tissue crop 0.0333 / 0.0255 / 0.0233 / 0.0218, the same evaluations, each a few
+#: % dearer. The window, 4 bins wide, is narrower in intensity and the MI's peak in
+#: the pose sharper; so is its basin: from a coarse level left 23° off (a turned
+#: off-centre crop, tests/test_initialise.py) 32–96 bins climbed to the truth and 128
+#: stayed there, hence 96. 2-D keeps 32: at 128 bins the CT slice gained (0.0041 →
+#: 0.0020 mm, seeds 0–3) but the BrainWeb T1/PD pair lost (0.031 → 0.084; 64 bins:
+#: 0.052), its 2¹⁴ samples of two contrasts too few for the finer cells. Robustness
+#: measured: docs/PERFORMANCE.md §6b.
 COARSE_BINS = 32
-FINEST_BINS = {2: 32, 3: 128}
+FINEST_BINS = {2: 32, 3: 96}
 
 #: Joint-histogram estimator of :func:`register`'s MI by default
 #: (:data:`liegeo.mutual_information.HISTOGRAMS`): the cubic B-spline Parzen
@@ -556,6 +558,7 @@ class _Problem:
     coarse_sampling: float | int | None = None      # None: ``sampling`` on every level
     finest_factor: int = 1                          # the last pyramid level's factor
     histogram: str = "plain"                        # MutualInformation's estimator
+    foreground: bool = False                        # finest samples: foreground_mask
     starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
     extra_nfev: int = 0                             # evaluations of the starts not kept
     coarse: dict[int, tuple[Image, Image]] = field(default_factory=dict)   # factor → images
@@ -588,14 +591,15 @@ class _Problem:
         """The MI of the level of factor ``f`` (built once per factor; ``finest``: the last
         level, interpolated at :attr:`order` with :attr:`sampling`, else linear and coarse)."""
         if f not in self.evaluators:
+            fixed, moving = _downsample_both(self.fixed, self.moving, f)
+            mask = _downsample_mask(self.mask, self.fixed, f)
             self.evaluators[f] = MutualInformation(
-                *_downsample_both(self.fixed, self.moving, f),
-                bins=self.finest_bins if finest else self.bins,
+                fixed, moving, bins=self.finest_bins if finest else self.bins,
                 order=self.order if finest else 1,
                 sampling=self.sampling if finest or self.coarse_sampling is None
                 else self.coarse_sampling,
-                mask=_downsample_mask(self.mask, self.fixed, f), seed=self.seed + f,
-                histogram=self.histogram)
+                mask=foreground_mask(mask, fixed) if finest and self.foreground else mask,
+                seed=self.seed + f, histogram=self.histogram)
         return self.evaluators[f]
 
 
@@ -607,7 +611,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
              steps: float | ArrayLike | None = None, seed: int = 0, progress: bool = True,
              xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int = 3,
              mask: ArrayLike | None = None, check_optimum: bool = True,
-             histogram: str = DEFAULT_HISTOGRAM) -> RegistrationResult:
+             histogram: str = DEFAULT_HISTOGRAM, foreground: bool = True
+             ) -> RegistrationResult:
     """Register ``moving`` to ``fixed`` by maximising mutual information (eq. 48).
 
     Parameters
@@ -651,6 +656,10 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         pipeline (:func:`make_plan`).
     mask : array_like of bool, optional
         Fixed voxels used for MI (subsampled on coarse levels).
+    foreground : bool
+        Draw the finest level's fixed voxels among those that carry mass
+        (:func:`liegeo.initialise.foreground`: brighter than the background by 5 % of
+        the range; within ``mask``), not among all of them (:func:`foreground_mask`).
     check_optimum : bool
         Compare the result's normalised MI with a cheap coarse search — translations
         about the result, about the identity and about the result turned by 180°
@@ -672,10 +681,11 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     """
     start = time.perf_counter()
     _check_flag("check_optimum", check_optimum)
+    _check_flag("foreground", foreground)
     histogram = check_histogram(histogram)             # before any work, as _prepare's checks
     problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
                                 sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask,
-                                histogram)
+                                histogram, foreground)
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
         runs, reason = _run_plan(problem, plan, x, bar)
     if reason is None and check_optimum:
@@ -705,7 +715,7 @@ def _run_plan(problem: _Problem, plan: list[Step], x: list[NDArray], bar: _Progr
 
 
 def _prepare(fixed, moving, group, method, spacing, bins, order, levels, sampling, init,
-             steps, seed, xtol_mm, maxiter, rounds, mask, histogram
+             steps, seed, xtol_mm, maxiter, rounds, mask, histogram, foreground
              ) -> tuple[_Problem, list[Step], list[NDArray]]:
     """Check every argument of :func:`register` by name, before any work; build the plan."""
     fixed = as_image(fixed, spacing, "fixed")
@@ -732,7 +742,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     problem = _Problem(fixed, moving, groups, method, *bins, order, sampling,
                        check_mask(mask, fixed.shape), seed, float(xtol_mm), maxiter,
                        rms_radius(fixed), coarse_sampling=coarse, finest_factor=levels[-1],
-                       histogram=histogram)
+                       histogram=histogram, foreground=bool(foreground))
     x = [g.identity() for g in groups]                       # search units
     if init is None and groups[0].has_translation:
         init = DEFAULT_INIT
@@ -1007,6 +1017,25 @@ def _result(problem: _Problem, runs: list[Run], x: list[NDArray], seconds: float
         runs=runs,
         seconds=seconds, method=problem.method, length_scale=problem.L,
         converged=reason is None, message=reason or runs[-1].result.message)
+
+
+def foreground_mask(mask: NDArray | None, fixed: Image) -> NDArray | None:
+    """``mask`` (``None``: every voxel) narrowed to the voxels of ``fixed`` that carry mass
+    (:func:`liegeo.initialise.foreground`), or ``mask`` itself if none of them does.
+
+    Background voxels say little about the pose, and on a wide field of view they
+    are most of a uniform subset: 77 % of the MNI 2 mm volume, 49 % of the CT slice.
+    Drawing the finest level's 2¹⁵ / 2¹⁴ samples among the rest, mean error over
+    subset seeds 0–5: 2 mm volume 0.0162 → 0.0081 mm (32 bins; 0.0092 → 0.0048 at
+    128), CT slice 0.0049 → 0.0022; where the field of view is mostly head (MNI
+    crop, T1/tissue crop: 93 % foreground) or with two contrasts (BrainWeb T1/PD,
+    0.0329 → 0.0283) the change lies within the seeds' spread. Dilating the
+    foreground by 1–3 voxels gained nothing (docs/PERFORMANCE.md §6b).
+    """
+    from liegeo.initialise import foreground
+
+    narrowed = foreground(fixed) if mask is None else foreground(fixed) & mask
+    return narrowed if narrowed.any() else mask
 
 
 def _downsample_mask(mask: NDArray | None, fixed: Image, factor: int) -> NDArray | None:

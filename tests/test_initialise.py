@@ -12,12 +12,14 @@ from scipy.spatial.transform import Rotation
 
 from liegeo import data, register, warp
 from liegeo.data import _block_mean
-from liegeo.image import Image
+from liegeo.image import Image, NonFiniteVoxelsWarning
 from liegeo.initialise import (
     HOW,
     SHIFT_STEPS,
+    foreground,
     image_moments,
     initial_transform,
+    mass_threshold,
     principal_axis_rotations,
 )
 from liegeo.registration import rms_radius
@@ -343,3 +345,22 @@ def test_search_start_recovers_a_turned_off_centre_crop_in_3d():
     res = register(F, M, "SE3", init=initial_transform(F, M, "search"), progress=False)
     angle, shift = _errors(res.matrix, turn @ crop)
     assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM
+
+
+def test_mass_threshold_and_foreground_by_hand():
+    # 90 background voxels at 0, 10 at 100, one NaN and one voxel masked invalid: the 1st
+    # percentile of the valid values is 0, the threshold 0 + 5 % of (100 − 0) = 5.
+    a = np.r_[np.zeros(90), np.full(10, 100.0)].reshape(10, 10)
+    assert mass_threshold(Image(a)) == (0.0, 5.0)
+    a[0, 0], a[9, 9] = np.nan, 100.0
+    valid = np.isfinite(a)
+    valid[9, 8] = False                                    # a bright voxel, but invalid
+    with pytest.warns(NonFiniteVoxelsWarning, match="1 of 100"):
+        image = Image(a, valid=valid)
+    fg = foreground(image)
+    expected = np.zeros((10, 10), bool)
+    expected[9, :] = True
+    expected[9, 8] = False
+    np.testing.assert_array_equal(fg, expected)
+    with pytest.raises(ValueError, match="constant"):
+        foreground(Image(np.full((4, 4), 2.0), name="flat"))

@@ -109,13 +109,13 @@ def test_every_level_uses_the_estimator_asked_for(ct_case, histogram, monkeypatc
 @pytest.mark.parametrize("bins", [None, 48])
 def test_every_level_uses_the_bins_asked_for_and_the_runs_record_them(ct_case, mri_volume,
                                                                        bins, monkeypatch):
-    # Default: 32 bins on the coarse level, FINEST_BINS[d] at the finest (3-D: 128), the
-    # paper setting's 32 unchanged; a given number holds on every level.
+    # Default: 32 bins on the coarse level, FINEST_BINS[d] at the finest (3-D: 96); a
+    # given number holds on every level.
     import sys
 
     from liegeo.registration import COARSE_BINS, FINEST_BINS
 
-    assert COARSE_BINS == 32 and FINEST_BINS == {2: 32, 3: 128}   # as the docstring says
+    assert COARSE_BINS == 32 and FINEST_BINS == {2: 32, 3: 96}    # as the comment says
     module = sys.modules["liegeo.registration"]
     built = []
     real = module.MutualInformation
@@ -135,6 +135,56 @@ def test_every_level_uses_the_bins_asked_for_and_the_runs_record_them(ct_case, m
         half = tuple(-(-s // 2) for s in fixed.shape)            # the ×2 level's shape
         assert sorted(built) == sorted([(half, coarse), (fixed.shape, finest)])
         assert [run.bins for run in res.runs] == [coarse, finest]
+
+
+@pytest.mark.parametrize("foreground", [True, False])
+def test_the_finest_level_samples_the_foreground_under_the_default_start(
+        ct_case, foreground, monkeypatch):
+    # The finest MI is built before the first level runs (the translation grid asks it
+    # which kernel to load): it must still be built with the foreground asked for. The
+    # coarse level samples as before: every voxel, or the mask.
+    import sys
+
+    from liegeo.initialise import foreground as carries_mass
+
+    module = sys.modules["liegeo.registration"]
+    masks = {}
+    real = module.MutualInformation
+
+    def spy(*args, **kwargs):
+        masks[args[0].shape] = kwargs["mask"]
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, "MutualInformation", spy)
+    fixed, moving, _ = ct_case
+    user = np.zeros(fixed.shape, bool)
+    user[20:180, 10:190] = True
+    for mask in (None, user):
+        masks.clear()
+        res = register(fixed, moving, "SE2", progress=False, mask=mask, foreground=foreground,
+                       xtol_mm=0.05)
+        half = tuple(-(-s // 2) for s in fixed.shape)
+        assert (masks[half] is None) == (mask is None)                # coarse: as before
+        if not foreground:
+            assert masks[fixed.shape] is mask
+            continue
+        head = carries_mass(fixed) if mask is None else carries_mass(fixed) & mask
+        assert 0.3 < head.mean() < 0.9               # the CT slice: a fifth or more is air
+        np.testing.assert_array_equal(masks[fixed.shape], head)
+        assert res.runs[-1].n_samples == min(2 ** 14, int(head.sum()))
+
+
+def test_a_mask_with_no_foreground_is_sampled_as_given(ct_case):
+    # A mask over background only: the finest level falls back to the mask itself.
+
+    from liegeo.initialise import foreground as carries_mass
+    from liegeo.registration import foreground_mask as with_foreground
+    fixed, _, _ = ct_case
+    background = ~carries_mass(fixed)
+    assert with_foreground(background, fixed) is background
+    np.testing.assert_array_equal(with_foreground(None, fixed), carries_mass(fixed))
+    with pytest.raises(ValueError, match="foreground must be True or False"):
+        register(fixed, fixed, "SE2", progress=False, foreground="yes")
 
 
 def test_a_registration_is_the_same_on_one_thread_and_on_several(ct_case, monkeypatch):

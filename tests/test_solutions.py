@@ -355,8 +355,8 @@ def test_05_a_40_degree_truth_is_not_found_from_the_identity():
 
 @pytest.mark.slow
 def test_05_fewer_samples_larger_error_and_inverted_contrast_registers():
-    out = _out("05", "for sampling in (512, 2**15)")
-    few = _after(out.split("sampling=512:")[1], "error mean")
+    out = _out("05", "for sampling in (256, 2**15)")
+    few = _after(out.split("sampling=256:")[1], "error mean")
     many = _after(out.split("sampling=32768:")[1], "error mean")
     assert few > many
     out = _out("05", "intensity_map=lambda a: 255 - a")

@@ -35,8 +35,10 @@ from numpy.typing import NDArray
 from liegeo.registration import DEFAULT_HISTOGRAM
 
 #: The two settings compared: register() options of each (``"ours"``: register's
-#: defaults, whose finest level in 3-D has :data:`~liegeo.registration.FINEST_BINS` bins).
-SETTINGS = {"paper": {"levels": (1,), "order": 3, "histogram": "plain", "bins": 32},
+#: defaults, whose finest level in 3-D has :data:`~liegeo.registration.FINEST_BINS` bins
+#: and samples the fixed image's foreground).
+SETTINGS = {"paper": {"levels": (1,), "order": 3, "histogram": "plain", "bins": 32,
+                      "foreground": False},
             "ours": {"levels": None, "order": 3, "histogram": DEFAULT_HISTOGRAM}}
 
 #: The image each group is registered on (the paper's: CT slice for SL(2), MRI for 3-D).
@@ -176,7 +178,8 @@ def run_trial(spec: TrialSpec) -> dict:
                              "identity start")
         res = register_in_one_period(fixed, moving, spec.group, order=options["order"],
                                      seed=spec.seed, xtol_mm=options.get("xtol_mm"),
-                                     histogram=options["histogram"])
+                                     histogram=options["histogram"], bins=options["bins"],
+                                     foreground=options["foreground"])
         converged = res.converged
     elif spec.domain == "unbounded":
         res = register(fixed, moving, spec.group, method=spec.method, init=start,
