@@ -154,13 +154,23 @@ MUTANTS = [
      "the wrong-optimum check never tries the result turned by 180°"),
     # ------------------------------------------------------------ both cores (issue 12)
     ("fused-interior-cubic-offset", "liegeo/fused_mi.py",
-     "v = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,",
-     "v = _interior_3d(coeffs, f0, f1 - 1, f2 - 1,", ["tests/test_fused_mi.py"],
+     "values[p] = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,",
+     "values[p] = _interior_3d(coeffs, f0, f1 - 1, f2 - 1,", ["tests/test_fused_mi.py"],
      "3-D cubic interior taps start one voxel late along axis 0"),
     ("parallel-runs-reversed", "liegeo/parallel.py",
      "    return first + [r for run in rest for r in run]",
      "    return [r for run in rest for r in run] + first", ["tests/test_parallel.py"],
      "in_parallel puts the pool's results before the calling thread's"),
+    # ------------------------------------------------------------ bins, foreground (issue 12)
+    ("fused-outside-counted", "liegeo/fused_mi.py",
+     "        if inside[p]:\n", "        if True:\n", ["tests/test_fused_mi.py"],
+     "the counting loop counts the samples that mapped outside the moving grid"),
+    ("finest-bins-ignored", "liegeo/registration.py",
+     "bins=self.finest_bins if finest else self.bins,", "bins=self.bins,", REG,
+     "the finest level bins like the coarse ones"),
+    ("finest-foreground-ignored", "liegeo/registration.py",
+     "mask=foreground_mask(mask, fixed) if finest and self.foreground else mask,",
+     "mask=mask,", REG, "the finest level samples every voxel, background included"),
 ]
 
 #: The same bugs where the code has since been rewritten (main after the
