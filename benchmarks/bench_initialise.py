@@ -16,7 +16,8 @@ shift 23/24, search 24/24, old default 17/24, default 24/24; SE3 identity 5/6, m
 when the grid picks the identity; the extra time is the grid (9 ms on the slices, 52 ms
 on the MNI crop, most of it the ×4 smoothing, which the check then reuses). Not solved:
 crops that are also turned by 20–120° (:func:`turned_crops`): default 2/12 (8 of its 10
-wrong ones warned), search 8/12.
+wrong ones warned; all 10 since the finer bins and foreground samples of 2026-12-22, the
+other counts unchanged), search 8/12.
 """
 
 import time
