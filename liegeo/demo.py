@@ -122,7 +122,7 @@ def run(out_dir: str | os.PathLike = "demo-output", fast: bool | None = None,
         fig.savefig(out / f"case{k}_overlay.png", dpi=80)
         fig = plot_convergence(results, negate=True, ylabel="mutual information (nats)")
         fig.suptitle(f"{case.name}: solid = geometric, dashed = local coordinates "
-                     "(MI drops where a finer level or the next stage starts)")
+                     "(MI jumps where a finer level or the next stage starts)")
         fig.savefig(out / f"case{k}_convergence.png", dpi=90)
     table = format_table(rows)
     print(table)
