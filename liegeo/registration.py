@@ -627,10 +627,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Nelder–Mead on the group, or the paper's baseline: the classical
         algorithm on the group's first chart (Euler angles, Iwasawa, …).
     bins, histogram : int, optional; {"plain", "parzen"}
-        Bins per image on every level (2 … :data:`liegeo.validation.MAX_BINS`; default
-        :data:`COARSE_BINS` on coarse levels, :data:`FINEST_BINS` at the finest) and
-        MI's estimator (:class:`~liegeo.mutual_information.MutualInformation`;
-        :data:`DEFAULT_HISTOGRAM`).
+        Bins per image on every level (default :data:`COARSE_BINS` on coarse levels,
+        :data:`FINEST_BINS` at the finest) and MI's estimator (:data:`DEFAULT_HISTOGRAM`).
     order : {1, 3}
         Interpolation of the moving image at the finest level (3: cubic B-spline).
     levels : sequence of int, optional
@@ -646,20 +644,16 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         ``"shift"``, ``"search"``; or a tuple of names: the first level runs from each, the
         run of highest MI is kept (all evaluations count in ``nfev``). Default
         :data:`DEFAULT_INIT` if the first stage's group translates, else the identity.
-    steps : float or array of shape ``(dim,)``, optional
-        Start-simplex steps, search units (default :data:`DEFAULT_STEP`).
-    progress : bool
-        A tqdm bar on a terminal or in a notebook, else one line per run.
+    steps, progress : float or array of shape ``(dim,)``, optional; bool
+        Start-simplex steps, search units (default :data:`DEFAULT_STEP`); a tqdm bar on a
+        terminal or in a notebook, else one line per run.
     xtol_mm, maxiter, rounds : float; int, optional; int
         The finest level stops at a simplex diameter of ``xtol_mm / L``; the iteration cap
         per run (default: the optimiser's ``200·dim``); passes over the stages of a
         pipeline (:func:`make_plan`).
-    mask : array_like of bool, optional
-        Fixed voxels used for MI (subsampled on coarse levels).
-    foreground : bool
-        Draw the finest level's fixed voxels among those that carry mass
-        (:func:`liegeo.initialise.foreground`: brighter than the background by 5 % of
-        the range; within ``mask``), not among all of them (:func:`foreground_mask`).
+    mask, foreground : array_like of bool, optional; bool
+        Fixed voxels used for MI (subsampled on coarse levels); the finest level draws
+        among those that carry mass (:func:`foreground_mask`) unless ``foreground=False``.
     check_optimum : bool
         Compare the result's normalised MI with a cheap coarse search — translations
         about the result, about the identity and about the result turned by 180°
@@ -681,8 +675,6 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     """
     start = time.perf_counter()
     _check_flag("check_optimum", check_optimum)
-    _check_flag("foreground", foreground)
-    histogram = check_histogram(histogram)             # before any work, as _prepare's checks
     problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
                                 sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask,
                                 histogram, foreground)
@@ -721,6 +713,8 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     fixed = as_image(fixed, spacing, "fixed")
     moving = as_image(moving, spacing, "moving")
     d = check_same_ndim(fixed, moving)
+    _check_flag("foreground", foreground)
+    histogram = check_histogram(histogram)
     if method not in ("geometric", "local"):
         raise ValueError(f"method must be 'geometric' or 'local', got {method!r}")
     order = check_order(order)                  # coarse levels use 1: check before any work
