@@ -35,7 +35,7 @@ across a float32 rounding step that sits on a bin edge, or ``j`` lands
 within rounding of the edge of the moving grid (BLAS versus scalar
 arithmetic): a handful of voxels in a million, far below 1e-4 nats of MI.
 
-Each call runs on one thread and releases the GIL (``nogil=True``), so
+Each slab's two loops run on one thread and release the GIL (``nogil=True``), so
 :class:`~liegeo.mutual_information.MutualInformation` cuts the samples into
 slabs of :data:`~liegeo.mutual_information.SLAB_SAMPLES` and runs them on a
 kept pool of Python threads, adding the histograms in slab order. numba's own
@@ -294,24 +294,6 @@ def _histogram(values, inside, fixed_bins, lo, scale, bins, parzen):
     return hist
 
 
-@njit(cache=True, nogil=True)
-def _joint_2d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
-              tol, parzen):
-    n = points.shape[1]
-    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
-    _values_2d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside)
-    return _histogram(values, inside, fixed_bins, lo, scale, bins, parzen)
-
-
-@njit(cache=True, nogil=True)
-def _joint_3d(coeffs, valid, use_valid, points, fixed_bins, A, b, order, lo, scale, bins,
-              tol, parzen):
-    n = points.shape[1]
-    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
-    _values_3d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside)
-    return _histogram(values, inside, fixed_bins, lo, scale, bins, parzen)
-
-
 class FusedKernel:
     """The fused kernel bound to one moving image and one histogram: what does not change
     between calls is converted once.
@@ -347,7 +329,7 @@ class FusedKernel:
                        else np.ones((1,) * d, np.bool_))        # a stand-in, never read
         lo, hi = moving_range
         self._lo, self._bin_scale = np.float32(lo), np.float32(bins / (hi - lo))
-        self._kernel = _joint_3d if d == 3 else _joint_2d
+        self._values = _values_3d if d == 3 else _values_2d
 
     def voxel_map(self, matrix: NDArray) -> tuple[NDArray, NDArray]:
         """``(A, b)`` with ``j = A p + b``: fixed mm → moving voxel indices.
@@ -378,10 +360,12 @@ class FusedKernel:
             int64 counts over the samples that map inside (all zero for zero
             overlap); with ``parzen``, float64 window weights (each sample adds 1).
         """
-        bins = self.bins
-        hist = self._kernel(self.coeffs, self._valid, self._use_valid, points, fixed_bins,
-                            voxels[0], voxels[1], self.order, self._lo, self._bin_scale, bins,
-                            EDGE_TOL, self.parzen).reshape(bins, bins)
+        bins, n = self.bins, points.shape[1]
+        values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
+        self._values(self.coeffs, self._valid, self._use_valid, points, voxels[0], voxels[1],
+                     self.order, EDGE_TOL, values, inside)
+        hist = _histogram(values, inside, fixed_bins, self._lo, self._bin_scale, bins,
+                          self.parzen).reshape(bins, bins)
         return hist if self.parzen else hist.astype(np.int64)   # whole counts: exact
 
 
