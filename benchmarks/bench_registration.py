@@ -443,7 +443,7 @@ def _worker(spec: dict) -> None:
     is not enough: liegeo picks its MI kernel by the number of voxels.)
     """
     case = load_case(Path(spec["case"]))
-    seed = spec.get("seed", 0)
+    seed = spec["seed"]
     if spec.get("warm"):
         run_contender(case, spec["contender"], seed)
     before = peak_rss_mb()
