@@ -359,7 +359,7 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
                            sampling: float | int | None = None, seed: int = 0,
                            steps: float | ArrayLike | None = None, xtol_mm: float | None = None,
                            maxiter: int | None = None, histogram: str | None = None,
-                           foreground: bool = True) -> PeriodResult:
+                           finest_samples: str = "edges") -> PeriodResult:
     """``register(fixed, moving, group, method="local", levels=(1,))``, the chart in one period.
 
     The same objective (−MI with the same voxel sample, bins, interpolation),
@@ -378,10 +378,10 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
         :mod:`liegeo.registration`) and are refused.
     index, lower, upper : int, float, float
         The restricted chart coordinate and its domain (0, [0, 2π): SL(2)'s θ).
-    bins, order, sampling, seed, steps, xtol_mm, maxiter, histogram, foreground
+    bins, order, sampling, seed, steps, xtol_mm, maxiter, histogram, finest_samples
         As in :func:`liegeo.register` at its finest level (``bins`` default its
         ``FINEST_BINS``, ``xtol_mm`` its ``XTOL_MM``, ``histogram`` its
-        ``DEFAULT_HISTOGRAM``; ``foreground``: :func:`~liegeo.registration.foreground_mask`).
+        ``DEFAULT_HISTOGRAM``; ``finest_samples``: :func:`liegeo.sampling.finest_mask`).
 
     Returns
     -------
@@ -396,9 +396,9 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
         DEFAULT_STEP,
         FINEST_BINS,
         XTOL_MM,
-        foreground_mask,
         rms_radius,
     )
+    from liegeo.sampling import finest_mask
 
     fixed, moving = as_image(fixed), as_image(moving)
     g, d = by_name(group), fixed.ndim
@@ -407,10 +407,10 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
                          f"linear group of {d}×{d} matrices here")
     start = time.perf_counter()
     # register() seeds level `factor` with seed + factor; one level: factor 1
+    sampling = DEFAULT_SAMPLES[d] if sampling is None else sampling
     mi = MutualInformation(fixed, moving, bins=FINEST_BINS[d] if bins is None else bins,
-                           order=order,
-                           sampling=DEFAULT_SAMPLES[d] if sampling is None else sampling,
-                           mask=foreground_mask(None, fixed) if foreground else None,
+                           order=order, sampling=sampling,
+                           mask=finest_mask(None, fixed, finest_samples, sampling),
                            seed=seed + 1,
                            histogram=DEFAULT_HISTOGRAM if histogram is None else histogram)
 

@@ -464,14 +464,21 @@ def _sum_in_threads(histogram, parts: list) -> NDArray:
                                                  for p in parts]))
 
 
-def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:
-    """A fixed, sorted random subset of the voxel list ``flat`` (see MutualInformation)."""
+def sample_count(sampling: float | int | None, available: int) -> int:
+    """How many of ``available`` voxels ``sampling`` draws (see MutualInformation):
+    all for ``None``, a count as given, a fraction of ``available`` rounded."""
     sampling = check_sampling(sampling)
     if sampling is None:
-        return flat
-    n = sampling if isinstance(sampling, int) else int(round(sampling * flat.size))
+        return available
+    n = sampling if isinstance(sampling, int) else int(round(sampling * available))
     if n < 1:
         raise ValueError(f"sampling={sampling!r} keeps no voxel")
+    return n
+
+
+def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:
+    """A fixed, sorted random subset of the voxel list ``flat`` (see MutualInformation)."""
+    n = sample_count(sampling, flat.size)
     if n >= flat.size:
         return flat
     rng = np.random.default_rng(seed)
@@ -480,4 +487,5 @@ def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> 
 
 __all__: Sequence[str] = ["FusedJoint", "HISTOGRAMS", "MutualInformation", "NumpyJoint",
                           "bin_index", "check_histogram", "entropies", "entropies_from_indices",
-                          "mutual_information", "parzen_joint_histogram", "parzen_weights"]
+                          "mutual_information", "parzen_joint_histogram", "parzen_weights",
+                          "sample_count"]

@@ -47,6 +47,7 @@ from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation, check_histogram
 from liegeo.nelder_mead import NelderMeadResult, nelder_mead
 from liegeo.parallel import in_parallel
+from liegeo.sampling import check_finest_samples, finest_mask
 from liegeo.validation import (
     check_bins,
     check_levels,
@@ -99,9 +100,13 @@ FINE_STEP = 0.25
 #: a third, the final error unchanged within its run-to-run spread (0.01–0.05
 #: mm); 2¹² instead of 2¹³ (with the Parzen MI, 4 subset seeds): MNI crop
 #: 0.72 → 0.65 s, error 0.0121 → 0.0115 mm; 2 mm volume 0.58 → 0.56 s, 0.0145 mm
-#: both; T1/tissue crop 0.0361 mm both, 318 → 297 evaluations. 2-D: unchanged
+#: both; T1/tissue crop 0.0361 mm both, 318 → 297 evaluations. But 2¹² left the
+#: coarse level 16–23° off on 3 of 6 subset seeds of a turned off-centre crop
+#: (tests/test_initialise.py), which only a finest level of broad basin climbed
+#: out of; 2¹³: at most 7.5° off, and the finest level's edge samples
+#: (:mod:`liegeo.sampling`) recover all 6, at ~3–5 % more time. 2-D: unchanged
 #: (2¹³ made the CT slice's error 0.012 instead of 0.007 mm).
-COARSE_SAMPLES = {2: 2 ** 14, 3: 2 ** 12}
+COARSE_SAMPLES = {2: 2 ** 14, 3: 2 ** 13}
 
 #: Steps of the refinement passes of a pipeline, relative to the first pass.
 REFINE_STEP = 0.25
@@ -121,10 +126,10 @@ REFINE_STEP = 0.25
 DEFAULT_INIT = ("shift", "moments")
 
 #: Histogram bins per image when :func:`register` is not given ``bins``: the coarse
-#: levels' (their answer is only the next level's start; 2¹² voxels in 3-D fill
+#: levels' (their answer is only the next level's start; 2¹³ voxels in 3-D fill
 #: 32² cells) and the finest level's, per image dimension. Mean error (mm) over
 #: subset seeds 0–5 with the finest level sampling the foreground
-#: (:func:`foreground_mask`), finest bins in 3-D 32 / 64 / 96 / 128: MNI 2 mm volume
+#: (``finest_samples="foreground"``), finest bins in 3-D 32 / 64 / 96 / 128: MNI 2 mm volume
 #: 0.0081 / 0.0053 / 0.0046 / 0.0048, MNI crop 0.0105 / 0.0053 / 0.0043 / 0.0037,
 #: T1/tissue crop 0.0333 / 0.0255 / 0.0233 / 0.0218, the same evaluations, each a few
 #: % dearer. The window, 4 bins wide, is narrower in intensity and the MI's peak in
@@ -558,7 +563,7 @@ class _Problem:
     coarse_sampling: float | int | None = None      # None: ``sampling`` on every level
     finest_factor: int = 1                          # the last pyramid level's factor
     histogram: str = "plain"                        # MutualInformation's estimator
-    foreground: bool = False                        # finest samples: foreground_mask
+    finest_samples: str = "all"                     # liegeo.sampling.finest_mask's how
     starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
     extra_nfev: int = 0                             # evaluations of the starts not kept
     coarse: dict[int, tuple[Image, Image]] = field(default_factory=dict)   # factor → images
@@ -598,7 +603,8 @@ class _Problem:
                 order=self.order if finest else 1,
                 sampling=self.sampling if finest or self.coarse_sampling is None
                 else self.coarse_sampling,
-                mask=foreground_mask(mask, fixed) if finest and self.foreground else mask,
+                mask=finest_mask(mask, fixed, self.finest_samples, self.sampling) if finest
+                else mask,
                 seed=self.seed + f, histogram=self.histogram)
         return self.evaluators[f]
 
@@ -611,7 +617,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
              steps: float | ArrayLike | None = None, seed: int = 0, progress: bool = True,
              xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int = 3,
              mask: ArrayLike | None = None, check_optimum: bool = True,
-             histogram: str = DEFAULT_HISTOGRAM, foreground: bool = True
+             histogram: str = DEFAULT_HISTOGRAM, finest_samples: str = "edges"
              ) -> RegistrationResult:
     """Register ``moving`` to ``fixed`` by maximising mutual information (eq. 48).
 
@@ -651,9 +657,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         The finest level stops at a simplex diameter of ``xtol_mm / L``; the iteration cap
         per run (default: the optimiser's ``200·dim``); passes over the stages of a
         pipeline (:func:`make_plan`).
-    mask, foreground : array_like of bool, optional; bool
-        Fixed voxels used for MI (subsampled on coarse levels); the finest level draws
-        among those that carry mass (:func:`foreground_mask`) unless ``foreground=False``.
+    mask, finest_samples : array_like of bool, optional; {"edges", "foreground", "all"}
+        Fixed voxels used for MI; the finest level draws from the steeper half of those
+        that carry mass, all of those, or all (:func:`liegeo.sampling.finest_mask`).
     check_optimum : bool
         Compare the result's normalised MI with a cheap coarse search — translations
         about the result, about the identity and about the result turned by 180°
@@ -677,7 +683,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     _check_flag("check_optimum", check_optimum)
     problem, plan, x = _prepare(fixed, moving, group, method, spacing, bins, order, levels,
                                 sampling, init, steps, seed, xtol_mm, maxiter, rounds, mask,
-                                histogram, foreground)
+                                histogram, finest_samples)
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
         runs, reason = _run_plan(problem, plan, x, bar)
     if reason is None and check_optimum:
@@ -707,13 +713,13 @@ def _run_plan(problem: _Problem, plan: list[Step], x: list[NDArray], bar: _Progr
 
 
 def _prepare(fixed, moving, group, method, spacing, bins, order, levels, sampling, init,
-             steps, seed, xtol_mm, maxiter, rounds, mask, histogram, foreground
+             steps, seed, xtol_mm, maxiter, rounds, mask, histogram, finest_samples
              ) -> tuple[_Problem, list[Step], list[NDArray]]:
     """Check every argument of :func:`register` by name, before any work; build the plan."""
     fixed = as_image(fixed, spacing, "fixed")
     moving = as_image(moving, spacing, "moving")
     d = check_same_ndim(fixed, moving)
-    _check_flag("foreground", foreground)
+    finest_samples = check_finest_samples(finest_samples)
     histogram = check_histogram(histogram)
     if method not in ("geometric", "local"):
         raise ValueError(f"method must be 'geometric' or 'local', got {method!r}")
@@ -736,7 +742,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     problem = _Problem(fixed, moving, groups, method, *bins, order, sampling,
                        check_mask(mask, fixed.shape), seed, float(xtol_mm), maxiter,
                        rms_radius(fixed), coarse_sampling=coarse, finest_factor=levels[-1],
-                       histogram=histogram, foreground=bool(foreground))
+                       histogram=histogram, finest_samples=finest_samples)
     x = [g.identity() for g in groups]                       # search units
     if init is None and groups[0].has_translation:
         init = DEFAULT_INIT
@@ -1011,25 +1017,6 @@ def _result(problem: _Problem, runs: list[Run], x: list[NDArray], seconds: float
         runs=runs,
         seconds=seconds, method=problem.method, length_scale=problem.L,
         converged=reason is None, message=reason or runs[-1].result.message)
-
-
-def foreground_mask(mask: NDArray | None, fixed: Image) -> NDArray | None:
-    """``mask`` (``None``: every voxel) narrowed to the voxels of ``fixed`` that carry mass
-    (:func:`liegeo.initialise.foreground`), or ``mask`` itself if none of them does.
-
-    Background voxels say little about the pose, and on a wide field of view they
-    are most of a uniform subset: 77 % of the MNI 2 mm volume, 49 % of the CT slice.
-    Drawing the finest level's 2¹⁵ / 2¹⁴ samples among the rest, mean error over
-    subset seeds 0–5: 2 mm volume 0.0162 → 0.0081 mm (32 bins; 0.0092 → 0.0048 at
-    128), CT slice 0.0049 → 0.0022; where the field of view is mostly head (MNI
-    crop, T1/tissue crop: 93 % foreground) or with two contrasts (BrainWeb T1/PD,
-    0.0329 → 0.0283) the change lies within the seeds' spread. Dilating the
-    foreground by 1–3 voxels gained nothing (docs/PERFORMANCE.md §6b).
-    """
-    from liegeo.initialise import foreground
-
-    narrowed = foreground(fixed) if mask is None else foreground(fixed) & mask
-    return narrowed if narrowed.any() else mask
 
 
 def _downsample_mask(mask: NDArray | None, fixed: Image, factor: int) -> NDArray | None:

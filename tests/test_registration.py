@@ -137,12 +137,35 @@ def test_every_level_uses_the_bins_asked_for_and_the_runs_record_them(ct_case, m
         assert [run.bins for run in res.runs] == [coarse, finest]
 
 
-@pytest.mark.parametrize("foreground", [True, False])
-def test_the_finest_level_samples_the_foreground_under_the_default_start(
-        ct_case, foreground, monkeypatch):
+def _steeper_half_by_sorting(image, within, samples):
+    # An independent reference for finest_samples="edges": the gradient by shifted
+    # slices (one-sided at the ends, as np.gradient), the voxels ranked by a full sort.
+    a = np.asarray(image.array, float)
+    sq = np.zeros(a.shape)
+    for axis, h in enumerate(image.spacing):
+        b = np.moveaxis(a, axis, 0)
+        g = np.empty_like(b)
+        g[1:-1] = (b[2:] - b[:-2]) / (2 * h)
+        g[0], g[-1] = (b[1] - b[0]) / h, (b[-1] - b[-2]) / h
+        sq += np.moveaxis(g, 0, axis) ** 2
+    total = int(within.sum())
+    keep = max(-(-total // 2), 2 * samples)
+    if keep >= total:
+        return within
+    order = np.argsort(-sq[within], kind="stable")
+    chosen = np.zeros(total, bool)
+    chosen[order[:keep]] = True
+    out = np.zeros(a.shape, bool)
+    out[within] = chosen
+    return out
+
+
+@pytest.mark.parametrize("how", ["edges", "foreground", "all", None])
+def test_the_finest_level_samples_what_finest_samples_asks_under_the_default_start(
+        ct_case, how, monkeypatch):
     # The finest MI is built before the first level runs (the translation grid asks it
-    # which kernel to load): it must still be built with the foreground asked for. The
-    # coarse level samples as before: every voxel, or the mask.
+    # which kernel to load): it must still be built with the samples asked for. The
+    # coarse level samples as before: every voxel, or the mask. None: the default.
     import sys
 
     from liegeo.initialise import foreground as carries_mass
@@ -159,32 +182,57 @@ def test_the_finest_level_samples_the_foreground_under_the_default_start(
     fixed, moving, _ = ct_case
     user = np.zeros(fixed.shape, bool)
     user[20:180, 10:190] = True
+    samples = 2000                   # 2 × 2000 is far below half the head: "edges" narrows
+    kw = {} if how is None else {"finest_samples": how}
     for mask in (None, user):
         masks.clear()
-        res = register(fixed, moving, "SE2", progress=False, mask=mask, foreground=foreground,
-                       xtol_mm=0.05)
+        res = register(fixed, moving, "SE2", progress=False, mask=mask, xtol_mm=0.05,
+                       sampling=samples, **kw)
         half = tuple(-(-s // 2) for s in fixed.shape)
         assert (masks[half] is None) == (mask is None)                # coarse: as before
-        if not foreground:
+        assert res.runs[-1].n_samples == samples
+        if how == "all":
             assert masks[fixed.shape] is mask
             continue
         head = carries_mass(fixed) if mask is None else carries_mass(fixed) & mask
         assert 0.3 < head.mean() < 0.9               # the CT slice: a fifth or more is air
-        np.testing.assert_array_equal(masks[fixed.shape], head)
-        assert res.runs[-1].n_samples == min(2 ** 14, int(head.sum()))
+        expected = head if how == "foreground" else _steeper_half_by_sorting(fixed, head,
+                                                                              samples)
+        if how != "foreground":
+            assert expected.sum() == -(-head.sum() // 2)
+        np.testing.assert_array_equal(masks[fixed.shape], expected)
+
+
+def test_finest_samples_keep_the_foreground_when_the_edges_would_be_too_few(ct_case):
+    # 2¹⁴ samples on the 201×201 CT slice: twice that is more than its foreground.
+    from liegeo.initialise import foreground as carries_mass
+    from liegeo.sampling import finest_mask
+
+    fixed, _, _ = ct_case
+    head = carries_mass(fixed)
+    assert 2 * 2 ** 14 >= head.sum()
+    np.testing.assert_array_equal(finest_mask(None, fixed, "edges", 2 ** 14), head)
+    # a fraction counts in the foreground: 0.3 of it, twice that is more than half
+    narrowed = finest_mask(None, fixed, "edges", 0.3)
+    assert narrowed.sum() == 2 * round(0.3 * head.sum())
+    np.testing.assert_array_equal(narrowed, _steeper_half_by_sorting(
+        fixed, head, round(0.3 * head.sum())))
 
 
 def test_a_mask_with_no_foreground_is_sampled_as_given(ct_case):
     # A mask over background only: the finest level falls back to the mask itself.
-
     from liegeo.initialise import foreground as carries_mass
-    from liegeo.registration import foreground_mask as with_foreground
+    from liegeo.sampling import finest_mask
+
     fixed, _, _ = ct_case
     background = ~carries_mass(fixed)
-    assert with_foreground(background, fixed) is background
-    np.testing.assert_array_equal(with_foreground(None, fixed), carries_mass(fixed))
-    with pytest.raises(ValueError, match="foreground must be True or False"):
-        register(fixed, fixed, "SE2", progress=False, foreground="yes")
+    for how in ("edges", "foreground", "all"):
+        assert finest_mask(background, fixed, how, 100) is background
+    np.testing.assert_array_equal(finest_mask(None, fixed, "foreground", 100),
+                                  carries_mass(fixed))
+    for bad in ("yes", True, None):
+        with pytest.raises(ValueError, match="finest_samples must be one of 'edges', "):
+            register(fixed, fixed, "SE2", progress=False, finest_samples=bad)
 
 
 def test_a_registration_is_the_same_on_one_thread_and_on_several(ct_case, monkeypatch):

@@ -36,9 +36,9 @@ from liegeo.registration import DEFAULT_HISTOGRAM
 
 #: The two settings compared: register() options of each (``"ours"``: register's
 #: defaults, whose finest level in 3-D has :data:`~liegeo.registration.FINEST_BINS` bins
-#: and samples the fixed image's foreground).
+#: and samples the steeper half of the fixed image's foreground).
 SETTINGS = {"paper": {"levels": (1,), "order": 3, "histogram": "plain", "bins": 32,
-                      "foreground": False},
+                      "finest_samples": "all"},
             "ours": {"levels": None, "order": 3, "histogram": DEFAULT_HISTOGRAM}}
 
 #: The image each group is registered on (the paper's: CT slice for SL(2), MRI for 3-D).
@@ -179,7 +179,7 @@ def run_trial(spec: TrialSpec) -> dict:
         res = register_in_one_period(fixed, moving, spec.group, order=options["order"],
                                      seed=spec.seed, xtol_mm=options.get("xtol_mm"),
                                      histogram=options["histogram"], bins=options["bins"],
-                                     foreground=options["foreground"])
+                                     finest_samples=options["finest_samples"])
         converged = res.converged
     elif spec.domain == "unbounded":
         res = register(fixed, moving, spec.group, method=spec.method, init=start,
