@@ -18,6 +18,14 @@ on the MNI crop, most of it the ×4 smoothing, which the check then reuses). Not
 crops that are also turned by 20–120° (:func:`turned_crops`): default 2/12 (8 of its 10
 wrong ones warned; all 10 since the finer bins and foreground samples of 2026-12-22, the
 other counts unchanged), search 8/12.
+
+Since the finest level samples the foreground's steeper half and the 3-D coarse levels
+2¹³ voxels (2026-12-22), with seed 0: SE3 identity 4/6, shift 4/6, old default 4/6,
+default 4/6 (5, 6, 5, 6 before) — the two tissue crops end 1.5–4 mm, up to 13° off, where
+the coarse level ended; the SE2 and turned counts unchanged. Over subset seeds 0–9
+(:func:`over_seeds`) the default recovers 57/60, as many as the defaults before (2¹²
+coarse samples, the whole foreground: 57/60, tissue crop 4 at seeds 2, 3 and 8, in a
+scratch run): seed 0 was a bad draw for these crops now, and seeds 2, 3, 8 were before.
 """
 
 import time
@@ -102,10 +110,8 @@ def score(cases, group: str) -> None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", WrongOptimumWarning)    # counted elsewhere
                 res = register(F, M, group, init=init, progress=False)
-            m = res.matrix
-            err = float(np.linalg.norm(m[:d, d] - t))
-            c = np.clip((np.trace(m[:d, :d]) - (d - 2)) / 2, -1, 1)     # cos of the angle
-            ok = err < 1 and np.degrees(np.arccos(c)) < 0.5
+            err = float(np.linalg.norm(res.matrix[:d, d] - t))
+            ok = _recovered(res.matrix, t)
             wins[how] += ok
             seconds[how] += init_s + res.seconds
             row.append(f"{how} {'ok' if ok else 'FAIL'} {err:5.1f} mm ({init_s:.2f} s)")
@@ -152,6 +158,34 @@ def turned_crops() -> None:
     print("turned crops: " + ", ".join(f"{h} {n}/12" for h, n in wins.items()), flush=True)
 
 
+def _recovered(m: np.ndarray, t: np.ndarray) -> bool:
+    """Error < 1 mm and < 0.5° for a pure translation ``t`` (mm) of truth."""
+    d = len(t)
+    c = np.clip((np.trace(m[:d, :d]) - (d - 2)) / 2, -1, 1)     # cos of the angle
+    return bool(np.linalg.norm(m[:d, d] - t) < 1 and np.degrees(np.arccos(c)) < 0.5)
+
+
+def over_seeds(seeds: range = range(10)) -> None:
+    """The default on the 3-D crops for each subset seed: how often it recovers them.
+
+    One seed (``score``) is one draw of every level's voxel subset; on these crops of
+    small overlap a coarse level of 2¹³ samples can end 7–13° off for one draw and
+    not the next, so the count over draws is what says how robust the default is.
+    """
+    cases = list(crop_cases_3d())
+    failed = []
+    for seed in seeds:
+        for k, (name, _, _, F, M, t) in enumerate(cases):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", WrongOptimumWarning)
+                if not _recovered(register(F, M, "SE3", seed=seed, progress=False).matrix, t):
+                    failed.append(f"{name} crop {k}, seed {seed}")
+    total = len(cases) * len(seeds)
+    print(f"SE3 default over subset seeds {seeds.start}–{seeds.stop - 1}: "
+          f"{total - len(failed)}/{total}" + (f" (not: {'; '.join(failed)})" if failed else ""),
+          flush=True)
+
+
 def cost(repeats: int = 9) -> None:
     """Seconds of a default registration against the old default start (best and median).
 
@@ -188,6 +222,7 @@ def main() -> None:
     cost()
     score(crop_cases(), "SE2")
     score(crop_cases_3d(), "SE3")
+    over_seeds()
     turned_crops()
 
 

@@ -169,8 +169,16 @@ MUTANTS = [
      "bins=self.finest_bins if finest else self.bins,", "bins=self.bins,", REG,
      "the finest level bins like the coarse ones"),
     ("finest-foreground-ignored", "liegeo/registration.py",
-     "mask=foreground_mask(mask, fixed) if finest and self.foreground else mask,",
-     "mask=mask,", REG, "the finest level samples every voxel, background included"),
+     "mask=finest_mask(mask, fixed, self.finest_samples, self.sampling) if finest",
+     "mask=mask if finest", REG, "the finest level samples every voxel, background included"),
+    ("edges-ignored", "liegeo/sampling.py",
+     "    return steeper_part(fixed, narrowed, keep)", "    return narrowed",
+     REG + ["tests/test_sampling.py"],
+     "finest_samples='edges' samples the whole foreground, flat regions included"),
+    ("edges-floor-ignored", "liegeo/sampling.py",
+     "EDGE_FLOOR * sample_count(sampling, total))", "0 * sample_count(sampling, total))",
+     REG + ["tests/test_sampling.py"],
+     "'edges' narrows even where twice the samples exceed the steeper half"),
 ]
 
 #: The same bugs where the code has since been rewritten (main after the
