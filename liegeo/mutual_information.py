@@ -435,7 +435,7 @@ class FusedJoint:
 
 
 #: Samples per slab: a sample set is cut into ``ceil(N / SLAB_SAMPLES)``
-#: contiguous slabs, whose histograms are added in slab order. The cut depends
+#: contiguous slabs (one more if that is odd and above 1), whose histograms are added in slab order. The cut depends
 #: on ``N`` only, never on the machine, so the Parzen sums (float64) and hence
 #: every registration path are the same bits on any number of cores. 2¹³: the
 #: finest level's 2¹⁵ cubic samples are four slabs of ~0.8–1.1 ms each, against
@@ -449,8 +449,12 @@ FUSED_SAMPLES = 2 ** 12
 
 
 def _slab_parts(n: int) -> list[slice]:
-    """The ``n`` samples cut into contiguous slices of about :data:`SLAB_SAMPLES` each."""
+    """The ``n`` samples cut into contiguous slices of about :data:`SLAB_SAMPLES` each,
+    an even number of them when more than one: two threads (the common 2-core machine)
+    then get equal shares — 3·2¹³ samples as three slabs left one thread doing two
+    (a finest 3-D evaluation as long as with 2¹⁵ samples), as four it is 3/4 of that."""
     count = max(1, -(-n // SLAB_SAMPLES))
+    count += count % 2 if count > 1 else 0
     edges = np.linspace(0, n, count + 1).astype(int)
     return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 

@@ -26,8 +26,8 @@ from liegeo.mutual_information import sample_count
 FINEST_SAMPLES = ("edges", "foreground", "all")
 
 #: The part of the foreground ``"edges"`` keeps: the voxels of the highest
-#: intensity gradient. Mean error (mm) over subset seeds 0–9, the whole foreground
-#: → its steeper half (→ its steepest quarter): T1/tissue crop 0.0259 → 0.0147
+#: intensity gradient. Mean error (mm) over subset seeds 0–9 at 2¹⁵ samples, the
+#: whole foreground → its steeper half (→ its steepest quarter): T1/tissue crop 0.0259 → 0.0147
 #: (0.0155), largest 0.042 → 0.020; MNI 2 mm volume 0.0049 → 0.0031 (0.0039); MNI
 #: crop 0.0048 → 0.0028 (0.0022); CT slice 0.0022 → 0.0021; the same evaluations
 #: (docs/PERFORMANCE.md §6b).

@@ -145,7 +145,8 @@ def test_threaded_slabs_of_the_fused_kernel_count_the_same(d, monkeypatch):
              for h in ("plain", "parzen")}
     n = slabs["plain"].n_samples
     assert len(one["plain"]._backend.slabs) == 1
-    assert len(slabs["plain"]._backend.slabs) == -(-n // 1000) >= 3
+    assert n == {2: 96 * 96, 3: 24 * 22 * 20}[d]
+    assert len(slabs["plain"]._backend.slabs) == {2: 10, 3: 12}[d]   # ⌈n / 1000⌉, made even
     assert sum(p.shape[1] for p, _ in slabs["plain"]._backend.slabs) == n
     for matrix in (np.eye(d + 1), turn_about_axis_0_1(d, 0.3, [9.0] + [0.0] * (d - 1))):
         by_threads = {}

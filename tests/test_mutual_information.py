@@ -166,6 +166,21 @@ def test_evaluator_sampling_is_deterministic_and_zero_overlap_is_nan(ct):
         MutualInformation(fixed, moving, sampling=1.5)
 
 
+@pytest.mark.parametrize("n, sizes", [(1, [1]), (8192, [8192]), (8193, [4096, 4097]),
+                                      (16384, [8192] * 2), (24576, [6144] * 4),
+                                      (32768, [8192] * 4), (40000, [6666, 6667, 6667] * 2)])
+def test_the_samples_are_cut_into_an_even_number_of_slabs(n, sizes):
+    # ⌈n / 2¹³⌉ contiguous slabs, one more when that is odd and above 1: two threads then
+    # share them evenly (3·2¹³, the 3-D finest default, as four slabs, not three).
+    from liegeo.mutual_information import SLAB_SAMPLES, _slab_parts
+
+    assert SLAB_SAMPLES == 2 ** 13
+    parts = _slab_parts(n)
+    assert [p.stop - p.start for p in parts] == sizes
+    assert parts[0].start == 0 and parts[-1].stop == n
+    assert all(a.stop == b.start for a, b in zip(parts[:-1], parts[1:]))
+
+
 def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
     # Cutting the samples into slabs and running them in threads must not change a single
     # count: the reference is one slab in the calling thread (SLAB_SAMPLES above N).
@@ -192,7 +207,8 @@ def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
 
     monkeypatch.setattr(mi._backend, "slab", spy)
     np.testing.assert_array_equal(mi.joint(truth), serial)
-    assert len(slabs) == -(-mi.n_samples // 10_000) >= 3
+    assert mi.n_samples == 201 * 201
+    assert len(slabs) == 6                 # ⌈40 401 / 10 000⌉ = 5 slabs, made even
     assert sum(p.stop - p.start for p in slabs) == mi.n_samples
     assert len(used) == 3                  # the calling thread and two of the pool's
     assert mi(truth) == serial_mi
