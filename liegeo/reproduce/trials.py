@@ -18,7 +18,7 @@ Settings (:data:`SETTINGS`):
 In both, register's wrong-optimum check is off: it is no part of the search, costs
 the same for both methods, and would only dilute the measured difference in seconds.
 
-Both use register's default voxel sample (2¹⁴ in 2-D, 2¹⁵ in 3-D), its steps
+Both use register's default voxel sample (2¹⁴ in 2-D, 3·2¹³ in 3-D), its steps
 and its iteration cap: the paper probably used all voxels, which here would
 make the 3-D trials 30× dearer without changing what is compared.
 """
