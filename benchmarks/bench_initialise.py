@@ -19,13 +19,14 @@ crops that are also turned by 20–120° (:func:`turned_crops`): default 2/12 (8
 wrong ones warned; all 10 since the finer bins and foreground samples of 2026-12-22, the
 other counts unchanged), search 8/12.
 
-Since the finest level samples the foreground's steeper half and the 3-D coarse levels
-2¹³ voxels (2026-12-22), with seed 0: SE3 identity 4/6, shift 4/6, old default 4/6,
-default 4/6 (5, 6, 5, 6 before) — the two tissue crops end 1.5–4 mm, up to 13° off, where
-the coarse level ended; the SE2 and turned counts unchanged. Over subset seeds 0–9
-(:func:`over_seeds`) the default recovers 57/60, as many as the defaults before (2¹²
-coarse samples, the whole foreground: 57/60, tissue crop 4 at seeds 2, 3 and 8, in a
-scratch run): seed 0 was a bad draw for these crops now, and seeds 2, 3, 8 were before.
+Since the 3-D finest level draws 3·2¹³ samples from the foreground's steeper half and the
+3-D coarse levels 2¹³ voxels (2026-12-22), with seed 0: SE3 identity 4/6, shift 4/6, old
+default 4/6, default 4/6 (5, 6, 5, 6 before) — the two tissue crops end 2.7–3.9 mm off,
+where the coarse level ended; the SE2 and turned counts unchanged (all 10 wrong turned
+results warned). Over subset seeds 0–9 (:func:`over_seeds`) the default recovers 56/60
+(tissue crop 4 at seed 0, tissue crop 5 at seeds 0, 4, 5), the defaults before 57/60
+(tissue crop 4 at seeds 2, 3 and 8, in a scratch run): which draw fails moved, the rate
+hardly.
 """
 
 import time

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from liegeo.image import Image
+from liegeo.initialise import foreground
 from liegeo.mutual_information import sample_count
 
 #: The choices of ``register(finest_samples=...)``: the foreground's steeper part
@@ -100,8 +101,6 @@ def finest_mask(mask: NDArray[np.bool_] | None, fixed: Image, how: str,
     -------
     ndarray of bool, shape ``fixed.shape``, or None (every voxel)
     """
-    from liegeo.initialise import foreground
-
     how = check_finest_samples(how)
     if how == "all":
         return mask
