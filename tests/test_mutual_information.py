@@ -178,7 +178,7 @@ def test_the_samples_are_cut_into_an_even_number_of_slabs(n, sizes):
     parts = _slab_parts(n)
     assert [p.stop - p.start for p in parts] == sizes
     assert parts[0].start == 0 and parts[-1].stop == n
-    assert all(a.stop == b.start for a, b in zip(parts[:-1], parts[1:]))
+    assert all(a.stop == b.start for a, b in zip(parts[:-1], parts[1:], strict=True))
 
 
 def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
