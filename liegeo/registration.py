@@ -81,7 +81,7 @@ XTOL_MM = 0.005
 #: (:mod:`liegeo.sampling`); mean error over subset seeds 0–9 at 2¹⁵ / 3·2¹³ / 2¹⁴:
 #: T1/tissue crop 0.0147 / 0.0160 / 0.0188 mm (largest 0.020 / 0.021 / 0.027), MNI 2 mm
 #: volume 0.0031 / 0.0040 / 0.0043, MNI crop 0.0028 / 0.0030 / 0.0032 — 3·2¹³ still
-#: better than 2¹⁵ over the whole foreground (0.0259, 0.0049, 0.0048), at 7–13 % less
+#: better than 2¹⁵ over the whole foreground (0.0259, 0.0049, 0.0048), at 2–23 % less
 #: time a registration than 2¹⁵ (9 alternated runs; docs/PERFORMANCE.md §6b).
 DEFAULT_SAMPLES = {2: 2 ** 14, 3: 3 * 2 ** 13}
 
