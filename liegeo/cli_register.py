@@ -40,6 +40,7 @@ import numpy as np
 
 from liegeo.image import Image
 from liegeo.registration import COARSE_BINS, DEFAULT_SAMPLES, FINEST_BINS
+from liegeo.sampling import FINEST_SAMPLES
 
 #: Where the results go without ``--out``.
 DEFAULT_OUT = "registration-output"
@@ -119,6 +120,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--samples", metavar="N", type=int, default=None,
                    help="fixed voxels sampled per level (default "
                         f"{DEFAULT_SAMPLES[2]} in 2-D, {DEFAULT_SAMPLES[3]} in 3-D)")
+    p.add_argument("--finest-samples", choices=FINEST_SAMPLES, default=FINEST_SAMPLES[0],
+                   help="where the finest level draws them: edges (default) the steeper half "
+                        "of FIXED's foreground, foreground all of it, all every voxel (try it "
+                        "when FIXED's background is not its darkest part)")
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
                    help=f"output folder, created if missing (default {DEFAULT_OUT})")
     p.add_argument("--quiet", action="store_true", help="no progress display")
@@ -170,7 +175,7 @@ def run(args: argparse.Namespace) -> str:
     try:
         result = register(fixed, moving_reoriented, group, method=args.method, bins=args.bins,
                           levels=args.levels, init=start, sampling=args.samples,
-                          progress=not args.quiet)
+                          finest_samples=args.finest_samples, progress=not args.quiet)
     except (ValueError, NotInGroupError) as err:
         raise CommandError(_one_line(err)) from err
     seconds = time.perf_counter() - t0
@@ -181,6 +186,7 @@ def run(args: argparse.Namespace) -> str:
               "levels": list(dict.fromkeys(run.factor for run in result.runs)),
               "bins_per_run": [run.bins for run in result.runs],
               "samples_per_run": [run.n_samples for run in result.runs],
+              "finest_samples": args.finest_samples,
               "mi_before": mi_before, "mi_after": mi_after,
               "mi_measured_on": f"up to {SUMMARY_SAMPLES} fixed voxels, cubic interpolation",
               "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,

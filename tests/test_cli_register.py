@@ -189,7 +189,8 @@ def test_two_pngs_register_and_the_2d_tfm_maps_as_itk_sees_them(png_pair, tmp_pa
     fixed, moving, truth = png_pair
     out = tmp_path / "r2"
     assert main(["register", fixed, moving, "--init", init, "--out", str(out), "--quiet"]) == 0
-    assert json.loads((out / "transform.json").read_text())["init"] == init
+    record = json.loads((out / "transform.json").read_text())
+    assert record["init"] == init and record["finest_samples"] == "edges"
     tfm = sitk.ReadTransform(str(out / "transform.tfm"))
     img = sitk.ReadImage(fixed)
     yx = np.argwhere(sitk.GetArrayFromImage(img) > HEAD)[::5]
@@ -307,7 +308,7 @@ def test_version_and_help_explain_every_option_without_markup():
         assert "``" not in text and "`" not in text and ":mod:" not in text
     register_help = sub.choices["register"].format_help()
     for option in ("--group", "--method", "--levels", "--bins", "--init", "--out", "--samples",
-                   "--quiet", "transform.tfm", "3D Slicer"):
+                   "--finest-samples", "--quiet", "transform.tfm", "3D Slicer"):
         assert option in register_help
 
 
@@ -384,6 +385,24 @@ def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, png_pair
     assert [f.name for f in out.glob("history.run*.npz")] == ["history.run0.npz"]
     assert RegistrationResult.load(out / "history.npz").runs[0].factor == 2
     assert json.loads((out / "transform.json").read_text())["levels"] == [2]
+
+
+def test_finest_samples_reach_register_and_the_record(tmp_path, png_pair, monkeypatch):
+    module = sys.modules["liegeo.registration"]
+    asked, real = [], module.register
+
+    def spy(*args, **kwargs):
+        asked.append(kwargs["finest_samples"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, "register", spy)
+    out = tmp_path / "f"
+    assert main(["register", *png_pair[:2], "--levels", "2", "--finest-samples", "all",
+                 "--out", str(out), "--quiet"]) == 0
+    assert asked == ["all"]
+    assert json.loads((out / "transform.json").read_text())["finest_samples"] == "all"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["register", "a", "b", "--finest-samples", "edge"])
 
 
 # ------------------------------------------------ large volumes, in pieces
