@@ -65,6 +65,10 @@ def test_the_default_runs_the_first_level_from_each_default_start_and_keeps_the_
     assert len(res.runs) == 1
 
 
+# the identity start alone ends at a lower optimum (its result turned finds more MI),
+# which register rightly warns of;
+# the test is about which of the two starts is kept
+@pytest.mark.filterwarnings("ignore::liegeo.errors.WrongOptimumWarning")
 def test_a_tuple_of_names_keeps_the_start_of_highest_mi():
     F, M, _ = _case(30, [4.0, -6.0])
     one = register(F, M, "SE2", init="moments", levels=(1,), progress=False)
@@ -74,6 +78,8 @@ def test_a_tuple_of_names_keeps_the_start_of_highest_mi():
     assert both.nfev == one.nfev + alone.nfev
 
 
+# maxiter=0 with a 1e-9 simplex: every vertex has the same MI, which register rightly warns of
+@pytest.mark.filterwarnings("ignore::liegeo.errors.BlindObjectiveWarning")
 def test_a_group_without_translation_starts_at_the_identity_by_default():
     F, M, _ = _case(30, [0.0, 0.0])
     res = register(F, M, "SL2", levels=(1,), maxiter=0, steps=1e-9, progress=False)
