@@ -75,9 +75,11 @@ def steeper_part(image: Image, within: NDArray[np.bool_], keep: int) -> NDArray[
     if keep >= total:
         return within
     g = squared_gradient(image)
-    slope = np.where(within & np.isfinite(g), g, -np.inf)
-    threshold = np.partition(slope[within], total - keep)[total - keep]
-    return within & (slope >= threshold)
+    slope = np.where(within & np.isfinite(g), g, -np.inf).ravel()
+    # the keep-th highest of within, found among every voxel: the others are -inf, below
+    # all of within's (no copy of within's part: 20 of 60 ms on the 1.1 M-voxel crop)
+    threshold = np.partition(slope, slope.size - keep)[slope.size - keep]
+    return within & (slope.reshape(within.shape) >= threshold)
 
 
 def finest_mask(mask: NDArray[np.bool_] | None, fixed: Image, how: str,
