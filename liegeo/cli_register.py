@@ -40,7 +40,7 @@ import numpy as np
 
 from liegeo.image import Image
 from liegeo.registration import COARSE_BINS, DEFAULT_SAMPLES, FINEST_BINS
-from liegeo.sampling import FINEST_SAMPLES
+from liegeo.sampling import DEFAULT_FINEST_SAMPLES, FINEST_SAMPLES
 
 #: Where the results go without ``--out``.
 DEFAULT_OUT = "registration-output"
@@ -120,7 +120,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--samples", metavar="N", type=int, default=None,
                    help="fixed voxels sampled per level (default "
                         f"{DEFAULT_SAMPLES[2]} in 2-D, {DEFAULT_SAMPLES[3]} in 3-D)")
-    p.add_argument("--finest-samples", choices=FINEST_SAMPLES, default=FINEST_SAMPLES[0],
+    p.add_argument("--finest-samples", choices=FINEST_SAMPLES, default=DEFAULT_FINEST_SAMPLES,
                    help="where the finest level draws them: edges (default) the steeper half "
                         "of FIXED's foreground, foreground all of it, all every voxel (try it "
                         "when FIXED's background is not its darkest part)")

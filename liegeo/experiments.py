@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.groups.base import LieGroup
 from liegeo.nelder_mead import nelder_mead
+from liegeo.sampling import DEFAULT_FINEST_SAMPLES, finest_mask
 
 #: The two methods compared, in table order.
 METHODS = ("geometric", "local")
@@ -359,7 +360,7 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
                            sampling: float | int | None = None, seed: int = 0,
                            steps: float | ArrayLike | None = None, xtol_mm: float | None = None,
                            maxiter: int | None = None, histogram: str | None = None,
-                           finest_samples: str = "edges") -> PeriodResult:
+                           finest_samples: str = DEFAULT_FINEST_SAMPLES) -> PeriodResult:
     """``register(fixed, moving, group, method="local", levels=(1,))``, the chart in one period.
 
     The same objective (−MI with the same voxel sample, bins, interpolation),
@@ -398,7 +399,6 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
         XTOL_MM,
         rms_radius,
     )
-    from liegeo.sampling import finest_mask
 
     fixed, moving = as_image(fixed), as_image(moving)
     g, d = by_name(group), fixed.ndim

@@ -438,8 +438,8 @@ class FusedJoint:
 #: contiguous slabs (one more if that is odd and above 1), whose histograms
 #: are added in slab order. The cut depends on ``N`` only, never on the
 #: machine, so the Parzen sums (float64) and hence every registration path are
-#: the same bits on any number of cores. 2¹³: the
-#: finest level's 2¹⁵ cubic samples are four slabs of ~0.8–1.1 ms each, against
+#: the same bits on any number of cores. 2¹³, measured when the 3-D finest
+#: level drew 2¹⁵ cubic samples: four slabs of ~0.8–1.1 ms each, against
 #: ~0.02–0.16 ms to start the other thread; slabs of 2¹², 2¹³ and 2¹⁴ gave the
 #: same whole-registration times (MNI crop 0.73 s, CT slice 0.20–0.22 s, 5 runs).
 SLAB_SAMPLES = 2 ** 13

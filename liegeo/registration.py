@@ -47,7 +47,7 @@ from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation, check_histogram
 from liegeo.nelder_mead import NelderMeadResult, nelder_mead
 from liegeo.parallel import in_parallel
-from liegeo.sampling import check_finest_samples, finest_mask
+from liegeo.sampling import DEFAULT_FINEST_SAMPLES, check_finest_samples, finest_mask
 from liegeo.validation import (
     check_bins,
     check_levels,
@@ -569,7 +569,7 @@ class _Problem:
     coarse_sampling: float | int | None = None      # None: ``sampling`` on every level
     finest_factor: int = 1                          # the last pyramid level's factor
     histogram: str = "plain"                        # MutualInformation's estimator
-    finest_samples: str = "all"                     # liegeo.sampling.finest_mask's how
+    finest_samples: str = DEFAULT_FINEST_SAMPLES    # liegeo.sampling.finest_mask's how
     starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
     extra_nfev: int = 0                             # evaluations of the starts not kept
     coarse: dict[int, tuple[Image, Image]] = field(default_factory=dict)   # factor → images
@@ -623,7 +623,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
              steps: float | ArrayLike | None = None, seed: int = 0, progress: bool = True,
              xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int = 3,
              mask: ArrayLike | None = None, check_optimum: bool = True,
-             histogram: str = DEFAULT_HISTOGRAM, finest_samples: str = "edges"
+             histogram: str = DEFAULT_HISTOGRAM, finest_samples: str = DEFAULT_FINEST_SAMPLES
              ) -> RegistrationResult:
     """Register ``moving`` to ``fixed`` by maximising mutual information (eq. 48).
 

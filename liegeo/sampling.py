@@ -26,6 +26,10 @@ from liegeo.mutual_information import sample_count
 #: or every voxel of the mask.
 FINEST_SAMPLES = ("edges", "foreground", "all")
 
+#: What ``register``, ``register_in_one_period`` and ``python -m liegeo register`` use
+#: unless told: the steeper part (numbers at :data:`EDGE_FRACTION`).
+DEFAULT_FINEST_SAMPLES = "edges"
+
 #: The part of the foreground ``"edges"`` keeps: the voxels of the highest
 #: intensity gradient. Mean error (mm) over subset seeds 0–9 at 2¹⁵ samples, the
 #: whole foreground → its steeper half (→ its steepest quarter): T1/tissue crop 0.0259 → 0.0147
@@ -116,6 +120,6 @@ def finest_mask(mask: NDArray[np.bool_] | None, fixed: Image, how: str,
     return steeper_part(fixed, narrowed, keep)
 
 
-__all__: Sequence[str] = ["EDGE_FLOOR", "EDGE_FRACTION", "FINEST_SAMPLES",
+__all__: Sequence[str] = ["DEFAULT_FINEST_SAMPLES", "EDGE_FLOOR", "EDGE_FRACTION", "FINEST_SAMPLES",
                           "check_finest_samples", "finest_mask", "squared_gradient",
                           "steeper_part"]
