@@ -110,14 +110,16 @@ class NelderMeadResult:
     nfev : int
         Number of calls of ``f``, the n + 1 start vertices included.
     converged : bool
-        True when ``xtol`` or ``ftol`` stopped the run at a finite f(x_1).
+        True when ``xtol`` or ``ftol`` stopped the run at a finite f(x_1) with at
+        least one other vertex finite.
     message : str
         Why the run stopped. It starts with the name of what fired:
         ``"xtol"``, ``"ftol"``, ``"maxiter"``, ``"maxfev"``, ``"collapsed"``,
         ``"callback"``, ``"interrupted"`` (exactly), ``"nonfinite"`` (the
-        simplex met xtol or ftol but f was never finite: nothing was
-        minimised), or ``"error"`` on the partial result attached to an
-        exception.
+        simplex met xtol or ftol but f was never finite, or was finite at
+        x_1 alone, every other vertex NaN or ±inf: the simplex only shrank
+        onto x_1, nothing was shown to be minimal there), or ``"error"`` on
+        the partial result attached to an exception.
     simplex : array, shape ``(n + 1,) + group.shape``
         Final vertices, best first.
     fvals : array, shape ``(n + 1,)``
@@ -511,6 +513,12 @@ def _stop_test(o: NelderMeadOptions, diameter: float, ratio: float, fvals: Array
     else:
         return None
     if math.isfinite(fvals[0]) or nfev == 0:
+        if stop.converged and len(fvals) > 1 and np.isinf(fvals[1:]).all():
+            # only x_1 was ever finite among the vertices: shrinking onto it says nothing
+            # about f near x_1 (f may have turned NaN there), so it is no minimum
+            return _Stop("nonfinite", f"nonfinite: every vertex but x_1 has f NaN or ±inf "
+                         f"(f(x_1) = {float(fvals[0]):.6g}), so the simplex only shrank onto "
+                         f"x_1 until {stop.message}; x_1 is not a minimum that was found", False)
         return stop
     never = f"f was never finite: all {nfev} values were NaN or ±inf"
     if stop.converged:

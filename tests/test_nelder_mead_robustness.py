@@ -378,3 +378,29 @@ def test_the_decision_is_written_lazily_and_equals_explain():
         assert rec.decision == explain(rec.fvals_before, rec.trials, rec.operation)
         ops.add(rec.operation)
     assert len(ops) >= 3                  # several branches of explain were exercised
+
+
+def test_shrinking_onto_the_last_finite_point_is_not_convergence():
+    """f = |x|² for the first 20 calls, NaN after: every trial point after call 20 is
+    non-finite, so the simplex shrinks onto the best of the first 20 points until xtol
+    fires. That used to be reported converged ("xtol") at f = 0.0056, the true minimum
+    being 0. The run must say it did not converge, and why."""
+    calls = []
+
+    def f(x):
+        calls.append(1)
+        return math.nan if len(calls) > 20 else float(np.sum(np.asarray(x) ** 2))
+
+    res = nelder_mead(f, np.array([1.0, 0.7]), Rn(2), steps=0.5)
+    assert len(calls) > 20                       # the NaN phase was reached
+    assert not res.converged
+    assert res.message.startswith("nonfinite: every vertex but x_1 has f NaN or ±inf")
+    assert "xtol" in res.message                 # what made the simplex stop
+    assert math.isfinite(res.fun) and np.all(res.fvals[1:] == math.inf)
+    # the same objective without the NaN phase reaches the true minimum 0: the point above
+    # is far from it, so reporting it converged would have been wrong
+    assert res.fun > 1e-3
+    calls.clear()
+    ok = nelder_mead(lambda x: float(np.sum(np.asarray(x) ** 2)), np.array([1.0, 0.7]), Rn(2),
+                     steps=0.5, xtol=1e-8)
+    assert ok.converged and ok.fun < 1e-12       # xtol 1e-8: f ~ diameter² on this bowl
