@@ -1,8 +1,10 @@
 """Exceptions raised by liegeo.
 
-Both are ``ValueError`` subclasses, so code that already catches bad values
-keeps working; catching the specific type lets a notebook explain *what* was
-wrong (which group, which defect, how large).
+The errors are ``ValueError`` subclasses, so code that already catches bad
+values keeps working; catching the specific type lets a notebook explain
+*what* was wrong (which group, which defect, how large). The warnings are
+``UserWarning`` subclasses, one per problem, so each can be filtered or turned
+into an error on its own.
 """
 
 from __future__ import annotations
@@ -26,6 +28,11 @@ class NoRealLogError(ValueError):
     """
 
 
+class NotAnImageError(ValueError):
+    """The path is not an image file of a format :func:`liegeo.load` reads, or its
+    contents are not one image (the message says what was expected and found)."""
+
+
 class BlindObjectiveWarning(UserWarning):
     """A registration's objective cannot see the alignment (no overlap, or MI the same
     at every vertex of the start simplex); the result says ``converged=False``."""
@@ -45,3 +52,37 @@ class WrongOptimumWarning(UserWarning):
     def __init__(self, reason: str, start) -> None:
         super().__init__(f"{reason}; register again from there: init=<this warning's .start>")
         self.reason, self.start = reason, start
+
+
+class FileGeometryWarning(UserWarning):
+    """A file's placement in the scanner's frame is missing or irregular; :func:`liegeo.load`
+    says what it did about it (the subclasses name the problem)."""
+
+
+class NoOrientationWarning(FileGeometryWarning):
+    """A NIfTI file whose qform and sform codes are both 0: no placement in the scanner.
+
+    :func:`liegeo.load` places it as ITK and 3D Slicer do (origin 0, voxel sizes from
+    ``pixdim``, identity direction in LPS), so that a ``.tfm`` written for it is right
+    where it is used."""
+
+
+class MissingSliceWarning(FileGeometryWarning):
+    """A DICOM series has gaps of a whole number of slice steps: slices are missing.
+
+    The volume is resampled onto a uniform grid through the slices' true positions;
+    the planes in the gaps are interpolated from their neighbours."""
+
+
+class UnevenSliceSpacingWarning(FileGeometryWarning):
+    """A DICOM series' slice positions along the normal are not evenly spaced.
+
+    The volume is resampled onto a uniform grid at the median step, interpolating
+    between the slices at their true positions."""
+
+
+class GantryTiltWarning(FileGeometryWarning):
+    """A DICOM series' slice positions do not lie along the slice normal (gantry tilt).
+
+    The volume is resampled onto an orthogonal grid (each slice shifted in its plane to
+    where it truly lies); voxels no slice covers are left out of every histogram."""

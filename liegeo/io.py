@@ -9,8 +9,12 @@ axis order; the spacing in mm comes from the file where the format has one
 
 The image's placement in the scanner's frame (:mod:`liegeo.world`) comes from
 the file too: the NIfTI affine (sform or qform, as nibabel resolves them)
-turned from RAS into LPS; a DICOM series' ImagePositionPatient and
-ImageOrientationPatient. PNG/TIFF take ITK's convention (world x along the
+turned from RAS into LPS (trailing axes of length 1, as in (X, Y, Z, 1), are
+dropped with the geometry kept; a file with neither qform nor sform is placed
+as ITK places it, with a warning); a DICOM series' ImagePositionPatient and
+ImageOrientationPatient (missing slices, uneven spacing and gantry tilt are
+resampled onto a uniform grid, with a warning: :mod:`liegeo.dicom_series`).
+PNG/TIFF take ITK's convention (world x along the
 columns, y along the rows, origin 0), so that a transform written for them
 means the same in SimpleITK and 3D Slicer; NPY and single DICOM slices are
 axis-aligned (array axis k along world axis k) at origin 0.
@@ -26,15 +30,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from liegeo.dicom_series import pixel_spacing as _pixel_spacing
+from liegeo.dicom_series import stack_series
+from liegeo.errors import NotAnImageError
 from liegeo.image import Image
 
 #: File-name endings :func:`load` understands, for the error message.
 SUPPORTED = (".dcm (or a folder of DICOM files)", ".nii", ".nii.gz", ".png", ".tif",
              ".tiff", ".npy")
-
-
-class NotAnImageError(ValueError):
-    """The path is not an image file of a format :func:`load` reads."""
 
 
 class ColourImageWarning(UserWarning):
@@ -86,6 +89,10 @@ def load(path: str | pathlib.Path, spacing: float | Sequence[float] | None = Non
         A colour PNG/TIFF (RGB, palette, or RGBA opaque everywhere) whose
         channels differ is converted to its luminance (grey stored as colour
         is converted silently: nothing is lost).
+    NoOrientationWarning
+        A NIfTI with qform and sform codes 0, placed as ITK places it.
+    MissingSliceWarning, UnevenSliceSpacingWarning, GantryTiltWarning
+        A DICOM series resampled onto a uniform grid (:mod:`liegeo.dicom_series`).
     """
     p = pathlib.Path(path)
     if not p.exists():
@@ -114,15 +121,24 @@ def load(path: str | pathlib.Path, spacing: float | Sequence[float] | None = Non
     except Exception as err:  # the readers raise many types; report them uniformly
         raise NotAnImageError(f"{str(p)!r} could not be read: expected {_EXPECTED[kind]}, "
                               f"found {_what_went_wrong(err)}") from err
+    return _image(p, array, geometry, spacing, label)
+
+
+def _image(p: pathlib.Path, array: np.ndarray, geometry: dict,
+           spacing: float | Sequence[float] | None, label: str) -> Image:
+    """The :class:`Image` of a reader's array and geometry (axes of length 1 dropped)."""
     array = np.squeeze(np.asarray(array))
     if array.ndim not in (2, 3) or not np.issubdtype(array.dtype, np.number):
         raise NotAnImageError(f"{str(p)!r} holds a {array.dtype} array of shape {array.shape}; "
                               "expected a 2-D or 3-D numeric image")
+    valid = geometry.pop("valid", None)         # voxels the file does not cover
+    if valid is not None and np.shape(valid) != array.shape:
+        valid = None
     # a reader's geometry for axes that the squeeze removed does not apply
     geometry = {k: v for k, v in geometry.items() if len(v) == array.ndim}
     if spacing is not None:
         geometry["spacing"] = spacing
-    return Image(array, name=label, **{"spacing": 1.0, **geometry})
+    return Image(array, name=label, valid=valid, **{"spacing": 1.0, **geometry})
 
 
 def _what_went_wrong(err: Exception) -> str:
@@ -148,13 +164,6 @@ def _dicom_hu(ds) -> np.ndarray:
     return np.asarray(apply_rescale(ds.pixel_array, ds), dtype=np.float32)
 
 
-def _pixel_spacing(ds) -> tuple[float, float]:
-    """(row spacing, column spacing) in mm: DICOM's PixelSpacing is [between rows, between
-    columns], i.e. (array axis 0, array axis 1) — the order liegeo's spacing uses."""
-    row, col = (float(v) for v in ds.get("PixelSpacing", (1.0, 1.0)))
-    return row, col
-
-
 def _read_dicom_file(p: pathlib.Path) -> tuple[np.ndarray, dict]:
     import pydicom
 
@@ -174,8 +183,9 @@ def _read_dicom_series(folder: pathlib.Path) -> tuple[np.ndarray, dict]:
     (along a row, column index growing) points along the first triple of
     ImageOrientationPatient, axis 1 (down the rows) along the second, axis 0
     along their cross product (the slice normal); the origin is the first
-    slice's ImagePositionPatient. The slice spacing is the median distance
-    between consecutive slice positions along the normal.
+    slice's ImagePositionPatient. Missing slices, uneven spacing and gantry
+    tilt are found and resampled away with a warning
+    (:func:`liegeo.dicom_series.stack_series`).
     """
     import pydicom
 
@@ -195,21 +205,7 @@ def _read_dicom_series(folder: pathlib.Path) -> tuple[np.ndarray, dict]:
                               "put one series per folder")
     if len(datasets) == 1:
         return _read_dicom_file(pathlib.Path(datasets[0].filename))
-    orient = np.asarray(datasets[0].get("ImageOrientationPatient", [1, 0, 0, 0, 1, 0]), float)
-    along_row, down_column = orient[:3], orient[3:]
-    normal = np.cross(along_row, down_column)
-    positions = np.array([[float(v) for v in ds.get("ImagePositionPatient", [0, 0, i])]
-                          for i, ds in enumerate(datasets)])
-    pos = positions @ normal
-    order = np.argsort(pos)
-    array = np.stack([_dicom_hu(datasets[i]) for i in order])
-    steps = np.diff(pos[order])
-    if np.any(steps <= 0):
-        raise NotAnImageError(f"folder {str(folder)!r}: two slices share a position")
-    row, col = _pixel_spacing(datasets[0])
-    direction = np.column_stack([normal, down_column, along_row])
-    return array, {"spacing": (float(np.median(steps)), row, col), "direction": direction,
-                   "origin": tuple(positions[order[0]])}
+    return stack_series(datasets, str(folder), _dicom_hu)
 
 
 def _read_nifti(p: pathlib.Path) -> tuple[np.ndarray, dict]:
@@ -219,7 +215,12 @@ def _read_nifti(p: pathlib.Path) -> tuple[np.ndarray, dict]:
 
     img = nibabel.load(p)
     array = img.get_fdata(dtype=np.float32)  # applies scl_slope / scl_inter
+    while array.ndim > 3 and array.shape[-1] == 1:   # (X, Y, Z, 1): converters write them
+        array = array[..., 0]
     if array.ndim == 3 and 1 not in array.shape:
+        header = img.header
+        if int(header["qform_code"]) == 0 and int(header["sform_code"]) == 0:
+            return array, _unoriented_nifti_geometry(p, header)
         # img.affine: the sform if its code is set, else the qform (nibabel's choice)
         return array, geometry_from_affine(RAS_TO_LPS @ img.affine)
     # keep the voxel sizes of the axes that survive load()'s squeeze, wherever
@@ -228,6 +229,25 @@ def _read_nifti(p: pathlib.Path) -> tuple[np.ndarray, dict]:
     zooms = tuple(float(z) for n, z in zip(array.shape, img.header.get_zooms(), strict=False)
                   if n != 1)
     return array, {"spacing": zooms}
+
+
+def _unoriented_nifti_geometry(p: pathlib.Path, header) -> dict:
+    """ITK's placement of a NIfTI whose qform and sform codes are both 0, with a warning.
+
+    ITK (SimpleITK, 3D Slicer) reads such a file at origin 0, with the voxel sizes
+    of ``pixdim`` and the identity direction in LPS; nibabel's ``affine`` is an
+    ANALYZE-style centred one with x flipped instead. A ``.tfm`` is read by ITK,
+    so ITK's reading is the one that makes it right.
+    """
+    from liegeo.errors import NoOrientationWarning
+
+    zooms = tuple(abs(float(z)) for z in header.get_zooms()[:3])
+    warnings.warn(f"{str(p)!r} has no orientation (NIfTI qform_code and sform_code are both "
+                  "0): placed as ITK and 3D Slicer place it, origin 0, voxel sizes "
+                  f"{zooms} mm from pixdim, array axes along L, P, S; where it lay in the "
+                  "scanner is unknown", NoOrientationWarning,
+                  stacklevel=4)
+    return {"spacing": zooms, "direction": np.eye(3), "origin": (0.0, 0.0, 0.0)}
 
 
 def _read_npy(p: pathlib.Path) -> tuple[np.ndarray, dict]:
