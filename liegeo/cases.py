@@ -16,7 +16,6 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import expm
-from scipy.spatial.transform import Rotation
 
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image, as_image
@@ -116,6 +115,8 @@ def true_transform_2d(deg: float, mm: float, stretch_shear: NDArray) -> NDArray:
 
 def true_transform_3d(deg: float, mm: float, stretch_shear: NDArray) -> NDArray:
     """Rotation by ``deg`` about (1, 2, 2)/3, translation ``mm`` along (2, −1, 2)/3, then SL(3)."""
+    from scipy.spatial.transform import Rotation  # 0.17 s to import: only when used
+
     t = np.eye(4)
     t[:3, :3] = Rotation.from_rotvec(math.radians(deg) * np.array([1, 2, 2]) / 3).as_matrix() \
         @ expm(stretch_shear)

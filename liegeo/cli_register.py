@@ -34,7 +34,6 @@ import sys
 import tempfile
 import time
 import warnings
-from importlib import metadata
 
 import numpy as np
 
@@ -46,9 +45,15 @@ from liegeo.sampling import DEFAULT_FINEST_SAMPLES, FINEST_SAMPLES
 DEFAULT_OUT = "registration-output"
 
 #: Fixed voxels over which the summary's MI before and after is measured (all if
-#: fewer): 2²⁰ pin MI down to ~1e-3 nats, at a fraction of the time and memory
-#: of all 8.7 M voxels of a 1 mm head (measured 9 s per evaluator built on all).
-SUMMARY_SAMPLES = 2 ** 20
+#: fewer): on the 1.1 M-voxel MNI crop at its alignment, 2¹⁸ give a spread of
+#: 0.002 nats over 5 subset seeds (2²⁰: 0.0002), hence 3 decimals in the summary,
+#: in 0.17 s instead of 0.8 s (the evaluator's cubic prefilter and sampling).
+SUMMARY_SAMPLES = 2 ** 18
+
+#: The files a run writes (``history.run<k>.npz`` too): a folder holding any of them
+#: holds results, which ``--overwrite`` alone may replace.
+OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz",
+           "moving_resampled.png", "overlay.png", "history.npz")
 
 #: Largest block of fixed voxels resampled or plotted at once: warping keeps
 #: about 100 bytes per voxel, so 2²³ voxels stay under 1 GB.
@@ -125,7 +130,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "of FIXED's foreground, foreground all of it, all every voxel (try it "
                         "when FIXED's background is not its darkest part)")
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
-                   help=f"output folder, created if missing (default {DEFAULT_OUT})")
+                   help=f"output folder, created if missing (default {DEFAULT_OUT}); one "
+                        "that already holds results is refused unless --overwrite is given")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the results already in --out")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     return p
 
@@ -155,14 +163,15 @@ def run(args: argparse.Namespace) -> str:
     from liegeo.registration import register
     from liegeo.world import reorient_like
 
-    out = pathlib.Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise CommandError(f"--out {str(out)!r} is a file; expected a folder (new or existing)")
+    out = _check_out(pathlib.Path(args.out), args.overwrite)
+    timings = {}
+    t_load = time.perf_counter()
     fixed, moving = _load(args.fixed, "FIXED"), _load(args.moving, "MOVING")
     if fixed.ndim != moving.ndim:
         raise CommandError(f"FIXED is {fixed.ndim}-D {fixed.shape} but MOVING is {moving.ndim}-D "
                            f"{moving.shape}; both must be 2-D or both 3-D")
     group = args.group if args.group is not None else f"SE{fixed.ndim}"
+    timings["load"] = time.perf_counter() - t_load
     moving_reoriented, axes, signs = reorient_like(moving, fixed)
     start = _start_transform(fixed, moving_reoriented, args.init)
     mi = _evaluator(fixed, moving_reoriented,
@@ -178,29 +187,51 @@ def run(args: argparse.Namespace) -> str:
                           finest_samples=args.finest_samples, progress=not args.quiet)
     except (ValueError, NotInGroupError) as err:
         raise CommandError(_one_line(err)) from err
-    seconds = time.perf_counter() - t0
+    seconds = timings["register"] = time.perf_counter() - t0
     mi_after = float(mi(result.matrix))
     if not np.isfinite(mi_after):
         raise CommandError("the registration ended where the images no longer overlap")
+    finest = result.runs[-1]
+    measured = f"{min(SUMMARY_SAMPLES, fixed.array.size)} fixed voxels"
     record = {"group": group, "method": args.method, "init": args.init,
               "levels": list(dict.fromkeys(run.factor for run in result.runs)),
               "bins_per_run": [run.bins for run in result.runs],
               "samples_per_run": [run.n_samples for run in result.runs],
               "finest_samples": args.finest_samples,
               "mi_before": mi_before, "mi_after": mi_after,
-              "mi_measured_on": f"up to {SUMMARY_SAMPLES} fixed voxels, cubic interpolation",
+              "mi_measured_on": f"{measured}, cubic interpolation, {mi.bins} bins",
+              "mi_shown_by": "the summary line and overlay.png",
+              "mi_optimised": -float(finest.result.fun),
+              "mi_optimised_on": f"the finest level's objective: {finest.n_samples} sampled "
+                                 f"fixed voxels, {finest.bins} bins (the progress bar's MI)",
               "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,
               "moving_axes": {"axes": list(axes), "signs": list(signs)}}
     with _staging(out) as tmp:
-        _write_outputs(tmp, result, fixed, moving_reoriented, args, record)
+        _write_outputs(tmp, result, fixed, moving_reoriented, args, {**record, "start": start},
+                       timings)
         written = sorted(f.name for f in tmp.iterdir() if ".run" not in f.name)
     return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
-            f"({group}, {args.method}): MI {mi_before:.4f} -> {mi_after:.4f} nats, "
-            f"{result.nit} iterations, {result.nfev} evaluations, {seconds:.1f} s\n"
+            f"({group}, {args.method}): MI {mi_before:.3f} -> {mi_after:.3f} nats (over "
+            f"{measured}; the progress bar showed each level's sampled objective, "
+            f"{-finest.result.fun:.3f} at the end), {result.nit} iterations, {result.nfev} "
+            f"evaluations, {seconds:.1f} s\n"
             f"wrote {', '.join(written)} to {out}" +
             ("" if moving_reoriented is moving else
              f"\nMOVING's array axes were reordered {axes} with signs {signs} to lie along "
              "FIXED's (no voxel moved in the scanner's frame)"))
+
+
+def _check_out(out: pathlib.Path, overwrite: bool) -> pathlib.Path:
+    """``out``, refused when it is a file or, without ``overwrite``, holds results."""
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"--out {str(out)!r} is a file; expected a folder (new or existing)")
+    if out.is_dir() and not overwrite:
+        found = sorted({f.name for f in out.iterdir()
+                        if f.name in OUTPUTS or f.name.startswith("history.run")})
+        if found:
+            raise CommandError(f"--out {str(out)!r} already holds results ({', '.join(found)}); "
+                               "give --overwrite to replace them, or another --out")
+    return out
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -256,6 +287,10 @@ def _evaluator(fixed: Image, moving: Image, bins: int):
 def _resample(moving: Image, matrix: np.ndarray, fixed: Image) -> np.ndarray:
     """``moving ∘ matrix`` on the fixed grid (cubic), slab by slab along axis 0.
 
+    Cubic, not linear although linear is 3× faster (0.21 s against 0.68 s on a
+    1.1 M-voxel volume): on 3 mm voxels linear blurs the result visibly (correlation
+    with the fixed image 0.972 against 0.98, tests/test_cli_register.py).
+
     A slab of fixed rows ``[a, b)`` is an image of its own, centred elsewhere:
     its centred coordinates are the full image's minus ``shift`` (mm, axis 0), so
     it is warped by ``matrix · translation(shift)``.
@@ -277,17 +312,19 @@ def _resample(moving: Image, matrix: np.ndarray, fixed: Image) -> np.ndarray:
 
 
 def _overlay_images(fixed: Image) -> tuple[Image, str]:
-    """The fixed image for the overlay figure: all of it, or for a large volume the few
-    middle slices of its last axis the figure shows (cropped symmetrically, so its centre
-    and therefore every matrix stay the same)."""
-    if fixed.ndim == 2 or fixed.array.size <= SLAB_VOXELS:
+    """The fixed image for the overlay figure: a plane all of it, a volume the few middle
+    slices of its last axis the figure shows (cropped symmetrically, so its centre and
+    therefore every matrix stay the same; only those are resampled: 0.9 s less on a
+    1.1 M-voxel volume)."""
+    if fixed.ndim == 2:
         return fixed, ""
     n = fixed.shape[2]
-    k = 3 if n % 2 else 4
+    k = min(n, 3 if n % 2 else 4)
     lo = (n - k) // 2
     crop = Image(fixed.array[:, :, lo:lo + k], fixed.spacing, fixed.name,
-                 valid=None if fixed.valid is None else fixed.valid[:, :, lo:lo + k])
-    return crop, "\nlarge volume: middle slices only, joint histograms of those slices"
+                 valid=None if fixed.valid is None else fixed.valid[:, :, lo:lo + k],
+                 direction=fixed.direction)
+    return crop, "\njoint histograms of the middle slices shown"
 
 
 @contextlib.contextmanager
@@ -319,34 +356,60 @@ def _staging(out: pathlib.Path):
 
 
 def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
-                   args: argparse.Namespace, record: dict) -> None:
-    """Every output file, into ``tmp``."""
+                   args: argparse.Namespace, record: dict, timings: dict) -> None:
+    """Every output file, into ``tmp``; ``transform.json`` last, with the seconds each
+    step took (``timings``: mutated)."""
     from liegeo.io import save
-    from liegeo.viz import plot_overlays
     from liegeo.world import RAS_TO_LPS
 
+    t = time.perf_counter()
+    start = record.pop("start")
     world = result.to_world(fixed, moving)
     result.save_itk(tmp / "transform.tfm", fixed, moving)
+    result.save(tmp / "history.npz")
+    t = _lap(timings, "write_transform_history", t)
+    save(fixed.with_array(_resample(moving, result.matrix, fixed), name="moving resampled"),
+         tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
+    t = _lap(timings, "write_resampled", t)
+    _write_overlay(tmp / "overlay.png", fixed, moving, result, start, args, record)
+    _lap(timings, "write_overlay", t)
     record = {**record,
               "fixed": _describe(args.fixed, fixed), "moving": _describe(args.moving, moving),
               "world_matrix_lps": world.tolist(),
               "world_matrix_ras": (RAS_TO_LPS @ world @ RAS_TO_LPS).tolist()
               if fixed.ndim == 3 else None,
               "liegeo_matrix": np.asarray(result.matrix).tolist(),
+              "start_matrix": np.asarray(start).tolist(),
               "conventions": "world_matrix_*: fixed world point -> moving world point (mm); "
-                             "liegeo_matrix: fixed -> moving in centred array coordinates (mm) "
-                             "of FIXED and of MOVING after reordering its axes by moving_axes "
-                             "(see liegeo.warp, liegeo.world)",
-              "versions": _versions()}
+                             "liegeo_matrix (and start_matrix, where the search began): fixed "
+                             "-> moving in centred array coordinates (mm) of FIXED and of "
+                             "MOVING after reordering its axes by moving_axes (see "
+                             "liegeo.warp, liegeo.world)",
+              "timings_s": timings, "versions": _versions()}
     (tmp / "transform.json").write_text(json.dumps(record, indent=2) + "\n")
-    save(fixed.with_array(_resample(moving, result.matrix, fixed), name="moving resampled"),
-         tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
+
+
+def _lap(timings: dict, name: str, since: float) -> float:
+    """Record the seconds since ``since`` under ``name``; return now."""
+    now = time.perf_counter()
+    timings[name] = now - since
+    return now
+
+
+def _write_overlay(path: pathlib.Path, fixed: Image, moving: Image, result, start,
+                   args: argparse.Namespace, record: dict) -> None:
+    """overlay.png: the start actually used and the result, with the summary's MI."""
+    from liegeo.viz.registration_plots import plot_overlays
+
     shown, note = _overlay_images(fixed)
-    fig = plot_overlays(shown, moving, result.matrix, bins=result.runs[-1].bins)
+    fig = plot_overlays(shown, moving, result.matrix, bins=result.runs[-1].bins, start=start,
+                        before=f"before (start: --init {args.init})",
+                        mi=(record["mi_before"], record["mi_after"]),
+                        mi_label="the summary's")
     fig.suptitle(f"{pathlib.Path(args.fixed).name} (fixed) vs {pathlib.Path(args.moving).name} "
-                 f"(moving){note}", fontsize=12)
-    fig.savefig(tmp / "overlay.png", dpi=80)
-    result.save(tmp / "history.npz")
+                 f"(moving); MI as in the summary line (over {record['mi_measured_on']}){note}",
+                 fontsize=11)
+    fig.savefig(path, dpi=80)
 
 
 def _describe(path: str, image: Image) -> dict:
@@ -356,6 +419,8 @@ def _describe(path: str, image: Image) -> dict:
 
 
 def _versions() -> dict:
+    from importlib import metadata
+
     out = {"python": platform.python_version()}
     for package in ("liegeo", "numpy", "scipy", "nibabel", "pydicom"):
         try:

@@ -376,12 +376,21 @@ def test_a_dicom_series_registers_to_a_nifti_in_scanner_space(oblique_pair, tmp_
 
 
 @pytest.mark.slow
-def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, png_pair, capsys):
+def test_a_second_run_into_the_same_folder_needs_overwrite_then_replaces_the_first(
+        tmp_path, png_pair, capsys):
     out = tmp_path / "o"
     assert main(["register", *png_pair[:2], "--levels", "4", "2", "1", "--out", str(out),
                  "--quiet"]) == 0
     assert len(list(out.glob("history.run*.npz"))) == 3
-    assert main(["register", *png_pair[:2], "--levels", "2", "--out", str(out), "--quiet"]) == 0
+    before = {f.name: f.read_bytes() for f in out.iterdir()}
+    capsys.readouterr()
+    status, err = run_failing(["register", *png_pair[:2], "--levels", "2", "--out", str(out),
+                               "--quiet"], capsys)
+    assert status == 1 and len(err) == 1
+    assert "already holds results (history.npz, " in err[0] and "--overwrite" in err[0]
+    assert {f.name: f.read_bytes() for f in out.iterdir()} == before      # nothing touched
+    assert main(["register", *png_pair[:2], "--levels", "2", "--out", str(out), "--quiet",
+                 "--overwrite"]) == 0
     assert [f.name for f in out.glob("history.run*.npz")] == ["history.run0.npz"]
     assert RegistrationResult.load(out / "history.npz").runs[0].factor == 2
     assert json.loads((out / "transform.json").read_text())["levels"] == [2]
@@ -467,3 +476,36 @@ def test_an_off_centre_crop_warns_with_the_command_line_remedy_and_shift_recover
     # 0.25 mm: a captured 2-D registration ends within ~0.05 mm (tests/test_initialise.py)
     assert np.linalg.norm(m[:2, 2] - t) < 0.25, (m, t)
     assert abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5
+
+
+def test_summary_json_and_overlay_show_one_mi_and_the_start_used(tmp_path, png_pair, capsys,
+                                                                 monkeypatch):
+    """The summary line, transform.json and overlay.png show the same MI (the summary's
+    estimate); the progress bar's (the optimised objective) is recorded under its own
+    name; the overlay's first row is the start --init chose, named so."""
+    import re
+
+    import liegeo.viz.registration_plots as plots
+
+    shown, real = [], plots.plot_overlays
+
+    def spy(*args, **kwargs):
+        shown.append(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plots, "plot_overlays", spy)
+    out = tmp_path / "mi"
+    assert main(["register", *png_pair[:2], "--init", "moments", "--out", str(out),
+                 "--quiet"]) == 0
+    summary = capsys.readouterr().out
+    record = json.loads((out / "transform.json").read_text())
+    before, after = (float(v) for v in re.search(r"MI (\S+) -> (\S+) nats", summary).groups())
+    assert (before, after) == (round(record["mi_before"], 3), round(record["mi_after"], 3))
+    assert shown[0]["mi"] == (record["mi_before"], record["mi_after"])
+    assert shown[0]["before"] == "before (start: --init moments)"
+    np.testing.assert_array_equal(shown[0]["start"], record["start_matrix"])
+    assert not np.allclose(record["start_matrix"], np.eye(3))       # a real start, not I
+    finest = RegistrationResult.load(out / "history.npz").runs[-1].result
+    assert record["mi_optimised"] == -finest.fun
+    assert f"{-finest.fun:.3f} at the end" in summary
+    assert "progress bar" in record["mi_optimised_on"]

@@ -21,6 +21,7 @@ from helpers import (
     render,
     rosenbrock,
 )
+from matplotlib.figure import Figure
 from mpl_toolkits.mplot3d.art3d import Text3D
 from scipy.optimize import minimize
 
@@ -310,3 +311,45 @@ def test_vertices_and_trial_points_are_labelled_where_they_are_drawn(name):
         for label, q in want.items():
             # 1e-9: independent references on the same matrices, as above
             np.testing.assert_allclose(shown[label], q, atol=1e-9, err_msg=label)
+
+
+@pytest.mark.parametrize("rotvec_deg", [(0, 0, 0), (0, 0, 90), (90, 0, 0), (5, -8, 170)])
+def test_volume_pictures_name_the_patient_sides_nibabel_names(rotvec_deg):
+    """A volume's axis labels say which patient sides each array axis runs between; the
+    reference is nibabel's aff2axcodes of the same orientation (RAS affine)."""
+    from nibabel.orientations import aff2axcodes
+    from scipy.spatial.transform import Rotation
+
+    from liegeo.viz.registration_plots import label_image_axes
+
+    ras = Rotation.from_rotvec(np.deg2rad(rotvec_deg)).as_matrix()
+    lps = np.diag([-1.0, -1.0, 1.0]) @ ras
+    towards = aff2axcodes(np.block([[ras, np.zeros((3, 1))], [np.zeros((1, 3)), 1.0]]))
+    opposite = {"L": "R", "R": "L", "A": "P", "P": "A", "S": "I", "I": "S"}
+    ax = Figure().add_subplot()
+    label_image_axes(ax, Image(np.zeros((4, 5, 3)), direction=lps), "t")
+    for label, k, arrow in ((ax.get_xlabel(), 1, "→"), (ax.get_ylabel(), 0, "↓")):
+        end = label.split(": ")[1].replace("≈", "")
+        assert end == f"{opposite[towards[k]]} {arrow} {towards[k]}", (label, towards)
+    edge_letters = sorted(t.get_text().replace("≈", "") for t in ax.texts)
+    assert edge_letters == sorted([towards[0], opposite[towards[0]], towards[1],
+                                   opposite[towards[1]]])
+    # a plane has no patient sides
+    ax2 = Figure().add_subplot()
+    label_image_axes(ax2, Image(np.zeros((4, 5))), "t")
+    assert ax2.get_xlabel() == "axis 1 (mm)" and not ax2.texts
+
+
+def test_overlays_show_the_start_given_and_the_mi_given():
+    fixed, moving, *_ = make_case_2d()
+    start = np.array([[1.0, 0.0, 2.0], [0.0, 1.0, -1.0], [0.0, 0.0, 1.0]])
+    fig = plot_overlays(fixed, moving, np.eye(3), start=start, before="before (start: X)",
+                        mi=(0.1234, 1.5678), mi_label="elsewhere")
+    titles = [ax.get_title() for ax in fig.axes]
+    assert sum("before (start: X)" in t for t in titles) == 3
+    assert any("MI = 0.123 nats (elsewhere)" in t for t in titles)
+    assert any("MI = 1.568 nats (elsewhere)" in t for t in titles)
+    # the first row shows moving ∘ start: its blend differs from the identity's
+    plain = plot_overlays(fixed, moving, np.eye(3))
+    a, b = fig.axes[1].images[0].get_array(), plain.axes[1].images[0].get_array()
+    assert np.abs(np.asarray(a, float) - np.asarray(b, float)).max() > 0.1

@@ -68,7 +68,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.optimize
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NoRealLogError
@@ -345,6 +344,8 @@ class _SpecialLinear(LieGroup):
         def residual(v: Array) -> Array:
             X = self._hat(v)
             return (_expm(X.T) @ _expm(X - X.T) - B).ravel()
+
+        import scipy.optimize  # 0.2 s to import, for this rare fallback only
 
         sol = scipy.optimize.least_squares(residual, v0, method="lm", xtol=1e-14,
                                            ftol=1e-14, gtol=1e-14)

@@ -14,7 +14,6 @@ import sys
 import time
 
 from liegeo.reproduce import experiments as ex
-from liegeo.reproduce import figures
 from liegeo.reproduce.results import read_curves, read_rows, select
 
 #: What the command accepts: each experiment, "fig3" (= singularities), "all".
@@ -51,6 +50,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def draw(name: str, opts: ex.RunOptions) -> None:
     """Draw the figures of a study from its files in ``opts.out`` (after any round)."""
+    from liegeo.reproduce import figures  # matplotlib: not for the other subcommands
+
     out = opts.out
     if name in ("table1", *FIGURE_GROUP):
         for fig, group in FIGURE_GROUP.items():
@@ -94,6 +95,8 @@ def main(args: argparse.Namespace) -> int:
     opts.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     if args.experiment in ("fig1", "all"):
+        from liegeo.reproduce import figures
+
         figures.injectivity(ex.injectivity(opts), opts.out / "fig1.png")
         write_summary(opts.out)
 

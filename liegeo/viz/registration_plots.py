@@ -95,14 +95,56 @@ def image_extent(image: Image | ArrayLike) -> list[float] | None:
     return [-(n1 - 1) / 2 * s1, (n1 - 1) / 2 * s1, (n0 - 1) / 2 * s0, -(n0 - 1) / 2 * s0]
 
 
+#: LPS world axes (liegeo.world): the patient side each points to, and the opposite one.
+_TOWARDS, _FROM = ("L", "P", "S"), ("R", "A", "I")
+
+
+def anatomical_direction(direction_column: ArrayLike) -> tuple[str, str]:
+    """(from, towards) letters of an array axis of a volume whose world frame is LPS.
+
+    Parameters
+    ----------
+    direction_column : array_like, shape ``(3,)``
+        The axis' unit direction in LPS (a column of ``Image.direction``).
+
+    Returns
+    -------
+    tuple of str
+        e.g. ``("R", "L")`` for an axis pointing to the patient's left; the
+        letters of the closest world axis, marked ``≈`` when the axis is more
+        than 18° off it (cosine below 0.95: an oblique scan).
+    """
+    v = np.asarray(direction_column, dtype=float)
+    k = int(np.argmax(np.abs(v)))
+    ends = (_FROM[k], _TOWARDS[k]) if v[k] > 0 else (_TOWARDS[k], _FROM[k])
+    if abs(v[k]) < 0.95:
+        ends = tuple(f"≈{e}" for e in ends)
+    return ends
+
+
 def label_image_axes(ax: Axes, image: Image | ArrayLike, title: str) -> None:
+    """Title and axis labels of a picture of ``image`` (:func:`display_slice`'s).
+
+    The axes are in mm for an :class:`Image`, in voxels for an array; a volume
+    (LPS world frame) also gets the patient sides its array axes run between,
+    written along the axis labels and at the picture's edges.
+    """
     ax.set_title(title, fontsize=10)
-    if isinstance(image, Image):
-        ax.set_xlabel("axis 1 (mm)")
-        ax.set_ylabel("axis 0 (mm)")
-    else:
-        ax.set_xlabel("axis 1 (voxels)")
-        ax.set_ylabel("axis 0 (voxels)")
+    unit = "mm" if isinstance(image, Image) else "voxels"
+    if not (isinstance(image, Image) and image.ndim == 3):
+        ax.set_xlabel(f"axis 1 ({unit})")
+        ax.set_ylabel(f"axis 0 ({unit})")
+        return
+    (left, right), (top, bottom) = (anatomical_direction(image.direction[:, k]) for k in (1, 0))
+    ax.set_xlabel(f"axis 1 ({unit}): {left} → {right}")
+    ax.set_ylabel(f"axis 0 ({unit}): {top} ↓ {bottom}")
+    style = {"transform": ax.transAxes, "color": "yellow", "fontsize": 9, "fontweight": "bold",
+             "bbox": {"facecolor": "black", "alpha": 0.6, "pad": 1.0, "linewidth": 0}}
+    for x, y, text, ha, va in ((0.02, 0.5, left, "left", "center"),
+                               (0.98, 0.5, right, "right", "center"),
+                               (0.5, 0.98, top, "center", "top"),
+                               (0.5, 0.02, bottom, "center", "bottom")):
+        ax.text(x, y, text, ha=ha, va=va, **style)
 
 
 def plot_joint_histogram(fixed: Image | ArrayLike, moving: Image | ArrayLike, bins: int = 32,
@@ -146,8 +188,10 @@ def plot_joint_histogram(fixed: Image | ArrayLike, moving: Image | ArrayLike, bi
 def plot_overlays(fixed: Image | ArrayLike, moving: Image | ArrayLike, transform: ArrayLike,
                   bins: int = 32, tiles: int = 8, fig: Figure | None = None,
                   spacing: float | Sequence[float] | None = None,
-                  after: str = "after registration") -> Figure:
-    """Before (identity) and after (``transform``): checkerboard, colour blend, joint histogram.
+                  after: str = "after registration", start: ArrayLike | None = None,
+                  before: str = "before (identity)",
+                  mi: tuple[float, float] | None = None, mi_label: str = "") -> Figure:
+    """Before (``start``) and after (``transform``): checkerboard, colour blend, joint histogram.
 
     Parameters
     ----------
@@ -164,6 +208,17 @@ def plot_overlays(fixed: Image | ArrayLike, moving: Image | ArrayLike, transform
     after : str
         What the second row shows: say "moved by the true transform" when
         ``transform`` is the truth rather than a registration's result.
+    start : array, shape ``(d+1, d+1)``, optional
+        The matrix the first row shows (default the identity); name it in ``before``,
+        e.g. ``"before (start: centre)"``.
+    before : str
+        What the first row shows.
+    mi : (float, float), optional
+        MI (nats) before and after, as measured elsewhere (e.g. the command line's
+        summary): shown in the row titles, labelled by ``mi_label``; the joint
+        histograms then show the pictured voxels without an MI of their own.
+    mi_label : str
+        How ``mi`` was measured, e.g. ``"2^18 voxels, 64 bins"``.
 
     Returns
     -------
@@ -173,17 +228,21 @@ def plot_overlays(fixed: Image | ArrayLike, moving: Image | ArrayLike, transform
     fig = fig if fig is not None else Figure(figsize=(13.0, 8.0), layout="constrained")
     axes = fig.subplots(2, 3)
     d = fixed.ndim
-    for row, (name, matrix) in zip(axes, [("before (identity)", np.eye(d + 1)),
-                                          (after, np.asarray(transform))],
-                                   strict=True):
+    first = np.eye(d + 1) if start is None else np.asarray(start, dtype=float)
+    for i, (row, name, matrix) in enumerate(zip(axes, [before, after],
+                                                [first, np.asarray(transform)], strict=True)):
         warped, inside = warp(moving, matrix, order=1, reference=fixed)
         extent = image_extent(fixed)
         row[0].imshow(checkerboard(fixed, warped, tiles), cmap="gray", extent=extent)
-        label_image_axes(row[0], fixed, f"{name}: checkerboard fixed / moving")
+        label_image_axes(row[0], fixed, f"{name}:\ncheckerboard fixed / moving")
         row[1].imshow(color_blend(fixed, warped), extent=extent)
-        label_image_axes(row[1], fixed, f"{name}: fixed magenta, moving green")
+        label_image_axes(row[1], fixed, f"{name}:\nfixed magenta, moving green")
         plot_joint_histogram(fixed, warped, bins=bins, mask=inside, ax=row[2])
-        row[2].set_title(f"{name}: " + row[2].get_title(), fontsize=10)
+        if mi is None:
+            row[2].set_title(f"{name}:\n" + row[2].get_title(), fontsize=10)
+        else:
+            row[2].set_title(f"{name}:\njoint histogram, MI = {mi[i]:.3f} nats"
+                             + (f" ({mi_label})" if mi_label else ""), fontsize=10)
     fig.suptitle(f"{fixed.name or 'fixed'} vs {moving.name or 'moving'}", fontsize=12)
     return fig
 
