@@ -17,14 +17,17 @@ PIP    := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
 .PHONY: lab test demo lint lock lab-lock clean
 
-# The course's packages (core + notebooks) and liegeo itself, editable.
+# The course's packages (core + notebooks) and liegeo itself, editable. "compat": the
+# clone's folder on sys.path (a .pth), not setuptools' import hook, which Python consults
+# after the current folder: run from the clone's parent, whose liegeo/ (the clone, no
+# __init__.py) became an empty namespace package and `python -m liegeo` failed.
 $(LAB): requirements-lab.lock pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -c 'import sys; sys.exit(sys.version_info < ($(subst .,$(comma) ,$(MIN_PYTHON))))' || \
 	  { echo "liegeo: requirements.lock is resolved for Python >= $(MIN_PYTHON); $(PYTHON) is older." \
 	         "Run 'make PYTHON=python$(MIN_PYTHON) ...' or use the conda route (README)." >&2; exit 1; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(PIP) -r requirements-lab.lock
-	$(PIP) --no-deps -e .
+	$(PIP) --no-deps --config-settings editable_mode=compat -e .
 	@touch $@
 
 # Everything `make test` needs: the lab set plus the test tools (the whole lock).

@@ -49,7 +49,7 @@ def test_make_lab_on_a_fresh_machine_installs_the_lab_lock_and_no_test_tools(scr
     plan = _make(scratch, "-n", "lab", check=True).stdout
     assert "-r requirements-lab.lock" in plan
     assert "-r requirements.lock" not in plan
-    assert "--no-deps -e ." in plan and "jupyter lab" in plan
+    assert "--no-deps --config-settings editable_mode=compat -e ." in plan and "jupyter lab" in plan
     assert f"sys.version_info < ({MIN.replace('.', ', ')})" in plan   # MIN_PYTHON as a tuple
 
 
