@@ -399,13 +399,17 @@ def _lap(timings: dict, name: str, since: float) -> float:
 def _write_overlay(path: pathlib.Path, fixed: Image, moving: Image, result, start,
                    args: argparse.Namespace, record: dict) -> None:
     """overlay.png: the start actually used and the result, with the summary's MI."""
+    from matplotlib.figure import Figure
+
     from liegeo.viz.registration_plots import plot_overlays
 
     shown, note = _overlay_images(fixed)
+    fig = Figure(figsize=(13.0, 8.0))     # a fixed layout: constrained layout cost 0.3 s
     fig = plot_overlays(shown, moving, result.matrix, bins=result.runs[-1].bins, start=start,
                         before=f"before (start: --init {args.init})",
                         mi=(record["mi_before"], record["mi_after"]),
-                        mi_label="the summary's")
+                        mi_label="the summary's", fig=fig)
+    fig.subplots_adjust(left=0.05, right=0.97, top=0.86, bottom=0.07, wspace=0.35, hspace=0.45)
     fig.suptitle(f"{pathlib.Path(args.fixed).name} (fixed) vs {pathlib.Path(args.moving).name} "
                  f"(moving); MI as in the summary line (over {record['mi_measured_on']}){note}",
                  fontsize=11)

@@ -318,6 +318,32 @@ def test_a_usage_error_exits_2_from_the_command_line():
     assert run.returncode == 2 and "MOVING" in run.stderr
 
 
+def test_the_console_script_and_python_m_work_from_the_clone_s_parent_folder(tmp_path):
+    """A clone is a folder named liegeo/ without __init__.py; from its parent, Python took
+    it for an empty namespace package before setuptools' editable import hook was asked,
+    and `python -m liegeo` failed ("cannot import name '__version__'"). The console
+    script does not put the current folder on sys.path; `make` installs liegeo in
+    setuptools' compat mode (a path entry, which a regular package wins over)."""
+    import pathlib
+    import tomllib
+
+    root = pathlib.Path(__file__).resolve().parent.parent
+    scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"liegeo": "liegeo.__main__:main"}
+    clone = tmp_path / "liegeo"                        # what `git clone …/liegeo` makes
+    (clone / "docs").mkdir(parents=True)
+    (clone / "README.md").write_text("a clone\n")
+    script = tmp_path / "bin" / "liegeo"               # what pip writes for that entry
+    script.parent.mkdir()
+    script.write_text("import sys\nfrom liegeo.__main__ import main\nsys.exit(main())\n")
+    for argv in ([sys.executable, str(script)], [sys.executable, "-m", "liegeo"]):
+        run = subprocess.run([*argv, "register", "--help"], cwd=tmp_path, capture_output=True,
+                             text=True)
+        assert run.returncode == 0, run.stderr
+        prog = "liegeo" if argv[1] == str(script) else "python -m liegeo"
+        assert run.stdout.startswith(f"usage: {prog} register")
+
+
 # ------------------------------------------- a DICOM series against a NIfTI
 def write_as_dicom_series(nifti_path, folder):
     """A NIfTI volume as a DICOM series: columns along i, rows along j, one slice per k.

@@ -1,0 +1,150 @@
+"""What ``liegeo register`` costs beyond the registration itself, on a ~1 M-voxel pair.
+
+Run from the repository root::
+
+    .venv/bin/python benchmarks/bench_cli_overhead.py [--repeats 7] [--write]
+
+The pair: the MNI T1 crop (``liegeo.data.mri_t1("crop", 1)``, 128×128×70 =
+1.15 M voxels, 1 mm) and a copy moved by 5.4° and 2.7 mm, as ``.nii.gz`` files
+in a temporary folder. Alternated, ``--repeats`` times each (the machine may be
+loaded; alternation spreads the load over both, medians resist it):
+
+* **command**: ``python -m liegeo register FIXED MOVING --out NEW --quiet`` in a
+  fresh process, wall clock from start to exit; its ``transform.json`` gives the
+  registration's own seconds (``seconds``: :func:`liegeo.register` alone) and
+  the seconds of each other step (``timings_s``: loading, writing each output);
+* **start-up**: ``python -c "import liegeo.__main__"`` in a fresh process (the
+  imports the command makes before it reads an argument).
+
+Reported: medians of each, the ratio command / registration (the target is
+≤ 2.5×), and the rest of the command's time by step. ``--write`` puts the table
+into ``docs/PERFORMANCE.md`` (section 7, between its markers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+#: The target of the command-line overhead: whole command ≤ this × the registration.
+TARGET_RATIO = 2.5
+
+BEGIN, END = "<!-- bench_cli_overhead: begin -->", "<!-- bench_cli_overhead: end -->"
+
+
+def make_pair(folder: pathlib.Path) -> tuple[str, str]:
+    """The MNI crop and a rigidly moved copy as NIfTI files (LPS identity placement)."""
+    import nibabel
+    from scipy.ndimage import affine_transform
+    from scipy.spatial.transform import Rotation
+
+    from liegeo import data
+
+    src = data.mri_t1("crop", 1).array
+    rot = Rotation.from_rotvec(np.deg2rad([3.0, -4.0, 2.0])).as_matrix()
+    centre = (np.asarray(src.shape) - 1) / 2
+    moved = affine_transform(src, rot, offset=centre - rot @ centre + [2.0, -1.5, 1.0], order=3)
+    paths = []
+    for name, array in (("fixed", src), ("moving", moved)):
+        nii = nibabel.Nifti1Image(np.asarray(array, np.float32), np.diag([-1.0, -1.0, 1.0, 1.0]))
+        nii.set_sform(nii.affine, code="scanner")
+        nii.set_qform(nii.affine, code="scanner")
+        paths.append(str(folder / f"{name}.nii.gz"))
+        nibabel.save(nii, paths[-1])
+    return paths[0], paths[1]
+
+
+def _env() -> dict:
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return env
+
+
+def run_command(fixed: str, moving: str, out: pathlib.Path) -> dict:
+    """One whole ``register`` command: its wall seconds and its transform.json's timings."""
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "liegeo", "register", fixed, moving, "--out",
+                    str(out), "--quiet"], check=True, capture_output=True, env=_env())
+    wall = time.perf_counter() - t
+    record = json.loads((out / "transform.json").read_text())
+    return {"wall": wall, "register": record["seconds"], **record["timings_s"]}
+
+
+def run_startup() -> float:
+    """Wall seconds of a fresh process that imports what the command imports first."""
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import liegeo.__main__"], check=True, env=_env())
+    return time.perf_counter() - t
+
+
+def measure(repeats: int) -> tuple[list[dict], list[float]]:
+    with tempfile.TemporaryDirectory(prefix="bench_cli_") as tmp:
+        folder = pathlib.Path(tmp)
+        fixed, moving = make_pair(folder)
+        run_command(fixed, moving, folder / "warm")        # numba's cache, the disk cache
+        commands, startups = [], []
+        for k in range(repeats):
+            commands.append(run_command(fixed, moving, folder / f"run{k}"))
+            startups.append(run_startup())
+    return commands, startups
+
+
+def table(commands: list[dict], startups: list[float]) -> str:
+    med = {key: statistics.median(c[key] for c in commands) for key in commands[0]}
+    ratios = [c["wall"] / c["register"] for c in commands]
+    start = statistics.median(startups)
+    steps = ("load", "write_transform_history", "write_resampled", "write_overlay")
+    other = med["wall"] - med["register"] - start - sum(med[s] for s in steps)
+    rows = [("whole command (wall, fresh process)", med["wall"]),
+            ("registration (`register`, its own seconds)", med["register"]),
+            ("start-up imports (`import liegeo.__main__`)", start),
+            ("loading both files, reorienting", med["load"]),
+            ("transform.tfm, history.npz", med["write_transform_history"]),
+            ("moving_resampled.nii.gz (cubic, gzip level 1)", med["write_resampled"]),
+            ("overlay.png (matplotlib imported here)", med["write_overlay"]),
+            ("the rest (MI before/after, start, interpreter exit)", other)]
+    lines = ["| step | median s |", "| --- | ---: |"]
+    lines += [f"| {name} | {value:.2f} |" for name, value in rows]
+    ratio = med["wall"] / med["register"]
+    lines += ["", f"Ratio whole command / registration: **{ratio:.1f}×** (ratio of the "
+              f"medians; median of the {len(ratios)} per-run ratios "
+              f"{statistics.median(ratios):.1f}×, range {min(ratios):.1f}–{max(ratios):.1f}×); "
+              f"target ≤ {TARGET_RATIO}× — " + ("met." if ratio <= TARGET_RATIO else "not met."),
+              "", f"{len(commands)} alternated runs of each, load average "
+              f"{os.getloadavg()[0]:.1f} at the end (2 shared cores)."]
+    return "\n".join(lines)
+
+
+def write(text: str) -> None:
+    path = ROOT / "docs" / "PERFORMANCE.md"
+    doc = path.read_text()
+    if BEGIN not in doc:
+        raise SystemExit(f"{path} has no {BEGIN} marker")
+    head, rest = doc.split(BEGIN, 1)
+    path.write_text(f"{head}{BEGIN}\n{text}\n{END}{rest.split(END, 1)[1]}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--write", action="store_true", help="update docs/PERFORMANCE.md")
+    args = parser.parse_args()
+    text = table(*measure(args.repeats))
+    print(text)
+    if args.write:
+        write(text)
+
+
+if __name__ == "__main__":
+    main()
