@@ -79,7 +79,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.groups import Rn, by_name, from_repr
-from liegeo.groups._kernels import _det
+from liegeo.groups._kernels_shared import _det
 from liegeo.groups.base import Array, LieGroup
 from liegeo.history import (
     IterationRecord,

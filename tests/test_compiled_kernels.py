@@ -1,4 +1,4 @@
-"""The compiled (numba) small-matrix kernels of liegeo/groups/_kernels.py against
+"""The compiled (numba) small-matrix kernels of liegeo/groups/_kernels_*.py against
 independent references: scipy.linalg.expm / logm / solve / polar, numpy's LAPACK det,
 scipy's Rotation, and the optimality condition of the nearest SL(n) element.
 
@@ -14,7 +14,9 @@ import pytest
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from liegeo.groups import _kernels as K
+from liegeo.groups import _kernels_rotations as KR
+from liegeo.groups import _kernels_shared as KS
+from liegeo.groups import _kernels_special_linear as K
 
 NS = (2, 3, 4)
 
@@ -87,16 +89,16 @@ def test_left_divide_and_det_match_lapack(n):
     a = rng.standard_normal((6, n, n)) + 3 * np.eye(n)
     b = rng.standard_normal((6, n, n))
     # Partial pivoting on well-conditioned systems: ~κ·ε; 1e-13 relative is loose.
-    assert _rel(K._left_divide(a, b), np.linalg.solve(a, b)) <= 1e-13
-    assert _rel(K._left_divide(a[0], b), np.linalg.solve(a[0], b)) <= 1e-13     # broadcast a
-    assert _rel(K._left_divide(a, b[0]), np.linalg.solve(a, b[0])) <= 1e-13     # broadcast b
+    assert _rel(KS._left_divide(a, b), np.linalg.solve(a, b)) <= 1e-13
+    assert _rel(KS._left_divide(a[0], b), np.linalg.solve(a[0], b)) <= 1e-13     # broadcast a
+    assert _rel(KS._left_divide(a, b[0]), np.linalg.solve(a, b[0])) <= 1e-13     # broadcast b
     c = rng.standard_normal((2, 1, n, n)) + 3 * np.eye(n)
     d = rng.standard_normal((1, 3, n, n))
-    assert K._left_divide(c, d).shape == (2, 3, n, n)
-    assert _rel(K._left_divide(c, d), np.linalg.solve(c, d)) <= 1e-13
+    assert KS._left_divide(c, d).shape == (2, 3, n, n)
+    assert _rel(KS._left_divide(c, d), np.linalg.solve(c, d)) <= 1e-13
     for m in a:
-        assert abs(K._det(m) - np.linalg.det(m)) <= 1e-13 * abs(np.linalg.det(m))
-    assert K._det(np.ones((n, n))) == 0.0                 # exactly singular: a zero pivot
+        assert abs(KS._det(m) - np.linalg.det(m)) <= 1e-13 * abs(np.linalg.det(m))
+    assert KS._det(np.ones((n, n))) == 0.0                 # exactly singular: a zero pivot
 
 
 @pytest.mark.parametrize("n", (2, 3))
@@ -135,11 +137,11 @@ def test_projection_onto_so3_matches_scipy_align_vectors():
     M = np.concatenate([rng.standard_normal((20, 3, 3)),
                         Rotation.random(5, random_state=1).as_matrix() @ np.diag([3.0, 2.0, -1.0])])
     # (det < 0 with distinct singular values: the nearest rotation is unique)
-    R = K._project_so(M)
+    R = KR._project_so(M)
     for m, r in zip(M, R, strict=True):
         ref = Rotation.align_vectors(m.T, np.eye(3))[0].as_matrix()
         np.testing.assert_allclose(r, ref, rtol=0, atol=1e-12)     # SVD-accurate, κ-free
-    np.testing.assert_array_equal(K._project_so(M[3]), R[3])
+    np.testing.assert_array_equal(KR._project_so(M[3]), R[3])
 
 
 @pytest.mark.parametrize("n", (2, 3, 4))
@@ -148,7 +150,7 @@ def test_projection_onto_so_matches_the_polar_factor(n):
     rng = np.random.default_rng(60 + n)
     M = rng.standard_normal((10, n, n))
     M[np.linalg.det(M) < 0, 0] *= -1.0
-    for m, r in zip(M, K._project_so(M), strict=True):
+    for m, r in zip(M, KR._project_so(M), strict=True):
         np.testing.assert_allclose(r, scipy.linalg.polar(m)[0], rtol=0, atol=1e-12)
 
 
@@ -159,30 +161,30 @@ def test_so3_exp_log_match_scipy_rotation_at_the_edges():
     w = np.concatenate([np.zeros((1, 3)), 1e-300 * axes[:2], 1e-9 * axes[:2],
                         rng.standard_normal((40, 3)) * 1.5, (np.pi - 1e-6) * axes])
     w = w[np.linalg.norm(w, axis=1) <= np.pi - 1e-7]
-    np.testing.assert_allclose(K._exp_so3(w), Rotation.from_rotvec(w).as_matrix(),
+    np.testing.assert_allclose(KR._exp_so3(w), Rotation.from_rotvec(w).as_matrix(),
                                rtol=0, atol=1e-14)     # Rodrigues, half-angle: a few ulp
     R = Rotation.from_rotvec(w).as_matrix()
     # log: 1e-12 (issue 11; ~1e-15 measured) away from π, where the angle is well-posed
-    np.testing.assert_allclose(K._log_so3(R), Rotation.from_matrix(R).as_rotvec(),
+    np.testing.assert_allclose(KR._log_so3(R), Rotation.from_matrix(R).as_rotvec(),
                                rtol=0, atol=1e-12)
     # exactly π: ±π·axis, the pivot's component positive
     Rpi = 2.0 * axes[:, :, None] * axes[:, None, :] - np.eye(3)
-    v = K._log_so3(Rpi)
+    v = KR._log_so3(Rpi)
     np.testing.assert_allclose(np.linalg.norm(v, axis=1), np.pi, rtol=0, atol=1e-12)
     np.testing.assert_allclose(np.abs(v), np.pi * np.abs(axes), rtol=0, atol=1e-7)
-    np.testing.assert_array_equal(K._exp_so3(w[:1]), K._exp_so3(w[0])[None])
-    np.testing.assert_array_equal(K._log_so3(R)[9], K._log_so3(R[9]))
-    assert K._exp_so3(np.zeros((2, 0, 3))).shape == (2, 0, 3, 3)
+    np.testing.assert_array_equal(KR._exp_so3(w[:1]), KR._exp_so3(w[0])[None])
+    np.testing.assert_array_equal(KR._log_so3(R)[9], KR._log_so3(R[9]))
+    assert KR._exp_so3(np.zeros((2, 0, 3))).shape == (2, 0, 3, 3)
 
 
 def test_so2_exp_matches_complex_exponential():
     theta = np.linspace(-7.0, 7.0, 29)[:, None]
     z = np.exp(1j * theta[:, 0])
-    R = K._exp_so2(theta)
+    R = KR._exp_so2(theta)
     np.testing.assert_allclose(R[:, 0, 0], z.real, rtol=0, atol=4e-16)
     np.testing.assert_allclose(R[:, 1, 0], z.imag, rtol=0, atol=4e-16)
     np.testing.assert_array_equal(R[:, 0, 1], -R[:, 1, 0])
-    assert K._exp_so2(np.array([0.3])).shape == (2, 2)
+    assert KR._exp_so2(np.array([0.3])).shape == (2, 2)
 
 
 def test_rigid3_curve_is_exp_at_of_t_log_at():

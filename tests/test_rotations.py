@@ -15,7 +15,7 @@ from scipy.optimize import minimize, minimize_scalar
 from scipy.spatial.transform import Rotation, Slerp
 
 from liegeo import SO2, SO3, NotInGroupError
-from liegeo.groups import _kernels as rot
+from liegeo.groups import _kernels_rotations as rot
 
 SO3_ = SO3()
 SO2_ = SO2()

@@ -185,7 +185,9 @@ MUTANTS = [
 #: vocab/edges merges): ``id → [(file, original, mutated), ...]``. The runner
 #: uses the first of the mutant's own snippet and these that occurs exactly
 #: once, so one list serves the branch and the merged code.
-_K = "liegeo/groups/_kernels.py"
+_KR = "liegeo/groups/_kernels_rotations.py"
+_KG = "liegeo/groups/_kernels_rigid.py"
+_KL = "liegeo/groups/_kernels_special_linear.py"
 _N = "liegeo/nelder_mead.py"
 VARIANTS = {
     "nm-expand-alpha": [(_N, "np.array([-a, -(a * g), -(a * b), b])",
@@ -201,22 +203,22 @@ VARIANTS = {
     "nm-reflect-accept-tie": [(_N, "elif f_r < f_n:", "elif f_r <= f_n:")],
     "nm-inside-accept-tie": [(_N, "if f_ic < f_w:", "if f_ic <= f_w:")],
     "nm-centroid-all-vertices": [(_N, "c = g.mean(X[:-1])", "c = g.mean(X)")],
-    "so3-log-sign-branch-one": [(_K, "x, y, z, s = (-c for c in q) if q[3] < 0.0 else q",
+    "so3-log-sign-branch-one": [(_KR, "x, y, z, s = (-c for c in q) if q[3] < 0.0 else q",
                                  "x, y, z, s = q"),
                                 # the compiled kernel: one element's formula for every batch
-                                (_K, "    if s < 0.0:\n        x, y, z, s = -x, -y, -z, -s\n",
+                                (_KR, "    if s < 0.0:\n        x, y, z, s = -x, -y, -z, -s\n",
                                  "")],
-    "so3-log-sign-branch-many": [(_K, "q = np.where(q[..., 3:] < 0.0, -q, q)",
+    "so3-log-sign-branch-many": [(_KR, "q = np.where(q[..., 3:] < 0.0, -q, q)",
                                   "q = np.where(q[..., 3:] > 0.0, -q, q)"),
-                                 (_K, "    if s < 0.0:\n        x, y, z, s = -x, -y, -z, -s\n",
+                                 (_KR, "    if s < 0.0:\n        x, y, z, s = -x, -y, -z, -s\n",
                                   "    if s > 0.0:\n        x, y, z, s = -x, -y, -z, -s\n")],
-    "so2-log-half-turn": [(_K, "np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]) + 0.0,",
+    "so2-log-half-turn": [(_KR, "np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]) + 0.0,",
                            "np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]),")],
-    "se2-vinv-sign": [(_K, "[..., None] * p - h[..., None] * Jp",
+    "se2-vinv-sign": [(_KG, "[..., None] * p - h[..., None] * Jp",
                        "[..., None] * p + h[..., None] * Jp")],
-    "sl2-exp-series-coefficient": [(_K, "1.0 + d * (1 / 2 + d * (1 / 24 + d / 720))",
+    "sl2-exp-series-coefficient": [(_KL, "1.0 + d * (1 / 2 + d * (1 / 24 + d / 720))",
                                     "1.0 + d * (1 / 2 + d * (1 / 12 + d / 720))"),
-                                   (_K, "1.0 + d * (1.0 / 2.0 + d * (1.0 / 24.0 + d / 720.0))",
+                                   (_KL, "1.0 + d * (1.0 / 2.0 + d * (1.0 / 24.0 + d / 720.0))",
                                     "1.0 + d * (1.0 / 2.0 + d * (1.0 / 12.0 + d / 720.0))")],
     "register-init-not-scaled": [("liegeo/registration.py",
                                   "m = _scale(d, 1.0 / self.L) @ m @ self.S", "m = m")],

@@ -32,21 +32,25 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
-from liegeo.groups._kernels import (
+from liegeo.groups._kernels_rigid import (
     TAYLOR_ANGLE,  # noqa: F401  (re-exported: tests read the switch angle)
-    _hat_so2,
-    _hat_so3,
     _rigid2_curve,
     _rigid2_log_at,
     _rigid3_curve,
     _rigid3_log_at,
-    _swap,
     _V_inv_se2,
     _V_inv_se3,
     _V_se2,
     _V_se3,
+)
+from liegeo.groups._kernels_rotations import (
+    _hat_so2,
+    _hat_so3,
     _vee_so2,
     _vee_so3,
+)
+from liegeo.groups._kernels_shared import (
+    _swap,
 )
 from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng, fast_members
 from liegeo.groups.rotations import (
@@ -192,8 +196,8 @@ class _SpecialEuclidean(LieGroup):
     def log_at(self, base: ArrayLike, x: ArrayLike) -> Array:
         """Inverse of :meth:`exp_at`: ``(log(R_baseᵀ R_x), p_x − p_base)``.
 
-        One compiled call (``_log_at_many``: :func:`_kernels._rigid2_log_at`,
-        :func:`_kernels._rigid3_log_at`) for one ``base`` and ``x`` ``(n+1, n+1)`` or
+        One compiled call (``_log_at_many``: :func:`_kernels_rigid._rigid2_log_at`,
+        :func:`_kernels_rigid._rigid3_log_at`) for one ``base`` and ``x`` ``(n+1, n+1)`` or
         ``(B, n+1, n+1)`` (the optimiser's edges); the composition of the rotation log
         and the translation difference otherwise.
         """
@@ -211,8 +215,8 @@ class _SpecialEuclidean(LieGroup):
         """``exp_at(a, t · log_at(a, b))`` (the base class's curve; module docstring).
 
         For one ``a`` and ``b`` and ``t`` of at most one axis (the optimiser's trial
-        points) one compiled call (``_curve_many``: :func:`_kernels._rigid2_curve`,
-        :func:`_kernels._rigid3_curve`); otherwise the base class's composition of
+        points) one compiled call (``_curve_many``: :func:`_kernels_rigid._rigid2_curve`,
+        :func:`_kernels_rigid._rigid3_curve`); otherwise the base class's composition of
         :meth:`log_at` and :meth:`exp_at`.
         """
         t = np.asarray(t, dtype=float)

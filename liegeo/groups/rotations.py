@@ -37,19 +37,21 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
-from liegeo.groups._kernels import (  # noqa: F401  (re-exported for similarity.py)
+from liegeo.groups._kernels_rotations import (
     _exp_so2,
     _exp_so3,
     _hat_so2,
     _hat_so3,
     _log_so2,
     _log_so3,
-    _norm3,
     _project_so,
-    _sinc,
-    _swap,
     _vee_so2,
     _vee_so3,
+)
+from liegeo.groups._kernels_shared import (  # noqa: F401  (re-exported for similarity.py)
+    _norm3,
+    _sinc,
+    _swap,
 )
 from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng, fast_members
 

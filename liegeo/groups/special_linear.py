@@ -34,7 +34,7 @@ Numerics
 --------
 * SL(2) ``exp``: the closed form (19) with ``X² = δ I``, ``δ = −det X``; the
   cosh/cos coefficients switch to their Taylor series for ``|δ| < 1e-4``.
-* SL(2) ``log``: its analytic inverse (MATH.md §2, :func:`_kernels._log_2x2`): with
+* SL(2) ``log``: its analytic inverse (MATH.md §2, :func:`_kernels_special_linear._log_2x2`): with
   ``A = cI + N`` and the discriminant ``q = h² + u l`` taken from the entries (not
   ``c² − 1`` from the trace, which loses sin² near a half turn),
   ``log A = f N``, ``f = atan2(√−q, c)/√−q`` or ``atanh(√q/c)/√q``. A real log
@@ -48,13 +48,13 @@ Numerics
   the optimiser's case, it is all there is, and ``log(a⁻¹ b)`` is one compiled
   call with the solve); where a root fails (an
   eigenvalue pair near −1: rotations by ≈ π and their conjugates) the real
-  Schur form and the closed-form 2×2 log (:func:`_kernels._logm_schur3`). A
+  Schur form and the closed-form 2×2 log (:func:`_kernels_special_linear._logm_schur3`). A
   rotation by exactly π gets the real log ±π·axis; a matrix without any real
   logarithm (distinct negative eigenvalues, a negative Jordan block) raises
   :class:`NoRealLogError` with that reason. Backward error ≤ 1e-10 relative
   (measured ~1e-15) up to π − 1e-9 (tests/test_group_edges.py, against scipy).
 * ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly, compiled
-  (SVD and root finding); see :func:`_kernels._nearest_unimodular_diagonal`.
+  (SVD and root finding); see :func:`_kernels_special_linear._nearest_unimodular_diagonal`.
   ``method="normalize"`` is (24)–(25).
 * ``check``: ``|det − 1| ≤ tol · max(1, ‖A‖_F ‖cof A‖_F / n)``, relative to the
   entries (see :meth:`_SpecialLinear.check`).
@@ -72,7 +72,21 @@ import scipy.optimize
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NoRealLogError
-from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
+from liegeo.groups._kernels_rotations import (  # noqa: F401  (constants re-exported)
+    _exp_so3,
+    _hat_so3,
+    _log_so3,
+    _vee_so3,
+)
+from liegeo.groups._kernels_shared import (
+    _batch3,
+    _broadcast3,
+    _fro,
+    _left_divide,
+    _solve_many,
+    _swap,
+)
+from liegeo.groups._kernels_special_linear import (  # noqa: F401  (constants re-exported)
     _TAYLOR,
     DB_MAXITER,
     DB_TOL,
@@ -80,25 +94,15 @@ from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
     ISS_RADIUS,
     NEG_SCALAR_TOL,
     SQRT_RESIDUAL_TOL,
-    _batch3,
-    _broadcast3,
     _curve_points,
     _curve_sl2,
     _exp_sl2,
-    _exp_so3,
     _expm,
-    _fro,
-    _hat_so3,
-    _left_divide,
     _log_quotient_many,
     _log_quotient_sl2_many,
     _log_sl2,
-    _log_so3,
     _logm_real,
     _project_sl_many,
-    _solve_many,
-    _swap,
-    _vee_so3,
 )
 from liegeo.groups.base import CHECK_TOL, Array, LieGroup, fast_members
 from liegeo.groups.rotations import _check_points
