@@ -1,4 +1,4 @@
-"""Off-centre crops: register from each start of liegeo.initialise, and by default.
+"""Off-centre crops: register from each start of liegeo.registration.start, and by default.
 
 2-D: for seeds 0 and 1, six random crops (55–85 % of the size, anywhere) of the CT
 slice (256×256 block means of pydicom's head CT, 0.862 mm) and of the MNI T1
@@ -38,7 +38,7 @@ from liegeo import data, register
 from liegeo.data import _block_mean
 from liegeo.errors import WrongOptimumWarning
 from liegeo.image import Image
-from liegeo.initialise import initial_transform
+from liegeo.registration.start import initial_transform
 
 #: The default start before the "shift" grid (``register(init=...)``), compared.
 OLD_DEFAULT = ("identity", "moments")

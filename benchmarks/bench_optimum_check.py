@@ -26,9 +26,9 @@ import numpy as np
 from bench_initialise import crop_cases, crop_cases_3d  # the same crops (run from benchmarks/)
 
 from liegeo import data, register, warp
-from liegeo import registration as R
 from liegeo.errors import WrongOptimumWarning
 from liegeo.image import Image
+from liegeo.registration import check
 
 
 def _moved(F, T):
@@ -44,7 +44,7 @@ def cost() -> None:
              ("MNI slice 1 mm SE2", data.mri_t1("slice", 1), T2, "SE2"),
              ("MNI crop SE3", data.mri_t1("crop", 1), T3, "SE3"),
              ("MNI 2 mm volume SE3", data.mri_t1("volume", 2), T3, "SE3")]
-    check = R._wrong_optimum
+    wrong_optimum = check._wrong_optimum
     for name, F, T, g in cases:
         M = _moved(F, T)
         register(F, M, g, progress=False, check_optimum=False)          # warm-up
@@ -52,14 +52,14 @@ def cost() -> None:
 
         def timed(problem, x, spent=spent):
             t0 = time.perf_counter()
-            out = check(problem, x)
+            out = wrong_optimum(problem, x)
             spent.append(time.perf_counter() - t0)
             return out
 
-        R._wrong_optimum = timed
+        check._wrong_optimum = timed
         for _ in range(7):
             register(F, M, g, progress=False)
-        R._wrong_optimum = check
+        check._wrong_optimum = wrong_optimum
         off = min(register(F, M, g, progress=False, check_optimum=False).seconds
                   for _ in range(7))
         print(f"{name}: register {off:.3f} s (check off), check {1e3 * min(spent):.0f} ms "
@@ -68,7 +68,7 @@ def cost() -> None:
 
 def _gains():
     """Record, per registration, how far each check grid beats the result (NMI ×4)."""
-    found, scores = [], R._optimum_scores
+    found, scores = [], check._optimum_scores
 
     def recorded(problem, x):
         here, grids = scores(problem, x)
@@ -93,7 +93,7 @@ def crops(init, cases, group) -> None:
     table = {(ok, w): 0 for ok in (True, False) for w in (True, False)}
     table["again"] = 0
     found, recorded = _gains()
-    scores, R._optimum_scores = R._optimum_scores, recorded
+    scores, check._optimum_scores = check._optimum_scores, recorded
     d = int(group[-1])
     try:
         for name, mz, ms, F, M, t in cases:
@@ -115,7 +115,7 @@ def crops(init, cases, group) -> None:
             print(f"{name} crop {mz} at {ms}: {'ok' if ok else 'WRONG'} {err:5.1f} mm, "
                   f"{'warned' if warned else 'silent'}, gains: {gains}{again}", flush=True)
     finally:
-        R._optimum_scores = scores
+        check._optimum_scores = scores
     print(f"init={init}: right & silent {table[True, False]}, right & warned "
           f"{table[True, True]}, wrong & warned {table[False, True]}, wrong & silent "
           f"{table[False, False]}; wrong & warned, then right when registered again from "

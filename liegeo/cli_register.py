@@ -40,7 +40,7 @@ import numpy as np
 
 from liegeo.image import Image
 from liegeo.registration import COARSE_BINS, DEFAULT_SAMPLES, FINEST_BINS
-from liegeo.sampling import DEFAULT_FINEST_SAMPLES, FINEST_SAMPLES
+from liegeo.registration.sampling import DEFAULT_FINEST_SAMPLES, FINEST_SAMPLES
 
 #: Where the results go without ``--out``.
 DEFAULT_OUT = "registration-output"
@@ -231,8 +231,8 @@ def _load(path: str, role: str) -> Image:
 def _start_transform(fixed: Image, moving: Image, how: str) -> np.ndarray:
     """The start matrix (centred coordinates) for ``--init``: from the files' geometry
     (:func:`liegeo.world.scanner_start`) or from the contents
-    (:func:`liegeo.initialise.initial_transform`)."""
-    from liegeo.initialise import initial_transform
+    (:func:`liegeo.registration.start.initial_transform`)."""
+    from liegeo.registration.start import initial_transform
     from liegeo.world import scanner_start
 
     try:

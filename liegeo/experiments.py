@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.groups.base import LieGroup
 from liegeo.nelder_mead import nelder_mead
-from liegeo.sampling import DEFAULT_FINEST_SAMPLES, finest_mask
+from liegeo.registration.sampling import DEFAULT_FINEST_SAMPLES, finest_mask
 
 #: The two methods compared, in table order.
 METHODS = ("geometric", "local")
@@ -382,7 +382,8 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
     bins, order, sampling, seed, steps, xtol_mm, maxiter, histogram, finest_samples
         As in :func:`liegeo.register` at its finest level (``bins`` default its
         ``FINEST_BINS``, ``xtol_mm`` its ``XTOL_MM``, ``histogram`` its
-        ``DEFAULT_HISTOGRAM``; ``finest_samples``: :func:`liegeo.sampling.finest_mask`).
+        ``DEFAULT_HISTOGRAM``; ``finest_samples``:
+        :func:`liegeo.registration.sampling.finest_mask`).
 
     Returns
     -------

@@ -173,7 +173,7 @@ def scanner_start(fixed: Image, moving: Image, how: str = "centre") -> NDArray[n
     """A start transform (centred coordinates) from the scanner geometry of both images.
 
     Starts from the images' contents (centre of mass, moments, a coarse search) are
-    :func:`liegeo.initialise.initial_transform`'s; this one reads only the files' geometry.
+    :func:`liegeo.registration.start.initial_transform`'s; this one reads only the files' geometry.
 
     Parameters
     ----------

@@ -1,8 +1,8 @@
-"""No function body in liegeo/ is longer than 80 lines (issue 11).
+"""No function body in liegeo/ is longer than 80 lines (the project's rule).
 
-A function is counted as issue 11 counts it ("``register`` (151 lines)"): from
-its ``def`` to its last line, signature and docstring included. Every module
-of liegeo/ is checked, ``nelder_mead.py`` and ``liegeo/groups/`` included.
+A function is counted from its ``def`` to its last line, signature and docstring
+included. Every module of liegeo/ is checked, ``nelder_mead.py`` and ``liegeo/groups/``
+included.
 """
 
 import ast
@@ -44,8 +44,8 @@ MODULES = sorted(ROOT.rglob("*.py"))
 
 def test_every_module_is_checked():
     names = {str(p.relative_to(ROOT)) for p in MODULES}
-    assert {"nelder_mead.py", "groups/_kernels.py", "groups/similarity.py",
-            "history.py", "registration.py"} <= names
+    assert {"nelder_mead.py", "groups/_kernels_special_linear.py", "groups/similarity.py",
+            "history.py", "registration/api.py"} <= names
 
 
 @pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(ROOT)) for p in MODULES])

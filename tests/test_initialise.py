@@ -1,4 +1,4 @@
-"""Start transforms from the images alone (liegeo.initialise), checked against known truth.
+"""Start transforms from the images alone (liegeo.registration.start), checked against known truth.
 
 Every expected value here is built from how the test images were made
 (known placements, known crops, known rotations), or from
@@ -13,7 +13,8 @@ from scipy.spatial.transform import Rotation
 from liegeo import data, register, warp
 from liegeo.data import _block_mean
 from liegeo.image import Image, NonFiniteVoxelsWarning
-from liegeo.initialise import (
+from liegeo.registration import rms_radius
+from liegeo.registration.start import (
     HOW,
     SHIFT_STEPS,
     foreground,
@@ -22,7 +23,6 @@ from liegeo.initialise import (
     mass_threshold,
     principal_axis_rotations,
 )
-from liegeo.registration import rms_radius
 
 #: Accuracy asked of a registration that was captured: its own stopping
 #: diameter is 0.005 mm and the CT/MRI cases here end within ~0.04 mm and
@@ -142,7 +142,7 @@ def test_plain_register_misses_the_minus_80_degree_case_the_moments_start_catche
     F = _mri_slice_padded()
     truth = _rigid(_rot2(-80), [6.0, -9.0])
     M = Image(warp(F, np.linalg.inv(truth), fill=0.0)[0].array, F.spacing, "moving")
-    # from the identity (register's default start is now the moments', issue 12)
+    # from the identity (register's default start is now the moments')
     angle, _ = _errors(register(F, M, "SE2", init="identity", progress=False).matrix, truth)
     assert angle > 30.0                                       # measured: 87.7° off
 
@@ -184,7 +184,7 @@ def test_off_centre_crop_plain_register_lands_wrong_and_the_moments_start_recove
     from liegeo.errors import WrongOptimumWarning
 
     # plain-bin MI (histogram="plain"): from the identity it lands 19.5 mm off; the default
-    # Parzen MI recovers this crop from the identity too (0.009 mm, issue 12 §6b)
+    # Parzen MI recovers this crop from the identity too (0.009 mm, docs/PERFORMANCE.md §6b)
     with pytest.warns(WrongOptimumWarning, match="no rotation"):          # and says so
         plain = register(F, M, "SE2", init="identity", progress=False,
                          histogram="plain").matrix
@@ -270,14 +270,14 @@ def test_shift_start_is_within_a_grid_cell_of_the_crop_s_translation(source, sta
 
 @pytest.mark.parametrize("source, start, size", HARD_CROPS)
 def test_refine_translation_climbs_towards_the_crop_s_translation(source, start, size):
-    from liegeo.initialise import (
+    from liegeo.registration import downsample
+    from liegeo.registration.start import (
         SHIFT_FACTOR,
         SHIFT_SAMPLES,
         coarse_factor,
         coarse_mi,
         refine_translation,
     )
-    from liegeo.registration import downsample
 
     a, s = _ct_256() if source == "ct" else (data.mri_t1("slice", 1).array, 1.0)
     F, M, truth = _crop_case(a, s, start, size)

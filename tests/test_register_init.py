@@ -2,7 +2,7 @@
 
 Expected values come from how the images were made (known rotations,
 placements) or from scipy (``ndimage.center_of_mass``), not from the code
-under test; ``initial_transform`` is liegeo.initialise's own public function,
+under test; ``initial_transform`` is liegeo.registration.start's own public function,
 tested against known truth in tests/test_initialise.py, and here only the
 wiring of ``register`` to it is checked.
 """
@@ -13,8 +13,8 @@ from scipy import ndimage
 
 from liegeo import data, register, warp
 from liegeo.image import Image
-from liegeo.initialise import HOW, image_moments, initial_transform
 from liegeo.registration import DEFAULT_INIT
+from liegeo.registration.start import HOW, image_moments, initial_transform
 
 
 def _rot2(deg):

@@ -91,7 +91,7 @@ def test_every_level_uses_the_estimator_asked_for(ct_case, histogram, monkeypatc
 
     from liegeo.registration import DEFAULT_HISTOGRAM
 
-    module = sys.modules["liegeo.registration"]
+    module = sys.modules["liegeo.registration.problem"]   # where the MI is built
     built = []
     real = module.MutualInformation
 
@@ -116,7 +116,7 @@ def test_every_level_uses_the_bins_asked_for_and_the_runs_record_them(ct_case, m
     from liegeo.registration import COARSE_BINS, FINEST_BINS
 
     assert COARSE_BINS == 32 and FINEST_BINS == {2: 32, 3: 96}    # as the comment says
-    module = sys.modules["liegeo.registration"]
+    module = sys.modules["liegeo.registration.problem"]   # where the MI is built
     built = []
     real = module.MutualInformation
 
@@ -168,9 +168,9 @@ def test_the_finest_level_samples_what_finest_samples_asks_under_the_default_sta
     # coarse level samples as before: every voxel, or the mask. None: the default.
     import sys
 
-    from liegeo.initialise import foreground as carries_mass
+    from liegeo.registration.start import foreground as carries_mass
 
-    module = sys.modules["liegeo.registration"]
+    module = sys.modules["liegeo.registration.problem"]   # where the MI is built
     masks = {}
     real = module.MutualInformation
 
@@ -205,8 +205,8 @@ def test_the_finest_level_samples_what_finest_samples_asks_under_the_default_sta
 
 def test_finest_samples_keep_the_foreground_when_the_edges_would_be_too_few(ct_case):
     # 2¹⁴ samples on the 201×201 CT slice: twice that is more than its foreground.
-    from liegeo.initialise import foreground as carries_mass
-    from liegeo.sampling import finest_mask
+    from liegeo.registration.sampling import finest_mask
+    from liegeo.registration.start import foreground as carries_mass
 
     fixed, _, _ = ct_case
     head = carries_mass(fixed)
@@ -221,8 +221,8 @@ def test_finest_samples_keep_the_foreground_when_the_edges_would_be_too_few(ct_c
 
 def test_a_mask_with_no_foreground_is_sampled_as_given(ct_case):
     # A mask over background only: the finest level falls back to the mask itself.
-    from liegeo.initialise import foreground as carries_mass
-    from liegeo.sampling import finest_mask
+    from liegeo.registration.sampling import finest_mask
+    from liegeo.registration.start import foreground as carries_mass
 
     fixed, _, _ = ct_case
     background = ~carries_mass(fixed)
@@ -276,7 +276,7 @@ def test_ct_rigid_plus_sl_with_stretch_and_shear(method):
 
 
 def test_any_registered_group_of_the_image_dimension_is_accepted_by_name_or_instance():
-    # SO(2) has no special case in registration.py: it is found in the registry and
+    # SO(2) has no special case in liegeo/registration/: it is found in the registry and
     # handled through its vocabulary (space_dim, matrix, from_matrix) only
     fixed, moving, truth = make_case(data.ct_head(), rigid_2d(4.0, 0.0, 0.0))
     for group in ("SO2", SO2(), SO2):

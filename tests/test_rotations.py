@@ -20,7 +20,7 @@ from liegeo.groups import _kernels_rotations as rot
 SO3_ = SO3()
 SO2_ = SO2()
 
-#: Angles the issue names, up to and including π.
+#: Angles near 0 and π, where the log is delicate, up to and including π.
 ANGLES = [0.0, 1e-12, 1e-8, 1e-4, 1.0, np.pi - 1e-4, np.pi - 1e-8, np.pi - 1e-12, np.pi]
 
 
@@ -68,7 +68,7 @@ def test_log_at_exactly_pi_is_deterministic():
     # π·(a with rounding ~1e-16): 1e-15 covers π·eps·few.
     np.testing.assert_allclose(SO3_.log(R), expected, rtol=0, atol=1e-15)
     np.testing.assert_allclose([SO3_.log(r) for r in R], expected, rtol=0, atol=1e-15)
-    assert fro(SO3_.exp(SO3_.log(R)) - R).max() <= 1e-14   # issue requirement
+    assert fro(SO3_.exp(SO3_.log(R)) - R).max() <= 1e-14   # the accuracy asked of exp∘log
     # The classic trace-based formula would divide by sin π = 0 here.
     half_turn_z = np.diag([-1.0, -1.0, 1.0])
     np.testing.assert_array_equal(SO3_.log(half_turn_z), [0.0, 0.0, np.pi])
@@ -272,7 +272,7 @@ def test_ten_thousand_compositions_stay_on_the_group_when_projected_as_documente
     assert 0.0 < drift < 1e-12            # documented: ~k·1e-16 without projection
     reference = np.prod(Rotation.from_rotvec(w)).as_matrix()  # quaternion products
     for P in (SO3_.project(P_end), P_every):
-        assert fro(P.T @ P - np.eye(3)) <= 1e-12            # issue requirement
+        assert fro(P.T @ P - np.eye(3)) <= 1e-12            # the accuracy asked of the projection
         assert abs(np.linalg.det(P) - 1.0) <= 1e-12
         # Same product: 10⁴ roundings of ~1e-16 in each chain, ~1e-14 apart.
         assert SO3_.distance(P, reference) < 1e-12

@@ -1,9 +1,10 @@
-"""liegeo.sampling: the gradient, the steeper part of a region, the finest level's voxels."""
+"""liegeo.registration.sampling: the gradient, the steeper part of a region, the finest
+level's voxels."""
 import numpy as np
 import pytest
 
 from liegeo.image import Image
-from liegeo.sampling import check_finest_samples, squared_gradient, steeper_part
+from liegeo.registration.sampling import check_finest_samples, squared_gradient, steeper_part
 
 
 def test_squared_gradient_is_exact_on_a_quadratic_inside_and_one_sided_at_the_ends():

@@ -3,14 +3,13 @@
 Each mutant is ``(id, file, original, mutated, tests, note)``: ``original`` must
 occur exactly once in ``file`` (else the mutant is reported "stale" and not
 counted — the code moved on); ``tests`` are the test files run against it.
-``ISSUE_14`` marks the survivors listed in issue 14 (other helpers add the
-tests that catch them).
+``ISSUE_14`` marks the mutants that survived the suite when it was first run
+(◆ in docs/MUTATION.md); tests were added to catch them.
 """
 
 # test_nelder_mead_geometric.py is left out: 140 s a run on 2 shared cores
 NM = ["tests/test_nelder_mead_trial_points.py", "tests/test_nelder_mead_scipy_parity.py"]
-# (test files missing from the tree are dropped: the property tests are
-# test_group_properties_*.py on this branch, test_group_laws.py after the merge)
+# (test files missing from the tree are dropped)
 GROUPS3 = ["tests/test_rotations.py", "tests/test_group_laws.py",
            "tests/test_group_laws.py"]
 RIGID = ["tests/test_rigid.py", "tests/test_group_laws.py", "tests/test_group_laws.py"]
@@ -23,7 +22,7 @@ REG = ["tests/test_registration.py"]
 HIST = ["tests/test_history.py", "tests/test_nelder_mead_robustness.py"]
 INIT = ["tests/test_initialise.py"]
 
-#: Ids of the survivors named in issue 14.
+#: Ids of the first run's survivors (◆ in docs/MUTATION.md).
 ISSUE_14 = {"nm-expand-alpha", "nm-outside-contraction-alpha", "nm-inside-contraction-alpha",
             "dicom-row-col-swapped", "rms-radius-n2", "downsample-even-floor",
             "save-drops-restarts", "load-centroid-from-simplex", "intensity-range-ignores-valid",
@@ -121,24 +120,24 @@ MUTANTS = [
     ("to-matrix-order", "liegeo/warp.py",
      "            out = out @ m\n", "            out = m @ out\n", WARP,
      "chain composed in the wrong order"),
-    ("rms-radius-n2", "liegeo/registration.py",
+    ("rms-radius-n2", "liegeo/registration/pyramid.py",
      "((n * n - 1) / 12.0) * s * s", "((n * n) / 12.0) * s * s", REG,
      "RMS radius of a continuum, not of the voxel centres"),
-    ("downsample-even-floor", "liegeo/registration.py",
+    ("downsample-even-floor", "liegeo/registration/pyramid.py",
      "start = ((n - 1) - (m - 1) * factor) / 2", "start = ((n - 1) - (m - 1) * factor) // 2",
      REG, "coarse centres off by half a voxel on even sizes"),
-    ("register-init-not-scaled", "liegeo/registration.py",
+    ("register-init-not-scaled", "liegeo/registration/problem.py",
      "return g.check(S_inv @ init @ S)", "return g.check(init)", REG,
      "init translation taken in search units"),
     # ------------------------------------------------------------ initialisation
-    ("init-translation-direction", "liegeo/initialise.py",
+    ("init-translation-direction", "liegeo/registration/start.py",
      "T[:d, d] = c_moving - R @ c_fixed", "T[:d, d] = c_fixed - R @ c_moving", INIT,
      "start maps moving to fixed (the inverse)"),
-    ("init-moments-no-sign-choice", "liegeo/initialise.py",
+    ("init-moments-no-sign-choice", "liegeo/registration/start.py",
      "        if np.linalg.det(R) > 0:\n            out.append(R)\n",
      "        if np.linalg.det(R) > 0:\n            out.append(R)\n            break\n", INIT,
      "principal axes: only the first proper sign choice tried"),
-    ("init-shift-grid-off-by-one", "liegeo/initialise.py",
+    ("init-shift-grid-off-by-one", "liegeo/registration/start.py",
      "SHIFT_STEPS = {2: 4, 3: 2}", "SHIFT_STEPS = {2: 1, 3: 1}", INIT,
      "the translation-grid start searches a 3×3 grid instead of 9×9"),
     # ------------------------------------------------------------ Parzen MI, the check
@@ -148,11 +147,11 @@ MUTANTS = [
     ("parzen-numpy-no-half-shift", "liegeo/mutual_information.py",
      "bins + 2.0) - 0.5", "bins + 2.0)", ["tests/test_parzen_mi.py"],
      "reference Parzen window centred on the bin edge, not its centre"),
-    ("check-no-half-turn", "liegeo/registration.py",
+    ("check-no-half-turn", "liegeo/registration/check.py",
      "for i, A in enumerate(turns)]", "for i, A in enumerate(turns[:0])]",
      ["tests/test_registration_optimum_check.py"],
      "the wrong-optimum check never tries the result turned by 180°"),
-    # ------------------------------------------------------------ both cores (issue 12)
+    # ------------------------------------------------------------ both cores
     ("fused-interior-cubic-offset", "liegeo/fused_mi.py",
      "values[p] = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,",
      "values[p] = _interior_3d(coeffs, f0, f1 - 1, f2 - 1,", ["tests/test_fused_mi.py"],
@@ -161,30 +160,29 @@ MUTANTS = [
      "    return first + [r for run in rest for r in run]",
      "    return [r for run in rest for r in run] + first", ["tests/test_parallel.py"],
      "in_parallel puts the pool's results before the calling thread's"),
-    # ------------------------------------------------------------ bins, foreground (issue 12)
+    # ------------------------------------------------------------ bins, foreground
     ("fused-outside-counted", "liegeo/fused_mi.py",
      "        if inside[p]:\n", "        if True:\n", ["tests/test_fused_mi.py"],
      "the counting loop counts the samples that mapped outside the moving grid"),
-    ("finest-bins-ignored", "liegeo/registration.py",
+    ("finest-bins-ignored", "liegeo/registration/problem.py",
      "bins=self.finest_bins if finest else self.bins,", "bins=self.bins,", REG,
      "the finest level bins like the coarse ones"),
-    ("finest-foreground-ignored", "liegeo/registration.py",
+    ("finest-foreground-ignored", "liegeo/registration/problem.py",
      "mask=finest_mask(mask, fixed, self.finest_samples, self.sampling) if finest",
      "mask=mask if finest", REG, "the finest level samples every voxel, background included"),
-    ("edges-ignored", "liegeo/sampling.py",
+    ("edges-ignored", "liegeo/registration/sampling.py",
      "    return steeper_part(fixed, narrowed, keep)", "    return narrowed",
      REG + ["tests/test_sampling.py"],
      "finest_samples='edges' samples the whole foreground, flat regions included"),
-    ("edges-floor-ignored", "liegeo/sampling.py",
+    ("edges-floor-ignored", "liegeo/registration/sampling.py",
      "EDGE_FLOOR * sample_count(sampling, total))", "0 * sample_count(sampling, total))",
      REG + ["tests/test_sampling.py"],
      "'edges' narrows even where twice the samples exceed the steeper half"),
 ]
 
-#: The same bugs where the code has since been rewritten (main after the
-#: vocab/edges merges): ``id → [(file, original, mutated), ...]``. The runner
-#: uses the first of the mutant's own snippet and these that occurs exactly
-#: once, so one list serves the branch and the merged code.
+#: The same bugs where the code is written another way (or lives in another file):
+#: ``id → [(file, original, mutated), ...]``. The runner uses the first of the
+#: mutant's own snippet and these that occurs exactly once.
 _KR = "liegeo/groups/_kernels_rotations.py"
 _KG = "liegeo/groups/_kernels_rigid.py"
 _KL = "liegeo/groups/_kernels_special_linear.py"
@@ -220,7 +218,7 @@ VARIANTS = {
                                     "1.0 + d * (1 / 2 + d * (1 / 12 + d / 720))"),
                                    (_KL, "1.0 + d * (1.0 / 2.0 + d * (1.0 / 24.0 + d / 720.0))",
                                     "1.0 + d * (1.0 / 2.0 + d * (1.0 / 12.0 + d / 720.0))")],
-    "register-init-not-scaled": [("liegeo/registration.py",
+    "register-init-not-scaled": [("liegeo/registration/problem.py",
                                   "m = _scale(d, 1.0 / self.L) @ m @ self.S", "m = m")],
     "dicom-row-col-swapped": [("liegeo/io.py", 'return array, {"spacing": (row, col)}',
                                'return array, {"spacing": (col, row)}')],

@@ -18,11 +18,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from liegeo.image import Image
-from liegeo.initialise import foreground
 from liegeo.mutual_information import sample_count
+from liegeo.registration.start import foreground
 
 #: The choices of ``register(finest_samples=...)``: the foreground's steeper part
-#: (:func:`steeper_part`), the whole foreground (:func:`liegeo.initialise.foreground`),
+#: (:func:`steeper_part`), the whole foreground (:func:`liegeo.registration.start.foreground`),
 #: or every voxel of the mask.
 FINEST_SAMPLES = ("edges", "foreground", "all")
 
@@ -91,7 +91,7 @@ def finest_mask(mask: NDArray[np.bool_] | None, fixed: Image, how: str,
     """The voxels of ``fixed`` the finest level draws ``sampling`` samples from.
 
     ``"all"``: ``mask`` (``None``: every voxel). ``"foreground"``: ``mask`` narrowed to
-    the voxels that carry mass (:func:`liegeo.initialise.foreground`), or ``mask`` itself
+    the voxels that carry mass (:func:`liegeo.registration.start.foreground`), or ``mask`` itself
     if none does. ``"edges"``: that foreground narrowed to its :data:`EDGE_FRACTION` of
     highest gradient, keeping at least :data:`EDGE_FLOOR` × the samples drawn.
 

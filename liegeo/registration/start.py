@@ -56,6 +56,7 @@ from numpy.typing import NDArray
 
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation, entropies_from_joint
+from liegeo.registration.pyramid import downsample, rms_radius
 
 #: Background level of :func:`image_moments`: this percentile of the valid
 #: intensities (the image minimum is not robust: a cubic resampling leaves
@@ -396,7 +397,7 @@ def coarse_mi(fixed: Image, moving: Image, samples: int, *, fast: bool = False,
     Parameters
     ----------
     fixed, moving : Image
-        Coarse images (:func:`liegeo.registration.downsample` by :func:`coarse_factor`).
+        Coarse images (:func:`liegeo.registration.pyramid.downsample` by :func:`coarse_factor`).
     samples : int
         Fixed voxels sampled (seed 0); :data:`CANDIDATE_BINS` bins, linear interpolation.
     fast : bool
@@ -510,8 +511,6 @@ def shift_search(fixed: Image, moving: Image, coarse: tuple[Image, Image] | None
     ndarray, shape ``(d+1, d+1)``
         ``[[I, t], [0, 1]]``, ``t`` in mm (fixed→moving).
     """
-    from liegeo.registration import downsample, rms_radius
-
     d = fixed.ndim
     if coarse is None:
         f = coarse_factor(fixed, moving, SHIFT_FACTOR)
@@ -553,8 +552,6 @@ def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: l
     ndarray, shape ``(d+1, d+1)``
         Fixed→moving rigid motion (mm).
     """
-    from liegeo.registration import downsample, rms_radius
-
     d = fixed.ndim
     mi = _candidate_mi(downsample(fixed, SEARCH_FACTOR), downsample(moving, SEARCH_FACTOR))
     first = [_rigid(R, c_fixed, c_moving) for R in grid]

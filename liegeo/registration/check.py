@@ -1,0 +1,192 @@
+"""The checks of a finished run: a blind objective (:func:`_blind`) and a wrong optimum
+(:func:`_wrong_optimum`, coarse grids of translations about the result, the identity
+and the result turned by 180°).
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from liegeo.errors import WrongOptimumWarning
+from liegeo.mutual_information import MutualInformation
+from liegeo.registration.problem import _Problem
+from liegeo.registration.pyramid import _downsample_mask
+from liegeo.registration.result import Run
+from liegeo.registration.start import (
+    MIN_OVERLAP,
+    best_shift,
+    coarse_factor,
+    coarse_mi,
+    refine_translation,
+    shifted_scores,
+)
+
+#: MI values (nats) closer than this across a whole start simplex count as "the same":
+#: a blind objective (values at a blind start are exactly equal; a real start simplex
+#: of 0.08 search units moves MI by 1e-3 nats or more).
+BLIND_MI_TOL = 1e-9
+
+
+def _blind(run: Run, problem: _Problem) -> str | None:
+    """Why the run's objective cannot see the alignment at its start, or None."""
+    res = run.result                 # no iteration: its start simplex is its final one
+    fv = np.asarray(res.history[0].fvals_before if res.history else res.fvals, dtype=float)
+    where = (f"{run.group} at downsampling ×{run.factor}: fixed spacing "
+             f"{_mm(problem.fixed.spacing)} mm, moving {_mm(problem.moving.spacing)} mm")
+    if not np.isfinite(fv).any():
+        return (f"blind objective ({where}): no sampled fixed voxel maps into the moving "
+                "image at any vertex of the start simplex (no overlap); check init, the "
+                "spacings and the fields of view")
+    finite = fv[np.isfinite(fv)]
+    if np.ptp(finite) <= BLIND_MI_TOL:
+        return (f"blind objective ({where}): MI is {-finite[0]:.3g} nats at every vertex of "
+                "the start simplex, so the search cannot tell transforms apart; check the "
+                "spacings (are both in mm?), the overlap and the intensity ranges")
+    return None
+
+
+#: :func:`_wrong_optimum` scores on images downsampled by this factor (at most; less
+#: if an axis would keep fewer than :data:`liegeo.registration.start.SHIFT_MIN_VOXELS`): a wide
+#: basin for a coarse grid, and cheap; the same images as the ``"shift"`` start, shared
+#: (their smoothing was most of the check's cost in 3-D). Measured
+#: (benchmarks/bench_optimum_check.py, best of 7, default register of a 5°/4 mm move,
+#: load ≈ 1, after one joint histogram per grid point gave its overlap too): 12 ms a
+#: check on the CT and MNI slices (SE2, 0.10–0.11 s: 11–12 %), 21–24 ms on the MNI crop
+#: and 2 mm volume (SE3, 0.6–0.8 s: 3 %).
+OPTIMUM_FACTOR = 4
+
+#: Fixed voxels sampled for that check: the grid points differ by tens of mm.
+OPTIMUM_SAMPLES = 1024
+
+#: The check's translation grids: ``2k+1`` points per axis, ``L / k`` apart (``L`` the
+#: fixed RMS radius): 81 points in 2-D, 125 in 3-D, each grid.
+OPTIMUM_STEPS = {2: 4, 3: 2}
+
+#: The grids about the result turned by 180°: coarser (25 points in 2-D, 27 for each of
+#: the 3 half-turns in 3-D), their best point then climbed: the turn is about the
+#: overlap's centre, so its translation is near already.
+OPTIMUM_TURN_STEPS = {2: 2, 3: 1}
+
+#: The check warns when a grid point's normalised MI exceeds the result's by more
+#: than this. Measured on the off-centre crops of benchmarks/bench_optimum_check.py
+#: (24 in 2-D, 6 in 3-D), with the old default start ("identity", "moments", which
+#: lands 7 and 1 of them wrong) and the default: every right registration (52) was
+#: the best point of its own shifted grid (gain 0: a refined optimum beats grid
+#: points) and beat the unrotated grid by 0.024 at least, the turned ones by 0.207;
+#: every wrong one was beaten by 0.131 at least. Of the 8 wrong, 4 were turned (156°,
+#: 159°, −50°, 137°): only the unrotated grid beats those. Crops turned as well
+#: (bench_initialise.turned_crops) the default leaves upside down are beaten only by
+#: the turned grids (gains 0.05–0.14).
+OPTIMUM_MARGIN = 0.02
+
+
+def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tuple]]:
+    """The result's normalised MI and the best point of each grid of :func:`_wrong_optimum`.
+
+    Returns
+    -------
+    here : float
+        The result's score (``−inf`` if it overlaps too little to be ranked).
+    grids : list of (str, float, str, array)
+        Per grid — ``"shifted"``, ``"unrotated"``, then one ``"turned"`` per half-turn —
+        its name, its best score, where that point is (for the warning) and the point
+        itself, a ``(d + 1, d + 1)`` matrix in ``init``'s convention.
+    """
+    fixed, moving = problem.fixed, problem.moving
+    d = fixed.ndim
+    f = coarse_factor(fixed, moving, OPTIMUM_FACTOR)
+    # the compiled kernel if the runs loaded it (1.7× faster here), else numpy (no load)
+    fast = any(e.uses_fused for e in problem.evaluators.values())
+    mi = coarse_mi(*problem.coarse_images(f), OPTIMUM_SAMPLES, fast=fast,
+                   mask=_downsample_mask(problem.mask, fixed, f))
+    T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
+    _, inside = mi.moving_indices(T)
+    # the half-turns about the overlap's centre (fixed mm)
+    turns = _half_turns(d, mi.points[:, inside].mean(axis=1)) if inside.any() else []
+    here, grids = _about_result(mi, T, problem.L)
+    return here, grids + [_turned(mi, T @ A, problem.L, i) for i, A in enumerate(turns)]
+
+
+def _about_result(mi: MutualInformation, T: NDArray, L: float) -> tuple[float, list[tuple]]:
+    """The result's score, and the best points of the grids of translations about the
+    result (``"shifted"``) and about the identity (``"unrotated"``, climbed closer)."""
+    d = T.shape[0] - 1
+    k = OPTIMUM_STEPS[d]
+    offsets, scores = shifted_scores(mi, np.stack([T, np.eye(d + 1)]), L, k)
+    here = float(scores[0, len(offsets) // 2])                # offsets[n // 2] = 0
+    S = best_shift(T, offsets, scores[0])
+    # the unrotated grid's best point climbed closer (its neighbours L/k apart can lie
+    # ~L/2k from the truth, where the coarse NMI has lost most of its peak)
+    U, top = refine_translation(mi, best_shift(np.eye(d + 1), offsets, scores[1]), L / k)
+    return here, [("shifted", scores[0].max(), "with the translation moved by "
+                   f"({_mm_vector(S[:d, d] - T[:d, d])}) mm", S),
+                  ("unrotated", max(top, scores[1].max()),
+                   f"with no rotation and the translation ({_mm_vector(U[:d, d])}) mm", U)]
+
+
+def _turned(mi: MutualInformation, TA: NDArray, L: float, i: int) -> tuple:
+    """The best point of the grid of translations about the result turned by ``TA``
+    (half-turn ``i``), climbed closer."""
+    d = TA.shape[0] - 1
+    kt = OPTIMUM_TURN_STEPS[d]
+    off, sc = shifted_scores(mi, TA, L, kt)
+    V, top = refine_translation(mi, best_shift(TA, off, sc), L / kt)
+    axis = "" if d == 2 else f" about axis {i}"
+    return ("turned", max(top, sc.max()), f"with the result turned by 180°{axis}"
+            " about the overlap's centre", V)
+
+
+def _half_turns(d: int, c: NDArray) -> list[NDArray]:
+    """The half-turns ``x ↦ S (x − c) + c`` (``S`` diagonal ±1, ``det S = 1``, ``S ≠ I``):
+    one in 2-D, three (about the axes) in 3-D."""
+    out = []
+    for signs in itertools.product((1.0, -1.0), repeat=d):
+        if np.prod(signs) > 0 and min(signs) < 0:
+            A = np.eye(d + 1)
+            A[:d, :d] = np.diag(signs)
+            A[:d, d] = c - np.diag(signs) @ c
+            out.append(A)
+    return out
+
+
+def _mm_vector(v: NDArray) -> str:
+    return ", ".join(f"{x:g}" for x in np.round(v, 1))
+
+
+def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
+    """Why the result ``x`` looks like a wrong optimum (and a warning), or None.
+
+    Ranks grids of translations by the normalised MI of
+    :func:`liegeo.registration.start.shifted_scores` (:data:`OPTIMUM_SAMPLES` voxels,
+    downsampling :data:`OPTIMUM_FACTOR`): the result's matrix shifted
+    (:data:`OPTIMUM_STEPS`); the unrotated grid about the identity (the ``"shift"``
+    start's: a result turned into a wrong optimum is not beaten by shifts of itself);
+    and the result turned by 180° about the centre of its overlap
+    (:data:`OPTIMUM_TURN_STEPS`; the principal axes' sign ambiguity). The last two
+    grids' best points are climbed (:func:`liegeo.registration.start.refine_translation`). A
+    point higher than the result by :data:`OPTIMUM_MARGIN` is reported. Skipped for a
+    first stage with no translation part (its groups cannot reach a shifted point).
+    """
+    if not problem.groups[0].has_translation:
+        return None
+    here, grids = _optimum_scores(problem, x)
+    _, top, where, better = max(grids, key=lambda g: g[1])
+    if not top > here + OPTIMUM_MARGIN:
+        return None
+    now = (f"is {here:.3f}" if np.isfinite(here) else f"cannot be ranked (it overlaps the "
+           f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
+    reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
+              f"finds {top:.3f} {where}")
+    warning = WrongOptimumWarning(reason, better)
+    warnings.warn(warning, stacklevel=3)
+    return str(warning)
+
+
+def _mm(spacing: Sequence[float]) -> str:
+    return "×".join(f"{s:g}" for s in spacing)

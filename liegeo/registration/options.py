@@ -1,0 +1,105 @@
+"""The defaults of :func:`liegeo.register`, each with the measurement behind it.
+
+Units: rotations in radians, stretch and shear dimensionless, translations in units of
+``L``, the fixed image's RMS radius (see :mod:`liegeo.registration.api`, 'Units of the
+search').
+"""
+
+from __future__ import annotations
+
+#: Pipelines :func:`register` runs by name: the group names of their stages,
+#: in order, per image dimension (any single group of :data:`liegeo.groups.GROUPS`
+#: whose ``space_dim`` is the image dimension is accepted too).
+PIPELINES = {"rigid+SL": {2: ("SE2", "SL2"), 3: ("SE3", "SL3")}}
+
+#: Default start-simplex step per coordinate (search units: 0.08 rad ≈ 4.6°,
+#: 0.08·L of translation, 8 % stretch or shear) — about the size of the
+#: offsets the paper starts from.
+DEFAULT_STEP = 0.08
+
+#: Default stopping diameter in mm-equivalent (``xtol = XTOL_MM / L``): well
+#: below the 0.1 mm accuracy asked of the CT registration.
+XTOL_MM = 0.005
+
+#: Fixed voxels sampled per level by default (all of them if fewer): the MI
+#: of 2¹⁴ / 2¹⁵ voxels already locates the CT slice / the MRI volume to
+#: ~0.01–0.03 mm, at half (2-D) to a thirtieth (3-D) of the cost of all voxels.
+#: 3-D: 3·2¹³ since the finest level draws from the foreground's steeper half
+#: (:mod:`liegeo.registration.sampling`); mean error over subset seeds 0–9 at 2¹⁵ / 3·2¹³ / 2¹⁴:
+#: T1/tissue crop 0.0147 / 0.0160 / 0.0188 mm (largest 0.020 / 0.021 / 0.027), MNI 2 mm
+#: volume 0.0031 / 0.0040 / 0.0043, MNI crop 0.0028 / 0.0030 / 0.0032 — 3·2¹³ still
+#: better than 2¹⁵ over the whole foreground (0.0259, 0.0049, 0.0048), at 2–23 % less
+#: time a registration than 2¹⁵ (9 alternated runs; docs/PERFORMANCE.md §6b).
+DEFAULT_SAMPLES = {2: 2 ** 14, 3: 3 * 2 ** 13}
+
+#: Coarse levels only need to hand the next level a start within a fraction of
+#: a voxel: they stop at this many (coarse) voxels. 0.5 instead of 0.05, with
+#: :data:`FINE_STEP` and the Parzen MI: 30–35 % fewer evaluations in
+#: all on the five cases of benchmarks/bench_peers.py (e.g. MNI crop 436 → 290,
+#: mean of 4 subset seeds), the final error not worse (docs/PERFORMANCE.md §6b).
+COARSE_XTOL_VOXELS = 0.5
+
+#: The finest level, when it follows a coarser one, starts its simplex at this
+#: fraction of the level-scaled step (:func:`make_plan`): it only refines the
+#: coarse answer. With the Parzen MI (smooth in the pose) 0.25 and
+#: :data:`COARSE_XTOL_VOXELS` 0.5 cut the evaluations by 30–35 % at the same
+#: mean error over 4 seeds; with plain bins the same settings kept the
+#: staircase's errors (2 mm volume 0.029 mm, docs/PERFORMANCE.md §6b).
+FINE_STEP = 0.25
+
+#: Fixed voxels sampled on the coarse levels when ``sampling`` is not given:
+#: their answer is only the next level's start. 3-D: 2¹³ instead of 2¹⁵ cut
+#: the whole registration of the MNI crop and the T1/tissue crop by a fifth to
+#: a third, the final error unchanged within its run-to-run spread (0.01–0.05
+#: mm); 2¹² instead of 2¹³ (with the Parzen MI, 4 subset seeds): MNI crop
+#: 0.72 → 0.65 s, error 0.0121 → 0.0115 mm; 2 mm volume 0.58 → 0.56 s, 0.0145 mm
+#: both; T1/tissue crop 0.0361 mm both, 318 → 297 evaluations. But 2¹² left the
+#: coarse level 16–23° off on 3 of 6 subset seeds of a turned off-centre crop
+#: (tests/test_initialise.py), which only a finest level of broad basin climbed
+#: out of; 2¹³: at most 7.5° off, and the finest level's edge samples
+#: (:mod:`liegeo.registration.sampling`) recover all 6, at ~3–5 % more time. 2-D: unchanged
+#: (2¹³ made the CT slice's error 0.012 instead of 0.007 mm).
+COARSE_SAMPLES = {2: 2 ** 14, 3: 2 ** 13}
+
+#: Steps of the refinement passes of a pipeline, relative to the first pass.
+REFINE_STEP = 0.25
+
+#: Starts of the first stage when ``init`` is not given and that stage's group
+#: has a translation part (:func:`liegeo.registration.start.initial_transform`): the
+#: first level runs from each, the run of highest MI is kept. The moments' start
+#: carries the capture range: from the identity alone 26 of 36 random starts of
+#: 10–90° were recovered on the MNI volume, with the moments' start 36/36
+#: (benchmarks/bench_peers.py). The coarse translation grid ("shift", which holds
+#: the identity as its centre point) covers other fields of view, where the centres
+#: of mass mislead: on the off-centre crops of benchmarks/bench_initialise.py
+#: ("identity", "moments") recovered 17/24 in 2-D and 5/6 in 3-D, ("shift",
+#: "moments") 24/24 and 6/6, for ~10 ms (2-D slices) to ~50 ms (3-D crop) more a
+#: registration (the grid's 81 or 125 points on 4× coarser images; the wrong-optimum
+#: check reuses those images). Groups with no translation start at the identity.
+DEFAULT_INIT = ("shift", "moments")
+
+#: Histogram bins per image when :func:`register` is not given ``bins``: the coarse
+#: levels' (their answer is only the next level's start; 2¹³ voxels in 3-D fill
+#: 32² cells) and the finest level's, per image dimension. Mean error (mm) over
+#: subset seeds 0–5 with the finest level sampling the foreground
+#: (``finest_samples="foreground"``), finest bins in 3-D 32 / 64 / 96 / 128: MNI 2 mm volume
+#: 0.0081 / 0.0053 / 0.0046 / 0.0048, MNI crop 0.0105 / 0.0053 / 0.0043 / 0.0037,
+#: T1/tissue crop 0.0333 / 0.0255 / 0.0233 / 0.0218, the same evaluations, each a few
+#: % dearer. The window, 4 bins wide, is narrower in intensity and the MI's peak in
+#: the pose sharper; so is its basin: from a coarse level left 23° off (a turned
+#: off-centre crop, tests/test_initialise.py) 32–96 bins climbed to the truth and 128
+#: stayed there, hence 96. 2-D keeps 32: at 128 bins the CT slice gained (0.0041 →
+#: 0.0020 mm, seeds 0–3) but the BrainWeb T1/PD pair lost (0.031 → 0.084; 64 bins:
+#: 0.052), its 2¹⁴ samples of two contrasts too few for the finer cells. Robustness
+#: measured: docs/PERFORMANCE.md §6b.
+COARSE_BINS = 32
+FINEST_BINS = {2: 32, 3: 96}
+
+#: Joint-histogram estimator of :func:`register`'s MI by default
+#: (:data:`liegeo.mutual_information.HISTOGRAMS`): the cubic B-spline Parzen
+#: window. Mean error over 4 subset seeds (with :data:`FINE_STEP` and
+#: :data:`COARSE_XTOL_VOXELS`; plain bins and the old stops in brackets): MNI
+#: 2 mm volume 0.015 (0.033) mm, BrainWeb T1/PD 0.031 (0.060), CT slice 0.004
+#: (0.012), T1/tissue crop 0.036 (0.041), MNI crop 0.012 (0.011), at 30–35 %
+#: fewer evaluations (docs/PERFORMANCE.md §6b).
+DEFAULT_HISTOGRAM = "parzen"

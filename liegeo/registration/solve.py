@@ -1,0 +1,94 @@
+"""Solving the plan: one Nelder–Mead run per step, the others stages held fixed; the first
+step from every start at once.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+import warnings
+
+import numpy as np
+from numpy.typing import NDArray
+
+from liegeo.errors import BlindObjectiveWarning
+from liegeo.mutual_information import MutualInformation
+from liegeo.nelder_mead import nelder_mead
+from liegeo.parallel import in_parallel
+from liegeo.registration.check import _blind
+from liegeo.registration.options import COARSE_XTOL_VOXELS
+from liegeo.registration.plan import Step
+from liegeo.registration.problem import _Problem
+from liegeo.registration.progress import _Progress
+from liegeo.registration.result import Run
+
+
+def _run_plan(problem: _Problem, plan: list[Step], x: list[NDArray], bar: _Progress
+              ) -> tuple[list[Run], str | None]:
+    """The runs of ``plan`` in order (``x`` updated), stopping at a blind one (its reason)."""
+    runs: list[Run] = []
+    for k, step in enumerate(plan):
+        run = _first_run(problem, step, x, bar) if k == 0 else \
+            _solve(problem, step, x, bar, first=sum(r.nit for r in runs))
+        runs.append(run)
+        x[step.stage] = run.result.x
+        reason = _blind(run, problem)
+        if reason is not None:
+            warnings.warn(reason, BlindObjectiveWarning, stacklevel=3)
+            return runs, reason
+    return runs, None
+
+
+def _first_run(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress) -> Run:
+    """The plan's first run from each of ``problem.starts``; the one of highest MI is kept
+    (and the only one the progress shows, when there are several).
+
+    The runs are independent: they run at once on the process's threads
+    (:func:`liegeo.parallel.in_parallel`), each evaluating on its own thread, so
+    each is the very run it would be alone.
+    """
+    if len(problem.starts) == 1:
+        x[0] = problem.starts[0]
+        return _solve(problem, step, x, bar, first=0)
+    problem.evaluator(step.factor, step.finest)  # built once, before the runs share it
+    tried = in_parallel([functools.partial(_solve, problem, step, [start, *x[1:]],
+                                           _Progress(False, ""), 0)
+                         for start in problem.starts])
+    best = min(tried, key=lambda run: run.result.fun)
+    problem.extra_nfev = sum(run.result.nfev for run in tried) - best.result.nfev
+    bar.replay(best)
+    return best
+
+
+def _solve(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress,
+           first: int) -> Run:
+    """Run Nelder–Mead on stage ``step.stage`` at level ``step.factor``, the others fixed."""
+    mi = problem.evaluator(step.factor, step.finest)
+    k = step.stage
+    mats = [problem.to_mm(i, e) for i, e in enumerate(x)]
+    left = functools.reduce(np.matmul, mats[:k], np.eye(len(mats[0])))
+    right = functools.reduce(np.matmul, mats[k + 1:], np.eye(len(mats[0])))
+    g = problem.groups[k]
+    xtol = problem.xtol_mm if step.finest else max(problem.xtol_mm,
+                                                   COARSE_XTOL_VOXELS * min(mi.fixed.spacing))
+    t0 = time.perf_counter()
+    res = nelder_mead(_cost(mi, problem, k, left, right), x[k], g, step.steps,
+                      chart=g.charts[0] if problem.method == "local" else None,
+                      xtol=xtol / problem.L, maxiter=problem.maxiter,
+                      callback=bar.callback(g.name, step.factor))
+    run = Run(g.name, k, step.factor, res, mi.n_samples, mi.bins, time.perf_counter() - t0,
+              first)
+    bar.run_done(run)
+    return run
+
+
+def _cost(mi: MutualInformation, problem: _Problem, k: int, left: NDArray, right: NDArray):
+    """``x ↦ −MI(left · T(x) · right)``, ``T(x)`` the element ``x`` of stage ``k`` in mm."""
+
+    def cost(x: NDArray) -> float:
+        # x comes from the group's own operations in the optimiser: no membership test
+        value = mi(left @ problem.to_mm(k, x, check=False) @ right)
+        return math.inf if math.isnan(value) else -value
+
+    return cost
