@@ -11,7 +11,7 @@ over a chart's coordinates, which is the paper's baseline.
 
 Reading the code: :func:`nelder_mead` validates its arguments into one
 :class:`NelderMeadOptions` and builds the start simplex; ``_Run.loop`` asks
-:func:`_stop_test` whether to stop, then calls ``_Run.step`` — one iteration as
+:func:`_stop_test` whether to stop, then calls :func:`_iterate` — one iteration as
 scipy's ``_minimize_neldermead`` writes it, with the trial points named
 ``x_r, x_e, x_oc, x_ic`` — and keeps its :class:`~liegeo.history.IterationRecord`,
 whose sentence :func:`liegeo.history.explain` writes from the record's numbers.
@@ -629,7 +629,7 @@ class _Run:
                     self.restart(offsets)
                     since_restart = 0
                     continue
-                record = self.step()
+                record = _iterate(self)
             except _BudgetExhausted:
                 return _maxfev_message(self.nfev), False
             self.history.append(record)
@@ -650,54 +650,6 @@ class _Run:
                          np.concatenate([F[:1], F_s]))
         self.restarts += 1
 
-    def step(self):
-        """One iteration, MATH.md §3 steps 2–5, written as scipy's ``_minimize_neldermead``."""
-        g, X, E, F = self.g, self.X, self.E, self.F
-        f_1, f_n, f_w = float(F[0]), float(F[-2]), float(F[-1])
-        c = g.mean(X[:-1])                                    # centroid of the n best
-        x_r, x_e, x_oc, x_ic = g.geodesic(c, X[-1], self.t)   # p(α), p(αγ), p(αβ), p(−β)
-        f_r, e_r = self.evaluate(x_r)
-        trials = [("reflect", e_r, f_r)]
-        new = None                          # (point, element, value) replacing x_w
-        if f_r < f_1:
-            f_e, e_e = self.evaluate(x_e)
-            trials.append(("expand", e_e, f_e))
-            if f_e < f_r:
-                operation, new = "expand", (x_e, e_e, f_e)
-            else:
-                operation, new = "reflect", (x_r, e_r, f_r)
-        elif f_r < f_n:
-            operation, new = "reflect", (x_r, e_r, f_r)
-        elif f_r < f_w:
-            f_oc, e_oc = self.evaluate(x_oc)
-            trials.append(("contract_outside", e_oc, f_oc))
-            if f_oc <= f_r:
-                operation, new = "contract_outside", (x_oc, e_oc, f_oc)
-            else:
-                operation = "shrink"
-        else:
-            f_ic, e_ic = self.evaluate(x_ic)
-            trials.append(("contract_inside", e_ic, f_ic))
-            if f_ic < f_w:
-                operation, new = "contract_inside", (x_ic, e_ic, f_ic)
-            else:
-                operation = "shrink"
-
-        if new is None:                     # shrink towards the best vertex
-            shrunk = g.exp_at(X[0], self.o.delta * g.log_at(X[0], X[1:]))
-            F_s, E_s = self.evaluate_all(shrunk)
-            trials += [("shrink", e, float(v)) for e, v in zip(E_s, F_s, strict=True)]
-            self.set_simplex(np.concatenate([X[:1], shrunk]), np.concatenate([E[:1], E_s]),
-                             np.concatenate([F[:1], F_s]))
-        else:
-            self.replace_worst(*new)
-        trials = [Trial(name, e, v, name == operation) for name, e, v in trials]
-        return IterationRecord(
-            iteration=len(self.history), simplex_before=E, fvals_before=F,
-            centroid=self.element(c), operation=operation, trials=trials,
-            simplex=self.E, fvals=self.F,
-            diameter=self.diameter)
-
     def replace_worst(self, x, e, v):
         """Put the accepted trial point in x_w's place and re-sort.
 
@@ -717,3 +669,52 @@ class _Run:
             edges = np.concatenate([self.edges[:-1], self.g.log_at(X[0], x[None])])
             edges = edges[order[1:] - 1]
         self.set_simplex(X, E, F, order, edges)
+
+
+def _iterate(run: _Run) -> IterationRecord:
+    """One iteration, MATH.md §3 steps 2–5, written as scipy's ``_minimize_neldermead``."""
+    g, X, E, F = run.g, run.X, run.E, run.F
+    f_1, f_n, f_w = float(F[0]), float(F[-2]), float(F[-1])
+    c = g.mean(X[:-1])                                    # centroid of the n best
+    x_r, x_e, x_oc, x_ic = g.geodesic(c, X[-1], run.t)    # p(α), p(αγ), p(αβ), p(−β)
+    f_r, e_r = run.evaluate(x_r)
+    trials = [("reflect", e_r, f_r)]
+    new = None                          # (point, element, value) replacing x_w
+    if f_r < f_1:
+        f_e, e_e = run.evaluate(x_e)
+        trials.append(("expand", e_e, f_e))
+        if f_e < f_r:
+            operation, new = "expand", (x_e, e_e, f_e)
+        else:
+            operation, new = "reflect", (x_r, e_r, f_r)
+    elif f_r < f_n:
+        operation, new = "reflect", (x_r, e_r, f_r)
+    elif f_r < f_w:
+        f_oc, e_oc = run.evaluate(x_oc)
+        trials.append(("contract_outside", e_oc, f_oc))
+        if f_oc <= f_r:
+            operation, new = "contract_outside", (x_oc, e_oc, f_oc)
+        else:
+            operation = "shrink"
+    else:
+        f_ic, e_ic = run.evaluate(x_ic)
+        trials.append(("contract_inside", e_ic, f_ic))
+        if f_ic < f_w:
+            operation, new = "contract_inside", (x_ic, e_ic, f_ic)
+        else:
+            operation = "shrink"
+
+    if new is None:                     # shrink towards the best vertex
+        shrunk = g.exp_at(X[0], run.o.delta * g.log_at(X[0], X[1:]))
+        F_s, E_s = run.evaluate_all(shrunk)
+        trials += [("shrink", e, float(v)) for e, v in zip(E_s, F_s, strict=True)]
+        run.set_simplex(np.concatenate([X[:1], shrunk]), np.concatenate([E[:1], E_s]),
+                         np.concatenate([F[:1], F_s]))
+    else:
+        run.replace_worst(*new)
+    trials = [Trial(name, e, v, name == operation) for name, e, v in trials]
+    return IterationRecord(
+        iteration=len(run.history), simplex_before=E, fvals_before=F,
+        centroid=run.element(c), operation=operation, trials=trials,
+        simplex=run.E, fvals=run.F,
+        diameter=run.diameter)

@@ -164,7 +164,8 @@ def test_so3_exp_log_match_scipy_rotation_at_the_edges():
     np.testing.assert_allclose(KR._exp_so3(w), Rotation.from_rotvec(w).as_matrix(),
                                rtol=0, atol=1e-14)     # Rodrigues, half-angle: a few ulp
     R = Rotation.from_rotvec(w).as_matrix()
-    # log: 1e-12 (the logs' accuracy target; ~1e-15 measured) away from π, where the angle is well-posed
+    # log: 1e-12 (the logs' accuracy target; ~1e-15 measured) away from π, where the
+    # angle is well-posed
     np.testing.assert_allclose(KR._log_so3(R), Rotation.from_matrix(R).as_rotvec(),
                                rtol=0, atol=1e-12)
     # exactly π: ±π·axis, the pivot's component positive
@@ -336,7 +337,8 @@ def test_log_2x2_near_trace_minus_two(k):
     assert ok
     ref = P @ (theta * np.array([[0.0, -1.0], [1.0, 0.0]])) @ Pi
     # The log is ill-conditioned near tr = −2 (~1/sin θ = 10ᵏ), but exp(log B) = B holds
-    # to rounding (the logs' accuracy target): the backward error is what is asked; the forward one ≲ 10ᵏ ε.
+    # to rounding (the logs' accuracy target): the backward error is what is asked; the
+    # forward one ≲ 10ᵏ ε.
     assert np.linalg.norm(scipy.linalg.expm(L) - B) <= 1e-14 * np.linalg.norm(B)
     assert np.linalg.norm(L - ref) <= max(1e-13, 10.0 ** k * 4e-15) * np.linalg.norm(ref)
 

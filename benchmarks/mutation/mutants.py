@@ -194,7 +194,7 @@ VARIANTS = {
                                       "np.array([-a, -(a * g), -b, b])")],
     "nm-inside-contraction-alpha": [(_N, "np.array([-a, -(a * g), -(a * b), b])",
                                      "np.array([-a, -(a * g), -(a * b), a * b])")],
-    "nm-shrink-dropped": [(_N, "g.exp_at(X[0], self.o.delta * g.log_at(X[0], X[1:]))",
+    "nm-shrink-dropped": [(_N, "g.exp_at(X[0], run.o.delta * g.log_at(X[0], X[1:]))",
                            "g.exp_at(X[0], g.log_at(X[0], X[1:]))")],
     "nm-outside-accept-strict": [(_N, "if f_oc <= f_r:", "if f_oc < f_r:")],
     "nm-expand-accept-tie": [(_N, "if f_e < f_r:", "if f_e <= f_r:")],

@@ -170,69 +170,19 @@ class RegistrationResult:
         matplotlib Axes
             The axes of the MI curve.
         """
-        import matplotlib.pyplot as plt
-
-        from liegeo.viz.style import OKABE_ITO
-
-        mi_color, diameter_color = OKABE_ITO["blue"], OKABE_ITO["vermillion"]
-        if ax is None:
-            # constrained layout keeps the x label and the twin axis's label in the figure
-            _, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
-        it = np.arange(len(self.mi))
-        ax.plot(it, self.mi, color=mi_color, label="MI of the best vertex")
-        ax.set_xlabel("iteration")
-        ax.set_ylabel("mutual information (nats)", color=mi_color)
-        twin = ax.twinx()
-        twin.semilogy(it, [max(r.diameter, 1e-12) for r in self.history], color=diameter_color,
-                      label="simplex diameter")
-        twin.set_ylabel("simplex diameter (search units)", color=diameter_color)
-        for k in self.boundaries():
-            ax.axvline(k - 0.5, color="0.6", lw=0.8, ls="--")
-        ax.set_title(f"{'+'.join(self.groups)} ({self.method}): {self.nit} iterations, "
-                     f"{self.nfev} evaluations")
-        return ax
+        return _plot(self, ax)
 
     def save(self, path: str | os.PathLike) -> None:
         """Write ``path`` (.npz, no pickle) and one ``<path>.run<k>.npz`` per Nelder–Mead run.
 
         ``path`` must end in ``.npz`` (so that :meth:`load` finds the same file).
         """
-        path = pathlib.Path(path)
-        if path.suffix != ".npz":
-            raise ValueError(f"save to a .npz path, got {str(path)!r}")
-        meta = {"kind": "RegistrationResult", "groups": self.groups, "nit": self.nit,
-                "nfev": self.nfev, "seconds": self.seconds, "method": self.method,
-                "length_scale": self.length_scale, "converged": self.converged,
-                "message": self.message, "runs": [run.meta() for run in self.runs]}
-        arrays = {"matrix": self.matrix, "mi": self.mi,
-                  **{f"transform{k}": t for k, t in enumerate(self.transform)}}
-        np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
-        for k, run in enumerate(self.runs):
-            run.result.save(_run_path(path, k))
+        _save(self, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> RegistrationResult:
         """Read a result written by :meth:`save`."""
-        path = pathlib.Path(path)
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            if meta.get("kind") != "RegistrationResult":
-                raise ValueError(f"{str(path)!r} does not hold a RegistrationResult")
-            matrix, mi = z["matrix"], z["mi"]
-            transform = [z[f"transform{k}"] for k in range(len(meta["groups"]))]
-        runs, first = [], 0
-        for k, run in enumerate(meta["runs"]):
-            stage = run.get("stage", meta["groups"].index(run["group"]))  # older files
-            runs.append(Run(run["group"], stage, run["factor"],
-                            NelderMeadResult.load(_run_path(path, k)), run["n_samples"],
-                            run.get("bins"), run["seconds"], first))    # bins: older files
-            first += runs[-1].nit
-        history = [rec for run in runs for rec in run.result.history]
-        return cls(matrix=matrix, transform=transform, groups=meta["groups"], mi=mi,
-                   nit=meta["nit"], nfev=meta["nfev"], history=history, runs=runs,
-                   seconds=meta["seconds"], method=meta["method"],
-                   length_scale=meta["length_scale"], converged=meta.get("converged", True),
-                   message=meta.get("message", ""))
+        return _load(cls, path)
 
     def to_world(self, fixed: Image, moving: Image) -> NDArray:
         """:attr:`matrix` as a map of fixed world points to moving world points (mm; LPS
@@ -248,6 +198,71 @@ class RegistrationResult:
         from liegeo.world import write_itk_transform
 
         return write_itk_transform(path, self.to_world(fixed, moving))
+
+
+def _plot(result: RegistrationResult, ax: Axes | None) -> Axes:
+    """:meth:`RegistrationResult.plot`."""
+    import matplotlib.pyplot as plt
+
+    from liegeo.viz.style import OKABE_ITO
+
+    mi_color, diameter_color = OKABE_ITO["blue"], OKABE_ITO["vermillion"]
+    if ax is None:
+        # constrained layout keeps the x label and the twin axis's label in the figure
+        _, ax = plt.subplots(figsize=(6, 3.5), layout="constrained")
+    it = np.arange(len(result.mi))
+    ax.plot(it, result.mi, color=mi_color, label="MI of the best vertex")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("mutual information (nats)", color=mi_color)
+    twin = ax.twinx()
+    twin.semilogy(it, [max(r.diameter, 1e-12) for r in result.history], color=diameter_color,
+                  label="simplex diameter")
+    twin.set_ylabel("simplex diameter (search units)", color=diameter_color)
+    for k in result.boundaries():
+        ax.axvline(k - 0.5, color="0.6", lw=0.8, ls="--")
+    ax.set_title(f"{'+'.join(result.groups)} ({result.method}): {result.nit} iterations, "
+                 f"{result.nfev} evaluations")
+    return ax
+
+
+def _save(result: RegistrationResult, path: str | os.PathLike) -> None:
+    """:meth:`RegistrationResult.save`."""
+    path = pathlib.Path(path)
+    if path.suffix != ".npz":
+        raise ValueError(f"save to a .npz path, got {str(path)!r}")
+    meta = {"kind": "RegistrationResult", "groups": result.groups, "nit": result.nit,
+            "nfev": result.nfev, "seconds": result.seconds, "method": result.method,
+            "length_scale": result.length_scale, "converged": result.converged,
+            "message": result.message, "runs": [run.meta() for run in result.runs]}
+    arrays = {"matrix": result.matrix, "mi": result.mi,
+              **{f"transform{k}": t for k, t in enumerate(result.transform)}}
+    np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
+    for k, run in enumerate(result.runs):
+        run.result.save(_run_path(path, k))
+
+
+def _load(cls: type[RegistrationResult], path: str | os.PathLike) -> RegistrationResult:
+    """:meth:`RegistrationResult.load`."""
+    path = pathlib.Path(path)
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(str(z["meta"]))
+        if meta.get("kind") != "RegistrationResult":
+            raise ValueError(f"{str(path)!r} does not hold a RegistrationResult")
+        matrix, mi = z["matrix"], z["mi"]
+        transform = [z[f"transform{k}"] for k in range(len(meta["groups"]))]
+    runs, first = [], 0
+    for k, run in enumerate(meta["runs"]):
+        stage = run.get("stage", meta["groups"].index(run["group"]))  # older files
+        runs.append(Run(run["group"], stage, run["factor"],
+                        NelderMeadResult.load(_run_path(path, k)), run["n_samples"],
+                        run.get("bins"), run["seconds"], first))    # bins: older files
+        first += runs[-1].nit
+    history = [rec for run in runs for rec in run.result.history]
+    return cls(matrix=matrix, transform=transform, groups=meta["groups"], mi=mi,
+               nit=meta["nit"], nfev=meta["nfev"], history=history, runs=runs,
+               seconds=meta["seconds"], method=meta["method"],
+               length_scale=meta["length_scale"], converged=meta.get("converged", True),
+               message=meta.get("message", ""))
 
 
 def _run_path(path: pathlib.Path, k: int) -> pathlib.Path:
