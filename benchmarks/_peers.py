@@ -21,13 +21,16 @@ estimate the joint density with B-spline Parzen windows (liegeo counts
 voxels into plain bins), dipy's dense metric interpolates linearly only and
 zero-fills voxels that map outside the moving image instead of leaving them
 out, and SimpleITK runs on all cores by default.
+
+Every figure a set-up returns is the wall time of the tool's own call
+(:func:`_harness.call_timed`), without converting images or reading results.
 """
 
 from __future__ import annotations
 
-import time
 from collections.abc import Sequence
 
+import _harness as H
 import numpy as np
 from numpy.typing import NDArray
 
@@ -143,9 +146,7 @@ class SitkMattes:
         # Step of 1e-4 in the first matrix entry: the trial points stay at the pose.
         reg.SetOptimizerAsExhaustive(steps, stepLength=1e-4)
         reg.SetInitialTransform(sitk_affine(matrix), inPlace=False)
-        t = time.perf_counter()
-        reg.Execute(self.fixed_s, self.moving_s)
-        return time.perf_counter() - t
+        return H.call_timed(lambda: reg.Execute(self.fixed_s, self.moving_s))[1]
 
     def seconds_per_evaluation(self, matrix: NDArray, k: int = 10) -> float:
         """In-loop seconds of one Mattes evaluation at ``matrix`` (see the class docstring)."""
@@ -182,9 +183,7 @@ def sitk_amoeba(fixed: Image, moving: Image, steps: Sequence[float], *, bins: in
     count = [0]
     reg.AddCommand(sitk.sitkIterationEvent, lambda: count.__setitem__(0, count[0] + 1))
     fixed_s, moving_s = sitk_image(fixed), sitk_image(moving)
-    t = time.perf_counter()
-    out = reg.Execute(fixed_s, moving_s)
-    seconds = time.perf_counter() - t
+    out, seconds = H.call_timed(lambda: reg.Execute(fixed_s, moving_s))
     # Execute returns a composite wrapping the optimised Euler transform.
     inner = sitk.CompositeTransform(out).GetNthTransform(0).Downcast()
     return dict(matrix=sitk_matrix(inner, d), seconds=seconds, nfev=count[0],
@@ -255,10 +254,8 @@ def elastix_rigid(fixed: Image, moving: Image, threads: int | None = None) -> di
     po.AddParameterMap(pm)
     f, m = itk_image(fixed), itk_image(moving)
     kw = {} if threads is None else {"number_of_threads": threads}
-    t = time.perf_counter()
-    _, tp = itk.elastix_registration_method(f, m, parameter_object=po, log_to_console=False,
-                                            **kw)
-    seconds = time.perf_counter() - t
+    (_, tp), seconds = H.call_timed(lambda: itk.elastix_registration_method(
+        f, m, parameter_object=po, log_to_console=False, **kw))
     params = [float(v) for v in tp.GetParameter(0, "TransformParameters")]
     centre = [float(v) for v in tp.GetParameter(0, "CenterOfRotationPoint")]
     zyx = tuple(tp.GetParameter(0, "ComputeZYX")) if fixed.ndim == 3 else ()
@@ -288,9 +285,7 @@ def ants_rigid(fixed: Image, moving: Image, seed: int | None = None) -> dict:
 
     f, m = ants_image(fixed), ants_image(moving)
     kw = {} if seed is None else {"random_seed": seed}
-    t = time.perf_counter()
-    out = ants.registration(f, m, type_of_transform="Rigid", **kw)
-    seconds = time.perf_counter() - t
+    out, seconds = H.call_timed(lambda: ants.registration(f, m, type_of_transform="Rigid", **kw))
     tx = ants.read_transform(out["fwdtransforms"][0])
     matrix = matrix_from_points(lambda x: tx.apply_to_point(tuple(x)), fixed.ndim)
     return dict(matrix=matrix, seconds=seconds, nfev=0)

@@ -10,28 +10,13 @@ against the old default start ("identity", "moments"), alternated runs.
 
     nice -n 10 .venv/bin/python benchmarks/bench_initialise.py      # ≈ 3 min on 2 cores
 
-Result (commit of the "shift" default, load ≈ 3): SE2 identity 14/24, moments 12/24,
-shift 23/24, search 24/24, old default 17/24, default 24/24; SE3 identity 5/6, moments
-2/6, shift 6/6, search 2/6, old default 5/6, default 6/6. Same nfev as the old default
-when the grid picks the identity; the extra time is the grid (9 ms on the slices, 52 ms
-on the MNI crop, most of it the ×4 smoothing, which the check then reuses). Not solved:
-crops that are also turned by 20–120° (:func:`turned_crops`): default 2/12 (8 of its 10
-wrong ones warned; all 10 since the finer bins and foreground samples of 2026-12-22, the
-other counts unchanged), search 8/12.
-
-Since the 3-D finest level draws 3·2¹³ samples from the foreground's steeper half and the
-3-D coarse levels 2¹³ voxels (2026-12-22), with seed 0: SE3 identity 4/6, shift 4/6, old
-default 4/6, default 4/6 (5, 6, 5, 6 before) — the two tissue crops end 2.7–3.9 mm off,
-where the coarse level ended; the SE2 and turned counts unchanged (all 10 wrong turned
-results warned). Over subset seeds 0–9 (:func:`over_seeds`) the default recovers 56/60
-(tissue crop 4 at seed 0, tissue crop 5 at seeds 0, 4, 5), the defaults before 57/60
-(tissue crop 4 at seeds 2, 3 and 8, in a scratch run): which draw fails moved, the rate
-hardly.
+The latest counts, with the date they were measured, are in docs/PERFORMANCE.md
+(section 7). Timing and alternation are :mod:`_harness`'s.
 """
 
-import time
 import warnings
 
+import _harness as H
 import numpy as np
 
 from liegeo import data, register
@@ -104,10 +89,9 @@ def score(cases, group: str) -> None:
         total += 1
         row = []
         for how in wins:
-            t0 = time.perf_counter()
-            init = ({"default": None, "old default": OLD_DEFAULT}[how] if "default" in how
-                    else initial_transform(F, M, how))
-            init_s = time.perf_counter() - t0
+            init, init_s = H.call_timed(
+                lambda how=how, F=F, M=M: {"default": None, "old default": OLD_DEFAULT}[how]
+                if "default" in how else initial_transform(F, M, how))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", WrongOptimumWarning)    # counted elsewhere
                 res = register(F, M, group, init=init, progress=False)
@@ -208,11 +192,10 @@ def cost(repeats: int = 9) -> None:
         M = Image(warp(src, np.linalg.inv(T), fill=0.0)[0].array, F.spacing)
         register(F, M, g, progress=False)                                # warm-up
         for check in (False, True):
-            s = {"old": [], "new": []}
-            for _ in range(repeats):                # alternated: the load hits both alike
-                for key, init in (("old", OLD_DEFAULT), ("new", None)):
-                    s[key].append(register(F, M, g, init=init, progress=False,
-                                           check_optimum=check).seconds)
+            runs = {key: (lambda k, init=init, check=check, F=F, M=M, g=g: register(
+                        F, M, g, init=init, progress=False, check_optimum=check).seconds)
+                    for key, init in (("old", OLD_DEFAULT), ("new", None))}
+            s = H.alternate(runs, repeats)          # alternated: the load hits both alike
             extra = np.median(s["new"]) - np.median(s["old"])
             print(f"{name} {g}, check {'on' if check else 'off'}: "
                   + ", ".join(f"{k} {min(v):.3f} / {np.median(v):.3f} s" for k, v in s.items())

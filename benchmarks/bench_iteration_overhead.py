@@ -1,4 +1,4 @@
-"""What one geometric Nelder–Mead iteration costs beyond its MI evaluations (issue 9).
+"""What one geometric Nelder–Mead iteration costs beyond its MI evaluations.
 
 Run from the repository root::
 
@@ -29,16 +29,16 @@ resist the other processes better than means):
 
 The ratio engine / MI is the overhead of one iteration in units of one MI
 evaluation (an iteration makes 1–2 evaluations, more on a shrink); the target
-of issue 9 is ≤ 5 %.
+is at most 5 % on SE(3) and SL(3), so that a geometric method that saves
+iterations also saves time. Timing, medians and tables are :mod:`_harness`'s.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import statistics
-import time
 
+import _harness as H
 import numpy as np
 
 import liegeo
@@ -47,14 +47,8 @@ from liegeo import nelder_mead
 
 def _median_us(fn, repeats: int, number: int = 1) -> tuple[float, float]:
     """Median wall-clock and CPU (``process_time``: all threads) µs per call of ``fn``."""
-    wall, cpu = [], []
-    for _ in range(repeats):
-        t, c = time.perf_counter(), time.process_time()
-        for _ in range(number):
-            fn()
-        wall.append((time.perf_counter() - t) / number)
-        cpu.append((time.process_time() - c) / number)
-    return 1e6 * statistics.median(wall), 1e6 * statistics.median(cpu)
+    s = H.summary([H.per_call(fn, number) for _ in range(repeats)])
+    return 1e6 * s["wall"], 1e6 * s["cpu"]
 
 
 def mi_cost(repeats: int) -> float:
@@ -128,16 +122,17 @@ def engine_cost(group, iterations: int, repeats: int) -> tuple[float, float]:
         d = x - target
         return float(np.sum(d * d))
 
-    wall, cpu = [], []
-    for _ in range(repeats):
-        t, c = time.perf_counter(), time.process_time()
-        res = nelder_mead(f, group.identity(), group, steps=0.05, xtol=0.0, ftol=0.0,
-                          maxiter=iterations, maxfev=10**9)
-        if res.nit < iterations:
-            raise RuntimeError(f"the benchmark run stopped early: {res.message}")
-        wall.append((time.perf_counter() - t) / res.nit)
-        cpu.append((time.process_time() - c) / res.nit)
-    return 1e6 * statistics.median(wall), 1e6 * statistics.median(cpu)
+    def per_iteration() -> tuple[float, float]:
+        res = []
+        wall, cpu = H.timed(lambda: res.append(nelder_mead(
+            f, group.identity(), group, steps=0.05, xtol=0.0, ftol=0.0, maxiter=iterations,
+            maxfev=10**9)))
+        if res[0].nit < iterations:
+            raise RuntimeError(f"the benchmark run stopped early: {res[0].message}")
+        return wall / res[0].nit, cpu / res[0].nit
+
+    s = H.summary([per_iteration() for _ in range(repeats)])
+    return 1e6 * s["wall"], 1e6 * s["cpu"]
 
 
 _FIRST_CALL = """
@@ -186,8 +181,7 @@ def _public_calls(a, b, v, xs) -> dict:
 
 def check_costs(repeats: int) -> None:
     """µs (CPU, median) per public call on one element: checked vs ``group.unchecked``."""
-    print("| group | call | checked (µs) | unchecked (µs) | cost of the check (µs) |")
-    print("|---|---|---|---|---|")
+    rows = []
     for group in (liegeo.SO3(), liegeo.SE3(), liegeo.SL3()):
         rng = np.random.default_rng(0)
         a, b = group.random(rng, scale=0.3), group.random(rng, scale=0.3)
@@ -196,20 +190,23 @@ def check_costs(repeats: int) -> None:
         for name, call in _public_calls(a, b, 0.1 * np.ones(group.dim), xs).items():
             c = _median_us(lambda call=call, g=group: call(g), repeats, 50)[1]
             u = _median_us(lambda call=call, g=fast: call(g), repeats, 50)[1]
-            print(f"| {group.name} | {name} | {c:.1f} | {u:.1f} | {c - u:.1f} |")
+            rows.append([group.name, name, f"{c:.1f}", f"{u:.1f}", f"{c - u:.1f}"])
+    print("\n".join(H.table(["group", "call", "checked (µs)", "unchecked (µs)",
+                             "cost of the check (µs)"], rows)))
 
 
 def engine_rows(mis: dict[int, tuple[float, float]], iterations: int, repeats: int) -> None:
     """The engine columns only, for the group as given and for ``group.unchecked``,
     against one MI evaluation of the group's image dimension."""
-    print("| group | passed | engine / iteration | engine / MI (wall) | engine / MI (CPU) |")
-    print("|---|---|---|---|---|")
+    rows = []
     for group, d in _groups():
         mi = mis[d]
         for label, g in (("as given", group), ("unchecked", group.unchecked)):
             eng = engine_cost(g, iterations, repeats)
-            print(f"| {group.name} | {label} | {eng[0]:.0f} / {eng[1]:.0f} | "
-                  f"{eng[0] / mi[0]:.1%} | {eng[1] / mi[1]:.1%} |")
+            rows.append([group.name, label, f"{eng[0]:.0f} / {eng[1]:.0f}",
+                         f"{eng[0] / mi[0]:.1%}", f"{eng[1] / mi[1]:.1%}"])
+    print("\n".join(H.table(["group", "passed", "engine / iteration", "engine / MI (wall)",
+                             "engine / MI (CPU)"], rows)))
 
 
 def main() -> None:
@@ -244,9 +241,7 @@ def main() -> None:
     if args.engine:
         engine_rows(mis, args.iterations, engine_repeats)
         return
-    print("| group | calls | mean | geodesic | log_at (n edges) | group ops | engine / iteration "
-          "| engine / MI (wall) | engine / MI (CPU) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    rows = []
     for group, d in _groups():
         mi = mis[d]
         variants = [("checked", group)]
@@ -255,10 +250,13 @@ def main() -> None:
         for label, g in variants:
             ops = group_ops(g, args.repeats)
             eng = engine_cost(g, args.iterations, engine_repeats)
-            cells = " | ".join(f"{ops[k][0]:.0f} / {ops[k][1]:.0f}"
-                               for k in ("mean", "geodesic", "log_at", "total"))
-            print(f"| {group.name} | {label} | {cells} | {eng[0]:.0f} / {eng[1]:.0f} | "
-                  f"{eng[0] / mi[0]:.1%} | {eng[1] / mi[1]:.1%} |")
+            rows.append([group.name, label, *(f"{ops[k][0]:.0f} / {ops[k][1]:.0f}"
+                                              for k in ("mean", "geodesic", "log_at", "total")),
+                         f"{eng[0]:.0f} / {eng[1]:.0f}", f"{eng[0] / mi[0]:.1%}",
+                         f"{eng[1] / mi[1]:.1%}"])
+    print("\n".join(H.table(["group", "calls", "mean", "geodesic", "log_at (n edges)",
+                             "group ops", "engine / iteration", "engine / MI (wall)",
+                             "engine / MI (CPU)"], rows)))
 
 
 if __name__ == "__main__":

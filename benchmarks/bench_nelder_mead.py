@@ -18,15 +18,17 @@ code vary by ±30 % between runs while CPU times vary by a few per cent, so
 compare versions with ``OPENBLAS_NUM_THREADS=1 ... --clock cpu`` (OpenBLAS
 threads spinning on a busy machine also slow tiny LAPACK calls down).
 
-Targets (issue 3): R² no more than 3× scipy per iteration; SE(3) under 0.2 ms.
+Targets: on R², no more than 3× scipy's time per iteration; on SE(3), under
+0.2 ms per iteration (history recording on). The alternation, medians and the
+table are :mod:`_harness`'s; the table is Markdown, as in docs/PERFORMANCE.md.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
+import _harness as H
 import numpy as np
 from scipy.optimize import minimize
 
@@ -90,21 +92,20 @@ def main() -> None:
     global CLOCK
     CLOCK = time.process_time if args.clock == "cpu" else time.perf_counter
     spaces = _spaces()
-    times: dict[str, list[float]] = {"scipy R^2": []} | {label: [] for label, _ in spaces}
     rng = np.random.default_rng(0)
-    for _ in range(args.repeats):  # alternate the contenders inside every repeat
-        times["scipy R^2"].append(_time_scipy(args.iterations, rng))
-        for label, group in spaces:
-            times[label].append(_time_liegeo(group, args.iterations, rng))
-    med = {label: statistics.median(v) for label, v in times.items()}
+    runs = {"scipy R^2": lambda k: _time_scipy(args.iterations, rng)}
+    runs |= {label: (lambda k, g=group: _time_liegeo(g, args.iterations, rng))
+             for label, group in spaces}
+    times = H.alternate(runs, args.repeats)   # the contenders in turn inside every repeat
+    med = H.median_each(times)
     print(f"median {args.clock} time per iteration over {args.repeats} runs of "
-          f"{args.iterations} iterations")
-    print(f"{'space':<14}{'engine':<10}{'ms/iter':>10}{'vs scipy R^2':>15}")
-    print(f"{'R^2':<14}{'scipy':<10}{med['scipy R^2'] * 1e3:>10.4f}{1.0:>14.2f}x")
-    for label, _ in spaces:
-        print(f"{label:<14}{'liegeo':<10}{med[label] * 1e3:>10.4f}"
-              f"{med[label] / med['scipy R^2']:>14.2f}x")
-    ratio = med["R^2"] / med["scipy R^2"]
+          f"{args.iterations} iterations\n")
+    base = med["scipy R^2"]
+    rows = [["R²", "scipy", f"{base * 1e3:.4f}", "1.00×"]]
+    rows += [[label.replace("R^2", "R²"), "liegeo", f"{med[label] * 1e3:.4f}",
+              H.ratio(med[label], base) + "×"] for label, _ in spaces]
+    print("\n".join(H.table(["space", "engine", "ms/iter", "vs scipy R²"], rows)))
+    ratio = med["R^2"] / base
     print(f"\nR^2 ratio liegeo/scipy = {ratio:.2f} (target <= 3)")
     if "SE(3)" in med:
         print(f"SE(3) = {med['SE(3)'] * 1e3:.3f} ms/iter (target < 0.2)")

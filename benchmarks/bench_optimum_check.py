@@ -9,19 +9,13 @@
 
     cd benchmarks && nice -n 10 ../.venv/bin/python bench_optimum_check.py   # ≈ 2 min
 
-Result (cost: final main, load ≈ 1): check 12 ms on the CT/MNI slices (SE2 register
-0.10–0.11 s: 11–12 %), 21–24 ms on the MNI crop / 2 mm volume (SE3 0.6–0.8 s: 3 %)
-(at the commit of the turned grids, before one joint histogram per point gave its overlap
-too: 20–21 and 51–53 ms). Crops, default: right & silent 24 + 6, nothing warned. Old default:
-2-D right & silent 17, wrong & warned 7, wrong & silent 0 (with the shifted grid alone:
-3 silent); 3-D right & silent 5, wrong & warned 1. Gains of the 52 right ones: 0
-(shifted), ≤ −0.024 (unrotated), ≤ −0.207 (turned); of the 8 wrong ones ≥ 0.131.
-Registered again from the warning's ``.start`` (its remedy), the 8 wrong ones: 8 right.
+The latest results, with the date they were measured, are in docs/PERFORMANCE.md
+(section 7).
 """
 
-import time
 import warnings
 
+import _harness as H
 import numpy as np
 from bench_initialise import crop_cases, crop_cases_3d  # the same crops (run from benchmarks/)
 
@@ -51,9 +45,8 @@ def cost() -> None:
         spent = []
 
         def timed(problem, x, spent=spent):
-            t0 = time.perf_counter()
-            out = check(problem, x)
-            spent.append(time.perf_counter() - t0)
+            out, seconds = H.call_timed(lambda: check(problem, x))
+            spent.append(seconds)
             return out
 
         R._wrong_optimum = timed

@@ -1,4 +1,4 @@
-"""liegeo against the rigid registrations users pick, elastix and ANTs (issue 12).
+"""liegeo against the rigid registrations users pick, elastix and ANTs.
 
 Run from the repository root (elastix, ANTs and SimpleITK come from the ``bench`` extra)::
 
@@ -30,6 +30,16 @@ Errors are mean displacements ``‖(T_est − T_true) x‖`` (mm) over the head
 voxels of the fixed image (:func:`bench_registration.displacement_error`),
 every tool's result converted to liegeo's fixed→moving matrix in mm
 (:mod:`_peers`; the conversions are tested in ``tests/test_bench_peers.py``).
+
+Targets: a whole rigid registration, 3-D (the MNI crop and a second volume) and
+2-D, in at most half the time of elastix's default rigid map at equal or better
+mean displacement error; an error no larger than ANTs'; in the capture study,
+liegeo's default at least as robust as every peer at every rotation size and
+successful in at least 90 % of the starts up to 80°.
+
+Timing, alternation, medians, tables and the JSON results are :mod:`_harness`'s;
+each part's rows go to ``benchmarks/results/<part>.json``, and the script
+replaces only its own section of the report (between its markers).
 """
 
 from __future__ import annotations
@@ -37,7 +47,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shlex
 import statistics
 import sys
 import tempfile
@@ -53,6 +62,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
+import _harness as H  # noqa: E402
 import bench_registration as br  # noqa: E402
 
 #: Contenders of both parts, as :func:`bench_registration.run_contender` names them.
@@ -80,7 +90,7 @@ RESULTS = HERE / "results"
 #: otherwise took up to a minute here); 195 evaluations recover the crop from 5°.
 CAPTURE_AMOEBA = "SimpleITK Amoeba, own RANDOM points, at most 600 evaluations"
 #: The section of docs/PERFORMANCE.md this script owns lies between these lines.
-BEGIN, END = "<!-- bench_peers: begin -->", "<!-- bench_peers: end -->"
+BEGIN, END = H.markers("bench_peers")
 
 
 # ===================================================================== part 1
@@ -112,10 +122,9 @@ def _capture_one(task: tuple[str, float, int]) -> dict:
     """One capture run (in a worker process): error of ``contender`` on one seeded truth."""
     contender, degrees, seed = task
     case = _capture_case(degrees, seed)
-    t = time.perf_counter()
-    out = br.run_contender(case, contender)
+    out, seconds = H.call_timed(lambda: br.run_contender(case, contender))
     return {"contender": contender, "degrees": degrees, "seed": seed,
-            "error_mm": out["error_mm"], "seconds": time.perf_counter() - t}
+            "error_mm": out["error_mm"], "seconds": seconds}
 
 
 def _capture_case(degrees: float, seed: int) -> br.Case:
@@ -184,24 +193,13 @@ def plot_capture(table: dict, path: Path) -> None:
 
 
 # ===================================================================== report
-def save_part(name: str, command: str, loads: tuple[str, str], seconds: float,
-              rows: list[dict]) -> None:
-    """Write one part's results to ``RESULTS/<name>.json``."""
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / f"{name}.json").write_text(json.dumps(
-        {"command": command, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-         "loads": loads, "minutes": round(seconds / 60, 1), "rows": rows}, indent=1) + "\n")
+def save_part(name: str, part: dict) -> None:
+    """Write one part's results (:func:`_harness.record`) to ``RESULTS/<name>.json``."""
+    H.save_results(name, part, RESULTS)
 
 
 def load_part(name: str) -> dict | None:
-    path = RESULTS / f"{name}.json"
-    return json.loads(path.read_text()) if path.exists() else None
-
-
-def _provenance(part: dict) -> str:
-    return (f"Command: `{part['command']}`, {part['date']}, {part['minutes']} min; load "
-            f"average (1, 5, 15 min) at the start {part['loads'][0]}, at the end "
-            f"{part['loads'][1]}.")
+    return H.load_results(name, RESULTS)
 
 
 def section(info: dict, speed_part: dict | None, capture_part: dict | None) -> str:
@@ -212,16 +210,16 @@ def section(info: dict, speed_part: dict | None, capture_part: dict | None) -> s
     rank = [LIEGEO, LIEGEO_IDENTITY, "elastix rigid", "ANTs Rigid", CAPTURE_AMOEBA]
     table = dict(sorted(table.items(), key=lambda kv: rank.index(kv[0]) if kv[0] in rank
                         else len(rank)))
-    out = [BEGIN, "", "## 6. Against elastix and ANTs (issue 12)", "",
+    out = [BEGIN, "", "## 6. Against elastix and ANTs", "",
            "Written by `benchmarks/bench_peers.py` from `benchmarks/results/*.json`; do not "
            "edit by hand (the script replaces the text between its markers).", "",
-           "Machine: " + ", ".join(f"{k} {v}" for k, v in info.items()) + ". "
+           H.machine_line(info) + " "
            "Load averages are below each part (2 cores; the machine is a VM whose speed "
            "also moves between runs). Every contender may use both cores: elastix, ANTs and "
            "SimpleITK with their default threads, liegeo with `liegeo.parallel.threads()`.", ""]
     out += _targets(speed_rows, table)
     if speed_rows:
-        out += ["", "### Speed and accuracy", "", _provenance(speed_part), "",
+        out += ["", "### Speed and accuracy", "", H.provenance(speed_part), "",
                 "Medians over the runs, each a fresh subprocess after an untimed warm-up run "
                 "of the same registration (first-call costs — library loading, numba's "
                 "cache, 0.4 s CPU for liegeo — excluded for every contender alike), "
@@ -233,37 +231,34 @@ def section(info: dict, speed_part: dict | None, capture_part: dict | None) -> s
                 "points per iteration, 4 levels × 256 iterations; `WriteResultImage` off). "
                 "ANTs: `ants.registration(type_of_transform=\"Rigid\")`. SimpleITK: Amoeba, "
                 "Mattes MI on its own random points, from the identity. Seconds: the "
-                "registration call only. Ratio: liegeo's time / the contender's.", "",
-                "| case | contender | runs | s | evaluations | error mm (max) | ratio |",
-                "| --- | --- | --- | --- | --- | --- | --- |"]
+                "registration call only. Ratio: liegeo's time / the contender's.", ""]
         base = {r["case"]: r["seconds"] for r in speed_rows if r["contender"] == LIEGEO}
-        for r in speed_rows:
-            ratio = f"{base[r['case']] / r['seconds']:.2f}" if r["case"] in base else ""
-            out.append(f"| {r['case']} | {r['contender']} | {r['n']} | {r['seconds']:.2f} | "
-                       f"{r['nfev']:.0f} | {r['error_mm']:.4f} ({r['error_max_mm']:.4f}) | "
-                       f"{ratio} |")
+        out += H.table(["case", "contender", "runs", "s", "evaluations", "error mm (max)",
+                        "ratio"],
+                       [[r["case"], r["contender"], r["n"], f"{r['seconds']:.2f}",
+                         f"{r['nfev']:.0f}", f"{r['error_mm']:.4f} ({r['error_max_mm']:.4f})",
+                         H.ratio(base[r["case"]], r["seconds"]) if r["case"] in base else ""]
+                        for r in speed_rows])
     if table:
         sizes = sorted({d for cells in table.values() for d in cells})
-        out += ["", "### Capture range", "", _provenance(capture_part), "",
+        out += ["", "### Capture range", "", H.provenance(capture_part), "",
                 f"Success (mean error < {SUCCESS_MM:g} mm) out of the seeded starts per rotation "
                 f"size, MNI T1 2 mm volume, translations 0–{CAPTURE_MAX_MM:g} mm; not timed "
                 "(2 processes, 1 thread each; SimpleITK's Amoeba capped at 600 evaluations). "
                 f"`{LIEGEO_IDENTITY}` is liegeo's default from the identity instead of the "
                 "default start.", "",
-                "![capture range](figures/capture_range.png)", "",
-                "| contender | " + " | ".join(f"{d:g}°" for d in sizes) + " | median s |",
-                "| --- |" + " --- |" * (len(sizes) + 1)]
-        for name, cells in table.items():
-            med = statistics.median(r["seconds"] for r in capture_rows if r["contender"] == name)
-            out.append(f"| {name} | " + " | ".join(
-                f"{cells[d][0]}/{cells[d][1]}" if d in cells else "" for d in sizes)
-                + f" | {med:.1f} |")
+                "![capture range](figures/capture_range.png)", ""]
+        seconds = {name: statistics.median(r["seconds"] for r in capture_rows
+                                           if r["contender"] == name) for name in table}
+        rows = [[name, *(f"{cells[d][0]}/{cells[d][1]}" if d in cells else "" for d in sizes),
+                 f"{seconds[name]:.1f}"] for name, cells in table.items()]
+        out += H.table(["contender", *(f"{d:g}°" for d in sizes), "median s"], rows)
     out += ["", END]
     return "\n".join(out) + "\n"
 
 
 def _targets(rows: list[dict], table: dict) -> list[str]:
-    lines = ["### Targets (issue 12)", ""]
+    lines = ["### Targets: against elastix and ANTs", ""]
     by = {(r["case"], r["contender"]): r for r in rows}
     for case in dict.fromkeys(r["case"] for r in rows):
         lg, el, an = (by.get((case, k)) for k in (LIEGEO, "elastix rigid", "ANTs Rigid"))
@@ -275,8 +270,8 @@ def _targets(rows: list[dict], table: dict) -> list[str]:
                      f"({el['seconds']:.2f} s), ANTs {an['seconds']:.2f} s; error liegeo "
                      f"{lg['error_mm']:.4f}, elastix {el['error_mm']:.4f}, ANTs "
                      f"{an['error_mm']:.4f} mm — speed ≤ 0.5× elastix at equal or better error: "
-                     f"{'met' if fast else 'not met'}; error ≤ ANTs: "
-                     f"{'met' if lg['error_mm'] <= an['error_mm'] else 'not met'}.")
+                     f"{H.verdict(fast)}; error ≤ ANTs: "
+                     f"{H.verdict(lg['error_mm'] <= an['error_mm'])}.")
     if LIEGEO in table:
         mine = table[LIEGEO]
         worse = [(name, d) for name, cells in table.items() if name not in (LIEGEO,
@@ -293,13 +288,7 @@ def _targets(rows: list[dict], table: dict) -> list[str]:
 
 def write_section(path: Path, text: str) -> None:
     """Replace this script's section of ``path`` (or append it), leaving the rest as it is."""
-    old = path.read_text() if path.exists() else ""
-    if BEGIN in old and END in old:
-        head, rest = old.split(BEGIN, 1)
-        new = head + text.rstrip("\n") + rest.split(END, 1)[1]
-    else:
-        new = old.rstrip("\n") + ("\n\n" if old else "") + text
-    path.write_text(new)
+    H.write_section(path, text, BEGIN, END)
 
 
 # ====================================================================== main
@@ -332,8 +321,7 @@ def main(argv: list[str] | None = None) -> None:
         import peer_conventions
 
         peer_conventions.check_all()          # conventions first: a wrong one voids the tables
-    command = shlex.join([".venv/bin/python", "benchmarks/bench_peers.py",
-                          *(argv if argv is not None else sys.argv[1:])])
+    command = H.command("bench_peers.py", argv if argv is not None else sys.argv[1:])
     # the committed report; a run on some cases only never replaces it
     keep = args.out in (None, str(ROOT / "docs" / "PERFORMANCE.md")) and not args.cases
     cases = tuple(args.cases.split(",")) if args.cases else (
@@ -342,14 +330,11 @@ def main(argv: list[str] | None = None) -> None:
         parser.error(f"--cases: unknown {sorted(set(cases) - set(SPEED_CASES))}")
     parts = {}
     if "1" in args.parts:
-        t0, load0 = time.perf_counter(), br._load()
+        t0, load0 = time.perf_counter(), H.load()
         repeats = args.repeats or (1 if args.quick else 3)
-        rows = speed(cases, repeats, peers)
-        parts["speed"] = {"command": command, "date": time.strftime("%Y-%m-%d %H:%M UTC"),
-                          "loads": (load0, br._load()),
-                          "minutes": round((time.perf_counter() - t0) / 60, 1), "rows": rows}
+        parts["speed"] = H.record(command, t0, load0, speed(cases, repeats, peers))
     if "2" in args.parts:
-        t0, load0 = time.perf_counter(), br._load()
+        t0, load0 = time.perf_counter(), H.load()
         contenders = [LIEGEO, LIEGEO_IDENTITY,
                       *(("elastix rigid", "ANTs Rigid", CAPTURE_AMOEBA) if peers else ())]
         order = list(contenders)
@@ -360,9 +345,7 @@ def main(argv: list[str] | None = None) -> None:
         degrees = (30, 60, 90) if args.quick else CAPTURE_DEGREES
         starts = args.starts or (1 if args.quick else 4)
         rows = capture(contenders, degrees, starts, args.processes)
-        part = {"command": command, "date": time.strftime("%Y-%m-%d %H:%M UTC"),
-                "loads": (load0, br._load()),
-                "minutes": round((time.perf_counter() - t0) / 60, 1), "rows": rows}
+        part = H.record(command, t0, load0, rows)
         old = load_part("capture") if keep and args.contenders else None
         if old:                 # the other contenders' rows from the saved run
             part["rows"] = [r for r in old["rows"] if r["contender"] not in contenders] + rows
@@ -376,10 +359,10 @@ def main(argv: list[str] | None = None) -> None:
     for name, part in parts.items():
         print("RAW " + json.dumps({name: part}))
         if keep:
-            save_part(name, part["command"], part["loads"], part["minutes"] * 60, part["rows"])
+            save_part(name, part)
     if keep:          # the other part from its saved results
         parts = {name: parts.get(name) or load_part(name) for name in ("speed", "capture")}
-    text = section(br.machine(), parts.get("speed"), parts.get("capture"))
+    text = section(H.machine(), parts.get("speed"), parts.get("capture"))
     print(text)
     if keep or args.out not in (None, "none"):         # not for a run on some cases only
         path = Path(args.out) if args.out else ROOT / "docs" / "PERFORMANCE.md"

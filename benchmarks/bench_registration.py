@@ -1,9 +1,14 @@
-"""liegeo's registration hot path and whole registrations, against SimpleITK and dipy (issue 6).
+"""liegeo's registration hot path and whole registrations, against SimpleITK and dipy.
 
 Run from the repository root (SimpleITK and dipy come from the ``bench`` extra)::
 
-    .venv/bin/python benchmarks/bench_registration.py          # full: writes docs/PERFORMANCE.md
+    .venv/bin/python benchmarks/bench_registration.py          # full: its sections 1–4 of
+                                                               # docs/PERFORMANCE.md
     .venv/bin/python benchmarks/bench_registration.py --quick  # short: fewer repeats, cases
+
+Targets: one 3-D MI evaluation at equal settings in at most half SimpleITK's
+time; a whole 3-D rigid registration at equal or better accuracy in at most half
+SimpleITK Amoeba's time; the 2-D ``rigid+SL`` pipeline on a 256² slice under 1 s.
 
 Parts
 -----
@@ -31,9 +36,10 @@ Parts
    prefiltering every call, ``affine_transform`` on the whole grid, two
    threads, and liegeo's compiled fused kernel, ``liegeo.fused_mi``).
 
-Contenders alternate inside every repeat; each figure is the median over
-the repeats. The machine is shared: the load average is recorded with the
-numbers, and CPU seconds are given next to wall seconds.
+Contenders alternate inside every repeat (:mod:`_harness`); each figure is the
+median over the repeats. The machine is shared: the load average is recorded
+with the numbers, and CPU seconds are given next to wall seconds. The script
+replaces only its own section of the report (between its markers).
 """
 
 from __future__ import annotations
@@ -41,16 +47,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import resource
-import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +65,8 @@ from scipy.spatial.transform import Rotation
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
+
+import _harness as H  # noqa: E402
 
 from liegeo import data  # noqa: E402
 from liegeo.cases import make_case  # noqa: E402
@@ -200,29 +205,21 @@ def subset_indices(mi: MutualInformation, fixed: Image) -> NDArray[np.intp]:
 
 
 # ============================================================ timing helpers
-def timed(fn: Callable[[], object]) -> tuple[float, float]:
-    """(wall seconds, CPU seconds of the whole process) of one call."""
-    w, c = time.perf_counter(), time.process_time()
-    fn()
-    return time.perf_counter() - w, time.process_time() - c
+#: One call's (wall, CPU) seconds and the alternated medians: shared by every benchmark.
+timed = H.timed
+#: The section of docs/PERFORMANCE.md this script owns lies between these lines.
+BEGIN, END = H.markers("bench_registration")
 
 
 def alternate(contenders: dict[str, Callable[[], tuple[float, float]]],
               repeats: int) -> dict[str, dict[str, float]]:
     """Run every contender once per repeat, in turn: median and minimum wall seconds, median CPU.
 
+    Each contender returns its own ``(wall, cpu)`` seconds (see :func:`timed`).
     The minimum is the least disturbed run (other processes only ever add
     time); on a shared machine it is the better estimate of the cost itself.
     """
-    wall: dict[str, list[float]] = {k: [] for k in contenders}
-    cpu: dict[str, list[float]] = {k: [] for k in contenders}
-    for _ in range(repeats):
-        for name, fn in contenders.items():
-            w, c = fn()
-            wall[name].append(w)
-            cpu[name].append(c)
-    return {k: {"wall": statistics.median(wall[k]), "min": min(wall[k]),
-                "cpu": statistics.median(cpu[k]), "n": repeats} for k in contenders}
+    return H.time_alternated(contenders, repeats, measure=lambda fn: fn())
 
 
 def peers_available() -> bool:
@@ -267,9 +264,8 @@ def _mi_row(case: Case, order: int, sampling: int | None, repeats: int, peers: b
             dp = _peers.DipyMI(case.fixed, case.moving, BINS)
             contenders["dipy"] = lambda: timed(lambda: dp.value(truth))
             values["dipy"] = (dp.value(np.eye(len(truth))), dp.value(truth))
-    for fn in contenders.values():   # warm-up (caches, first-call allocations)
-        fn()
-    res = alternate(contenders, repeats)
+    res = H.time_alternated(contenders, repeats, measure=lambda fn: fn(),
+                            warm=True)   # warm-up: caches, first-call allocations
     return {"case": case.name, "shape": case.fixed.shape, "order": order,
             "voxels": mi.n_samples, "sampling": sampling, "results": res,
             "values": {k: [float(v) for v in vals] for k, vals in values.items()}}
@@ -333,20 +329,19 @@ def run_contender(case: Case, contender: str, seed: int = 0) -> dict:
     group = f"SE{d}"
     if contender in ("liegeo geometric", "liegeo local", "liegeo geometric, order 1"):
         method = contender.split()[1].rstrip(",")
-        t = time.perf_counter()
-        r = register(case.fixed, case.moving, group, method=method, levels=(1,),
-                     sampling=SAMPLES[d], bins=BINS, progress=False,
-                     order=1 if contender.endswith("order 1") else 3)
-        seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
+        r, seconds = H.call_timed(lambda: register(
+            case.fixed, case.moving, group, method=method, levels=(1,), sampling=SAMPLES[d],
+            bins=BINS, progress=False, order=1 if contender.endswith("order 1") else 3))
+        matrix, nfev = r.matrix, r.nfev
     elif contender in ("liegeo geometric, default pyramid", "liegeo default"):
-        t = time.perf_counter()
-        r = register(case.fixed, case.moving, group, progress=False, seed=seed)
-        seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
+        r, seconds = H.call_timed(lambda: register(case.fixed, case.moving, group,
+                                                   progress=False, seed=seed))
+        matrix, nfev = r.matrix, r.nfev
     elif contender.startswith("liegeo default, init "):
-        t = time.perf_counter()
-        r = register(case.fixed, case.moving, group, progress=False, seed=seed,
-                     init=contender[len("liegeo default, init "):])
-        seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
+        r, seconds = H.call_timed(lambda: register(
+            case.fixed, case.moving, group, progress=False, seed=seed,
+            init=contender[len("liegeo default, init "):]))
+        matrix, nfev = r.matrix, r.nfev
     elif contender in ("elastix rigid", "ANTs Rigid"):
         import _peers
 
@@ -357,10 +352,10 @@ def run_contender(case: Case, contender: str, seed: int = 0) -> dict:
         # "liegeo rigid+SL <method>[, sampling <n>]": the defaults, or a 2-D voxel subset.
         head, _, tail = contender.partition(", sampling ")
         method = head.split()[-1]
-        t = time.perf_counter()
-        r = register(case.fixed, case.moving, "rigid+SL", method=method, progress=False,
-                     sampling=int(tail) if tail else None)
-        seconds, matrix, nfev = time.perf_counter() - t, r.matrix, r.nfev
+        r, seconds = H.call_timed(lambda: register(
+            case.fixed, case.moving, "rigid+SL", method=method, progress=False,
+            sampling=int(tail) if tail else None))
+        matrix, nfev = r.matrix, r.nfev
     elif contender.startswith("SimpleITK Amoeba"):
         # "SimpleITK Amoeba[, own RANDOM points][, at most <n> evaluations]"
         import _peers
@@ -410,11 +405,10 @@ def _scipy_nm(case: Case) -> tuple[float, NDArray, int]:
 
     n = len(steps)
     simplex = np.vstack([np.zeros(n), np.eye(n)])
-    t = time.perf_counter()
-    res = minimize(cost, np.zeros(n), method="Nelder-Mead",
-                   options={"initial_simplex": simplex, "xatol": xtol, "fatol": FTOL,
-                            "maxfev": 5000, "maxiter": 5000})
-    seconds = time.perf_counter() - t
+    res, seconds = H.call_timed(lambda: minimize(
+        cost, np.zeros(n), method="Nelder-Mead",
+        options={"initial_simplex": simplex, "xatol": xtol, "fatol": FTOL,
+                 "maxfev": 5000, "maxiter": 5000}))
     return seconds, _params_to_matrix(res.x * steps, d), int(res.nfev)
 
 
@@ -471,18 +465,20 @@ def registrations(case_paths: dict[str, Path], plan: list[tuple[str, str]],
     """Alternate the (case, contender) runs of ``plan``, each in its own subprocess
     (``warm``: after a warm-up run, see :func:`_worker`; ``seeds``: repeat ``k`` passes
     ``seed=k`` to liegeo's default ``register``, else every repeat its default 0)."""
-    runs: dict[tuple[str, str], list[dict]] = {key: [] for key in plan}
-    for rep in range(repeats):
-        for case_name, contender in plan:
-            out = in_subprocess(case_paths[case_name], contender, warm, rep if seeds else 0)
-            runs[(case_name, contender)].append(out)
-            print(f"[reg {rep + 1}/{repeats}] {case_name} {contender}: {out['seconds']:.2f} s, "
-                  f"{out['nfev']} evaluations, error {out['error_mm']:.4f} mm, "
-                  f"peak {out['rss_peak_mb']:.0f} MB", flush=True)
+    def run(case_name: str, contender: str) -> Callable[[int], dict]:
+        # in_subprocess is looked up at each call (the smoke test replaces it)
+        return lambda rep: in_subprocess(case_paths[case_name], contender, warm,
+                                         rep if seeds else 0)
+
+    def progress(key: tuple[str, str], rep: int, out: dict) -> None:
+        print(f"[reg {rep + 1}/{repeats}] {key[0]} {key[1]}: {out['seconds']:.2f} s, "
+              f"{out['nfev']} evaluations, error {out['error_mm']:.4f} mm, "
+              f"peak {out['rss_peak_mb']:.0f} MB", flush=True)
+
+    runs = H.alternate({key: run(*key) for key in plan}, repeats, progress)
     rows = []
     for (case_name, contender), outs in runs.items():
-        med = {k: statistics.median(o[k] for o in outs)
-               for k in ("seconds", "nfev", "error_mm", "rss_before_mb", "rss_peak_mb")}
+        med = H.medians(outs, ("seconds", "nfev", "error_mm", "rss_before_mb", "rss_peak_mb"))
         med["error_max_mm"] = max(o["error_mm"] for o in outs)
         rows.append({"case": case_name, "contender": contender, "n": len(outs), **med})
     return rows
@@ -534,8 +530,7 @@ def profile(case: Case, order: int, sampling: int | None, repeats: int) -> dict:
         variants["affine_transform on the whole grid"] = _affine_variant(case, mi, order)
     variants["liegeo.fused_mi (fast=True): fused transform+interpolate+histogram, whole "
              "call, 1 thread"] = lambda: mi_fused(m)
-    timings = alternate({k: (lambda f=f: timed(f)) for k, f in {**stages, **variants}.items()},
-                        repeats)
+    timings = H.time_alternated({**stages, **variants}, repeats)
     return {"case": case.name, "order": order, "voxels": mi.n_samples,
             "stages": {k: (timings[k]["wall"] * 1e3, timings[k]["min"] * 1e3) for k in stages},
             "variants": {k: (timings[k]["wall"] * 1e3, timings[k]["min"] * 1e3)
@@ -568,48 +563,20 @@ def _affine_variant(case: Case, mi: MutualInformation, order: int):
                                             mode="mirror", prefilter=False)
 
 
-def machine() -> dict:
-    info = {"cores": os.cpu_count(), "python": platform.python_version(),
-            "platform": platform.platform()}
-    try:
-        cpu = Path("/proc/cpuinfo").read_text()
-        info["cpu"] = next(line.split(":", 1)[1].strip() for line in cpu.splitlines()
-                           if line.startswith("model name"))
-        mem = Path("/proc/meminfo").read_text().splitlines()[0].split()[1]
-        info["memory_gb"] = round(int(mem) / 1024 ** 2, 1)
-    except (OSError, StopIteration):
-        pass
-    import scipy
-
-    info["numpy"], info["scipy"] = np.__version__, scipy.__version__
-    # Versions from the installed metadata: nothing is imported for them.
-    for dist, label in (("SimpleITK", "SimpleITK"), ("dipy", "dipy"),
-                        ("numba", "numba"), ("itk-elastix", "itk-elastix"),
-                        ("antspyx", "antspyx")):
-        try:
-            info[label] = metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            pass
-    try:
-        info["commit"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                                        capture_output=True, text=True).stdout.strip()
-    except OSError:
-        pass
-    return info
-
-
-def _load() -> str:
-    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+#: The machine line's facts and the load average: the same for every benchmark.
+machine = H.machine
+_load = H.load
 
 
 def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
            mi_rows: list[dict], reg_rows: list[dict], prof_rows: list[dict],
            seconds: float) -> str:
-    """The Markdown of docs/PERFORMANCE.md."""
-    out = ["# Performance: liegeo against SimpleITK and dipy", "",
-           "Written by `benchmarks/bench_registration.py` (issue 6); do not edit by hand.", "",
+    """The Markdown of this script's section of docs/PERFORMANCE.md (markers included)."""
+    out = [BEGIN, "", "## 1–4. Against SimpleITK and dipy", "",
+           "Written by `benchmarks/bench_registration.py`; do not edit by hand (the script "
+           "replaces the text between its markers).", "",
            f"Command: `{command}` — {seconds / 60:.1f} min.", "",
-           "Machine: " + ", ".join(f"{k} {v}" for k, v in info.items()) + ".",
+           H.machine_line(info),
            f"Load average (1, 5, 15 min) at the start: {loads[0]}; at the end: {loads[1]} "
            "(the machine is shared; wall times inflate with the load, CPU times less).", "",
            "Cases (`moving(truth · x) = fixed(x)`, built by `liegeo.make_case`, cubic "
@@ -617,81 +584,92 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
     out += [f"- `{c.name}`: {c.label}" for c in cases]
     out += _targets(mi_rows, reg_rows)
     if mi_rows:
-        out += ["", "## 1. One MI evaluation at the true pose", "",
-                "Wall ms of one evaluation (median and minimum over the repeats; CPU ms: "
-                "median, all threads); ratio = liegeo time / peer time (≤ 0.5 meets the 3-D "
-                "target). 32 bins. SimpleITK: Mattes MI, "
-                "in-loop cost from its exhaustive optimiser (slope over the number of "
-                "evaluations, so set-up excluded); 'sampled' rows give SimpleITK exactly "
-                "liegeo's voxels as a fixed mask. dipy: dense Parzen MI, linear only, "
-                "zero-filling outside voxels. MI values (identity → truth) show each "
-                "peaks at the truth; the estimators differ (Parzen windows vs plain bins). "
-                "'own RANDOM points' rows: SimpleITK's RANDOM sampling of as many points "
-                "(its choice of points; `MetricEvaluate` ignores that sampling, so their MI "
-                "values are the dense ones).", "",
-                "| case | order | voxels | contender | ms median | ms min | CPU ms | "
-                "liegeo/peer median (min) | MI identity → truth |",
-                "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-        for row in mi_rows:
-            base = row["results"]["liegeo"]
-            for k, v in row["results"].items():
-                ratio = "" if k == "liegeo" else (f"{base['wall'] / v['wall']:.2f} "
-                                                  f"({base['min'] / v['min']:.2f})")
-                mi0, mi1 = row["values"][k]
-                out.append(f"| {row['case']} | {row['order']} | {row['voxels']} | {k} | "
-                           f"{v['wall'] * 1e3:.1f} | {v['min'] * 1e3:.1f} | "
-                           f"{v['cpu'] * 1e3:.1f} | {ratio} | {mi0:.3f} → {mi1:.3f} |")
+        out += _mi_section(mi_rows)
     if reg_rows:
-        out += ["", "## 2–3. Whole registrations", "",
-                "Medians over the runs (each a fresh subprocess). Error: mean displacement "
-                f"‖(T_est − T_true) x‖ over the head voxels (intensity above {HEAD_FRACTION:.0%} "
-                "of the range). Peak RSS: `VmHWM` of the run's process (before = after "
-                "imports and loading the case). Rigid runs except the pyramid row: one level, "
-                f"cubic B-spline, 32 bins, exactly the same {SAMPLES[2]} (2-D) or {SAMPLES[3]} "
-                "(3-D) fixed voxels (liegeo's defaults; a fixed mask for SimpleITK), "
-                f"start simplex {STEP} rad and {STEP}·L mm per parameter, stopping diameter "
-                f"{XTOL_MM} mm-equivalent (SimpleITK and scipy: the same tolerance in units "
-                f"of a step, function tolerance {FTOL:g}). SimpleITK and liegeo use both cores, "
-                "scipy one. Ratio = liegeo geometric time / contender time. rigid+SL rows: "
-                "`register(..., \"rigid+SL\")` defaults (levels (2, 1), 3 rounds, "
-                f"{SAMPLES[2]} voxels in 2-D) or with the voxel subset named.", "",
-                "| case | contender | runs | s | evaluations | error mm (max) | peak MB "
-                "(before) | ratio |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
-        base = {r["case"]: r["seconds"] for r in reg_rows if r["contender"] == "liegeo geometric"}
-        for r in reg_rows:
-            ratio = f"{base[r['case']] / r['seconds']:.2f}" if r["case"] in base else ""
-            out.append(f"| {r['case']} | {r['contender']} | {r['n']} | {r['seconds']:.2f} | "
-                       f"{r['nfev']:.0f} | {r['error_mm']:.4f} ({r['error_max_mm']:.4f}) | "
-                       f"{r['rss_peak_mb']:.0f} ({r['rss_before_mb']:.0f}) | {ratio} |")
+        out += _registration_section(reg_rows)
     if prof_rows:
-        out += ["", "## 4. Where liegeo's evaluation spends its time", "",
-                "Wall ms (median and minimum over the repeats) of each stage of "
-                "`MutualInformation.__call__` at the true pose, then of alternatives (same "
-                "points). `map_coordinates` releases the GIL (a Python thread keeps running "
-                "during a call), so two threads can halve the interpolation when the second "
-                "core is free: the minimum shows that case, the median this shared machine's "
-                "usual one. The stages are of the readable numpy path (`fast=False`); the "
-                "fused row is liegeo's compiled kernel (`liegeo.fused_mi`, the default from "
-                "2^12 samples on).", ""]
-        for p in prof_rows:
-            out += [f"**{p['case']}, order {p['order']}, {p['voxels']} voxels**", "",
-                    "| stage | median ms | min ms |", "| --- | --- | --- |"]
-            out += [f"| {k} | {v[0]:.2f} | {v[1]:.2f} |" for k, v in p["stages"].items()]
-            out += [f"| *alternative:* {k} | {v[0]:.2f} | {v[1]:.2f} |"
-                    for k, v in p["variants"].items()]
-            out.append("")
-    return "\n".join(out).rstrip() + "\n"
+        out += _profile_section(prof_rows)
+    return "\n".join(out).rstrip() + "\n\n" + END + "\n"
+
+
+def _mi_section(mi_rows: list[dict]) -> list[str]:
+    out = ["", "### 1. One MI evaluation at the true pose", "",
+           "Wall ms of one evaluation (median and minimum over the repeats; CPU ms: "
+           "median, all threads); ratio = liegeo time / peer time (≤ 0.5 meets the 3-D "
+           "target). 32 bins. SimpleITK: Mattes MI, "
+           "in-loop cost from its exhaustive optimiser (slope over the number of "
+           "evaluations, so set-up excluded); 'sampled' rows give SimpleITK exactly "
+           "liegeo's voxels as a fixed mask. dipy: dense Parzen MI, linear only, "
+           "zero-filling outside voxels. MI values (identity → truth) show each "
+           "peaks at the truth; the estimators differ (Parzen windows vs plain bins). "
+           "'own RANDOM points' rows: SimpleITK's RANDOM sampling of as many points "
+           "(its choice of points; `MetricEvaluate` ignores that sampling, so their MI "
+           "values are the dense ones).", ""]
+    rows = []
+    for row in mi_rows:
+        base = row["results"]["liegeo"]
+        for k, v in row["results"].items():
+            ratio = "" if k == "liegeo" else (f"{H.ratio(base['wall'], v['wall'])} "
+                                              f"({H.ratio(base['min'], v['min'])})")
+            mi0, mi1 = row["values"][k]
+            rows.append([row["case"], row["order"], row["voxels"], k, H.ms(v["wall"]),
+                         H.ms(v["min"]), H.ms(v["cpu"]), ratio, f"{mi0:.3f} → {mi1:.3f}"])
+    return out + H.table(["case", "order", "voxels", "contender", "ms median", "ms min",
+                          "CPU ms", "liegeo/peer median (min)", "MI identity → truth"], rows)
+
+
+def _registration_section(reg_rows: list[dict]) -> list[str]:
+    out = ["", "### 2–3. Whole registrations", "",
+           "Medians over the runs (each a fresh subprocess). Error: mean displacement "
+           f"‖(T_est − T_true) x‖ over the head voxels (intensity above {HEAD_FRACTION:.0%} "
+           "of the range). Peak RSS: `VmHWM` of the run's process (before = after "
+           "imports and loading the case). Rigid runs except the pyramid row: one level, "
+           f"cubic B-spline, 32 bins, exactly the same {SAMPLES[2]} (2-D) or {SAMPLES[3]} "
+           "(3-D) fixed voxels (liegeo's defaults; a fixed mask for SimpleITK), "
+           f"start simplex {STEP} rad and {STEP}·L mm per parameter, stopping diameter "
+           f"{XTOL_MM} mm-equivalent (SimpleITK and scipy: the same tolerance in units "
+           f"of a step, function tolerance {FTOL:g}). SimpleITK and liegeo use both cores, "
+           "scipy one. Ratio = liegeo geometric time / contender time. rigid+SL rows: "
+           "`register(..., \"rigid+SL\")` defaults (levels (2, 1), 3 rounds, "
+           f"{SAMPLES[2]} voxels in 2-D) or with the voxel subset named.", ""]
+    base = {r["case"]: r["seconds"] for r in reg_rows if r["contender"] == "liegeo geometric"}
+    rows = [[r["case"], r["contender"], r["n"], f"{r['seconds']:.2f}", f"{r['nfev']:.0f}",
+             f"{r['error_mm']:.4f} ({r['error_max_mm']:.4f})",
+             f"{r['rss_peak_mb']:.0f} ({r['rss_before_mb']:.0f})",
+             H.ratio(base[r["case"]], r["seconds"]) if r["case"] in base else ""]
+            for r in reg_rows]
+    return out + H.table(["case", "contender", "runs", "s", "evaluations", "error mm (max)",
+                          "peak MB (before)", "ratio"], rows)
+
+
+def _profile_section(prof_rows: list[dict]) -> list[str]:
+    out = ["", "### 4. Where liegeo's evaluation spends its time", "",
+           "Wall ms (median and minimum over the repeats) of each stage of "
+           "`MutualInformation.__call__` at the true pose, then of alternatives (same "
+           "points). `map_coordinates` releases the GIL (a Python thread keeps running "
+           "during a call), so two threads can halve the interpolation when the second "
+           "core is free: the minimum shows that case, the median this shared machine's "
+           "usual one. The stages are of the readable numpy path (`fast=False`); the "
+           "fused row is liegeo's compiled kernel (`liegeo.fused_mi`, the default from "
+           "2^12 samples on).", ""]
+    for p in prof_rows:
+        rows = [[k, f"{v[0]:.2f}", f"{v[1]:.2f}"] for k, v in p["stages"].items()]
+        rows += [[f"*alternative:* {k}", f"{v[0]:.2f}", f"{v[1]:.2f}"]
+                 for k, v in p["variants"].items()]
+        out += [f"**{p['case']}, order {p['order']}, {p['voxels']} voxels**", ""]
+        out += H.table(["stage", "median ms", "min ms"], rows) + [""]
+    return out
 
 
 def _targets(mi_rows: list[dict], reg_rows: list[dict]) -> list[str]:
-    lines = ["", "## Targets (issue 6)", ""]
+    lines = ["", "### Targets: against SimpleITK", ""]
     for row in mi_rows:
         r = row["results"]
         if row["case"] in ("crop", "mni2mm") and "SimpleITK" in r:
             ratio = r["liegeo"]["wall"] / r["SimpleITK"]["wall"]
             lines.append(f"- One 3-D MI evaluation ≤ 0.5× SimpleITK ({row['case']}, order "
                          f"{row['order']}, {row['voxels']} voxels): {ratio:.2f}× — "
-                         f"{'met' if ratio <= 0.5 else 'not met'}.")
+                         f"{H.verdict(ratio <= 0.5)}.")
     by = {(r["case"], r["contender"]): r for r in reg_rows}
     for case in ("crop", "mni2mm"):
         lg, sk = by.get((case, "liegeo geometric")), by.get((case, "SimpleITK Amoeba"))
@@ -700,12 +678,12 @@ def _targets(mi_rows: list[dict], reg_rows: list[dict]) -> list[str]:
             ok = ratio <= 0.5 and lg["error_mm"] <= sk["error_mm"]
             lines.append(f"- Whole 3-D rigid registration ≤ 0.5× SimpleITK Amoeba at equal or "
                          f"better accuracy ({case}): {ratio:.2f}×, error {lg['error_mm']:.4f} "
-                         f"vs {sk['error_mm']:.4f} mm — {'met' if ok else 'not met'}.")
+                         f"vs {sk['error_mm']:.4f} mm — {H.verdict(ok)}.")
     for (case, contender), r in by.items():
         if case == "ct256_sl":
             lines.append(f"- 2-D rigid+SL on 256² under 1 s ({contender[16:]}): "
                          f"{r['seconds']:.2f} s, error {r['error_mm']:.4f} mm — "
-                         f"{'met' if r['seconds'] < 1 else 'not met'}.")
+                         f"{H.verdict(r['seconds'] < 1)}.")
     return lines
 
 
@@ -719,7 +697,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="liegeo and scipy only (no SimpleITK/dipy)")
     parser.add_argument("--parts", default="1234", help="which parts to run, e.g. 23")
     parser.add_argument("--out", default=None,
-                        help="Markdown report (default docs/PERFORMANCE.md; 'none' to skip)")
+                        help="Markdown file whose section is replaced (default "
+                             "docs/PERFORMANCE.md; 'none' to skip)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.worker:
@@ -762,20 +741,14 @@ def main(argv: list[str] | None = None) -> None:
                 continue
             prof_rows.append(profile(cases[name], order, sampling, repeats))
             print("[profile]", json.dumps(prof_rows[-1]), flush=True)
-    env = f"PYTHONPATH={os.environ['PYTHONPATH']} " if os.environ.get("PYTHONPATH") else ""
-    command = env + ".venv/bin/python benchmarks/bench_registration.py" + (
-        " " + " ".join(argv if argv is not None else sys.argv[1:])).rstrip()
+    command = H.command("bench_registration.py", argv if argv is not None else sys.argv[1:],
+                        quote=False, pythonpath=True)
     text = report(command, machine(), (load_start, _load()), list(cases.values()), mi_rows,
                   reg_rows, prof_rows, time.perf_counter() - t_start)
     print(text)
     out = args.out or str(ROOT / "docs" / "PERFORMANCE.md")
-    if out != "none":
-        # keep the section benchmarks/bench_peers.py writes (between its markers)
-        old = Path(out).read_text() if Path(out).exists() else ""
-        begin, end = "<!-- bench_peers: begin -->", "<!-- bench_peers: end -->"
-        if begin in old and end in old:
-            text += "\n" + begin + old.split(begin, 1)[1].split(end, 1)[0] + end + "\n"
-        Path(out).write_text(text)
+    if out != "none":       # only this script's section; the rest of the file is kept
+        H.write_section(Path(out), text, BEGIN, END)
         print(f"wrote {out}")
 
 

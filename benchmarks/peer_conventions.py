@@ -74,7 +74,8 @@ def check_end_to_end() -> None:
     case = br.build_case("ct256")      # 10° and 8 mm on the 256² head CT
     for tool in ("elastix_rigid", "ants_rigid"):
         out = getattr(_peers, tool)(case.fixed, case.moving)
-        # measured 0.005–0.008 mm for both; 0.1 mm is issue 4's 2-D accuracy target
+        # measured 0.005–0.008 mm for both; 0.1 mm is the registration tests' 2-D accuracy
+        # target
         assert br.displacement_error(case, out["matrix"]) < 0.1, tool
         # the other direction (moving→fixed) is far off at this truth: the check can fail
         assert br.displacement_error(case, np.linalg.inv(out["matrix"])) > 5.0, tool
