@@ -3,14 +3,13 @@
 Each mutant is ``(id, file, original, mutated, tests, note)``: ``original`` must
 occur exactly once in ``file`` (else the mutant is reported "stale" and not
 counted — the code moved on); ``tests`` are the test files run against it.
-``ISSUE_14`` marks the survivors listed in issue 14 (other helpers add the
-tests that catch them).
+``FIRST_AUDIT_SURVIVORS`` marks the bugs that a first audit of the suite
+found uncaught; each has had a test written for it since.
 """
 
 # test_nelder_mead_geometric.py is left out: 140 s a run on 2 shared cores
 NM = ["tests/test_nelder_mead_trial_points.py", "tests/test_nelder_mead_scipy_parity.py"]
-# (test files missing from the tree are dropped: the property tests are
-# test_group_properties_*.py on this branch, test_group_laws.py after the merge)
+# (test files missing from the tree are dropped by run_mutants.py)
 GROUPS3 = ["tests/test_rotations.py", "tests/test_group_laws.py",
            "tests/test_group_laws.py"]
 RIGID = ["tests/test_rigid.py", "tests/test_group_laws.py", "tests/test_group_laws.py"]
@@ -23,8 +22,9 @@ REG = ["tests/test_registration.py"]
 HIST = ["tests/test_history.py", "tests/test_nelder_mead_robustness.py"]
 INIT = ["tests/test_initialise.py"]
 
-#: Ids of the survivors named in issue 14.
-ISSUE_14 = {"nm-expand-alpha", "nm-outside-contraction-alpha", "nm-inside-contraction-alpha",
+#: Ids of the bugs the suite's first audit did not catch (each now has its test).
+FIRST_AUDIT_SURVIVORS = {
+            "nm-expand-alpha", "nm-outside-contraction-alpha", "nm-inside-contraction-alpha",
             "dicom-row-col-swapped", "rms-radius-n2", "downsample-even-floor",
             "save-drops-restarts", "load-centroid-from-simplex", "intensity-range-ignores-valid",
             "mi-moving-valid-ignored"}
@@ -152,7 +152,7 @@ MUTANTS = [
      "for i, A in enumerate(turns)]", "for i, A in enumerate(turns[:0])]",
      ["tests/test_registration_optimum_check.py"],
      "the wrong-optimum check never tries the result turned by 180°"),
-    # ------------------------------------------------------------ both cores (issue 12)
+    # ------------------------------------------------------------ both cores
     ("fused-interior-cubic-offset", "liegeo/fused_mi.py",
      "values[p] = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,",
      "values[p] = _interior_3d(coeffs, f0, f1 - 1, f2 - 1,", ["tests/test_fused_mi.py"],
@@ -161,7 +161,7 @@ MUTANTS = [
      "    return first + [r for run in rest for r in run]",
      "    return [r for run in rest for r in run] + first", ["tests/test_parallel.py"],
      "in_parallel puts the pool's results before the calling thread's"),
-    # ------------------------------------------------------------ bins, foreground (issue 12)
+    # ------------------------------------------------------------ bins, foreground
     ("fused-outside-counted", "liegeo/fused_mi.py",
      "        if inside[p]:\n", "        if True:\n", ["tests/test_fused_mi.py"],
      "the counting loop counts the samples that mapped outside the moving grid"),

@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mutants import ISSUE_14, MUTANTS, VARIANTS
+from mutants import FIRST_AUDIT_SURVIVORS, MUTANTS, VARIANTS
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -159,12 +159,17 @@ def write_report(rows, score: str, seconds: float, state: str) -> None:
     lines = [
         "# Mutation testing: do the tests catch realistic bugs?",
         "",
-        "Each row is one hand-written bug (`benchmarks/mutation/mutants.py`), planted alone",
-        "in a scratch copy of the repository; only the listed test files run against it",
+        "The mutation score says how many realistic bugs the test suite notices. Each row",
+        "is one hand-written bug (`benchmarks/mutation/mutants.py`), planted alone in a",
+        "scratch copy of the repository; only the listed test files run against it",
         "(`pytest -x`, browser tests deselected). *caught*: the tests failed (or hung past",
         f"{TIMEOUT_FACTOR}× their normal time); *survived*: they passed — a real bug the suite",
         "would not notice; *stale*: the original line is no longer in the code (not counted).",
-        "Rows marked ◆ are the survivors listed in issue 14.",
+        "Rows marked ◆ are the bugs a first audit of the suite found uncaught; each has",
+        "had a test written for it since.",
+        "",
+        "This file is written by the command below (about 7 minutes on 2 cores); do not",
+        "edit it by hand. `--only ID ...` runs only the named mutants (then leave out `--write`).",
         "",
         "```sh",
         "nice -n 10 .venv/bin/python benchmarks/mutation/run_mutants.py --write",
@@ -178,18 +183,20 @@ def write_report(rows, score: str, seconds: float, state: str) -> None:
         "| --- | --- | --- | --- | --- | ---: |",
     ]
     for mid, file, note, tests, status, secs in rows:
-        mark = " ◆" if mid in ISSUE_14 else ""
+        mark = " ◆" if mid in FIRST_AUDIT_SURVIVORS else ""
         short = ", ".join(Path(t).name for t in tests)
         result = f"**{status}**" if status == "survived" else status
         lines.append(f"| `{mid}`{mark} | `{file}` | {note} | {short} | {result} | {secs:.0f} |")
     survivors = [r[0] for r in rows if r[4] == "survived"]
+    stale = [r[0] for r in rows if r[4].startswith(("stale", "baseline"))]
     lines += ["", "Survivors: " + (", ".join(f"`{s}`" for s in survivors) or "none") + ".",
               "", "A survivor is a test to write: a bug of that kind would pass `make test`.",
-              "The ◆ rows are being covered by the issue-14 work on other branches; run",
-              "this again after merging them. To add a mutant, append a line to",
-              "`MUTANTS` in `benchmarks/mutation/mutants.py` (the original snippet must",
-              "occur exactly once in its file; avoid equivalent mutants, which no test",
-              "can catch)."]
+              "A stale mutant no longer matches the code: rewrite its snippet (or add a",
+              "variant in `VARIANTS`) so that it plants the same bug in today's code"
+              + (" (" + ", ".join(f"`{s}`" for s in stale) + ")." if stale else "."),
+              "To add a mutant, append a line to `MUTANTS` in `benchmarks/mutation/mutants.py`",
+              "(the original snippet must occur exactly once in its file; avoid equivalent",
+              "mutants, which no test can catch)."]
     (REPO / "docs" / "MUTATION.md").write_text("\n".join(lines) + "\n")
 
 
