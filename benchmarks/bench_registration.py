@@ -575,7 +575,8 @@ def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
     out = [BEGIN, "", "## 1–4. Against SimpleITK and dipy", "",
            "Written by `benchmarks/bench_registration.py`; do not edit by hand (the script "
            "replaces the text between its markers).", "",
-           f"Command: `{command}` — {seconds / 60:.1f} min.", "",
+           f"Command: `{command}`, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} — "
+           f"{seconds / 60:.1f} min.", "",
            H.machine_line(info),
            f"Load average (1, 5, 15 min) at the start: {loads[0]}; at the end: {loads[1]} "
            "(the machine is shared; wall times inflate with the load, CPU times less).", "",
