@@ -204,22 +204,8 @@ def subset_indices(mi: MutualInformation, fixed: Image) -> NDArray[np.intp]:
     return np.ravel_multi_index(tuple(idx.astype(np.intp)), fixed.shape)
 
 
-# ============================================================ timing helpers
-#: One call's (wall, CPU) seconds and the alternated medians: shared by every benchmark.
-timed = H.timed
 #: The section of docs/PERFORMANCE.md this script owns lies between these lines.
 BEGIN, END = H.markers("bench_registration")
-
-
-def alternate(contenders: dict[str, Callable[[], tuple[float, float]]],
-              repeats: int) -> dict[str, dict[str, float]]:
-    """Run every contender once per repeat, in turn: median and minimum wall seconds, median CPU.
-
-    Each contender returns its own ``(wall, cpu)`` seconds (see :func:`timed`).
-    The minimum is the least disturbed run (other processes only ever add
-    time); on a shared machine it is the better estimate of the cost itself.
-    """
-    return H.time_alternated(contenders, repeats, measure=lambda fn: fn())
 
 
 def peers_available() -> bool:
@@ -247,7 +233,7 @@ def _mi_row(case: Case, order: int, sampling: int | None, repeats: int, peers: b
                            seed=SUBSET_SEED)
     truth = case.truth
     contenders: dict[str, Callable[[], tuple[float, float]]] = {
-        "liegeo": lambda: timed(lambda: mi(truth))}
+        "liegeo": lambda: H.timed(lambda: mi(truth))}
     values = {"liegeo": (mi(np.eye(len(truth))), mi(truth))}
     if peers:
         import _peers
@@ -262,7 +248,7 @@ def _mi_row(case: Case, order: int, sampling: int | None, repeats: int, peers: b
             values[label] = (s.value(np.eye(len(truth))), s.value(truth))
         if order == 1 and sampling is None:
             dp = _peers.DipyMI(case.fixed, case.moving, BINS)
-            contenders["dipy"] = lambda: timed(lambda: dp.value(truth))
+            contenders["dipy"] = lambda: H.timed(lambda: dp.value(truth))
             values["dipy"] = (dp.value(np.eye(len(truth))), dp.value(truth))
     res = H.time_alternated(contenders, repeats, measure=lambda fn: fn(),
                             warm=True)   # warm-up: caches, first-call allocations
@@ -284,8 +270,8 @@ def _slope_count(s, truth: NDArray, seconds: float = 1.0) -> int:
 def _slope(s, truth: NDArray, k: int) -> Callable[[], tuple[float, float]]:
     """Wall and CPU seconds per in-loop evaluation: (t(2k+1 evaluations) − t(1)) / 2k."""
     def run() -> tuple[float, float]:
-        w1, c1 = timed(lambda: s._exhaustive_seconds(truth, 0))
-        w2, c2 = timed(lambda: s._exhaustive_seconds(truth, k))
+        w1, c1 = H.timed(lambda: s._exhaustive_seconds(truth, 0))
+        w2, c2 = H.timed(lambda: s._exhaustive_seconds(truth, k))
         return (w2 - w1) / (2 * k), (c2 - c1) / (2 * k)
     return run
 
@@ -563,11 +549,6 @@ def _affine_variant(case: Case, mi: MutualInformation, order: int):
                                             mode="mirror", prefilter=False)
 
 
-#: The machine line's facts and the load average: the same for every benchmark.
-machine = H.machine
-_load = H.load
-
-
 def report(command: str, info: dict, loads: tuple[str, str], cases: list[Case],
            mi_rows: list[dict], reg_rows: list[dict], prof_rows: list[dict],
            seconds: float) -> str:
@@ -705,7 +686,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.worker:
         _worker(json.loads(args.worker))
         return
-    t_start, load_start = time.perf_counter(), _load()
+    t_start, load_start = time.perf_counter(), H.load()
     repeats = args.repeats or (2 if args.quick else 5)
     peers = not args.no_peers and peers_available()
     if not args.no_peers and not peers:
@@ -744,7 +725,7 @@ def main(argv: list[str] | None = None) -> None:
             print("[profile]", json.dumps(prof_rows[-1]), flush=True)
     command = H.command("bench_registration.py", argv if argv is not None else sys.argv[1:],
                         quote=False, pythonpath=True)
-    text = report(command, machine(), (load_start, _load()), list(cases.values()), mi_rows,
+    text = report(command, H.machine(), (load_start, H.load()), list(cases.values()), mi_rows,
                   reg_rows, prof_rows, time.perf_counter() - t_start)
     print(text)
     out = args.out or str(ROOT / "docs" / "PERFORMANCE.md")
