@@ -3,13 +3,13 @@
 Each mutant is ``(id, file, original, mutated, tests, note)``: ``original`` must
 occur exactly once in ``file`` (else the mutant is reported "stale" and not
 counted — the code moved on); ``tests`` are the test files run against it.
-``ISSUE_14`` marks the mutants that survived the suite when it was first run
-(◆ in docs/MUTATION.md); tests were added to catch them.
+``FIRST_AUDIT_SURVIVORS`` marks the bugs that a first audit of the suite
+found uncaught; each has had a test written for it since.
 """
 
 # test_nelder_mead_geometric.py is left out: 140 s a run on 2 shared cores
 NM = ["tests/test_nelder_mead_trial_points.py", "tests/test_nelder_mead_scipy_parity.py"]
-# (test files missing from the tree are dropped)
+# (test files missing from the tree are dropped by run_mutants.py)
 GROUPS3 = ["tests/test_rotations.py", "tests/test_group_laws.py",
            "tests/test_group_laws.py"]
 RIGID = ["tests/test_rigid.py", "tests/test_group_laws.py", "tests/test_group_laws.py"]
@@ -22,8 +22,9 @@ REG = ["tests/test_registration.py"]
 HIST = ["tests/test_history.py", "tests/test_nelder_mead_robustness.py"]
 INIT = ["tests/test_initialise.py"]
 
-#: Ids of the first run's survivors (◆ in docs/MUTATION.md).
-ISSUE_14 = {"nm-expand-alpha", "nm-outside-contraction-alpha", "nm-inside-contraction-alpha",
+#: Ids of the bugs the suite's first audit did not catch (each now has its test).
+FIRST_AUDIT_SURVIVORS = {
+            "nm-expand-alpha", "nm-outside-contraction-alpha", "nm-inside-contraction-alpha",
             "dicom-row-col-swapped", "rms-radius-n2", "downsample-even-floor",
             "save-drops-restarts", "load-centroid-from-simplex", "intensity-range-ignores-valid",
             "mi-moving-valid-ignored"}
