@@ -18,7 +18,7 @@ loaded; alternation spreads the load over both, medians resist it):
 
 Reported: medians of each, the ratio command / registration (the target is
 ≤ 2.5×), and the rest of the command's time by step. ``--write`` puts the table
-into ``docs/PERFORMANCE.md`` (section 7, between its markers).
+into ``docs/PERFORMANCE.md`` (section 8, between its markers).
 """
 
 from __future__ import annotations
