@@ -10,7 +10,7 @@ ipywidgets and pyvista).
 
 from liegeo import data
 from liegeo.cases import make_case
-from liegeo.errors import NoRealLogError, NotInGroupError
+from liegeo.errors import LogPrecisionError, NoRealLogError, NotInGroupError
 from liegeo.groups import (
     SE2,
     SE3,
@@ -45,6 +45,7 @@ __all__ = [
     "InjectivityResult",
     "IterationRecord",
     "LieGroup",
+    "LogPrecisionError",
     "NelderMeadResult",
     "NoRealLogError",
     "NotInGroupError",

@@ -33,6 +33,17 @@ class NotAnImageError(ValueError):
     contents are not one image (the message says what was expected and found)."""
 
 
+class LogPrecisionError(ValueError):
+    """A matrix has a real logarithm, but its Lie-algebra coordinates cannot carry it.
+
+    Strongly stretched conjugates of a rotation by nearly π have logarithms with
+    huge entries that must cancel to a tiny one; rounding the coordinates to
+    double precision then moves ``exp(hat v)`` far from the matrix (MATH.md §2).
+    ``log`` refuses rather than return such coordinates; the matrix-level
+    operations (distance, geodesic) are not affected.
+    """
+
+
 class BlindObjectiveWarning(UserWarning):
     """A registration's objective cannot see the alignment (no overlap, or MI the same
     at every vertex of the start simplex); the result says ``converged=False``."""

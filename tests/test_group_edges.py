@@ -326,3 +326,147 @@ def test_fast_membership_test_agrees_with_the_full_check(g):
     batch[3] += 1e-6 * rng.standard_normal(g.shape)
     with pytest.raises(NotInGroupError, match=r"element \(3,\) of the batch|det|last row"):
         g.check(batch)
+
+
+# --------------------------------------------- reproducers of a numerics audit
+#: exp of a random sl(3) element whose first square root missed its residual test by a hair
+#: (eigenvalues 0.32, 1.64, 1.89, all positive): SL3.log refused it as having no real log.
+#: scipy.linalg.logm's backward error on it is 2.8e-11.
+AUDIT_SL3 = np.array([[-475.29024448585676, 245.48748667274396, -855.8752374874812],
+                      [-79.02941269634555, 42.2913559678185, -141.82850284925584],
+                      [242.52078716803905, -124.84805769156547, 436.8518075389117]])
+
+
+#: scipy's logm warns that its answer "may be inaccurate" on these ill-conditioned matrices,
+#: which is why they are here: the reference is used knowing that, the warning is no news.
+SCIPY_LOGM_WARNS = pytest.mark.filterwarnings("ignore:logm result may be inaccurate")
+
+
+@SCIPY_LOGM_WARNS
+def test_sl3_log_of_a_strongly_non_normal_matrix_with_positive_eigenvalues():
+    g = SL3()
+    v = g.log(AUDIT_SL3)                        # raised NoRealLogError before
+    ref = scipy.linalg.logm(AUDIT_SL3)
+    assert np.abs(ref.imag).max() == 0.0
+    # the principal log is unique here: scipy's and ours agree to rounding of entries ~50
+    # (measured 2.4e-16 of the largest entry; its condition number allows 1e-12)
+    np.testing.assert_allclose(g.hat(v), ref.real, rtol=0, atol=1e-12 * np.abs(ref).max())
+    # exp is so ill-conditioned at log A (entries ~1e3) that scipy's own answer has a
+    # round trip of 2.8e-11 (its coordinates 3.9e-11): BACKWARD cannot be asked of every
+    # log here, only what double precision gives scipy, within a factor 10
+    def trip(w):
+        return np.linalg.norm(scipy.linalg.expm(g.hat(w)) - AUDIT_SL3) / np.linalg.norm(AUDIT_SL3)
+    assert trip(v) <= 10 * trip(g.vee(ref.real))
+    assert g.try_log(AUDIT_SL3)[1]
+
+
+#: What log's coordinates may lose on a round trip where exp is ill-conditioned at log A:
+#: liegeo.groups.special_linear.LOG_COORDS_TOL; refused beyond. A refusal is confirmed
+#: when scipy's own principal log, in coordinates, misses A by more than a tenth of it
+#: (the two logs differ by rounding, which the same conditioning amplifies).
+COORDS_TOL = 1e-6
+
+
+def round_trip(g, w, a):
+    return np.linalg.norm(scipy.linalg.expm(g.hat(w)) - a) / np.linalg.norm(a)
+
+
+def scipy_coords(g, a):
+    """Coordinates of scipy's principal log of ``a`` (its traceless part: scipy's trace
+    error on these ill-conditioned matrices reaches 4e-6)."""
+    ref = scipy.linalg.logm(a).real
+    return g.vee(ref - np.trace(ref) / g.n * np.eye(g.n))
+
+
+@SCIPY_LOGM_WARNS
+@pytest.mark.parametrize("sigma, refused_before", [(2.0, 7), (3.0, 196)])
+def test_exp_of_random_coordinates_gets_its_log(sigma, refused_before):
+    """exp(v) always has a real logarithm (v itself). Of 4000 draws v ~ N(0, σ²) per
+    coordinate, try_log used to refuse `refused_before` (seed 0) as having none. Now: no
+    refusal for want of a log, except where the computed eigenvalues are not positive
+    (e⁻²¹ next to e¹⁸ in one matrix is not resolved in double precision); the returned
+    coordinates meet 1e-10 where ‖log A‖_F ≤ 4 and COORDS_TOL beyond; the few refused
+    for precision are confirmed by scipy's logm."""
+    from liegeo import LogPrecisionError
+
+    g = SL3()
+    A = g.exp(np.random.default_rng(0).normal(0.0, sigma, size=(4000, 8)))
+    v, ok = g.try_log(A)
+    assert (~ok).sum() <= 0.01 * len(A) and (~ok).sum() < refused_before
+    for a, w in zip(A[ok], v[ok], strict=True):
+        limit = BACKWARD if np.linalg.norm(g.hat(w)) <= 4.0 else COORDS_TOL
+        assert round_trip(g, w, a) <= limit
+    for a in A[~ok]:
+        try:
+            g.log(a)
+        except LogPrecisionError:
+            assert round_trip(g, scipy_coords(g, a), a) > 0.1 * COORDS_TOL
+        except NoRealLogError:
+            lam = np.linalg.eigvals(a)
+            assert np.any((lam.imag == 0) & (lam.real <= 0))
+
+
+def test_sl2_log_refuses_coordinates_that_cannot_carry_it():
+    """A = [[c, 1], [−1e-12, c]], c = −√(1 − 1e-12): a conjugate of a rotation by π − 1e-6
+    stretched 1e6 : 1. Its log (entries 3.1e6 and −3.1e-6) is right at the matrix level,
+    but its coordinates θ ≈ −b ≈ 1.57e6 must cancel to −3.1e-6: exp(log A) had −111.5
+    where A has 1.0. log must refuse, naming why; try_log mark it."""
+    from liegeo import LogPrecisionError
+    from liegeo.groups._kernels_special_linear import _log_sl2
+
+    c = -np.sqrt(1.0 - 1e-12)
+    A = np.array([[c, 1.0], [-1e-12, c]])
+    X, ok = _log_sl2(A)                          # the matrix-level log: right
+    assert ok and np.linalg.norm(scipy.linalg.expm(X) - A) / np.linalg.norm(A) <= 1e-9
+    with pytest.raises(LogPrecisionError, match="coordinates cannot carry it"):
+        SL2().log(A)
+    v, good = SL2().try_log(A)
+    assert not good and np.all(np.isnan(v))
+
+
+@SCIPY_LOGM_WARNS
+@pytest.mark.parametrize("g, stretch", [(SL2(), d) for d in range(9)]
+                         + [(SL3(), d) for d in range(9)], ids=lambda x: str(x))
+def test_log_near_pi_of_stretched_conjugates_is_accurate_or_refused(g, stretch):
+    """Rotations by π − 10⁻ᵏ (k = 1 … 9) conjugated by diag(eˢ, e⁻ˢ[, 1]) and a shear.
+    MATH.md claimed 1e-10 for such conjugates; it holds up to stretch e² (measured worst
+    2.1e-11 on SL(2), 1.3e-12 on SL(3)), not beyond: the coordinates' round trip grows
+    with exp's condition number (SL(2): 9e-9 at e³, 1.5e-3 at e⁵, 1.5e5 at e⁸). Beyond
+    COORDS_TOL log refuses, and scipy's logm confirms each refusal."""
+    from liegeo import LogPrecisionError
+
+    n = g.n
+    S = np.diag([np.exp(stretch), np.exp(-stretch), 1.0][:n])
+    S[0, 1] = 0.5 * np.exp(stretch)
+    refused = 0
+    for k in KS:
+        R = rot2(np.pi - 10.0 ** -k) if n == 2 else Rotation.from_rotvec(
+            (np.pi - 10.0 ** -k) * AXES[1]).as_matrix()
+        A = conj(S, R)
+        try:
+            err, _ = backward(g, A)
+        except LogPrecisionError:
+            refused += 1
+            assert round_trip(g, scipy_coords(g, A), A) > 0.1 * COORDS_TOL
+            continue
+        assert err <= (BACKWARD if stretch <= 2 else COORDS_TOL), f"{err:.2e}"
+    if stretch <= 2:
+        assert refused == 0
+    if stretch >= 6:                     # SL(2) 0.34, SL(3) 4e-8 .. 6e-7 at e⁶: see above
+        assert refused >= (len(KS) if n == 2 else 0)
+
+
+@pytest.mark.parametrize("size", [1e-30, 1e-20, 1e-17, 1e-12, 1e-5])
+def test_sl3_exp_keeps_a_tiny_shear(size):
+    """A shear of 1e-20 gave exactly I (the series stopped at degree 0 below 1e-17); SL(2)
+    and scipy's expm keep it. The off-diagonal entries must keep their relative accuracy."""
+    for g in (SL3(), SL2()):
+        v = np.zeros(g.dim)
+        v[-1] = size                                # a symmetric shear
+        E, ref = g.exp(v), scipy.linalg.expm(g.hat(v))
+        off = ~np.eye(g.n, dtype=bool)
+        np.testing.assert_allclose(E[off], ref[off], rtol=1e-14, atol=0)
+        assert np.count_nonzero(E[off]) == 2
+        # the optimiser's trial points a · exp(t X) go through the same series
+        pts = g.geodesic(g.identity(), E, np.array([0.5, 1.0]))
+        np.testing.assert_allclose(pts[1][off], ref[off], rtol=1e-12, atol=0)

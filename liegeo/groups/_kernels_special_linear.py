@@ -247,15 +247,19 @@ def _expm_into(X: Array, P: Array, taylor: Array, Y: Array, T: Array) -> None:
     ``s`` (the exponent of ``ρ = 2‖X‖_F = m 2ᵉ``, ``m ∈ [½, 1)``, when ``ρ > 1``) makes
     ``y = ‖X / 2ˢ‖_F ≤ 1/2``; the Taylor polynomial (coefficients ``taylor``) by Horner's
     rule, of the least degree m ≤ 16 whose tail bound ``y^(m+1)/(m+1)! / (1 − y/(m+2))``
-    is below :data:`SERIES_TOL` (m = 16 leaves ``< 0.5¹⁷/17! ≈ 2e-20``; ~12 for the
-    ‖X‖ ≈ 0.1 of a Nelder–Mead trial point). ``Y``, ``T``: n×n work arrays.
+    is below ``SERIES_TOL · y`` (:data:`SERIES_TOL`) — relative to ``y``, the size of
+    the first-order term, not to the 1 of the diagonal, so that the off-diagonal
+    entries of ``exp X ≈ I + X`` keep their relative accuracy however small (an
+    absolute bound stopped at degree 0 for ``‖X‖ < 1e-17`` and returned exactly I for
+    a 1e-20 shear). Degree 15 at ``y = 1/2`` (tail ``< 0.5¹⁶/16! ≈ 7e-19``); ~12 for
+    the ‖X‖ ≈ 0.1 of a Nelder–Mead trial point. ``Y``, ``T``: n×n work arrays.
     """
     n = X.shape[0]
     rho = 2.0 * math.sqrt(_sumsq(X))
     scale = 2.0 ** -math.frexp(rho)[1] if rho > 1.0 else 1.0      # exact: a power of 2
     y = 0.5 * rho * scale                                           # ‖Y‖_F ≤ 1/2
     m, term = 0, y                      # degree m: tail ≤ y^(m+1)/(m+1)! / (1 − y/(m+2))
-    while m < 16 and not term / (1.0 - y / (m + 2)) <= SERIES_TOL:     # NaN: degree 16
+    while m < 16 and not term / (1.0 - y / (m + 2)) <= SERIES_TOL * y:   # NaN: degree 16
         m += 1
         term *= y / (m + 1)
     for i in range(n):
@@ -457,6 +461,26 @@ def _schur_pair_first(A: Array) -> tuple[Array, Array, int]:
     return T, Q, int(sdim)
 
 
+def _schur_isolated_last(A: Array) -> tuple[Array, Array, int]:
+    """Real Schur form of a 3×3 ``A`` with three positive real eigenvalues, the one
+    farthest (in log) from the other two last; ``sdim`` 0 for any other spectrum.
+
+    Parlett's equation for the coupling then divides by the largest available
+    eigenvalue gap (:func:`_logm_schur3`).
+    """
+    lam = np.linalg.eigvals(A)
+    if np.any(lam.imag != 0.0) or not np.all(lam.real > 0.0):
+        return A, np.eye(3), 0
+    loglam = np.log(lam.real)
+    gaps = [min(abs(loglam[i] - loglam[j]) for j in range(3) if j != i) for i in range(3)]
+    last = lam.real[int(np.argmax(gaps))]
+    apart = 0.5 * min(abs(last - v) for v in lam.real if v != last) if max(gaps) > 0 else 0.0
+    if not apart > 0.0:
+        return A, np.eye(3), 0
+    T, Q, sdim = scipy.linalg.schur(A, output="real", sort=lambda re, im: abs(re - last) > apart)
+    return T, Q, int(sdim)
+
+
 def _logm_schur3(A: Array) -> tuple[Array, bool]:
     """Real log of one 3×3 ``A`` (``det A > 0``) with an eigenvalue pair off the cluster at 1.
 
@@ -473,10 +497,15 @@ def _logm_schur3(A: Array) -> tuple[Array, bool]:
     Schur basis is returned (for a rotation: ``±π·axis``, the two of least
     norm), the sign chosen so that the largest component of the rotation
     vector of ``(X − Xᵀ)/2`` is positive, as :func:`_log_so3` does at π.
+    Three positive real eigenvalues (where square roots failed their residual
+    test on a strongly non-normal matrix) take the same form with the most
+    isolated eigenvalue as ``t₂₂`` (:func:`_schur_isolated_last`).
     Returns ``(X, False)`` if there is no real log (distinct negative
     eigenvalues, a negative Jordan block) or the form is not this one.
     """
     T, Q, sdim = _schur_pair_first(A)
+    if sdim == 0:
+        T, Q, sdim = _schur_isolated_last(A)
     if sdim != 2 or not T[2, 2] > 0.0:
         return np.zeros((3, 3)), False
     L11, ok = _log_2x2(T[:2, :2])
@@ -507,7 +536,9 @@ def _logm_real(A: Array) -> tuple[Array, Array]:
     negative real axis, the identity's neighbourhood included); where a square
     root fails its residual test and ``n = 3``, :func:`_logm_schur3`. ``ok`` is
     False (``X`` zero) exactly where no real logarithm was found: a real
-    eigenvalue ≤ 0 that is not a semisimple negative pair (MATH.md §2).
+    eigenvalue ≤ 0 that is not a semisimple negative pair (MATH.md §2) — also one
+    that only rounding made ≤ 0 (e.g. e⁻²¹ next to e¹⁸ in one matrix: its
+    eigenvalues are not resolved in double precision).
     """
     n = A.shape[-1]
     batch = A.shape[:-2]

@@ -41,7 +41,8 @@ Numerics
   exists iff ``q < 0`` or ``c > 0``, or ``A = −I`` (``log(−I) = (π, 0, 0)``, also
   returned within ``NEG_SCALAR_TOL`` of −I); otherwise :class:`NoRealLogError`.
 * SL(3) ``exp``: scaling and squaring of a Taylor polynomial, compiled
-  (:func:`_expm`; the tests compare with ``scipy.linalg.expm``). ``log``:
+  (:func:`_expm`; the tests compare with ``scipy.linalg.expm``), its truncation
+  relative to the first-order term (a 1e-20 shear is kept). ``log``:
   inverse scaling and squaring — Denman–Beavers square roots (numpy) until
   ``‖A − I‖_F ≤ ISS_RADIUS``, each accepted only if its residual ``‖Y² − A‖``
   is at rounding level, then the Gregory series (compiled; near the identity,
@@ -51,8 +52,13 @@ Numerics
   Schur form and the closed-form 2×2 log (:func:`_kernels_special_linear._logm_schur3`). A
   rotation by exactly π gets the real log ±π·axis; a matrix without any real
   logarithm (distinct negative eigenvalues, a negative Jordan block) raises
-  :class:`NoRealLogError` with that reason. Backward error ≤ 1e-10 relative
-  (measured ~1e-15) up to π − 1e-9 (tests/test_group_edges.py, against scipy).
+  :class:`NoRealLogError` with that reason. Three positive eigenvalues of a
+  strongly non-normal matrix (where a root misses its residual test) take the
+  same Schur route, the most isolated eigenvalue last. Matrix-level backward
+  error ≤ 1e-10 relative up to π − 1e-9 (tests/test_group_edges.py, against
+  scipy); the coordinates lose more where exp is ill-conditioned at the log, and
+  ``log`` refuses them (:class:`LogPrecisionError`) beyond :data:`LOG_COORDS_TOL`
+  (MATH.md §2).
 * ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly, compiled
   (SVD and root finding); see :func:`_kernels_special_linear._nearest_unimodular_diagonal`.
   ``method="normalize"`` is (24)–(25).
@@ -70,7 +76,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from liegeo.errors import NoRealLogError
+from liegeo.errors import LogPrecisionError, NoRealLogError
 from liegeo.groups._kernels_rotations import (  # noqa: F401  (constants re-exported)
     _exp_so3,
     _hat_so3,
@@ -108,6 +114,24 @@ from liegeo.groups.rotations import _check_points
 
 #: Shooting for the Riemannian geodesic succeeds when ``‖A(1) − A2‖_F`` is below this.
 SHOOTING_TOL = 1e-10
+
+#: ``log`` refuses (LogPrecisionError) coordinates ``v`` whose round trip
+#: ``‖exp(hat v) − A‖_F / ‖A‖_F`` exceeds this. The matrix-level logarithm meets 1e-10
+#: (measured ≤ 3.8e-12 over 20000 exp(v), v ~ N(0, 3²) per coordinate, on SL(3)), but
+#: rounding its coordinates is amplified by exp's condition number at log A: of those
+#: 20000, 1339 round trips exceed 1e-10, 29 exceed 1e-6 (up to 1.4e-4). Below 1e-6 the
+#: coordinates still pin A to six digits (1e-4 mm across a 100 mm field); above it they
+#: may not name a matrix near A at all (MATH.md §2's SL(2) example: 111 where A has 1).
+LOG_COORDS_TOL = 1e-6
+
+#: Coordinates of a logarithm ``X`` with ``‖X‖_F`` above this are checked by a round trip
+#: (one exp). Below it they need none: rounding them moves X by ≤ 1e-16 ‖X‖_F, which
+#: moves exp X by at most ``e^‖X‖`` times that, < 3e-14 at 4 — the 1e-10 of MATH.md §2
+#: holds there without a check (every simplex of the optimiser, the injectivity study out
+#: to 1.5 per coordinate). Above it a strongly stretched conjugate of a rotation by nearly π
+#: can have a log whose coordinates lose it: θ and b of SL(2) are then two numbers of
+#: 1.6e6 whose sum must hold a 3e-6 (the MATH.md §2 example).
+COORDS_CHECK_NORM = 4.0
 
 
 def _cofactor(A: Array) -> Array:
@@ -233,9 +257,24 @@ class _SpecialLinear(LieGroup):
         NoRealLogError
             ``x`` has no real (principal) logarithm; the message says how many
             of the batch and gives the first one's trace.
+        LogPrecisionError
+            The logarithm exists but its coordinates cannot carry it in double
+            precision: ``exp(hat v)`` would miss ``x`` by more than
+            :data:`LOG_COORDS_TOL` (relative).
         """
         x = self._member(x)
-        return self._vee(self._log_or_raise(x))
+        X = self._log_or_raise(x)
+        v, carried = self._coords_of_log(X, x, np.ones(x.shape[:-2], dtype=bool))
+        if not carried.all():
+            bad = np.flatnonzero(~carried.ravel())
+            size = float(_fro(X.reshape(-1, self.n, self.n)[bad[0]]))
+            raise LogPrecisionError(
+                f"{self.name}: {len(bad)} of {carried.size} matrices have a real logarithm "
+                f"whose coordinates cannot carry it in double precision (first: index "
+                f"{bad[0]}, ‖log A‖_F = {size:.3g}; exp of the rounded coordinates misses A by "
+                f"more than {LOG_COORDS_TOL:g} relative): e.g. a strongly stretched conjugate "
+                "of a rotation by nearly π; work with the matrices there (distance, geodesic)")
+        return v
 
     def try_log(self, x: ArrayLike) -> tuple[Array, Array]:
         """Logarithm that reports failures element by element instead of raising.
@@ -245,14 +284,33 @@ class _SpecialLinear(LieGroup):
         Returns
         -------
         v : array ``(..., dim)``
-            Coordinates of ``log x``; NaN where there is no real logarithm.
+            Coordinates of ``log x``; NaN where there is no real logarithm, or where
+            its coordinates cannot carry it (:meth:`log` raises LogPrecisionError).
         ok : bool array ``(...)``
             False exactly where ``v`` is NaN.
         """
-        X, ok = self._log_matrix(self._member(x))
-        v = self._vee(X)
+        x = self._member(x)
+        X, ok = self._log_matrix(x)
+        v, carried = self._coords_of_log(X, x, ok)
+        ok = ok & carried
         v[~ok] = np.nan
         return v, ok
+
+    def _coords_of_log(self, X: Array, A: Array, ok: Array) -> tuple[Array, Array]:
+        """``(vee(X), carried)``: ``carried`` False where ``‖X‖_F > COORDS_CHECK_NORM``
+        (and ``ok``) and ``exp(hat(vee X))`` misses ``A`` by more than ``LOG_COORDS_TOL``
+        (relative)."""
+        v = self._vee(X)
+        carried = np.ones(np.shape(ok), dtype=bool)
+        big = np.asarray(ok) & (_fro(X) > COORDS_CHECK_NORM)
+        if np.any(big):
+            As = A.reshape(-1, self.n, self.n)
+            idx = np.flatnonzero(big.ravel())
+            err = _fro(self._exp(self._hat(v.reshape(-1, self.dim)[idx])) - As[idx]) / _fro(As[idx])
+            flat = carried.reshape(-1)
+            flat[idx] = err <= LOG_COORDS_TOL
+            carried = flat.reshape(np.shape(ok))
+        return v, carried
 
     def _log_or_raise(self, A: Array) -> Array:
         X, ok = self._log_matrix(A)
