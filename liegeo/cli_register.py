@@ -203,7 +203,8 @@ def run(args: argparse.Namespace) -> str:
               "mi_shown_by": "the summary line and overlay.png",
               "mi_optimised": -float(finest.result.fun),
               "mi_optimised_on": f"the finest level's objective: {finest.n_samples} sampled "
-                                 f"fixed voxels, {finest.bins} bins (the progress bar's MI)",
+                                 f"fixed voxels, {finest.bins} bins (the progress bar's "
+                                 "'sampled MI')",
               "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,
               "moving_axes": {"axes": list(axes), "signs": list(signs)}}
     with _staging(out) as tmp:
@@ -212,7 +213,7 @@ def run(args: argparse.Namespace) -> str:
         written = sorted(f.name for f in tmp.iterdir() if ".run" not in f.name)
     return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
             f"({group}, {args.method}): MI {mi_before:.3f} -> {mi_after:.3f} nats (over "
-            f"{measured}; the progress bar showed each level's sampled objective, "
+            f"{measured}; the progress bar's 'sampled MI' is each level's objective, "
             f"{-finest.result.fun:.3f} at the end), {result.nit} iterations, {result.nfev} "
             f"evaluations, {seconds:.1f} s\n"
             f"wrote {', '.join(written)} to {out}" +

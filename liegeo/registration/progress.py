@@ -60,12 +60,13 @@ class _Progress:
             return
         res = run.result
         self.lines.write(f"{self.desc}: {run.group} /{run.factor}: {run.nit} it, "
-                         f"{res.nfev} evaluations, MI {-res.fun:.4f}, "
+                         f"{res.nfev} evaluations, sampled MI {-res.fun:.4f}, "
                          f"diam {res.history[-1].diameter if res.history else 0.0:.2e}, "
                          f"{run.seconds:.1f} s, {res.message.split(':')[0]}\n")
         self.lines.flush()
 
 
 def _postfix(name: str, factor: int, record: IterationRecord) -> str:
-    return (f"{name} /{factor} it {record.iteration} MI {-record.fvals[0]:.4f} "
+    # "sampled": the level's own objective on its samples, not the CLI summary's estimate
+    return (f"{name} /{factor} it {record.iteration} sampled MI {-record.fvals[0]:.4f} "
             f"diam {record.diameter:.2e}")
