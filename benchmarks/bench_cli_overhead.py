@@ -16,6 +16,9 @@ loaded; alternation spreads the load over both, medians resist it):
 * **start-up**: ``python -c "import liegeo.__main__"`` in a fresh process (the
   imports the command makes before it reads an argument).
 
+* with ``--baseline DIR`` (a checkout of other liegeo code, e.g. before a change),
+  the same command run from that code, in the same alternation.
+
 Reported: medians of each, the ratio command / registration (the target is
 ≤ 2.5×), and the rest of the command's time by step. ``--write`` puts the table
 into ``docs/PERFORMANCE.md`` (section 8, between its markers).
@@ -65,20 +68,22 @@ def make_pair(folder: pathlib.Path) -> tuple[str, str]:
     return paths[0], paths[1]
 
 
-def _env() -> dict:
+def _env(code: pathlib.Path = ROOT) -> dict:
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
-    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env["PYTHONPATH"] = os.pathsep.join([str(code), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     return env
 
 
-def run_command(fixed: str, moving: str, out: pathlib.Path) -> dict:
-    """One whole ``register`` command: its wall seconds and its transform.json's timings."""
+def run_command(fixed: str, moving: str, out: pathlib.Path, code: pathlib.Path = ROOT) -> dict:
+    """One whole ``register`` command of the liegeo in ``code``: its wall seconds and its
+    transform.json's timings (none from code that records none)."""
     t = time.perf_counter()
     subprocess.run([sys.executable, "-m", "liegeo", "register", fixed, moving, "--out",
-                    str(out), "--quiet"], check=True, capture_output=True, env=_env())
+                    str(out), "--quiet"], check=True, capture_output=True, env=_env(code),
+                   cwd=out.parent)
     wall = time.perf_counter() - t
     record = json.loads((out / "transform.json").read_text())
-    return {"wall": wall, "register": record["seconds"], **record["timings_s"]}
+    return {"wall": wall, "register": record["seconds"], **record.get("timings_s", {})}
 
 
 def run_startup() -> float:
@@ -88,19 +93,25 @@ def run_startup() -> float:
     return time.perf_counter() - t
 
 
-def measure(repeats: int) -> tuple[list[dict], list[float]]:
+def measure(repeats: int, baseline: pathlib.Path | None
+            ) -> tuple[list[dict], list[float], list[dict]]:
     with tempfile.TemporaryDirectory(prefix="bench_cli_") as tmp:
         folder = pathlib.Path(tmp)
         fixed, moving = make_pair(folder)
         run_command(fixed, moving, folder / "warm")        # numba's cache, the disk cache
-        commands, startups = [], []
+        if baseline is not None:
+            run_command(fixed, moving, folder / "warm_base", baseline)
+        commands, startups, base = [], [], []
         for k in range(repeats):
             commands.append(run_command(fixed, moving, folder / f"run{k}"))
             startups.append(run_startup())
-    return commands, startups
+            if baseline is not None:
+                base.append(run_command(fixed, moving, folder / f"base{k}", baseline))
+    return commands, startups, base
 
 
-def table(commands: list[dict], startups: list[float]) -> str:
+def table(commands: list[dict], startups: list[float], base: list[dict],
+          baseline: pathlib.Path | None = None) -> str:
     med = {key: statistics.median(c[key] for c in commands) for key in commands[0]}
     ratios = [c["wall"] / c["register"] for c in commands]
     start = statistics.median(startups)
@@ -121,9 +132,19 @@ def table(commands: list[dict], startups: list[float]) -> str:
               f"medians; median of the {len(ratios)} per-run ratios "
               f"{statistics.median(ratios):.1f}×, range {min(ratios):.1f}–{max(ratios):.1f}×); "
               f"target ≤ {TARGET_RATIO}× — " + ("met." if ratio <= TARGET_RATIO else "not met."),
+              *_baseline_lines(base, baseline),
               "", f"{len(commands)} alternated runs of each, load average "
               f"{os.getloadavg()[0]:.1f} at the end (2 shared cores)."]
     return "\n".join(lines)
+
+
+def _baseline_lines(base: list[dict], baseline: pathlib.Path | None) -> list[str]:
+    if not base:
+        return []
+    wall = statistics.median(b["wall"] for b in base)
+    reg = statistics.median(b["register"] for b in base)
+    return ["", f"The same command from `{baseline}` (alternated with the above): {wall:.2f} s "
+                f"for a {reg:.2f} s registration, {wall / reg:.1f}×."]
 
 
 def write(text: str) -> None:
@@ -139,8 +160,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--write", action="store_true", help="update docs/PERFORMANCE.md")
+    parser.add_argument("--baseline", type=pathlib.Path, default=None,
+                        help="a checkout of other liegeo code to time the same command from")
     args = parser.parse_args()
-    text = table(*measure(args.repeats))
+    text = table(*measure(args.repeats, args.baseline), args.baseline)
     print(text)
     if args.write:
         write(text)

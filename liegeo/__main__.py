@@ -9,6 +9,7 @@ parsed arguments, returning the exit status).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from liegeo import __version__, cli_register, demo
@@ -47,5 +48,24 @@ def main(argv: list[str] | None = None) -> int:
     return args.main(args)
 
 
+#: Subcommands that leave without the interpreter's teardown (:func:`console`): after a
+#: registration it took 1.0–1.4 s here (under load; 0.1 s with ``os._exit``), longer than
+#: the registration of a 1 M-voxel pair. Their outputs are written and closed by then;
+#: ``reproduce`` is not among them (its worker processes are shut down at exit).
+FAST_EXIT = ("register",)
+
+
+def console(argv: list[str] | None = None) -> None:
+    """The ``liegeo`` console script and ``python -m liegeo``: :func:`main`, then exit with
+    its status — for :data:`FAST_EXIT` subcommands at once (streams flushed, no teardown)."""
+    argv = sys.argv[1:] if argv is None else argv
+    status = main(argv)
+    if argv and argv[0] in FAST_EXIT:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

@@ -329,19 +329,35 @@ def test_the_console_script_and_python_m_work_from_the_clone_s_parent_folder(tmp
 
     root = pathlib.Path(__file__).resolve().parent.parent
     scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
-    assert scripts == {"liegeo": "liegeo.__main__:main"}
+    assert scripts == {"liegeo": "liegeo.__main__:console"}
     clone = tmp_path / "liegeo"                        # what `git clone …/liegeo` makes
     (clone / "docs").mkdir(parents=True)
     (clone / "README.md").write_text("a clone\n")
     script = tmp_path / "bin" / "liegeo"               # what pip writes for that entry
     script.parent.mkdir()
-    script.write_text("import sys\nfrom liegeo.__main__ import main\nsys.exit(main())\n")
+    script.write_text("import sys\nfrom liegeo.__main__ import console\nsys.exit(console())\n")
     for argv in ([sys.executable, str(script)], [sys.executable, "-m", "liegeo"]):
         run = subprocess.run([*argv, "register", "--help"], cwd=tmp_path, capture_output=True,
                              text=True)
         assert run.returncode == 0, run.stderr
         prog = "liegeo" if argv[1] == str(script) else "python -m liegeo"
         assert run.stdout.startswith(f"usage: {prog} register")
+
+
+def test_the_command_leaves_at_once_with_its_status_and_everything_written(tmp_path, png_pair):
+    """`register` ends with os._exit (the interpreter's teardown took ~1 s): the summary on a
+    pipe, every output and the exit status must still be there."""
+    out = tmp_path / "r"
+    run = subprocess.run([sys.executable, "-m", "liegeo", "register", *png_pair[:2], "--out",
+                          str(out), "--quiet"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.startswith("registered pd.png to t1.png") and "wrote " in run.stdout
+    assert json.loads((out / "transform.json").read_text())["iterations"] > 0
+    assert sitk.ReadTransform(str(out / "transform.tfm")) is not None
+    failed = subprocess.run([sys.executable, "-m", "liegeo", "register", str(tmp_path / "no"),
+                             png_pair[1], "--out", str(tmp_path / "x")], capture_output=True,
+                            text=True)
+    assert failed.returncode == 1 and failed.stderr.startswith("liegeo register: error: FIXED")
 
 
 # ------------------------------------------- a DICOM series against a NIfTI
