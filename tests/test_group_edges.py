@@ -1,4 +1,5 @@
-"""The groups at their edges (issue 11 "exact at every edge", issue 14 "no silent wrong answer").
+"""The groups at their edges: exact at every edge (near a half turn, far from the identity),
+and no silent wrong answer (membership, refusals that name their reason).
 
 References are independent of liegeo: rotations from ``scipy.spatial.transform.Rotation``
 or written out with cos/sin, ``scipy.linalg.expm``/``logm``, closed forms.
@@ -11,11 +12,11 @@ from scipy.spatial.transform import Rotation
 
 from liegeo import SL2, SL3, SO3, NoRealLogError, NotInGroupError
 
-#: Rotations by π − 10⁻ᵏ, k = 1 … 9 (issue 11's targets).
+#: Rotations by π − 10⁻ᵏ, k = 1 … 9: ever closer to the half turn where log is singular.
 KS = list(range(1, 10))
-#: Backward-error target of issue 11: ‖exp(log A) − A‖_F ≤ 1e-10 ‖A‖_F. What the kernels reach
+#: Backward-error target (MATH.md §2): ‖exp(log A) − A‖_F ≤ 1e-10 ‖A‖_F. What the kernels reach
 #: is ~1e-15 (rounding of A itself, times cond(S)² ≤ 20 for the conjugates below); the
-#: assertion uses the issue's target, the measured size is printed by the benchmark.
+#: assertion uses the target, the measured size is printed by the benchmark.
 BACKWARD = 1e-10
 
 AXES = [np.array([0.0, 0.0, 1.0]), np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0)]
@@ -76,7 +77,7 @@ def test_sl2_log_near_pi_is_backward_exact(k, conjugate):
     err, v = backward(SL2(), A)
     assert err <= BACKWARD, f"‖exp(log A) − A‖/‖A‖ = {err:.2e}"
     if conjugate == "none":
-        # issue 11: at π − 2e-8 the old trace formula gave 2.98 instead of 3.14159
+        # at π − 2e-8 the old trace formula gave 2.98 instead of 3.14159
         assert abs(v[0] - theta) <= 1e-15 * 10.0 ** k and np.all(np.abs(v[1:]) <= 1e-15)
 
 
@@ -168,7 +169,7 @@ def test_det_tolerance_is_relative_to_the_entries_not_loose(g):
             g.check(moved)
 
 
-# ---------------------------------------------------- membership (issue 14)
+# ---------------------------------------------------- membership: no silent wrong answer
 from liegeo import SE2, SE3, SO2, Sim2, Sim3, nelder_mead  # noqa: E402
 
 MEMBER_GROUPS = [SO2(), SO3(), SE2(), SE3(), SL2(), SL3(), Sim2(), Sim3()]

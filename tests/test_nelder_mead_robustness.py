@@ -196,7 +196,7 @@ NOT_NUMBERS = [("1.0", "str"), (b"1.0", "bytes"), (None, "NoneType"), (1 + 0j, "
 
 @pytest.mark.parametrize("value, kind", NOT_NUMBERS, ids=[k for _, k in NOT_NUMBERS])
 def test_f_returning_a_non_number_is_refused_by_type(value, kind):
-    """Issue 14: "1.0" used to be read as 1.0 and the run reported "converged"."""
+    """Bad input: "1.0" used to be read as 1.0 and the run reported "converged"."""
     with pytest.raises(TypeError, match=re.escape(f"f must return a real number, got {kind}")) \
             as info:
         nelder_mead(lambda x, v=value: v, np.zeros(2), Rn(2))
@@ -251,7 +251,7 @@ def test_one_finite_value_is_enough_to_converge():
 
 
 def test_group_as_a_class_or_a_name_is_made_by_the_registry():
-    """Issue 14: SO3 (the class) and "SO3" ended in TypeError/AttributeError inside."""
+    """Bad input: SO3 (the class) and "SO3" ended in TypeError/AttributeError inside."""
     target = SO3().random(4, scale=0.5)
 
     def f(R):
