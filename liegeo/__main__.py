@@ -59,9 +59,13 @@ def console(argv: list[str] | None = None) -> None:
     """The ``liegeo`` console script and ``python -m liegeo``: :func:`main`, then exit with
     its status — for :data:`FAST_EXIT` subcommands at once (streams flushed, no teardown)."""
     argv = sys.argv[1:] if argv is None else argv
-    status = main(argv)
-    if argv and argv[0] in FAST_EXIT:
+    try:
+        status = main(argv)
         sys.stdout.flush()
+    except BrokenPipeError:         # e.g. `liegeo register … | head -1`: no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        status = 1                  # what Python's documentation recommends for SIGPIPE
+    if argv and argv[0] in FAST_EXIT:
         sys.stderr.flush()
         os._exit(status)
     sys.exit(status)
