@@ -1,8 +1,8 @@
 # liegeo — every target works on a fresh machine that has only python3.
 #
 # One source of truth: pyproject.toml declares the dependencies (core and the
-# extras "notebooks", "test", "bench") and the minimum Python; requirements.lock
-# pins the exact versions of core + notebooks + test for that Python, and
+# extras "notebooks", "test", "assignments", "bench") and the minimum Python; requirements.lock
+# pins the exact versions of core + notebooks + test + assignments for that Python, and
 # requirements-lab.lock is the subset of its lines that core + notebooks need
 # (what `make lab` installs: no test tools). tests/test_environment_files.py
 # checks every other file (this one, environment.yml, binder/, README) against them.
@@ -15,7 +15,7 @@ LAB    := $(VENV)/.installed-lab
 STAMP  := $(VENV)/.installed
 PIP    := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: lab test demo lint lock lab-lock clean
+.PHONY: lab test demo lint lock lab-lock clean assignments grade
 
 # The course's packages (core + notebooks) and liegeo itself, editable.
 $(LAB): requirements-lab.lock pyproject.toml
@@ -52,6 +52,25 @@ test: $(STAMP)
 demo: $(LAB)
 	@scripts/system-deps.sh gl
 	$(BIN)/python -m liegeo demo
+
+## make assignments: build the homework with otter-grader (pyproject's "assignments" extra):
+## from the instructor notebooks assignments/source/*.ipynb, $(ASSIGNMENTS)/release/ (starters,
+## no solutions: hand these out), $(ASSIGNMENTS)/solutions/ and $(ASSIGNMENTS)/autograder/*.zip
+## (hidden tests included). None of the three is committed: they are built from the sources.
+ASSIGNMENTS ?= assignments
+ASSIGNMENT_SOURCES := $(wildcard assignments/source/*.ipynb)
+AUTOGRADERS := $(ASSIGNMENTS)/autograder/.built
+assignments: $(AUTOGRADERS)
+
+$(AUTOGRADERS): $(STAMP) $(ASSIGNMENT_SOURCES) scripts/assignments.py
+	$(BIN)/python scripts/assignments.py build --out $(ASSIGNMENTS)
+	@touch $@
+
+## make grade SUBMISSIONS=DIR: grade every notebook in DIR locally (otter run, no container);
+## writes $(ASSIGNMENTS)/grades.csv (notebook, question, score, max)
+grade: $(AUTOGRADERS)
+	@test -n "$(SUBMISSIONS)" || { echo "usage: make grade SUBMISSIONS=DIR" >&2; exit 2; }
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python scripts/assignments.py grade $(SUBMISSIONS) --out $(ASSIGNMENTS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
