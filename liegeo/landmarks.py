@@ -172,7 +172,8 @@ def simulate(fiducials: ArrayLike, targets: ArrayLike, truth: ArrayLike, fle_rms
     dict
         ``fre2``: mean FRE² (mm²); ``tre2``: mean TRE² per target, shape ``(M,)`` (mm²);
         ``fle2``: the FLE² the noise has, counting both images (``2 fle_rms²``, what the
-        Fitzpatrick formulas take when both sets of fiducials are localised).
+        Fitzpatrick formulas take when both sets of fiducials are localised);
+        ``fre``, ``tre``: every trial's FRE (shape ``(trials,)``) and TRE (``(trials, M)``), mm.
     """
     x = _points(fiducials, "fiducials")
     r = _points(targets, "targets", x.shape[1])
@@ -182,11 +183,49 @@ def simulate(fiducials: ArrayLike, targets: ArrayLike, truth: ArrayLike, fle_rms
     rng = np.random.default_rng(seed)
     sigma = fle_rms / np.sqrt(x.shape[1])     # per coordinate
     y = apply(T, x)
-    fre2, tre2 = 0.0, np.zeros(len(r))
-    for _ in range(trials):
+    fres, tres = np.empty(trials), np.empty((trials, len(r)))
+    for i in range(trials):
         xn = x + rng.normal(0.0, sigma, x.shape)
         yn = y + rng.normal(0.0, sigma, y.shape)
         est = point_register(xn, yn)
-        fre2 += fre(est, xn, yn) ** 2 / trials
-        tre2 += tre(est, T, r) ** 2 / trials
-    return {"fre2": fre2, "tre2": tre2, "fle2": 2.0 * fle_rms ** 2}
+        fres[i], tres[i] = fre(est, xn, yn), tre(est, T, r)
+    return {"fre2": float(np.mean(fres ** 2)), "tre2": np.mean(tres ** 2, axis=0),
+            "fle2": 2.0 * fle_rms ** 2, "fre": fres, "tre": tres}
+
+
+def skin_markers(image: Image | ArrayLike, threshold: float, n: int, start_deg: float = 0.0,
+                 span_deg: float = 360.0) -> NDArray[np.float64]:
+    """``n`` fiducials on the outline of a 2-D head, as skin markers would be placed.
+
+    From the centroid of the voxels above ``threshold``, along ``n`` directions spread
+    evenly over ``span_deg`` degrees from ``start_deg`` (0° along array axis 0, 90° along
+    axis 1), the last point still inside the head (steps of a quarter voxel).
+
+    Returns
+    -------
+    ndarray, shape ``(n, 2)``
+        Marker positions in mm (:mod:`liegeo.warp` coordinates).
+    """
+    img = as_image(image)
+    if img.ndim != 2:
+        raise ValueError(f"skin_markers places markers on a 2-D image, got {img.ndim}-D")
+    if n < 2:
+        raise ValueError(f"need at least 2 markers, got {n!r}")
+    inside = img.array > threshold
+    if not inside.any():
+        raise ValueError(f"no voxel above threshold {threshold!r}")
+    spacing, centre = np.asarray(img.spacing), (np.asarray(img.shape) - 1) / 2
+    centroid = (np.argwhere(inside).mean(axis=0) - centre) * spacing
+    full = np.isclose(span_deg % 360.0, 0.0)
+    angles = np.radians(start_deg + span_deg * np.arange(n) / (n if full else n - 1))
+    step = 0.25 * spacing.min()
+    radii = np.arange(0.0, np.hypot(*img.extent_mm), step)
+    out = np.empty((n, 2))
+    for k, a in enumerate(angles):
+        ray = centroid + radii[:, None] * [np.cos(a), np.sin(a)]
+        idx = np.rint(ray / spacing + centre).astype(int)
+        ok = np.all((idx >= 0) & (idx < img.shape), axis=1)
+        hit = np.zeros(len(ray), bool)
+        hit[ok] = inside[idx[ok, 0], idx[ok, 1]]
+        out[k] = ray[np.flatnonzero(hit)[-1]]
+    return out

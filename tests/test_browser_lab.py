@@ -10,9 +10,10 @@ drawn and answers the keyboard (its readout changes), and a matplotlib figure
 The notebooks driven: ``tests/data/lab_smoke.ipynb`` (widget, inline
 matplotlib, static pyvista view), the course's ``notebooks/00_start_here.ipynb``
 (its setup check: a slider, a figure, a pyvista view that must not be blank)
-and ``notebooks/03_nelder_mead_step_by_step.ipynb``, whose SimplexPlayer's
+``notebooks/03_nelder_mead_step_by_step.ipynb``, whose SimplexPlayer's
 "step forward" button is clicked: the operation label's text and the figure's
-image must both change.
+image must both change, and ``notebooks/06_registration_errors.ipynb`` (no
+widget: its figures must render).
 
 Without Chromium the test fails when ``CI`` is set and skips otherwise, naming
 the install command.
@@ -41,9 +42,13 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-
                  "--disable-sync", "--disable-dev-shm-usage"]
 NOTEBOOKS = [REPO / "tests" / "data" / "lab_smoke.ipynb",
              REPO / "notebooks" / "00_start_here.ipynb",
-             REPO / "notebooks" / "03_nelder_mead_step_by_step.ipynb"]
-#: Figures each notebook must show at least (smoke: matplotlib + pyvista PNG).
-MIN_FIGURES = {"lab_smoke": 2}
+             REPO / "notebooks" / "03_nelder_mead_step_by_step.ipynb",
+             REPO / "notebooks" / "06_registration_errors.ipynb"]
+#: Figures each notebook must show at least (smoke: matplotlib + pyvista PNG; 06: its TRE
+#: maps, FRE against TRE, the MI registrations' TRE maps).
+MIN_FIGURES = {"lab_smoke": 2, "06_registration_errors": 3}
+#: Notebooks that show no ipywidgets (their slider check is skipped; figures still counted).
+WITHOUT_WIDGETS = {"06_registration_errors"}
 
 #: Seconds: the server was serving after 3–5 s here (PRACTICE.md); 90 s allows
 #: for the other engineers' jobs on the same 2 cores.
@@ -181,16 +186,9 @@ def test_notebook_runs_in_jupyterlab(lab, browser, notebook, png_dir):
         errors = page.evaluate(ERRORS)
         assert not errors, f"{notebook.name} raised in JupyterLab:\n" + "\n".join(errors)
 
-        slider = panel.locator(".jp-OutputArea-output .widget-slider").first
-        slider.wait_for(state="visible", timeout=UI_TIMEOUT_MS)
-        slider.scroll_into_view_if_needed()
-        readout = slider.locator(".widget-readout")
-        before = readout.inner_text()
-        slider.locator(".noUi-handle").first.focus()
-        page.keyboard.press("ArrowRight")
-        page.wait_for_function("([el, old]) => el.innerText !== old",
-                               arg=[readout.element_handle(), before], timeout=10_000)
-        page.screenshot(path=str(png_dir / f"browser_lab_{notebook.stem}_widget.png"))
+        if notebook.stem not in WITHOUT_WIDGETS:
+            _check_slider_answers_the_keyboard(page, panel, png_dir / f"browser_lab_"
+                                               f"{notebook.stem}_widget.png")
 
         shown, wanted = page.evaluate(FIGURES), MIN_FIGURES.get(notebook.stem, 1)
         assert shown >= wanted, f"{notebook.name}: {shown} figures rendered, expected {wanted}+"
@@ -202,6 +200,19 @@ def test_notebook_runs_in_jupyterlab(lab, browser, notebook, png_dir):
               f"(whole check {time.perf_counter() - start:.1f} s)")
     finally:
         page.close()
+
+
+def _check_slider_answers_the_keyboard(page, panel, path) -> None:
+    slider = panel.locator(".jp-OutputArea-output .widget-slider").first
+    slider.wait_for(state="visible", timeout=UI_TIMEOUT_MS)
+    slider.scroll_into_view_if_needed()
+    readout = slider.locator(".widget-readout")
+    before = readout.inner_text()
+    slider.locator(".noUi-handle").first.focus()
+    page.keyboard.press("ArrowRight")
+    page.wait_for_function("([el, old]) => el.innerText !== old",
+                           arg=[readout.element_handle(), before], timeout=10_000)
+    page.screenshot(path=str(path))
 
 
 #: The first SimplexPlayer: its operation label's text and its figure's image source.

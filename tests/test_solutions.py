@@ -29,7 +29,7 @@ from scipy.spatial.transform import Rotation
 #: Course notebooks whose exercises are solved here.
 SOLVED = {"01": "01_groups_and_exponentials", "01b": "01b_special_linear_and_charts",
           "02": "02_geodesics_means_projections", "03": "03_nelder_mead_step_by_step",
-          "04": "04_geometric_vs_local", "05": "05_registration"}
+          "04": "04_geometric_vs_local", "05": "05_registration", "06": "06_registration_errors"}
 
 
 def _run(nn: str) -> nbformat.NotebookNode:
