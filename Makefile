@@ -15,7 +15,7 @@ LAB    := $(VENV)/.installed-lab
 STAMP  := $(VENV)/.installed
 PIP    := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: lab test demo lint lock lab-lock clean assignments grade
+.PHONY: lab test demo lint lock lab-lock clean assignments grade grade-needs-submissions
 
 # The course's packages (core + notebooks) and liegeo itself, editable.
 $(LAB): requirements-lab.lock pyproject.toml
@@ -68,9 +68,12 @@ $(AUTOGRADERS): $(STAMP) $(ASSIGNMENT_SOURCES) scripts/assignments.py
 
 ## make grade SUBMISSIONS=DIR: grade every notebook in DIR locally (otter run, no container);
 ## writes $(ASSIGNMENTS)/grades.csv (notebook, question, score, max)
-grade: $(AUTOGRADERS)
-	@test -n "$(SUBMISSIONS)" || { echo "usage: make grade SUBMISSIONS=DIR" >&2; exit 2; }
+grade: grade-needs-submissions $(AUTOGRADERS)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python scripts/assignments.py grade $(SUBMISSIONS) --out $(ASSIGNMENTS)
+
+grade-needs-submissions:
+	@test -n "$(SUBMISSIONS)" || { echo "usage: make grade SUBMISSIONS=DIR" >&2; exit 2; }
+	@test -d "$(SUBMISSIONS)" || { echo "make grade: no folder $(SUBMISSIONS)" >&2; exit 2; }
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

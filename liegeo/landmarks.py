@@ -5,8 +5,10 @@ landmark); its localisation is off by the fiducial localisation error (FLE).
 Registering the fiducials by least squares leaves a residual, the fiducial
 registration error (FRE); what matters is the error at a *target* — any other
 point of interest — the target registration error (TRE). Fitzpatrick, West and
-Maurer (IEEE TMI 17(5), 1998) gave, for independent isotropic FLE, the
-expected squares (their eqs. 10 and 46, written here for ``D`` = 2 or 3)
+Maurer (IEEE TMI 17(5), 1998) gave, for independent isotropic FLE and to first
+order, the expected squares in 3-D; the same argument in the plane (one rotation
+axis, normal to it) gives the ``D = 2`` case, which the paper does not state
+(both are checked by simulation in tests/test_landmarks.py):
 
     ⟨FRE²⟩    ≈ (1 − (D + 1)/(2N)) · FLE²            (3-D: 1 − 2/N)
     ⟨TRE²(r)⟩ ≈ (FLE²/N) · (1 + (1/D) Σ_k d_k²/f_k²)

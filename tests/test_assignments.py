@@ -162,3 +162,9 @@ def test_passing_the_public_tests_only_is_not_full_marks(built, tmp_path):
     (tmp_path / "hw1_groups.ipynb").write_text(json.dumps(nb))
     (q1,) = [r for r in _grade(built, tmp_path) if r["question"] == "q1_hat"]
     assert 0 < q1["score"] < q1["max"], q1
+
+
+def test_make_grade_without_a_folder_says_how_to_call_it():
+    done = subprocess.run(["make", "-C", str(REPO), "grade", "STAMP="], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 2 and "usage: make grade SUBMISSIONS=DIR" in done.stderr
