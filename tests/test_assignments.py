@@ -142,6 +142,13 @@ def test_no_solution_line_and_no_hidden_test_is_handed_out(built):
             assert _normal(test) in graded, f"{src.name}: a hidden test is not graded: {last}"
 
 
+def test_the_readme_counts_the_questions():
+    n = sum(c.source.startswith("# BEGIN QUESTION") for src in SOURCES
+            for c in nbformat.read(src, as_version=4).cells)
+    assert n >= MIN_QUESTIONS
+    assert f"({n} autograded questions" in (REPO / "README.md").read_text()
+
+
 def test_every_question_has_a_hidden_test():
     for src in SOURCES:
         nb = nbformat.read(src, as_version=4)
