@@ -101,6 +101,52 @@ def head_points_lps(fixed_path):
                      for p in kji])
 
 
+def blob_pair(folder, truth):
+    """Two small oblique NIfTI grids of one analytic scene (twelve Gaussian blobs, RAS mm),
+    the moving one showing it moved by ``truth`` (RAS): sampled, never resampled."""
+    rng = np.random.default_rng(0)
+    centres, widths = rng.uniform(-12, 12, (12, 3)), rng.uniform(3, 6, 12)
+    heights = rng.uniform(50, 100, 12)
+    paths = []
+    for name, rotvec, spacing, shape, centre, anatomy in (
+            ("fixed", [20, -10, 35], (1.5, 1.6, 1.8), (22, 20, 18), [1, -2, 0.5], np.eye(4)),
+            ("moving", [-15, 25, 5], (1.7, 1.5, 1.6), (20, 22, 19), [-1, 1, 2],
+             np.linalg.inv(truth))):
+        affine = oblique_affine(rotvec, spacing, shape, centre)
+        to_scene = anatomy @ affine        # the moving voxel at world q shows truth⁻¹ q
+        world = to_scene[:3, :3] @ np.indices(shape).reshape(3, -1) + to_scene[:3, 3:]
+        d2 = ((world[None] - centres[:, :, None]) ** 2).sum(axis=1)
+        values = (heights[:, None] * np.exp(-d2 / (2 * widths[:, None] ** 2))).sum(axis=0)
+        paths.append(write_nifti(folder / f"{name}.nii.gz",
+                                 values.reshape(shape).astype(np.float32), affine))
+    return paths
+
+
+def test_the_ras_matrix_is_the_lps_one_seen_from_both_sides(tmp_path, capsys):
+    # RAS = F·LPS·F: fixed points come in as RAS (F to LPS), moving points go out as RAS
+    # (F back). Converting one side only (F·LPS) flips the rotation block's first two rows.
+    truth = np.eye(4)                                      # 7.1° and 3.9 mm, RAS
+    truth[:3, :3] = Rotation.from_rotvec(np.deg2rad([4.0, -3.0, 5.0])).as_matrix()
+    truth[:3, 3] = [2.0, -3.0, 1.5]
+    fixed, moving = blob_pair(tmp_path, truth)
+    out = tmp_path / "out"
+    assert main(["register", fixed, moving, "--init", "identity", "--levels", "1",
+                 "--out", str(out), "--quiet"]) == 0
+    record = json.loads((out / "transform.json").read_text())
+    lps, ras = np.array(record["world_matrix_lps"]), np.array(record["world_matrix_ras"])
+    np.testing.assert_allclose(ras, F @ lps @ F, rtol=0, atol=1e-12)   # one product apart
+    # and each is the hand-made truth in its frame: this smooth pair registers to ~0.01 mm
+    # and 1e-3 in the rotation block (measured); 0.1 mm and 0.005 leave room for rounding
+    # elsewhere, while a one-sided conversion is ≈ 2 off in four rotation entries
+    for got, want in ((ras, truth), (lps, F @ truth @ F)):
+        np.testing.assert_allclose(got[:3, :3], want[:3, :3], atol=5e-3)
+        np.testing.assert_allclose(got[:3, 3], want[:3, 3], atol=0.1)
+        np.testing.assert_array_equal(got[3], [0.0, 0.0, 0.0, 1.0])
+    tfm = sitk.AffineTransform(sitk.ReadTransform(str(out / "transform.tfm")))
+    np.testing.assert_allclose(np.reshape(tfm.GetMatrix(), (3, 3)), lps[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(tfm.GetTranslation(), lps[:3, 3], atol=1e-12)
+
+
 @pytest.mark.slow
 def test_the_tfm_maps_fixed_lps_points_as_the_true_map_does(registered):
     status, stdout, out, fixed, _, truth_lps = registered
@@ -460,6 +506,11 @@ def test_an_off_centre_crop_warns_with_the_command_line_remedy_and_shift_recover
     assert status == 0
     assert any("wrong optimum?" in e and "try --init shift" in e for e in err), err
     assert not any(".start" in e for e in err)            # the library's remedy, not ours
+    # and the warning is right: the result is far from the crop's own translation (a
+    # wrong optimum is tens of mm off; a captured run within 0.25 mm, as below)
+    wrong = np.array(json.loads((tmp_path / "a" / "transform.json").read_text())
+                     ["liegeo_matrix"])
+    assert np.linalg.norm(wrong[:2, 2] - t) > 5.0, (wrong, t)
     assert main(["register", *files, "--init", "shift", "--out", str(tmp_path / "b"),
                  "--quiet"]) == 0
     m = np.array(json.loads((tmp_path / "b" / "transform.json").read_text())["liegeo_matrix"])

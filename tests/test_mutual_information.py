@@ -181,9 +181,13 @@ def test_the_samples_are_cut_into_an_even_number_of_slabs(n, sizes):
     assert all(a.stop == b.start for a, b in zip(parts[:-1], parts[1:], strict=True))
 
 
-def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
-    # Cutting the samples into slabs and running them in threads must not change a single
-    # count: the reference is one slab in the calling thread (SLAB_SAMPLES above N).
+@pytest.mark.parametrize("threads", ["1", "2", "3"])
+def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch, threads):
+    # Cutting the samples into slabs and running them on threads must not change a single
+    # count, whichever threads the pool hands them to: the reference is one slab in the
+    # calling thread (SLAB_SAMPLES above N). What is asserted is that property — the same
+    # bits on 1, 2 and 3 threads, every sample in exactly one slab — never which pool
+    # threads ran (on a loaded machine one pool thread may run every other run).
     import sys
 
     from liegeo import SE2
@@ -195,20 +199,25 @@ def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
     serial, serial_mi = serial_eval.joint(truth), serial_eval(truth)
     assert len(serial_eval._backend.parts) == 1
     monkeypatch.setattr(module, "SLAB_SAMPLES", 10_000)
-    monkeypatch.setenv("LIEGEO_THREADS", "3")
+    monkeypatch.setenv("LIEGEO_THREADS", threads)
     mi = MutualInformation(fixed, moving, bins=32, order=3, fast=False)  # backend cut here
-    slabs, used = [], set()
-    one_slab = mi._backend.slab
+    slabs, off_caller = [], []
+    one_slab, caller = mi._backend.slab, threading.get_ident()
 
     def spy(m, part):
         slabs.append(part)
-        used.add(threading.get_ident())
+        off_caller.append(threading.get_ident() != caller)
         return one_slab(m, part)
 
     monkeypatch.setattr(mi._backend, "slab", spy)
     np.testing.assert_array_equal(mi.joint(truth), serial)
     assert mi.n_samples == 201 * 201
     assert len(slabs) == 6                 # ⌈40 401 / 10 000⌉ = 5 slabs, made even
-    assert sum(p.stop - p.start for p in slabs) == mi.n_samples
-    assert len(used) == 3                  # the calling thread and two of the pool's
+    covered = np.zeros(mi.n_samples, int)  # every sample in exactly one slab
+    for part in slabs:
+        covered[part] += 1
+    np.testing.assert_array_equal(covered, 1)
+    # the slabs really were threaded when allowed: in_parallel gives the calling thread
+    # the first run only, so some slab ran elsewhere (whichever pool thread took it)
+    assert any(off_caller) == (threads != "1")
     assert mi(truth) == serial_mi

@@ -353,6 +353,8 @@ def test_zero_overlap_costs_inf_and_the_search_goes_on():
     with pytest.warns(WrongOptimumWarning):
         res = register(fixed, moving, "SE2", init=init, steps=1.5, levels=(1,),
                        progress=False, maxiter=60)
+    # the warning is right: the truth is 3 mm along axis 0, the result far off (measured 152 mm)
+    assert np.linalg.norm(res.matrix[:2, 2] - truth[:2, 2]) > 5.0
     values = [t.f for rec in res.history for t in rec.trials]
     start_values = res.history[0].fvals_before
     assert math.inf in values or math.inf in list(start_values)

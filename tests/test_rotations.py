@@ -193,10 +193,27 @@ def test_intrinsic_mean_warns_when_it_does_not_converge():
     # Widely spread points: the Karcher iteration needs ~20 steps to 1e-12.
     Rs = SO3_.exp(np.array([[2.9, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.3, 2.5], [1, 1, 1]]))
     with pytest.warns(RuntimeWarning, match="did not converge in 5 steps"):
-        SO3_.mean(Rs, kind="intrinsic", maxiter=5)
+        early = SO3_.mean(Rs, kind="intrinsic", maxiter=5)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        SO3_.mean(Rs, kind="intrinsic")
+        M = SO3_.mean(Rs, kind="intrinsic")
+    # the value too, not only the silence: the Karcher condition with scipy's logarithm
+    # (Rotation.as_rotvec), met to the iteration's step tolerance 1e-12 (1e-11 for the
+    # logs' rounding), and the brute-force minimiser of Σ θ(MᵀRᵢ)², from scipy's chordal
+    # mean (BFGS to ‖∇‖ ~ 1e-10: the minimiser known to ~1e-8)
+    def residual(X):
+        return Rotation.from_matrix(X.T @ Rs).as_rotvec().mean(axis=0)
+
+    np.testing.assert_allclose(residual(M), 0.0, atol=1e-11)
+    assert np.linalg.norm(residual(early)) > 1e-6         # the warning's "last step" is real
+
+    def cost(u):
+        return np.sum((Rotation.from_rotvec(u).inv() * Rotation.from_matrix(Rs)).magnitude()
+                      ** 2)
+
+    start = Rotation.from_matrix(Rs).mean().as_rotvec()
+    best = minimize(cost, start, method="BFGS", options={"gtol": 1e-12})
+    assert SO3_.distance(M, Rotation.from_rotvec(best.x).as_matrix()) < 1e-7
 
 
 def test_so2_means_against_the_circular_mean():

@@ -200,10 +200,17 @@ def test_mean_is_rotation_mean_geometric_scale_arithmetic_translation(g, data, k
     assert np.abs(np.linalg.det(m[:n, :n])) ** (1 / n) == pytest.approx(
         math.exp(np.average(np.log(s), weights=w)), rel=1e-13)
     np.testing.assert_allclose(m[:n, n], np.average(xs[:, :n, n], axis=0, weights=w), atol=1e-12)
+    mean_rotation = m[:n, :n] / np.abs(np.linalg.det(m[:n, :n])) ** (1 / n)
     if kind == "extrinsic" and n == 3:                       # scipy's mean is the chordal one
         ref = Rotation.from_matrix(R).mean(weights=w).as_matrix()
-        np.testing.assert_allclose(m[:3, :3] / np.cbrt(np.linalg.det(m[:3, :3])), ref,
-                                   atol=1e-12)
+        np.testing.assert_allclose(mean_rotation, ref, atol=1e-12)
+    if kind == "intrinsic":
+        # the Karcher condition Σ wᵢ log(MᵀRᵢ) = 0 with scipy's logarithm (or atan2 in the
+        # plane), met to the iteration's step tolerance 1e-12 (1e-11 for the logs' rounding)
+        rel = np.swapaxes(mean_rotation, -1, -2) @ R
+        logs = (np.arctan2(rel[:, 1, 0], rel[:, 0, 0])[:, None] if n == 2 else
+                Rotation.from_matrix(rel).as_rotvec())
+        np.testing.assert_allclose(w @ logs / w.sum(), 0.0, atol=1e-11)
 
 
 def brute_force_projection(M):

@@ -3,8 +3,8 @@
 Each mutant is ``(id, file, original, mutated, tests, note)``: ``original`` must
 occur exactly once in ``file`` (else the mutant is reported "stale" and not
 counted — the code moved on); ``tests`` are the test files run against it.
-``ISSUE_14`` marks the survivors listed in issue 14 (other helpers add the
-tests that catch them).
+``ISSUE_14`` marks the mutants that survived the first audit (tests catching
+them were added since).
 """
 
 # test_nelder_mead_geometric.py is left out: 140 s a run on 2 shared cores
@@ -23,7 +23,7 @@ REG = ["tests/test_registration.py"]
 HIST = ["tests/test_history.py", "tests/test_nelder_mead_robustness.py"]
 INIT = ["tests/test_initialise.py"]
 
-#: Ids of the survivors named in issue 14.
+#: Ids of the mutants that survived the first audit.
 ISSUE_14 = {"nm-expand-alpha", "nm-outside-contraction-alpha", "nm-inside-contraction-alpha",
             "dicom-row-col-swapped", "rms-radius-n2", "downsample-even-floor",
             "save-drops-restarts", "load-centroid-from-simplex", "intensity-range-ignores-valid",
@@ -152,7 +152,7 @@ MUTANTS = [
      "for i, A in enumerate(turns)]", "for i, A in enumerate(turns[:0])]",
      ["tests/test_registration_optimum_check.py"],
      "the wrong-optimum check never tries the result turned by 180°"),
-    # ------------------------------------------------------------ both cores (issue 12)
+    # ------------------------------------------------------------ both cores
     ("fused-interior-cubic-offset", "liegeo/fused_mi.py",
      "values[p] = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,",
      "values[p] = _interior_3d(coeffs, f0, f1 - 1, f2 - 1,", ["tests/test_fused_mi.py"],
@@ -161,7 +161,7 @@ MUTANTS = [
      "    return first + [r for run in rest for r in run]",
      "    return [r for run in rest for r in run] + first", ["tests/test_parallel.py"],
      "in_parallel puts the pool's results before the calling thread's"),
-    # ------------------------------------------------------------ bins, foreground (issue 12)
+    # ------------------------------------------------------------ bins, foreground
     ("fused-outside-counted", "liegeo/fused_mi.py",
      "        if inside[p]:\n", "        if True:\n", ["tests/test_fused_mi.py"],
      "the counting loop counts the samples that mapped outside the moving grid"),
@@ -179,6 +179,20 @@ MUTANTS = [
      "EDGE_FLOOR * sample_count(sampling, total))", "0 * sample_count(sampling, total))",
      REG + ["tests/test_sampling.py"],
      "'edges' narrows even where twice the samples exceed the steeper half"),
+    # ------------------------------------------------------------ what the tests claim
+    ("mi-slab-drops-a-sample", "liegeo/mutual_information.py",
+     "        j, inside = mi.moving_indices(matrix, part)\n",
+     "        j, inside = mi.moving_indices(\n"
+     "            matrix, part := slice(part.start + (part.start > 0), part.stop))\n", MI,
+     "every slab but the first loses its first sample (the numpy backend's histogram)"),
+    ("bootstrap-last-index", "liegeo/reproduce/stats.py",
+     "integers(0, n, size=(n_boot, n))", "integers(0, max(n - 1, 1), size=(n_boot, n))",
+     ["tests/test_reproduce_stats.py"],
+     "the bootstrap draws trials 0 … n−2: the last trial is never resampled"),
+    ("ras-one-sided", "liegeo/cli_register.py",
+     "(RAS_TO_LPS @ world @ RAS_TO_LPS).tolist()", "(RAS_TO_LPS @ world).tolist()",
+     ["tests/test_cli_register.py"],
+     "transform.json's RAS matrix converts the world map on one side only"),
 ]
 
 #: The same bugs where the code has since been rewritten (main after the
