@@ -26,7 +26,7 @@ from liegeo.registration import RegistrationResult
 #: NIfTI's RAS and ITK's LPS: x and y change sign.
 F = np.diag([-1.0, -1.0, 1.0, 1.0])
 
-#: The issue's bar for the registration: mean error over the head.
+#: The accuracy required of the registration: mean error over the head.
 MEAN_ERROR_MM = 0.2
 
 #: MNI T1 intensities (0-255) above this are head, not background.
@@ -243,7 +243,7 @@ def test_two_pngs_register_and_the_2d_tfm_maps_as_itk_sees_them(png_pair, tmp_pa
     p = np.array([img.TransformIndexToPhysicalPoint([int(v) for v in q[::-1]]) for q in yx])
     got = np.array([tfm.TransformPoint(q.tolist()) for q in p])
     err = np.linalg.norm(got - (p @ truth[:2, :2].T + truth[:2, 2]), axis=1)
-    # the bar for volumes also holds on 1 mm pixels (measured 0.085 mm)
+    # the bar for volumes also holds on 1 mm pixels (measured 0.085 mm)
     assert err.mean() <= MEAN_ERROR_MM, err.mean()
     with PILImage.open(out / "moving_resampled.png") as png:
         assert png.size == PILImage.open(fixed).size

@@ -1,6 +1,6 @@
 """Registration accuracy from known transforms on the sample images, and bad input.
 
-The error measure is the issue's: the mean over the head (fixed intensity above
+The error measure is the required one: the mean over the head (fixed intensity above
 a threshold) of ‖T_est x − T_true x‖ in mm, computed here from the voxel grid
 independently of the library.
 """
@@ -60,7 +60,7 @@ MRI_BRAIN = 20          # MNI T1 voxels above this are brain (background 0)
 
 @pytest.fixture(scope="module")
 def ct_case():
-    # 10° and 8 mm (along a diagonal) from the identity, as the issue asks
+    # 10° and 8 mm (along a diagonal) from the identity, the required test case
     return make_case(data.ct_head(), rigid_2d(10.0, 8 * math.cos(0.6), 8 * math.sin(0.6)))
 
 

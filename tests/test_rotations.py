@@ -20,7 +20,7 @@ from liegeo.groups import _kernels as rot
 SO3_ = SO3()
 SO2_ = SO2()
 
-#: Angles the issue names, up to and including π.
+#: Angles tested: the identity, tiny angles, near and at the half turn π.
 ANGLES = [0.0, 1e-12, 1e-8, 1e-4, 1.0, np.pi - 1e-4, np.pi - 1e-8, np.pi - 1e-12, np.pi]
 
 
@@ -44,7 +44,7 @@ def test_exp_log_round_trip_to_1e14_at_every_angle(angle, batched):
         back = SO3_.exp(SO3_.log(R))
     else:            # one call per element
         back = np.array([SO3_.exp(SO3_.log(r)) for r in R])
-    # Issue requirement 1e-14; measured ≤ 1.5e-15 at every angle.
+    # Required 1e-14; measured ≤ 1.5e-15 at every angle.
     assert fro(back - R).max() <= 1e-14
 
 
@@ -68,7 +68,7 @@ def test_log_at_exactly_pi_is_deterministic():
     # π·(a with rounding ~1e-16): 1e-15 covers π·eps·few.
     np.testing.assert_allclose(SO3_.log(R), expected, rtol=0, atol=1e-15)
     np.testing.assert_allclose([SO3_.log(r) for r in R], expected, rtol=0, atol=1e-15)
-    assert fro(SO3_.exp(SO3_.log(R)) - R).max() <= 1e-14   # issue requirement
+    assert fro(SO3_.exp(SO3_.log(R)) - R).max() <= 1e-14   # required
     # The classic trace-based formula would divide by sin π = 0 here.
     half_turn_z = np.diag([-1.0, -1.0, 1.0])
     np.testing.assert_array_equal(SO3_.log(half_turn_z), [0.0, 0.0, np.pi])
@@ -100,7 +100,7 @@ def random_rotvecs(n, max_angle, seed):
 def test_exp_log_agree_with_scipy_away_from_pi(n):
     w = random_rotvecs(n, np.pi - 1e-3, seed=5)
     R = Rotation.from_rotvec(w).as_matrix()
-    # Issue requirement: 1e-12 (measured ~1e-15).
+    # Required: 1e-12 (measured ~1e-15).
     np.testing.assert_allclose(SO3_.exp(w), R, rtol=0, atol=1e-12)
     np.testing.assert_allclose(SO3_.log(R), Rotation.from_matrix(R).as_rotvec(),
                                rtol=0, atol=1e-12)
@@ -163,7 +163,7 @@ def test_extrinsic_mean_equals_scipy_rotation_mean(spread):
     centre = Rotation.from_rotvec([0.4, -2.0, 1.0])
     Rs = centre * Rotation.from_rotvec(spread * rng.standard_normal((11, 3)))
     weights = rng.uniform(0.1, 2.0, 11)
-    # Issue requirement 1e-12: SVD vs quaternion eigenvector, same minimiser.
+    # Required 1e-12: SVD vs quaternion eigenvector, same minimiser.
     np.testing.assert_allclose(SO3_.mean(Rs.as_matrix()), Rs.mean().as_matrix(),
                                rtol=0, atol=1e-12)
     np.testing.assert_allclose(SO3_.mean(Rs.as_matrix(), weights),
@@ -289,7 +289,7 @@ def test_ten_thousand_compositions_stay_on_the_group_when_projected_as_documente
     assert 0.0 < drift < 1e-12            # documented: ~k·1e-16 without projection
     reference = np.prod(Rotation.from_rotvec(w)).as_matrix()  # quaternion products
     for P in (SO3_.project(P_end), P_every):
-        assert fro(P.T @ P - np.eye(3)) <= 1e-12            # issue requirement
+        assert fro(P.T @ P - np.eye(3)) <= 1e-12            # required
         assert abs(np.linalg.det(P) - 1.0) <= 1e-12
         # Same product: 10⁴ roundings of ~1e-16 in each chain, ~1e-14 apart.
         assert SO3_.distance(P, reference) < 1e-12

@@ -134,7 +134,7 @@ def test_log_is_the_real_logarithm_inside_the_injectivity_domain(g, data):
 @pytest.mark.parametrize("k", range(1, 10))
 @pytest.mark.parametrize("sigma", [-2.0, 0.0, 1e-10, 0.5])
 def test_log_near_a_half_turn(g, k, sigma):
-    """Rotation by π − 10⁻ᵏ: exp(log X) within 1e-10 of X (issue 11's target), and the
+    """Rotation by π − 10⁻ᵏ: exp(log X) within 1e-10 of X (the required accuracy), and the
     rotation and scale of log X are the ones X was built from."""
     axis = np.array([1.0, 2.0, 2.0]) / 3.0 if g.n == 3 else np.array([1.0])
     w = (math.pi - 10.0 ** -k) * axis
