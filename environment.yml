@@ -26,7 +26,7 @@ dependencies:
   - nilearn>=0.10
   - tqdm>=4.66
   - numba>=0.60
-  - joblib>=1.3
+  - joblib>=1.4
   # notebooks
   - jupyterlab>=4
   - ipykernel>=6

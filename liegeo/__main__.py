@@ -10,11 +10,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from liegeo import __version__, cli_register, demo
+from liegeo import __version__, cli_batch, cli_register, demo
 from liegeo.reproduce import cli as reproduce_cli
 
 #: The subcommand modules, in the order ``--help`` lists them.
-COMMANDS = (demo, cli_register, reproduce_cli)
+COMMANDS = (demo, cli_register, cli_batch, reproduce_cli)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -144,7 +144,14 @@ def main(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> str:
-    """Load, register, write the outputs; return the summary text.
+    """Load, register, write the outputs; return the summary text (see :func:`run_pair`)."""
+    return run_pair(args)[0]
+
+
+def run_pair(args: argparse.Namespace) -> tuple[str, dict]:
+    """Load, register, write the outputs; return the summary text and the record
+    (``transform.json``'s MI, iterations, seconds, converged, ... before the files'
+    descriptions are added). ``register-many`` runs each pair through here.
 
     Raises
     ------
@@ -190,6 +197,7 @@ def run(args: argparse.Namespace) -> str:
               "mi_before": mi_before, "mi_after": mi_after,
               "mi_measured_on": f"up to {SUMMARY_SAMPLES} fixed voxels, cubic interpolation",
               "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,
+              "converged": bool(result.converged),
               "moving_axes": {"axes": list(axes), "signs": list(signs)}}
     with _staging(out) as tmp:
         _write_outputs(tmp, result, fixed, moving_reoriented, args, record)
@@ -200,17 +208,22 @@ def run(args: argparse.Namespace) -> str:
             f"wrote {', '.join(written)} to {out}" +
             ("" if moving_reoriented is moving else
              f"\nMOVING's array axes were reordered {axes} with signs {signs} to lie along "
-             "FIXED's (no voxel moved in the scanner's frame)"))
+             "FIXED's (no voxel moved in the scanner's frame)")), record
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """A warning as one line, without the source line Python would print under it."""
+    print(f"liegeo register: warning: {warning_text(message)}", file=sys.stderr)
+
+
+def warning_text(message: Warning | str) -> str:
+    """A warning's message on one line, a wrong optimum's with the command line's remedy."""
     from liegeo.errors import WrongOptimumWarning
 
     if isinstance(message, WrongOptimumWarning):        # the command line's own remedy
         message = (f"{message.reason}; try --init shift (another field of view) or "
                    "--init search")
-    print(f"liegeo register: warning: {_one_line(message)}", file=sys.stderr)
+    return _one_line(message)
 
 
 def _one_line(err: BaseException) -> str:

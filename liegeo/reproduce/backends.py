@@ -33,7 +33,7 @@ from typing import Any
 BACKENDS = ("loky", "dask")
 
 
-def _bar(total: int, desc: str):
+def _bar(total: int, desc: str, unit: str):
     """A tqdm bar on a terminal or in a notebook (a widget there, not stderr text), else None."""
     from liegeo._notebook_env import redraws_in_place
 
@@ -41,7 +41,7 @@ def _bar(total: int, desc: str):
         return None
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, desc=desc, unit="trial", leave=True)
+    return tqdm(total=total, desc=desc, unit=unit, leave=True)
 
 
 def _check(jobs: int, backend: str, scheduler: str | None) -> None:
@@ -64,19 +64,23 @@ def _in_one_thread(func: Callable, task: Any) -> Any:
     return func(task)
 
 
+def _indexed(func: Callable, k: int, task: Any) -> tuple[int, Any]:
+    return k, func(task)
+
+
 def _loky_map(jobs: int):
     from joblib import Parallel, delayed
 
-    def run(func: Callable, tasks: Sequence, bar) -> list:
-        # a generator in task order (loky's reusable executor keeps its workers between calls)
+    def run(func: Callable, tasks: Sequence, bar, each) -> list:
+        # results as they end (loky's reusable executor keeps its workers between calls),
+        # put back in task order at the end
         if jobs > 1:
             func = functools.partial(_in_one_thread, func)
-        out = []
-        for r in Parallel(n_jobs=jobs, backend="loky", return_as="generator")(
-                delayed(func)(t) for t in tasks):
-            out.append(r)
-            if bar is not None:
-                bar.update(1)
+        out = [None] * len(tasks)
+        for k, r in Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")(
+                delayed(_indexed)(func, k, t) for k, t in enumerate(tasks)):
+            out[k] = r
+            _done(k, r, bar, each)
         return out
 
     return run
@@ -85,23 +89,33 @@ def _loky_map(jobs: int):
 def _dask_map(client):
     from distributed import as_completed
 
-    def run(func: Callable, tasks: Sequence, bar) -> list:
+    def run(func: Callable, tasks: Sequence, bar, each) -> list:
         futures = client.map(functools.partial(_in_one_thread, func), list(tasks), pure=False)
-        for _ in as_completed(futures):
-            if bar is not None:
-                bar.update(1)
+        index = {future.key: k for k, future in enumerate(futures)}
+        for future in as_completed(futures):
+            _done(index[future.key], future.result() if each is not None else None, bar, each)
         return client.gather(futures)          # in task order
 
     return run
 
 
+def _done(k: int, result: Any, bar, each: Callable[[int, Any], None] | None) -> None:
+    """Task ``k`` has ended with ``result``: tell ``each`` (in this process), move the bar."""
+    if each is not None:
+        each(k, result)
+    if bar is not None:
+        bar.update(1)
+
+
 @contextlib.contextmanager
 def pool(jobs: int = 1, backend: str = "loky", scheduler: str | None = None,
          log: Callable[[str], None] | None = None) -> Iterator[Callable[..., list]]:
-    """A ``run(func, tasks, desc)`` that maps ``func`` over ``tasks`` in task order, kept open
-    for several calls (one Dask cluster or client for all of them).
+    """A ``run(func, tasks, desc, unit, each)`` that maps ``func`` over ``tasks`` in task
+    order, kept open for several calls (one Dask cluster or client for all of them).
 
-    Parameters are those of :func:`run_tasks`.
+    Parameters are those of :func:`run_tasks`. ``unit`` names a task in the bar and the
+    log line (default ``"trial"``); ``each(k, result)``, if given, is called in this
+    process as each task ``k`` ends, in the order they end.
     """
     _check(jobs, backend, scheduler)
     say = log or (lambda s: print(s, file=sys.stderr, flush=True))
@@ -115,16 +129,17 @@ def pool(jobs: int = 1, backend: str = "loky", scheduler: str | None = None,
         client = Client(scheduler if scheduler is not None else cluster)
     mapper = _dask_map(client) if client is not None else _loky_map(int(jobs))
 
-    def run(func: Callable, tasks: Sequence, desc: str = "trials") -> list:
+    def run(func: Callable, tasks: Sequence, desc: str = "trials", unit: str = "trial",
+            each: Callable[[int, Any], None] | None = None) -> list:
         start = time.perf_counter()
-        bar = _bar(len(tasks), desc)
+        bar = _bar(len(tasks), desc, unit)
         try:
-            results = mapper(func, tasks, bar)
+            results = mapper(func, tasks, bar, each)
         finally:
             if bar is not None:
                 bar.close()
         if bar is None:
-            say(f"{desc}: {len(tasks)} trials in {time.perf_counter() - start:.0f} s "
+            say(f"{desc}: {len(tasks)} {unit}s in {time.perf_counter() - start:.0f} s "
                 f"({backend}, {jobs} job{'s' if jobs > 1 else ''})")
         return results
 
