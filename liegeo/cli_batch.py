@@ -30,6 +30,7 @@ import os
 import pathlib
 import sys
 import tempfile
+import threading
 import warnings
 from dataclasses import dataclass
 
@@ -47,6 +48,10 @@ OUTPUTS = ("transform.json", "transform.tfm", "overlay.png", "history.npz")
 
 #: The register options that are not copied (register-many has its own ``--out``).
 _NOT_COPIED = {"help", "out"}
+
+#: One pair at a time per process: recording a pair's warnings swaps the process-wide
+#: warning state, which two threads of one Dask worker would otherwise mix up.
+_ONE_PAIR_AT_A_TIME = threading.Lock()
 
 _DESCRIPTION = """\
 Register many pairs of scans, each exactly as 'python -m liegeo register FIXED
@@ -218,13 +223,14 @@ def register_one(task: dict) -> dict:
     """Register one pair through ``register``'s own code path; return its summary row.
 
     Any failure is the row's ``error`` (the batch goes on); the warnings ``register``
-    would print are its ``warning`` (one line each, joined by `` | ``).
+    would print are its ``warning`` (one line each, joined by `` | ``). A process runs
+    one pair at a time (:data:`_ONE_PAIR_AT_A_TIME`): give Dask workers one thread each.
     """
     from liegeo import cli_register
 
     row = dict.fromkeys(COLUMNS, "")
     row.update(name=task["name"], group=task["group"])
-    with warnings.catch_warnings(record=True) as caught:
+    with _ONE_PAIR_AT_A_TIME, warnings.catch_warnings(record=True) as caught:
         try:
             _, record = cli_register.run_pair(argparse.Namespace(**task["args"]))
         except cli_register.CommandError as err:

@@ -187,6 +187,19 @@ def test_loky_processes_and_dask_give_the_same_rows(first_run, pairs_csv, tmp_pa
         assert record["liegeo_matrix"] == first["liegeo_matrix"], backend     # the same bits
 
 
+def test_an_existing_dask_scheduler_with_two_threads_a_worker_gives_the_same_rows(
+        first_run, pairs_csv, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    expected = without_times(rows_of(first_run[1]))
+    # a worker of two threads in this process: two pairs may start at once there
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        out = tmp_path / "o"
+        assert main(["register-many", str(pairs_csv), "--out", str(out), "--backend", "dask",
+                     "--scheduler", cluster.scheduler_address, *FAST]) == 1
+    assert without_times(rows_of(out)) == expected
+
+
 # ------------------------------------------------------------------ refusals
 def test_another_run_s_options_are_refused(first_run, pairs_csv, capsys):
     status = main(["register-many", str(pairs_csv), "--out", str(first_run[1]), "--jobs", "1",
