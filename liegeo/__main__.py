@@ -12,11 +12,11 @@ import argparse
 import os
 import sys
 
-from liegeo import __version__, cli_register, demo
+from liegeo import __version__, cli_batch, cli_register, demo
 from liegeo.reproduce import cli as reproduce_cli
 
 #: The subcommand modules, in the order ``--help`` lists them.
-COMMANDS = (demo, cli_register, reproduce_cli)
+COMMANDS = (demo, cli_register, cli_batch, reproduce_cli)
 
 
 def build_parser(prog: str | None = None) -> argparse.ArgumentParser:

@@ -44,7 +44,7 @@ def test_exp_log_round_trip_to_1e14_at_every_angle(angle, batched):
         back = SO3_.exp(SO3_.log(R))
     else:            # one call per element
         back = np.array([SO3_.exp(SO3_.log(r)) for r in R])
-    # Issue requirement 1e-14; measured ≤ 1.5e-15 at every angle.
+    # Required 1e-14; measured ≤ 1.5e-15 at every angle.
     assert fro(back - R).max() <= 1e-14
 
 
@@ -100,7 +100,7 @@ def random_rotvecs(n, max_angle, seed):
 def test_exp_log_agree_with_scipy_away_from_pi(n):
     w = random_rotvecs(n, np.pi - 1e-3, seed=5)
     R = Rotation.from_rotvec(w).as_matrix()
-    # Issue requirement: 1e-12 (measured ~1e-15).
+    # Required: 1e-12 (measured ~1e-15).
     np.testing.assert_allclose(SO3_.exp(w), R, rtol=0, atol=1e-12)
     np.testing.assert_allclose(SO3_.log(R), Rotation.from_matrix(R).as_rotvec(),
                                rtol=0, atol=1e-12)
@@ -163,7 +163,7 @@ def test_extrinsic_mean_equals_scipy_rotation_mean(spread):
     centre = Rotation.from_rotvec([0.4, -2.0, 1.0])
     Rs = centre * Rotation.from_rotvec(spread * rng.standard_normal((11, 3)))
     weights = rng.uniform(0.1, 2.0, 11)
-    # Issue requirement 1e-12: SVD vs quaternion eigenvector, same minimiser.
+    # Required 1e-12: SVD vs quaternion eigenvector, same minimiser.
     np.testing.assert_allclose(SO3_.mean(Rs.as_matrix()), Rs.mean().as_matrix(),
                                rtol=0, atol=1e-12)
     np.testing.assert_allclose(SO3_.mean(Rs.as_matrix(), weights),
@@ -193,10 +193,27 @@ def test_intrinsic_mean_warns_when_it_does_not_converge():
     # Widely spread points: the Karcher iteration needs ~20 steps to 1e-12.
     Rs = SO3_.exp(np.array([[2.9, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.3, 2.5], [1, 1, 1]]))
     with pytest.warns(RuntimeWarning, match="did not converge in 5 steps"):
-        SO3_.mean(Rs, kind="intrinsic", maxiter=5)
+        early = SO3_.mean(Rs, kind="intrinsic", maxiter=5)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        SO3_.mean(Rs, kind="intrinsic")
+        M = SO3_.mean(Rs, kind="intrinsic")
+    # the value too, not only the silence: the Karcher condition with scipy's logarithm
+    # (Rotation.as_rotvec), met to the iteration's step tolerance 1e-12 (1e-11 for the
+    # logs' rounding), and the brute-force minimiser of Σ θ(MᵀRᵢ)², from scipy's chordal
+    # mean (BFGS to ‖∇‖ ~ 1e-10: the minimiser known to ~1e-8)
+    def residual(X):
+        return Rotation.from_matrix(X.T @ Rs).as_rotvec().mean(axis=0)
+
+    np.testing.assert_allclose(residual(M), 0.0, atol=1e-11)
+    assert np.linalg.norm(residual(early)) > 1e-6         # the warning's "last step" is real
+
+    def cost(u):
+        return np.sum((Rotation.from_rotvec(u).inv() * Rotation.from_matrix(Rs)).magnitude()
+                      ** 2)
+
+    start = Rotation.from_matrix(Rs).mean().as_rotvec()
+    best = minimize(cost, start, method="BFGS", options={"gtol": 1e-12})
+    assert SO3_.distance(M, Rotation.from_rotvec(best.x).as_matrix()) < 1e-7
 
 
 def test_so2_means_against_the_circular_mean():
