@@ -101,6 +101,8 @@ def test_a_pair_s_folder_is_what_register_writes(first_run, pairs_csv, tmp_path)
     theirs = json.loads((tmp_path / "a" / "transform.json").read_text())
     assert sorted(f.name for f in (tmp_path / "a").iterdir()) == FILES
     assert ours.pop("seconds") > 0 and theirs.pop("seconds") > 0
+    # wall-clock seconds per step, as "seconds": the same steps, not the same times
+    assert ours.pop("timings_s").keys() == theirs.pop("timings_s").keys()
     assert ours == theirs                                # every matrix, MI, option, path
     np.testing.assert_array_equal(np.asarray(PILImage.open(out / "a" / "moving_resampled.png")),
                                   np.asarray(PILImage.open(tmp_path / "a" /
