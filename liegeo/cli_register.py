@@ -59,6 +59,10 @@ OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz",
 #: about 100 bytes per voxel, so 2²³ voxels stay under 1 GB.
 SLAB_VOXELS = 2 ** 23
 
+#: zlib level of overlay.png: 1 encodes the 1040×640 figure in 0.03-0.04 s against 0.08-0.16 s
+#: at PIL's default 6 (this machine, under load), the pixels the same, the file 7 % larger.
+PNG_COMPRESSION = 1
+
 #: The ``--init`` choices (see :func:`_start_transform`).
 INITS = ("centre", "identity", "centre-of-mass", "moments", "shift", "search")
 
@@ -180,6 +184,7 @@ def run_pair(args: argparse.Namespace) -> tuple[str, dict]:
     group = args.group if args.group is not None else f"SE{fixed.ndim}"
     timings["load"] = time.perf_counter() - t_load
     moving_reoriented, axes, signs = reorient_like(moving, fixed)
+    t_mi = time.perf_counter()
     start = _start_transform(fixed, moving_reoriented, args.init)
     mi = _evaluator(fixed, moving_reoriented,
                     FINEST_BINS[fixed.ndim] if args.bins is None else args.bins)
@@ -187,7 +192,7 @@ def run_pair(args: argparse.Namespace) -> tuple[str, dict]:
     if not np.isfinite(mi_before):
         raise CommandError(f"the images do not overlap at the start (--init {args.init}): no "
                            "voxel of FIXED maps inside MOVING; try another --init")
-    t0 = time.perf_counter()
+    t0 = _lap(timings, "start_mi_before", t_mi)         # with numba's first kernel load
     try:
         result = register(fixed, moving_reoriented, group, method=args.method, bins=args.bins,
                           levels=args.levels, init=start, sampling=args.samples,
@@ -217,7 +222,7 @@ def run_pair(args: argparse.Namespace) -> tuple[str, dict]:
               "moving_axes": {"axes": list(axes), "signs": list(signs)}}
     with _staging(out) as tmp:
         _write_outputs(tmp, result, fixed, moving_reoriented, args, {**record, "start": start},
-                       timings)
+                       timings, mi.coefficients)
         written = sorted(f.name for f in tmp.iterdir() if ".run" not in f.name)
     return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
             f"({group}, {args.method}): MI {mi_before:.3f} -> {mi_after:.3f} nats (over "
@@ -298,8 +303,10 @@ def _evaluator(fixed: Image, moving: Image, bins: int):
         raise CommandError(_one_line(err)) from err
 
 
-def _resample(moving: Image, matrix: np.ndarray, fixed: Image) -> np.ndarray:
-    """``moving ∘ matrix`` on the fixed grid (cubic), slab by slab along axis 0.
+def _resample(moving: Image, matrix: np.ndarray, fixed: Image,
+              coefficients: np.ndarray | None = None) -> np.ndarray:
+    """``moving ∘ matrix`` on the fixed grid (cubic), slab by slab along axis 0
+    (``coefficients``: the moving image's cubic ones, if already computed).
 
     Cubic, not linear although linear is 3× faster (0.21 s against 0.68 s on a
     1.1 M-voxel volume): on 3 mm voxels linear blurs the result visibly (correlation
@@ -321,7 +328,8 @@ def _resample(moving: Image, matrix: np.ndarray, fixed: Image) -> np.ndarray:
         shift = np.eye(d + 1)
         shift[0, d] = ((a + b - 1) / 2 - (n0 - 1) / 2) * fixed.spacing[0]
         slab = Image(np.zeros((b - a, *fixed.shape[1:]), np.float32), fixed.spacing)
-        out[a:b] = warp(moving, np.asarray(matrix) @ shift, order=3, reference=slab)[0].array
+        out[a:b] = warp(moving, np.asarray(matrix) @ shift, order=3, reference=slab,
+                        coefficients=coefficients)[0].array
     return out
 
 
@@ -370,9 +378,11 @@ def _staging(out: pathlib.Path):
 
 
 def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
-                   args: argparse.Namespace, record: dict, timings: dict) -> None:
+                   args: argparse.Namespace, record: dict, timings: dict,
+                   coefficients: np.ndarray | None = None) -> None:
     """Every output file, into ``tmp``; ``transform.json`` last, with the seconds each
-    step took (``timings``: mutated)."""
+    step took (``timings``: mutated); ``coefficients``: the moving image's cubic ones
+    (the summary MI's), so the resampling does not prefilter it again (0.1-0.2 s)."""
     from liegeo.io import save
     from liegeo.world import RAS_TO_LPS
 
@@ -382,7 +392,8 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     result.save_itk(tmp / "transform.tfm", fixed, moving)
     result.save(tmp / "history.npz")
     t = _lap(timings, "write_transform_history", t)
-    save(fixed.with_array(_resample(moving, result.matrix, fixed), name="moving resampled"),
+    save(fixed.with_array(_resample(moving, result.matrix, fixed, coefficients),
+                          name="moving resampled"),
          tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
     t = _lap(timings, "write_resampled", t)
     _write_overlay(tmp / "overlay.png", fixed, moving, result, start, args, record)
@@ -427,7 +438,7 @@ def _write_overlay(path: pathlib.Path, fixed: Image, moving: Image, result, star
     fig.suptitle(f"{pathlib.Path(args.fixed).name} (fixed) vs {pathlib.Path(args.moving).name} "
                  f"(moving); MI as in the summary line (over {record['mi_measured_on']}){note}",
                  fontsize=11)
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=80, pil_kwargs={"compress_level": PNG_COMPRESSION})
 
 
 def _describe(path: str, image: Image) -> dict:

@@ -312,6 +312,13 @@ class MutualInformation:
         self.backend = self._backend.name
 
     @property
+    def coefficients(self) -> NDArray[np.float32]:
+        """The moving image's interpolation coefficients, shape ``moving.shape``:
+        ``spline_coefficients(moving.interpolation_array(), order)`` (for
+        :func:`liegeo.warp.warp`'s ``coefficients``; not to be modified)."""
+        return self._coeffs
+
+    @property
     def uses_fused(self) -> bool:
         """Whether calls use the compiled fused kernel (see the ``fast`` parameter)."""
         return self.backend == "fused"

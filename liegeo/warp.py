@@ -191,7 +191,8 @@ def moving_indices(points: NDArray, matrix: ArrayLike, shape: Sequence[int],
 
 def warp(image: Image | ArrayLike, transform: ArrayLike | Sequence[ArrayLike], order: int = 1,
          spacing: float | Sequence[float] | None = None, reference: Image | None = None,
-         fill: float | None = None) -> tuple[Image, NDArray[np.bool_]]:
+         fill: float | None = None, coefficients: NDArray | None = None
+         ) -> tuple[Image, NDArray[np.bool_]]:
     """Resample ``image`` at ``T x`` for every grid point ``x``: ``warped(x) = image(T x)``.
 
     Parameters
@@ -213,6 +214,10 @@ def warp(image: Image | ArrayLike, transform: ArrayLike | Sequence[ArrayLike], o
         Value written at outside voxels (default: the image's minimum). It is
         for display only: outside voxels are also marked invalid in the
         returned image, so :func:`liegeo.mutual_information` leaves them out.
+    coefficients : ndarray, shape of the image, optional
+        ``spline_coefficients(image.interpolation_array(), order)`` when already at
+        hand (e.g. :attr:`liegeo.mutual_information.MutualInformation.coefficients`),
+        so a cubic prefilter is not computed twice; default: computed here.
 
     Returns
     -------
@@ -233,8 +238,12 @@ def warp(image: Image | ArrayLike, transform: ArrayLike | Sequence[ArrayLike], o
     points = voxel_points(ref.shape, ref.spacing)
     j, inside = moving_indices(points, matrix, img.shape, img.spacing)
     out = np.full(points.shape[1], img.array.min() if fill is None else fill, np.float32)
-    coeffs = spline_coefficients(img.interpolation_array(), order)   # invalid voxels filled
-    out[inside] = map_coordinates(coeffs, j[:, inside], order=order, mode="mirror",
+    if coefficients is None:
+        coefficients = spline_coefficients(img.interpolation_array(), order)  # invalid: filled
+    elif np.shape(coefficients) != img.shape:
+        raise ValueError(f"coefficients have shape {np.shape(coefficients)}, the image "
+                         f"{img.shape}")
+    out[inside] = map_coordinates(coefficients, j[:, inside], order=order, mode="mirror",
                                   prefilter=False)
     if img.valid is not None:
         near = np.rint(j[:, inside]).astype(np.intp)

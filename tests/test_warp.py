@@ -257,3 +257,34 @@ def test_the_identity_warp_keeps_every_voxel(spacing):
     out, inside = warp(img, np.eye(3), order=1)
     assert inside.all() and out.valid is None
     np.testing.assert_array_equal(out.array, a)      # linear interpolation at the nodes
+
+
+@pytest.mark.parametrize("order", [1, 3])
+def test_precomputed_coefficients_give_the_same_warp(order):
+    """``coefficients`` (e.g. a MutualInformation's) replace the prefilter, nothing else:
+    the warp is bit-identical, with an invalid mask too (its filled voxels are in them)."""
+    from scipy.ndimage import spline_filter
+
+    from liegeo.mutual_information import MutualInformation
+
+    rng = np.random.default_rng(3)
+    valid = np.ones((12, 13, 9), bool)
+    valid[:2] = False
+    moving = Image(rng.random((12, 13, 9)), spacing=(1.0, 0.8, 1.5), valid=valid)
+    fixed = Image(rng.random((10, 11, 8)), spacing=(1.1, 0.9, 1.4))
+    mi = MutualInformation(fixed, moving, bins=8, order=order)
+    filled = moving.interpolation_array()
+    # the reference prefilter, scipy's own (order 1 interpolates the samples themselves)
+    expected = filled if order == 1 else spline_filter(filled, 3, mode="mirror",
+                                                       output=np.float32)
+    np.testing.assert_array_equal(mi.coefficients, expected)
+    matrix = translation(0.7, -0.4, 0.3)
+    c, s = np.cos(0.2), np.sin(0.2)
+    matrix[:2, :2] = [[c, -s], [s, c]]              # and a rotation: off-grid everywhere
+    plain, inside = warp(moving, matrix, order=order, reference=fixed)
+    shared, inside2 = warp(moving, matrix, order=order, reference=fixed,
+                           coefficients=mi.coefficients)
+    np.testing.assert_array_equal(shared.array, plain.array)
+    np.testing.assert_array_equal(inside2, inside)
+    with pytest.raises(ValueError, match="coefficients have shape"):
+        warp(moving, matrix, order=order, reference=fixed, coefficients=expected[1:])

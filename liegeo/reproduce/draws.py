@@ -27,7 +27,6 @@ import zlib
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
-from scipy.spatial.transform import Rotation
 
 #: Rotation angle range (degrees) of SE(3) and SL(3) trials: a typical
 #: head-positioning error, like the paper's examples (its eqs. 49–51).
@@ -75,6 +74,8 @@ def rigid(rotation_deg: float, axis: NDArray, translation: NDArray) -> NDArray:
     d = len(translation)
     m = np.eye(d + 1)
     if d == 3:
+        from scipy.spatial.transform import Rotation  # 0.09-0.17 s: not at the CLI's start
+
         m[:3, :3] = Rotation.from_rotvec(math.radians(rotation_deg) * np.asarray(axis)).as_matrix()
     else:
         m[:2, :2] = rotation_2d(math.radians(rotation_deg))
@@ -131,6 +132,8 @@ def draw_gimbal(rng: np.random.Generator) -> tuple[NDArray, NDArray]:
     pitch = rng.choice([-1.0, 1.0]) * (90.0 - rng.uniform(0.0, GIMBAL_MARGIN_DEG))
     yaw, roll = rng.uniform(-30.0, 30.0, size=2)
     truth = np.eye(4)
+    from scipy.spatial.transform import Rotation
+
     truth[:3, :3] = Rotation.from_euler("ZYX", [yaw, pitch, roll], degrees=True).as_matrix()
     truth[:3, 3] = rng.uniform(*TRANSLATION_MM) * _unit(rng, 3)
     (r_lo, r_hi), (t_lo, t_hi) = GIMBAL_START_OFFSET
