@@ -1,7 +1,7 @@
 """liegeo — geometric optimisation on Lie groups, and its use in image registration.
 
-A teaching toolkit after Lee, Choi, Kim & Park, *Geometric Direct Search
-Algorithms for Image Registration* (IEEE TIP 16(9), 2007). Data flows
+A teaching toolkit after S. Lee, M. Choi, H. Kim & F. C. Park, *Geometric Direct
+Search Algorithms for Image Registration* (IEEE TIP 16(9), 2215–2224, 2007). Data flows
 group → optimiser → registration → plots/widgets → notebooks; see the
 README's architecture section. ``liegeo.viz``, ``liegeo.widgets`` and
 ``liegeo.views3d`` are imported on demand (they load matplotlib,

@@ -57,15 +57,9 @@ def test_notebook_01b_fig1_errors_are_near_machine_precision():
 
 
 @pytest.mark.slow
-def test_notebook_01b_exercise_verdicts_follow_the_determinant():
-    text = _stdout("candidates = {")
-    matrices = {"rotation by 1 rad": [[np.cos(1), -np.sin(1)], [np.sin(1), np.cos(1)]],
-                "diag(2, 0.5)": [[2, 0], [0, 0.5]], "reflection diag(1, −1)": [[1, 0], [0, -1]],
-                "−I": [[-1, 0], [0, -1]], "[[1, 1], [1, 1]]": [[1, 1], [1, 1]],
-                "[[2, 1], [1, 1]]": [[2, 1], [1, 1]],
-                "shear [[1, 0.3], [0, 1]]": [[1, 0.3], [0, 1]]}
-    for name, m in matrices.items():
-        line = next(ln for ln in text.splitlines() if ln.startswith(name + " "))
-        det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
-        inside = abs(det - 1) <= 1e-8            # CHECK_TOL, the tolerance of check()
-        assert line.split(name, 1)[1].strip().startswith("in SL(2)" if inside else "not"), line
+def test_notebook_01b_exercise_shows_no_answer_before_a_prediction():
+    """The starter holds ``...``: the check cell prints the reminder, not the verdicts."""
+    from liegeo.lessons.exercises import NOT_YET
+    assert _stdout("candidates = {").strip() == ""
+    out = _stdout("membership, reasons = {}, {}")
+    assert out.strip() == NOT_YET and "in SL(2)" not in out

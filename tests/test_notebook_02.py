@@ -102,8 +102,6 @@ def test_notebook_02_sl2_lengths():
     # polylines of 101 samples: exact for the subgroup curve, O(h²) short for the other
     assert measured[0] == pytest.approx(sub, abs=1e-4)
     assert measured[1] == pytest.approx(riem, abs=1e-3)
-    ex = _stdout("A2_sym = sl2.exp(")
-    assert _after(ex, "subgroup:") == pytest.approx(_after(ex, "Riemannian:"), abs=1e-9)
 
 
 def test_notebook_02_geodesic_crosses_a_half_turn_between_the_marked_points():
@@ -119,3 +117,32 @@ def test_notebook_02_geodesic_crosses_a_half_turn_between_the_marked_points():
     # 2000 steps along a curve that turns by 2.27 rad (d/√2): samples 1.1e-3 rad apart
     assert angle.max() == pytest.approx(np.pi, abs=1.2e-3)
     assert 0.3 < top < 0.85
+
+
+@pytest.mark.slow
+def test_notebook_02_near_det_1_the_two_projections_have_different_constants():
+    """‖A − X‖²/ε² at det A = 1 + ε: measured by the notebook, against first-order theory
+    (normalisation ‖B‖²/n², nearest point 1/‖B⁻¹‖²) and a brute-force minimiser (SLSQP)."""
+    from scipy.optimize import minimize
+
+    from liegeo import SL2, SL3
+    out = _stdout("def constants(group, B")
+    B2, B3 = SL2().from_coords([0.3, 0.6, 0.8]), SL3().from_coords(
+        [0.2, -0.1, 0.4, 0.3, -0.2, 0.5, 0.0, 0.3])
+    eps = 1e-3
+    for label, B in (("SL(2), B plotted", B2), ("SL(3), B plotted", B3)):
+        line = next(ln for ln in out.splitlines() if ln.startswith(label))
+        cheap, opt = _after(line, "normalisation"), _after(line, "Proposition 1")
+        n = len(B)
+        assert cheap == pytest.approx(np.sum(B ** 2) / n ** 2, rel=2e-3)   # O(ε) terms, ε=1e-4
+        A = B * np.r_[1 + eps, np.ones(n - 1)]
+        cons = {"type": "eq", "fun": lambda x, n=n: np.linalg.det(x.reshape(n, n)) - 1.0}
+        brute = minimize(lambda x, A=A: np.sum((x - A.ravel()) ** 2), B.ravel(), method="SLSQP",
+                         constraints=[cons], options={"ftol": 1e-16, "maxiter": 500})
+        # the brute-force nearest point at ε = 1e-3: the constant to O(ε) and solver precision
+        assert opt == pytest.approx(brute.fun / eps ** 2, rel=2e-2)
+        assert cheap > 1.5 * opt, "the normalisation is further away for this B"
+    line = next(ln for ln in out.splitlines() if ln.startswith("SL(2), B a rotation"))
+    # B orthogonal: ‖B‖‖B⁻¹‖ = n, the two constants agree (both 1/2 for n = 2)
+    assert _after(line, "normalisation") == pytest.approx(0.5, abs=2e-3)
+    assert _after(line, "Proposition 1") == pytest.approx(0.5, abs=2e-3)

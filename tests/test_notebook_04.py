@@ -11,6 +11,7 @@ settings; at the θ seam, a truth across the wall of the one-period chart is nev
 import re
 
 import nbformat
+import numpy as np
 import pytest
 from notebook_runner import (
     NOTEBOOK_DIR,
@@ -97,3 +98,24 @@ def test_notebook_04_every_exercise_has_a_starter_cell():
     for i in exercises:
         starter = nb.cells[i + 1]
         assert starter.cell_type == "code" and "your code here" in starter.source, i
+
+
+@pytest.mark.slow
+def test_notebook_04_discusses_gimbal_lock_with_the_chart_s_singular_values():
+    nb = executed(NAME)
+    out = _all_output(nb)
+    assert "**Gimbal lock.**" in out, "the gimbal-lock paragraph is displayed"
+    prose = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
+    assert "Gimbal lock, read from the chart" in prose
+    lines = re.findall(r"^pitch\s+(\d+\.\d)°: singular values \[([^\]]+)\]; √\(1 ± sin θ\) = "
+                       r"(\d\.\d+), (\d\.\d+)$", text(code_cells(nb)), re.M)
+    assert len(lines) == 4
+    for pitch, sv, plus, minus in lines:
+        sv = np.array(sv.split(), float)
+        s = np.sin(np.radians(float(pitch)))
+        # the rotation block of the Euler z-y-x differential has singular values 1 and
+        # √(1 ± sin θ) (derived by hand); printed to 4 decimals
+        assert sv.max() == pytest.approx(np.sqrt(1 + s), abs=1e-4)
+        assert sv.min() == pytest.approx(np.sqrt(1 - s), abs=1e-4)
+        assert float(plus) == pytest.approx(np.sqrt(1 + s), abs=1e-4)
+        assert float(minus) == pytest.approx(np.sqrt(1 - s), abs=1e-4)

@@ -47,3 +47,30 @@ def test_chart_distortion_euler_is_isometric_iwasawa_is_not():
     hand = np.array([[1, 0, -0.5], [0, 1, 0], [0, 0, 0.5]])
     np.testing.assert_allclose(chart_distortion("SL2"),
                                np.linalg.svd(hand, compute_uv=False), atol=1e-6)
+
+
+def test_chart_paragraph_follows_the_numbers_and_the_grammar():
+    from liegeo.reproduce.discussion import chart_paragraph
+    rng = np.random.default_rng(1)
+    local = rng.integers(180, 220, 40)
+    noisy = local - 3 + rng.integers(-60, 61, 40)         # a mean saving the tests cannot resolve
+    rows = (_rows("SE3", "paper", local, local) + _rows("SL2", "paper", noisy, local)
+            + _rows("SL3", "paper", local + 30, local))   # SL3: significantly more
+    text = chart_paragraph(rows)
+    sl2 = report.table1_stats(rows, "SL2", "paper")["nit"].percent_saved_mean
+    assert sl2 > 0, "the hand-made SL2 rows save on average"
+    assert (f"SL2 ({sl2:+.1f} % saved on average, not resolved by the intervals) and SL3 "
+            "(significantly more iterations") in text
+    assert "have the same kind of chart and no resolved saving" in text
+    assert " has the same kind" not in text and "no saving." not in text
+    one = chart_paragraph(_rows("SE3", "paper", local, local)
+                          + _rows("SL3", "paper", local + 30, local))
+    assert "SL3 (significantly more iterations" in one and "has the same kind of chart" in one
+
+
+def test_chart_distortion_at_a_point_goes_singular_at_gimbal_lock():
+    # Euler z-y-x at pitch θ: the rotation block has singular values 1 and √(1 ± sin θ)
+    for pitch in (0.3, 1.2, 1.55):
+        sv = chart_distortion("SE3", at=[0.4, pitch, -0.2, 1.0, 2.0, 3.0])
+        np.testing.assert_allclose(sorted(sv), sorted([np.sqrt(1 - np.sin(pitch)), 1, 1, 1, 1,
+                                                       np.sqrt(1 + np.sin(pitch))]), atol=1e-6)

@@ -294,21 +294,32 @@ def test_04_more_trials_paired_differences_recomputed_from_the_csv():
 
 @pytest.mark.slow
 def test_04_sweep_savings_recomputed_from_the_csv():
+    from scipy.stats import wilcoxon
     c = cell(_run("04"), "swept = experiments.sweep(OPTS)")
     assert count(c, PNG) == 1
     rows = _csv(_folder_04() / "sweep.csv")
     lines = re.findall(r"^(SE3|SL2) (rotation|stretch) (\d+\.?\d*): (\d+) trials, iterations saved "
-                       r"([-+]\d+\.\d+), 95 % CI \[([-+]\d+\.\d+), ([-+]\d+\.\d+)\], leaves 0: "
-                       r"(True|False)$", text(c), re.M)
+                       r"([-+]\d+\.\d+), 95 % CI \[([-+]\d+\.\d+), ([-+]\d+\.\d+)\], Wilcoxon p = "
+                       r"(\d\.\d+), resolved: (True|False)$", text(c), re.M)
     assert len(lines) == len({(r["group"], r["sweep"], r["size"]) for r in rows}) >= 3
-    for group, kind, size, n, saved, lo, hi, leaves in lines:
+    for group, kind, size, n, saved, lo, hi, p, resolved in lines:
         chosen = [r for r in rows if r["group"] == group and r["sweep"] == kind
                   and r["size"] == pytest.approx(float(size))]
         saved_by_trial = -_diff(chosen, "nit")                        # local − geometric
         assert int(n) == len(saved_by_trial)
         assert float(saved) == pytest.approx(saved_by_trial.mean(), abs=5e-3)
         assert saved_by_trial.min() - 5e-3 <= float(lo) <= float(hi) <= saved_by_trial.max() + 5e-3
-        assert (leaves == "True") == (float(lo) > 0 or float(hi) < 0)
+        if np.any(saved_by_trial != 0):
+            # scipy's two-sided signed-rank test on the same differences (3 decimals printed)
+            assert float(p) == pytest.approx(wilcoxon(saved_by_trial).pvalue, abs=5e-4)
+        assert (resolved == "True") == ((float(lo) > 0 or float(hi) < 0) and float(p) < 0.05)
+        if int(n) < 6:
+            assert resolved == "False", "fewer than 6 pairs cannot reach p < 0.05"
+    table = re.findall(r"^(\d) pairs: smallest two-sided Wilcoxon p = (\d\.\d+)$",
+                       _out("04", "from scipy.stats import wilcoxon"), re.M)
+    assert [int(n) for n, _ in table] == list(range(2, 9))
+    for n, p in table:
+        assert float(p) == pytest.approx(2 / 2 ** int(n), abs=5e-6)    # exact tail, 5 decimals
 
 
 @pytest.mark.slow
@@ -331,15 +342,16 @@ def test_04_seconds_per_evaluation_recomputed_from_the_csv():
 @pytest.mark.slow
 def test_05_bins_trade_smoothness_for_a_sharp_peak():
     out = _out("05", "for bins in (8, 32, 128)")
-    rows = {int(m.group(1)): (float(m.group(2)), float(m.group(3)), float(m.group(4)))
+    rows = {int(m.group(1)): tuple(float(m.group(k)) for k in (2, 3, 4, 5))
             for m in re.finditer(r"(\d+) bins: peak at s = ([-+]\d\.\d+) rad, MI = (\d\.\d+)"
-                                 r" nats, roughness (\d\.\d+)", out)}
+                                 r" nats, sharpness (\d\.\d+), noise on the slope (\d\.\d+)", out)}
     assert sorted(rows) == [8, 32, 128]
-    for bins, (peak, mi, _) in rows.items():
+    for bins, (peak, mi, _, _) in rows.items():
         assert peak == 0.0, "the peak is at the truth"
         assert mi <= np.log(bins) + 1e-4, "MI ≤ H ≤ log(bins)"
-    assert rows[128][2] > rows[8][2], "more bins, rougher"
     assert rows[128][1] > rows[8][1], "more bins, higher peak"
+    assert rows[128][2] > rows[8][2], "more bins, sharper peak"
+    assert rows[128][3] > rows[8][3], "more bins, noisier slope"
 
 
 @pytest.mark.slow
@@ -362,6 +374,9 @@ def test_05_fewer_samples_larger_error_and_inverted_contrast_registers():
     out = _out("05", "intensity_map=lambda a: 255 - a")
     assert _after(out, "error mean") < 0.2          # a fifth of a 1 mm voxel, as T1/PD
     at_truth = _after(out, "mean squared difference at the truth:")
-    around = [_after(out, f"mean squared difference at the truth {s} 0.1 rad:") for s in "−+"]
-    assert min(around) < at_truth, "the truth is not a minimum of the SSD"
+    ssd = {f"{s}{a}": _after(out, f"mean squared difference at the truth {s} {a} rad:")
+           for s in "−+" for a in ("0.1", "0.5")}
+    # what the solution's text says of these numbers
+    assert ssd["−0.1"] > at_truth > ssd["+0.1"], "−0.1 raises the SSD, +0.1 lowers it"
+    assert max(ssd["−0.5"], ssd["+0.5"]) < at_truth, "half a radian away: lower on both sides"
     assert count(cell(_run("05"), "intensity_map=lambda a: 255 - a"), PNG) == 1

@@ -32,17 +32,46 @@ def _list(items: list[str]) -> str:
     return ", ".join(items) if items else "none"
 
 
-def chart_distortion(group: str, eps: float = 1e-6) -> np.ndarray:
-    """Singular values of the chart's differential at the identity, in the group's exponential
-    coordinates: ``d(log ∘ from_coords)/dq`` by central differences (all 1: the chart is the
-    geometric method's coordinates to first order; spread: it distorts the start simplex)."""
+def _and(items: list[str]) -> str:
+    """``a``, ``a and b``, ``a, b and c``."""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def _saving_words(paired) -> str:
+    """What the iteration rows of one cell say: resolved more, or a mean saving not resolved."""
+    mean = paired.percent_saved_mean
+    if _sign(paired) < 0:
+        return f"significantly more iterations, {mean:+.1f} % saved on average"
+    if mean > 0:
+        return f"{mean:+.1f} % saved on average, not resolved by the intervals"
+    return f"{mean:+.1f} % saved on average: no saving"
+
+
+def chart_distortion(group: str, eps: float = 1e-6, at=None) -> np.ndarray:
+    """Singular values of the chart's differential, in the group's exponential coordinates.
+
+    ``d(log(x₀⁻¹ · from_coords(q)))/dq`` at ``q₀`` by central differences, with
+    ``x₀ = from_coords(q₀)``: all 1, the chart is the geometric method's coordinates to
+    first order; spread, it distorts a simplex built there; a value near 0, the chart is
+    near a singularity (gimbal lock).
+
+    Parameters
+    ----------
+    group : str
+        A group name (``"SE3"``, ``"SL2"``, …).
+    eps : float
+        Central-difference step, in the chart's units.
+    at : array_like, optional
+        The chart point ``q₀`` (default: the identity's coordinates).
+    """
     from liegeo.groups import by_name
 
     g = by_name(group)
-    q0 = g.to_coords(g.identity())
+    q0 = g.to_coords(g.identity()) if at is None else np.asarray(at, dtype=float)
+    x0_inv = g.inverse(g.from_coords(q0))
 
     def f(q):
-        return np.asarray(g.log(g.from_coords(q)), dtype=float).ravel()
+        return np.asarray(g.log(g.compose(x0_inv, g.from_coords(q))), dtype=float).ravel()
 
     d = np.array([(f(q0 + eps * e) - f(q0 - eps * e)) / (2 * eps) for e in np.eye(g.dim)]).T
     return np.linalg.svd(d, compute_uv=False)
@@ -96,8 +125,11 @@ def chart_paragraph(rows: list[dict]) -> str:
             "stretch the start simplex from the first step. In the paper setting the "
             f"geometric method saves iterations in: {_list(saves)}.")
     if distorted_no_gain:
-        text += (f" The distortion alone does not predict that: {_list(distorted_no_gain)} "
-                 "has the same kind of chart and no saving.")
+        words = [f"{g} ({_saving_words(report.table1_stats(rows, g, 'paper')['nit'])})"
+                 for g in distorted_no_gain]
+        verb = "has" if len(words) == 1 else "have"
+        text += (f" The distortion alone does not predict that: {_and(words)} {verb} the same "
+                 "kind of chart and no resolved saving.")
     if flat_costs:
         text += (f" Where the chart is isometric at the identity ({_list(flat_costs)}) the "
                  "geometric method needed *more* iterations: its extrinsic-mean centroid and "
