@@ -129,12 +129,32 @@ def _g(value: float) -> str:
     return f"{value:.6g}"
 
 
+def _ties(fvals_before: Array, trials: list[Trial], operation: str) -> list[str]:
+    """The non-strict inequalities of the decision that held with equality, as ``a = b``."""
+    m = len(fvals_before)
+    f1, fn, fw = fvals_before[0], fvals_before[-2], fvals_before[-1]
+    fr = trials[0].f
+    pairs = []                              # (left name, left, right name, right) of each ≤ / ≥
+    if len(trials) == 1:
+        pairs.append(("x_1", f1, "x_r", fr))
+    elif trials[1].name == "expand":
+        pairs.append(("x_e", trials[1].f, "x_r", fr))
+    elif trials[1].name == "contract_outside":
+        pairs += [(f"x_{m - 1}", fn, "x_r", fr), ("x_oc", trials[1].f, "x_r", fr)]
+    else:
+        pairs += [("x_r", fr, f"x_{m}", fw), ("x_ic", trials[1].f, f"x_{m}", fw)]
+    return [f"f({a}) = f({b}) = {_g(u)}" for a, u, b, v in pairs if u == v]
+
+
 def explain(fvals_before: Array, trials: list[Trial], operation: str) -> str:
     """The sentence that says why an iteration made its move, with the numbers.
 
     It is rebuilt from what the iteration recorded — the ordered values before
     the step, the trials in evaluation order and the chosen operation — by the
-    rules of MATH.md §3 (the order of the tests is scipy's).
+    rules of MATH.md §3 (the order of the tests is scipy's). A non-strict
+    inequality that held with equality is named: the sentence then ends with
+    "— a tie: f(a) = f(b) = v", so a move decided by a tie (a flat step of the
+    objective) is never read as a strict decision.
 
     Parameters
     ----------
@@ -151,7 +171,16 @@ def explain(fvals_before: Array, trials: list[Trial], operation: str) -> str:
     >>> explain(np.array([0.0, 2.0, 3.0]), [Trial("reflect", np.zeros(2), 1.5, True)],
     ...         "reflect")
     'f(x_1)=0 ≤ f(x_r)=1.5 < f(x_2)=2: accept the reflection'
+    >>> explain(np.array([0.0, 2.0, 3.0]), [Trial("reflect", np.zeros(2), 0.0, True)],
+    ...         "reflect")
+    'f(x_1)=0 ≤ f(x_r)=0 < f(x_2)=2: accept the reflection — a tie: f(x_1) = f(x_r) = 0'
     """
+    text = _explain_strict(fvals_before, trials, operation)
+    ties = _ties(fvals_before, trials, operation)
+    return text + (" — a tie: " + "; ".join(ties) if ties else "")
+
+
+def _explain_strict(fvals_before: Array, trials: list[Trial], operation: str) -> str:
     m = len(fvals_before)
     fr = _g(trials[0].f)
     if len(trials) == 1:

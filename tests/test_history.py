@@ -198,3 +198,26 @@ def test_the_decision_sentence_is_built_from_the_record():
     ]
     for tried, operation, sentence in cases:
         assert sentence in explain(F, tried, operation)
+
+
+def test_a_decision_taken_by_a_tie_says_so_and_a_strict_one_does_not():
+    """Each non-strict inequality of MATH.md §3 that holds with equality is named as a tie."""
+    F = np.array([1.0, 2.0, 4.0])
+
+    def trials(*pairs):
+        return [Trial(name, np.zeros(2), value, False) for name, value in pairs]
+
+    tied = [
+        (trials(("reflect", 1.0)), "reflect", ["f(x_1) = f(x_r) = 1"]),
+        (trials(("reflect", 0.5), ("expand", 0.5)), "reflect", ["f(x_e) = f(x_r) = 0.5"]),
+        (trials(("reflect", 2.0), ("contract_outside", 2.0)), "contract_outside",
+         ["f(x_2) = f(x_r) = 2", "f(x_oc) = f(x_r) = 2"]),
+        (trials(("reflect", 4.0), ("contract_inside", 4.0), ("shrink", 1.0)), "shrink",
+         ["f(x_r) = f(x_3) = 4", "f(x_ic) = f(x_3) = 4"]),
+    ]
+    for tried, operation, ties in tied:
+        text = explain(F, tried, operation)
+        assert text.endswith(" — a tie: " + "; ".join(ties)), text
+    strict = explain(F, trials(("reflect", 5.0), ("contract_inside", 4.5), ("shrink", 1.0)),
+                     "shrink")
+    assert "tie" not in strict and strict.endswith(": shrink")

@@ -3,17 +3,24 @@ decisions, checked by hand (numpy on R², scipy's Rotation on SO(3)); the bounda
 one (scipy's Slerp); PredictStep's final stage asks for the operation and hides the reason.
 """
 
+import re
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
 from liegeo import SL2, SO3, Rn, nelder_mead
+from liegeo.history import OPERATIONS
 from liegeo.lessons.nelder_mead_lessons import (
+    RIPPLE_AMPLITUDE,
+    RIPPLE_WAVENUMBER,
     SHRINK_SIMPLICES,
     both_contractions,
     double_well,
     first_boundary_crossing,
     shrink_start,
+    step_through_sl2,
+    step_through_so3,
 )
 from liegeo.widgets import PredictStep
 
@@ -89,13 +96,7 @@ def test_shrink_start_refuses_a_dimension_without_an_example():
 
 
 def test_first_boundary_crossing_is_a_crossing_by_slerp():
-    so3 = SO3()
-    target, start = so3.exp([-1.9, -0.2, 0.9]), so3.exp([2.5, 0.5, -0.8])
-
-    def f(R):
-        return np.floor(10 * so3.distance(target, R) ** 2) / 10
-
-    result = nelder_mead(f, start, so3, steps=0.4, maxiter=45)
+    result = step_through_so3().run()
     k = first_boundary_crossing(result)
     assert k is not None
     rec = result.history[k]
@@ -128,3 +129,99 @@ def test_predict_step_final_stage_asks_for_the_operation_and_hides_the_reason():
     assert exercise.answer.value.startswith("<b>Right:</b>")
     with pytest.raises(ValueError, match="stage must be"):
         PredictStep(rec, stage="later")
+
+
+# --------------------------------------------------------------- the step-through runs
+def _ripple(x, target):
+    """The rippled bowl written out again: ‖x − x*‖² + a Σ (1 − cos k (x − x*))."""
+    e = np.asarray(x) - target
+    return np.sum(e ** 2) + RIPPLE_AMPLITUDE * np.sum(1 - np.cos(RIPPLE_WAVENUMBER * e))
+
+
+def _strict_rule(fv, trials):
+    """The classical rules (MATH.md §3) on recorded values, requiring every comparison
+    that decides to be strict; returns the operation, or raises on a tie."""
+    f1, fn, fw, fr = fv[0], fv[-2], fv[-1], trials[0].f
+    assert fr not in (f1, fn, fw), "f(x_r) ties with a vertex"
+    if f1 < fr < fn:
+        return "reflect"
+    if fr < f1:
+        fe = trials[1].f
+        assert fe != fr, "f(x_e) ties with f(x_r)"
+        return "expand" if fe < fr else "reflect"
+    fc = trials[1].f
+    if fr < fw:                                     # outside: accept if f(x_oc) ≤ f(x_r)
+        assert fc != fr, "f(x_oc) ties with f(x_r)"
+        return "contract_outside" if fc < fr else "shrink"
+    assert fc != fw, "f(x_ic) ties with f(x_w)"     # inside: accept if f(x_ic) < f(x_w)
+    return "contract_inside" if fc < fw else "shrink"
+
+
+@pytest.mark.parametrize("walk", [step_through_sl2, step_through_so3], ids=["SL2", "SO3"])
+def test_every_step_through_operation_is_a_strict_decision(walk):
+    w = walk()
+    result = w.run()
+    assert {r.operation for r in result.history} == set(OPERATIONS), "all five moves"
+    for rec in result.history:
+        fv = np.asarray(rec.fvals_before)
+        # the recorded values are the objective's (written out again here)
+        assert fv[0] == pytest.approx(_ripple(rec.simplex_before[0], w.target), abs=1e-12)
+        assert rec.trials[0].f == pytest.approx(_ripple(rec.trials[0].point, w.target), abs=1e-12)
+        assert _strict_rule(fv, rec.trials) == rec.operation, rec.decision
+        assert "tie" not in rec.decision
+        # strict also at the 6 significant digits the decision prints: no "0.1 ≤ 0.1"
+        shown = [float(x) for x in re.findall(r"=(-?[\d.]+(?:e[-+]?\d+)?)", rec.decision)]
+        assert len(shown) >= 3 and all(a != b for a, b in zip(shown, shown[1:], strict=False)), \
+            rec.decision
+
+
+def test_the_sl2_step_through_shrink_has_both_contractions_strictly_worse_by_scipy():
+    from scipy.linalg import expm, logm
+    w = step_through_sl2()
+    shrinks = [r for r in w.run().history if r.operation == "shrink"]
+    assert shrinks
+    for rec in shrinks:
+        c, xw = np.asarray(rec.centroid), np.asarray(rec.simplex_before)[-1]
+        xi = np.real(logm(np.linalg.solve(c, xw)))          # log(c⁻¹ x_w) by scipy
+
+        def p(t, c=c, xi=xi):
+            return c @ expm(-t * xi)
+
+        f_w = rec.fvals_before[-1]
+        f_oc, f_ic = _ripple(p(0.5), w.target), _ripple(p(-0.5), w.target)
+        assert min(f_oc, f_ic) > f_w + MARGIN, (f_oc, f_ic, f_w)
+        got = both_contractions(w.group, w.objective, rec)
+        # liegeo's geodesic and scipy's expm/logm agree to rounding on 2×2 matrices
+        assert got["f(x_oc)"] == pytest.approx(f_oc, abs=1e-9)
+        assert got["f(x_ic)"] == pytest.approx(f_ic, abs=1e-9)
+
+
+def test_the_so3_step_through_shrink_has_both_contractions_strictly_worse_by_scipy():
+    w = step_through_so3()
+    shrinks = [r for r in w.run().history if r.operation == "shrink"]
+    assert shrinks
+    for rec in shrinks:
+        c = Rotation.from_matrix(rec.centroid)
+        xi = (c.inv() * Rotation.from_matrix(rec.simplex_before[-1])).as_rotvec()
+        f_oc, f_ic = (_ripple((c * Rotation.from_rotvec(-t * xi)).as_matrix(), w.target)
+                      for t in (0.5, -0.5))
+        assert min(f_oc, f_ic) > rec.fvals_before[-1] + MARGIN
+        # and the centroid is the extrinsic mean of the n best vertices (scipy's mean)
+        np.testing.assert_allclose(rec.centroid, Rotation.from_matrix(
+            rec.simplex_before[:-1]).mean().as_matrix(), atol=1e-12)
+
+
+def test_prediction_answer_states_the_move_the_rules_give():
+    from liegeo.lessons.nelder_mead_lessons import prediction_answer
+    result = step_through_so3().run()
+    rec = next(r for r in result.history if r.operation == "contract_outside")
+    text = prediction_answer(rec)
+    fv = rec.fvals_before
+    assert fv[-2] <= rec.trials[0].f < fv[-1], "the rule of the outside contraction"
+    assert "answer: try the outside contraction x_oc. Why: " + rec.decision in text
+    shrink = next(r for r in result.history if r.operation == "shrink")
+    assert "answer: shrink. Why:" in prediction_answer(shrink, "final")
+    assert f"then f({shrink.trials[1].name}) = {shrink.trials[1].f:.4g}" in \
+        prediction_answer(shrink, "final")
+    with pytest.raises(ValueError, match="stage must be"):
+        prediction_answer(rec, "later")

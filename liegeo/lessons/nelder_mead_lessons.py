@@ -1,6 +1,6 @@
-"""Helpers for notebook 03 (Nelder–Mead step by step): where a run crosses the π-ball's
-boundary, an objective on which a shrink is a real decision, and both contractions of an
-iteration.
+"""Helpers for notebook 03 (Nelder–Mead step by step): the step-through runs on SL(2) and
+SO(3), where a run crosses the π-ball's boundary, an objective on which a shrink is a real
+decision, and both contractions of an iteration.
 
 Everything here is for teaching; the optimiser is :func:`liegeo.nelder_mead`. Nothing
 asks which group it is given: only ``log``, ``exp``, ``geodesic`` and ``dim``.
@@ -8,15 +8,105 @@ asks which group it is given: only ``log``, ``exp``, ``geodesic`` and ``dim``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from liegeo.groups import SL2, SO3
 from liegeo.groups.base import LieGroup
+from liegeo.nelder_mead import nelder_mead
 
-__all__ = ["SHRINK_SIMPLICES", "both_contractions", "double_well", "first_boundary_crossing",
-           "shrink_start"]
+__all__ = ["RIPPLE_AMPLITUDE", "RIPPLE_WAVENUMBER", "SHRINK_SIMPLICES", "StepThrough",
+           "both_contractions", "double_well", "first_boundary_crossing", "prediction_answer",
+           "rippled_bowl", "shrink_start", "step_through_sl2", "step_through_so3"]
+
+#: Height of the ripple of :func:`rippled_bowl` (units of f). With
+#: :data:`RIPPLE_WAVENUMBER` it was chosen, on a grid of amplitudes 0.1–0.8 and wavenumbers
+#: 4–12, as the first pair for which both step-through runs of notebook 03 do all five
+#: operations, no decision is a tie (not even at the 6 digits a decision prints), and a
+#: shrink has both contractions worse than the worst vertex (tests/test_lessons_nelder_mead.py).
+RIPPLE_AMPLITUDE = 0.4
+
+#: Wavenumber of the ripple (per unit of a matrix entry): a period of 2π/8 ≈ 0.79.
+RIPPLE_WAVENUMBER = 8.0
+
+
+def rippled_bowl(target: ArrayLike, amplitude: float = RIPPLE_AMPLITUDE,
+                 wavenumber: float = RIPPLE_WAVENUMBER):
+    """f(x) = ‖x − x*‖²_F + amplitude · Σᵢⱼ (1 − cos(wavenumber · (x − x*)ᵢⱼ)).
+
+    A smooth bowl around the target x* with small hills and hollows on it — as a
+    mutual-information estimate has a peak with bumps around it. It is not convex, so a
+    simplex that straddles a hill can find both contractions worse than its worst vertex
+    (a shrink decided by strict inequalities); being continuous, two points tie only by
+    accident. Its minimum is f(x*) = 0; it has local minima too.
+
+    Parameters
+    ----------
+    target : array, shape ``group.shape``
+        x*, a group element (any matrix: the formula is on the entries).
+    amplitude, wavenumber : float
+        The ripple (:data:`RIPPLE_AMPLITUDE`, :data:`RIPPLE_WAVENUMBER`).
+
+    Returns
+    -------
+    callable
+        ``f(x) -> float`` for ``x`` of the target's shape.
+    """
+    target = np.array(target, dtype=float)
+
+    def f(x: ArrayLike) -> float:
+        e = np.asarray(x, dtype=float) - target
+        return float(np.sum(e ** 2) + amplitude * np.sum(1.0 - np.cos(wavenumber * e)))
+
+    return f
+
+
+@dataclass(frozen=True)
+class StepThrough:
+    """One step-through run of notebook 03: the group, the objective's target, the start.
+
+    Attributes
+    ----------
+    group : LieGroup
+    target : array, shape ``group.shape``
+        x* of :func:`rippled_bowl`.
+    start : array, shape ``group.shape``
+        x₀ of the run.
+    steps : float
+        Start-simplex step along each Lie-algebra basis direction.
+    maxiter : int
+    """
+
+    group: LieGroup
+    target: np.ndarray
+    start: np.ndarray
+    steps: float
+    maxiter: int
+
+    @property
+    def objective(self):
+        """The :func:`rippled_bowl` around :attr:`target`."""
+        return rippled_bowl(self.target)
+
+    def run(self) -> Any:
+        """``nelder_mead(objective, start, group, steps=…, maxiter=…)``."""
+        return nelder_mead(self.objective, self.start, self.group, steps=self.steps,
+                           maxiter=self.maxiter)
+
+
+def step_through_sl2() -> StepThrough:
+    """SL(2): from the identity towards Rot(0.8) · diag(e^0.3, e^−0.3) · [[1, −0.5], [0, 1]]."""
+    sl2 = SL2()
+    return StepThrough(sl2, sl2.from_coords([0.8, 0.3, -0.5]), sl2.identity(), 0.6, 45)
+
+
+def step_through_so3() -> StepThrough:
+    """SO(3): from exp(2.5, 0.5, −0.8) across the π-ball's boundary to exp(−1.9, −0.2, 0.9)."""
+    so3 = SO3()
+    return StepThrough(so3, so3.exp([-1.9, -0.2, 0.9]), so3.exp([2.5, 0.5, -0.8]), 0.4, 45)
 
 #: Start simplices, in Lie-algebra coordinates (vertex k is ``group.exp(v_k)``; on Rⁿ the
 #: point ``v_k``), whose first iteration on :func:`double_well` is a shrink: the vertex
@@ -117,3 +207,31 @@ def first_boundary_crossing(result: Any, n_samples: int = 40) -> int | None:
             if _leaves_ball(group, start, np.asarray(trial.point), n_samples):
                 return record.iteration
     return None
+
+
+def prediction_answer(record: Any, stage: str = "next") -> str:
+    """The worked answer of a :class:`liegeo.widgets.PredictStep` question, as text.
+
+    The values the question shows, the move after the reflection (``stage="next"``) or
+    the operation the iteration did (``stage="final"``), and the inequality that decided
+    it (the record's ``decision``). For a page read without a kernel, where the widget's
+    "check" cannot be pressed.
+
+    Parameters
+    ----------
+    record : IterationRecord
+    stage : {"next", "final"}
+    """
+    from liegeo.viz.style import OPERATION_LABELS
+    from liegeo.widgets import NEXT_MOVES, move_after_reflection
+
+    if stage not in ("next", "final"):
+        raise ValueError(f"stage must be 'next' or 'final', got {stage!r}")
+    values = ", ".join(f"{v:.4g}" for v in record.fvals_before)
+    text = (f"iteration {record.iteration}: f(x_1..x_{len(record.fvals_before)}) = {values}, "
+            f"f(x_r) = {record.trials[0].f:.4g}")
+    if stage == "final" and len(record.trials) > 1:
+        text += f", then f({record.trials[1].name}) = {record.trials[1].f:.4g}"
+    move = (NEXT_MOVES[move_after_reflection(record)] if stage == "next"
+            else OPERATION_LABELS[record.operation])
+    return f"{text}\n    answer: {move}. Why: {record.decision}"
