@@ -12,13 +12,24 @@ the data of its artists and redraws it (no flicker, no pile of figures):
 
 Everything is driven from the kernel (``widgets.link``, ``observe``,
 ``on_click``), so the widgets also work, and are tested, without a browser.
+
+**A still picture for a page without a kernel.** Every widget here is a
+:class:`StillPicture`: the output it leaves in the notebook carries, beside the
+widget view, an ``image/png`` of what it shows — the current frame of a player, a
+strip of the key frames of a registration, the values of a prediction exercise. A
+live JupyterLab shows the widget (its renderer outranks a PNG); a page rendered from
+the executed notebook without the widget state (nbconvert, nbviewer, a PDF, a site)
+falls back to the picture.
 """
 
 from __future__ import annotations
 
+import base64
 import functools
+import html
 import io
 import re
+import textwrap
 from collections.abc import Callable
 from typing import Any
 
@@ -36,6 +47,87 @@ from liegeo.warp import warp
 
 #: Resolution of the PNG shown when ipympl is not active.
 PNG_DPI = 90
+
+#: Characters per line of a still picture's caption (the label, wrapped): about the width
+#: of a 12-inch frame at 9 pt.
+CAPTION_WIDTH = 120
+
+
+def plain_text(markup: str) -> str:
+    """The text of a label's HTML: line breaks kept, tags dropped, entities decoded."""
+    text = re.sub(r"<br\s*/?>|</?pre>", "\n", markup)
+    return html.unescape(re.sub(r"<[^>]+>", "", text)).strip()
+
+
+def figure_png(figure: Figure, dpi: float | str = "figure") -> bytes:
+    """``figure`` rendered to PNG bytes (whatever its canvas: Agg or ipympl)."""
+    buf = io.BytesIO()
+    figure.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def frame_strip(frames: list[bytes], captions: list[str]) -> bytes:
+    """Frames (PNG bytes) stacked top to bottom, each under its caption, as one PNG.
+
+    Parameters
+    ----------
+    frames : list of bytes
+        PNG images, drawn at their own resolution (:data:`PNG_DPI`).
+    captions : list of str
+        One per frame, wrapped to :data:`CAPTION_WIDTH` characters.
+    """
+    import matplotlib.image as mpimg
+
+    images = [mpimg.imread(io.BytesIO(f), format="png") for f in frames]
+    wrapped = [textwrap.fill(c, CAPTION_WIDTH) for c in captions]
+    width = max(im.shape[1] for im in images) / PNG_DPI
+    heights = [im.shape[0] / PNG_DPI + 0.2 * (w.count("\n") + 1) + 0.1
+               for im, w in zip(images, wrapped, strict=True)]
+    fig = Figure(figsize=(width, sum(heights)), dpi=PNG_DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(images), 1, gridspec_kw={"height_ratios": heights}, squeeze=False)
+    for ax, im, caption in zip(axes[:, 0], images, wrapped, strict=True):
+        ax.imshow(im, interpolation="none")
+        ax.set_axis_off()
+        ax.set_title(caption, fontsize=9, loc="left")
+    return figure_png(fig)
+
+
+class StillPicture:
+    """Mixin for a widget whose notebook output also carries a still PNG.
+
+    The widget's MIME bundle gets an ``image/png`` entry from :meth:`still_png`,
+    computed when the widget is displayed; see the module docstring for who shows
+    which. Subclasses implement :meth:`still_png`.
+    """
+
+    def still_png(self) -> bytes:
+        """The picture (PNG bytes) a reader without a kernel sees."""
+        raise NotImplementedError
+
+    def _repr_mimebundle_(self, **kwargs: Any) -> dict | None:
+        data = super()._repr_mimebundle_(**kwargs)
+        if data is not None:
+            data["image/png"] = base64.b64encode(self.still_png()).decode("ascii")
+        return data
+
+
+class StillBox(StillPicture, widgets.VBox):
+    """A ``VBox`` whose still picture is drawn by a callable.
+
+    Parameters
+    ----------
+    children : list of Widget
+    still : callable
+        ``still() -> bytes``: the PNG, drawn for the widgets' current values.
+    """
+
+    def __init__(self, children: list, still: Callable[[], bytes]):
+        self._still = still
+        super().__init__(children)
+
+    def still_png(self) -> bytes:
+        return self._still()
 
 
 def ipympl_active() -> bool:
@@ -105,11 +197,12 @@ class FigureWidget(widgets.Box):
             self._image.value = buf.getvalue()
 
 
-class _IterationPlayer(widgets.VBox):
+class _IterationPlayer(StillPicture, widgets.VBox):
     """Play / step back / step forward / slider over iterations, a label and one figure.
 
     Subclasses draw iteration ``i`` in :meth:`_show` and describe it in
-    :meth:`describe`; this class keeps the controls and the redraw.
+    :meth:`describe`; this class keeps the controls and the redraw. Its still
+    picture is the frames of :meth:`still_iterations`, each under its label.
     """
 
     def __init__(self, n_iterations: int, figsize: tuple[float, float], interval: int):
@@ -158,6 +251,24 @@ class _IterationPlayer(widgets.VBox):
     def describe(self, i: int) -> str:
         """HTML of the label for iteration ``i``."""
         raise NotImplementedError
+
+    def still_iterations(self) -> list[int]:
+        """The iterations of the still picture: the one shown."""
+        return [self.slider.value]
+
+    def caption(self, i: int) -> str:
+        """The still picture's caption of iteration ``i``: the label as plain text."""
+        return plain_text(self.describe(i))
+
+    def still_png(self) -> bytes:
+        """The frames of :meth:`still_iterations`, top to bottom, each under its caption."""
+        shown = self.slider.value
+        frames = []
+        for i in self.still_iterations():
+            self._show(i)
+            frames.append(figure_png(self.figure))
+        self._show(shown)
+        return frame_strip(frames, [self.caption(i) for i in self.still_iterations()])
 
 
 class SimplexPlayer(_IterationPlayer):
@@ -321,6 +432,16 @@ class RegistrationExplorer(_IterationPlayer):
         self.board.set_data(checkerboard(self.fixed, warped))
         self.marker.set_data([i], [self.result.mi[i]])
 
+    def still_iterations(self) -> list[int]:
+        """Start, halfway and end of the registration (the shown one if it is another)."""
+        last = self.slider.max
+        return sorted({0, last // 2, last, self.slider.value})
+
+    def caption(self, i: int) -> str:
+        """Iteration, stage and MI (the matrix is left to the live label)."""
+        return (f"Iteration {i} (of 0–{self.slider.max}), stage {self.stages[i]}: "
+                f"MI = {self.result.mi[i]:.4f} nats")
+
     def describe(self, i: int) -> str:
         """HTML of the label: iteration, stage, MI and the matrix."""
         rows = "\n".join("  ".join(f"{v:9.4f}" for v in row) for row in self.matrices[i])
@@ -350,7 +471,7 @@ def move_after_reflection(record: Any) -> str:
     return trials[1].name if len(trials) > 1 else "reflect"
 
 
-class PredictStep(widgets.VBox):
+class PredictStep(StillPicture, widgets.VBox):
     """Exercise: given f at the vertices and at x_r, predict the algorithm's next move.
 
     The student sees the ordered function values f(x_1) ≤ … ≤ f(x_{n+1}) and
@@ -376,6 +497,8 @@ class PredictStep(widgets.VBox):
     check_button : Button
     answer : HTML
         Empty until "check" is pressed.
+
+    The still picture puts the question's values on one axis (no answer in it).
     """
 
     def __init__(self, record: Any, stage: str = "next"):
@@ -412,3 +535,15 @@ class PredictStep(widgets.VBox):
                              f"Why: {html_text(self.record.decision)}.<br>"
                              f"In the end this iteration was a "
                              f"<b>{OPERATION_LABELS[self.record.operation]}</b>.")
+
+    def still_png(self) -> bytes:
+        """The question's function values on one axis: what a reader without a kernel needs."""
+        from liegeo.viz.records import plot_decision_values
+
+        second = self.record.trials[1] if self.stage == "final" and len(self.record.trials) > 1 \
+            else None
+        fig = plot_decision_values(self.record.fvals_before, self.record.trials[0].f, second)
+        fig.suptitle(plain_text(self.question.value.split("<br>")[0]) + " "
+                     + ("Which operation did it do in the end?" if self.stage == "final"
+                        else "What does the algorithm do next?"), fontsize=9)
+        return figure_png(fig)

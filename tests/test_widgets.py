@@ -12,6 +12,7 @@ import sys
 import textwrap
 
 import matplotlib.pyplot as plt
+import matplotlib.text
 import numpy as np
 import pytest
 from helpers import (
@@ -223,3 +224,71 @@ def test_registration_explorer_takes_plain_arrays_with_spacing():
     np.testing.assert_array_equal(by_array.blend.get_array(), by_image.blend.get_array())
     with pytest.raises(ValueError, match="2-D images but the fixed image is 3-D"):
         RegistrationExplorer(result, np.zeros((4, 5, 6)), np.ones((4, 5, 6)))
+
+
+# ---------------------------------------------------------------- still pictures
+def _still(widget):
+    """The image/png of the widget's MIME bundle, decoded to RGB pixels in [0, 1]."""
+    import base64
+    import io
+
+    import matplotlib.image
+
+    bundle = widget._repr_mimebundle_()
+    assert "application/vnd.jupyter.widget-view+json" in bundle, "still the live widget"
+    png = base64.b64decode(bundle["image/png"])
+    assert png.startswith(b"\x89PNG"), "a PNG"
+    return matplotlib.image.imread(io.BytesIO(png), format="png")[..., :3]
+
+
+def test_player_still_picture_is_the_shown_frame_under_its_label(png_dir):
+    result, f = make_run("SO3")
+    player = SimplexPlayer(result, f=None)
+    player.go(2)
+    still = _still(player)
+    assert_not_blank(still)
+    frame = shown_pixels(player)                   # the frame the widget shows
+    # the still is that frame with a caption above it: as wide, a little taller
+    assert still.shape[1] >= frame.shape[1] - 2 and still.shape[0] > frame.shape[0]
+    assert player.slider.value == 2, "drawing the still leaves the player where it was"
+    assert np.array_equal(shown_pixels(player), frame)
+    import matplotlib.image
+    matplotlib.image.imsave(png_dir / "still_player_so3.png", still)
+
+
+def test_registration_explorer_still_is_a_strip_of_start_middle_end(png_dir):
+    fixed, moving, result = make_registration()
+    explorer = RegistrationExplorer(result, fixed, moving)
+    assert explorer.still_iterations() == [0, explorer.slider.max // 2, explorer.slider.max]
+    still = _still(explorer)
+    assert_not_blank(still)
+    one = shown_pixels(explorer)
+    assert still.shape[0] > 3 * one.shape[0], "three frames, one under the other"
+    import matplotlib.image
+    matplotlib.image.imsave(png_dir / "still_explorer.png", still)
+
+
+def test_predict_step_still_shows_the_values_not_the_answer(png_dir):
+    result, _ = make_run("SO3")
+    rec = result.history[3]
+    exercise = PredictStep(rec)
+    still = _still(exercise)
+    assert_not_blank(still)
+    assert exercise.answer.value == "", "drawing the still answers nothing"
+    from liegeo.viz.records import plot_decision_values
+    fig = plot_decision_values(rec.fvals_before, rec.trials[0].f)
+    texts = [t.get_text() for t in fig.findobj(matplotlib.text.Text)]
+    for i, v in enumerate(rec.fvals_before):
+        assert f"f(x_{i + 1}) = {v:.4g}" in texts
+    assert f"f(x_r) = {rec.trials[0].f:.4g}" in texts
+    assert not any(word in " ".join(texts) for word in ("accept", "shrink", "try", "Why"))
+    fig.canvas.draw()                              # lay it out as savefig does
+    assert_not_clipped(fig)
+
+
+def test_the_angle_slider_still_follows_the_slider():
+    from liegeo.lessons.start_here import angle_slider
+    box = angle_slider(0.5)
+    first = _still(box)
+    box.children[0].value = -2.0
+    assert not np.array_equal(first, _still(box)), "the picture is drawn at the slider's angle"

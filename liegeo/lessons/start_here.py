@@ -18,7 +18,8 @@ import platform
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["angle_slider", "plot_circle_primer", "plot_mean_leaves_the_group", "versions"]
+__all__ = ["angle_slider", "plot_circle_primer", "plot_mean_leaves_the_group", "plot_rotation",
+           "versions"]
 
 #: Distributions whose versions the setup check reports (import name → distribution).
 PACKAGES = {"liegeo": "liegeo", "numpy": "numpy", "scipy": "scipy", "matplotlib": "matplotlib",
@@ -64,17 +65,45 @@ def angle_slider(theta: float = 0.5):
 
     Returns
     -------
-    ipywidgets.VBox
-        ``children = (FloatSlider, HTML)``.
+    liegeo.widgets.StillBox
+        A ``VBox`` with ``children = (FloatSlider, HTML)``; its still picture (for a page
+        without a kernel) is :func:`plot_rotation` at the slider's angle.
     """
     import ipywidgets as widgets
+
+    from liegeo.widgets import StillBox, figure_png
 
     slider = widgets.FloatSlider(value=theta, min=-np.pi, max=np.pi, step=0.05,
                                  description="θ (rad)", continuous_update=True)
     text = widgets.HTML(_rotation_html(theta))
     slider.observe(lambda change: setattr(text, "value", _rotation_html(change["new"])),
                    names="value")
-    return widgets.VBox([slider, text])
+    return StillBox([slider, text], still=lambda: figure_png(plot_rotation(slider.value)))
+
+
+def plot_rotation(theta: float) -> Figure:
+    """The rotation exp(θ) of SO(2): the unit square and its image, and the matrix as text.
+
+    Parameters
+    ----------
+    theta : float
+        Angle, radians.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = Figure(figsize=(6.0, 3.0), dpi=90, layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    c, s = np.cos(theta), np.sin(theta)
+    square = np.array([[0, 1, 1, 0, 0], [0, 0, 1, 1, 0]], dtype=float)
+    turned = np.array([[c, -s], [s, c]]) @ square
+    ax.plot(*square, color="0.6", lw=1.5, ls="--", label="unit square")
+    ax.plot(*turned, color="#0072B2", lw=2, label=f"turned by θ = {theta:+.2f} rad")
+    ax.plot([0, c], [0, s], color="#D55E00", lw=2.5, label="first column (cos θ, sin θ)")
+    ax.set(aspect="equal", xlim=(-1.6, 1.6), ylim=(-1.6, 1.6), title=_rotation_html(theta))
+    ax.title.set_fontsize(8)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    return fig
 
 
 def plot_circle_primer(thetas=(0.6, 1.6, 2.8, 4.2)) -> Figure:

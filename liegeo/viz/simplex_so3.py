@@ -47,6 +47,20 @@ def rotation_vectors(ms: np.ndarray) -> np.ndarray:
     return np.asarray(by_name("SO3").log(ms[..., :3, :3])).reshape(-1, 3)
 
 
+def unwrap_near(w: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """Each rotation vector of ``w`` ``(m, 3)``, or its twin ``w − 2π w/|w|`` if nearer ``ref``.
+
+    Both are the same rotation (a turn by θ about a is a turn by 2π − θ about −a), so a
+    simplex that straddles the boundary of the π-ball is drawn in one piece, just outside
+    the ball, instead of at two antipodal ends — what the zoom panel needs.
+    """
+    w = np.asarray(w, dtype=float)
+    norm = np.linalg.norm(w, axis=1, keepdims=True)
+    twin = w - 2 * np.pi * w / np.where(norm > 0, norm, 1.0)
+    nearer = np.linalg.norm(twin - ref, axis=1) < np.linalg.norm(w - ref, axis=1)
+    return np.where(nearer[:, None] & (norm > 0), twin, w)
+
+
 class _Frames:
     """Coordinate frames as three line artists (one per axis colour)."""
 
@@ -97,21 +111,27 @@ class RotationSimplexView(SimplexView):
         ball = Embedding(self._rotation_vectors, 3, ball_radius=np.pi)
         self.ball_layer = SimplexLayer(self.ball, ball, self.group, self.chart, n1,
                                        labels=False)
-        self.layer = SimplexLayer(self.zoom, ball, self.group, self.chart, n1)
+        self._zoom_ref = np.zeros(3)
+        self.layer = SimplexLayer(self.zoom, Embedding(self._unwrapped_vectors, 3), self.group,
+                                  self.chart, n1)
         _label_axes3d(self.zoom, ("$ω_1$ (rad)", "$ω_2$ (rad)", "$ω_3$ (rad)"))
         self.zoom.set_box_aspect(None, zoom=BOX_ZOOM)
-        self.zoom.set_title("zoom on this iteration", fontsize=10)
+        self.zoom.set_title("zoom on this iteration (a point beyond π: its twin\n"
+                            "ω − 2π ω/|ω|, the same rotation, nearer the centroid)", fontsize=10)
         self.frames = _Frames(self.right)
         if self.rigid:
             self._setup_translation_panel(n1)
         else:
             self._setup_frame_panel(n1)
-        self.figure.legend(handles=self.layer.legend_handles(), loc="outside lower center",
+        self.figure.legend(handles=self.ball_layer.legend_handles(), loc="outside lower center",
                            ncols=4, fontsize=8)
         self.show(0)
 
     def _rotation_vectors(self, xs: np.ndarray) -> np.ndarray:
         return rotation_vectors(self.group.matrix(np.asarray(xs)))
+
+    def _unwrapped_vectors(self, xs: np.ndarray) -> np.ndarray:
+        return unwrap_near(self._rotation_vectors(xs), self._zoom_ref)
 
     def _translations(self, xs: np.ndarray) -> np.ndarray:
         return self.group.matrix(np.asarray(xs))[..., :3, 3].reshape(-1, 3)
@@ -154,8 +174,9 @@ class RotationSimplexView(SimplexView):
 
     def _draw(self, record: Any) -> None:
         self.ball_layer.show(record)
+        self._zoom_ref = self._rotation_vectors(np.asarray(record.centroid)[None])[0]
         self.layer.show(record)
-        zoom_to(self.zoom, self._rotation_vectors(record_points(record)))
+        zoom_to(self.zoom, self._unwrapped_vectors(record_points(record)))
         before = self.group.matrix(np.asarray(record.simplex_before))
         if self.rigid:
             self.translation_layer.show(record)
