@@ -225,3 +225,16 @@ def test_prediction_answer_states_the_move_the_rules_give():
         prediction_answer(shrink, "final")
     with pytest.raises(ValueError, match="stage must be"):
         prediction_answer(rec, "later")
+
+
+def test_the_sl2_step_through_settles_in_a_local_minimum_not_at_the_target():
+    """Notebook 03 says so: continued until the simplex collapses, the run ends with f > 0
+    (the bowl's minimum f(A*) = 0), at a point the ripple holds."""
+    w = step_through_sl2()
+    done = nelder_mead(w.objective, w.start, w.group, steps=w.steps, maxiter=2000)
+    assert done.converged and done.fun > 1.0
+    assert done.fun == pytest.approx(w.run().fun, abs=0.01), "the 45-iteration run is near it"
+    # a local minimum: f grows along every Lie-algebra direction from x (steps of 1e-3)
+    for e in np.eye(3):
+        for s in (1e-3, -1e-3):
+            assert w.objective(w.group.exp_at(done.x, s * e)) > done.fun

@@ -86,3 +86,39 @@ def test_notebook_03_se3_reflection_is_the_product_geodesic():
     np.testing.assert_allclose(wr, expected.as_rotvec(), atol=1e-5)
     assert "on the SO(3) geodesic: True" in out and "(straight line): True" in out
     assert count(_cell03("plot_iteration(result_se3"), PNG) == 1
+
+
+def _rule(fv, fr, second):
+    """The Nelder–Mead decision (MATH.md §3), written out again: (next move, operation)."""
+    f1, fn, fw = fv[0], fv[-2], fv[-1]
+    if fr < f1:
+        return "try the expansion x_e", "expansion" if second < fr else "reflection"
+    if fr < fn:
+        return "accept the reflection x_r", "reflection"
+    if fr < fw:
+        return ("try the outside contraction x_oc",
+                "outside contraction" if second <= fr else "shrink")
+    return "try the inside contraction x_ic", "inside contraction" if second < fw else "shrink"
+
+
+@pytest.mark.slow
+def test_notebook_03_prediction_answers_follow_from_the_printed_numbers():
+    """After the 'try it first' line a cell prints the five answers; each follows from the
+    values it prints by the rules written out again here (4 significant digits printed, and
+    every decision of these runs is separated by more than that)."""
+    import re
+    nb = executed("03_nelder_mead_step_by_step.ipynb")
+    i = next(k for k, c in enumerate(nb.cells) if c.cell_type == "markdown"
+             and c.source.startswith("**Try it first.**"))
+    assert "questions = [" in nb.cells[i + 1].source
+    out = text(nb.cells[i + 1])
+    blocks = re.findall(r"^(\d)\. iteration \d+: f\(x_1\.\.x_\d\) = ([^\n]*?), f\(x_r\) = "
+                        r"([-\d.e+]+)(?:, then f\(\w+\) = ([-\d.e+]+))?\n\s+answer: ([^.]+)\.",
+                        out, re.M)
+    assert [b[0] for b in blocks] == ["1", "2", "3", "4", "5"], out
+    finals = {"4", "5"}
+    for k, fv, fr, second, answer in blocks:
+        fv = [float(v) for v in fv.split(", ")]
+        move, op = _rule(fv, float(fr), float(second) if second else float("nan"))
+        assert answer == (op if k in finals else move), (k, answer, move, op)
+    assert "answer: shrink" in out

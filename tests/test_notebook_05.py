@@ -105,3 +105,14 @@ def test_3d_views_of_notebook_05_leave_the_air_out():
         rgb = np.concatenate([np.asarray(b.point_data["rgb"]) for b in blocks])
         assert np.any(rgb.max(axis=1) < BACKGROUND * 255) == air, background
         pl.close()
+
+
+@pytest.mark.slow
+def test_notebook_05_mi_jitters_on_the_slope_as_the_text_says():
+    """Section 4 says some small steps of MI on the slope go the wrong way: the cell counts them."""
+    from notebook_runner import cell
+    out = text(cell(executed(NAME), "s_fine = np.linspace(0.1, 0.101"))
+    m = re.search(r"MI falls by (\d\.\de-\d\d) nats per step on average; (\d+) of (\d+) "
+                  r"steps go up", out)
+    assert m, out
+    assert int(m.group(2)) >= 1 and int(m.group(2)) < int(m.group(3)) / 2, "falls, with jitter"

@@ -11,24 +11,27 @@ coordinate is one thing a student can see — a rotation, a stretch or a
 symmetric shear — and the Nelder–Mead start simplex (steps along the basis
 directions) moves along exactly those:
 
-* SL(2), ``v = (θ, a, b)``::
+The course writes these coordinates ``v`` and keeps the letters θ, a, b (a1, a2,
+b1, b2, b3 on SL(3)) for the Iwasawa chart, a different set of numbers.
 
-      hat(v) = θ [[0, -1], [1, 0]]  +  a [[1, 0], [0, -1]]  +  b [[0, 1], [1, 0]]
-             = [[a, b - θ], [b + θ, -a]]
+* SL(2), ``v = (v1, v2, v3)``::
 
-  ``θ`` is a rotation angle in radians (``exp = Rot(θ)``), ``a`` a logarithmic
-  stretch (``exp = diag(eᵃ, e⁻ᵃ)``), ``b`` a symmetric shear (``exp`` stretches
-  by ``e^±b`` along the diagonals). The three basis matrices are orthogonal
+      hat(v) = v1 [[0, -1], [1, 0]]  +  v2 [[1, 0], [0, -1]]  +  v3 [[0, 1], [1, 0]]
+             = [[v2, v3 - v1], [v3 + v1, -v2]]
+
+  ``v1`` is a rotation angle in radians (``exp = Rot(v1)``), ``v2`` a logarithmic
+  stretch (``exp = diag(e^v2, e^-v2)``), ``v3`` a symmetric shear (``exp`` stretches
+  by ``e^±v3`` along the diagonals). The three basis matrices are orthogonal
   with Frobenius norm √2, so ``norm(v) = ‖hat(v)‖_F = √2 ‖v‖``.
-* SL(3), ``v = (w1, w2, w3, a1, a2, s1, s2, s3)``::
+* SL(3), ``v = (v1, …, v8)``::
 
-      hat(v) = hat_so3(w) + diag(a1, a2, -a1 - a2) + S(s),
+      hat(v) = hat_so3(v1, v2, v3) + diag(v4, v5, -v4 - v5) + S(v6, v7, v8),
       S(s) = [[0, s1, s2], [s1, 0, s3], [s2, s3, 0]]
 
-  ``w`` is a rotation vector (radians, ``exp = exp_so3(w)``), ``a`` the
-  logarithmic stretches of the first two axes (the third takes up the
-  volume), ``s`` symmetric shears of the axis pairs (x,y), (x,z), (y,z).
-  The layout mirrors the Iwasawa chart (rotation, stretch, shear).
+  ``(v1, v2, v3)`` is a rotation vector (radians), ``v4, v5`` the logarithmic
+  stretches of the first two axes (the third takes up the volume), ``v6, v7, v8``
+  symmetric shears of the axis pairs (x,y), (x,z), (y,z). The layout mirrors the
+  Iwasawa chart (rotation, stretch, shear).
 
 Numerics
 --------
@@ -496,8 +499,8 @@ _SL2_DUAL = 0.5 * np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 1.0], [1.0, 0.0, 1.0],
 class SL2(_SpecialLinear):
     """SL(2): area-preserving linear maps of the plane (dim 3).
 
-    Coordinates ``(θ, a, b)``: rotation (rad), log-stretch, symmetric shear; see
-    the module docstring. Chart ``"iwasawa"``:
+    Lie-algebra coordinates ``v = (v1, v2, v3)``: rotation (rad), log-stretch,
+    symmetric shear; see the module docstring. Chart ``"iwasawa"``, ``q = (θ, a, b)``:
     ``A = Rot(θ) · diag(eᵃ, e⁻ᵃ) · [[1, b], [0, 1]]`` (eqs. 14–16).
 
     Examples
@@ -614,7 +617,7 @@ _SL3_DUAL = _sl3_dual()
 class SL3(_SpecialLinear):
     """SL(3): volume-preserving linear maps of space (dim 8).
 
-    Coordinates ``(w1, w2, w3, a1, a2, s1, s2, s3)``: rotation vector (rad),
+    Lie-algebra coordinates ``v = (v1, …, v8)``: rotation vector (rad),
     log-stretches, symmetric shears; see the module docstring. Chart
     ``"iwasawa"``: ``A = exp(hat_so3(w)) · diag(e^a1, e^a2, e^(−a1−a2)) · N(b)``,
     ``N(b) = [[1, b1, b2], [0, 1, b3], [0, 0, 1]]``, coordinates
