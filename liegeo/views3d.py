@@ -68,6 +68,9 @@ def new_plotter(shape: tuple[int, int] = (1, 1), off_screen: bool | None = None,
 def show(plotter: pv.Plotter, backend: str | None = None):
     """Show ``plotter`` in a notebook: ``"trame"`` (interactive) or ``"static"``.
 
+    The interactive view also carries a still PNG of the same view in its output, for a
+    page read without a kernel.
+
     The default is ``"static"`` under ``LIEGEO_FAST=1`` or when trame is not
     installed, and ``"trame"`` otherwise (``liegeo._notebook_env.backend_3d``).
     On Binder or JupyterHub the trame view goes through jupyter-server-proxy;
@@ -84,8 +87,25 @@ def show(plotter: pv.Plotter, backend: str | None = None):
     wasm_dir = pathlib.Path(tempfile.gettempdir()) / "liegeo-no-vtk-wasm"
     wasm_dir.mkdir(exist_ok=True)
     os.environ.setdefault("VTK_WASM_DIR_OVERRIDE", str(wasm_dir))
+    # A still of the same view travels with the interactive one (liegeo.widgets.with_still):
+    # a page rendered from the executed notebook without a kernel shows the picture.
+    from IPython.display import display
+
+    from liegeo.widgets import with_still
+
     with contextlib.redirect_stdout(io.StringIO()):
-        return plotter.show(jupyter_backend=backend)
+        still = _png_bytes(plotter.screenshot(return_img=True))
+        viewer = plotter.show(jupyter_backend=backend, return_viewer=True)
+    display(with_still(viewer, still))
+
+
+def _png_bytes(rgb: np.ndarray) -> bytes:
+    """An RGB(A) screenshot array as PNG bytes."""
+    import matplotlib.image
+
+    buf = io.BytesIO()
+    matplotlib.image.imsave(buf, np.asarray(rgb), format="png")
+    return buf.getvalue()
 
 
 def _plotter(plotter: pv.Plotter | None) -> pv.Plotter:

@@ -105,11 +105,31 @@ class StillPicture:
         """The picture (PNG bytes) a reader without a kernel sees."""
         raise NotImplementedError
 
-    def _repr_mimebundle_(self, **kwargs: Any) -> dict | None:
-        data = super()._repr_mimebundle_(**kwargs)
-        if data is not None:
-            data["image/png"] = base64.b64encode(self.still_png()).decode("ascii")
-        return data
+    def _repr_mimebundle_(self, **kwargs: Any) -> Any:
+        return _add_png(super()._repr_mimebundle_(**kwargs), self.still_png())
+
+
+def _add_png(bundle: Any, png: bytes) -> Any:
+    """A widget's MIME bundle (a dict, or a ``(data, metadata)`` pair) with ``png`` added."""
+    if bundle is None:
+        return None
+    data = bundle[0] if isinstance(bundle, tuple) else bundle
+    data = dict(data, **{"image/png": base64.b64encode(png).decode("ascii")})
+    return (data, *bundle[1:]) if isinstance(bundle, tuple) else data
+
+
+def with_still(widget: Any, png: bytes) -> Any:
+    """``widget`` (made elsewhere: pyvista's trame viewer) with ``png`` added to its MIME bundle.
+
+    The same fallback as :class:`StillPicture` for a widget whose class liegeo does not own.
+    """
+    original = widget._repr_mimebundle_
+
+    def bundle(**kwargs: Any) -> Any:
+        return _add_png(original(**kwargs), png)
+
+    widget._repr_mimebundle_ = bundle
+    return widget
 
 
 class StillBox(StillPicture, widgets.VBox):

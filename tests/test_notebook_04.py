@@ -119,3 +119,16 @@ def test_notebook_04_discusses_gimbal_lock_with_the_chart_s_singular_values():
         assert sv.min() == pytest.approx(np.sqrt(1 - s), abs=1e-4)
         assert float(plus) == pytest.approx(np.sqrt(1 + s), abs=1e-4)
         assert float(minus) == pytest.approx(np.sqrt(1 - s), abs=1e-4)
+
+
+@pytest.mark.slow
+def test_notebook_04_long_cells_show_progress_with_the_time_left_as_text():
+    """The experiment cells print a text bar (done/total, [elapsed<remaining]) on stdout: a
+    reader sees progress and an estimate while a full-mode cell runs, and no widget is left
+    without a picture on a page rendered without a kernel."""
+    from notebook_runner import WIDGET, cell
+    nb = executed(NAME)
+    for marker in ("table1 = experiments.table1(OPTS)", "experiments.singularities(OPTS)"):
+        c = cell(nb, marker)
+        assert count(c, WIDGET) == 0, marker
+        assert re.search(r"\d+/\d+ \[\d\d:\d\d<\d\d:\d\d", text(c)), (marker, text(c)[:300])

@@ -3,6 +3,7 @@ bad options refused."""
 
 import operator
 import os
+import re
 
 import pytest
 
@@ -55,3 +56,22 @@ def test_bad_options_are_refused():
         run_tasks(_square_tag, [1], jobs=0)
     with pytest.raises(ValueError, match="use --backend dask"):
         run_tasks(_square_tag, [1], scheduler="tcp://localhost:8786")
+
+
+def test_in_a_notebook_kernel_the_bar_is_text_on_stdout_with_the_time_left(monkeypatch, capsys):
+    """A kernel's stderr is not a terminal: the bar goes to stdout (no widget, nothing on the
+    page's stderr) and shows done/total and [elapsed<remaining]."""
+    import io
+
+    import liegeo._notebook_env as env
+    from liegeo.reproduce import backends
+
+    monkeypatch.setattr(env, "redraws_in_place", lambda stream: True)
+    monkeypatch.setattr(backends.sys, "stderr", io.StringIO())
+    bar = backends._bar(4, "table1 SL2")
+    for _ in range(4):
+        bar.update(1)
+    bar.close()
+    out = capsys.readouterr().out
+    assert backends.sys.stderr.getvalue() == ""
+    assert re.search(r"table1 SL2: 100%\|#+\| 4/4 \[\d\d:\d\d<\d\d:\d\d", out), out

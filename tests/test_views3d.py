@@ -229,9 +229,16 @@ def test_bad_inputs_raise_clear_errors():
 
 
 def test_show_is_static_in_fast_mode_and_trame_otherwise(monkeypatch):
+    import ipywidgets
+
     pl = views3d.new_plotter()
     seen = []
-    monkeypatch.setattr(pl, "show", lambda jupyter_backend: seen.append(jupyter_backend))
+
+    def fake_show(jupyter_backend, return_viewer=False):
+        seen.append(jupyter_backend)
+        return ipywidgets.HTML("a viewer") if return_viewer else None
+
+    monkeypatch.setattr(pl, "show", fake_show)
     monkeypatch.setenv("LIEGEO_FAST", "1")
     views3d.show(pl)
     monkeypatch.setenv("LIEGEO_FAST", "0")
@@ -248,8 +255,11 @@ def test_interactive_show_keeps_trame_vtklocal_offline(monkeypatch):
     pl = views3d.new_plotter()
     seen = []
 
-    def fake_show(jupyter_backend):
+    def fake_show(jupyter_backend, return_viewer=False):
+        import ipywidgets
+
         seen.append(os.environ.get("VTK_WASM_DIR_OVERRIDE"))
+        return ipywidgets.HTML("a viewer")
 
     monkeypatch.setattr(pl, "show", fake_show)
     views3d.show(pl, backend="trame")

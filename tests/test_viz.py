@@ -106,18 +106,50 @@ def test_so3_geodesics_that_leave_the_ball_are_cut_at_antipodes():
     wrapped = 0
     for rec in result.history:
         view.show(rec.iteration)
-        pairs = finite_rows(view.layer.wraps.data()).reshape(-1, 2, 3)
+        pairs = finite_rows(view.ball_layer.wraps.data()).reshape(-1, 2, 3)
         for exit_, entry in pairs:
             # both on the sphere of radius π and opposite: the same half-turn
             np.testing.assert_allclose(np.linalg.norm(exit_), np.pi, rtol=1e-12)
             np.testing.assert_allclose(entry, -exit_, atol=0.2)   # 0.2 rad: one sample step
         wrapped += len(pairs)
-        for piece in np.split(view.layer.edges.data(),
-                              np.flatnonzero(np.isnan(view.layer.edges.data()[:, 0]))):
+        for piece in np.split(view.ball_layer.edges.data(),
+                              np.flatnonzero(np.isnan(view.ball_layer.edges.data()[:, 0]))):
             piece = finite_rows(piece)
             # no drawn segment jumps across the ball
             assert np.all(np.linalg.norm(np.diff(piece, axis=0), axis=1) < np.pi)
     assert wrapped > 0, "this run starts near the boundary: some geodesic must wrap"
+
+
+def test_so3_zoom_panel_draws_a_boundary_crossing_in_one_zoomed_piece():
+    """The zoom panel takes, of ω and its twin ω − 2π ω/|ω| (the same rotation, by scipy),
+    the one nearer the centroid: a simplex across the boundary is one small piece."""
+    from scipy.spatial.transform import Rotation
+
+    from liegeo.viz.simplex_so3 import unwrap_near
+    g = SO3()
+    axis = np.array([0.6, 0.0, 0.8])
+    target = g.exp(-2.6 * axis)
+    result = nelder_mead(lambda R: float(g.distance(target, R) ** 2), g.exp(3.0 * axis), g,
+                         steps=0.4, maxiter=15)
+    view = simplex_view(result)
+    crossing = 0
+    for rec in result.history:
+        view.show(rec.iteration)
+        if len(finite_rows(view.ball_layer.wraps.data())):
+            crossing += 1
+            spans = [np.ptp(lim) for lim in (view.zoom.get_xlim(), view.zoom.get_ylim(),
+                                             view.zoom.get_zlim())]
+            # the simplex has sides of about 0.4 rad: a zoom box well inside the 2π ball
+            assert max(spans) < 2.0, spans
+        edges = finite_rows(view.layer.edges.data())
+        assert np.all(np.linalg.norm(np.diff(edges, axis=0), axis=1) < np.pi)
+    assert crossing > 0
+    w = np.array([[0.0, 0.0, 3.1], [0.1, 0.0, 0.2]])
+    got = unwrap_near(w, np.array([0.0, 0.0, -3.0]))
+    np.testing.assert_allclose(got[1], w[1])                  # the nearer one is kept
+    np.testing.assert_allclose(Rotation.from_rotvec(got).as_matrix(),
+                               Rotation.from_rotvec(w).as_matrix(), atol=1e-12)
+    assert got[0][2] < 0, "the twin of (0, 0, 3.1) is (0, 0, 3.1 − 2π)"
 
 
 @pytest.mark.parametrize("name", [*GROUPS, "R2-stair"])

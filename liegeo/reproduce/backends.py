@@ -14,8 +14,9 @@ so the rows of an experiment do not depend on how it was run.
 In worker processes each trial evaluates MI on one thread (``LIEGEO_THREADS=1``):
 the processes already fill the cores, and a trial's timing is then that of one core.
 
-Progress: a tqdm bar over the tasks on a terminal; otherwise (a log file, CI)
-one line per call when it ends, ``<desc>: <n> trials in <s> s``.
+Progress: a tqdm bar over the tasks, with the estimated time left, on a terminal
+(stderr) or in a notebook (text on stdout); otherwise (a log file, CI) one line per
+call when it ends, ``<desc>: <n> trials in <s> s``.
 """
 
 from __future__ import annotations
@@ -34,14 +35,29 @@ BACKENDS = ("loky", "dask")
 
 
 def _bar(total: int, desc: str):
-    """A tqdm bar on a terminal or in a notebook (a widget there, not stderr text), else None."""
+    """A tqdm bar with the time left: on a terminal (stderr), in a notebook (stdout), else None.
+
+    In a Jupyter kernel the bar is text on stdout, redrawn in place: it shows the trials
+    done, the time so far and the estimate of the time left while the cell runs, and stays
+    readable as the cell's output on a page rendered without a kernel (a widget bar would
+    not), and nothing reaches the notebook's stderr.
+    """
     from liegeo._notebook_env import redraws_in_place
 
     if not redraws_in_place(sys.stderr):
         return None
-    from tqdm.auto import tqdm
+    from tqdm.std import tqdm
 
-    return tqdm(total=total, desc=desc, unit="trial", leave=True)
+    in_kernel = not _isatty(sys.stderr)
+    return tqdm(total=total, desc=desc, unit="trial", leave=True,
+                file=sys.stdout if in_kernel else sys.stderr, ascii=in_kernel or None)
+
+
+def _isatty(stream) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False
 
 
 def _check(jobs: int, backend: str, scheduler: str | None) -> None:
