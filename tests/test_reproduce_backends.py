@@ -68,7 +68,7 @@ def test_in_a_notebook_kernel_the_bar_is_text_on_stdout_with_the_time_left(monke
 
     monkeypatch.setattr(env, "redraws_in_place", lambda stream: True)
     monkeypatch.setattr(backends.sys, "stderr", io.StringIO())
-    bar = backends._bar(4, "table1 SL2")
+    bar = backends._bar(4, "table1 SL2", "trial")
     for _ in range(4):
         bar.update(1)
     bar.close()
