@@ -1,10 +1,11 @@
 """``python -m liegeo register FIXED MOVING``: register two of your own scans.
 
 Reads both images with :func:`liegeo.load` (a DICOM series folder, NIfTI,
-PNG/TIFF, NPY), puts the moving image's array axes in the fixed image's order
-(:func:`liegeo.world.reorient_like`; voxel positions in the scanner frame
-unchanged), starts from ``--init``, runs :func:`liegeo.register`, and writes
-into ``--out`` (all at once: a failed run leaves nothing behind):
+PNG/TIFF, NPY), runs :func:`liegeo.register` on them as they are — the same call
+as from Python, which searches with the moving image's array axes in the fixed
+image's order (:mod:`liegeo.registration.scanner`) from ``--init`` (default
+``register``'s) — and writes into ``--out`` (all at once: a failed run leaves
+nothing behind):
 
 * ``transform.tfm`` — the fixed→moving map of world points (LPS), ITK text
   format, for SimpleITK, ITK and 3D Slicer;
@@ -54,8 +55,9 @@ SUMMARY_SAMPLES = 2 ** 20
 #: about 100 bytes per voxel, so 2²³ voxels stay under 1 GB.
 SLAB_VOXELS = 2 ** 23
 
-#: The ``--init`` choices (see :func:`_start_transform`).
-INITS = ("centre", "identity", "centre-of-mass", "moments", "shift", "search")
+#: The ``--init`` choices: :func:`liegeo.register`'s names
+#: (:data:`liegeo.registration.start.HOW`).
+INITS = ("identity", "centre", "scanner", "centre-of-mass", "moments", "shift", "search")
 
 _DESCRIPTION = """\
 Register MOVING to FIXED by maximising mutual information with Nelder-Mead on a
@@ -110,13 +112,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="intensity bins per image for mutual information on every level "
                         f"(default: register's, {COARSE_BINS} on coarse levels and "
                         f"{FINEST_BINS[3]} at the finest in 3-D)")
-    p.add_argument("--init", choices=INITS, default="centre",
-                   help="start: centre (default) puts the two image centres together, axes as "
-                        "the files orient them; identity trusts the scanner coordinates as "
-                        "they are; centre-of-mass, moments (centres of mass and principal "
-                        "axes), shift (a coarse translation search: another field of view) "
-                        "and search (a coarse rotation and translation search) start "
-                        "from the images' contents")
+    p.add_argument("--init", choices=INITS, default=None,
+                   help="start (default: from shift and from moments, the better kept, as "
+                        "liegeo.register does): centre puts the two image centres together, "
+                        "axes as the files orient them; scanner trusts the scanner "
+                        "coordinates as they are; identity the centres together, array axes "
+                        "matched; centre-of-mass, moments (centres of mass and principal "
+                        "axes), shift (centre moved over a coarse translation grid: another "
+                        "field of view) and search (a coarse rotation and translation search) "
+                        "start from the images' contents")
     p.add_argument("--samples", metavar="N", type=int, default=None,
                    help="fixed voxels sampled per level (default "
                         f"{DEFAULT_SAMPLES[2]} in 2-D, {DEFAULT_SAMPLES[3]} in 3-D)")
@@ -152,8 +156,7 @@ def run(args: argparse.Namespace) -> str:
         Any failure the user can act on, with a one-line message.
     """
     from liegeo.errors import NotInGroupError
-    from liegeo.registration import register
-    from liegeo.world import reorient_like
+    from liegeo.registration import DEFAULT_INIT, register
 
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
@@ -163,26 +166,29 @@ def run(args: argparse.Namespace) -> str:
         raise CommandError(f"FIXED is {fixed.ndim}-D {fixed.shape} but MOVING is {moving.ndim}-D "
                            f"{moving.shape}; both must be 2-D or both 3-D")
     group = args.group if args.group is not None else f"SE{fixed.ndim}"
-    moving_reoriented, axes, signs = reorient_like(moving, fixed)
-    start = _start_transform(fixed, moving_reoriented, args.init)
-    mi = _evaluator(fixed, moving_reoriented,
-                    FINEST_BINS[fixed.ndim] if args.bins is None else args.bins)
-    mi_before = float(mi(start))
-    if not np.isfinite(mi_before):
-        raise CommandError(f"the images do not overlap at the start (--init {args.init}): no "
-                           "voxel of FIXED maps inside MOVING; try another --init")
+    mi = _evaluator(fixed, moving, FINEST_BINS[fixed.ndim] if args.bins is None else args.bins)
     t0 = time.perf_counter()
     try:
-        result = register(fixed, moving_reoriented, group, method=args.method, bins=args.bins,
-                          levels=args.levels, init=start, sampling=args.samples,
-                          finest_samples=args.finest_samples, progress=not args.quiet)
+        with warnings.catch_warnings(record=True) as caught:   # shown once the start is known
+            warnings.simplefilter("always")
+            result = register(fixed, moving, group, method=args.method, bins=args.bins,
+                              levels=args.levels, init=args.init, sampling=args.samples,
+                              finest_samples=args.finest_samples, progress=not args.quiet)
     except (ValueError, NotInGroupError) as err:
         raise CommandError(_one_line(err)) from err
     seconds = time.perf_counter() - t0
+    mi_before = float(mi(result.start))
+    if not np.isfinite(mi_before):
+        raise CommandError(f"the images do not overlap at the start (--init {result.init}): "
+                           "no voxel of FIXED maps inside MOVING; try another --init")
+    for w in caught:
+        warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    axes, signs = result.moving_axes
     mi_after = float(mi(result.matrix))
     if not np.isfinite(mi_after):
         raise CommandError("the registration ended where the images no longer overlap")
-    record = {"group": group, "method": args.method, "init": args.init,
+    record = {"group": group, "method": args.method,
+              "init": args.init or list(DEFAULT_INIT), "start": result.init,
               "levels": list(dict.fromkeys(run.factor for run in result.runs)),
               "bins_per_run": [run.bins for run in result.runs],
               "samples_per_run": [run.n_samples for run in result.runs],
@@ -192,15 +198,15 @@ def run(args: argparse.Namespace) -> str:
               "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,
               "moving_axes": {"axes": list(axes), "signs": list(signs)}}
     with _staging(out) as tmp:
-        _write_outputs(tmp, result, fixed, moving_reoriented, args, record)
+        _write_outputs(tmp, result, fixed, moving, args, record)
         written = sorted(f.name for f in tmp.iterdir() if ".run" not in f.name)
     return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
             f"({group}, {args.method}): MI {mi_before:.4f} -> {mi_after:.4f} nats, "
             f"{result.nit} iterations, {result.nfev} evaluations, {seconds:.1f} s\n"
             f"wrote {', '.join(written)} to {out}" +
-            ("" if moving_reoriented is moving else
-             f"\nMOVING's array axes were reordered {axes} with signs {signs} to lie along "
-             "FIXED's (no voxel moved in the scanner's frame)"))
+            ("" if result.reorder is None else
+             f"\nthe search reordered MOVING's array axes {axes} with signs {signs} to lie "
+             "along FIXED's (no voxel moved in the scanner's frame)"))
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -226,21 +232,6 @@ def _load(path: str, role: str) -> Image:
         raise CommandError(f"{role}: {err}") from err
     except (NotAnImageError, ValueError, OSError) as err:
         raise CommandError(f"{role}: {_one_line(err)}") from err
-
-
-def _start_transform(fixed: Image, moving: Image, how: str) -> np.ndarray:
-    """The start matrix (centred coordinates) for ``--init``: from the files' geometry
-    (:func:`liegeo.world.scanner_start`) or from the contents
-    (:func:`liegeo.registration.start.initial_transform`)."""
-    from liegeo.registration.start import initial_transform
-    from liegeo.world import scanner_start
-
-    try:
-        if how in ("centre", "identity"):
-            return scanner_start(fixed, moving, how)
-        return np.asarray(initial_transform(fixed, moving, how), dtype=float)
-    except ValueError as err:
-        raise CommandError(f"--init {how}: {_one_line(err)}") from err
 
 
 def _evaluator(fixed: Image, moving: Image, bins: int):
@@ -335,8 +326,8 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
               "liegeo_matrix": np.asarray(result.matrix).tolist(),
               "conventions": "world_matrix_*: fixed world point -> moving world point (mm); "
                              "liegeo_matrix: fixed -> moving in centred array coordinates (mm) "
-                             "of FIXED and of MOVING after reordering its axes by moving_axes "
-                             "(see liegeo.warp, liegeo.world)",
+                             "of FIXED and of MOVING as stored (moving_axes: the order the "
+                             "search used; see liegeo.warp, liegeo.world)",
               "versions": _versions()}
     (tmp / "transform.json").write_text(json.dumps(record, indent=2) + "\n")
     save(fixed.with_array(_resample(moving, result.matrix, fixed), name="moving resampled"),

@@ -225,7 +225,8 @@ def transforms_per_iteration(result: Any) -> list[np.ndarray]:
     For each :class:`~liegeo.registration.Run` of ``result.runs`` (in order), the running stage
     takes its best vertex after the iteration and every other stage its
     latest answer (the identity before its first run), multiplied in the
-    order of ``result.groups`` — as :func:`liegeo.register` composes them.
+    order of ``result.groups`` — as :func:`liegeo.register` composes them — after the
+    reordering of the moving image's axes (``result.reorder``, when the search made one).
 
     Parameters
     ----------
@@ -238,10 +239,12 @@ def transforms_per_iteration(result: Any) -> list[np.ndarray]:
     d = len(result.matrix) - 1
     current = [np.eye(d + 1) for _ in result.groups]
     out = []
+    # the search's moving axes → the moving image's own (RegistrationResult.reorder)
+    own = np.eye(d + 1) if getattr(result, "reorder", None) is None else result.reorder
     for run in result.runs:
         for record in run.result.history:
-            mats = list(current)
-            mats[run.stage] = result.to_mm(record.simplex[0], run.stage)
+            mats = [own, *current]
+            mats[1 + run.stage] = result.to_mm(record.simplex[0], run.stage)
             out.append(functools.reduce(np.matmul, mats))
         current[run.stage] = result.to_mm(run.result.x, run.stage)
     return out

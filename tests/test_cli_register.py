@@ -241,10 +241,10 @@ def test_images_that_do_not_overlap_are_refused(tmp_path, capsys, oblique_pair):
     shifted = img.affine.copy()
     shifted[:3, 3] += [5000.0, 0.0, 0.0]                   # 5 m away in the scanner
     write_nifti(far, np.asarray(img.dataobj, dtype=np.float32), shifted)
-    status, err = run_failing(["register", oblique_pair[0], str(far), "--init", "identity",
+    status, err = run_failing(["register", oblique_pair[0], str(far), "--init", "scanner",
                                "--out", str(tmp_path / "o"), "--quiet"], capsys)
     assert status == 1 and len(err) == 1
-    assert "do not overlap at the start (--init identity)" in err[0]
+    assert "do not overlap at the start (--init scanner)" in err[0]
     assert not (tmp_path / "o").exists()
 
 
@@ -259,8 +259,13 @@ def test_options_register_refuses_are_one_line(tmp_path, capsys, png_pair, optio
     assert status == 1 and len(err) == 1 and message in err[0], err
 
 
-def test_init_choices():
-    for how in ("centre", "identity", "centre-of-mass", "moments", "shift", "search"):
+def test_init_choices_are_register_s():
+    from liegeo.cli_register import INITS
+    from liegeo.registration.start import HOW
+
+    assert sorted(INITS) == sorted(HOW)
+    assert build_parser().parse_args(["register", "a", "b"]).init is None   # register's default
+    for how in HOW:
         assert build_parser().parse_args(["register", "a", "b", "--init", how]).init == how
     with pytest.raises(SystemExit) as info:
         build_parser().parse_args(["register", "a", "b", "--init", "sideways"])
@@ -448,22 +453,26 @@ def test_an_off_centre_crop_warns_with_the_command_line_remedy_and_shift_recover
         tmp_path, capsys):
     # the MNI slice less a 20-pixel border, and a 104×107 crop of it at (0, 15): from the
     # files' centres (--init centre) the search ends tens of mm off (measured 68 mm);
-    # --init shift, the remedy the warning names, lands on the crop's own translation
+    # --init shift, the remedy the warning names (and part of the default), lands on the
+    # crop's own translation
     a = np.clip(data.mri_t1("slice", 1).array, 0, 255).astype(np.uint8)
     PILImage.fromarray(a[20:-20, 20:-20]).save(tmp_path / "fixed.png")
     PILImage.fromarray(a[0:104, 15:122]).save(tmp_path / "crop.png")
     fz = np.subtract(a.shape, 40)
     t = np.subtract((20, 20), (0, 15)) + (fz - 1) / 2 - (np.subtract((104, 107), 1)) / 2
     files = [str(tmp_path / "fixed.png"), str(tmp_path / "crop.png")]
-    status, err = run_failing(["register", *files, "--out", str(tmp_path / "a"), "--quiet"],
-                              capsys)
+    status, err = run_failing(["register", *files, "--init", "centre", "--out",
+                               str(tmp_path / "a"), "--quiet"], capsys)
     assert status == 0
     assert any("wrong optimum?" in e and "try --init shift" in e for e in err), err
     assert not any(".start" in e for e in err)            # the library's remedy, not ours
-    assert main(["register", *files, "--init", "shift", "--out", str(tmp_path / "b"),
-                 "--quiet"]) == 0
-    m = np.array(json.loads((tmp_path / "b" / "transform.json").read_text())["liegeo_matrix"])
-    # liegeo's matrix: array axes (row, column), mm about the array centres (1 mm pixels);
-    # 0.25 mm: a captured 2-D registration ends within ~0.05 mm (tests/test_initialise.py)
-    assert np.linalg.norm(m[:2, 2] - t) < 0.25, (m, t)
-    assert abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5
+    for init in (["--init", "shift"], []):               # the remedy, and the default
+        out = tmp_path / f"b{len(init)}"
+        status, err = run_failing(["register", *files, *init, "--out", str(out), "--quiet"],
+                                  capsys)
+        assert status == 0 and not any("wrong optimum?" in e for e in err), err
+        m = np.array(json.loads((out / "transform.json").read_text())["liegeo_matrix"])
+        # liegeo's matrix: array axes (row, column), mm about the array centres (1 mm pixels);
+        # 0.25 mm: a captured 2-D registration ends within ~0.05 mm (tests/test_initialise.py)
+        assert np.linalg.norm(m[:2, 2] - t) < 0.25, (init, m, t)
+        assert abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5

@@ -326,7 +326,8 @@ def test_bad_input_is_refused_by_name():
         initial_transform(F, Image(np.ones((4, 4, 4)) + np.arange(4)), "moments")
     with pytest.raises(ValueError, match="constant"):
         initial_transform(F, Image(np.full((8, 8), 3.0), name="flat"), "centre-of-mass")
-    assert set(HOW) == {"identity", "centre", "centre-of-mass", "moments", "shift", "search"}
+    assert set(HOW) == {"identity", "centre", "scanner", "centre-of-mass", "moments", "shift",
+                        "search"}
 
 
 @pytest.mark.slow

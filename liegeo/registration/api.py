@@ -18,6 +18,15 @@ coordinates, and the chart's Euclidean metric and the group's metric (10)
 alike, so the two methods are compared fairly. :attr:`RegistrationResult.transform`
 and :attr:`~RegistrationResult.matrix` are in millimetres; the Nelder–Mead
 ``history`` is in search units (:meth:`RegistrationResult.to_mm` converts).
+
+Scanner frame
+-------------
+Images placed in the scanner's frame (``direction``, ``origin``, as :func:`liegeo.load`
+reads them) are registered there, as ``liegeo register`` does: the search runs with the
+moving image's array axes put in the fixed image's order
+(:mod:`liegeo.registration.scanner`) and the answer is handed back for ``moving`` as
+passed, so ``result.to_world(fixed, moving)`` is the fixed→moving map of scanner points
+whatever the order the two files store their axes in.
 """
 
 from __future__ import annotations
@@ -54,6 +63,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     ----------
     fixed, moving, spacing : Image or array_like; float or sequence, optional
         Images of the same dimension (2-D or 3-D); the voxel size (mm) of plain arrays.
+        Placed images are registered in the scanner's frame (see 'Scanner frame').
     group : str, LieGroup or LieGroup class
         A group of :data:`liegeo.groups.GROUPS` acting on images of this
         dimension ("SE2", "SL3", "Sim3", …) or a pipeline of :data:`PIPELINES`:
@@ -73,12 +83,11 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Fixed voxels per level (fraction or count; default :data:`DEFAULT_SAMPLES` on the
         finest level, :data:`COARSE_SAMPLES` on coarser ones) and their subsets' seed.
     init : array_like, shape ``(d+1, d+1)``, or str, optional
-        Start (mm) of the first stage: the matrix of one of its elements, or how
-        to compute one from the images (:func:`liegeo.registration.start.initial_transform`):
-        ``"identity"``, ``"centre"``, ``"centre-of-mass"``, ``"moments"``,
-        ``"shift"``, ``"search"``; or a tuple of names: the first level runs from each, the
-        run of highest MI is kept (all evaluations count in ``nfev``). Default
-        :data:`DEFAULT_INIT` if the first stage's group translates, else the identity.
+        Start (mm) of the first stage: an element's matrix (``result.matrix``'s coordinates),
+        a name of :func:`liegeo.registration.start.initial_transform`, or names: the first
+        level runs from each, the best MI kept (``result.start``, ``result.init``; all count
+        in ``nfev``). Default :data:`DEFAULT_INIT` (the command line's too) if the first
+        stage's group translates, else the identity.
     steps, progress : float or array of shape ``(dim,)``, optional; bool
         Start-simplex steps, search units (default :data:`DEFAULT_STEP`); a tqdm bar on a
         terminal or in a notebook, else one line per run.

@@ -76,6 +76,11 @@ REFINE_STEP = 0.25
 #: "moments") 24/24 and 6/6, for ~10 ms (2-D slices) to ~50 ms (3-D crop) more a
 #: registration (the grid's 81 or 125 points on 4× coarser images; the wrong-optimum
 #: check reuses those images). Groups with no translation start at the identity.
+#: One default for both routes, ``register`` and ``liegeo register`` (which used to
+#: start from "centre" alone): "shift"'s grid is centred on "centre" (the array centres
+#: together, the axes turned as the files orient them), so scanner files keep the
+#: orientation they carry and the grid adds other fields of view — on the off-centre
+#: crop of tests/test_cli_register.py "centre" alone ends 68 mm off, this default on it.
 DEFAULT_INIT = ("shift", "moments")
 
 #: Histogram bins per image when :func:`register` is not given ``bins``: the coarse

@@ -26,6 +26,7 @@ from liegeo.registration.options import (
 from liegeo.registration.plan import Step, _stages, make_plan
 from liegeo.registration.pyramid import _downsample_both, _downsample_mask, _scale, rms_radius
 from liegeo.registration.sampling import DEFAULT_FINEST_SAMPLES, check_finest_samples, finest_mask
+from liegeo.registration.scanner import reorder_to_scanner
 from liegeo.registration.start import (
     HOW,
     SHIFT_FACTOR,
@@ -66,6 +67,9 @@ class _Problem:
     histogram: str = "plain"                        # MutualInformation's estimator
     finest_samples: str = DEFAULT_FINEST_SAMPLES    # liegeo.registration.sampling.finest_mask's how
     starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
+    start_names: list[str] = field(default_factory=list)  # how each start was made
+    kept: int = 0                                   # index of the start whose run was kept
+    reorder: NDArray | None = None                  # reordered → own moving coordinates
     extra_nfev: int = 0                             # evaluations of the starts not kept
     coarse: dict[int, tuple[Image, Image]] = field(default_factory=dict)   # factor → images
 
@@ -122,6 +126,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     fixed = as_image(fixed, spacing, "fixed")
     moving = as_image(moving, spacing, "moving")
     d = check_same_ndim(fixed, moving)
+    moving, reorder = reorder_to_scanner(fixed, moving)      # the search's moving image
     finest_samples = check_finest_samples(finest_samples)
     histogram = check_histogram(histogram)
     if method not in ("geometric", "local"):
@@ -145,15 +150,17 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     problem = _Problem(fixed, moving, groups, method, *bins, order, sampling,
                        check_mask(mask, fixed.shape), seed, float(xtol_mm), maxiter,
                        rms_radius(fixed), coarse_sampling=coarse, finest_factor=levels[-1],
-                       histogram=histogram, finest_samples=finest_samples)
+                       histogram=histogram, finest_samples=finest_samples, reorder=reorder)
     x = [g.identity() for g in groups]                       # search units
     if init is None and groups[0].has_translation:
         init = DEFAULT_INIT
     names = (init,) if isinstance(init, str) else init
     if isinstance(names, (tuple, list)) and names and all(isinstance(n, str) for n in names):
         inits = [_initial_matrix(n, problem) for n in names]
-    else:
-        inits = [None if init is None else np.asarray(init, dtype=float)]
+        problem.start_names = list(names)
+    else:     # a matrix in the moving image's own coordinates, as RegistrationResult.matrix
+        inits = [None if init is None else _in_search_frame(init, reorder)]
+        problem.start_names = ["identity" if init is None else "matrix"]
     problem.starts = [x[0] if m is None else problem.from_mm(0, m) for m in inits]
     h0 = DEFAULT_STEP if steps is None else np.asarray(steps, dtype=float)
     return problem, make_plan(len(groups), levels, h0, int(rounds), FINE_STEP), x
@@ -170,5 +177,16 @@ def _initial_matrix(how: str, problem: _Problem) -> NDArray:
         f = coarse_factor(fixed, moving, SHIFT_FACTOR)
         # the compiled kernel when the finest level will load it anyway (3× faster here)
         finest = problem.evaluator(problem.finest_factor, True)
-        return shift_search(fixed, moving, problem.coarse_images(f), fast=finest.uses_fused)
+        return shift_search(fixed, moving, problem.coarse_images(f), fast=finest.uses_fused,
+                            centre=initial_transform(fixed, moving, "centre"))
     return initial_transform(fixed, moving, how)
+
+
+def _in_search_frame(init: object, reorder: NDArray) -> NDArray:
+    """A start matrix given in the moving image's own centred coordinates, in those of the
+    reordered moving image the search runs on (:mod:`liegeo.registration.scanner`)."""
+    m = np.asarray(init, dtype=float)
+    n = len(reorder)
+    if np.array_equal(reorder, np.eye(n)) or m.shape not in ((n, n), (n - 1, n - 1)):
+        return m                                   # not reordered, or refused by from_mm
+    return reorder.T[:len(m), :len(m)] @ m        # a signed permutation: P⁻¹ = Pᵀ

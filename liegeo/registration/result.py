@@ -79,7 +79,8 @@ class RegistrationResult:
     Attributes
     ----------
     matrix : ndarray, shape ``(d+1, d+1)``
-        The whole fixed→moving map (mm): ``moving(matrix · x) ≈ fixed(x)``.
+        The whole fixed→moving map (mm): ``moving(matrix · x) ≈ fixed(x)``, in the
+        centred coordinates of the images as passed (:mod:`liegeo.warp`).
     transform : list of ndarray
         The group element of each stage, in mm (one for "SE2" etc., rigid then
         SL for "rigid+SL"); ``matrix`` is the product of their ``matrix()`` in
@@ -105,6 +106,16 @@ class RegistrationResult:
         Every run converged and the objective was not blind (see :func:`register`).
     message : str
         Why not, when ``converged`` is False (else the last run's message).
+    start : ndarray, shape ``(d+1, d+1)``, or None
+        The start of the run kept (mm, the same coordinates as :attr:`matrix`).
+    init : str
+        How it was made: a name of ``register``'s ``init`` (``"shift"``, …), or
+        ``"matrix"`` for a matrix given.
+    reorder : ndarray, shape ``(d+1, d+1)``, or None
+        Centred coordinates of the moving image as the search saw it, its axes put in the
+        fixed image's order (:mod:`liegeo.registration.scanner`), → the moving image's
+        own: ``matrix = reorder · ∏ transform``; :attr:`transform`, :attr:`history` and
+        :meth:`to_mm` are in the search's coordinates. ``None``: the identity.
     """
 
     matrix: NDArray
@@ -120,6 +131,18 @@ class RegistrationResult:
     length_scale: float
     converged: bool = True
     message: str = ""
+    start: NDArray | None = None
+    init: str = ""
+    reorder: NDArray | None = None
+
+    @property
+    def moving_axes(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
+        """``(axes, signs)``: the search's moving axis ``k`` is the moving image's axis
+        ``axes[k]``, flipped where ``signs[k] == -1`` (:attr:`reorder`)."""
+        from liegeo.registration.scanner import axes_of
+
+        d = len(self.matrix) - 1
+        return axes_of(np.eye(d + 1) if self.reorder is None else self.reorder)
 
     def boundaries(self) -> list[int]:
         """Iteration indices (into :attr:`history`) where a new run starts (not the first)."""
@@ -233,9 +256,12 @@ def _save(result: RegistrationResult, path: str | os.PathLike) -> None:
     meta = {"kind": "RegistrationResult", "groups": result.groups, "nit": result.nit,
             "nfev": result.nfev, "seconds": result.seconds, "method": result.method,
             "length_scale": result.length_scale, "converged": result.converged,
-            "message": result.message, "runs": [run.meta() for run in result.runs]}
+            "message": result.message, "runs": [run.meta() for run in result.runs],
+            "init": result.init}
     arrays = {"matrix": result.matrix, "mi": result.mi,
-              **{f"transform{k}": t for k, t in enumerate(result.transform)}}
+              **{f"transform{k}": t for k, t in enumerate(result.transform)},
+              **{name: m for name in ("start", "reorder")
+                 if (m := getattr(result, name)) is not None}}
     np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
     for k, run in enumerate(result.runs):
         run.result.save(_run_path(path, k))
@@ -250,6 +276,7 @@ def _load(cls: type[RegistrationResult], path: str | os.PathLike) -> Registratio
             raise ValueError(f"{str(path)!r} does not hold a RegistrationResult")
         matrix, mi = z["matrix"], z["mi"]
         transform = [z[f"transform{k}"] for k in range(len(meta["groups"]))]
+        start, reorder = (z[k] if k in z.files else None for k in ("start", "reorder"))
     runs, first = [], 0
     for k, run in enumerate(meta["runs"]):
         stage = run.get("stage", meta["groups"].index(run["group"]))  # older files
@@ -262,7 +289,8 @@ def _load(cls: type[RegistrationResult], path: str | os.PathLike) -> Registratio
                nit=meta["nit"], nfev=meta["nfev"], history=history, runs=runs,
                seconds=meta["seconds"], method=meta["method"],
                length_scale=meta["length_scale"], converged=meta.get("converged", True),
-               message=meta.get("message", ""))
+               message=meta.get("message", ""), start=start, init=meta.get("init", ""),
+               reorder=reorder)
 
 
 def _run_path(path: pathlib.Path, k: int) -> pathlib.Path:
@@ -271,18 +299,27 @@ def _run_path(path: pathlib.Path, k: int) -> pathlib.Path:
 
 def _result(problem: _Problem, runs: list[Run], x: list[NDArray], seconds: float,
             reason: str | None) -> RegistrationResult:
-    """The :class:`RegistrationResult` of the finished runs."""
+    """The :class:`RegistrationResult` of the finished runs (:attr:`~RegistrationResult.matrix`
+    and ``start`` in the moving image's own coordinates: ``problem.reorder`` applied)."""
     matrices = [problem.to_mm(k, e) for k, e in enumerate(x)]
+    P = problem.reorder
+    if P is not None and np.array_equal(P, np.eye(len(P))):
+        P = None
+
+    def own(m: NDArray) -> NDArray:
+        return m if P is None else P @ m
     transforms = [g.from_matrix(m) for g, m in zip(problem.groups, matrices, strict=True)]
     history = [rec for run in runs for rec in run.result.history]
     failed = [run for run in runs if not run.result.converged]
     if reason is None and failed:
         reason = f"{failed[0].group} ×{failed[0].factor}: {failed[0].result.message}"
     return RegistrationResult(
-        matrix=functools.reduce(np.matmul, matrices), transform=transforms,
+        matrix=own(functools.reduce(np.matmul, matrices)), transform=transforms,
         groups=[g.name for g in problem.groups],
         mi=np.array([-rec.fvals[0] for rec in history]), nit=len(history),
         nfev=sum(run.result.nfev for run in runs) + problem.extra_nfev, history=history,
         runs=runs,
         seconds=seconds, method=problem.method, length_scale=problem.L,
-        converged=reason is None, message=reason or runs[-1].result.message)
+        converged=reason is None, message=reason or runs[-1].result.message,
+        start=own(problem.to_mm(0, problem.starts[problem.kept])),
+        init=problem.start_names[problem.kept], reorder=P)

@@ -55,7 +55,8 @@ def _first_run(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress) 
     tried = in_parallel([functools.partial(_solve, problem, step, [start, *x[1:]],
                                            _Progress(False, ""), 0)
                          for start in problem.starts])
-    best = min(tried, key=lambda run: run.result.fun)
+    problem.kept = min(range(len(tried)), key=lambda i: tried[i].result.fun)
+    best = tried[problem.kept]
     problem.extra_nfev = sum(run.result.nfev for run in tried) - best.result.nfev
     bar.replay(best)
     return best

@@ -24,9 +24,10 @@ moving image is the fixed one turned by ``R`` and moved, ``C_m = R C_f Rᵀ``,
 so ``R = U_m S U_fᵀ`` for a diagonal ``S`` of signs ±1 — the axes' directions
 are not fixed by the moments. Of the ``2^d`` sign choices, the ``2^(d−1)``
 with ``det R = +1`` are proper rotations (2 in 2-D, 4 in 3-D); each is tried,
-together with ``R = I`` (the centre of mass alone, the safe choice when the
-axes are ill-defined because two moments are nearly equal), and the one of
-highest (normalised) mutual information is kept.
+together with the rotation the files give (``how="centre"``'s: ``R = I`` for two
+images whose axes lie along the same world directions; the centre of mass alone, the
+safe choice when the axes are ill-defined because two moments are nearly equal), and
+the one of highest (normalised) mutual information is kept.
 
 Fields of view
 --------------
@@ -57,6 +58,7 @@ from numpy.typing import NDArray
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation, entropies_from_joint
 from liegeo.registration.pyramid import downsample, rms_radius
+from liegeo.world import scanner_start
 
 #: Background level of :func:`image_moments`: this percentile of the valid
 #: intensities (the image minimum is not robust: a cubic resampling leaves
@@ -77,7 +79,7 @@ MOMENT_VOXELS = 2 ** 18
 
 #: The ways :func:`initial_transform` knows, in increasing order of work (in 3-D
 #: "shift" costs more than "moments": 52 against 28 ms on the MNI crop).
-HOW = ("identity", "centre", "centre-of-mass", "moments", "shift", "search")
+HOW = ("identity", "centre", "scanner", "centre-of-mass", "moments", "shift", "search")
 
 #: Fixed voxels sampled to compare candidate starts: the candidates differ by
 #: tens of degrees or mm, which 4096 voxels tell apart (the registration itself
@@ -153,20 +155,23 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
         2-D or 3-D images of the same dimension ``d`` (shapes and spacings may
         differ). Intensities are used as mass above each image's minimum, so
         the background should be the darkest tissue (air in CT, MRI).
-    how : {"identity", "centre", "centre-of-mass", "moments", "shift", "search"}
-        * ``"identity"``: ``I``.
-        * ``"centre"``: align the array centres — what :func:`register` does
-          with no ``init``. In liegeo's coordinates (origin at each array's
-          centre) this *is* the identity; the name is kept for readers coming
-          from ITK, where the two differ.
+    how : {"identity", "centre", "scanner", "centre-of-mass", "moments", "shift", "search"}
+        * ``"identity"``: ``I`` (the array centres together, the array axes matched).
+        * ``"centre"``: the array centres together, the axes turned as the
+          files orient them: the rotation nearest ``direction_m⁻¹ direction_f``
+          (:func:`liegeo.world.scanner_start`). For two images whose axes lie
+          along the same world directions (plain arrays) this is the identity.
+        * ``"scanner"``: the files' placement trusted as it is: fixed and
+          moving world points coincide (rotation part made orthonormal) — the
+          images as a viewer overlays them.
         * ``"centre-of-mass"``: the translation taking the fixed image's
-          centre of mass to the moving image's.
+          centre of mass to the moving image's, axes as ``"centre"`` turns them.
         * ``"moments"``: centre of mass plus the rotation taking the fixed
           principal axes to the moving ones; the sign ambiguity of the axes
-          (2 proper choices in 2-D, 4 in 3-D) and the no-rotation choice are
+          (2 proper choices in 2-D, 4 in 3-D) and ``"centre"``'s rotation are
           decided by the highest mutual information (module docstring).
-        * ``"shift"``: the pure translation of highest normalised MI on a
-          coarse grid spanning ± the fixed RMS radius (:func:`shift_search`) —
+        * ``"shift"``: ``"centre"`` with the translation of highest normalised MI
+          on a coarse grid spanning ± the fixed RMS radius (:func:`shift_search`) —
           for another field of view, where the centres of mass mislead.
         * ``"search"``: the moments' candidates plus a coarse grid of
           rotations about the centres of mass (every 10° in 2-D,
@@ -202,15 +207,20 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
         raise ValueError(f"fixed image {fixed.name!r} is {fixed.ndim}-D but moving image "
                          f"{moving.name!r} is {moving.ndim}-D")
     d = fixed.ndim
-    if how in ("identity", "centre"):
+    if how == "identity":
         return np.eye(d + 1)
+    if how == "scanner":
+        return scanner_start(fixed, moving, "identity")
+    centre = scanner_start(fixed, moving, "centre")
+    if how == "centre":
+        return centre
     if how == "shift":
-        return shift_search(fixed, moving)
+        return shift_search(fixed, moving, centre=centre)
     c_f, cov_f = image_moments(fixed)
     c_m, cov_m = image_moments(moving)
     if how == "centre-of-mass":
-        return _rigid(np.eye(d), c_f, c_m)
-    rotations = [np.eye(d), *principal_axis_rotations(cov_f, cov_m)]
+        return _rigid(centre[:d, :d], c_f, c_m)
+    rotations = [centre[:d, :d], *principal_axis_rotations(cov_f, cov_m)]
     if how == "moments":
         return _best_by_mi(fixed, moving, [_rigid(R, c_f, c_m) for R in rotations])
     return coarse_search(fixed, moving, rotations, _rotation_grid(d), c_f, c_m)
@@ -485,15 +495,15 @@ def best_shift(T: NDArray, offsets: NDArray, scores: NDArray) -> NDArray[np.floa
 
 
 def shift_search(fixed: Image, moving: Image, coarse: tuple[Image, Image] | None = None,
-                 fast: bool = False) -> NDArray[np.float64]:
-    """The pure translation of highest normalised MI on a coarse grid (``how="shift"``).
+                 fast: bool = False, centre: NDArray | None = None) -> NDArray[np.float64]:
+    """The translation of highest normalised MI on a coarse grid (``how="shift"``).
 
     A grid of :data:`SHIFT_STEPS` translations spanning ± the fixed RMS radius ``L``,
     ranked on images downsampled by :data:`SHIFT_FACTOR` (:data:`SHIFT_SAMPLES`
     voxels, points overlapping less than :data:`SHIFT_MIN_OVERLAP` of the best
     left out): for another field of view of the same anatomy, where the centres of
-    mass mislead, at a few percent of a registration's cost. Its centre point is the
-    identity.
+    mass mislead, at a few percent of a registration's cost. Its centre point is
+    ``centre``.
 
     Parameters
     ----------
@@ -505,20 +515,24 @@ def shift_search(fixed: Image, moving: Image, coarse: tuple[Image, Image] | None
         smoothing is most of the cost in 3-D).
     fast : bool
         Rank with the compiled MI kernel.
+    centre : ndarray, shape ``(d+1, d+1)``, optional
+        The grid's centre point, fixed→moving (mm); default the identity
+        (:func:`initial_transform` passes its ``"centre"``: the files' rotation).
 
     Returns
     -------
     ndarray, shape ``(d+1, d+1)``
-        ``[[I, t], [0, 1]]``, ``t`` in mm (fixed→moving).
+        ``centre`` with ``t`` (mm) added to its translation (fixed→moving).
     """
     d = fixed.ndim
+    centre = np.eye(d + 1) if centre is None else np.asarray(centre, dtype=float)
     if coarse is None:
         f = coarse_factor(fixed, moving, SHIFT_FACTOR)
         coarse = downsample(fixed, f), downsample(moving, f)
     mi = coarse_mi(*coarse, SHIFT_SAMPLES, fast=fast)
-    offsets, scores = shifted_scores(mi, np.eye(d + 1), rms_radius(fixed), SHIFT_STEPS[d],
+    offsets, scores = shifted_scores(mi, centre, rms_radius(fixed), SHIFT_STEPS[d],
                                      SHIFT_MIN_OVERLAP)
-    return best_shift(np.eye(d + 1), offsets, scores)
+    return best_shift(centre, offsets, scores)
 
 
 def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: list[NDArray],
@@ -527,7 +541,7 @@ def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: l
 
     1. Every rotation ``R`` of ``grid`` as ``x ↦ R (x − c_fixed) + c_moving``;
        the :data:`SEARCH_KEEP` best by MI are kept, with all of ``rotations``
-       (the identity and the moments' choices).
+       (``"centre"``'s rotation and the moments' choices).
     2. For each kept rotation, its translation moved over a grid of
        :data:`SEARCH_STEPS` ``(2k+1)^d`` points spaced ``L / k`` on each side
        (``L`` the fixed image's RMS radius, mm) — the centres of mass of two
