@@ -130,7 +130,7 @@ def test_the_ras_matrix_is_the_lps_one_seen_from_both_sides(tmp_path, capsys):
     truth[:3, 3] = [2.0, -3.0, 1.5]
     fixed, moving = blob_pair(tmp_path, truth)
     out = tmp_path / "out"
-    assert main(["register", fixed, moving, "--init", "identity", "--levels", "1",
+    assert main(["register", fixed, moving, "--init", "scanner", "--levels", "1",
                  "--out", str(out), "--quiet"]) == 0
     record = json.loads((out / "transform.json").read_text())
     lps, ras = np.array(record["world_matrix_lps"]), np.array(record["world_matrix_ras"])

@@ -5,6 +5,7 @@ one module each, imports going one way (each imports only those above it):
 
 * :mod:`~liegeo.registration.options` — the defaults, each with the measurement behind it;
 * :mod:`~liegeo.registration.pyramid` — :func:`downsample`, :func:`rms_radius` (the unit);
+* :mod:`~liegeo.registration.scanner` — the moving image's axes in the fixed image's order;
 * :mod:`~liegeo.registration.start` — start transforms from the images (moments, grids);
 * :mod:`~liegeo.registration.sampling` — the voxels the finest level samples;
 * :mod:`~liegeo.registration.plan` — the stages and levels, in order (:func:`make_plan`);
