@@ -101,7 +101,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="transforms searched: SE3 or SE2 (rigid: rotation and translation; "
                         "the default, for the images' dimension), SL3 or SL2 (volume-preserving "
                         "linear maps about the centre), rigid+SL (rigid, then SL, as in the "
-                        "paper), or any other group name liegeo.register accepts")
+                        "paper), affine (every orientation-preserving affine map: rigid, then "
+                        "Sim, then SL; for images that differ in scale), or any other group "
+                        "name liegeo.register accepts")
     p.add_argument("--method", choices=("geometric", "local"), default="geometric",
                    help="geometric: Nelder-Mead on the group (default); local: the classical "
                         "algorithm on the group's local coordinates (the paper's baseline)")

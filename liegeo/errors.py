@@ -45,3 +45,15 @@ class WrongOptimumWarning(UserWarning):
     def __init__(self, reason: str, start) -> None:
         super().__init__(f"{reason}; register again from there: init=<this warning's .start>")
         self.reason, self.start = reason, start
+
+
+class ScaleDifferenceWarning(UserWarning):
+    """A volume-preserving registration (SE(n), SL(n), rigid+SL) of images that clearly
+    differ in scale: the result is the best fit such a group can give, not the images'
+    map; ``register(..., "affine")`` (or a Sim(n) group) can fit it. ``scale``: the
+    isotropic scale of the fixed image that raised the MI most (about 1.08 for a moving
+    image 8 % larger)."""
+
+    def __init__(self, message: str, scale: float) -> None:
+        super().__init__(message)
+        self.scale = scale

@@ -67,7 +67,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     group : str, LieGroup or LieGroup class
         A group of :data:`liegeo.groups.GROUPS` acting on images of this
         dimension ("SE2", "SL3", "Sim3", …) or a pipeline of :data:`PIPELINES`:
-        ``"rigid+SL"`` runs SE(n), then SL(n); the total map is ``rigid @ A``.
+        ``"rigid+SL"`` (SE(n), then SL(n), the total map ``rigid @ A``), ``"affine"``.
     method : {"geometric", "local"}
         Nelder–Mead on the group, or the paper's baseline: the classical
         algorithm on the group's first chart (Euler angles, Iwasawa, …).
@@ -99,9 +99,10 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Fixed voxels used for MI; the finest level draws from the steeper half of those
         that carry mass, all of those, or all (:func:`liegeo.registration.sampling.finest_mask`).
     check_optimum : bool
-        Compare the result's normalised MI with a cheap coarse search — translations
-        about the result, about the identity and about the result turned by 180°
-        (:func:`_wrong_optimum`) — and warn; never changes the result.
+        Compare the result's MI with cheap searches and warn (never changes the result):
+        translations about the result, the identity and the result turned by 180°
+        (:class:`~liegeo.errors.WrongOptimumWarning`); for a volume-preserving group, isotropic
+        scales (:class:`~liegeo.errors.ScaleDifferenceWarning`, naming ``"affine"``).
 
     Returns
     -------
@@ -126,4 +127,5 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         runs, reason = _run_plan(problem, plan, x, bar)
     if reason is None and check_optimum:
         reason = check._wrong_optimum(problem, x)   # looked up here: a benchmark times it
+        check._scale_difference(problem, x)         # a warning only: converged stays
     return _result(problem, runs, x, time.perf_counter() - start, reason)

@@ -1,6 +1,7 @@
-"""The checks of a finished run: a blind objective (:func:`_blind`) and a wrong optimum
+"""The checks of a finished run: a blind objective (:func:`_blind`), a wrong optimum
 (:func:`_wrong_optimum`, coarse grids of translations about the result, the identity
-and the result turned by 180°).
+and the result turned by 180°) and a scale a volume-preserving group cannot fit
+(:func:`_scale_difference`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from liegeo.errors import WrongOptimumWarning
+from liegeo.errors import ScaleDifferenceWarning, WrongOptimumWarning
 from liegeo.mutual_information import MutualInformation
 from liegeo.registration.problem import _Problem
 from liegeo.registration.pyramid import _downsample_mask
@@ -23,6 +24,7 @@ from liegeo.registration.start import (
     best_shift,
     coarse_factor,
     coarse_mi,
+    image_moments,
     refine_translation,
     shifted_scores,
 )
@@ -183,10 +185,59 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
     reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
               f"finds {top:.3f} {where}")
-    warning = WrongOptimumWarning(reason, better)
+    warning = WrongOptimumWarning(reason, problem.reorder @ better)   # init's coordinates
     warnings.warn(warning, stacklevel=3)
     return str(warning)
 
 
 def _mm(spacing: Sequence[float]) -> str:
     return "×".join(f"{s:g}" for s in spacing)
+
+
+#: The isotropic scales (of the fixed image about its centre of mass) a volume-preserving
+#: result is tried at by :func:`_scale_difference`: ±12 % in 3 % steps, 8 evaluations of
+#: the finest level's MI (a few ms). A scale change under ~1.5 % falls between them.
+SCALE_STEPS = np.exp(np.linspace(-0.12, 0.12, 9))
+
+#: :func:`_scale_difference` warns when a scale of :data:`SCALE_STEPS` other than 1 raises
+#: the finest level's MI above the result's by this fraction of it. Measured (register's
+#: defaults, the CT, MNI T1, T1/tissue and BrainWeb T1/PD slices and the MNI 2 mm volume
+#: moved by 4–5° and a few mm): on rigid pairs the result's own scale was the best of the
+#: grid (gain 0); on pairs 3–8 % apart in scale (det 0.87–1.26) SE(n) results gained
+#: 24–125 %, a rigid+SL result on the CT slice 6 % apart 8 %.
+SCALE_MARGIN = 0.02
+
+
+def _volume_preserving(groups: Sequence) -> bool:
+    """Whether every stage's group preserves volume: ``det exp(X) = exp(tr X)``, so iff the
+    generator of every coordinate (the group's ``hat`` of a unit vector) is traceless."""
+    return all(abs(np.trace(g.hat(e))) <= 1e-12 for g in groups for e in np.eye(g.dim))
+
+
+def _scale_difference(problem: _Problem, x: list[NDArray]) -> str | None:
+    """A warning naming ``affine`` (and its text) when a volume-preserving result ``x`` is
+    clearly improved by scaling: the finest level's MI at the result times each isotropic
+    scaling of :data:`SCALE_STEPS` about the fixed image's centre of mass, the best one
+    higher than the result's by :data:`SCALE_MARGIN` of it. None for other groups."""
+    if not _volume_preserving(problem.groups):
+        return None
+    mi = problem.evaluator(problem.finest_factor, True)
+    T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
+    c = image_moments(problem.fixed)[0]
+    d = len(c)
+    values = []
+    for s in SCALE_STEPS:
+        scaling = np.eye(d + 1)
+        scaling[:d, :d] *= s
+        scaling[:d, d] = (1.0 - s) * c
+        values.append(mi(T @ scaling))
+    here, k = values[len(values) // 2], int(np.nanargmax(values))      # the middle: s = 1
+    if not (np.isfinite(here) and values[k] > here + SCALE_MARGIN * abs(here)):
+        return None
+    names = "+".join(g.name for g in problem.groups)
+    message = (f"the images differ in scale: the {names} result's MI {here:.3f} rises to "
+               f"{values[k]:.3f} nats with the fixed image scaled by {SCALE_STEPS[k]:.3f}, "
+               f"which {names} cannot do (it preserves volume); register with group "
+               "'affine' (every orientation-preserving affine map) or a Sim group")
+    warnings.warn(ScaleDifferenceWarning(message, float(SCALE_STEPS[k])), stacklevel=3)
+    return message

@@ -9,8 +9,15 @@ from __future__ import annotations
 
 #: Pipelines :func:`register` runs by name: the group names of their stages,
 #: in order, per image dimension (any single group of :data:`liegeo.groups.GROUPS`
-#: whose ``space_dim`` is the image dimension is accepted too).
-PIPELINES = {"rigid+SL": {2: ("SE2", "SL2"), 3: ("SE3", "SL3")}}
+#: whose ``space_dim`` is the image dimension is accepted too). ``"affine"``: every
+#: orientation-preserving affine map (docs/MATH.md §7) — a similarity times SL(n) is
+#: already any ``x ↦ M x + t`` with ``det M > 0`` (``M = (det M)^(1/n) · M'``,
+#: ``det M' = 1``); the rigid stage first because (Sim(n), SL(n)) alone ended 0.95 mm off
+#: (mean over the head) on the CT slice moved by 6°, scales 1.10 and 1.02 and a 4 % shear,
+#: where rigid, Sim(n), SL(n) ended 0.032 mm off (MNI T1 slice 0.040 and 0.043 mm, the MNI
+#: 2 mm volume 0.033 and 0.034 mm), at 1.4× the evaluations.
+PIPELINES = {"rigid+SL": {2: ("SE2", "SL2"), 3: ("SE3", "SL3")},
+             "affine": {2: ("SE2", "Sim2", "SL2"), 3: ("SE3", "Sim3", "SL3")}}
 
 #: Default start-simplex step per coordinate (search units: 0.08 rad ≈ 4.6°,
 #: 0.08·L of translation, 8 % stretch or shear) — about the size of the
