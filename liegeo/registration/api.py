@@ -99,10 +99,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Fixed voxels used for MI; the finest level draws from the steeper half of those
         that carry mass, all of those, or all (:func:`liegeo.registration.sampling.finest_mask`).
     check_optimum : bool
-        Compare the result's MI with cheap searches and warn (never changes the result):
-        translations about the result, the identity and the result turned by 180°
-        (:class:`~liegeo.errors.WrongOptimumWarning`); for a volume-preserving group, isotropic
-        scales (:class:`~liegeo.errors.ScaleDifferenceWarning`, naming ``"affine"``).
+        Compare the result's MI with cheap searches and warn (:func:`check._checks`):
+        shifts and half-turns (:class:`~liegeo.errors.WrongOptimumWarning`); scales, for a
+        volume-preserving group (:class:`~liegeo.errors.ScaleDifferenceWarning`).
 
     Returns
     -------
@@ -126,6 +125,5 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
         runs, reason = _run_plan(problem, plan, x, bar)
     if reason is None and check_optimum:
-        reason = check._wrong_optimum(problem, x)   # looked up here: a benchmark times it
-        check._scale_difference(problem, x)         # a warning only: converged stays
+        reason = check._checks(problem, x)
     return _result(problem, runs, x, time.perf_counter() - start, reason)

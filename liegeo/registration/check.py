@@ -194,18 +194,22 @@ def _mm(spacing: Sequence[float]) -> str:
     return "×".join(f"{s:g}" for s in spacing)
 
 
-#: The isotropic scales (of the fixed image about its centre of mass) a volume-preserving
-#: result is tried at by :func:`_scale_difference`: ±12 % in 3 % steps, 8 evaluations of
-#: the finest level's MI (a few ms). A scale change under ~1.5 % falls between them.
+#: The scales :func:`_scale_difference` tries a volume-preserving result at: ±12 % in
+#: 3 % steps, 16 evaluations of the finest level's MI at most (a few ms). A scale change
+#: under ~1.5 % falls between them.
 SCALE_STEPS = np.exp(np.linspace(-0.12, 0.12, 9))
 
-#: :func:`_scale_difference` warns when a scale of :data:`SCALE_STEPS` other than 1 raises
-#: the finest level's MI above the result's by this fraction of it. Measured (register's
-#: defaults, the CT, MNI T1, T1/tissue and BrainWeb T1/PD slices and the MNI 2 mm volume
-#: moved by 4–5° and a few mm): on rigid pairs the result's own scale was the best of the
-#: grid (gain 0); on pairs 3–8 % apart in scale (det 0.87–1.26) SE(n) results gained
-#: 24–125 %, a rigid+SL result on the CT slice 6 % apart 8 %.
-SCALE_MARGIN = 0.02
+#: :func:`_scale_difference` warns when a scaled candidate raises the finest level's MI
+#: above the result's by this fraction of it. Measured (register's defaults; the CT, MNI T1
+#: and BrainWeb T1 slices, T1/tissue and BrainWeb T1/PD pairs, moved by 5° and (3, −2) mm
+#: and scaled by 1, 1.03, 1.05, 0.93): the 10 rigid pairs gain 0 (the result itself is the
+#: best candidate), the 30 scaled ones 14–200 % with SE(2) and rigid+SL alike (an MNI
+#: 2 mm crop: rigid 0, 5 % larger 213–232 % with SE(3), rigid+SL). rigid+SL's
+#: SL stage stretches one axis and shrinks another; the isotropic scalings of that result
+#: alone gained 0 on the CT slice, hence the second family of candidates. A result in a
+#: wrong optimum can gain too (an SE(2) run left 88° off: 14 %), so the check runs only
+#: when the wrong-optimum check finds nothing; it then warns of a scale all the same.
+SCALE_MARGIN = 0.05
 
 
 def _volume_preserving(groups: Sequence) -> bool:
@@ -214,30 +218,52 @@ def _volume_preserving(groups: Sequence) -> bool:
     return all(abs(np.trace(g.hat(e))) <= 1e-12 for g in groups for e in np.eye(g.dim))
 
 
+def _scaled_candidates(T: NDArray, c: NDArray) -> list[tuple[float, NDArray]]:
+    """``(s, x ↦ s L (x − c) + T c)`` for each ``s ≠ 1`` of :data:`SCALE_STEPS`, with ``L``
+    the result's linear part and, when that is not a rotation, also its nearest rotation
+    (a similarity in place of a stretch that took up part of the scale)."""
+    d = len(c)
+    M = T[:d, :d]
+    u, _, vt = np.linalg.svd(M)
+    linear = [M] + ([u @ vt] if not np.allclose(u @ vt, M, atol=1e-9) else [])
+    out = []
+    for L in linear:
+        for s in SCALE_STEPS[np.abs(np.log(SCALE_STEPS)) > 1e-12]:
+            A = np.eye(d + 1)
+            A[:d, :d] = s * L
+            A[:d, d] = T[:d, :d] @ c + T[:d, d] - s * L @ c
+            out.append((float(s), A))
+    return out
+
+
 def _scale_difference(problem: _Problem, x: list[NDArray]) -> str | None:
     """A warning naming ``affine`` (and its text) when a volume-preserving result ``x`` is
-    clearly improved by scaling: the finest level's MI at the result times each isotropic
-    scaling of :data:`SCALE_STEPS` about the fixed image's centre of mass, the best one
-    higher than the result's by :data:`SCALE_MARGIN` of it. None for other groups."""
+    clearly improved by a scale: the finest level's MI at :func:`_scaled_candidates` (about
+    the fixed image's centre of mass), the best higher than the result's by
+    :data:`SCALE_MARGIN` of it. None for groups that can scale."""
     if not _volume_preserving(problem.groups):
         return None
     mi = problem.evaluator(problem.finest_factor, True)
     T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
-    c = image_moments(problem.fixed)[0]
-    d = len(c)
-    values = []
-    for s in SCALE_STEPS:
-        scaling = np.eye(d + 1)
-        scaling[:d, :d] *= s
-        scaling[:d, d] = (1.0 - s) * c
-        values.append(mi(T @ scaling))
-    here, k = values[len(values) // 2], int(np.nanargmax(values))      # the middle: s = 1
+    candidates = _scaled_candidates(T, image_moments(problem.fixed)[0])
+    values = np.array([mi(A) for _, A in candidates])
+    here, k = mi(T), int(np.nanargmax(values)) if np.isfinite(values).any() else 0
     if not (np.isfinite(here) and values[k] > here + SCALE_MARGIN * abs(here)):
         return None
-    names = "+".join(g.name for g in problem.groups)
+    names, scale = "+".join(g.name for g in problem.groups), candidates[k][0]
     message = (f"the images differ in scale: the {names} result's MI {here:.3f} rises to "
-               f"{values[k]:.3f} nats with the fixed image scaled by {SCALE_STEPS[k]:.3f}, "
-               f"which {names} cannot do (it preserves volume); register with group "
-               "'affine' (every orientation-preserving affine map) or a Sim group")
-    warnings.warn(ScaleDifferenceWarning(message, float(SCALE_STEPS[k])), stacklevel=3)
+               f"{values[k]:.3f} nats with the fixed image scaled by {scale:.3f}, which "
+               f"{names} cannot do (it preserves volume); register with group 'affine' "
+               "(every orientation-preserving affine map) or a Sim group")
+    warnings.warn(ScaleDifferenceWarning(message, scale), stacklevel=3)
     return message
+
+
+def _checks(problem: _Problem, x: list[NDArray]) -> str | None:
+    """:func:`register`'s ``check_optimum``: :func:`_wrong_optimum` (its reason, or None),
+    then, if that finds nothing, :func:`_scale_difference` (a warning only: the result is
+    the best map of the volume-preserving group asked for, and ``converged`` stays)."""
+    reason = _wrong_optimum(problem, x)   # a module global: a benchmark swaps in a timer
+    if reason is None:
+        _scale_difference(problem, x)
+    return reason
