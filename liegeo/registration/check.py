@@ -186,7 +186,7 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
     reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
               f"finds {top:.3f} {where}")
     warning = WrongOptimumWarning(reason, problem.reorder @ better)   # init's coordinates
-    warnings.warn(warning, stacklevel=3)
+    warnings.warn(warning, stacklevel=4)     # register → _checks → here
     return str(warning)
 
 
@@ -204,7 +204,8 @@ SCALE_STEPS = np.exp(np.linspace(-0.12, 0.12, 9))
 #: and BrainWeb T1 slices, T1/tissue and BrainWeb T1/PD pairs, moved by 5° and (3, −2) mm
 #: and scaled by 1, 1.03, 1.05, 0.93): the 10 rigid pairs gain 0 (the result itself is the
 #: best candidate), the 30 scaled ones 14–200 % with SE(2) and rigid+SL alike (an MNI
-#: 2 mm crop: rigid 0, 5 % larger 213–232 % with SE(3), rigid+SL). rigid+SL's
+#: 2 mm crop: rigid 0, 5 % larger 213–232 % with SE(3), rigid+SL; the CT slice 5 % larger,
+#: SE(2) on one level ×2 only: 8 %). rigid+SL's
 #: SL stage stretches one axis and shrinks another; the isotropic scalings of that result
 #: alone gained 0 on the CT slice, hence the second family of candidates. A result in a
 #: wrong optimum can gain too (an SE(2) run left 88° off: 14 %), so the check runs only
@@ -255,7 +256,7 @@ def _scale_difference(problem: _Problem, x: list[NDArray]) -> str | None:
                f"{values[k]:.3f} nats with the fixed image scaled by {scale:.3f}, which "
                f"{names} cannot do (it preserves volume); register with group 'affine' "
                "(every orientation-preserving affine map) or a Sim group")
-    warnings.warn(ScaleDifferenceWarning(message, scale), stacklevel=3)
+    warnings.warn(ScaleDifferenceWarning(message, scale), stacklevel=4)
     return message
 
 
