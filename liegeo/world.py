@@ -182,9 +182,10 @@ def scanner_start(fixed: Image, moving: Image, how: str = "centre") -> NDArray[n
         ``"centre"``: the array centres coincide, the axes take the
         orientation the files give them (their rotation, nearest to
         ``direction_m⁻¹ · direction_f``) — for two axis-aligned images that is
-        the identity, what :func:`liegeo.register` starts from by default.
-        ``"identity"``: the world frames are trusted as they are (the images
-        are shown where the scanner put them, as a viewer overlays them).
+        the identity (``register``'s ``init="centre"``, the centre of its default
+        ``"shift"`` grid). ``"identity"``: the world frames are trusted as they are
+        (the images are shown where the scanner put them, as a viewer overlays
+        them: ``register``'s ``init="scanner"``).
 
     Returns
     -------
