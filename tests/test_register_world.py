@@ -170,3 +170,21 @@ def test_the_geometric_starts_read_the_files_orientation():
     np.testing.assert_allclose(scanner[:2, :2] @ x_f + scanner[:2, 2], x_m, atol=1e-9)
     shift = initial_transform(fixed, moving, "shift")
     np.testing.assert_allclose(shift[:2, :2], turn.T, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_reordering_is_saved_and_the_explorer_shows_the_moving_image_as_passed(
+        both_routes, tmp_path):
+    from liegeo.registration import RegistrationResult
+    from liegeo.widgets import transforms_per_iteration
+
+    result = both_routes[0]
+    result.save(tmp_path / "r.npz")
+    back = RegistrationResult.load(tmp_path / "r.npz")
+    np.testing.assert_array_equal(back.reorder, result.reorder)
+    np.testing.assert_array_equal(back.start, result.start)
+    assert back.init == result.init and back.moving_axes == result.moving_axes
+    # the matrices per iteration are in the moving image's own coordinates, as matrix is
+    # (the last one is the final simplex's best vertex: the result, to rounding)
+    np.testing.assert_allclose(transforms_per_iteration(result)[-1], result.matrix,
+                               rtol=0, atol=1e-9)
