@@ -195,8 +195,9 @@ def _mm(spacing: Sequence[float]) -> str:
 
 
 #: The scales :func:`_scale_difference` tries a volume-preserving result at: ±12 % in
-#: 3 % steps, 16 evaluations of the finest level's MI at most (a few ms). A scale change
-#: under ~1.5 % falls between them.
+#: 3 % steps, 16 evaluations of the finest level's MI at most. Measured with the fixed
+#: image's moments: 4–9 ms on the 197×233 MNI slice, 20–32 ms on the MNI 2 mm volume, about
+#: 5 % of an SE(n) registration. A scale change under ~1.5 % falls between the steps.
 SCALE_STEPS = np.exp(np.linspace(-0.12, 0.12, 9))
 
 #: :func:`_scale_difference` warns when a scaled candidate raises the finest level's MI
