@@ -369,6 +369,48 @@ def test_a_usage_error_exits_2_from_the_command_line():
     assert run.returncode == 2 and "MOVING" in run.stderr
 
 
+def test_the_console_script_and_python_m_work_from_the_clone_s_parent_folder(tmp_path):
+    """A clone is a folder named liegeo/ without __init__.py; from its parent, Python took
+    it for an empty namespace package before setuptools' editable import hook was asked,
+    and `python -m liegeo` failed ("cannot import name '__version__'"). The console
+    script does not put the current folder on sys.path; `make` installs liegeo in
+    setuptools' compat mode (a path entry, which a regular package wins over)."""
+    import pathlib
+    import tomllib
+
+    root = pathlib.Path(__file__).resolve().parent.parent
+    scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"liegeo": "liegeo.__main__:console"}
+    clone = tmp_path / "liegeo"                        # what `git clone …/liegeo` makes
+    (clone / "docs").mkdir(parents=True)
+    (clone / "README.md").write_text("a clone\n")
+    script = tmp_path / "bin" / "liegeo"               # what pip writes for that entry
+    script.parent.mkdir()
+    script.write_text("import sys\nfrom liegeo.__main__ import console\nsys.exit(console())\n")
+    for argv in ([sys.executable, str(script)], [sys.executable, "-m", "liegeo"]):
+        run = subprocess.run([*argv, "register", "--help"], cwd=tmp_path, capture_output=True,
+                             text=True)
+        assert run.returncode == 0, run.stderr
+        prog = "liegeo" if argv[1] == str(script) else "python -m liegeo"
+        assert run.stdout.startswith(f"usage: {prog} register")
+
+
+def test_the_command_leaves_at_once_with_its_status_and_everything_written(tmp_path, png_pair):
+    """`register` ends with os._exit (the interpreter's teardown took ~1 s): the summary on a
+    pipe, every output and the exit status must still be there."""
+    out = tmp_path / "r"
+    run = subprocess.run([sys.executable, "-m", "liegeo", "register", *png_pair[:2], "--out",
+                          str(out), "--quiet"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.startswith("registered pd.png to t1.png") and "wrote " in run.stdout
+    assert json.loads((out / "transform.json").read_text())["iterations"] > 0
+    assert sitk.ReadTransform(str(out / "transform.tfm")) is not None
+    failed = subprocess.run([sys.executable, "-m", "liegeo", "register", str(tmp_path / "no"),
+                             png_pair[1], "--out", str(tmp_path / "x")], capture_output=True,
+                            text=True)
+    assert failed.returncode == 1 and failed.stderr.startswith("liegeo register: error: FIXED")
+
+
 # ------------------------------------------- a DICOM series against a NIfTI
 def write_as_dicom_series(nifti_path, folder):
     """A NIfTI volume as a DICOM series: columns along i, rows along j, one slice per k.
@@ -427,12 +469,21 @@ def test_a_dicom_series_registers_to_a_nifti_in_scanner_space(oblique_pair, tmp_
 
 
 @pytest.mark.slow
-def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, png_pair, capsys):
+def test_a_second_run_into_the_same_folder_needs_overwrite_then_replaces_the_first(
+        tmp_path, png_pair, capsys):
     out = tmp_path / "o"
     assert main(["register", *png_pair[:2], "--levels", "4", "2", "1", "--out", str(out),
                  "--quiet"]) == 0
     assert len(list(out.glob("history.run*.npz"))) == 3
-    assert main(["register", *png_pair[:2], "--levels", "2", "--out", str(out), "--quiet"]) == 0
+    before = {f.name: f.read_bytes() for f in out.iterdir()}
+    capsys.readouterr()
+    status, err = run_failing(["register", *png_pair[:2], "--levels", "2", "--out", str(out),
+                               "--quiet"], capsys)
+    assert status == 1 and len(err) == 1
+    assert "already holds results (history.npz, " in err[0] and "--overwrite" in err[0]
+    assert {f.name: f.read_bytes() for f in out.iterdir()} == before      # nothing touched
+    assert main(["register", *png_pair[:2], "--levels", "2", "--out", str(out), "--quiet",
+                 "--overwrite"]) == 0
     assert [f.name for f in out.glob("history.run*.npz")] == ["history.run0.npz"]
     assert RegistrationResult.load(out / "history.npz").runs[0].factor == 2
     assert json.loads((out / "transform.json").read_text())["levels"] == [2]
@@ -527,3 +578,36 @@ def test_an_off_centre_crop_warns_with_the_command_line_remedy_and_shift_recover
         # 0.25 mm: a captured 2-D registration ends within ~0.05 mm (tests/test_initialise.py)
         assert np.linalg.norm(m[:2, 2] - t) < 0.25, (init, m, t)
         assert abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5
+
+
+def test_summary_json_and_overlay_show_one_mi_and_the_start_used(tmp_path, png_pair, capsys,
+                                                                 monkeypatch):
+    """The summary line, transform.json and overlay.png show the same MI (the summary's
+    estimate); the progress bar's (the optimised objective) is recorded under its own
+    name; the overlay's first row is the start --init chose, named so."""
+    import re
+
+    import liegeo.viz.registration_plots as plots
+
+    shown, real = [], plots.plot_overlays
+
+    def spy(*args, **kwargs):
+        shown.append(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plots, "plot_overlays", spy)
+    out = tmp_path / "mi"
+    assert main(["register", *png_pair[:2], "--init", "moments", "--out", str(out),
+                 "--quiet"]) == 0
+    summary = capsys.readouterr().out
+    record = json.loads((out / "transform.json").read_text())
+    before, after = (float(v) for v in re.search(r"MI (\S+) -> (\S+) nats", summary).groups())
+    assert (before, after) == (round(record["mi_before"], 3), round(record["mi_after"], 3))
+    assert shown[0]["mi"] == (record["mi_before"], record["mi_after"])
+    assert shown[0]["before"] == "before (start: moments)"
+    np.testing.assert_array_equal(shown[0]["start"], record["start_matrix"])
+    assert not np.allclose(record["start_matrix"], np.eye(3))       # a real start, not I
+    finest = RegistrationResult.load(out / "history.npz").runs[-1].result
+    assert record["mi_optimised"] == -finest.fun
+    assert f"{-finest.fun:.3f} at the end" in summary
+    assert "progress bar" in record["mi_optimised_on"]

@@ -130,7 +130,8 @@ def test_the_command_line_gives_the_python_route_s_matrix(both_routes, permuted_
     world = result.to_world(fixed, moving)
     np.testing.assert_allclose(record["liegeo_matrix"], result.matrix, rtol=0, atol=SAME_MM)
     np.testing.assert_allclose(record["world_matrix_lps"], world, rtol=0, atol=SAME_MM)
-    assert record["start"] == result.init and record["init"] == ["shift", "moments"]
+    assert record["start_used"] == result.init and record["init"] == ["shift", "moments"]
+    np.testing.assert_array_equal(record["start_matrix"], result.start)
     # SimpleITK reads the .tfm on its own: it maps head points as the known map does
     tfm = sitk.ReadTransform(str(out / "transform.tfm"))
     points = head_points_lps(permuted_pair[0])

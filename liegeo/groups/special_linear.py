@@ -11,24 +11,27 @@ coordinate is one thing a student can see — a rotation, a stretch or a
 symmetric shear — and the Nelder–Mead start simplex (steps along the basis
 directions) moves along exactly those:
 
-* SL(2), ``v = (θ, a, b)``::
+The course writes these coordinates ``v`` and keeps the letters θ, a, b (a1, a2,
+b1, b2, b3 on SL(3)) for the Iwasawa chart, a different set of numbers.
 
-      hat(v) = θ [[0, -1], [1, 0]]  +  a [[1, 0], [0, -1]]  +  b [[0, 1], [1, 0]]
-             = [[a, b - θ], [b + θ, -a]]
+* SL(2), ``v = (v1, v2, v3)``::
 
-  ``θ`` is a rotation angle in radians (``exp = Rot(θ)``), ``a`` a logarithmic
-  stretch (``exp = diag(eᵃ, e⁻ᵃ)``), ``b`` a symmetric shear (``exp`` stretches
-  by ``e^±b`` along the diagonals). The three basis matrices are orthogonal
+      hat(v) = v1 [[0, -1], [1, 0]]  +  v2 [[1, 0], [0, -1]]  +  v3 [[0, 1], [1, 0]]
+             = [[v2, v3 - v1], [v3 + v1, -v2]]
+
+  ``v1`` is a rotation angle in radians (``exp = Rot(v1)``), ``v2`` a logarithmic
+  stretch (``exp = diag(e^v2, e^-v2)``), ``v3`` a symmetric shear (``exp`` stretches
+  by ``e^±v3`` along the diagonals). The three basis matrices are orthogonal
   with Frobenius norm √2, so ``norm(v) = ‖hat(v)‖_F = √2 ‖v‖``.
-* SL(3), ``v = (w1, w2, w3, a1, a2, s1, s2, s3)``::
+* SL(3), ``v = (v1, …, v8)``::
 
-      hat(v) = hat_so3(w) + diag(a1, a2, -a1 - a2) + S(s),
+      hat(v) = hat_so3(v1, v2, v3) + diag(v4, v5, -v4 - v5) + S(v6, v7, v8),
       S(s) = [[0, s1, s2], [s1, 0, s3], [s2, s3, 0]]
 
-  ``w`` is a rotation vector (radians, ``exp = exp_so3(w)``), ``a`` the
-  logarithmic stretches of the first two axes (the third takes up the
-  volume), ``s`` symmetric shears of the axis pairs (x,y), (x,z), (y,z).
-  The layout mirrors the Iwasawa chart (rotation, stretch, shear).
+  ``(v1, v2, v3)`` is a rotation vector (radians), ``v4, v5`` the logarithmic
+  stretches of the first two axes (the third takes up the volume), ``v6, v7, v8``
+  symmetric shears of the axis pairs (x,y), (x,z), (y,z). The layout mirrors the
+  Iwasawa chart (rotation, stretch, shear).
 
 Numerics
 --------
@@ -41,7 +44,8 @@ Numerics
   exists iff ``q < 0`` or ``c > 0``, or ``A = −I`` (``log(−I) = (π, 0, 0)``, also
   returned within ``NEG_SCALAR_TOL`` of −I); otherwise :class:`NoRealLogError`.
 * SL(3) ``exp``: scaling and squaring of a Taylor polynomial, compiled
-  (:func:`_expm`; the tests compare with ``scipy.linalg.expm``). ``log``:
+  (:func:`_expm`; the tests compare with ``scipy.linalg.expm``), its truncation
+  relative to the first-order term (a 1e-20 shear is kept). ``log``:
   inverse scaling and squaring — Denman–Beavers square roots (numpy) until
   ``‖A − I‖_F ≤ ISS_RADIUS``, each accepted only if its residual ``‖Y² − A‖``
   is at rounding level, then the Gregory series (compiled; near the identity,
@@ -51,8 +55,13 @@ Numerics
   Schur form and the closed-form 2×2 log (:func:`_kernels_special_linear._logm_schur3`). A
   rotation by exactly π gets the real log ±π·axis; a matrix without any real
   logarithm (distinct negative eigenvalues, a negative Jordan block) raises
-  :class:`NoRealLogError` with that reason. Backward error ≤ 1e-10 relative
-  (measured ~1e-15) up to π − 1e-9 (tests/test_group_edges.py, against scipy).
+  :class:`NoRealLogError` with that reason. Three positive eigenvalues of a
+  strongly non-normal matrix (where a root misses its residual test) take the
+  same Schur route, the most isolated eigenvalue last. Matrix-level backward
+  error ≤ 1e-10 relative up to π − 1e-9 (tests/test_group_edges.py, against
+  scipy); the coordinates lose more where exp is ill-conditioned at the log, and
+  ``log`` refuses them (:class:`LogPrecisionError`) beyond :data:`LOG_COORDS_TOL`
+  (MATH.md §2).
 * ``project(m, method="optimal")`` solves Proposition 1 (20)–(23) exactly, compiled
   (SVD and root finding); see :func:`_kernels_special_linear._nearest_unimodular_diagonal`.
   ``method="normalize"`` is (24)–(25).
@@ -68,10 +77,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.optimize
 from numpy.typing import ArrayLike
 
-from liegeo.errors import NoRealLogError
+from liegeo.errors import LogPrecisionError, NoRealLogError
 from liegeo.groups._kernels_rotations import (  # noqa: F401  (constants re-exported)
     _exp_so3,
     _hat_so3,
@@ -109,6 +117,24 @@ from liegeo.groups.rotations import _check_points
 
 #: Shooting for the Riemannian geodesic succeeds when ``‖A(1) − A2‖_F`` is below this.
 SHOOTING_TOL = 1e-10
+
+#: ``log`` refuses (LogPrecisionError) coordinates ``v`` whose round trip
+#: ``‖exp(hat v) − A‖_F / ‖A‖_F`` exceeds this. The matrix-level logarithm meets 1e-10
+#: (measured ≤ 3.8e-12 over 20000 exp(v), v ~ N(0, 3²) per coordinate, on SL(3)), but
+#: rounding its coordinates is amplified by exp's condition number at log A: of those
+#: 20000, 1339 round trips exceed 1e-10, 29 exceed 1e-6 (up to 1.4e-4). Below 1e-6 the
+#: coordinates still pin A to six digits (1e-4 mm across a 100 mm field); above it they
+#: may not name a matrix near A at all (MATH.md §2's SL(2) example: 111 where A has 1).
+LOG_COORDS_TOL = 1e-6
+
+#: Coordinates of a logarithm ``X`` with ``‖X‖_F`` above this are checked by a round trip
+#: (one exp). Below it they need none: rounding them moves X by ≤ 1e-16 ‖X‖_F, which
+#: moves exp X by at most ``e^‖X‖`` times that, < 3e-14 at 4 — the 1e-10 of MATH.md §2
+#: holds there without a check (every simplex of the optimiser, the injectivity study out
+#: to 1.5 per coordinate). Above it a strongly stretched conjugate of a rotation by nearly π
+#: can have a log whose coordinates lose it: θ and b of SL(2) are then two numbers of
+#: 1.6e6 whose sum must hold a 3e-6 (the MATH.md §2 example).
+COORDS_CHECK_NORM = 4.0
 
 
 def _cofactor(A: Array) -> Array:
@@ -234,9 +260,24 @@ class _SpecialLinear(LieGroup):
         NoRealLogError
             ``x`` has no real (principal) logarithm; the message says how many
             of the batch and gives the first one's trace.
+        LogPrecisionError
+            The logarithm exists but its coordinates cannot carry it in double
+            precision: ``exp(hat v)`` would miss ``x`` by more than
+            :data:`LOG_COORDS_TOL` (relative).
         """
         x = self._member(x)
-        return self._vee(self._log_or_raise(x))
+        X = self._log_or_raise(x)
+        v, carried = self._coords_of_log(X, x, np.ones(x.shape[:-2], dtype=bool))
+        if not carried.all():
+            bad = np.flatnonzero(~carried.ravel())
+            size = float(_fro(X.reshape(-1, self.n, self.n)[bad[0]]))
+            raise LogPrecisionError(
+                f"{self.name}: {len(bad)} of {carried.size} matrices have a real logarithm "
+                f"whose coordinates cannot carry it in double precision (first: index "
+                f"{bad[0]}, ‖log A‖_F = {size:.3g}; exp of the rounded coordinates misses A by "
+                f"more than {LOG_COORDS_TOL:g} relative): e.g. a strongly stretched conjugate "
+                "of a rotation by nearly π; work with the matrices there (distance, geodesic)")
+        return v
 
     def try_log(self, x: ArrayLike) -> tuple[Array, Array]:
         """Logarithm that reports failures element by element instead of raising.
@@ -246,14 +287,33 @@ class _SpecialLinear(LieGroup):
         Returns
         -------
         v : array ``(..., dim)``
-            Coordinates of ``log x``; NaN where there is no real logarithm.
+            Coordinates of ``log x``; NaN where there is no real logarithm, or where
+            its coordinates cannot carry it (:meth:`log` raises LogPrecisionError).
         ok : bool array ``(...)``
             False exactly where ``v`` is NaN.
         """
-        X, ok = self._log_matrix(self._member(x))
-        v = self._vee(X)
+        x = self._member(x)
+        X, ok = self._log_matrix(x)
+        v, carried = self._coords_of_log(X, x, ok)
+        ok = ok & carried
         v[~ok] = np.nan
         return v, ok
+
+    def _coords_of_log(self, X: Array, A: Array, ok: Array) -> tuple[Array, Array]:
+        """``(vee(X), carried)``: ``carried`` False where ``‖X‖_F > COORDS_CHECK_NORM``
+        (and ``ok``) and ``exp(hat(vee X))`` misses ``A`` by more than ``LOG_COORDS_TOL``
+        (relative)."""
+        v = self._vee(X)
+        carried = np.ones(np.shape(ok), dtype=bool)
+        big = np.asarray(ok) & (_fro(X) > COORDS_CHECK_NORM)
+        if np.any(big):
+            As = A.reshape(-1, self.n, self.n)
+            idx = np.flatnonzero(big.ravel())
+            err = _fro(self._exp(self._hat(v.reshape(-1, self.dim)[idx])) - As[idx]) / _fro(As[idx])
+            flat = carried.reshape(-1)
+            flat[idx] = err <= LOG_COORDS_TOL
+            carried = flat.reshape(np.shape(ok))
+        return v, carried
 
     def _log_or_raise(self, A: Array) -> Array:
         X, ok = self._log_matrix(A)
@@ -349,6 +409,8 @@ class _SpecialLinear(LieGroup):
         def residual(v: Array) -> Array:
             X = self._hat(v)
             return (_expm(X.T) @ _expm(X - X.T) - B).ravel()
+
+        import scipy.optimize  # 0.2 s to import, for this rare fallback only
 
         sol = scipy.optimize.least_squares(residual, v0, method="lm", xtol=1e-14,
                                            ftol=1e-14, gtol=1e-14)
@@ -500,8 +562,8 @@ _SL2_DUAL = 0.5 * np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 1.0], [1.0, 0.0, 1.0],
 class SL2(_SpecialLinear):
     """SL(2): area-preserving linear maps of the plane (dim 3).
 
-    Coordinates ``(θ, a, b)``: rotation (rad), log-stretch, symmetric shear; see
-    the module docstring. Chart ``"iwasawa"``:
+    Lie-algebra coordinates ``v = (v1, v2, v3)``: rotation (rad), log-stretch,
+    symmetric shear; see the module docstring. Chart ``"iwasawa"``, ``q = (θ, a, b)``:
     ``A = Rot(θ) · diag(eᵃ, e⁻ᵃ) · [[1, b], [0, 1]]`` (eqs. 14–16).
 
     Examples
@@ -618,7 +680,7 @@ _SL3_DUAL = _sl3_dual()
 class SL3(_SpecialLinear):
     """SL(3): volume-preserving linear maps of space (dim 8).
 
-    Coordinates ``(w1, w2, w3, a1, a2, s1, s2, s3)``: rotation vector (rad),
+    Lie-algebra coordinates ``v = (v1, …, v8)``: rotation vector (rad),
     log-stretches, symmetric shears; see the module docstring. Chart
     ``"iwasawa"``: ``A = exp(hat_so3(w)) · diag(e^a1, e^a2, e^(−a1−a2)) · N(b)``,
     ``N(b) = [[1, b1, b2], [0, 1, b3], [0, 0, 1]]``, coordinates
