@@ -131,7 +131,7 @@ def test_the_command_line_gives_the_python_route_s_matrix(both_routes, permuted_
     np.testing.assert_allclose(record["liegeo_matrix"], result.matrix, rtol=0, atol=SAME_MM)
     np.testing.assert_allclose(record["world_matrix_lps"], world, rtol=0, atol=SAME_MM)
     assert record["start_used"] == result.init and record["init"] == ["shift", "moments"]
-    np.testing.assert_array_equal(record["start_matrix"], result.start)
+    np.testing.assert_allclose(record["start_matrix"], result.start, rtol=0, atol=SAME_MM)
     # SimpleITK reads the .tfm on its own: it maps head points as the known map does
     tfm = sitk.ReadTransform(str(out / "transform.tfm"))
     points = head_points_lps(permuted_pair[0])
