@@ -5,7 +5,7 @@ neighborhood of a local coordinate singularity" (paper, Section IV); the
 ranges below say what that means here:
 
 * SE(3) (Euler z-y-x chart, singular at pitch ±90°): a rotation of
-  :data:`ROTATION_DEG` about a uniformly random axis — so |pitch| ≤ 12° — and a
+  :data:`ROTATION_DEG` about a uniformly random axis — so ``|pitch| ≤ 12°`` — and a
   translation of :data:`TRANSLATION_MM` in a uniformly random direction.
 * SL(2) (Iwasawa chart ``Rot(θ) diag(eᵃ, e⁻ᵃ) [[1, b], [0, 1]]``, whose θ is
   kept in [0, 2π) by a chart: singular at θ ≡ 0): θ in :data:`SL2_ANGLE_DEG`
@@ -42,7 +42,7 @@ SL2_ANGLE_DEG = (5.0, 15.0)
 #: Magnitude range of each stretch (log of the factor) and shear coordinate.
 STRETCH = (0.02, 0.08)
 
-#: Fig. 3: |θ| range (degrees) of SL(2) trials drawn *at* the seam, either sign.
+#: Fig. 3: ``|θ|`` range (degrees) of SL(2) trials drawn *at* the seam, either sign.
 SEAM_ANGLE_DEG = (2.0, 12.0)
 
 #: Gimbal lock: how close (degrees) the truth's Euler pitch is to ±90°.

@@ -5,15 +5,15 @@ Okabe–Ito palette). The simplex views draw one iteration of a run at a time
 and are updated in place, which is what :class:`liegeo.widgets.SimplexPlayer`
 steps through:
 
-=============  ==========================  ==========================================
+==============  ==========================  ==========================================
 ``group.view``  groups today                view
-=============  ==========================  ==========================================
-``"r2"``       ``Rn(2)``                   :class:`R2SimplexView` (contours of f)
-``"planar"``   ``SO2``, ``SE2``, ``SL2``   :class:`PlanarSimplexView` (unit squares
-                                           and the chart)
-``"rotation"`` ``SO3``, ``SE3``            :class:`RotationSimplexView` (rotation-
-                                           vector ball and frames)
-=============  ==========================  ==========================================
+==============  ==========================  ==========================================
+``"r2"``        ``Rn(2)``                   :class:`R2SimplexView` (contours of f)
+``"planar"``    ``SO2``, ``SE2``, ``SL2``   :class:`PlanarSimplexView` (unit squares
+                                            and the chart)
+``"rotation"``  ``SO3``, ``SE3``            :class:`RotationSimplexView` (rotation-
+                                            vector ball and frames)
+==============  ==========================  ==========================================
 
 A new group chooses its picture by setting ``view``; nothing here changes.
 """
