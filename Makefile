@@ -1,8 +1,9 @@
 # liegeo — every target works on a fresh machine that has only python3.
 #
 # One source of truth: pyproject.toml declares the dependencies (core and the
-# extras "notebooks", "test", "bench") and the minimum Python; requirements.lock
-# pins the exact versions of core + notebooks + test for that Python, and
+# extras "notebooks", "docs", "test", "bench") and the minimum Python; requirements.lock
+# pins the exact versions of core + notebooks + test (which includes docs: the suite
+# builds the site) for that Python, and
 # requirements-lab.lock is the subset of its lines that core + notebooks need
 # (what `make lab` installs: no test tools). tests/test_environment_files.py
 # checks every other file (this one, environment.yml, binder/, README) against them.
@@ -15,7 +16,7 @@ LAB    := $(VENV)/.installed-lab
 STAMP  := $(VENV)/.installed
 PIP    := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: lab test demo lint lock lab-lock clean
+.PHONY: lab test docs demo lint lock lab-lock clean
 
 # The course's packages (core + notebooks) and liegeo itself, editable.
 $(LAB): requirements-lab.lock pyproject.toml
@@ -44,9 +45,21 @@ lab: $(LAB)
 ## tiny LAPACK calls ran up to 100x slower with OpenBLAS's thread pool on a busy 2-core box.
 test: $(STAMP)
 	@REQUIRED=1 scripts/system-deps.sh gl browser
+	@command -v npm >/dev/null || REQUIRED=1 scripts/system-deps.sh npm
 	$(BIN)/ruff check .
 	$(BIN)/python tests/check_notebooks_clean.py
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m pytest
+
+## make docs: the site — README, the course executed in fast mode, solutions, API, command
+## line, docs/*.md — into docs/_build/html/ (open index.html). Notebook outputs are cached in
+## docs/_build/.jupyter_cache: a rebuild executes only the notebooks that changed. MathJax
+## comes from the npm registry into the site itself (no page loads anything from elsewhere).
+docs: $(STAMP)
+	@scripts/system-deps.sh gl
+	@command -v npm >/dev/null || REQUIRED=1 scripts/system-deps.sh npm
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m sphinx -b html -c docs/site -n -W --keep-going \
+	  . docs/_build/html
+	@echo "liegeo: the site is docs/_build/html/index.html"
 
 ## make demo: the headless main job; figures go to demo-output/
 demo: $(LAB)
@@ -71,4 +84,4 @@ lab-lock: $(STAMP)
 	mv requirements-lab.lock.new requirements-lab.lock
 
 clean:
-	rm -rf $(VENV) demo-output .pytest_cache .hypothesis
+	rm -rf $(VENV) demo-output .pytest_cache .hypothesis docs/_build docs/site/api

@@ -2,7 +2,9 @@
 # Install the Debian packages liegeo's 3-D views and browser tests need:
 #   gl       Mesa EGL for off-screen pyvista/VTK rendering
 #   browser  Debian's Chromium, which the JupyterLab browser tests drive
-# Usage: scripts/system-deps.sh gl [browser]
+#   npm      the npm client that brings MathJax into the site (`make docs`; the Makefile
+#            asks for it only when no `npm` command exists, e.g. Node.js from elsewhere)
+# Usage: scripts/system-deps.sh gl [browser] [npm]
 # Idempotent: installs only what is missing. Works on a clean Debian 12 as
 # root, also when the apt package lists are empty or stale (it refreshes them
 # and retries). Without root (and no password-less sudo) it prints the
@@ -11,6 +13,7 @@ set -euo pipefail
 declare -A pkgs=(
   [gl]="libegl1 libegl-mesa0 libgbm1 libgl1-mesa-dri libglx-mesa0 libxrender1"
   [browser]="chromium fonts-dejavu-core"
+  [npm]="npm"
 )
 say() { echo "liegeo: $*" >&2; }
 give_up() { say "$1"; [ "${REQUIRED:-0}" = 1 ] && exit 1 || exit 0; }

@@ -88,11 +88,9 @@ nb_execution_timeout = 900
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True
 nb_merge_streams = True
-# Widgets need a kernel: the site shows each widget cell's static picture instead, and
-# loads no widget JavaScript (myst-nb's default would come from a CDN).
+# Widgets need a kernel: the site loads no widget JavaScript (myst-nb's default comes from a
+# CDN), so a widget output shows nothing (not its text repr); a cell's static picture shows.
 nb_ipywidgets_js: dict = {}
-nb_mime_priority_overrides = [("html", "application/vnd.jupyter.widget-view+json", None),
-                              ("html", "application/vnd.jupyter.widget-state+json", None)]
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
 myst_heading_anchors = 4
 # Markdown links that are not files are looked up among labels and Python objects only.
@@ -104,7 +102,9 @@ FOLDER_PAGES = {"notebooks": "docs/site/course", "notebooks/solutions": "docs/si
 
 # ---------------------------------------------------------------- API
 autodoc_member_order = "bysource"
-autodoc_typehints = "signature"
+# The docstrings give every type (with shapes and units); numpy's ArrayLike written out in
+# full would fill a screen per signature.
+autodoc_typehints = "none"
 numpydoc_show_class_members = False
 numpydoc_validation_checks: set[str] = set()
 codeautolink_concat_default = True
@@ -196,6 +196,9 @@ def _constants(module) -> list[str]:
 
 #: ``id(object)`` → the name it is documented under (functions and classes only).
 HOME: dict[int, str] = {}
+#: ``liegeo.warp`` (a module, and the function the package re-exports) → the function's name,
+#: for the links codeautolink puts on ``warp(...)`` in the course's code cells.
+CLASHES: dict[str, str] = {}
 
 
 def _directive(module, name: str) -> str:
@@ -230,7 +233,8 @@ def write_api_pages() -> list[str]:
             if inspect.isfunction(obj) or inspect.isclass(obj):
                 if f"{name}.{attr}" in modules:
                     # ``liegeo.warp`` is a module and the function it defines: documented there
-                    lines.append(f"``{attr}`` is :py:obj:`{obj.__module__}.{obj.__qualname__}`.\n")
+                    CLASHES[f"{name}.{attr}"] = f"{obj.__module__}.{obj.__qualname__}"
+                    lines.append(f"``{attr}`` is :py:obj:`{CLASHES[f'{name}.{attr}']}`.\n")
                     continue
                 if id(obj) in HOME:
                     lines.append(f"``{attr}`` is :py:obj:`{HOME[id(obj)]}`.\n")
@@ -355,9 +359,15 @@ def public_bases(app, name, obj, options, bases):
     bases[:] = new
 
 
+write_api_pages()
+codeautolink_inventory_map = CLASHES
+
+
 def setup(app):
     install_mathjax()
-    write_api_pages()
+    # MathJax on every page, not only where Sphinx saw a formula: TeX in a notebook's output
+    # is typeset too, and the browser test can tell that MathJax ran on any page.
+    app.set_html_assets_policy("always")
     app.connect("source-read", add_home_toc)
     app.connect("source-read", html_anchors_as_labels)
     app.connect("doctree-read", link_folders)
