@@ -105,19 +105,24 @@ NOTEBOOKS = sorted((REPO / "notebooks").rglob("*.ipynb"))
 
 
 @pytest.mark.parametrize("notebook", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_every_notebook_has_its_page_with_the_figures_it_draws(site, notebook):
+def test_every_notebook_has_its_page_with_every_figure_it_drew(site, notebook):
+    """As many pictures on the page as the executed notebook has image outputs (as
+    jupyter-cache stored it), each a real file; a course notebook draws at least one."""
     import nbformat
+    from jupyter_cache import get_cache
 
     page = _page(notebook)
     assert page.exists(), f"no page for {notebook.relative_to(REPO)}"
-    text = page.read_text()
-    figures = re.findall(r'<img[^>]*src="([^"]*_images/[^"]*\.png)"', text)
-    nb = nbformat.read(notebook, as_version=4)
-    draws = any(re.search(r"plot|show|figure|player|fig\b|view", c.source)
-                for c in nb.cells if c.cell_type == "code")
-    if draws and not notebook.stem.startswith(("01_sol", "01b_sol")):
-        assert figures, f"{page.name}: no figure on the page"
-    for src in figures:
+    cache = get_cache(REPO / "docs" / "_build" / ".jupyter_cache")
+    record = cache.match_cache_notebook(nbformat.read(notebook, as_version=4))
+    nb = cache.get_cache_bundle(record.pk).nb
+    drawn = sum(1 for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+                if {"image/png", "image/jpeg"} & set(o.get("data", {})))
+    shown = re.findall(r'<img[^>]*src="([^"]*_images/[^"]*\.(?:png|jpg))"', page.read_text())
+    assert len(shown) == drawn, f"{page.name}: {len(shown)} pictures shown, {drawn} drawn"
+    if notebook.parent.name == "notebooks":
+        assert drawn > 0, f"{notebook.name} drew no figure"
+    for src in shown:
         image = (page.parent / urllib.parse.unquote(src)).resolve()
         assert image.exists() and image.stat().st_size > 1000, f"{page.name}: {src}"
 
@@ -423,3 +428,15 @@ def test_the_api_entry_of_register_shows_its_signature(browser, served, png_dir)
         description = page.locator('dt[id="liegeo.register"] + dd')
         assert "Parameters" in description.inner_text()
         page.screenshot(path=str(png_dir / "site_api_register.png"))
+
+
+# ------------------------------------------------------------------ CI for forks
+def test_the_fork_workflow_runs_the_suite_and_the_site_and_ci_run_is_unchanged():
+    import yaml
+
+    flow = yaml.safe_load((REPO / ".github" / "workflows" / "ci.yml").read_text())
+    runs = [step.get("run", "") for job in flow["jobs"].values() for step in job["steps"]]
+    assert "make test" in runs and "make docs" in runs
+    assert runs.index("make test") < runs.index("make docs")
+    ci_run = (REPO / ".ci" / "run").read_text().strip().splitlines()
+    assert ci_run[-1] == "make test"     # this repository's CI: the suite, nothing else
