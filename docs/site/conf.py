@@ -56,7 +56,7 @@ extensions = [
 
 root_doc = "README"
 include_patterns = [
-    "README.md",
+    "*.md",           # README.md (the home page), and CHANGELOG.md or the like
     "docs/*.md",
     "docs/site/*.md",
     "docs/site/api/*.rst",
@@ -65,6 +65,9 @@ include_patterns = [
 ]
 exclude_patterns = [".venv", ".lock-venv", "docs/_build", "**/.ipynb_checkpoints",
                     "test-output", "demo-output", "reproduce-output", "node_modules"]
+
+# Text as written: "--help" stays two hyphens, 'x' keeps straight quotes (option names, code).
+smartquotes = False
 
 # ---------------------------------------------------------------- checks
 # Every reference to liegeo's own names must resolve; other projects' names (numpy, scipy,
@@ -314,6 +317,20 @@ def add_home_toc(app, docname, source):
         source[0] += HOME_TOC
 
 
+def documents() -> list[str]:
+    """The documents page's entries: ``docs/*.md``, then the other ``*.md`` at the top."""
+    names = [p.relative_to(REPO).with_suffix("").as_posix()
+             for p in sorted((REPO / "docs").glob("*.md")) + sorted(REPO.glob("*.md"))]
+    return [n for n in names if n != root_doc]
+
+
+def add_documents_toc(app, docname, source):
+    """The documents page lists what exists (a glob that matches nothing would warn)."""
+    if docname == "docs/site/documents":
+        entries = "\n".join(f"/{n}" for n in documents())
+        source[0] += f"\n```{{toctree}}\n:maxdepth: 1\n\n{entries}\n```\n"
+
+
 def write_index(app, exception):
     """``index.html``, the site's entry point, forwards to the home page."""
     if exception is None and app.builder.format == "html":
@@ -341,7 +358,7 @@ def link_folders(app, doctree):
 def html_anchors_as_labels(app, docname, source):
     """``<a id="x"></a>`` at a line's start (GitHub's anchors in docs/*.md) → a MyST label, so
     ``GLOSSARY.md#x`` links are checked and resolved like any other."""
-    if docname.startswith("docs/"):
+    if str(app.env.doc2path(docname)).endswith(".md"):
         source[0] = re.sub(r'^<a id="([^"]+)"></a>', r"(\1)=\n", source[0], flags=re.M)
 
 
@@ -369,6 +386,7 @@ def setup(app):
     # is typeset too, and the browser test can tell that MathJax ran on any page.
     app.set_html_assets_policy("always")
     app.connect("source-read", add_home_toc)
+    app.connect("source-read", add_documents_toc)
     app.connect("source-read", html_anchors_as_labels)
     app.connect("doctree-read", link_folders)
     app.connect("autodoc-process-bases", public_bases)
