@@ -82,9 +82,10 @@ def site() -> pathlib.Path:
 # ------------------------------------------------------------------ the build
 def test_the_site_builds_without_a_single_warning(site):
     code, log, seconds = _build()
-    warnings = [line for line in log.splitlines() if "WARNING" in line or "ERROR" in line
-                # the kernel's own notice about its local TCP ports, not Sphinx's
-                and not line.startswith("[IPKernelApp] WARNING | Kernel is running over TCP")]
+    # the kernel's own notice about its local TCP ports is not Sphinx's
+    kernel_notice = "[IPKernelApp] WARNING | Kernel is running over TCP"
+    warnings = [line for line in log.splitlines()
+                if ("WARNING" in line or "ERROR" in line) and not line.startswith(kernel_notice)]
     assert code == 0 and not warnings, "\n".join(warnings) or log[-5000:]
     assert "build succeeded" in log
 

@@ -86,7 +86,8 @@ suppress_warnings = [
 # ---------------------------------------------------------------- notebooks (myst-nb)
 nb_execution_mode = "cache"
 nb_execution_cache_path = str(BUILD / ".jupyter_cache")
-#: Seconds for one notebook (fast mode): the longest, 05, runs in about a minute alone here.
+#: Seconds for one notebook (fast mode): the longest, 04, took 27 s in a build here; 900
+#: leaves room for a machine busy with other jobs (a hung kernel still fails the build).
 nb_execution_timeout = 900
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True
@@ -109,10 +110,10 @@ autodoc_member_order = "bysource"
 # full would fill a screen per signature.
 autodoc_typehints = "none"
 numpydoc_show_class_members = False
-numpydoc_validation_checks: set[str] = set()
 codeautolink_concat_default = True
 # Notebook cells are highlighted as "python" but hold IPython (``%matplotlib inline``).
 codeautolink_custom_blocks = {"python": "sphinx_codeautolink.clean_ipython"}
+# Names from numpy, matplotlib, ... have no inventory here: they stay plain text, silently.
 codeautolink_warn_on_failed_resolve = False
 
 # ---------------------------------------------------------------- HTML
