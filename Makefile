@@ -57,7 +57,7 @@ test: $(STAMP)
 docs: $(STAMP)
 	@scripts/system-deps.sh gl
 	@command -v npm >/dev/null || REQUIRED=1 scripts/system-deps.sh npm
-	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m sphinx -b html -c docs/site -n -W --keep-going \
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python -m sphinx -b html -c docs/site -E -n -W --keep-going \
 	  . docs/_build/html
 	@echo "liegeo: the site is docs/_build/html/index.html"
 

@@ -42,8 +42,10 @@ import liegeo
 REPO = pathlib.Path(__file__).resolve().parent.parent
 HTML = REPO / "docs" / "_build" / "html"
 #: The Makefile's ``docs`` recipe runs exactly this (tested below).
-SPHINX_ARGS = ["-m", "sphinx", "-b", "html", "-c", "docs/site", "-n", "-W", "--keep-going",
-               ".", "docs/_build/html"]
+#: ``-E``: every page is read again (the notebooks' outputs still come from jupyter-cache), so
+#: a warning is reported by every build, not only by the one that first read its page.
+SPHINX_ARGS = ["-m", "sphinx", "-b", "html", "-c", "docs/site", "-E", "-n", "-W",
+               "--keep-going", ".", "docs/_build/html"]
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update",
@@ -284,6 +286,15 @@ def test_the_command_line_page_has_every_subcommand_and_option(site):
         for action in parser._actions:
             for option in action.option_strings:
                 assert option in page, f"{name} {option}"
+
+
+COURSE = sorted((REPO / "notebooks").glob("*.ipynb"))
+
+
+@pytest.mark.parametrize("notebook", COURSE, ids=[p.stem for p in COURSE])
+def test_every_course_page_links_the_liegeo_names_its_code_uses(site, notebook):
+    links = [h for h in _parsed(_page(notebook)).links if "/api/liegeo" in h]
+    assert links, f"{notebook.name}: no link from its code to the API reference"
 
 
 def test_the_course_links_its_code_to_the_api(site):

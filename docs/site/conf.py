@@ -93,8 +93,10 @@ nb_execution_raise_on_error = True
 nb_execution_show_tb = True
 nb_merge_streams = True
 # Widgets need a kernel: the site loads no widget JavaScript (myst-nb's default comes from a
-# CDN), so a widget output shows nothing (not its text repr); a cell's static picture shows.
+# CDN) and shows what else a widget's output carries — its still picture (image/png, the
+# course's widgets add one), else its text.
 nb_ipywidgets_js: dict = {}
+nb_mime_priority_overrides = [("html", "application/vnd.jupyter.widget-view+json", None)]
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence"]
 myst_heading_anchors = 4
 # Markdown links that are not files are looked up among labels and Python objects only.
