@@ -232,32 +232,38 @@ def write_api_pages() -> list[str]:
     modules = public_modules()
     wanted = set()
     for name in modules:
-        module = importlib.import_module(name)
-        lines = [name, "=" * len(name), "", f".. automodule:: {name}", ""]
-        for attr in public_names(module):
-            obj = getattr(module, attr)
-            if inspect.isfunction(obj) or inspect.isclass(obj):
-                if f"{name}.{attr}" in modules:
-                    # ``liegeo.warp`` is a module and the function it defines: documented there
-                    CLASHES[f"{name}.{attr}"] = f"{obj.__module__}.{obj.__qualname__}"
-                    lines.append(f"``{attr}`` is :py:obj:`{CLASHES[f'{name}.{attr}']}`.\n")
-                    continue
-                if id(obj) in HOME:
-                    lines.append(f"``{attr}`` is :py:obj:`{HOME[id(obj)]}`.\n")
-                    continue
-                HOME[id(obj)] = f"{name}.{attr}"
-            directive = _directive(module, attr)
-            if directive:
-                lines.append(directive)
+        text = _api_page(name, importlib.import_module(name), modules)
         path = API_DIR / f"{name}.rst"
         wanted.add(path.name)
-        text = "\n".join(lines)
-        if not path.exists() or path.read_text() != text:   # unchanged: Sphinx re-reads nothing
+        if not path.exists() or path.read_text() != text:   # unchanged: not rewritten
             path.write_text(text)
     for stale in API_DIR.glob("*.rst"):
         if stale.name not in wanted:
             stale.unlink()
     return modules
+
+
+def _api_page(name: str, module, modules: list[str]) -> str:
+    """One module's page: its docstring, its names, then those documented elsewhere."""
+    lines, elsewhere = [name, "=" * len(name), "", f".. automodule:: {name}", ""], []
+    for attr in public_names(module):
+        obj = getattr(module, attr)
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            if f"{name}.{attr}" in modules:
+                # ``liegeo.warp`` is a module and the function it defines: documented there
+                CLASHES[f"{name}.{attr}"] = f"{obj.__module__}.{obj.__qualname__}"
+                elsewhere.append(f"* ``{attr}``: :py:obj:`{CLASHES[f'{name}.{attr}']}`")
+                continue
+            if id(obj) in HOME:
+                elsewhere.append(f"* ``{attr}``: :py:obj:`{HOME[id(obj)]}`")
+                continue
+            HOME[id(obj)] = f"{name}.{attr}"
+        directive = _directive(module, attr)
+        if directive:
+            lines.append(directive)
+    if elsewhere:
+        lines += [".. rubric:: Also here, documented under another name", "", *elsewhere, ""]
+    return "\n".join(lines)
 
 
 def _documented_name(target: str) -> str | None:
