@@ -113,7 +113,7 @@ def test_every_locked_package_installs_on_the_minimum_python():
             meta = distribution(name).metadata
         except PackageNotFoundError:
             continue                         # not installed here: nothing to read
-        if meta["Version"] != version or not meta["Requires-Python"]:
+        if meta["Version"] != version or not meta.get("Requires-Python"):
             continue
         assert v in SpecifierSet(meta["Requires-Python"]), \
             f"{name}=={version} needs Python {meta['Requires-Python']}, pyproject says >={v}"
