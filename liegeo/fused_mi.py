@@ -1,4 +1,4 @@
-"""A compiled fused warp + interpolate + histogram kernel for :class:`MutualInformation` (issue 6).
+"""A compiled fused warp + interpolate + histogram kernel for :class:`MutualInformation`.
 
 The readable reference is the numpy path of
 :meth:`liegeo.mutual_information.MutualInformation.joint`: a matrix product
@@ -6,7 +6,7 @@ for the moving voxel indices ``j``, :func:`scipy.ndimage.map_coordinates`
 for the values, :func:`~liegeo.mutual_information.bin_index` and one
 ``bincount``. It allocates several arrays of size N per call. On a dense
 3-D volume that is 1.1–2.2× *slower* than SimpleITK's Mattes MI (see
-``docs/PERFORMANCE.md``); issue 6 allows a compiled kernel only if it buys
+``docs/PERFORMANCE.md``); a compiled kernel is kept only if it buys
 ≥ 2×, keeping the numpy path as the reference it is tested against
 (``tests/test_fused_mi.py``). This module is that kernel.
 

@@ -73,12 +73,12 @@ def test_mi_row_and_profile(bench, case):
 def test_registrations_and_report(bench, case, tmp_path):
     # scipy's Nelder–Mead on liegeo's MI, in this process.
     scipy_run = bench.run_contender(case, "scipy Nelder-Mead")
-    assert scipy_run["error_mm"] < 0.1      # issue 4's 2-D accuracy target
+    assert scipy_run["error_mm"] < 0.1      # the 2-D accuracy target: 0.1 mm
     # liegeo in a worker subprocess, as the benchmark runs it (peak memory included).
     path = bench.save_case(case, tmp_path)
     rows = bench.registrations({case.name: path}, [(case.name, "liegeo geometric")], repeats=1)
     (row,) = rows
-    assert row["error_mm"] < 0.1            # issue 4's 2-D accuracy target
+    assert row["error_mm"] < 0.1            # the 2-D accuracy target: 0.1 mm
     assert row["nfev"] > 10
     assert row["rss_peak_mb"] >= row["rss_before_mb"] > 10
     mi_rows = [bench._mi_row(case, order=3, sampling=None, repeats=1, peers=False)]

@@ -1,4 +1,4 @@
-"""The compiled fused MI kernel (liegeo.fused_mi, issue 6) against the readable numpy path.
+"""The compiled fused MI kernel (liegeo.fused_mi) against the readable numpy path.
 
 The numpy path of ``MutualInformation`` (``fast=False``) is the reference. The
 kernel bins in the same float32 arithmetic on the same float32-rounded value,
@@ -164,7 +164,7 @@ def test_threaded_slabs_of_the_fused_kernel_count_the_same(d, monkeypatch):
 @pytest.mark.parametrize("shape", [(64, 64), (201, 201), (30, 31, 32)])
 @pytest.mark.parametrize("order", [1, 3])
 def test_the_identity_keeps_every_voxel_on_both_paths(shape, spacing, order):
-    # issue 11: (i − c)·s·(1/s) + c is −1.8e-15 for s = 0.8, which dropped a boundary
+    # a regression: (i − c)·s·(1/s) + c is −1.8e-15 for s = 0.8, which dropped a boundary
     # face of the grid at the identity. Independent count: every voxel maps to itself,
     # so the joint histogram holds all voxels, and moving = fixed puts each one on the
     # diagonal, in the bin counted here by numpy's histogram of the fixed image alone.

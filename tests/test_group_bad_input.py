@@ -1,5 +1,5 @@
 """Bad input to the unvalidated (hot-path) geometry and to the algebra: a named error, never a
-silent NaN or a bare numpy error (issue 2, §3 last point)."""
+silent NaN or a bare numpy error."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Above ``liegeo/groups/`` nothing decides by a group's class or name (issue 11).
+"""Above ``liegeo/groups/`` nothing decides by a group's class or name.
 
 The layers above the groups ask the vocabulary (``space_dim``, ``has_translation``,
 ``view``, ``matrix``, ``coord_names``, …). This test parses every module of
@@ -84,7 +84,7 @@ def decisions(source: str) -> list[str]:
     return found
 
 
-#: Decisions copied verbatim from the code before the vocabulary (issue 11): each must be caught.
+#: Decisions copied verbatim from the code before the group vocabulary asked the group: each must be caught.
 TODAY = {
     "registration _cost": 'homogeneous = type(g).__name__.startswith("SE")',
     "registration _stages": 'GROUPS = {"SE2": 2, "SL2": 2, "SE3": 3, "SL3": 3, "rigid+SL": None}',

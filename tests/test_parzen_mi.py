@@ -1,4 +1,4 @@
-"""The B-spline Parzen-window joint histogram (``histogram="parzen"``, issue 12).
+"""The B-spline Parzen-window joint histogram (``histogram="parzen"``).
 
 Three independent ties:
 

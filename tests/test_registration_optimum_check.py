@@ -43,7 +43,7 @@ def _angle_deg(m):
 
 def test_an_off_centre_crop_in_a_wrong_optimum_warns_and_is_not_converged():
     # plain bins: there this crop lands 42 mm off and the check sees it; the default
-    # Parzen MI lands 5.6 mm off, too close for the check's coarse grid (issue 12 §6b)
+    # Parzen MI lands 5.6 mm off, too close for the check's coarse grid (docs/PERFORMANCE.md §6b)
     F, M, t = _crop_case(*_mri(), (0, 15), (104, 107))
     with pytest.warns(WrongOptimumWarning, match="init=<this warning's .start>") as caught:
         res = register(F, M, "SE2", init=OLD_DEFAULT, progress=False, histogram="plain")

@@ -206,7 +206,7 @@ def test_optimal_projection_beats_slsqp(g):
             starts.append(A / np.linalg.det(A) ** (1 / n))
         brute = slsqp_nearest(A, starts)
         signs.add(np.sign(np.linalg.det(A)))
-        # The acceptance criterion of issue 2: never worse than brute force by 1e-10.
+        # The acceptance criterion of the projection: never worse than brute force by 1e-10.
         assert ours <= brute + 1e-10, (A, ours, brute)
     assert signs >= {-1.0, 1.0}
 

@@ -1,6 +1,5 @@
 """One check per shared argument (bins, order, mask, levels, sampling), the same refusal
-from every entry point that takes it (issue 11: validation written once; issue 14: by name,
-before any work)."""
+from every entry point that takes it (validation written once; by name, before any work)."""
 
 import numpy as np
 import pytest

@@ -251,7 +251,7 @@ def test_group_elements_pairs_and_compositions_are_accepted_directly(img):
 
 @pytest.mark.parametrize("spacing", [0.7, 0.8, 0.9, 1.1])
 def test_the_identity_warp_keeps_every_voxel(spacing):
-    # issue 11: the inside test had no tolerance and dropped a boundary face
+    # a regression: the inside test had no tolerance and dropped a boundary face
     a = np.random.default_rng(2).random((64, 64)).astype(np.float32)
     img = Image(a, (spacing, spacing))
     out, inside = warp(img, np.eye(3), order=1)

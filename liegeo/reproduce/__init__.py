@@ -1,4 +1,4 @@
-"""Reproduce the paper's Section IV on MI registration, with statistics (issue 9).
+"""Reproduce the paper's Section IV on MI registration, with statistics.
 
 ``python -m liegeo reproduce {table1,fig1,fig2,fig3,fig4,fig5,singularities,sweep,all}``
 (:mod:`liegeo.reproduce.cli`). The pieces, each small:

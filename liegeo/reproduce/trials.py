@@ -170,7 +170,7 @@ def run_trial(spec: TrialSpec) -> dict:
         options["xtol_mm"] = FAST_XTOL_MM
     init = None if spec.init is None else _square(spec.init)
     # The start is always explicit (the identity unless the trial gives one), so the
-    # paper's comparison does not follow register's default start (moments, since issue 12).
+    # paper's comparison does not follow register's default start (moments).
     start = np.eye(len(truth)) if init is None else init
     if spec.domain == "one-period":
         if spec.method != "local" or options["levels"] != (1,) or init is not None:
