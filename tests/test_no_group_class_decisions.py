@@ -84,7 +84,7 @@ def decisions(source: str) -> list[str]:
     return found
 
 
-#: Decisions copied verbatim from the code before the group vocabulary asked the group: each must be caught.
+#: Decisions copied verbatim from the code before it asked the group: each must be caught.
 TODAY = {
     "registration _cost": 'homogeneous = type(g).__name__.startswith("SE")',
     "registration _stages": 'GROUPS = {"SE2": 2, "SL2": 2, "SE3": 3, "SL3": 3, "rigid+SL": None}',
