@@ -223,7 +223,7 @@ def register_one(task: dict) -> dict:
     """Register one pair through ``register``'s own code path; return its summary row.
 
     Any failure is the row's ``error`` (the batch goes on); the warnings ``register``
-    would print are its ``warning`` (one line each, joined by `` | ``). A process runs
+    would print are its ``warning`` (one line each, joined by ``" | "``). A process runs
     one pair at a time (:data:`_ONE_PAIR_AT_A_TIME`): give Dask workers one thread each.
     """
     from liegeo import cli_register

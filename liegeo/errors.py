@@ -97,3 +97,15 @@ class GantryTiltWarning(FileGeometryWarning):
 
     The volume is resampled onto an orthogonal grid (each slice shifted in its plane to
     where it truly lies); voxels no slice covers are left out of every histogram."""
+
+
+class ScaleDifferenceWarning(UserWarning):
+    """A volume-preserving registration (SE(n), SL(n), rigid+SL) of images that clearly
+    differ in scale: the result is the best fit such a group can give, not the images'
+    map; ``register(..., "affine")`` (or a Sim(n) group) can fit it. ``scale``: the
+    isotropic scale of the fixed image that raised the MI most (about 1.08 for a moving
+    image 8 % larger)."""
+
+    def __init__(self, message: str, scale: float) -> None:
+        super().__init__(message)
+        self.scale = scale

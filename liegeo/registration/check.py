@@ -1,6 +1,7 @@
-"""The checks of a finished run: a blind objective (:func:`_blind`) and a wrong optimum
+"""The checks of a finished run: a blind objective (:func:`_blind`), a wrong optimum
 (:func:`_wrong_optimum`, coarse grids of translations about the result, the identity
-and the result turned by 180°).
+and the result turned by 180°) and a scale a volume-preserving group cannot fit
+(:func:`_scale_difference`).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from liegeo.errors import WrongOptimumWarning
+from liegeo.errors import ScaleDifferenceWarning, WrongOptimumWarning
 from liegeo.mutual_information import MutualInformation
 from liegeo.registration.problem import _Problem
 from liegeo.registration.pyramid import _downsample_mask
@@ -23,6 +24,7 @@ from liegeo.registration.start import (
     best_shift,
     coarse_factor,
     coarse_mi,
+    image_moments,
     refine_translation,
     shifted_scores,
 )
@@ -183,10 +185,87 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
     reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
               f"finds {top:.3f} {where}")
-    warning = WrongOptimumWarning(reason, better)
-    warnings.warn(warning, stacklevel=3)
+    warning = WrongOptimumWarning(reason, problem.reorder @ better)   # init's coordinates
+    warnings.warn(warning, stacklevel=4)     # register → _checks → here
     return str(warning)
 
 
 def _mm(spacing: Sequence[float]) -> str:
     return "×".join(f"{s:g}" for s in spacing)
+
+
+#: The scales :func:`_scale_difference` tries a volume-preserving result at: ±12 % in
+#: 3 % steps, 16 evaluations of the finest level's MI at most. Measured with the fixed
+#: image's moments: 4–9 ms on the 197×233 MNI slice, 20–32 ms on the MNI 2 mm volume, about
+#: 5 % of an SE(n) registration. A scale change under ~1.5 % falls between the steps.
+SCALE_STEPS = np.exp(np.linspace(-0.12, 0.12, 9))
+
+#: :func:`_scale_difference` warns when a scaled candidate raises the finest level's MI
+#: above the result's by this fraction of it. Measured (register's defaults; the CT, MNI T1
+#: and BrainWeb T1 slices, T1/tissue and BrainWeb T1/PD pairs, moved by 5° and (3, −2) mm
+#: and scaled by 1, 1.03, 1.05, 0.93): the 10 rigid pairs gain 0 (the result itself is the
+#: best candidate), the 30 scaled ones 14–200 % with SE(2) and rigid+SL alike (an MNI
+#: 2 mm crop: rigid 0, 5 % larger 213–232 % with SE(3), rigid+SL; the CT slice 5 % larger,
+#: SE(2) on one level ×2 only: 8 %). rigid+SL's
+#: SL stage stretches one axis and shrinks another; the isotropic scalings of that result
+#: alone gained 0 on the CT slice, hence the second family of candidates. A result in a
+#: wrong optimum can gain too (an SE(2) run left 88° off: 14 %), so the check runs only
+#: when the wrong-optimum check finds nothing; it then warns of a scale all the same.
+SCALE_MARGIN = 0.05
+
+
+def _volume_preserving(groups: Sequence) -> bool:
+    """Whether every stage's group preserves volume: ``det exp(X) = exp(tr X)``, so iff the
+    generator of every coordinate (the group's ``hat`` of a unit vector) is traceless."""
+    return all(abs(np.trace(g.hat(e))) <= 1e-12 for g in groups for e in np.eye(g.dim))
+
+
+def _scaled_candidates(T: NDArray, c: NDArray) -> list[tuple[float, NDArray]]:
+    """``(s, x ↦ s L (x − c) + T c)`` for each ``s ≠ 1`` of :data:`SCALE_STEPS`, with ``L``
+    the result's linear part and, when that is not a rotation, also its nearest rotation
+    (a similarity in place of a stretch that took up part of the scale)."""
+    d = len(c)
+    M = T[:d, :d]
+    u, _, vt = np.linalg.svd(M)
+    linear = [M] + ([u @ vt] if not np.allclose(u @ vt, M, atol=1e-9) else [])
+    out = []
+    for L in linear:
+        for s in SCALE_STEPS[np.abs(np.log(SCALE_STEPS)) > 1e-12]:
+            A = np.eye(d + 1)
+            A[:d, :d] = s * L
+            A[:d, d] = T[:d, :d] @ c + T[:d, d] - s * L @ c
+            out.append((float(s), A))
+    return out
+
+
+def _scale_difference(problem: _Problem, x: list[NDArray]) -> str | None:
+    """A warning naming ``affine`` (and its text) when a volume-preserving result ``x`` is
+    clearly improved by a scale: the finest level's MI at :func:`_scaled_candidates` (about
+    the fixed image's centre of mass), the best higher than the result's by
+    :data:`SCALE_MARGIN` of it. None for groups that can scale."""
+    if not _volume_preserving(problem.groups):
+        return None
+    mi = problem.evaluator(problem.finest_factor, True)
+    T = functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
+    candidates = _scaled_candidates(T, image_moments(problem.fixed)[0])
+    values = np.array([mi(A) for _, A in candidates])
+    here, k = mi(T), int(np.nanargmax(values)) if np.isfinite(values).any() else 0
+    if not (np.isfinite(here) and values[k] > here + SCALE_MARGIN * abs(here)):
+        return None
+    names, scale = "+".join(g.name for g in problem.groups), candidates[k][0]
+    message = (f"the images differ in scale: the {names} result's MI {here:.3f} rises to "
+               f"{values[k]:.3f} nats with the fixed image scaled by {scale:.3f}, which "
+               f"{names} cannot do (it preserves volume); register with group 'affine' "
+               "(every orientation-preserving affine map) or a Sim group")
+    warnings.warn(ScaleDifferenceWarning(message, scale), stacklevel=4)
+    return message
+
+
+def _checks(problem: _Problem, x: list[NDArray]) -> str | None:
+    """:func:`register`'s ``check_optimum``: :func:`_wrong_optimum` (its reason, or None),
+    then, if that finds nothing, :func:`_scale_difference` (a warning only: the result is
+    the best map of the volume-preserving group asked for, and ``converged`` stays)."""
+    reason = _wrong_optimum(problem, x)   # a module global: a benchmark swaps in a timer
+    if reason is None:
+        _scale_difference(problem, x)
+    return reason
