@@ -123,8 +123,8 @@ def table(commands: list[dict], startups: list[float], base: list[dict],
             ("loading both files, reorienting", med["load"]),
             ("transform.tfm, history.npz", med["write_transform_history"]),
             ("moving_resampled.nii.gz (cubic, gzip level 1)", med["write_resampled"]),
-            ("overlay.png (matplotlib imported here)", med["write_overlay"]),
-            ("the rest (MI before/after, start, interpreter exit)", other)]
+            ("overlay.png (matplotlib imported here; PNG zlib level 1)", med["write_overlay"]),
+            ("the rest (the summary's MI: its set-up and two values; parser, exit)", other)]
     lines = ["| step | median s |", "| --- | ---: |"]
     lines += [f"| {name} | {value:.2f} |" for name, value in rows]
     ratio = med["wall"] / med["register"]
