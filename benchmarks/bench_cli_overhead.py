@@ -115,15 +115,19 @@ def table(commands: list[dict], startups: list[float], base: list[dict],
     med = {key: statistics.median(c[key] for c in commands) for key in commands[0]}
     ratios = [c["wall"] / c["register"] for c in commands]
     start = statistics.median(startups)
-    steps = ("load", "write_transform_history", "write_resampled", "write_overlay")
+    steps = ("load", "write_transform_history", "write_images")
     other = med["wall"] - med["register"] - start - sum(med[s] for s in steps)
     rows = [("whole command (wall, fresh process)", med["wall"]),
             ("registration (`register`, its own seconds)", med["register"]),
             ("start-up imports (`import liegeo.__main__`)", start),
             ("loading both files, reorienting", med["load"]),
             ("transform.tfm, history.npz", med["write_transform_history"]),
-            ("moving_resampled.nii.gz (cubic, gzip level 1)", med["write_resampled"]),
-            ("overlay.png (matplotlib imported here; PNG zlib level 1)", med["write_overlay"]),
+            ("moving_resampled.nii.gz and overlay.png, written at once (wall)",
+             med["write_images"]),
+            ("… moving_resampled.nii.gz alone (cubic, gzip level 1; second thread)",
+             med["write_resampled"]),
+            ("… overlay.png alone (matplotlib imported here; PNG zlib level 1)",
+             med["write_overlay"]),
             ("the rest (the summary's MI: its set-up and two values; parser, exit)", other)]
     lines = ["| step | median s |", "| --- | ---: |"]
     lines += [f"| {name} | {value:.2f} |" for name, value in rows]

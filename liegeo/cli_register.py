@@ -25,6 +25,7 @@ one line on standard error and exit status 1; usage errors exit with 2.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import contextlib
 import json
 import os
@@ -63,6 +64,12 @@ SLAB_VOXELS = 2 ** 23
 #: zlib level of overlay.png: 1 encodes the 1040×640 figure in 0.03-0.04 s against 0.08-0.16 s
 #: at PIL's default 6 (this machine, under load), the pixels the same, the file 7 % larger.
 PNG_COMPRESSION = 1
+
+#: Threads beside this one writing the outputs: one resamples MOVING and writes it while
+#: this one draws overlay.png. Warping, the spline prefilter and gzip release the GIL,
+#: matplotlib mostly holds it; on 2 idle cores both files took 0.45-0.50 s instead of
+#: 0.80-0.89 s one after the other (1.1 M voxels; under a load of 7 on 2 cores no gain).
+IMAGE_THREADS = 1
 
 #: The ``--init`` choices: :func:`liegeo.register`'s names
 #: (:data:`liegeo.registration.start.HOW`).
@@ -374,8 +381,9 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
                    coefficients: np.ndarray | None = None) -> None:
     """Every output file, into ``tmp``; ``transform.json`` last, with the seconds each
     step took (``timings``: mutated); ``coefficients``: the moving image's cubic ones
-    (the summary MI's), so the resampling does not prefilter it again (0.1-0.2 s)."""
-    from liegeo.io import save
+    (the summary MI's), so the resampling does not prefilter it again (0.1-0.2 s). The
+    resampled image is written by a second thread while this one draws the overlay
+    (:data:`IMAGE_THREADS`)."""
     from liegeo.world import RAS_TO_LPS
 
     t = time.perf_counter()
@@ -384,12 +392,15 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     result.save_itk(tmp / "transform.tfm", fixed, moving)
     result.save(tmp / "history.npz")
     t = _lap(timings, "write_transform_history", t)
-    save(fixed.with_array(_resample(moving, result.matrix, fixed, coefficients),
-                          name="moving resampled"),
-         tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
-    t = _lap(timings, "write_resampled", t)
-    _write_overlay(tmp / "overlay.png", fixed, moving, result, start, args, record)
-    _lap(timings, "write_overlay", t)
+    with concurrent.futures.ThreadPoolExecutor(IMAGE_THREADS) as pool:
+        resampled = pool.submit(
+            _write_resampled, tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3
+                                     else "moving_resampled.png"),
+            fixed, moving, result.matrix, coefficients)
+        _write_overlay(tmp / "overlay.png", fixed, moving, result, start, args, record)
+        timings["write_overlay"] = time.perf_counter() - t
+        timings["write_resampled"] = resampled.result()     # its own seconds (overlapping)
+    _lap(timings, "write_images", t)                        # both, from start to end
     record = {**record,
               "fixed": _describe(args.fixed, fixed), "moving": _describe(args.moving, moving),
               "world_matrix_lps": world.tolist(),
@@ -404,6 +415,17 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
                              "liegeo.warp, liegeo.world)",
               "timings_s": timings, "versions": _versions()}
     (tmp / "transform.json").write_text(json.dumps(record, indent=2) + "\n")
+
+
+def _write_resampled(path: pathlib.Path, fixed: Image, moving: Image, matrix: np.ndarray,
+                     coefficients: np.ndarray | None) -> float:
+    """Write ``moving`` resampled onto the fixed grid (cubic) to ``path``; return the seconds."""
+    from liegeo.io import save
+
+    t = time.perf_counter()
+    save(fixed.with_array(_resample(moving, matrix, fixed, coefficients),
+                          name="moving resampled"), path)
+    return time.perf_counter() - t
 
 
 def _lap(timings: dict, name: str, since: float) -> float:
