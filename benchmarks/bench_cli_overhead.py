@@ -122,12 +122,12 @@ def table(commands: list[dict], startups: list[float], base: list[dict],
             ("start-up imports (`import liegeo.__main__`)", start),
             ("loading both files, reorienting", med["load"]),
             ("transform.tfm, history.npz", med["write_transform_history"]),
-            ("moving_resampled.nii.gz and overlay.png, written at once (wall)",
-             med["write_images"]),
-            ("… moving_resampled.nii.gz alone (cubic, gzip level 1; second thread)",
-             med["write_resampled"]),
-            ("… overlay.png alone (matplotlib imported here; PNG zlib level 1)",
+            ("moving_resampled.nii.gz and overlay.png (wall)", med["write_images"]),
+            ("… resampling MOVING, cubic (a second thread, during the overlay)",
+             med["resample"]),
+            ("… overlay.png (matplotlib imported here; PNG zlib level 1)",
              med["write_overlay"]),
+            ("… then writing moving_resampled.nii.gz (gzip level 1)", med["write_resampled"]),
             ("the rest (the summary's MI: its set-up and two values; parser, exit)", other)]
     lines = ["| step | median s |", "| --- | ---: |"]
     lines += [f"| {name} | {value:.2f} |" for name, value in rows]

@@ -65,10 +65,12 @@ SLAB_VOXELS = 2 ** 23
 #: at PIL's default 6 (this machine, under load), the pixels the same, the file 7 % larger.
 PNG_COMPRESSION = 1
 
-#: Threads beside this one writing the outputs: one resamples MOVING and writes it while
-#: this one draws overlay.png. Warping, the spline prefilter and gzip release the GIL,
-#: matplotlib mostly holds it; on 2 idle cores both files took 0.45-0.50 s instead of
-#: 0.80-0.89 s one after the other (1.1 M voxels; under a load of 7 on 2 cores no gain).
+#: Threads beside this one while the outputs are written: one resamples MOVING while this
+#: one draws overlay.png (the warp's few large numpy and scipy calls release the GIL,
+#: matplotlib mostly holds it). Measured on 1.1 M voxels, 2 cores at a load of 3.5: the
+#: resampling, the overlay and the NIfTI 0.77-0.92 s against 1.0-1.1 s one after the
+#: other. Writing the NIfTI in that thread too made it slower than none (1.1-1.2 s): its
+#: many short steps each wait for the GIL the drawing holds.
 IMAGE_THREADS = 1
 
 #: The ``--init`` choices: :func:`liegeo.register`'s names
@@ -381,9 +383,10 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
                    coefficients: np.ndarray | None = None) -> None:
     """Every output file, into ``tmp``; ``transform.json`` last, with the seconds each
     step took (``timings``: mutated); ``coefficients``: the moving image's cubic ones
-    (the summary MI's), so the resampling does not prefilter it again (0.1-0.2 s). The
-    resampled image is written by a second thread while this one draws the overlay
-    (:data:`IMAGE_THREADS`)."""
+    (the summary MI's), so the resampling does not prefilter it again (0.1-0.2 s). A
+    second thread resamples MOVING while this one draws the overlay
+    (:data:`IMAGE_THREADS`); the resampled image is written after both."""
+    from liegeo.io import save
     from liegeo.world import RAS_TO_LPS
 
     t = time.perf_counter()
@@ -392,15 +395,17 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     result.save_itk(tmp / "transform.tfm", fixed, moving)
     result.save(tmp / "history.npz")
     t = _lap(timings, "write_transform_history", t)
+    t_images = t
     with concurrent.futures.ThreadPoolExecutor(IMAGE_THREADS) as pool:
-        resampled = pool.submit(
-            _write_resampled, tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3
-                                     else "moving_resampled.png"),
-            fixed, moving, result.matrix, coefficients)
+        resampled = pool.submit(_timed, _resample, moving, result.matrix, fixed, coefficients)
         _write_overlay(tmp / "overlay.png", fixed, moving, result, start, args, record)
-        timings["write_overlay"] = time.perf_counter() - t
-        timings["write_resampled"] = resampled.result()     # its own seconds (overlapping)
-    _lap(timings, "write_images", t)                        # both, from start to end
+        _lap(timings, "write_overlay", t)
+        array, timings["resample"] = resampled.result()     # its own seconds (overlapping)
+    t = time.perf_counter()
+    save(fixed.with_array(array, name="moving resampled"),
+         tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
+    _lap(timings, "write_resampled", t)                     # the file alone
+    _lap(timings, "write_images", t_images)                 # all three, start to end
     record = {**record,
               "fixed": _describe(args.fixed, fixed), "moving": _describe(args.moving, moving),
               "world_matrix_lps": world.tolist(),
@@ -417,15 +422,10 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     (tmp / "transform.json").write_text(json.dumps(record, indent=2) + "\n")
 
 
-def _write_resampled(path: pathlib.Path, fixed: Image, moving: Image, matrix: np.ndarray,
-                     coefficients: np.ndarray | None) -> float:
-    """Write ``moving`` resampled onto the fixed grid (cubic) to ``path``; return the seconds."""
-    from liegeo.io import save
-
+def _timed(function, *args):
+    """``function(*args)`` and the seconds it took."""
     t = time.perf_counter()
-    save(fixed.with_array(_resample(moving, matrix, fixed, coefficients),
-                          name="moving resampled"), path)
-    return time.perf_counter() - t
+    return function(*args), time.perf_counter() - t
 
 
 def _lap(timings: dict, name: str, since: float) -> float:
