@@ -25,6 +25,7 @@ one line on standard error and exit status 1; usage errors exit with 2.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import contextlib
 import json
 import os
@@ -59,6 +60,18 @@ OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz",
 #: Largest block of fixed voxels resampled or plotted at once: warping keeps
 #: about 100 bytes per voxel, so 2²³ voxels stay under 1 GB.
 SLAB_VOXELS = 2 ** 23
+
+#: zlib level of overlay.png: 1 encodes the 1040×640 figure in 0.03-0.04 s against 0.08-0.16 s
+#: at PIL's default 6 (this machine, under load), the pixels the same, the file 7 % larger.
+PNG_COMPRESSION = 1
+
+#: Threads beside this one while the outputs are written: one resamples MOVING while this
+#: one draws overlay.png (the warp's few large numpy and scipy calls release the GIL,
+#: matplotlib mostly holds it). Measured on 1.1 M voxels, 2 cores at a load of 3.5: the
+#: resampling, the overlay and the NIfTI 0.77-0.92 s against 1.0-1.1 s one after the
+#: other. Writing the NIfTI in that thread too made it slower than none (1.1-1.2 s): its
+#: many short steps each wait for the GIL the drawing holds.
+IMAGE_THREADS = 1
 
 #: The ``--init`` choices: :func:`liegeo.register`'s names
 #: (:data:`liegeo.registration.start.HOW`).
@@ -225,7 +238,7 @@ def run_pair(args: argparse.Namespace) -> tuple[str, dict]:
               "moving_axes": {"axes": list(axes), "signs": list(signs)}}
     with _staging(out) as tmp:
         _write_outputs(tmp, result, fixed, moving, args, {**record, "start": result.start},
-                       timings)
+                       timings, mi.coefficients)
         written = sorted(f.name for f in tmp.iterdir() if ".run" not in f.name)
     return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
             f"({group}, {args.method}): MI {mi_before:.3f} -> {mi_after:.3f} nats (over "
@@ -291,8 +304,10 @@ def _evaluator(fixed: Image, moving: Image, bins: int):
         raise CommandError(_one_line(err)) from err
 
 
-def _resample(moving: Image, matrix: np.ndarray, fixed: Image) -> np.ndarray:
-    """``moving ∘ matrix`` on the fixed grid (cubic), slab by slab along axis 0.
+def _resample(moving: Image, matrix: np.ndarray, fixed: Image,
+              coefficients: np.ndarray | None = None) -> np.ndarray:
+    """``moving ∘ matrix`` on the fixed grid (cubic), slab by slab along axis 0
+    (``coefficients``: the moving image's cubic ones, if already computed).
 
     Cubic, not linear although linear is 3× faster (0.21 s against 0.68 s on a
     1.1 M-voxel volume): on 3 mm voxels linear blurs the result visibly (correlation
@@ -314,7 +329,8 @@ def _resample(moving: Image, matrix: np.ndarray, fixed: Image) -> np.ndarray:
         shift = np.eye(d + 1)
         shift[0, d] = ((a + b - 1) / 2 - (n0 - 1) / 2) * fixed.spacing[0]
         slab = Image(np.zeros((b - a, *fixed.shape[1:]), np.float32), fixed.spacing)
-        out[a:b] = warp(moving, np.asarray(matrix) @ shift, order=3, reference=slab)[0].array
+        out[a:b] = warp(moving, np.asarray(matrix) @ shift, order=3, reference=slab,
+                        coefficients=coefficients)[0].array
     return out
 
 
@@ -363,9 +379,13 @@ def _staging(out: pathlib.Path):
 
 
 def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
-                   args: argparse.Namespace, record: dict, timings: dict) -> None:
+                   args: argparse.Namespace, record: dict, timings: dict,
+                   coefficients: np.ndarray | None = None) -> None:
     """Every output file, into ``tmp``; ``transform.json`` last, with the seconds each
-    step took (``timings``: mutated)."""
+    step took (``timings``: mutated); ``coefficients``: the moving image's cubic ones
+    (the summary MI's), so the resampling does not prefilter it again (0.1-0.2 s). A
+    second thread resamples MOVING while this one draws the overlay
+    (:data:`IMAGE_THREADS`); the resampled image is written after both."""
     from liegeo.io import save
     from liegeo.world import RAS_TO_LPS
 
@@ -375,11 +395,17 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     result.save_itk(tmp / "transform.tfm", fixed, moving)
     result.save(tmp / "history.npz")
     t = _lap(timings, "write_transform_history", t)
-    save(fixed.with_array(_resample(moving, result.matrix, fixed), name="moving resampled"),
+    t_images = t
+    with concurrent.futures.ThreadPoolExecutor(IMAGE_THREADS) as pool:
+        resampled = pool.submit(_timed, _resample, moving, result.matrix, fixed, coefficients)
+        _write_overlay(tmp / "overlay.png", fixed, moving, result, start, args, record)
+        _lap(timings, "write_overlay", t)
+        array, timings["resample"] = resampled.result()     # its own seconds (overlapping)
+    t = time.perf_counter()
+    save(fixed.with_array(array, name="moving resampled"),
          tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
-    t = _lap(timings, "write_resampled", t)
-    _write_overlay(tmp / "overlay.png", fixed, moving, result, start, args, record)
-    _lap(timings, "write_overlay", t)
+    _lap(timings, "write_resampled", t)                     # the file alone
+    _lap(timings, "write_images", t_images)                 # all three, start to end
     record = {**record,
               "fixed": _describe(args.fixed, fixed), "moving": _describe(args.moving, moving),
               "world_matrix_lps": world.tolist(),
@@ -394,6 +420,12 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
                              "liegeo.warp, liegeo.world)",
               "timings_s": timings, "versions": _versions()}
     (tmp / "transform.json").write_text(json.dumps(record, indent=2) + "\n")
+
+
+def _timed(function, *args):
+    """``function(*args)`` and the seconds it took."""
+    t = time.perf_counter()
+    return function(*args), time.perf_counter() - t
 
 
 def _lap(timings: dict, name: str, since: float) -> float:
@@ -420,7 +452,7 @@ def _write_overlay(path: pathlib.Path, fixed: Image, moving: Image, result, star
     fig.suptitle(f"{pathlib.Path(args.fixed).name} (fixed) vs {pathlib.Path(args.moving).name} "
                  f"(moving); MI as in the summary line (over {record['mi_measured_on']}){note}",
                  fontsize=11)
-    fig.savefig(path, dpi=80)
+    fig.savefig(path, dpi=80, pil_kwargs={"compress_level": PNG_COMPRESSION})
 
 
 def _describe(path: str, image: Image) -> dict:
