@@ -280,12 +280,11 @@ def nelder_mead(
     ftol: float = 0.0, maxiter: int | None = None, maxfev: int | None = None,
     initial_simplex: ArrayLike | None = None, adaptive: bool = False,
     callback: Callable[[IterationRecord], object] | None = None, restart: bool = False,
-    collapse_tol: float = 1e-10,
+    collapse_tol: float = 1e-10, diameter: Callable[[Array], float] | None = None,
 ) -> NelderMeadResult:
     """Minimise ``f`` over a Lie group by the geometric Nelder–Mead simplex search.
 
-    The iteration, the objective's contract and the chart mode are described in
-    the module docstring (and MATH.md §3); on ``Rn`` this is scipy's algorithm to the bit.
+    Iteration, objective and chart mode: the module docstring, MATH.md §3; on ``Rn``: scipy's.
 
     Parameters
     ----------
@@ -303,14 +302,17 @@ def nelder_mead(
         is x0 and ``exp_at(x0, h_k e_k)``. Default: every start edge has length
         :data:`DEFAULT_STEP` in the metric of the searched space.
     chart : str, optional
-        Run the classical algorithm on this chart's coordinates (the paper's
-        baseline); results are still group elements, ``xtol`` is then Euclidean.
+        Run the classical algorithm on this chart's coordinates (the paper's baseline);
+        results are still group elements, ``xtol`` is then Euclidean.
     alpha, gamma, beta, delta : float
         Reflection α > 0, expansion γ > 1, contraction 0 < β < 1, shrink
         0 < δ < 1 (scipy's ρ, χ, ψ, σ). Defaults are the paper's 1, 2, 1/2, 1/2.
     xtol, ftol : float
         Stop when the diameter ``max_i d(x_1, x_i) < xtol`` (the paper's test) or
         ``f(x_{n+1}) − f(x_1) < ftol`` (default 0: off).
+    diameter : callable, optional
+        ``diameter(E) -> float`` of the elements ``E``, shape ``(dim + 1,) + group.shape``,
+        best first, replaces ``max_i d(x_1, x_i)`` in the xtol test (both methods alike).
     maxiter, maxfev : int, optional
         Caps on iterations and on calls of f: both ``200·dim`` if neither is given
         (scipy's rule), else the other unlimited. An iteration that would exceed
@@ -330,8 +332,7 @@ def nelder_mead(
     Returns
     -------
     NelderMeadResult
-        Also after a KeyboardInterrupt (``message="interrupted"``); not
-        ``converged`` when f was never finite (``"nonfinite: ..."``).
+        Also after a KeyboardInterrupt (``"interrupted"``); not converged if f was never finite.
 
     Raises
     ------
@@ -341,8 +342,7 @@ def nelder_mead(
         A bad group, f, callback, return value of f, step, coefficient,
         tolerance, cap or chart; a degenerate start simplex.
     Exception
-        Whatever ``f`` or ``callback`` raised, with the result so far attached
-        as ``err.partial_result`` (message ``"error: ..."``).
+        Whatever ``f`` or ``callback`` raised, the result so far as ``err.partial_result``.
     """
     group = _checked_call(group, f, callback, chart)
     options = NelderMeadOptions.for_dimension(
@@ -352,7 +352,7 @@ def nelder_mead(
     space = group if chart is None else Rn(group.dim)
     vertices, offsets = _start_simplex(group, space, chart, x0, steps, initial_simplex,
                                        options.collapse_tol)
-    return _Run(f, group, space, chart, options, callback).search(vertices, offsets)
+    return _Run(f, group, space, chart, options, callback, diameter).search(vertices, offsets)
 
 
 def _checked_call(group: object, f: object, callback: object, chart: str | None) -> LieGroup:
@@ -533,8 +533,9 @@ class _Run:
     ``group.from_coords`` (coordinates in, an element out).
     """
 
-    def __init__(self, f, group, space, chart, options, callback):
+    def __init__(self, f, group, space, chart, options, callback, metric=None):
         self.f, self.group, self.chart, self.o, self.callback = f, group, chart, options, callback
+        self.metric = metric          # diameter of the elements, or None: max_i d(x_1, x_i)
         self.g = space.unchecked      # inputs were checked once, in _start_simplex
         if chart is not None:
             self.element = self._from_chart
@@ -583,8 +584,10 @@ class _Run:
         self.X, self.F = X[order], F[order]
         self.E = self.X if self.chart is None else E[order]    # the elements are the points
         self.edges = self.g.log_at(self.X[0], self.X[1:]) if edges is None else edges
-        # the exact diameter of _shape_of; the ratio exact where the collapse test needs it
-        self.diameter = float(self.g.norm(self.edges).max())
+        # the exact diameter of _shape_of (or the caller's metric of the elements); the
+        # ratio exact where the collapse test needs it
+        self.diameter = (float(self.g.norm(self.edges).max()) if self.metric is None
+                         else float(self.metric(self.E)))
         self.ratio = _collapse_ratio(self.edges, self.o.collapse_tol)
 
     def start(self, vertices):

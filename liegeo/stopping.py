@@ -1,0 +1,128 @@
+"""One stopping metric for both methods: the simplex's diameter as a displacement in mm.
+
+The geometric simplex measures its diameter in the group's metric (√2·|v| on
+SL(n), √(2|w|² + |t|²) on SE(3)), the chart simplex in plain chart
+coordinates, so one tolerance in "search units" stops the two at different
+sizes. Here the diameter is the same function of the **group elements** for
+both: the largest RMS displacement (mm), over the fixed image's foreground
+voxels, between the map of the best vertex and the map of any other vertex,
+
+    diameter = max_i sqrt( mean_x ‖(M_1 − M_i) x‖² ),   x over the foreground,
+
+with ``M_i`` the homogeneous fixed→moving matrix (mm) of vertex ``i``. For
+``D = M_1 − M_i`` and the foreground's second moment ``Σ = mean_x [x; 1][x; 1]ᵀ``
+(homogeneous, mm, :func:`foreground_moment`) the mean is ``trace(D Σ Dᵀ)``: one
+``(d+1)×(d+1)`` product per vertex, whatever the number of voxels.
+
+Coordinates are :mod:`liegeo.warp`'s physical coordinates (origin at the array centre).
+
+Example
+-------
+>>> import numpy as np
+>>> moment = foreground_moment(np.ones((3, 3), bool), (1.0, 1.0))
+>>> d = DisplacementDiameter(moment, lambda e: e)
+>>> shift = np.eye(3); shift[0, 2] = 0.5
+>>> round(d(np.stack([np.eye(3), shift, np.eye(3)])), 6)
+0.5
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def foreground_moment(mask: ArrayLike, spacing: Sequence[float]) -> NDArray[np.float64]:
+    """Second moment ``mean_x [x; 1][x; 1]ᵀ`` of the voxels of ``mask`` (mm, homogeneous).
+
+    Parameters
+    ----------
+    mask : array_like of bool, shape ``(n0, n1[, n2])``
+        The voxels over which displacements are averaged (e.g. the fixed image's
+        foreground, :func:`liegeo.initialise.foreground`).
+    spacing : sequence of float, length d
+        Voxel size (mm) per axis.
+
+    Returns
+    -------
+    ndarray, shape ``(d+1, d+1)``
+        Symmetric, positive semi-definite; the last entry is 1.
+
+    Raises
+    ------
+    ValueError
+        ``mask`` selects no voxel, or ``spacing`` does not match its dimension.
+    """
+    m = np.asarray(mask, dtype=bool)
+    if len(spacing) != m.ndim:
+        raise ValueError(f"spacing has {len(spacing)} entries for a {m.ndim}-D mask")
+    idx = np.argwhere(m)
+    if len(idx) == 0:
+        raise ValueError("the mask selects no voxel: no displacement to average")
+    x = (idx - (np.array(m.shape) - 1) / 2.0) * np.asarray(spacing, dtype=float)
+    h = np.hstack([x, np.ones((len(x), 1))])
+    return h.T @ h / len(h)
+
+
+def rms_displacement(a: ArrayLike, b: ArrayLike, moment: ArrayLike) -> NDArray[np.float64]:
+    """RMS displacement (mm) between the maps ``a`` and ``b`` over the voxels of ``moment``.
+
+    Parameters
+    ----------
+    a, b : array_like, shape ``(..., d+1, d+1)``
+        Homogeneous matrices (mm), broadcast against each other.
+    moment : array_like, shape ``(d+1, d+1)``
+        :func:`foreground_moment`.
+
+    Returns
+    -------
+    ndarray, shape ``(...)``
+        ``sqrt(trace((a − b) Σ (a − b)ᵀ))``.
+    """
+    d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+    sq = np.einsum("...ij,jk,...ik->...", d, np.asarray(moment, dtype=float), d)
+    return np.sqrt(np.maximum(sq, 0.0))
+
+
+class DisplacementDiameter:
+    """``diameter(E)``: the largest RMS displacement (mm) between vertex 1's map and another's.
+
+    Parameters
+    ----------
+    moment : array_like, shape ``(d+1, d+1)``
+        :func:`foreground_moment` of the fixed image's foreground (mm).
+    to_mm : callable
+        ``to_mm(element) -> (d+1, d+1)`` homogeneous fixed→moving matrix (mm) of a
+        group element (for registration: the element in search units, scaled).
+    left, right : array_like, shape ``(d+1, d+1)``, optional
+        Fixed factors of the whole map ``left · to_mm(e) · right`` (the other stages of a
+        pipeline); default the identity.
+
+    Notes
+    -----
+    ``(left A right − left B right) x = left (A − B) (right x)``, so ``right`` is
+    folded into the moment (``right Σ rightᵀ``) and ``left`` applied to the difference.
+    """
+
+    def __init__(self, moment: ArrayLike, to_mm: Callable[[NDArray], NDArray],
+                 left: ArrayLike | None = None, right: ArrayLike | None = None):
+        sigma = np.asarray(moment, dtype=float)
+        if sigma.ndim != 2 or sigma.shape[0] != sigma.shape[1]:
+            raise ValueError(f"moment must be a square (d+1)×(d+1) matrix, got {sigma.shape}")
+        n = len(sigma)
+        self.right = np.eye(n) if right is None else np.asarray(right, dtype=float)
+        self.left = np.eye(n) if left is None else np.asarray(left, dtype=float)
+        self.moment = self.right @ sigma @ self.right.T
+        self.to_mm = to_mm
+
+    def maps(self, elements: NDArray) -> NDArray[np.float64]:
+        """``(n, d+1, d+1)``: ``left · to_mm(e)`` of every element (``right`` is in the moment)."""
+        return np.einsum("ij,njk->nik", self.left,
+                         np.stack([self.to_mm(e) for e in elements]))
+
+    def __call__(self, elements: NDArray) -> float:
+        """The diameter (mm) of the simplex ``elements`` (best vertex first)."""
+        m = self.maps(elements)
+        return float(np.max(rms_displacement(m[1:], m[0], self.moment)))
