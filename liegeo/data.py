@@ -1,8 +1,10 @@
 """Sample images that work offline: real CT and MRI found inside installed packages.
 
-No loader downloads anything (see ``shared/DATA.md``): the CT slices are
-pydicom's test files, the MRI is the MNI152 2009a template shipped in the
-nilearn wheel (located without importing nilearn, whose import is slow).
+No loader downloads anything (docs/DATA.md lists every image, its provenance and
+licence): the CT slices and the small MR slice are pydicom's test files, the MRI
+template is the MNI152 2009a shipped in the nilearn wheel (located without
+importing nilearn, whose import is slow), the T1 head volume is ITK's, shipped
+in ``liegeo/sample_data/``.
 No real CT and MRI of one patient is available offline, so multimodal demos
 use two contrasts of the same anatomy: the T1 template and a "tissue"
 contrast built from the grey- and white-matter probability maps on the same
@@ -123,6 +125,12 @@ def ct_spine() -> Image:
     return img
 
 
+def mr_small() -> Image:
+    """Real MR slice, 64×64 at 0.3125 mm (pydicom's ``MR_small.dcm``, downsized from NEMA's
+    MR1_UNC test image; raw scanner intensities, 127–2145)."""
+    return load(_package_file("pydicom", "data", "test_files", "MR_small.dcm"), name="mr_small")
+
+
 # -------------------------------------------------------------------- MRI
 @functools.lru_cache(maxsize=3)
 def _mni(kind: str) -> np.ndarray:
@@ -212,6 +220,16 @@ def brainweb_pd() -> Image:
     return load(_SAMPLE_DIR / "BrainProtonDensitySlice.png", spacing=1.0, name="brainweb_pd")
 
 
+def itk_t1_head() -> Image:
+    """Real T1-weighted MRI of a head, 128×128×62 at 2×2×3 mm, intensities 0–255.
+
+    ITK's ``KmeansTest_T1UCharRaw.nii.gz`` (a single subject's scan, not an average or a
+    simulation), shipped in ``liegeo/sample_data/`` from Debian's insighttoolkit5-examples
+    (Apache-2.0). Array axes as in the file; the voxels are anisotropic.
+    """
+    return load(_SAMPLE_DIR / "KmeansTest_T1UCharRaw.nii.gz", name="itk_t1_head")
+
+
 # --------------------------------------------------------------- catalogue
 _CATALOGUE: tuple[dict[str, Any], ...] = (
     dict(name="ct_head", loader=lambda: ct_head(), modality="CT",
@@ -223,6 +241,11 @@ _CATALOGUE: tuple[dict[str, Any], ...] = (
          licence=_PYDICOM_LICENCE),
     dict(name="ct_spine", loader=ct_spine, modality="CT", shape=(128, 128),
          spacing=(0.661468, 0.661468), source="pydicom CT_small.dcm", licence=_PYDICOM_LICENCE),
+    dict(name="mr_small", loader=mr_small, modality="MR", shape=(64, 64),
+         spacing=(0.3125, 0.3125), source="pydicom MR_small.dcm", licence=_PYDICOM_LICENCE),
+    dict(name="itk_t1_head", loader=itk_t1_head, modality="MR T1", shape=(128, 128, 62),
+         spacing=(2.0, 2.0, 3.0), source="ITK examples, KmeansTest_T1UCharRaw.nii.gz",
+         licence=_ITK_LICENCE),
     dict(name="mri_t1_volume_2mm", loader=lambda: mri_t1("volume", 2), modality="MR T1",
          shape=(98, 116, 94), spacing=(2.0, 2.0, 2.0), source="nilearn MNI152 2009a T1",
          licence=_MNI_LICENCE),

@@ -342,7 +342,9 @@ class PeriodResult:
     converged : bool
         The simplex diameter fell below the tolerance (not a cap).
     result : NelderMeadResult
-        The run on chart coordinates.
+        The run (chart coordinates or group elements, search units).
+    to_mm : callable
+        A vertex of ``result``'s simplex → its homogeneous matrix (mm).
     """
 
     matrix: NDArray
@@ -352,6 +354,11 @@ class PeriodResult:
     mi: NDArray
     converged: bool
     result: Any = field(repr=False)
+    to_mm: Callable[[NDArray], NDArray] | None = field(default=None, repr=False)
+
+    def final_simplex_mm(self) -> list[NDArray]:
+        """The homogeneous matrices (mm) of the final simplex's vertices, best first."""
+        return [self.to_mm(v) for v in self.result.simplex]
 
 
 def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index: int = 0,
@@ -360,7 +367,8 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
                            sampling: float | int | None = None, seed: int = 0,
                            steps: float | ArrayLike | None = None, xtol_mm: float | None = None,
                            maxiter: int | None = None, histogram: str | None = None,
-                           finest_samples: str = DEFAULT_FINEST_SAMPLES) -> PeriodResult:
+                           finest_samples: str = DEFAULT_FINEST_SAMPLES,
+                           init: ArrayLike | None = None) -> PeriodResult:
     """``register(fixed, moving, group, method="local", levels=(1,))``, the chart in one period.
 
     The same objective (−MI with the same voxel sample, bins, interpolation),
@@ -379,6 +387,8 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
         :mod:`liegeo.registration`) and are refused.
     index, lower, upper : int, float, float
         The restricted chart coordinate and its domain (0, [0, 2π): SL(2)'s θ).
+    init : array_like, shape ``(d, d)`` or ``(d+1, d+1)``, optional
+        Start (default the identity); its restricted coordinate is wrapped into the domain.
     bins, order, sampling, seed, steps, xtol_mm, maxiter, histogram, finest_samples
         As in :func:`liegeo.register` at its finest level (``bins`` default its
         ``FINEST_BINS``, ``xtol_mm`` its ``XTOL_MM``, ``histogram`` its
@@ -390,15 +400,7 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
     """
     from liegeo.groups import Rn, by_name
     from liegeo.image import as_image
-    from liegeo.mutual_information import MutualInformation
-    from liegeo.registration import (
-        DEFAULT_HISTOGRAM,
-        DEFAULT_SAMPLES,
-        DEFAULT_STEP,
-        FINEST_BINS,
-        XTOL_MM,
-        rms_radius,
-    )
+    from liegeo.registration import DEFAULT_STEP, XTOL_MM, rms_radius
 
     fixed, moving = as_image(fixed), as_image(moving)
     g, d = by_name(group), fixed.ndim
@@ -406,26 +408,127 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
         raise ValueError(f"{g.name} elements have shape {g.shape}; a {d}-D image needs a "
                          f"linear group of {d}×{d} matrices here")
     start = time.perf_counter()
-    # register() seeds level `factor` with seed + factor; one level: factor 1
-    sampling = DEFAULT_SAMPLES[d] if sampling is None else sampling
-    mi = MutualInformation(fixed, moving, bins=FINEST_BINS[d] if bins is None else bins,
-                           order=order, sampling=sampling,
-                           mask=finest_mask(None, fixed, finest_samples, sampling),
-                           seed=seed + 1,
-                           histogram=DEFAULT_HISTOGRAM if histogram is None else histogram)
+    mi = _finest_mi(fixed, moving, bins, order, sampling, seed, histogram, finest_samples)
 
-    def cost(a: NDArray) -> float:
+    def embed(a: NDArray) -> NDArray:
         m = np.eye(d + 1)
         m[:d, :d] = a
-        value = mi(m)
+        return m
+
+    def cost(a: NDArray) -> float:
+        value = mi(embed(a))
         return math.inf if math.isnan(value) else -value
 
     chart = g.charts[0]
     f = principal_domain(cost, g, chart, index, lower, upper)
     xtol = (XTOL_MM if xtol_mm is None else xtol_mm) / rms_radius(fixed)
-    res = nelder_mead(f, g.to_coords(g.identity(), chart), Rn(g.dim),
-                      DEFAULT_STEP if steps is None else steps, xtol=xtol, maxiter=maxiter)
-    matrix = np.eye(d + 1)
-    matrix[:d, :d] = g.from_coords(res.x, chart)
-    return PeriodResult(matrix, res.nit, res.nfev, time.perf_counter() - start,
-                        np.array([-rec.fvals[0] for rec in res.history]), res.converged, res)
+    q0 = g.to_coords(g.identity() if init is None else np.asarray(init, float)[:d, :d], chart)
+    if math.isfinite(lower) and math.isfinite(upper):
+        q0[index] = lower + (q0[index] - lower) % (upper - lower)
+    res = nelder_mead(f, q0, Rn(g.dim), DEFAULT_STEP if steps is None else steps, xtol=xtol,
+                      maxiter=maxiter)
+    return PeriodResult(embed(g.from_coords(res.x, chart)), res.nit, res.nfev,
+                        time.perf_counter() - start,
+                        np.array([-rec.fvals[0] for rec in res.history]), res.converged, res,
+                        to_mm=lambda q: embed(g.from_coords(q, chart)))
+
+
+def _finest_mi(fixed, moving, bins, order, sampling, seed, histogram, finest_samples):
+    """The MI of register's finest level at one resolution level (its sample, bins, seed)."""
+    from liegeo.mutual_information import MutualInformation
+    from liegeo.registration import DEFAULT_HISTOGRAM, DEFAULT_SAMPLES, FINEST_BINS
+
+    d = fixed.ndim
+    # register() seeds level `factor` with seed + factor; one level: factor 1
+    sampling = DEFAULT_SAMPLES[d] if sampling is None else sampling
+    return MutualInformation(fixed, moving, bins=FINEST_BINS[d] if bins is None else bins,
+                             order=order, sampling=sampling,
+                             mask=finest_mask(None, fixed, finest_samples, sampling),
+                             seed=seed + 1,
+                             histogram=DEFAULT_HISTOGRAM if histogram is None else histogram)
+
+
+def start_simplex(group: LieGroup, x0: NDArray, steps: float | ArrayLike, *, method: str,
+                  swapped: bool = False) -> NDArray:
+    """The start simplex (group elements, ``(dim + 1,) + group.shape``) of one method.
+
+    ``method="geometric"``: ``x0`` and ``exp_at(x0, h_k e_k)`` (the group's own steps);
+    ``"local"``: ``x0`` and ``from_coords(to_coords(x0) + h_k e_k)`` (the chart's). With
+    ``swapped=True`` a method gets the *other* method's start simplex: the geometric
+    vertices mapped into the chart for the local search, the chart's mapped onto the
+    group for the geometric one.
+    """
+    h = np.broadcast_to(np.asarray(steps, dtype=float), (group.dim,))
+    chart_simplex = (method == "local") != swapped
+    if chart_simplex:
+        chart = group.charts[0]
+        q0 = group.to_coords(x0, chart)
+        return np.stack([x0] + [group.from_coords(q0 + h[k] * e, chart)
+                                for k, e in enumerate(np.eye(group.dim))])
+    return np.stack([x0] + [group.exp_at(x0, h[k] * e) for k, e in enumerate(np.eye(group.dim))])
+
+
+def register_from_simplex(fixed: Any, moving: Any, group: str, *, method: str,
+                          swapped: bool = False, init: ArrayLike | None = None,
+                          bins: int | None = None, order: int = 3,
+                          sampling: float | int | None = None, seed: int = 0,
+                          xtol_mm: float | None = None, maxiter: int | None = None,
+                          histogram: str | None = None,
+                          finest_samples: str = DEFAULT_FINEST_SAMPLES) -> PeriodResult:
+    """One-level registration whose start simplex is its own or the other method's.
+
+    The why experiment: the local search from the geometric start simplex's group
+    elements (mapped into the chart), the geometric search from the chart's start
+    simplex (mapped onto the group) — :func:`start_simplex`. Objective, sample,
+    bins, steps (register's ``DEFAULT_STEP`` in search units) and stopping rule are
+    register's finest level at one level; the diameter is :mod:`liegeo.stopping`'s
+    displacement (mm) over the fixed image's foreground, the same for both methods.
+
+    Parameters
+    ----------
+    fixed, moving : Image
+    group : str
+        A single group acting on ``fixed.ndim``-D space ("SE3", "SL2", "SL3", …).
+    method : {"geometric", "local"}
+    swapped : bool
+        Start from the other method's simplex.
+    init : array_like ``(d+1, d+1)``, optional
+        Start transform (mm); default the identity.
+    bins, order, sampling, seed, xtol_mm, maxiter, histogram, finest_samples
+        As :func:`register_in_one_period`.
+
+    Returns
+    -------
+    PeriodResult
+    """
+    from liegeo.groups import by_name
+    from liegeo.image import as_image
+    from liegeo.initialise import foreground
+    from liegeo.registration import DEFAULT_STEP, XTOL_MM, rms_radius
+    from liegeo.stopping import DisplacementDiameter, foreground_moment
+
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    fixed, moving = as_image(fixed), as_image(moving)
+    g, d, L = by_name(group), fixed.ndim, rms_radius(fixed)
+    S, S_inv = np.diag([L] * d + [1.0]), np.diag([1.0 / L] * d + [1.0])
+    t0 = time.perf_counter()
+    mi = _finest_mi(fixed, moving, bins, order, sampling, seed, histogram, finest_samples)
+
+    def to_mm(x: NDArray) -> NDArray:
+        return S @ g.matrix(x, check=False) @ S_inv
+
+    def cost(x: NDArray) -> float:
+        value = mi(to_mm(x))
+        return math.inf if math.isnan(value) else -value
+
+    start = np.eye(d + 1) if init is None else np.asarray(init, dtype=float)
+    x0 = g.from_matrix(S_inv @ start @ S)
+    simplex = start_simplex(g, x0, DEFAULT_STEP, method=method, swapped=swapped)
+    metric = DisplacementDiameter(foreground_moment(foreground(fixed), fixed.spacing), to_mm)
+    res = nelder_mead(cost, x0, g, initial_simplex=simplex, maxiter=maxiter,
+                      chart=g.charts[0] if method == "local" else None,
+                      xtol=XTOL_MM if xtol_mm is None else xtol_mm, diameter=metric)
+    return PeriodResult(to_mm(res.x), res.nit, res.nfev, time.perf_counter() - t0,
+                        np.array([-rec.fvals[0] for rec in res.history]), res.converged, res,
+                        to_mm=to_mm)

@@ -18,7 +18,8 @@ from liegeo.reproduce import figures
 from liegeo.reproduce.results import read_curves, read_rows, select
 
 #: What the command accepts: each experiment, "fig3" (= singularities), "all".
-CHOICES = ("table1", "fig1", "fig2", "fig3", "fig4", "fig5", "singularities", "sweep", "all")
+CHOICES = ("table1", "fig1", "fig2", "fig3", "fig4", "fig5", "singularities", "sweep", "why",
+           "all")
 
 #: Each convergence figure's group.
 FIGURE_GROUP = {"fig2": "SL2", "fig4": "SE3", "fig5": "SL3"}
@@ -46,6 +47,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of every draw (default 0)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("reproduce-output"),
                    help="output folder (default reproduce-output/)")
+    p.add_argument("--image", action="append", type=pathlib.Path, default=[], metavar="PATH",
+                   help="run on your own scan (anything liegeo.load reads; repeat for "
+                        "several): 2-D images replace the 2-D groups' default images, "
+                        "volumes the 3-D groups'; the image column carries the file's stem")
+    p.add_argument("--groups", nargs="+", choices=ex.TABLE1_GROUPS, default=list(ex.TABLE1_GROUPS),
+                   metavar="GROUP", help="Table I groups to run (default: SE3 SL2 SL3)")
     return p
 
 
@@ -76,10 +83,27 @@ def studies(name: str, opts: ex.RunOptions) -> list[ex.Study]:
         return [ex.table1_study(opts, groups=(FIGURE_GROUP[name],), settings=("paper",),
                                 name=name)]
     by_name = {"table1": ex.table1_study, "singularities": ex.singularities_study,
-               "fig3": ex.singularities_study, "sweep": ex.sweep_study}
+               "fig3": ex.singularities_study, "sweep": ex.sweep_study, "why": ex.why_study}
     if name == "all":
-        return [ex.table1_study(opts), ex.singularities_study(opts), ex.sweep_study(opts)]
-    return [by_name[name](opts)] if name in by_name else []
+        chosen = [ex.table1_study(opts), ex.singularities_study(opts), ex.sweep_study(opts),
+                  ex.why_study(opts)]
+    else:
+        chosen = [by_name[name](opts)] if name in by_name else []
+    return [s for s in chosen if s.specs]
+
+
+def _check_images(paths: list[pathlib.Path]) -> str | None:
+    """Why the ``--image`` files cannot be used (None: every one loads, 2-D or 3-D)."""
+    from liegeo.io import load
+
+    for path in paths:
+        try:
+            image = load(path)
+        except (OSError, ValueError) as err:
+            return f"--image {path}: {err}"
+        if image.ndim not in (2, 3):
+            return f"--image {path}: a {image.ndim}-D image; need a 2-D slice or a 3-D volume"
+    return None
 
 
 def main(args: argparse.Namespace) -> int:
@@ -89,8 +113,14 @@ def main(args: argparse.Namespace) -> int:
     if args.trials < 2:
         print("reproduce: --trials must be at least 2 (paired statistics)", file=sys.stderr)
         return 2
+    problem = _check_images(args.image)
+    if problem:
+        print(f"reproduce: {problem}", file=sys.stderr)
+        return 2
     opts = ex.RunOptions(trials=args.trials, jobs=args.jobs, backend=args.backend,
-                         scheduler=args.scheduler, fast=args.fast, seed=args.seed, out=args.out)
+                         scheduler=args.scheduler, fast=args.fast, seed=args.seed, out=args.out,
+                         groups=tuple(dict.fromkeys(args.groups)),
+                         images=tuple(str(p) for p in args.image))
     opts.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     if args.experiment in ("fig1", "all"):

@@ -45,6 +45,11 @@ STRETCH = (0.02, 0.08)
 #: Fig. 3: |θ| range (degrees) of SL(2) trials drawn *at* the seam, either sign.
 SEAM_ANGLE_DEG = (2.0, 12.0)
 
+#: Fig. 3 in the paper's reading: the start's θ is this much (degrees) below the true θ,
+#: which is itself within :data:`SEAM_ANGLE_DEG` below the seam θ = 2π: both on one side
+#: of the wall, so that a local search in one period can converge and its speed compares.
+NEAR_SEAM_START_DEG = (5.0, 10.0)
+
 #: Gimbal lock: how close (degrees) the truth's Euler pitch is to ±90°.
 GIMBAL_MARGIN_DEG = 5.0
 
@@ -119,6 +124,18 @@ def draw_sl3(rng: np.random.Generator, rotation_deg: tuple[float, float] = ROTAT
     m = rigid(rng.uniform(*rotation_deg), _unit(rng, 3), np.zeros(3))
     m[:3, :3] = m[:3, :3] @ expm(x)
     return m
+
+
+def draw_near_seam(rng: np.random.Generator) -> tuple[NDArray, NDArray]:
+    """``(truth, start)`` of an SL(2) trial in the paper's reading of Fig. 3.
+
+    The truth: θ in ``−SEAM_ANGLE_DEG`` (just below the seam 0 ≡ 2π), stretch and shear as
+    Table I. The start: a rotation by θ − :data:`NEAR_SEAM_START_DEG`, further from the wall.
+    """
+    theta = -rng.uniform(*SEAM_ANGLE_DEG)
+    a, b = _signed(rng, STRETCH, size=2)
+    start = iwasawa_2d(math.radians(theta - rng.uniform(*NEAR_SEAM_START_DEG)), 0.0, 0.0)
+    return iwasawa_2d(math.radians(theta), a, b), start
 
 
 def draw_gimbal(rng: np.random.Generator) -> tuple[NDArray, NDArray]:

@@ -8,10 +8,13 @@ run stopped early leaves every study with its first trials complete, both
 methods of a trial always together. Rows are kept in spec order, so the files
 do not depend on the backend or the number of jobs.
 
-* :func:`table1` — SE(3) and SL(3) on the MRI crop, SL(2) on the CT slice,
-  both settings, both methods (Table I; its curves give Figs. 2, 4, 5).
+* :func:`table1` — SE(3) and SL(3) on two real volumes, SL(2) on three real 2-D scans
+  (trials split over the images), three settings, both methods (Table I; its curves
+  give Figs. 2, 4, 5).
 * :func:`singularities` — SL(2) with θ at the 0 ≡ 2π seam (geometric; local as
-  register has it; local with θ kept in [0, 2π), Fig. 3), SE(3) at gimbal lock.
+  register has it; local with θ kept in [0, 2π), Fig. 3), from the identity across the
+  wall and in the paper's reading (truth and start on one side), SE(3) at gimbal lock.
+* :func:`why_study` — both methods from their own and from the other's start simplex.
 * :func:`sweep` — iterations against the misalignment: rotation 5°→90°
   (SE(3), SL(2)), SL(2) stretch.
 * :func:`injectivity` — Fig. 1 for SL(2) and SL(3) (no registration).
@@ -19,6 +22,7 @@ do not depend on the backend or the number of jobs.
 
 from __future__ import annotations
 
+import functools
 import math
 import pathlib
 from dataclasses import dataclass
@@ -28,7 +32,14 @@ import numpy as np
 from liegeo.reproduce import draws
 from liegeo.reproduce.backends import pool
 from liegeo.reproduce.results import write_curves, write_rows
-from liegeo.reproduce.trials import SETTINGS, TrialSpec, flat, run_trial
+from liegeo.reproduce.trials import (
+    DEFAULT_IMAGES,
+    SETTINGS,
+    TrialSpec,
+    flat,
+    group_ndim,
+    run_trial,
+)
 
 #: Table I's groups, in the paper's order.
 TABLE1_GROUPS = ("SE3", "SL2", "SL3")
@@ -37,9 +48,10 @@ TABLE1_GROUPS = ("SE3", "SL2", "SL3")
 SWEEP_ROTATION_DEG = (5.0, 15.0, 30.0, 45.0, 60.0, 90.0)
 SWEEP_STRETCH = (0.05, 0.1, 0.2, 0.3, 0.4)
 
-#: The sweep runs this fraction of ``--trials`` per size (at least 2): 10 per size
-#: at the default 50 keeps the whole sweep near the cost of Table I's SE(3).
-SWEEP_TRIAL_FRACTION = 1 / 5
+#: The sweep runs this fraction of ``--trials`` per size (at least 2): 20 per size at the
+#: default 50, so that each cell's comparison over the trials both methods solve has the
+#: numbers a Holm-corrected test over the cells needs.
+SWEEP_TRIAL_FRACTION = 2 / 5
 
 #: Setting of the singularity and sweep studies: the paper's (one level, so the
 #: one-period chart of Fig. 3 applies, and no coarse level hides the chart).
@@ -50,7 +62,12 @@ METHODS = ("geometric", "local")
 
 @dataclass(frozen=True)
 class RunOptions:
-    """The command line's options (see :mod:`liegeo.reproduce.cli`)."""
+    """The command line's options (see :mod:`liegeo.reproduce.cli`).
+
+    ``groups``: the Table I groups run; ``images``: the user's image files (paths), which
+    replace the default images of their dimension (:data:`~liegeo.reproduce.trials.
+    DEFAULT_IMAGES`) for every study.
+    """
 
     trials: int = 50
     jobs: int = 1
@@ -59,6 +76,52 @@ class RunOptions:
     fast: bool = False
     seed: int = 0
     out: pathlib.Path = pathlib.Path("reproduce-output")
+    groups: tuple[str, ...] = TABLE1_GROUPS
+    images: tuple[str, ...] = ()
+
+
+def image_name(path: str | pathlib.Path) -> str:
+    """The ``image`` column of a user's file: its stem (``scan.nii.gz`` → ``scan``)."""
+    name = pathlib.Path(path).name
+    for ending in (".nii.gz", ".nii", ".npy", ".png", ".tiff", ".tif", ".dcm"):
+        if name.lower().endswith(ending):
+            return name[: -len(ending)]
+    return name
+
+
+@functools.lru_cache(maxsize=16)
+def _ndim_of(path: str) -> int:
+    from liegeo.io import load
+
+    return load(path).ndim
+
+
+def images_of(opts: RunOptions, ndim: int) -> list[tuple[str, str]]:
+    """``[(name, path)]`` of the images of dimension ``ndim``: the user's files of that
+    dimension if any were given, else the defaults (path "")."""
+    mine = [(image_name(p), str(p)) for p in opts.images if _ndim_of(str(p)) == ndim]
+    return mine or [(name, "") for name in DEFAULT_IMAGES[ndim]]
+
+
+#: Each image of Table I gets at least this many trials (paired statistics per image need
+#: two), so a group runs ``max(trials, MIN_TRIALS_PER_IMAGE · images)`` trials.
+MIN_TRIALS_PER_IMAGE = 2
+
+
+def table1_trials(opts: RunOptions, group: str) -> int:
+    """Trials of ``group`` in Table I: ``opts.trials``, at least two per image."""
+    return max(opts.trials, MIN_TRIALS_PER_IMAGE * len(images_of(opts, group_ndim(group))))
+
+
+def image_of_trial(opts: RunOptions, group: str, k: int) -> tuple[str, str]:
+    """The image of trial ``k`` of ``group``: trials go round the group's images in turn."""
+    images = images_of(opts, group_ndim(group))
+    return images[k % len(images)]
+
+
+def first_image(opts: RunOptions, group: str) -> tuple[str, str]:
+    """The image of the side studies (singularities, sweep, why): the dimension's first."""
+    return images_of(opts, group_ndim(group))[0]
 
 
 #: A run is split into this many rounds (at most one per trial): after each, every
@@ -126,46 +189,65 @@ def _sample_seed(opts: RunOptions, trial: int) -> int:
     return (opts.seed * 100_003 + trial) % 2 ** 31
 
 
-def table1_specs(opts: RunOptions, groups=TABLE1_GROUPS, settings=tuple(SETTINGS),
+def table1_specs(opts: RunOptions, groups=None, settings=tuple(SETTINGS),
                  experiment: str = "table1") -> list[TrialSpec]:
-    """Table I: per group ``opts.trials`` truths, each run in every setting by both methods."""
+    """Table I: per group ``opts.trials`` truths, each run in every setting by both methods,
+    trial ``k`` on image ``k mod n_images`` (:func:`image_of_trial`)."""
     specs = []
-    for group in groups:
-        for k in range(opts.trials):
+    for group in opts.groups if groups is None else groups:
+        for k in range(table1_trials(opts, group)):
             truth = draws.draw_table1(group, draws.trial_rng(opts.seed, "table1", group, k))
+            name, path = image_of_trial(opts, group, k)
             for setting in settings:
                 specs += [TrialSpec(experiment, group, setting, m, k, flat(truth),
-                                    seed=_sample_seed(opts, k), fast=opts.fast) for m in METHODS]
+                                    seed=_sample_seed(opts, k), fast=opts.fast, image=name,
+                                    image_path=path) for m in METHODS]
     return specs
 
 
-def table1_study(opts: RunOptions, groups=TABLE1_GROUPS, settings=tuple(SETTINGS),
+def table1_study(opts: RunOptions, groups=None, settings=tuple(SETTINGS),
                  name: str = "table1") -> Study:
     """Table I (or the part of it a figure needs) as a :class:`Study` named ``name``."""
-    return Study(name, table1_specs(opts, groups, settings, name), opts.trials)
+    specs = table1_specs(opts, groups, settings, name)
+    return Study(name, specs, max((s.trial + 1 for s in specs), default=1))
 
 
-def table1(opts: RunOptions, groups=TABLE1_GROUPS, settings=tuple(SETTINGS),
+def table1(opts: RunOptions, groups=None, settings=tuple(SETTINGS),
            name: str = "table1") -> list[dict]:
     """Run Table I (or a part); write ``<name>.csv``, ``<name>_mi.npz``; return the rows."""
     return run_studies([table1_study(opts, groups, settings, name)], opts)[name]
 
 
-def singularity_specs(opts: RunOptions) -> list[TrialSpec]:
-    """SL(2) at the θ seam (three variants) and SE(3) at gimbal lock (two), ``opts.trials`` each."""
+def _seam_specs(opts: RunOptions) -> list[TrialSpec]:
+    """SL(2) at the θ seam: the wall (identity start, truth on either side) and the paper's
+    reading (truth below the seam, start further below), each by three variants."""
     specs = []
+    name, path = first_image(opts, "SL2")
     for k in range(opts.trials):
         truth = draws.draw_sl2(draws.trial_rng(opts.seed, "seam", "SL2", k),
                                angle_deg=draws.SEAM_ANGLE_DEG, signed_angle=True)
-        common = dict(experiment="singularities", group="SL2", setting=STUDY_SETTING, trial=k,
-                      truth=flat(truth), seed=_sample_seed(opts, k), fast=opts.fast)
-        specs += [TrialSpec(method=m, **common) for m in METHODS]
-        specs.append(TrialSpec(method="local", domain="one-period", **common))
+        near, start = draws.draw_near_seam(draws.trial_rng(opts.seed, "near-seam", "SL2", k))
+        for variant, t, init in (("wall", truth, None), ("near-seam", near, flat(start))):
+            common = dict(experiment="singularities", group="SL2", setting=STUDY_SETTING,
+                          trial=k, truth=flat(t), init=init, seed=_sample_seed(opts, k),
+                          fast=opts.fast, image=name, image_path=path, variant=variant)
+            specs += [TrialSpec(method=m, **common) for m in METHODS]
+            specs.append(TrialSpec(method="local", domain="one-period", **common))
+    return specs
+
+
+def singularity_specs(opts: RunOptions) -> list[TrialSpec]:
+    """SL(2) at the θ seam (:func:`_seam_specs`) and SE(3) at gimbal lock (two methods),
+    ``opts.trials`` each, on the groups of ``opts.groups``."""
+    specs = _seam_specs(opts) if "SL2" in opts.groups else []
+    if "SE3" not in opts.groups:
+        return specs
+    name, path = first_image(opts, "SE3")
     for k in range(opts.trials):
         truth, start = draws.draw_gimbal(draws.trial_rng(opts.seed, "gimbal", "SE3", k))
         specs += [TrialSpec("singularities", "SE3", STUDY_SETTING, m, k, flat(truth),
-                            init=flat(start), seed=_sample_seed(opts, k), fast=opts.fast)
-                  for m in METHODS]
+                            init=flat(start), seed=_sample_seed(opts, k), fast=opts.fast,
+                            image=name, image_path=path) for m in METHODS]
     return specs
 
 
@@ -198,13 +280,17 @@ def sweep_specs(opts: RunOptions) -> list[TrialSpec]:
             ("SL2", "stretch", stretch)]
     specs = []
     for group, kind, sizes in plan:
+        if group not in opts.groups:
+            continue
+        name, path = first_image(opts, group)
         for size in sizes:
             for k in range(n):
                 rng = draws.trial_rng(opts.seed, f"sweep-{kind}-{size}", group, k)
                 truth = _sweep_truth(kind, group, size, rng)
                 specs += [TrialSpec("sweep", group, STUDY_SETTING, m, k, flat(truth),
                                     seed=_sample_seed(opts, k), fast=opts.fast, sweep=kind,
-                                    size=float(size)) for m in METHODS]
+                                    size=float(size), image=name, image_path=path)
+                          for m in METHODS]
     return specs
 
 
@@ -221,6 +307,39 @@ def sweep_study(opts: RunOptions) -> Study:
 def sweep(opts: RunOptions) -> list[dict]:
     """Run the sweep; write ``sweep.csv``; return the rows."""
     return run_studies([sweep_study(opts)], opts)["sweep"]
+
+
+#: Groups of the why experiment (start simplex against steps): every Table I group.
+WHY_GROUPS = TABLE1_GROUPS
+
+#: The why experiment runs this fraction of ``--trials`` per group (at least 2): 20 at the
+#: default 50, four runs each (two methods, own and swapped start simplex).
+WHY_TRIAL_FRACTION = 2 / 5
+
+
+def why_trials(opts: RunOptions) -> int:
+    """Trials per group of the why experiment."""
+    return max(2, round(opts.trials * WHY_TRIAL_FRACTION))
+
+
+def why_specs(opts: RunOptions) -> list[TrialSpec]:
+    """Per group: Table I's first truths, both methods from their own and the swapped start
+    simplex (paper setting, one level, the dimension's first image)."""
+    specs = []
+    for group in [g for g in WHY_GROUPS if g in opts.groups]:
+        name, path = first_image(opts, group)
+        for k in range(why_trials(opts)):
+            truth = draws.draw_table1(group, draws.trial_rng(opts.seed, "table1", group, k))
+            specs += [TrialSpec("why", group, STUDY_SETTING, m, k, flat(truth),
+                                seed=_sample_seed(opts, k), fast=opts.fast, image=name,
+                                image_path=path, variant=v)
+                      for v in ("own-simplex", "swapped-simplex") for m in METHODS]
+    return specs
+
+
+def why_study(opts: RunOptions) -> Study:
+    """The why experiment as a :class:`Study` (no MI curves kept)."""
+    return Study("why", why_specs(opts), why_trials(opts), curves=False)
 
 
 #: Fig. 1's lines per group (full run), the paper's 2000 (SL(3): 5 s on one core).

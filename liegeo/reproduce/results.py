@@ -17,7 +17,7 @@ from liegeo.reproduce.trials import COLUMNS
 
 #: Columns read back as integers, floats and booleans (the rest stay strings).
 INTS = ("trial", "nit", "nfev")
-FLOATS = ("size", "truth_angle_deg", "seconds", "error", "start_error")
+FLOATS = ("size", "truth_angle_deg", "seconds", "error", "start_error", "final_diameter_mm")
 BOOLS = ("converged", "success")
 
 
@@ -54,9 +54,11 @@ def read_rows(path: str | pathlib.Path) -> list[dict]:
 
 
 def curve_key(row: dict) -> str:
-    """The .npz key of a row's MI curve: ``group__setting__method__domain__trial__sweep__size``."""
-    return "__".join(str(row[k]) for k in ("group", "setting", "method", "domain", "trial",
-                                             "sweep", "size"))
+    """The .npz key of a row's MI curve:
+    ``group__setting__method__domain__trial__sweep__size__variant__image``."""
+    return "__".join(str(row.get(k, "")) for k in ("group", "setting", "method", "domain",
+                                                     "trial", "sweep", "size", "variant",
+                                                     "image"))
 
 
 def write_curves(path: str | pathlib.Path, rows: Iterable[dict]) -> pathlib.Path:
