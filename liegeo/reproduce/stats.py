@@ -21,6 +21,7 @@ Example
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,3 +153,126 @@ def success_rate(successes: ArrayLike) -> tuple[float, tuple[float, float]]:
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
     return p, (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass(frozen=True)
+class Pooled:
+    """Paired comparison pooled over images: estimate and hierarchical-bootstrap interval.
+
+    Attributes
+    ----------
+    n_images, n : int
+        Images and trials (with a finite value for both methods) pooled.
+    mean_geometric, mean_local : float
+        Means over all pooled trials.
+    percent_saved_mean : float
+        ``100 · (mean_local − mean_geometric) / mean_local`` over all pooled trials.
+    ci_percent_saved : tuple of float
+        Its 95 % hierarchical-bootstrap interval (:func:`hierarchical_indices`).
+    se_percent_saved : float
+        Standard deviation of the bootstrap replicates (the estimate's standard error).
+    """
+
+    n_images: int
+    n: int
+    mean_geometric: float
+    mean_local: float
+    percent_saved_mean: float
+    ci_percent_saved: tuple[float, float]
+    se_percent_saved: float
+
+
+def hierarchical_indices(sizes: Sequence[int], n_boot: int = N_BOOTSTRAP,
+                         seed: int = 0) -> list[list[tuple[int, NDArray[np.intp]]]]:
+    """Two-stage resamples: images with replacement, then trials within each drawn image.
+
+    Parameters
+    ----------
+    sizes : sequence of int
+        Trials per image.
+    n_boot : int
+    seed : int
+
+    Returns
+    -------
+    list
+        ``n_boot`` resamples, each a list of ``(image index, trial indices)`` of the
+        images drawn (as many as there are images), each with as many trials as it has.
+    """
+    if len(sizes) < 1 or min(sizes) < 1:
+        raise ValueError(f"need at least one image with at least one trial, got {list(sizes)}")
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n_boot):
+        images = rng.integers(0, len(sizes), size=len(sizes))
+        out.append([(int(i), rng.integers(0, sizes[i], size=sizes[i])) for i in images])
+    return out
+
+
+def pooled(by_image: dict[str, tuple[ArrayLike, ArrayLike]], n_boot: int = N_BOOTSTRAP,
+           seed: int = 0) -> Pooled:
+    """Percent saved pooled over images, its interval from a hierarchical bootstrap.
+
+    The images are a sample of the scans a reader might register, and trials a
+    sample within each: each replicate draws as many images as there are, with
+    replacement, then each drawn image's trials with replacement
+    (:func:`hierarchical_indices`), and takes the percent saved of the pooled means.
+    An image-to-image spread widens the interval; a single image reduces it to
+    :func:`paired`'s trial bootstrap.
+
+    Parameters
+    ----------
+    by_image : dict
+        Image name → ``(geometric, local)`` values per trial, paired by index.
+    n_boot, seed : int
+    """
+    pairs = []
+    for g, loc in by_image.values():
+        g, loc = np.asarray(g, dtype=float), np.asarray(loc, dtype=float)
+        keep = np.isfinite(g) & np.isfinite(loc)
+        if keep.any():
+            pairs.append((g[keep], loc[keep]))
+    if not pairs:
+        raise ValueError("no image has a trial with a finite value for both methods")
+    sums = np.array([[g.sum(), loc.sum(), len(g)] for g, loc in pairs])
+    sg, sl, n = sums.sum(axis=0)
+    reps = np.empty(n_boot)
+    for b, draw in enumerate(hierarchical_indices([len(g) for g, _ in pairs], n_boot, seed)):
+        tg = sum(pairs[i][0][idx].sum() for i, idx in draw)
+        tl = sum(pairs[i][1][idx].sum() for i, idx in draw)
+        reps[b] = 100 * (tl - tg) / tl if tl else math.nan
+    reps = reps[np.isfinite(reps)]
+    return Pooled(n_images=len(pairs), n=int(n), mean_geometric=float(sg / n),
+                  mean_local=float(sl / n),
+                  percent_saved_mean=float(100 * (sl - sg) / sl) if sl else math.nan,
+                  ci_percent_saved=percentile_interval(reps) if len(reps) else (math.nan,) * 2,
+                  se_percent_saved=float(np.std(reps, ddof=1)) if len(reps) > 1 else math.nan)
+
+
+#: Power at which the smallest resolvable saving is stated.
+POWER = 0.8
+
+
+def smallest_resolvable(se: float, confidence: float = CONFIDENCE, power: float = POWER) -> float:
+    """The smallest true saving (same unit as ``se``) resolved with probability ``power``.
+
+    For an estimate with standard error ``se`` and a two-sided test at level
+    ``1 − confidence``: ``(z_{1−α/2} + z_{power}) · se`` (normal approximation;
+    2.80·se at 95 % and 80 %).
+    """
+    from scipy.stats import norm
+
+    return float((norm.ppf(1 - (1 - confidence) / 2) + norm.ppf(power)) * se)
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (family-wise error over the tests), in input order."""
+    p = np.asarray(p_values, dtype=float)
+    order = np.argsort(p)
+    m = len(p)
+    adjusted = np.empty(m)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        adjusted[i] = running
+    return adjusted.tolist()
