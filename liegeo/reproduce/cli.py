@@ -64,7 +64,8 @@ def draw(name: str, opts: ex.RunOptions) -> None:
             source = "table1" if name == "table1" else name
             if name not in ("table1", fig):
                 continue
-            rows = select(read_rows(out / f"{source}.csv"), group=group, setting="paper")
+            rows = figures.first_image(select(read_rows(out / f"{source}.csv"), group=group,
+                                              setting="paper"))
             if rows:
                 figures.convergence(rows, read_curves(out / f"{source}_mi.npz", rows), group,
                                     out / f"{fig}.png")

@@ -1,35 +1,30 @@
-"""The "verdicts and why" of the write-up, computed from the rows (no number typed by hand).
-
-Each paragraph states what the intervals say and then the mechanism that the
-rows themselves support (cost per evaluation, success at the seam, the
-settings); where a cause is only a hypothesis it says so.
+"""The "verdicts and why" of the write-up: decisions from :mod:`~liegeo.reproduce.verdicts`,
+words from ``phrases.toml`` (:func:`~liegeo.reproduce.phrases.say`); no sentence is built here
+beyond joining lists.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from liegeo.reproduce import report
+from liegeo.reproduce import stats, verdicts
+from liegeo.reproduce.phrases import say
 from liegeo.reproduce.results import pair_by_trial, select
-
-#: A geometric evaluation (with its share of the step) counts as dearer above this ratio.
-COST_MARGIN = 1.05
-
-#: A difference counts as resolved when its 95 % interval excludes 0 *and* the Wilcoxon
-#: signed-rank test agrees at this level (the two can disagree on few trials).
-ALPHA = 0.05
-
-
-def _sign(paired) -> int:
-    """+1 / −1 when the percent saved is resolved above / below 0, else 0."""
-    lo, hi = paired.ci_percent_saved
-    if paired.wilcoxon_p >= ALPHA:
-        return 0
-    return 1 if lo > 0 else (-1 if hi < 0 else 0)
 
 
 def _list(items: list[str]) -> str:
-    return ", ".join(items) if items else "none"
+    return ", ".join(items) if items else say("table1.none")
+
+
+def _p(p: float) -> str:
+    return "–" if math.isnan(p) else (f"{p:.2g}" if p >= 1e-4 else "<1e-4")
+
+
+def _ci(p, fmt: str = "+.1f") -> str:
+    lo, hi = p.ci_percent_saved
+    return f"{p.percent_saved_mean:{fmt}} % [{lo:{fmt}}, {hi:{fmt}}]"
 
 
 def chart_distortion(group: str, eps: float = 1e-6) -> np.ndarray:
@@ -48,214 +43,190 @@ def chart_distortion(group: str, eps: float = 1e-6) -> np.ndarray:
     return np.linalg.svd(d, compute_uv=False)
 
 
-def _distortion_words() -> str:
-    words = []
-    for group in report.PAPER_TABLE1:
-        sv = chart_distortion(group)
-        words.append(f"{group} {sv.min():.3f}–{sv.max():.3f}")
-    return "; ".join(words)
+def verdict_words(v: verdicts.CellVerdict) -> str:
+    """A cell's verdict, in the template's words."""
+    return say(f"verdict.{v.key}")
+
+
+def cell_bullet(v: verdicts.CellVerdict) -> str:
+    """One Table I cell: pooled, per image, the paper's number, the resolvable saving."""
+    lo, hi = v.pooled.ci_percent_saved
+    per = "; ".join(say("table1.per_image", image=im.image, saved=im.paired.percent_saved_mean,
+                        lo=im.paired.ci_percent_saved[0], hi=im.paired.ci_percent_saved[1],
+                        verdict=say(f"verdict.{verdicts.SIGN_KEY[im.sign]}"))
+                    for im in v.images)
+    paper_words = say("verdict.paper_inside" if v.paper_inside else "verdict.paper_outside",
+                      paper=v.paper)
+    return say("table1.cell", group=v.group, setting=v.setting, n_images=v.pooled.n_images,
+               n=v.pooled.n, saved=v.pooled.percent_saved_mean, lo=lo, hi=hi,
+               verdict=verdict_words(v), paper_words=paper_words, per_image=per,
+               resolvable=v.resolvable, paper=v.paper)
 
 
 def iterations_paragraph(rows: list[dict]) -> str:
-    """Where the iteration saving of Table I is resolved, reversed or not resolved."""
-    groups = {1: [], -1: [], 0: []}
-    for group in report.PAPER_TABLE1:
-        for setting in ("paper", "ours"):
-            st = report.table1_stats(rows, group, setting)
-            if st:
-                s = st["nit"]
-                groups[_sign(s)].append(
-                    f"{group}/{setting} ({s.percent_saved_mean:+.1f} %)")
-    return ("**Iterations away from singularities (Table I).** The geometric method needs "
-            f"significantly fewer iterations in: {_list(groups[1])}; significantly more in: "
-            f"{_list(groups[-1])}; no difference resolved in: {_list(groups[0])}. "
-            "(Resolved: the 95 % bootstrap interval of the percent saved excludes 0 and the "
-            "Wilcoxon p-value is below 0.05; the paper: 8.6 / 16.9 / 14.1 %.)"
-            + chart_paragraph(rows))
-
-
-#: A chart counts as distorted at the identity when its singular values spread beyond this.
-DISTORTED = 1.01
-
-
-def chart_paragraph(rows: list[dict]) -> str:
-    """What the chart's distortion at the identity does and does not explain (paper setting)."""
-    sign, distorted = {}, {}
-    for group in report.PAPER_TABLE1:
-        st = report.table1_stats(rows, group, "paper")
-        if st:
-            sign[group] = _sign(st["nit"])
-            sv = chart_distortion(group)
-            distorted[group] = sv.max() / sv.min() > DISTORTED
-    saves = [g for g in sign if sign[g] > 0]
-    flat_costs = [g for g in sign if sign[g] < 0 and not distorted[g]]
-    distorted_no_gain = [g for g in sign if distorted[g] and sign[g] <= 0]
-    text = (" The singular values of each chart's differential at the identity, in the "
-            "group's exponential coordinates, are " + _distortion_words() + ": Euler angles "
-            "agree with the group's coordinates to first order, the Iwasawa charts shear and "
-            "stretch the start simplex from the first step. In the paper setting the "
-            f"geometric method saves iterations in: {_list(saves)}.")
-    if distorted_no_gain:
-        text += (f" The distortion alone does not predict that: {_list(distorted_no_gain)} "
-                 "has the same kind of chart and no saving.")
-    if flat_costs:
-        text += (f" Where the chart is isometric at the identity ({_list(flat_costs)}) the "
-                 "geometric method needed *more* iterations: its extrinsic-mean centroid and "
-                 "geodesic trial points differ from the chart's straight lines only at second "
-                 "order, yet over a hundred iterations such differences change the count; these "
-                 "runs show the size of the effect, not its cause.")
+    """Where the pooled iteration saving is resolved, reversed, not resolved, image-dependent."""
+    keys: dict[str, list[str]] = {"saves": [], "costs": [], "not_resolved": [],
+                                  "depends_on_image": []}
+    for v in verdicts.table1_verdicts(rows):
+        keys[v.key].append(f"{v.group}/{v.setting} ({v.pooled.percent_saved_mean:+.1f} %)")
+    text = say("table1.overview", saves=_list(keys["saves"]), costs=_list(keys["costs"]),
+               not_resolved=_list(keys["not_resolved"]), depends=_list(keys["depends_on_image"]),
+               rules=say("rules.resolved"))
+    if keys["depends_on_image"]:
+        text += " " + say("table1.depends_detail", cells=_list(keys["depends_on_image"]))
     return text
 
 
+def diameter_paragraph(rows: list[dict]) -> str:
+    """The one stopping rule at work: median final diameters of the two methods."""
+    words = []
+    for group in verdicts.PAPER_TABLE1:
+        for setting in verdicts.SETTING_ORDER:
+            if select(rows, group=group, setting=setting):
+                ratio = verdicts.diameter_ratio(rows, group, setting)
+                words.append(f"{group}/{setting} {ratio:.2f}")
+    return say("table1.diameter", ratios=_list(words)) if words else ""
+
+
+def power_paragraph(rows: list[dict]) -> str:
+    """The smallest pooled saving resolvable at 80 % power, beside the paper's saving."""
+    words = [f"{v.group}/{v.setting} {v.resolvable:.1f} (paper {v.paper})"
+             for v in verdicts.table1_verdicts(rows)]
+    return say("power.paragraph", words=_list(words)) if words else ""
+
+
 def cost_paragraph(rows: list[dict]) -> str:
-    """Time follows evaluations × cost per evaluation: measured per method and group."""
-    parts, time_words, ratios = [], [], {}
-    for group, paper in report.PAPER_TABLE1.items():
-        part = select(rows, group=group, setting="paper")
-        if not part:
+    """Time saved (pooled) and the seconds per evaluation of each method, paper setting."""
+    words, per_eval = [], []
+    for group in verdicts.PAPER_TABLE1:
+        v = verdicts.cell_verdict(rows, group, "paper", "seconds")
+        if v is None:
             continue
+        lo, hi = v.pooled.ci_percent_saved
+        words.append(f"{group} {v.pooled.percent_saved_mean:+.1f} % [{lo:+.1f}, {hi:+.1f}] "
+                     f"(paper {v.paper:+.1f} %)")
+        part = select(rows, group=group, setting="paper")
         per = {m: float(np.median([r["seconds"] / r["nfev"] for r in select(part, method=m)]))
                for m in ("geometric", "local")}
-        parts.append(f"{group} {1e3 * per['geometric']:.2f} vs {1e3 * per['local']:.2f} ms")
-        ratios[group] = per["geometric"] / per["local"]
-        st = report.table1_stats(rows, group, "paper")["seconds"]
-        time_words.append(f"{group} {report.saved_with_ci(st, '+.1f')} "
-                          f"(paper {paper['seconds']:+.1f} %)")
-    if not parts:
+        per_eval.append(f"{group} {1e3 * per['geometric']:.2f} vs {1e3 * per['local']:.2f} ms")
+    if not words:
         return ""
-    return ("**Time.** Time saved, paper setting: " + "; ".join(time_words) + ". Seconds per "
-            "MI evaluation, including the simplex step that produced it (median over runs, "
-            "geometric vs local): " + "; ".join(parts) + ". " + _cost_reading(ratios))
-
-
-def _cost_reading(ratios: dict[str, float]) -> str:
-    dear = [g for g, r in ratios.items() if r > COST_MARGIN]
-    head = ("A geometric step adds exp/log, the extrinsic mean and a projection to every "
-            "trial point. ")
-    if dear:
-        return (head + f"Here that overhead shows in {_list(dear)} (more than "
-                f"{100 * (COST_MARGIN - 1):.0f} % dearer per evaluation): with a sampled MI "
-                "(2¹⁴–2¹⁵ voxels) an evaluation is cheap enough for it to matter, so a saving "
-                "in iterations becomes a smaller saving — or a loss — in seconds. See "
-                "docs/PERFORMANCE.md for what a step costs.")
-    return (head + "Here it is within a few percent of an evaluation's cost in every group, so "
-            "time follows the number of evaluations; the time intervals are wide because "
-            "wall-clock time on a shared machine is noisy.")
+    return say("time.paragraph", words="; ".join(words), per_eval="; ".join(per_eval))
 
 
 def settings_paragraph(rows: list[dict]) -> str:
-    """Does the verdict on iterations change between the paper's setting and ours?"""
-    changed = []
-    for group in report.PAPER_TABLE1:
-        signs = {}
-        for setting in ("paper", "ours"):
-            st = report.table1_stats(rows, group, setting)
-            if st:
-                signs[setting] = _sign(st["nit"])
-        if len(signs) == 2 and signs["paper"] != signs["ours"]:
-            changed.append(group)
-    if not changed:
-        return ("**The two settings.** The iteration verdict is the same with one cubic level "
-                "and plain bins (paper) and with our pyramid and the Parzen-window MI, in "
-                "every group.")
-    from liegeo.registration import FINE_STEP
+    """Does the pooled iteration verdict change between the settings?"""
+    from liegeo.reproduce.trials import DEFAULT_IMAGES, LONG_XTOL_MM
 
-    return ("**The two settings.** The iteration verdict differs between one cubic level "
-            f"with plain bins (paper) and our pyramid with the Parzen-window MI for: "
-            f"{_list(changed)}. The pyramid adds a coarse, linearly interpolated level and "
-            f"restarts the fine level's simplex from the coarse answer with {FINE_STEP / 2:g} "
-            "of the coarse level's step; the Parzen window smooths the objective. Each changes "
-            "the search's path, and these runs do not tell which one moves the verdict.")
+    same, changed = [], []
+    for group in verdicts.PAPER_TABLE1:
+        keys = {v.key for v in verdicts.table1_verdicts(select(rows, group=group))}
+        if keys:
+            (same if len(keys) == 1 else changed).append(group)
+    text = say("settings.same", same=_list(same), changed=_list(changed))
+    image = DEFAULT_IMAGES[2][0]
+    long = select(rows, group="SL2", setting="long", image=image)
+    if long:
+        nit = {m: float(np.median([r["nit"] for r in select(long, method=m)]))
+               for m in ("geometric", "local")}
+        text += "\n\n" + say("settings.long", long_xtol=LONG_XTOL_MM, image=image,
+                             nit_local=nit["local"], nit_geo=nit["geometric"])
+    return text
+
+
+def why_paragraph(rows: list[dict]) -> str:
+    """The why experiment: per group, which the saving follows."""
+    found = {g: verdicts.why_verdict(rows, g) for g in verdicts.PAPER_TABLE1}
+    found = {g: v for g, v in found.items() if v is not None}
+    if not found:
+        return ""
+    lines = [say("why.intro", n=min(v.own.n for v in found.values()))]
+    for group, v in found.items():
+        lines.append(say("why.row", group=group, own=_ci(v.own), steps_geo=_ci(v.steps[0]),
+                         steps_chart=_ci(v.steps[1]), simplex_geo=_ci(v.simplex[0]),
+                         simplex_loc=_ci(v.simplex[1]), verdict=say(f"why.{v.key}")))
+    if "SL2" in found and "SL3" in found:
+        sv = {g: chart_distortion(g) for g in ("SL2", "SL3")}
+        lines.append(say("why.contrast", sl2_sv=f"{sv['SL2'].min():.3f}–{sv['SL2'].max():.3f}",
+                         sl3_sv=f"{sv['SL3'].min():.3f}–{sv['SL3'].max():.3f}",
+                         sl2=say(f"why.{found['SL2'].key}"), sl3=say(f"why.{found['SL3'].key}")))
+    return "\n".join(lines)
+
+
+def _rate(rows: list[dict]) -> float:
+    return 100 * float(np.mean([r["success"] for r in rows])) if rows else math.nan
 
 
 def seam_paragraph(rows: list[dict]) -> str:
-    """Fig. 3: what happens when the true θ is across the seam of a one-period chart."""
-    seam = [r for r in select(rows, group="SL2") if r["truth_angle_deg"] < 0]
-    if not seam:
-        return ""
-    rate = {}
-    for m, dom in (("geometric", "unbounded"), ("local", "unbounded"), ("local", "one-period")):
-        chosen = select(seam, method=m, domain=dom)
-        rate[(m, dom)] = 100 * float(np.mean([r["success"] for r in chosen])) if chosen else 0
-    g, loc = pair_by_trial(select(seam, method="geometric"),
-                           select(seam, method="local", domain="unbounded"), "nit")
-    n = len(select(seam, method="geometric"))
-    return ("**Fig. 3, the θ seam.** With the true θ just below 0 ≡ 2π and the start at "
-            f"θ = 0 (n = {n} trials), success: geometric "
-            f"{rate[('geometric', 'unbounded')]:.0f} %, local with "
-            f"θ unbounded {rate[('local', 'unbounded')]:.0f} %, local with θ kept in [0, 2π) "
-            f"{rate[('local', 'one-period')]:.0f} %. A chart kept in one period cannot step "
-            "from θ = 0 to θ = −ε: the optimum is at the far end of its interval, so the local "
-            "search stops against the wall instead of converging slowly — a failure, not the "
-            "paper's \"86 % slower\". An unbounded θ (register's chart: a covering of the "
-            f"circle) has no seam at all: mean iterations {g.mean():.1f} (geometric) vs "
-            f"{loc.mean():.1f} (local, unbounded). The singularity is a property of the chart "
-            "one chooses; the geometric method does not need that choice.")
+    """Fig. 3: the wall (fails by construction) and the paper's reading (near the seam)."""
+    from liegeo.reproduce.draws import NEAR_SEAM_START_DEG
+
+    seam = select(rows, group="SL2")
+    variants = {"geo": ("geometric", "unbounded"), "unb": ("local", "unbounded"),
+                "one": ("local", "one-period")}
+    parts = []
+    wall = [r for r in select(seam, variant="wall") if r["truth_angle_deg"] < 0]
+    if wall:
+        rates = {k: _rate(select(wall, method=m, domain=d)) for k, (m, d) in variants.items()}
+        parts.append(say("seam.wall", n=len(select(wall, method="geometric")), **rates))
+    near = select(seam, variant="near-seam")
+    if near:
+        runs = {k: select(near, method=m, domain=d) for k, (m, d) in variants.items()}
+        rates = {k: _rate(v) for k, v in runs.items()}
+        ok = set.intersection(*({r["trial"] for r in v if r["success"]} for v in runs.values()))
+        nit = {k: [r for r in v if r["trial"] in ok] for k, v in runs.items()}
+        g, one = pair_by_trial(nit["geo"], nit["one"], "nit")
+        _, unb = pair_by_trial(nit["geo"], nit["unb"], "nit")
+        if len(g):
+            parts.append(say("seam.reading", start=f"{NEAR_SEAM_START_DEG[0]:g}–"
+                             f"{NEAR_SEAM_START_DEG[1]:g}°", n=len(runs["geo"]), both=len(g),
+                             nit_geo=g.mean(), nit_one=one.mean(), nit_unb=unb.mean(),
+                             more_one=100 * (one.mean() - g.mean()) / g.mean(),
+                             more_unb=100 * (unb.mean() - g.mean()) / g.mean(),
+                             p_one=_p(stats.wilcoxon_p(g, one)), **rates))
+    if parts:
+        parts.append(say("seam.covering"))
+    return "\n\n".join(parts)
 
 
-def _success(rows: list[dict]) -> str:
-    return f"{100 * float(np.mean([r['success'] for r in rows])):.0f} %" if rows else "–"
+def _rates_at(rows: list[dict]) -> str:
+    return " / ".join(f"{100 * p:.0f} %" for p, _ in verdicts.success_at(rows).values())
 
 
-def gimbal_paragraph(rows: list[dict], table1_rows: list[dict]) -> str:
-    """Gimbal lock: success and iterations of both methods, against Table I's SE(3)."""
+def _quartiles(rows: list[dict]) -> str:
+    q = np.percentile([r["error"] for r in rows], [25, 50, 75])
+    return " / ".join(f"{x:.3g}" for x in q)
+
+
+def gimbal_paragraph(rows: list[dict]) -> str:
+    """Gimbal lock: success at several error thresholds and the error quartiles of both."""
     gimbal = select(rows, group="SE3")
     if not gimbal:
         return ""
     geo, loc = select(gimbal, method="geometric"), select(gimbal, method="local")
-    away = select(table1_rows, group="SE3", setting="paper")
-    both = [t for t in {r["trial"] for r in geo}
-            if select(geo, trial=t)[0]["success"] and select(loc, trial=t)
-            and select(loc, trial=t)[0]["success"]]
-    g, lc = pair_by_trial([r for r in geo if r["trial"] in both],
-                          [r for r in loc if r["trial"] in both], "nit")
-    text = ("**Gimbal lock.** With the true pitch within 5° of ±90° and the start a few degrees "
-            f"away, success: geometric {_success(geo)}, local (Euler z-y-x) {_success(loc)} "
-            f"(n = {len(geo)}); away from the lock (Table I, SE(3), paper setting): "
-            f"{_success(select(away, method='geometric'))} and "
-            f"{_success(select(away, method='local'))}.")
-    if len(g):
-        text += (f" On the {len(g)} trials both solved, mean iterations {g.mean():.1f} "
-                 f"(geometric) vs {lc.mean():.1f} (local).")
-    return text + (" Near the lock yaw and roll turn about nearly one axis: the Euler simplex "
-                   "is almost flat on SO(3) in one direction, which can stop it before the "
-                   "optimum. The geometric simplex does not see the chart.")
+    ok = {r["trial"] for r in geo if r["success"]} & {r["trial"] for r in loc if r["success"]}
+    g, lc = pair_by_trial([r for r in geo if r["trial"] in ok],
+                          [r for r in loc if r["trial"] in ok], "nit")
+    return say("gimbal.paragraph", n=len(geo), geo=_rates_at(geo), loc=_rates_at(loc),
+               geo_q=_quartiles(geo), loc_q=_quartiles(loc), both=len(g),
+               nit_geo=g.mean() if len(g) else math.nan,
+               nit_loc=lc.mean() if len(lc) else math.nan)
 
 
 def sweep_paragraph(rows: list[dict]) -> str:
-    """Where success falls off, and whether any size resolves a saving."""
-    parts = []
-    for group, kind in (("SE3", "rotation"), ("SL2", "rotation"), ("SL2", "stretch")):
-        cell = select(rows, group=group, sweep=kind)
-        if not cell:
-            continue
-        sizes = sorted({r["size"] for r in cell})
-        ok = {m: [s for s in sizes if np.mean([r["success"] for r in
-                                              select(cell, size=s, method=m)]) >= 0.5]
-              for m in ("geometric", "local")}
-        resolved = []
-        for size in sizes:
-            st = stats_for(cell, size)
-            if _sign(st):
-                resolved.append(f"{size:g} ({st.percent_saved_mean:+.0f} %)")
-        parts.append(f"{group} {kind}: at least half the trials succeed up to "
-                     f"{max(ok['geometric'], default=float('nan')):g} (geometric) and "
-                     f"{max(ok['local'], default=float('nan')):g} (local); a saving or loss "
-                     f"in iterations is resolved at: {_list(resolved)}")
-    if not parts:
+    """The sweep's resolved cells (both-succeed trials, Holm-corrected)."""
+    cells = verdicts.sweep_cells(rows)
+    if not cells:
         return ""
-    return ("**Sweep.** " + "; ".join(parts) + ". Past the capture range of a registration "
-            "started at the identity both methods stop in a wrong maximum of MI, and their "
-            "iteration counts no longer compare like with like (see the success panels).")
-
-
-def stats_for(cell: list[dict], size: float):
-    """Paired iteration statistics of one sweep size."""
-    from liegeo.reproduce import stats
-
-    g, lc = pair_by_trial(select(cell, size=size, method="geometric"),
-                          select(cell, size=size, method="local"), "nit")
-    return stats.paired(g, lc)
+    by = {k: [say("sweep.cell", group=c.group, kind=c.kind, size=c.size,
+                  saved=c.paired.percent_saved_mean) if c.paired else
+              say("sweep.cell_plain", group=c.group, kind=c.kind, size=c.size)
+              for c in cells if c.key == k]
+          for k in ("saves", "costs", "both_fail", "too_few")}
+    return say("sweep.paragraph", n=max(c.n for c in cells),
+               cells=sum(c.paired is not None for c in cells), saves=_list(by["saves"]),
+               costs=_list(by["costs"]), both_fail=_list(by["both_fail"]),
+               too_few=_list(by["too_few"]), min_both=verdicts.MIN_BOTH)
 
 
 def discussion(done: dict[str, list[dict]]) -> str:
@@ -263,15 +234,13 @@ def discussion(done: dict[str, list[dict]]) -> str:
     parts = []
     if "table1" in done:
         rows = done["table1"]
-        parts += [iterations_paragraph(rows), cost_paragraph(rows), settings_paragraph(rows)]
+        parts += [iterations_paragraph(rows), diameter_paragraph(rows), power_paragraph(rows),
+                  cost_paragraph(rows), settings_paragraph(rows)]
+    if "why" in done:
+        parts.append(why_paragraph(done["why"]))
     if "singularities" in done:
-        parts.append(seam_paragraph(done["singularities"]))
-        parts.append(gimbal_paragraph(done["singularities"], done.get("table1", [])))
+        parts += [seam_paragraph(done["singularities"]), gimbal_paragraph(done["singularities"])]
     if "sweep" in done:
         parts.append(sweep_paragraph(done["sweep"]))
-    parts.append("**What the paper does not say**, so that we had to choose (and a different "
-                 "choice could move the numbers): its stopping ε, start simplex and step "
-                 "sizes, the ranges its 50 transforms were drawn from, whether MI used all "
-                 "voxels, and how time was measured. Our choices are listed under "
-                 "*Conditions*; every one is the same for both methods.")
+    parts.append(say("doc.not_said"))
     return "\n\n".join(p for p in parts if p)

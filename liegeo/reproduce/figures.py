@@ -52,6 +52,11 @@ def padded(curves: Sequence[np.ndarray]) -> np.ndarray:
     return np.array([np.concatenate([c, np.full(n - len(c), c[-1])]) for c in curves])
 
 
+def first_image(rows: Sequence[dict]) -> list[dict]:
+    """The rows of the first image that appears in ``rows`` (a convergence figure's image)."""
+    return select(rows, image=rows[0]["image"]) if rows else []
+
+
 def representative_trial(rows: Sequence[dict]) -> int:
     """The trial whose two iteration counts are jointly nearest their medians (rank distance)."""
     trials = sorted({r["trial"] for r in rows})

@@ -11,12 +11,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from liegeo.reproduce import stats
+from liegeo.reproduce import stats, verdicts
 from liegeo.reproduce.results import pair_by_trial, pairs, select
 
 #: Table I of the paper: percent saved by the geometric method (time, iterations).
-PAPER_TABLE1 = {"SE3": {"seconds": 4.5, "nit": 8.6}, "SL2": {"seconds": 16.4, "nit": 16.9},
-                "SL3": {"seconds": 19.6, "nit": 14.1}}
+PAPER_TABLE1 = verdicts.PAPER_TABLE1
 
 #: Fig. 3 of the paper: the local method needed 86 % more iterations at the seam.
 PAPER_SEAM_MORE = 86.0
@@ -50,40 +49,67 @@ def _rate(rows: Sequence[dict]) -> str:
 
 
 def table1_stats(rows: Sequence[dict], group: str, setting: str) -> dict:
-    """Paired statistics (:class:`~liegeo.reproduce.stats.Paired`) per quantity of one cell."""
+    """Paired statistics (:class:`~liegeo.reproduce.stats.Paired`) per quantity of one cell,
+    all its images' trials together (the per-image and pooled views: :func:`table1_markdown`)."""
     return {q: stats.paired(*pairs(rows, q, group=group, setting=setting))
             for q in QUANTITIES if select(rows, group=group, setting=setting)}
 
 
-def table1_markdown(rows: Sequence[dict]) -> str:
-    """Table I: per group and setting, means, medians, % saved [95 % CI], Wilcoxon p, success."""
-    head = ("| group | setting | n | quantity | mean geo | mean local | median geo | median local "
-            "| saved % (mean) [95 % CI] | paper saved % | Wilcoxon p |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|")
-    lines, ok = [head], []
+def _median(rows: Sequence[dict], key: str, digits: int = 3) -> str:
+    return _f(float(np.median([r[key] for r in rows])), digits) if rows else "–"
+
+
+def _g(rows: Sequence[dict], key: str) -> str:
+    return f"{float(np.median([r[key] for r in rows])):.2g}" if rows else "–"
+
+
+def per_image_markdown(rows: Sequence[dict]) -> str:
+    """Table I per image: iterations (means, % saved [95 % CI], Wilcoxon p), success, error,
+    final diameter of both methods."""
+    from liegeo.reproduce.verdicts import SETTING_ORDER
+
+    lines = ["| group | setting | image | n | mean it. geo | mean it. local | saved % [95 % CI]"
+             " | Wilcoxon p | success geo / local | median error geo / local (mm) | median "
+             "final diameter geo / local (mm) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for group in PAPER_TABLE1:
-        for setting in ("paper", "ours"):
-            st = table1_stats(rows, group, setting)
-            if not st:
-                continue
-            for q, label in QUANTITIES.items():
-                s = st[q]
-                paper = PAPER_TABLE1[group].get(q)
-                digits = 2 if q == "seconds" else 1
-                lines.append(f"| {group} | {setting} | {s.n} | {label} | "
-                             f"{_f(s.mean_geometric, digits)} | {_f(s.mean_local, digits)} | "
-                             f"{_f(s.median_geometric, digits)} | {_f(s.median_local, digits)} | "
-                             f"{_f(s.percent_saved_mean)} {_ci(s.ci_percent_saved)} | "
-                             f"{_f(paper) if paper is not None else '–'} | {_p(s.wilcoxon_p)} |")
+        for setting in SETTING_ORDER:
             cell = select(rows, group=group, setting=setting)
-            ok.append(f"| {group} | {setting} | {_rate(select(cell, method='geometric'))} | "
-                      f"{_rate(select(cell, method='local'))} | "
-                      f"{_f(np.median([r['error'] for r in select(cell, method='geometric')]), 3)}"
-                      f" | {_f(np.median([r['error'] for r in select(cell, method='local')]), 3)}"
-                      f" |")
-    success = ("| group | setting | success geo [95 % CI] | success local | median error geo (mm)"
-               " | median error local (mm) |\n|---|---|---|---|---|---|")
-    return "\n".join(lines) + "\n\n" + "\n".join([success, *ok])
+            for image in dict.fromkeys(r["image"] for r in cell):
+                part = select(cell, image=image)
+                s = stats.paired(*pairs(part, "nit"))
+                geo, loc = select(part, method="geometric"), select(part, method="local")
+                lines.append(
+                    f"| {group} | {setting} | {image} | {s.n} | {_f(s.mean_geometric)} | "
+                    f"{_f(s.mean_local)} | {_f(s.percent_saved_mean)} {_ci(s.ci_percent_saved)}"
+                    f" | {_p(s.wilcoxon_p)} | {_rate(geo)} / {_rate(loc)} | "
+                    f"{_median(geo, 'error')} / {_median(loc, 'error')} | "
+                    f"{_g(geo, 'final_diameter_mm')} / {_g(loc, 'final_diameter_mm')} |")
+    return "\n".join(lines)
+
+
+def pooled_markdown(rows: Sequence[dict]) -> str:
+    """Table I pooled over images: per quantity the hierarchical-bootstrap % saved, the
+    paper's number, the verdict and the smallest saving resolvable at 80 % power."""
+    from liegeo.reproduce.phrases import say
+
+    lines = ["| group | setting | quantity | images | n | mean geo | mean local | saved % pooled "
+             "[95 % CI] | paper saved % | verdict | resolvable at 80 % power (points) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for q, label in QUANTITIES.items():
+        for v in verdicts.table1_verdicts(rows, q):
+            p = v.pooled
+            digits = 2 if q == "seconds" else 1
+            lines.append(f"| {v.group} | {v.setting} | {label} | {p.n_images} | {p.n} | "
+                         f"{_f(p.mean_geometric, digits)} | {_f(p.mean_local, digits)} | "
+                         f"{_f(p.percent_saved_mean)} {_ci(p.ci_percent_saved)} | "
+                         f"{_f(v.paper) if v.paper is not None else '–'} | "
+                         f"{say('verdict.' + v.key)} | {_f(v.resolvable)} |")
+    return "\n".join(lines)
+
+
+def table1_markdown(rows: Sequence[dict]) -> str:
+    """Table I: the pooled table, then the per-image table."""
+    return pooled_markdown(rows) + "\n\n" + per_image_markdown(rows)
 
 
 def _variant_row(label: str, chosen: Sequence[dict], reference: Sequence[dict] | None) -> str:
@@ -103,8 +129,11 @@ def singularities_markdown(rows: Sequence[dict]) -> str:
     head = ("| case | n | median iterations | mean iterations | % more iterations than "
             "geometric (mean; Wilcoxon p) | success [95 % CI] |\n|---|---|---|---|---|---|")
     lines = [head]
-    for group, label in (("SL2", "SL(2), θ near 0 ≡ 2π"), ("SE3", "SE(3), pitch near ±90°")):
-        cell = select(rows, group=group)
+    cases = (("SL2", "wall", "SL(2), θ across 0 ≡ 2π from the identity (fails by construction)"),
+             ("SL2", "near-seam", "SL(2), θ near 0 ≡ 2π, start on its side (paper's reading)"),
+             ("SE3", "", "SE(3), pitch near ±90°"))
+    for group, variant, label in cases:
+        cell = select(rows, group=group, variant=variant)
         if not cell:
             continue
         geo = select(cell, method="geometric")
@@ -117,28 +146,28 @@ def singularities_markdown(rows: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
-def _both(rows: Sequence[dict]) -> int:
-    """Trials in which both methods succeeded."""
-    g, loc = pairs(rows, "success")
-    return int(np.sum((g > 0) & (loc > 0)))
-
-
 def sweep_markdown(rows: Sequence[dict]) -> str:
-    """Per swept size: iterations saved (mean, 95 % CI), % saved, success of both methods."""
-    head = ("| group | swept | size | n | iterations saved (local − geo) [95 % CI] | saved % "
-            "[95 % CI] | Wilcoxon p | success geo | success local | both succeed |\n"
-            "|---|---|---|---|---|---|---|---|---|---|")
+    """Per swept size: success of both methods; iterations compared over the trials both
+    solve (mean saved, % saved [95 % CI], Wilcoxon p, Holm-adjusted p, verdict)."""
+    from liegeo.reproduce.phrases import say
+
+    head = ("| group | swept | size | n | success geo | success local | both succeed | "
+            "iterations saved (local − geo) [95 % CI] | saved % [95 % CI] | Wilcoxon p | "
+            "Holm p | verdict |\n|---|---|---|---|---|---|---|---|---|---|---|---|")
     lines = [head]
-    for group, kind in (("SE3", "rotation"), ("SL2", "rotation"), ("SL2", "stretch")):
-        cell = select(rows, group=group, sweep=kind)
-        for size in sorted({r["size"] for r in cell}):
-            part = select(cell, size=size)
-            s = stats.paired(*pairs(part, "nit"))
-            lines.append(f"| {group} | {kind} | {size:g} | {s.n} | {_f(-s.mean_difference)} "
-                         f"{_ci((-s.ci_mean_difference[1], -s.ci_mean_difference[0]))} | "
-                         f"{_f(s.percent_saved_mean)} {_ci(s.ci_percent_saved)} | "
-                         f"{_p(s.wilcoxon_p)} | {_rate(select(part, method='geometric'))} | "
-                         f"{_rate(select(part, method='local'))} | {_both(part)} |")
+    for c in verdicts.sweep_cells(rows):
+        part = select(rows, group=c.group, sweep=c.kind, size=c.size)
+        s = c.paired
+        words = {"both_fail": "both fail", "too_few": "too few solved by both"}
+        compared = ("– | – | – | –" if s is None else
+                    f"{_f(-s.mean_difference)} "
+                    f"{_ci((-s.ci_mean_difference[1], -s.ci_mean_difference[0]))} | "
+                    f"{_f(s.percent_saved_mean)} {_ci(s.ci_percent_saved)} | "
+                    f"{_p(s.wilcoxon_p)} | {_p(c.p_holm)}")
+        lines.append(f"| {c.group} | {c.kind} | {c.size:g} | {c.n} | "
+                     f"{_rate(select(part, method='geometric'))} | "
+                     f"{_rate(select(part, method='local'))} | {c.both} | {compared} | "
+                     f"{words.get(c.key) or say('verdict.' + c.key)} |")
     return "\n".join(lines)
 
 
@@ -152,4 +181,23 @@ def injectivity_markdown(rows: Sequence[dict]) -> str:
         worst = max(float(r["max_error"]) for r in part)
         fails = sum(int(r["failures"]) for r in part)
         lines.append(f"| {group} | {mean:.2e} | {worst:.2e} | {fails} |")
+    return "\n".join(lines)
+
+
+def why_markdown(rows: Sequence[dict]) -> str:
+    """The why experiment: mean iterations of each method from each start simplex, per group."""
+    lines = ["| group | n | geometric, own simplex | local, own (chart) simplex | geometric from "
+             "the chart's simplex | local from the geometric simplex |",
+             "|---|---|---|---|---|---|"]
+    for group in PAPER_TABLE1:
+        part = select(rows, group=group)
+        if not part:
+            continue
+        means = []
+        for method, variant in (("geometric", "own-simplex"), ("local", "own-simplex"),
+                                ("geometric", "swapped-simplex"), ("local", "swapped-simplex")):
+            nit = [r["nit"] for r in select(part, method=method, variant=variant)]
+            means.append(_f(float(np.mean(nit))) if nit else "–")
+        n = len(select(part, method="geometric", variant="own-simplex"))
+        lines.append(f"| {group} | {n} | " + " | ".join(means) + " |")
     return "\n".join(lines)

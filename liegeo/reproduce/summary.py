@@ -13,6 +13,7 @@ SECTIONS = (
     ("singularities", "Fig. 3 and gimbal lock — near a chart singularity",
      report.singularities_markdown),
     ("sweep", "Sweep — when does geometry pay?", report.sweep_markdown),
+    ("why", "Why — the start simplex or the steps?", report.why_markdown),
     ("fig1", "Fig. 1 — injectivity of exp/log", report.injectivity_markdown),
 )
 

@@ -47,6 +47,11 @@ from liegeo.registration import DEFAULT_HISTOGRAM
 #: floating-point floor reaches 300, so ``long`` takes 1e-12 mm, three decades above the floor.
 LONG_XTOL_MM = 1e-12
 
+#: Why ``long`` stops where it does, for the write-up.
+LONG_REASON = ("about 7 more iterations per factor 100 of tolerance; no tolerance above the "
+               "floating-point floor reaches the paper's ≈ 300, so the setting stops three "
+               "decades above it")
+
 #: The settings compared: register() options of each (``"ours"``: register's
 #: defaults, whose finest level in 3-D has :data:`~liegeo.registration.FINEST_BINS` bins
 #: and samples the steeper half of the fixed image's foreground; ``"long"``: the paper's

@@ -3,117 +3,43 @@
 ``python -m liegeo.reproduce.writeup RUN_DIR [--doc docs/REPRODUCTION.md]
 [--figures docs/figures/reproduction]`` copies the run's PNGs next to the
 document and writes it: the paper's numbers quoted beside ours, with the
-confidence intervals, a verdict per claim computed from those intervals, and
-which experiments finished with how many trials.
+confidence intervals per image and pooled over images, a verdict per claim
+computed from those intervals (:mod:`~liegeo.reproduce.verdicts`) in the words of
+``phrases.toml``, and which experiments finished with how many trials.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import pathlib
 import shutil
 import sys
 
-import numpy as np
-
-from liegeo.reproduce import report, stats
-from liegeo.reproduce.results import pair_by_trial, select
+from liegeo.reproduce import report, stats, verdicts
+from liegeo.reproduce.phrases import say
+from liegeo.reproduce.results import select
 from liegeo.reproduce.summary import SECTIONS, finished, trials_of
 
 #: The figures of the run, with their captions.
 FIGURES = {"fig1": "Fig. 1 — exp/log round trips along 2000 lines in Iwasawa coordinates",
-           "fig2": "Fig. 2 — SL(2) on the CT slice: MI per iteration",
-           "fig4": "Fig. 4 — SE(3) on the MRI crop: MI per iteration",
-           "fig5": "Fig. 5 — SL(3) on the MRI crop: MI per iteration",
-           "fig3": "Fig. 3 and gimbal lock — iterations near a chart singularity",
+           "fig2": "Fig. 2 — SL(2) on the CT slice (ct_head): MI per iteration",
+           "fig4": "Fig. 4 — SE(3) on the MRI crop (mri_t1_crop): MI per iteration",
+           "fig5": "Fig. 5 — SL(3) on the MRI crop (mri_t1_crop): MI per iteration",
+           "fig3": "Fig. 3 and gimbal lock — iterations near a chart singularity, and the "
+                   "gimbal-lock errors",
            "sweep": "Sweep — iterations saved against the size of the misalignment"}
 
 
-def verdict(paired, paper: float | None = None) -> str:
-    """Words for a :class:`~liegeo.reproduce.stats.Paired` "percent saved": resolved above 0,
-    below 0 (interval excludes 0 and Wilcoxon p < 0.05), or not resolved."""
-    from liegeo.reproduce.discussion import _sign
-
-    lo, hi = paired.ci_percent_saved
-    if math.isnan(lo):
-        return "not measurable"
-    inside = paper is not None and lo <= paper <= hi
-    sign = _sign(paired)
-    if sign > 0:
-        return "geometric saves" + ("" if paper is None else (
-            ", as the paper" if inside else f"; the paper's {paper} % is outside the interval"))
-    if sign < 0:
-        return "**geometric costs more**" + (
-            f", against the paper's {paper} % saving" if paper is not None else "")
-    return "no difference resolved" + (
-        "" if paper is None else f"; the paper's {paper} % is "
-        + ("inside" if inside else "outside") + " the interval")
-
-
 def table1_verdicts(rows: list[dict]) -> list[str]:
-    """One bullet per (group, setting): iterations and time against the paper's Table I."""
-    out = []
-    for group, paper in report.PAPER_TABLE1.items():
-        for setting in ("paper", "ours"):
-            st = report.table1_stats(rows, group, setting)
-            if not st:
-                continue
-            it, sec = st["nit"], st["seconds"]
-            out.append(
-                f"- **{group}, {setting} setting** (n = {it.n}): iterations saved "
-                f"{report.saved_with_ci(it)} (paper {paper['nit']} %) — "
-                f"{verdict(it, paper['nit'])} (p = {report._p(it.wilcoxon_p)}); time saved "
-                f"{report.saved_with_ci(sec)} (paper {paper['seconds']} %) — "
-                f"{verdict(sec, paper['seconds'])} (p = {report._p(sec.wilcoxon_p)}).")
-    return out
+    """One bullet per (group, setting): pooled and per-image iterations, then the time."""
+    from liegeo.reproduce.discussion import cell_bullet, verdict_words
 
-
-def seam_verdicts(rows: list[dict]) -> list[str]:
-    """Bullets for Fig. 3 (θ seam, split by the sign of the true θ) and gimbal lock."""
-    out = []
-    seam = select(rows, group="SL2")
-    for sign, label in ((-1, "θ < 0 (across the seam from the start θ = 0)"),
-                        (1, "θ > 0 (same side)")):
-        part = [r for r in seam if np.sign(r["truth_angle_deg"]) == sign]
-        if not part:
-            continue
-        geo = select(part, method="geometric")
-        for dom in ("unbounded", "one-period"):
-            loc = select(part, method="local", domain=dom)
-            g, lo = pair_by_trial(geo, loc, "nit")
-            gs, ls = pair_by_trial(geo, loc, "success")
-            if len(g) == 0:
-                continue
-            out.append(f"- SL(2), {label}, local chart {dom}: n = {len(g)}, mean iterations "
-                       f"geometric {g.mean():.1f} vs local {lo.mean():.1f}; success "
-                       f"{100 * gs.mean():.0f} % vs {100 * ls.mean():.0f} %.")
-    gimbal = select(rows, group="SE3")
-    if gimbal:
-        s = stats.paired(*pair_by_trial(select(gimbal, method="geometric"),
-                                        select(gimbal, method="local"), "nit"))
-        out.append(f"- SE(3) at pitch ≈ ±90° (n = {s.n}): mean iterations geometric "
-                   f"{s.mean_geometric:.1f} vs local {s.mean_local:.1f}, saved "
-                   f"{report.saved_with_ci(s)} — {verdict(s)} "
-                   f"(Wilcoxon p = {report._p(s.wilcoxon_p)}).")
-    return out
-
-
-def sweep_verdicts(rows: list[dict]) -> list[str]:
-    """One bullet per swept quantity: the sizes where the saving's interval excludes 0."""
-    out = []
-    for group, kind in (("SE3", "rotation"), ("SL2", "rotation"), ("SL2", "stretch")):
-        cell = select(rows, group=group, sweep=kind)
-        if not cell:
-            continue
-        words = []
-        for size in sorted({r["size"] for r in cell}):
-            g, loc = pair_by_trial(select(cell, size=size, method="geometric"),
-                                   select(cell, size=size, method="local"), "nit")
-            s = stats.paired(g, loc)
-            words.append(f"{size:g}: {report.saved_with_ci(s, '+.0f')}")
-        out.append(f"- {group}, {kind} (iterations saved, % [95 % CI]): " + "; ".join(words)
-                   + ".")
+    out = [cell_bullet(v) for v in verdicts.table1_verdicts(rows, "nit")]
+    for v in verdicts.table1_verdicts(rows, "seconds"):
+        lo, hi = v.pooled.ci_percent_saved
+        out.append(say("table1.time_cell", group=v.group, setting=v.setting,
+                       saved=v.pooled.percent_saved_mean, lo=lo, hi=hi, paper=v.paper,
+                       verdict=verdict_words(v)))
     return out
 
 
@@ -128,7 +54,7 @@ def _status(done: dict[str, list[dict]], run: pathlib.Path) -> str:
     return "\n".join(lines)
 
 
-def _setup() -> str:
+def _setup(done: dict[str, list[dict]]) -> str:
     from liegeo.registration import (
         COARSE_BINS,
         DEFAULT_HISTOGRAM,
@@ -137,47 +63,26 @@ def _setup() -> str:
         FINEST_BINS,
         XTOL_MM,
     )
-    from liegeo.reproduce import draws, experiments, trials
+    from liegeo.reproduce import draws, trials
 
-    return (
-        "- Images: the 201×201 CT slice (0.862 mm pixels; SL(2)) and the 128×128×70 crop of "
-        "the MNI T1 template (1 mm; SE(3), SL(3)) — the paper's sizes. Each trial moves the "
-        "image by a known transform (`liegeo.make_case`) and registers it back; `error` is the "
-        "mean displacement error over the head voxels (`registration_errors`, mm); a run "
-        f"*succeeds* below {trials.SUCCESS_VOXELS} voxel.\n"
-        f"- Transforms (`liegeo/reproduce/draws.py`): SE(3) rotation {draws.ROTATION_DEG}° "
-        f"about a random axis and translation {draws.TRANSLATION_MM} mm; SL(2) θ "
-        f"{draws.SL2_ANGLE_DEG}° (away from the θ ≡ 0 seam) with stretch and shear of magnitude "
-        f"{draws.STRETCH}; SL(3) a rotation {draws.ROTATION_DEG}° times expm of a traceless "
-        f"upper-triangular matrix with entries of magnitude {draws.STRETCH}. Away from chart "
-        "singularities, as the paper's Table I trials.\n"
-        "- Both methods of a trial start from the same point (the identity, or the stated "
-        f"start), with the same steps ({DEFAULT_STEP} in search units), stopping rule "
-        f"(simplex diameter below {XTOL_MM} mm-equivalent), iteration cap (200·dim per run), "
-        f"voxel sample ({DEFAULT_SAMPLES[2]} pixels in 2-D, {DEFAULT_SAMPLES[3]} voxels in 3-D, "
-        "the same sample for both) and objective (−MI; register's wrong-optimum "
-        "check off). Only the method differs: "
-        "`liegeo.register(..., method=\"geometric\")` or `method=\"local\"` (the classical "
-        "Nelder–Mead on Euler z-y-x angles + translation, or Iwasawa coordinates).\n"
-        "- Settings: **paper** — one resolution level, cubic B-spline interpolation (the "
-        "paper's cubic kernel), MI from the normalised joint histogram (the paper's "
-        "estimator, `histogram=\"plain\"`), 32 bins, its stopping rule max_i d(x_1, x_i) < ε "
-        "(its ε is not in the text; we use register's); **ours** — register's default pyramid "
-        f"(levels 2, 1), its default MI estimator (`histogram=\"{DEFAULT_HISTOGRAM}\"`, a cubic "
-        f"B-spline Parzen window; docs/MATH.md §4), bins ({COARSE_BINS} on the coarse level, "
-        f"{FINEST_BINS[2]} / {FINEST_BINS[3]} at the finest in 2-D / 3-D) and finest-level "
-        "samples drawn from the steeper half of the fixed image's foreground "
-        "(`finest_samples=\"edges\"`, liegeo.sampling; the paper setting draws them from "
-        "every voxel).\n"
-        f"- Singularities and the sweep use the paper setting. The sweep runs "
-        f"{experiments.SWEEP_TRIAL_FRACTION:.0%} of the trials per size.\n"
-        "- Statistics: per trial the paired difference geometric − local; means and medians; "
-        "\"saved %\" = 100·(mean local − mean geometric)/mean local, the paper's sense; 95 % "
-        f"**percentile bootstrap** intervals ({stats.N_BOOTSTRAP} resamples of the trials, "
-        "pairs kept together, seeded); two-sided Wilcoxon signed-rank tests "
-        "(`scipy.stats.wilcoxon`); Wilson intervals for success rates. `seconds` is wall-clock "
-        "time of each registration, measured while two trials ran at once on a shared 2-core "
-        "machine: it is noisier than the counts.")
+    used = {}
+    for rows in done.values():
+        for r in rows:
+            if "image" in r and "group" in r:
+                used.setdefault(r["image"], set()).add(r["group"])
+    images = "; ".join(f"`{name}` ({', '.join(sorted(groups))})"
+                       for name, groups in used.items()) or "none"
+    return "\n".join([
+        say("conditions.images", images=images, success_voxels=trials.SUCCESS_VOXELS),
+        say("conditions.transforms", rotation=draws.ROTATION_DEG,
+            translation=draws.TRANSLATION_MM, sl2_angle=draws.SL2_ANGLE_DEG,
+            stretch=draws.STRETCH),
+        say("conditions.stopping", xtol=XTOL_MM, step=DEFAULT_STEP, samples2=DEFAULT_SAMPLES[2],
+            samples3=DEFAULT_SAMPLES[3]),
+        say("conditions.settings", histogram=DEFAULT_HISTOGRAM, coarse_bins=COARSE_BINS,
+            finest2=FINEST_BINS[2], finest3=FINEST_BINS[3], long_xtol=trials.LONG_XTOL_MM,
+            long_reason=trials.LONG_REASON),
+        say("conditions.statistics", n_boot=stats.N_BOOTSTRAP)])
 
 
 def _figure(name: str, figures: pathlib.Path, doc: pathlib.Path) -> str:
@@ -189,18 +94,19 @@ def _figure(name: str, figures: pathlib.Path, doc: pathlib.Path) -> str:
 
 
 def _representative(done: dict[str, list[dict]]) -> list[str]:
-    from liegeo.reproduce.figures import PAPER_ITERATIONS, representative_trial
+    from liegeo.reproduce.figures import PAPER_ITERATIONS, first_image, representative_trial
 
     rows = done.get("table1", [])
     out = []
     for group, fig in (("SL2", "Fig. 2"), ("SE3", "Fig. 4"), ("SL3", "Fig. 5")):
-        part = select(rows, group=group, setting="paper")
+        part = first_image(select(rows, group=group, setting="paper"))
         if not part:
             continue
         k = representative_trial(part)
         nit = {r["method"]: r["nit"] for r in select(part, trial=k)}
         out.append(f"- {fig} ({group}): {PAPER_ITERATIONS[group]}; ours, representative trial "
-                   f"{k}: geometric {nit['geometric']}, local {nit['local']} iterations.")
+                   f"{k} on {part[0]['image']}: geometric {nit['geometric']}, "
+                   f"local {nit['local']} iterations.")
     return out
 
 
@@ -209,36 +115,27 @@ def document(run: pathlib.Path, doc: pathlib.Path, figures: pathlib.Path) -> str
     from liegeo.reproduce.discussion import discussion
 
     done = finished(run)
-    parts = [
-        "# Reproducing Section IV of Lee, Choi, Kim & Park (2007) on MI registration\n",
-        "*Generated by `python -m liegeo.reproduce.writeup` from the CSVs of "
-        "`python -m liegeo reproduce all`; regenerate rather than edit.*\n",
-        "The paper's claim (Section IV, Table I, Figs. 2–5): on real CT and MRI, geometric "
-        "Nelder–Mead is **4.5 / 16.4 / 19.6 % faster** in time and needs **8.6 / 16.9 / 14.1 % "
-        "fewer iterations** than the same algorithm on local coordinates, on SE(3) / SL(2) / "
-        "SL(3) (\"more than 50 simulations\", away from singularities); single runs converge "
-        "faster (Fig. 2: 256 vs 305 iterations; Fig. 4: 70 vs 78); near the angle seam of SL(2) "
-        "the local method needs 130 iterations, \"86 % slower\" (Fig. 3). Below: the same "
-        "experiments here, with the evidence.\n",
-        "## What ran\n", _status(done, run) + "\n",
-        "## Conditions\n", _setup() + "\n",
-        "## Verdicts and why\n", discussion(done) + "\n"]
+    parts = [say("doc.title") + "\n", say("doc.generated") + "\n", say("doc.claim") + "\n",
+             "## What ran\n", _status(done, run) + "\n",
+             "## Conditions\n", _setup(done) + "\n",
+             "## Verdicts and why\n", discussion(done) + "\n"]
     if "table1" in done:
         parts += ["## Table I\n", "Paper (its Table I, averages over 50 trials): time saved "
                   "4.5 % (SE(3)), 16.4 % (SL(2)), 19.6 % (SL(3)); iterations saved 8.6 %, 16.9 %, "
-                  "14.1 %. Ours:\n", report.table1_markdown(done["table1"]) + "\n",
+                  "14.1 %. Ours, pooled over the images (hierarchical bootstrap), then per "
+                  "image:\n", report.table1_markdown(done["table1"]) + "\n",
                   "\n".join(table1_verdicts(done["table1"])) + "\n",
                   "## Figs. 2, 4, 5 — convergence\n", "\n".join(_representative(done)) + "\n"]
         parts += [_figure(n, figures, doc) for n in ("fig2", "fig4", "fig5")]
     if "singularities" in done:
         parts += ["## Fig. 3 and gimbal lock\n",
                   report.singularities_markdown(done["singularities"]) + "\n",
-                  "\n".join(seam_verdicts(done["singularities"])) + "\n",
                   _figure("fig3", figures, doc)]
     if "sweep" in done:
         parts += ["## Sweep — when does geometry pay?\n", report.sweep_markdown(done["sweep"])
-                  + "\n", "\n".join(sweep_verdicts(done["sweep"])) + "\n",
-                  _figure("sweep", figures, doc)]
+                  + "\n", _figure("sweep", figures, doc)]
+    if "why" in done:
+        parts += [f"## {say('why.title')}\n", report.why_markdown(done["why"]) + "\n"]
     if "fig1" in done:
         parts += ["## Fig. 1 — injectivity\n", "Paper: errors near machine precision out to "
                   "1.5 in Iwasawa coordinates (SL(2)). Ours:\n",
