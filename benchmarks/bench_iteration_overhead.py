@@ -1,4 +1,4 @@
-"""What one geometric Nelder–Mead iteration costs beyond its MI evaluations (issue 9).
+"""What one Nelder–Mead iteration costs beyond its MI evaluations, geometric and local.
 
 Run from the repository root::
 
@@ -6,6 +6,7 @@ Run from the repository root::
     .venv/bin/python benchmarks/bench_iteration_overhead.py --first-call # numba compile / load
     .venv/bin/python benchmarks/bench_iteration_overhead.py --checks     # membership checks
     .venv/bin/python benchmarks/bench_iteration_overhead.py --engine --engine-repeats 11
+    .venv/bin/python benchmarks/bench_iteration_overhead.py --methods    # geometric vs local
 
 Measured, each as the median over ``--repeats`` (the machine may be loaded; medians
 resist the other processes better than means):
@@ -27,9 +28,14 @@ resist the other processes better than means):
   runs it), per iteration: the whole cost beyond the objective (group ops,
   ordering, stopping quantities, history record).
 
+* **methods** (``--methods``): the same engine per MI evaluation for the geometric
+  method beside the local one (chart mode: every trial point converted from chart
+  coordinates to a group element), so that a time comparison of the two methods
+  can be read net of the implementation's cost.
+
 The ratio engine / MI is the overhead of one iteration in units of one MI
 evaluation (an iteration makes 1–2 evaluations, more on a shrink); the target
-of issue 9 is ≤ 5 %.
+is ≤ 5 %.
 """
 
 from __future__ import annotations
@@ -121,7 +127,10 @@ def group_ops(group, repeats: int) -> dict[str, tuple[float, float]]:
     return out
 
 
-def engine_cost(group, iterations: int, repeats: int) -> tuple[float, float]:
+def engine_cost(group, iterations: int, repeats: int, chart: str | None = None,
+                per: str = "nit") -> tuple[float, float]:
+    """µs (wall, CPU) per iteration (``per="nit"``) or per evaluation (``"nfev"``) of
+    ``nelder_mead`` with a trivial objective; ``chart``: the local method on that chart."""
     target = group.exp(0.2 * np.linspace(1.0, -1.0, group.dim))
 
     def f(x):
@@ -132,12 +141,31 @@ def engine_cost(group, iterations: int, repeats: int) -> tuple[float, float]:
     for _ in range(repeats):
         t, c = time.perf_counter(), time.process_time()
         res = nelder_mead(f, group.identity(), group, steps=0.05, xtol=0.0, ftol=0.0,
-                          maxiter=iterations, maxfev=10**9)
+                          maxiter=iterations, maxfev=10**9, chart=chart)
         if res.nit < iterations:
             raise RuntimeError(f"the benchmark run stopped early: {res.message}")
-        wall.append((time.perf_counter() - t) / res.nit)
-        cpu.append((time.process_time() - c) / res.nit)
+        count = getattr(res, per)
+        wall.append((time.perf_counter() - t) / count)
+        cpu.append((time.process_time() - c) / count)
     return 1e6 * statistics.median(wall), 1e6 * statistics.median(cpu)
+
+
+#: The groups of the side-by-side table: Table I's, as register runs them.
+METHOD_GROUPS = ("SE3", "SL3", "SL2")
+
+
+def method_rows(iterations: int, repeats: int) -> None:
+    """The optimiser's own cost per MI evaluation, geometric beside local (the chart's
+    conversions included), with a trivial objective: what a time comparison of the two
+    methods measures beyond their evaluations."""
+    print("| group | geometric (µs / evaluation) | local (µs / evaluation) | local / geometric |")
+    print("|---|---|---|---|")
+    for name in METHOD_GROUPS:
+        g = liegeo.groups.by_name(name)
+        geo = engine_cost(g, iterations, repeats, per="nfev")
+        loc = engine_cost(g, iterations, repeats, chart=g.charts[0], per="nfev")
+        print(f"| {name} | {geo[0]:.0f} / {geo[1]:.0f} | {loc[0]:.0f} / {loc[1]:.0f} | "
+              f"{loc[1] / geo[1]:.2f} |")
 
 
 _FIRST_CALL = """
@@ -222,6 +250,8 @@ def main() -> None:
                         help="time checked public calls against group.unchecked")
     parser.add_argument("--engine", action="store_true",
                         help="only MI and the engine rows (seconds, not minutes)")
+    parser.add_argument("--methods", action="store_true",
+                        help="the optimiser's cost per evaluation, geometric beside local")
     parser.add_argument("--engine-repeats", type=int, default=None,
                         help="runs of the engine per row (default max(3, repeats // 6))")
     args = parser.parse_args()
@@ -230,6 +260,11 @@ def main() -> None:
         return
     if args.checks:
         check_costs(args.repeats)
+        return
+    if args.methods:
+        print("µs per MI evaluation, median; wall / CPU; a trivial objective, "
+              f"{args.iterations} iterations per run, {args.repeats} runs.\n")
+        method_rows(args.iterations, args.repeats)
         return
     engine_repeats = args.engine_repeats or max(3, args.repeats // 6)
     mis = mi_costs(args.repeats)

@@ -539,6 +539,7 @@ class _Run:
         self.g = space.unchecked      # inputs were checked once, in _start_simplex
         if chart is not None:
             self.element = self._from_chart
+            self.unchecked_group = group.unchecked
         self.t = options.trial_parameters
         self.nfev, self.restarts = 0, 0
         self.history: list[IterationRecord] = []
@@ -560,7 +561,7 @@ class _Run:
         return p
 
     def _from_chart(self, p):
-        return self.group.from_coords(p, self.chart)
+        return self.unchecked_group.from_coords(p, self.chart)   # p comes from the engine
 
     def evaluate(self, p):
         """(f value, group element) of the working point ``p``."""

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
+from liegeo.groups._charts import euler_zyx_motion
 from liegeo.groups._kernels import (
     TAYLOR_ANGLE,  # noqa: F401  (re-exported: tests read the switch angle)
     _hat_so2,
@@ -309,17 +310,20 @@ class _SpecialEuclidean(LieGroup):
     def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
         """Rotation chart coordinates (see the rotation group) followed by the translation."""
         chart = self._chart(chart)
-        x = self.check(x)
+        x = self._member(x)
         n = self.n
-        return np.concatenate([self.rot.to_coords(x[..., :n, :n], chart), x[..., :n, n]],
-                              axis=-1)
+        return np.concatenate([self.rot.unchecked.to_coords(x[..., :n, :n], chart),
+                               x[..., :n, n]], axis=-1)
 
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         """Inverse of :meth:`to_coords`."""
         chart = self._chart(chart)
+        q = self._coords(q)
+        if q.ndim == 1 and q.shape[0] == 6 and chart == "euler-zyx":   # SE(3): compiled
+            return euler_zyx_motion(q)
         q = self._check_coords(q)
         k = self.rot.dim
-        return _assemble(self.rot.from_coords(q[..., :k], chart), q[..., k:])
+        return _assemble(self.rot.unchecked.from_coords(q[..., :k], chart), q[..., k:])
 
     def coord_names(self, chart: str | None = None) -> tuple[str, ...]:
         """The rotation chart's names, then ``t_x, t_y[, t_z]`` in length units."""

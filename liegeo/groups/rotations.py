@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
+from liegeo.groups._charts import euler_zyx_angles, euler_zyx_matrix
 from liegeo.groups._kernels import (  # noqa: F401  (re-exported for similarity.py)
     _exp_so2,
     _exp_so3,
@@ -420,7 +421,11 @@ class SO3(_SpecialOrthogonal):
         Warns (UserWarning) at gimbal lock, ``cos θ < GIMBAL_TOL``, where φ is set to 0.
         """
         self._chart(chart)
-        R = self.check(x)
+        R = self._member(x)
+        if R.ndim == 2:                      # one element: compiled, unless at gimbal lock
+            angles, ok = euler_zyx_angles(np.ascontiguousarray(R, dtype=float))
+            if ok:
+                return angles
         cos_pitch = np.hypot(R[..., 0, 0], R[..., 1, 0])
         pitch = np.arctan2(-R[..., 2, 0], cos_pitch)
         locked = cos_pitch < GIMBAL_TOL
@@ -435,6 +440,9 @@ class SO3(_SpecialOrthogonal):
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         """Rotation ``Rz(ψ) Ry(θ) Rx(φ)`` of the Euler angles ``q = (ψ, θ, φ)`` ``(..., 3)``."""
         self._chart(chart)
+        q = self._coords(q)
+        if q.ndim == 1 and q.shape[0] == 3:          # one element: compiled
+            return euler_zyx_matrix(q)
         q = self._check_coords(q)
         cz, cy, cx = np.cos(q[..., 0]), np.cos(q[..., 1]), np.cos(q[..., 2])
         sz, sy, sx = np.sin(q[..., 0]), np.sin(q[..., 1]), np.sin(q[..., 2])

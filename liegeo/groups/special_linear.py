@@ -72,6 +72,12 @@ import scipy.optimize
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NoRealLogError
+from liegeo.groups._charts import (
+    iwasawa2_coords,
+    iwasawa2_matrix,
+    iwasawa3_coords,
+    iwasawa3_matrix,
+)
 from liegeo.groups._kernels import (  # noqa: F401  (constants re-exported)
     _TAYLOR,
     DB_MAXITER,
@@ -555,6 +561,9 @@ class SL2(_SpecialLinear):
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         """Iwasawa element ``Rot(θ) diag(eᵃ, e⁻ᵃ) [[1, b], [0, 1]]`` of ``q = (θ, a, b)``."""
         self._chart(chart)
+        q = self._coords(q)
+        if q.ndim == 1 and q.shape[0] == 3:          # one element: compiled
+            return iwasawa2_matrix(q)
         q = self._check_coords(q)
         th, a, b = q[..., 0], q[..., 1], q[..., 2]
         c, s, e = np.cos(th), np.sin(th), np.exp(a)
@@ -567,7 +576,9 @@ class SL2(_SpecialLinear):
     def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
         """Iwasawa coordinates ``(θ, a, b)``, ``θ ∈ (−π, π]``, of ``x`` (QR, positive diagonal)."""
         self._chart(chart)
-        x = self.check(x)
+        x = self._member(x)
+        if x.ndim == 2:                              # one element: compiled
+            return iwasawa2_coords(np.ascontiguousarray(x, dtype=float))
         th = np.arctan2(x[..., 1, 0], x[..., 0, 0])
         r11 = np.hypot(x[..., 0, 0], x[..., 1, 0])
         r12 = np.cos(th) * x[..., 0, 1] + np.sin(th) * x[..., 1, 1]
@@ -659,6 +670,9 @@ class SL3(_SpecialLinear):
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         """Iwasawa element ``K D N`` of ``q = (w1, w2, w3, a1, a2, b1, b2, b3)``."""
         self._chart(chart)
+        q = self._coords(q)
+        if q.ndim == 1 and q.shape[0] == 8:          # one element: compiled
+            return iwasawa3_matrix(q)
         q = self._check_coords(q)
         K = _exp_so3(q[..., :3])
         d = np.exp(np.stack([q[..., 3], q[..., 4], -q[..., 3] - q[..., 4]], axis=-1))
@@ -669,7 +683,11 @@ class SL3(_SpecialLinear):
     def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
         """Iwasawa coordinates of ``x``: QR with positive diagonal, K → rotation vector."""
         self._chart(chart)
-        x = self.check(x)
+        x = self._member(x)
+        if x.ndim == 2:                     # one element: compiled, unless near a half turn
+            coords, ok = iwasawa3_coords(np.ascontiguousarray(x, dtype=float))
+            if ok:
+                return coords
         Q, R = np.linalg.qr(x)
         sgn = np.where(np.diagonal(R, axis1=-2, axis2=-1) < 0, -1.0, 1.0)
         K = Q * sgn[..., None, :]

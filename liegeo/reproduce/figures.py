@@ -11,8 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from liegeo.reproduce import stats
-from liegeo.reproduce.results import pair_by_trial, select
+from liegeo.reproduce.results import select
 from liegeo.viz.style import OKABE_ITO, RUN_LINESTYLES
 
 #: Colour of each method in the aggregate panels.
@@ -126,34 +125,50 @@ def _strip(ax, values_by_label: dict, title: str, ylabel: str) -> None:
     ax.set(title=title, ylabel=ylabel)
 
 
-def singularities(rows: Sequence[dict], curves: Sequence[np.ndarray], path: pathlib.Path,
-                  table1_rows: Sequence[dict] = ()) -> pathlib.Path:
-    """Fig. 3 (SL(2) at the θ seam) and gimbal lock (SE(3)): iterations per run, failures hollow."""
-    plt = _plt()
-    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(15, 4.2), layout="constrained")
-    seam = select(rows, group="SL2")
-    variants = {"geometric": ("geometric", "unbounded"),
-                "local\n(θ unbounded)": ("local", "unbounded"),
-                "local\n(θ ∈ [0, 2π))": ("local", "one-period")}
+_SEAM_VARIANTS = {"geometric": ("geometric", "unbounded"),
+                  "local\n(θ unbounded)": ("local", "unbounded"),
+                  "local\n(θ ∈ [0, 2π))": ("local", "one-period")}
+
+
+def _seam_strip(ax, seam: Sequence[dict], title: str) -> None:
     colours = [OKABE_ITO["blue"], OKABE_ITO["vermillion"], OKABE_ITO["reddish_purple"]]
     data = {}
-    for (label, (m, dom)), col in zip(variants.items(), colours, strict=True):
+    for (label, (m, dom)), col in zip(_SEAM_VARIANTS.items(), colours, strict=True):
         chosen = select(seam, method=m, domain=dom)
         data[label] = (np.array([r["nit"] for r in chosen], float), [r["success"] for r in chosen],
                        col)
-    _strip(ax, data, "SL(2), true θ near 0 ≡ 2π (Fig. 3)", "iterations (hollow: failed)")
-    by_row = {(r["trial"], r["method"], r["domain"]): c for r, c in zip(rows, curves, strict=True)
-              if r["group"] == "SL2"}
-    across = [r for r in seam if r["truth_angle_deg"] < 0]     # θ < 0: across the seam
-    k = representative_trial(select(across or seam, domain="unbounded"))
-    for (label, (m, dom)), col in zip(variants.items(), colours, strict=True):
-        c = by_row[(k, m, dom)]
-        bx.plot(np.arange(len(c)), c, RUN_LINESTYLES[m], color=col,
-                label=label.replace("\n", " ") + f": {len(c)} it")
-    bx.set(xlabel="iteration", ylabel="MI of the best vertex (nats)",
-           title=f"SL(2) seam, trial {k} (true θ = "
-           f"{select(seam, trial=k)[0]['truth_angle_deg']:.1f}°); paper: R³ needed 86 % more")
-    bx.legend(fontsize="small")
+    _strip(ax, data, title, "iterations (hollow: failed)")
+
+
+def _gimbal_errors(ax, gimbal: Sequence[dict]) -> None:
+    """Cumulative distributions of the gimbal-lock errors, with the 0.1/0.5/1 mm thresholds."""
+    from liegeo.reproduce.verdicts import GIMBAL_THRESHOLDS_MM
+
+    for m in ("geometric", "local"):
+        err = np.sort([r["error"] for r in select(gimbal, method=m)])
+        if len(err):
+            ax.step(err, np.arange(1, len(err) + 1) / len(err), where="post",
+                    color=METHOD_COLORS[m], linestyle=RUN_LINESTYLES[m], label=m)
+    for t in GIMBAL_THRESHOLDS_MM:
+        ax.axvline(t, color="0.6", lw=0.8, ls=":")
+    ax.set(xscale="log", xlabel="mean displacement error (mm)", ylabel="fraction of runs below",
+           title="SE(3) at gimbal lock: errors (dotted: 0.1, 0.5, 1 mm)", ylim=(0, 1.05))
+    ax.legend(fontsize="small", loc="upper left")
+
+
+def singularities(rows: Sequence[dict], curves: Sequence[np.ndarray], path: pathlib.Path,
+                  table1_rows: Sequence[dict] = ()) -> pathlib.Path:
+    """Fig. 3 (SL(2) at the θ seam: the wall, which fails by construction, and the paper's
+    reading) and gimbal lock (SE(3): iterations, and the error distributions)."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8.5), layout="constrained")
+    seam = select(rows, group="SL2")
+    _seam_strip(axes[0, 0], [r for r in seam if r.get("variant", "wall") == "wall"
+                             and r["truth_angle_deg"] < 0],
+                "SL(2) from θ = 0, truth across the seam:\nθ ∈ [0, 2π) fails by construction")
+    _seam_strip(axes[0, 1], select(seam, variant="near-seam"),
+                "SL(2), paper's reading: truth near 0 ≡ 2π, start on its side\n"
+                "(paper: R³ needed 86 % more)")
     gimbal = select(rows, group="SE3")
     data = {}
     for m in ("geometric", "local"):
@@ -164,33 +179,36 @@ def singularities(rows: Sequence[dict], curves: Sequence[np.ndarray], path: path
         if away:
             data[f"{m}\n(Table I)"] = (np.array([r["nit"] for r in away], float),
                                       [r["success"] for r in away], METHOD_COLORS[m])
-    _strip(cx, data, "SE(3): gimbal lock vs away from it", "iterations (hollow: failed)")
+    _strip(axes[1, 0], data, "SE(3): gimbal lock vs away from it", "iterations (hollow: failed)")
+    _gimbal_errors(axes[1, 1], gimbal)
     return _save(fig, path)
 
 
 def sweep(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
-    """Iterations saved (local − geometric: mean, 95 % bootstrap CI) and success rates vs size."""
+    """Iterations saved (local − geometric over the trials both methods solve: mean, 95 %
+    bootstrap CI; filled: resolved after Holm's correction) and success rates vs size."""
+    from liegeo.reproduce.verdicts import sweep_cells
+
     plt = _plt()
     plan = [("SE3", "rotation", "rotation (degrees)"), ("SL2", "rotation", "rotation θ (degrees)"),
             ("SL2", "stretch", "stretch a (log factor)")]
+    cells = sweep_cells(rows)
     fig, axes = plt.subplots(2, 3, figsize=(14, 7), layout="constrained", sharex="col")
     for j, (group, kind, xlabel) in enumerate(plan):
         chosen = select(rows, group=group, sweep=kind)
         sizes = sorted({r["size"] for r in chosen})
-        mean, lo, hi = [], [], []
-        for s in sizes:
-            g, loc = pair_by_trial(select(chosen, size=s, method="geometric"),
-                                   select(chosen, size=s, method="local"), "nit")
-            mean.append(float(np.mean(loc - g)))
-            a, b = stats.mean_difference_ci(loc, g)
-            lo.append(a)
-            hi.append(b)
         ax = axes[0, j]
         ax.axhline(0, color="0.6", lw=0.8)
-        ax.errorbar(sizes, mean, yerr=[np.subtract(mean, lo), np.subtract(hi, mean)], fmt="o-",
-                    color=OKABE_ITO["bluish_green"], capsize=3)
-        ax.set(title=f"{group}, {kind}",
+        for c in (c for c in cells if (c.group, c.kind) == (group, kind) and c.paired):
+            m = -c.paired.mean_difference
+            lo, hi = -c.paired.ci_mean_difference[1], -c.paired.ci_mean_difference[0]
+            filled = c.key in ("saves", "costs")
+            ax.errorbar([c.size], [m], yerr=[[m - lo], [hi - m]], fmt="o", capsize=3,
+                        color=OKABE_ITO["bluish_green"],
+                        markerfacecolor=OKABE_ITO["bluish_green"] if filled else "white")
+        ax.set(title=f"{group}, {kind} (trials both solve; filled: Holm-resolved)",
                ylabel="iterations saved by geometric\n(local − geometric)")
+        ax.title.set_fontsize("small")
         bx = axes[1, j]
         for m in ("geometric", "local"):
             rate = [np.mean([r["success"] for r in select(chosen, size=s, method=m)])
