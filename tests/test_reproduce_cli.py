@@ -44,18 +44,29 @@ def table1_loky1(tmp_path_factory):
 def test_table1_rows_columns_and_summary(table1_loky1):
     rows, out = table1_loky1
     assert set(REQUIRED) <= set(COLUMNS) == set(rows[0])
-    # 3 groups × 2 settings × 2 trials × 2 methods, both methods of every trial
-    assert len(rows) == 24
-    assert {r["group"] for r in rows} == {"SE3", "SL2", "SL3"}
+    # --trials 2, at least 2 per image: SL2 3 images × 2, SE3 and SL3 2 images × 2;
+    # × 3 settings × 2 methods, both methods of every trial
+    assert len(rows) == (6 + 4 + 4) * 3 * 2
+    images = {g: {r["image"] for r in rows if r["group"] == g} for g in ("SE3", "SL2", "SL3")}
+    assert images == {"SL2": {"ct_head", "ct_spine", "mr_small"},
+                      "SE3": {"mri_t1_crop", "itk_t1_head"},
+                      "SL3": {"mri_t1_crop", "itk_t1_head"}}
     assert {r["method"] for r in rows} == {"geometric", "local"}
-    assert {r["setting"] for r in rows} == {"paper", "ours"}
+    assert {r["setting"] for r in rows} == {"paper", "ours", "long"}
     for r in rows:
         assert r["nit"] > 0 and r["nfev"] >= r["nit"] and r["seconds"] > 0
         assert np.isfinite(r["error"]) and r["error"] < r["start_error"]
+        assert 0 < r["final_diameter_mm"] < 1.0
+    # the long setting stops later than the paper setting on every trial and method
+    paper = {(r["group"], r["trial"], r["method"]): r["nit"] for r in rows
+             if r["setting"] == "paper"}
+    for r in rows:
+        if r["setting"] == "long":
+            assert r["nit"] > paper[(r["group"], r["trial"], r["method"])]
     summary = (out / "summary.md").read_text()
     for paper in ("8.6", "16.9", "14.1", "4.5", "16.4", "19.6"):
         assert f"| {paper} |" in summary
-    assert "Not (yet) run here: singularities, sweep, fig1" in summary
+    assert "Not (yet) run here: singularities, sweep, why, fig1" in summary
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +86,7 @@ def test_table1_rows_equal_across_jobs_and_backends(table1_loky1, all_loky2, tmp
 
 
 def test_all_writes_every_experiment_and_figure(all_loky2):
-    for name in ("table1", "singularities", "sweep", "fig1"):
+    for name in ("table1", "singularities", "sweep", "why", "fig1"):
         assert (all_loky2 / f"{name}.csv").exists(), name
     for fig in ("fig1", "fig2", "fig3", "fig4", "fig5", "sweep"):
         _assert_picture(all_loky2 / f"{fig}.png")
@@ -113,7 +124,11 @@ def test_singularities_alone_draws_fig3(tmp_path):
     seam = [r for r in rows if r["group"] == "SL2"]
     assert sorted({(r["method"], r["domain"]) for r in seam}) == [
         ("geometric", "unbounded"), ("local", "one-period"), ("local", "unbounded")]
+    assert {r["variant"] for r in seam} == {"wall", "near-seam"}
     assert all(2 <= abs(r["truth_angle_deg"]) <= 12 for r in seam)      # draws.SEAM_ANGLE_DEG
+    # the paper's reading: the truth below the seam, the start on its side of the wall
+    near = [r for r in seam if r["variant"] == "near-seam"]
+    assert all(r["truth_angle_deg"] < 0 for r in near)
     gimbal = [r for r in rows if r["group"] == "SE3"]
     assert len(gimbal) == 4
     _assert_picture(tmp_path / "fig3.png")
@@ -149,3 +164,46 @@ def test_writeup_from_a_finished_and_from_a_partial_run(all_loky2, tmp_path):
     text = write_reproduction(partial, tmp_path / "p.md", tmp_path / "pfig").read_text()
     assert "`sweep` (Sweep): **not finished in this run**" in text
     assert "## Table I" in text and "## Sweep" not in text
+
+
+def _slice_files(tmp_path):
+    """A 2-D slice as an NPY and as a PNG: the MNI T1 template's axial slice (2 mm)."""
+    from PIL import Image as PILImage
+
+    from liegeo import data
+
+    a = data.mri_t1("slice", 2).array
+    npy = tmp_path / "some_slice.npy"
+    np.save(npy, a.astype(np.float32))
+    png = tmp_path / "my_scan.png"
+    PILImage.fromarray(np.clip(a, 0, 255).astype(np.uint8)).save(png)
+    return npy, png
+
+
+def test_image_option_runs_both_methods_on_the_users_png_and_npy(tmp_path):
+    npy, png = _slice_files(tmp_path)
+    out = tmp_path / "run"
+    assert liegeo_main(["reproduce", "table1", "--fast", "--trials", "2", "--groups", "SL2",
+                        "--image", str(npy), "--image", str(png), "--out", str(out)]) == 0
+    rows = read_rows(out / "table1.csv")
+    assert {r["group"] for r in rows} == {"SL2"}
+    assert {r["image"] for r in rows} == {"some_slice", "my_scan"}
+    for image in ("some_slice", "my_scan"):
+        mine = [r for r in rows if r["image"] == image]
+        assert {r["method"] for r in mine} == {"geometric", "local"}
+        assert all(r["success"] for r in mine)
+
+
+def test_image_option_keeps_the_other_dimensions_defaults_and_refuses_bad_files(tmp_path):
+    from liegeo.reproduce.experiments import RunOptions, images_of
+
+    npy, _ = _slice_files(tmp_path)
+    opts = RunOptions(images=(str(npy),))
+    assert images_of(opts, 2) == [("some_slice", str(npy))]
+    assert [name for name, _ in images_of(opts, 3)] == ["mri_t1_crop", "itk_t1_head"]
+    bad = tmp_path / "notes.txt"
+    bad.write_text("not an image")
+    out = subprocess.run([sys.executable, "-m", "liegeo", "reproduce", "table1", "--image",
+                          str(bad), "--out", str(tmp_path / "x")], capture_output=True,
+                         text=True)
+    assert out.returncode == 2 and "--image" in out.stderr

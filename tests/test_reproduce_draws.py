@@ -85,8 +85,9 @@ def test_draws_depend_only_on_seed_experiment_group_and_trial():
 
 
 def test_specs_pair_both_methods_and_settings_and_do_not_depend_on_the_trial_count():
-    few, many = table1_specs(RunOptions(trials=2)), table1_specs(RunOptions(trials=5))
-    assert len(few) == 3 * 2 * 2 * 2
+    few, many = table1_specs(RunOptions(trials=2)), table1_specs(RunOptions(trials=7))
+    # at least 2 trials per image: SL2 3 images, SE3 and SL3 2; × 3 settings × 2 methods
+    assert len(few) == (6 + 4 + 4) * 3 * 2
     by_trial = {}
     for s in few:
         by_trial.setdefault((s.group, s.trial), set()).add((s.truth, s.seed))
@@ -100,3 +101,14 @@ def test_specs_pair_both_methods_and_settings_and_do_not_depend_on_the_trial_cou
         ("SL2", "geometric", "unbounded"), ("SL2", "local", "one-period"),
         ("SL2", "local", "unbounded")]
     assert all(s.init is not None for s in sing if s.group == "SE3")
+    assert all((s.init is None) == (s.variant == "wall") for s in sing if s.group == "SL2")
+
+
+def test_near_seam_draws_put_truth_and_start_on_one_side_of_the_wall():
+    for rng in _rngs():
+        truth, start = draws.draw_near_seam(rng)
+        th, a, b = _iwasawa(truth[:2, :2])
+        th0, a0, b0 = _iwasawa(start[:2, :2])
+        assert -12 <= th <= -2                               # SEAM_ANGLE_DEG below the seam
+        assert 5 <= th - th0 <= 10 and a0 == pytest.approx(0, abs=1e-12)   # start below it
+        assert 0.02 <= abs(a) <= 0.08 and 0.02 <= abs(b) <= 0.08

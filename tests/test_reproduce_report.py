@@ -7,15 +7,17 @@ from liegeo.reproduce.discussion import chart_distortion, iterations_paragraph
 from liegeo.reproduce.summary import trials_of
 
 
-def _rows(group, setting, geo, loc, seconds=(1.0, 1.0)):
+def _rows(group, setting, geo, loc, seconds=(1.0, 1.0), image="im"):
     rows = []
     for k, (g, lc) in enumerate(zip(geo, loc, strict=True)):
         for method, nit, sec in (("geometric", g, seconds[0]), ("local", lc, seconds[1])):
             rows.append({"experiment": "table1", "group": group, "setting": setting,
-                         "method": method, "domain": "unbounded", "trial": k, "sweep": "",
+                         "method": method, "domain": "unbounded", "variant": "",
+                         "image": image, "trial": k, "sweep": "",
                          "size": float("nan"), "nit": int(nit), "nfev": int(2 * nit),
                          "seconds": sec * nit, "error": 0.01, "converged": True,
-                         "success": True, "start_error": 5.0, "truth_angle_deg": 5.0})
+                         "success": True, "start_error": 5.0, "truth_angle_deg": 5.0,
+                         "final_diameter_mm": 0.004})
     return rows
 
 
@@ -27,13 +29,14 @@ def test_table1_markdown_and_verdicts_on_known_savings():
             + _rows("SL3", "paper", local + 30, local))                  # geometric costs
     table = report.table1_markdown(rows)
     saved = 100 * 30 / local.mean()
-    assert f"| SL2 | paper | 40 | iterations | {local.mean() - 30:.1f} | {local.mean():.1f} |" \
-        in table
-    assert f"{saved:.1f} [{saved:.1f}, {saved:.1f}]" in table or f"{saved:.1f} [" in table
+    assert (f"| SL2 | paper | iterations | 1 | 40 | {local.mean() - 30:.1f} | "
+            f"{local.mean():.1f} | {saved:.1f} [") in table
+    assert f"| SL2 | paper | im | 40 | {local.mean() - 30:.1f} | {local.mean():.1f} |" in table
     words = iterations_paragraph(rows)
-    assert "fewer iterations in: SL2/paper" in words
-    assert "more in: SL3/paper" in words
-    assert "not resolved" not in words and "no difference resolved in: SE3/paper" in words
+    assert "saves iterations in: SL2/paper" in words
+    assert "costs iterations in: SL3/paper" in words
+    assert "no difference resolved in: SE3/paper" in words
+    assert "depends on the image** in: none" in words
     assert trials_of(rows) == "SE3: 40, SL2: 40, SL3: 40 trials"
 
 
