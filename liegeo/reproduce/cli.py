@@ -19,7 +19,7 @@ from liegeo.reproduce.results import read_curves, read_rows, select
 
 #: What the command accepts: each experiment, "fig3" (= singularities), "all".
 CHOICES = ("table1", "fig1", "fig2", "fig3", "fig4", "fig5", "singularities", "sweep", "why",
-           "all")
+           "long-search", "all")
 
 #: Each convergence figure's group.
 FIGURE_GROUP = {"fig2": "SL2", "fig4": "SE3", "fig5": "SL3"}
@@ -107,6 +107,16 @@ def _check_images(paths: list[pathlib.Path]) -> str | None:
     return None
 
 
+def _print_long_search(rows: list[dict]) -> None:
+    """Median iterations and convergences per tolerance of the long-setting search."""
+    import statistics
+
+    for xtol in sorted({r["xtol_mm"] for r in rows}, reverse=True):
+        part = [r for r in rows if r["xtol_mm"] == xtol]
+        print(f"xtol {xtol:g} mm: median {statistics.median(r['nit'] for r in part):g} "
+              f"iterations, {sum(r['converged'] for r in part)}/{len(part)} converged")
+
+
 def main(args: argparse.Namespace) -> int:
     """Run ``args.experiment`` (or all of them) and write ``summary.md``; 0 on success."""
     from liegeo.reproduce.summary import write_summary
@@ -133,6 +143,8 @@ def main(args: argparse.Namespace) -> int:
             draw(name, opts)
         write_summary(opts.out)           # after each round: a partial run is usable
 
+    if args.experiment == "long-search":
+        _print_long_search(ex.long_search(opts))
     work = studies(args.experiment, opts)
     if work:
         ex.run_studies(work, opts, after_round=after_round)

@@ -342,6 +342,36 @@ def why_study(opts: RunOptions) -> Study:
     return Study("why", why_specs(opts), why_trials(opts), curves=False)
 
 
+#: Tolerances (mm) the long-setting search tries, loosest first.
+LONG_SEARCH_XTOL_MM = tuple(10.0 ** -k for k in range(3, 16))
+
+#: Trials of the long-setting search (Table I's first SL(2) truths, on the first 2-D image).
+LONG_SEARCH_TRIALS = 5
+
+
+def long_search(opts: RunOptions) -> list[dict]:
+    """The search behind :data:`~liegeo.reproduce.trials.LONG_XTOL_MM`: the local method on
+    SL(2), paper setting, the first 2-D image, at each tolerance of
+    :data:`LONG_SEARCH_XTOL_MM`; writes ``long_search.csv`` (xtol_mm, trial, nit, converged)."""
+    from liegeo.reproduce.trials import _case, _register
+
+    name, path = first_image(opts, "SL2")
+    rows = []
+    for xtol in LONG_SEARCH_XTOL_MM:
+        for k in range(LONG_SEARCH_TRIALS):
+            truth = draws.draw_table1("SL2", draws.trial_rng(opts.seed, "table1", "SL2", k))
+            spec = TrialSpec("long-search", "SL2", "paper", "local", k, flat(truth),
+                             seed=_sample_seed(opts, k), fast=opts.fast, image=name,
+                             image_path=path)
+            fixed, moving, t = _case(name, path, opts.fast, spec.truth)
+            res = _register(spec, fixed, moving, np.eye(len(t)), xtol_mm=xtol)
+            rows.append({"xtol_mm": xtol, "trial": k, "nit": int(res.nit),
+                         "converged": bool(res.converged)})
+    write_rows(opts.out / "long_search.csv", rows, columns=("xtol_mm", "trial", "nit",
+                                                            "converged"))
+    return rows
+
+
 #: Fig. 1's lines per group (full run), the paper's 2000 (SL(3): 5 s on one core).
 INJECTIVITY_LINES = {"SL2": 2000, "SL3": 2000}
 

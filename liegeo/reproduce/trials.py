@@ -220,12 +220,15 @@ def _options(spec: TrialSpec) -> dict:
     return options
 
 
-def _register(spec: TrialSpec, fixed, moving, start: NDArray):
-    """The registration of one spec: register, the one-period chart or a chosen simplex."""
+def _register(spec: TrialSpec, fixed, moving, start: NDArray, xtol_mm: float | None = None):
+    """The registration of one spec: register, the one-period chart or a chosen simplex
+    (``xtol_mm``: another stopping tolerance than the setting's)."""
     from liegeo.experiments import register_from_simplex, register_in_one_period
     from liegeo.registration import register
 
     options = _options(spec)
+    if xtol_mm is not None:
+        options["xtol_mm"] = xtol_mm
     one_level = {k: options.get(k) for k in ("order", "xtol_mm", "histogram", "bins",
                                              "finest_samples")}
     if spec.domain == "one-period":
