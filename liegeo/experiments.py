@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.groups.base import LieGroup
 from liegeo.nelder_mead import nelder_mead
-from liegeo.sampling import DEFAULT_FINEST_SAMPLES, finest_mask
+from liegeo.registration.sampling import DEFAULT_FINEST_SAMPLES, finest_mask
 
 #: The two methods compared, in table order.
 METHODS = ("geometric", "local")
@@ -392,7 +392,8 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
     bins, order, sampling, seed, steps, xtol_mm, maxiter, histogram, finest_samples
         As in :func:`liegeo.register` at its finest level (``bins`` default its
         ``FINEST_BINS``, ``xtol_mm`` its ``XTOL_MM``, ``histogram`` its
-        ``DEFAULT_HISTOGRAM``; ``finest_samples``: :func:`liegeo.sampling.finest_mask`).
+        ``DEFAULT_HISTOGRAM``; ``finest_samples``:
+        :func:`liegeo.registration.sampling.finest_mask`).
 
     Returns
     -------
@@ -400,7 +401,7 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
     """
     from liegeo.groups import Rn, by_name
     from liegeo.image import as_image
-    from liegeo.registration import DEFAULT_STEP, XTOL_MM, rms_radius
+    from liegeo.registration import DEFAULT_STEP, XTOL_MM
 
     fixed, moving = as_image(fixed), as_image(moving)
     g, d = by_name(group), fixed.ndim
@@ -421,16 +422,27 @@ def register_in_one_period(fixed: Any, moving: Any, group: str = "SL2", *, index
 
     chart = g.charts[0]
     f = principal_domain(cost, g, chart, index, lower, upper)
-    xtol = (XTOL_MM if xtol_mm is None else xtol_mm) / rms_radius(fixed)
+
+    def to_mm(q: NDArray) -> NDArray:
+        return embed(g.from_coords(q, chart))
+
     q0 = g.to_coords(g.identity() if init is None else np.asarray(init, float)[:d, :d], chart)
     if math.isfinite(lower) and math.isfinite(upper):
         q0[index] = lower + (q0[index] - lower) % (upper - lower)
-    res = nelder_mead(f, q0, Rn(g.dim), DEFAULT_STEP if steps is None else steps, xtol=xtol,
-                      maxiter=maxiter)
-    return PeriodResult(embed(g.from_coords(res.x, chart)), res.nit, res.nfev,
-                        time.perf_counter() - start,
+    res = nelder_mead(f, q0, Rn(g.dim), DEFAULT_STEP if steps is None else steps,
+                      xtol=XTOL_MM if xtol_mm is None else xtol_mm, maxiter=maxiter,
+                      diameter=_displacement(fixed, to_mm))
+    return PeriodResult(to_mm(res.x), res.nit, res.nfev, time.perf_counter() - start,
                         np.array([-rec.fvals[0] for rec in res.history]), res.converged, res,
-                        to_mm=lambda q: embed(g.from_coords(q, chart)))
+                        to_mm=to_mm)
+
+
+def _displacement(fixed, to_mm):
+    """register's stopping diameter on ``fixed`` (:mod:`liegeo.registration.stopping`)."""
+    from liegeo.registration.start import foreground
+    from liegeo.registration.stopping import DisplacementDiameter, foreground_moment
+
+    return DisplacementDiameter(foreground_moment(foreground(fixed), fixed.spacing), to_mm)
 
 
 def _finest_mi(fixed, moving, bins, order, sampling, seed, histogram, finest_samples):
@@ -481,7 +493,7 @@ def register_from_simplex(fixed: Any, moving: Any, group: str, *, method: str,
     elements (mapped into the chart), the geometric search from the chart's start
     simplex (mapped onto the group) — :func:`start_simplex`. Objective, sample,
     bins, steps (register's ``DEFAULT_STEP`` in search units) and stopping rule are
-    register's finest level at one level; the diameter is :mod:`liegeo.stopping`'s
+    register's finest level at one level; the diameter is :mod:`liegeo.registration.stopping`'s
     displacement (mm) over the fixed image's foreground, the same for both methods.
 
     Parameters
@@ -503,9 +515,7 @@ def register_from_simplex(fixed: Any, moving: Any, group: str, *, method: str,
     """
     from liegeo.groups import by_name
     from liegeo.image import as_image
-    from liegeo.initialise import foreground
     from liegeo.registration import DEFAULT_STEP, XTOL_MM, rms_radius
-    from liegeo.stopping import DisplacementDiameter, foreground_moment
 
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
@@ -525,10 +535,10 @@ def register_from_simplex(fixed: Any, moving: Any, group: str, *, method: str,
     start = np.eye(d + 1) if init is None else np.asarray(init, dtype=float)
     x0 = g.from_matrix(S_inv @ start @ S)
     simplex = start_simplex(g, x0, DEFAULT_STEP, method=method, swapped=swapped)
-    metric = DisplacementDiameter(foreground_moment(foreground(fixed), fixed.spacing), to_mm)
     res = nelder_mead(cost, x0, g, initial_simplex=simplex, maxiter=maxiter,
                       chart=g.charts[0] if method == "local" else None,
-                      xtol=XTOL_MM if xtol_mm is None else xtol_mm, diameter=metric)
+                      xtol=XTOL_MM if xtol_mm is None else xtol_mm,
+                      diameter=_displacement(fixed, to_mm))
     return PeriodResult(to_mm(res.x), res.nit, res.nfev, time.perf_counter() - t0,
                         np.array([-rec.fvals[0] for rec in res.history]), res.converged, res,
                         to_mm=to_mm)

@@ -1,5 +1,5 @@
-"""The compiled chart conversions of one element agree with the batch (numpy) formulas and with
-independent references: scipy's Euler angles and a QR decomposition."""
+"""The compiled chart conversions of one element (Euler z-y-x, Iwasawa) agree with the batch
+(numpy) formulas and with independent references: scipy's Euler angles and a QR decomposition."""
 
 import numpy as np
 import pytest

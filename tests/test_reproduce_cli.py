@@ -207,3 +207,22 @@ def test_image_option_keeps_the_other_dimensions_defaults_and_refuses_bad_files(
                           str(bad), "--out", str(tmp_path / "x")], capture_output=True,
                          text=True)
     assert out.returncode == 2 and "--image" in out.stderr
+
+
+def test_one_stopping_metric_on_the_users_slice(tmp_path):
+    """`--fast --trials 4 --groups SL2 --image some_slice.npy`: both methods' median final
+    diameter (mm, the displacement metric) within a factor 1.3 of each other."""
+    npy, _ = _slice_files(tmp_path)
+    out = tmp_path / "run"
+    assert liegeo_main(["reproduce", "table1", "--fast", "--trials", "4", "--groups", "SL2",
+                        "--image", str(npy), "--out", str(out)]) == 0
+    rows = read_rows(out / "table1.csv")
+    assert {r["image"] for r in rows} == {"some_slice"} and len(rows) == 4 * 3 * 2
+    for setting in ("paper", "ours", "long"):
+        med = {m: np.median([r["final_diameter_mm"] for r in rows
+                             if r["setting"] == setting and r["method"] == m])
+               for m in ("geometric", "local")}
+        # each run stops at its first simplex below xtol (a contraction or a shrink
+        # earlier: within about a factor 2 below it), so one rule gives medians within 1.3;
+        # measured 1.02 (paper), 1.09 (ours), 0.96 (long)
+        assert 1 / 1.3 < med["geometric"] / med["local"] < 1.3, setting

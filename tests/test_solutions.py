@@ -247,7 +247,8 @@ def _diff(rows, key, **equal):
 @pytest.mark.slow
 def test_04_the_one_period_chart_ends_on_the_wall_across_the_seam():
     out = _out("04", "sing = select(experiments.singularities(")
-    rows = [r for r in _csv(_folder_04() / "singularities.csv") if r["group"] == "SL2"]
+    rows = [r for r in _csv(_folder_04() / "singularities.csv")
+            if r["group"] == "SL2" and r["variant"] == "wall"]        # the start θ = 0
     lines = re.findall(r"trial (\d+): true θ = ([-+]\d+\.\d+)° \((across the seam|inside \[0, 2π\))"
                        r"\); error \(mm\): one-period (\d+\.\d+), unbounded (\d+\.\d+), geometric "
                        r"(\d+\.\d+), start (\d+\.\d+)", out)

@@ -5,7 +5,7 @@ import pytest
 from scipy.linalg import expm
 
 from liegeo import SE3, SL2, nelder_mead
-from liegeo.stopping import DisplacementDiameter, foreground_moment, rms_displacement
+from liegeo.registration.stopping import DisplacementDiameter, foreground_moment, rms_displacement
 
 
 def _brute_rms(a, b, mask, spacing):
@@ -106,3 +106,23 @@ def test_a_metric_applies_to_the_group_elements_in_chart_mode_too():
     nelder_mead(lambda x: float(np.sum(x ** 2)), g.identity(), g, 0.1, chart=g.charts[0],
                 diameter=metric, maxiter=3)
     assert seen and all(s == (7, 4, 4) for s in seen)
+
+
+@pytest.mark.parametrize("method", ["geometric", "local"])
+def test_register_stops_both_methods_below_xtol_in_millimetres(method):
+    from liegeo import data, make_case, register
+    from liegeo.registration import downsample
+    from liegeo.registration.start import foreground
+
+    ct = downsample(data.ct_head(), 3)
+    truth = np.eye(3)
+    truth[:2, :2] = SL2().exp([0.06, 0.03, -0.02])
+    fixed, moving, _ = make_case(ct, truth)
+    res = register(fixed, moving, "SL2", method=method, levels=(1,), init=np.eye(3),
+                   xtol_mm=0.01, progress=False, check_optimum=False)
+    run = res.runs[-1]
+    maps = np.stack([res.to_mm(v, run.stage) for v in run.result.simplex])
+    moment = foreground_moment(foreground(fixed), fixed.spacing)
+    final = float(np.max(rms_displacement(maps[1:], maps[0], moment)))
+    assert res.converged and final < 0.01
+    assert run.result.history[-2].diameter >= 0.01    # the first simplex below xtol stopped it

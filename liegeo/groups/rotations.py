@@ -37,20 +37,23 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from liegeo.errors import NotInGroupError
-from liegeo.groups._charts import euler_zyx_angles, euler_zyx_matrix
-from liegeo.groups._kernels import (  # noqa: F401  (re-exported for similarity.py)
+from liegeo.groups._kernels_rotations import (
     _exp_so2,
     _exp_so3,
     _hat_so2,
     _hat_so3,
     _log_so2,
     _log_so3,
-    _norm3,
     _project_so,
-    _sinc,
-    _swap,
     _vee_so2,
     _vee_so3,
+    euler_zyx_angles,
+    euler_zyx_matrix,
+)
+from liegeo.groups._kernels_shared import (  # noqa: F401  (re-exported for similarity.py)
+    _norm3,
+    _sinc,
+    _swap,
 )
 from liegeo.groups.base import CHECK_TOL, Array, LieGroup, as_rng, fast_members
 
@@ -423,8 +426,8 @@ class SO3(_SpecialOrthogonal):
         self._chart(chart)
         R = self._member(x)
         if R.ndim == 2:                      # one element: compiled, unless at gimbal lock
-            angles, ok = euler_zyx_angles(np.ascontiguousarray(R, dtype=float))
-            if ok:
+            angles, cos_pitch = euler_zyx_angles(np.ascontiguousarray(R, dtype=float))
+            if cos_pitch >= GIMBAL_TOL:
                 return angles
         cos_pitch = np.hypot(R[..., 0, 0], R[..., 1, 0])
         pitch = np.arctan2(-R[..., 2, 0], cos_pitch)

@@ -143,7 +143,7 @@ def main(args: argparse.Namespace) -> int:
             draw(name, opts)
         write_summary(opts.out)           # after each round: a partial run is usable
 
-    if args.experiment == "long-search":
+    if args.experiment in ("long-search", "all") and "SL2" in opts.groups:
         _print_long_search(ex.long_search(opts))
     work = studies(args.experiment, opts)
     if work:

@@ -134,6 +134,22 @@ def settings_paragraph(rows: list[dict]) -> str:
     return text
 
 
+def search_paragraph(rows: list[dict]) -> str:
+    """The long setting's tolerance search (``long_search.csv``): median iterations per
+    tolerance and how many runs converged."""
+    if not rows:
+        return ""
+    words = []
+    for xtol in sorted({r["xtol_mm"] for r in rows}, reverse=True):
+        part = [r for r in rows if r["xtol_mm"] == xtol]
+        words.append(f"{xtol:g} mm {np.median([r['nit'] for r in part]):.0f} "
+                     f"({sum(r['converged'] for r in part)}/{len(part)})")
+    from liegeo.reproduce.trials import DEFAULT_IMAGES
+
+    n = len({r["trial"] for r in rows})
+    return say("settings.search", image=DEFAULT_IMAGES[2][0], n=n, words="; ".join(words))
+
+
 def why_paragraph(rows: list[dict]) -> str:
     """The why experiment: per group, which the saving follows."""
     found = {g: verdicts.why_verdict(rows, g) for g in verdicts.PAPER_TABLE1}
@@ -236,6 +252,8 @@ def discussion(done: dict[str, list[dict]]) -> str:
         rows = done["table1"]
         parts += [iterations_paragraph(rows), diameter_paragraph(rows), power_paragraph(rows),
                   cost_paragraph(rows), settings_paragraph(rows)]
+    if "long_search" in done:
+        parts.append(search_paragraph(done["long_search"]))
     if "why" in done:
         parts.append(why_paragraph(done["why"]))
     if "singularities" in done:

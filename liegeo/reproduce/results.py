@@ -17,7 +17,8 @@ from liegeo.reproduce.trials import COLUMNS
 
 #: Columns read back as integers, floats and booleans (the rest stay strings).
 INTS = ("trial", "nit", "nfev")
-FLOATS = ("size", "truth_angle_deg", "seconds", "error", "start_error", "final_diameter_mm")
+FLOATS = ("size", "truth_angle_deg", "seconds", "error", "start_error", "final_diameter_mm",
+          "xtol_mm")
 BOOLS = ("converged", "success")
 
 

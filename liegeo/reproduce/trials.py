@@ -4,7 +4,7 @@ A :class:`TrialSpec` holds everything a trial needs, so a trial is a pure
 function of its spec (:func:`run_trial`): it gives the same row in any
 process, on any backend, in any order — except ``seconds``, which is measured.
 Both methods of a trial share the image, the truth, the start, the steps, the
-stopping diameter (:mod:`liegeo.stopping`'s displacement in mm, one metric for
+stopping diameter (:mod:`liegeo.registration.stopping`'s displacement in mm, one metric for
 both), the voxel sample and the objective; only ``method`` differs.
 
 Settings (:data:`SETTINGS`):
@@ -37,20 +37,21 @@ from numpy.typing import NDArray
 
 from liegeo.registration import DEFAULT_HISTOGRAM
 
-#: Stopping diameter (mm, :mod:`liegeo.stopping`'s displacement) of the ``long`` setting:
-#: the paper's setting with the tolerance tightened once, to approach the paper's Fig. 2
-#: count (≈ 300 iterations of the local method on the CT slice). Search (local method,
-#: CT slice, paper setting, 3 trials, ``python -m liegeo reproduce long-search`` repeats it
-#: on more): median iterations 55 at 5e-3 mm, 68 at 1e-4, 78 at 1e-6, 84 at 1e-8, 91 at
-#: 1e-10, 97 at 1e-12, 104 at 1e-14; at 1e-15 mm runs stop collapsed, not converged (the
-#: vertices differ by rounding). About 7 iterations per factor 100: no tolerance above the
-#: floating-point floor reaches 300, so ``long`` takes 1e-12 mm, three decades above the floor.
+#: Stopping diameter (mm, :mod:`liegeo.registration.stopping`'s displacement) of the
+#: ``long`` setting: the paper's setting with the tolerance tightened once, to approach the
+#: paper's Fig. 2 count (≈ 300 iterations of the local method on the CT slice). The search
+#: (``python -m liegeo reproduce long-search``: local method, ``ct_head``, paper setting,
+#: Table I's first 5 truths) gave median iterations 60 at 1e-3 mm, 68 at 1e-4, 77 at 1e-6,
+#: 84 at 1e-8, 90 at 1e-10, 97 at 1e-12, 104 at 1e-14; at 1e-15 mm 3 of 5 runs stopped
+#: collapsed, not converged (the vertices differ by rounding). About 3.5 iterations per
+#: decade: no tolerance above the floating-point floor reaches 300, so ``long`` takes
+#: 1e-12 mm, two decades above the floor.
 LONG_XTOL_MM = 1e-12
 
 #: Why ``long`` stops where it does, for the write-up.
-LONG_REASON = ("about 7 more iterations per factor 100 of tolerance; no tolerance above the "
-               "floating-point floor reaches the paper's ≈ 300, so the setting stops three "
-               "decades above it")
+LONG_REASON = ("the tolerance search under *Verdicts* shows that no tolerance above the "
+               "floating-point floor reaches the paper's ≈ 300 iterations, so the setting "
+               "stops two decades above that floor")
 
 #: The settings compared: register() options of each (``"ours"``: register's
 #: defaults, whose finest level in 3-D has :data:`~liegeo.registration.FINEST_BINS` bins
@@ -70,7 +71,7 @@ DEFAULT_IMAGES = {2: ("ct_head", "ct_spine", "mr_small"), 3: ("mri_t1_crop", "it
 
 #: The errors' foreground threshold of the two images the paper's sizes come from (HU,
 #: T1 units; :data:`liegeo.cases.HEAD_THRESHOLD`); every other image uses
-#: :func:`liegeo.initialise.mass_threshold`'s threshold, the voxels register samples.
+#: :func:`liegeo.registration.start.mass_threshold`'s threshold, the voxels register samples.
 ERROR_THRESHOLD = {"ct_head": -500.0, "mri_t1_crop": 20.0}
 
 #: Fast mode (tests, notebooks) shrinks every image by an integer factor so that its
@@ -181,9 +182,9 @@ def source_image(name: str, fast: bool, path: str = ""):
         A user's 2-D or 3-D image file, read by :func:`liegeo.load`.
     """
     from liegeo import data
-    from liegeo.initialise import mass_threshold
     from liegeo.io import load
     from liegeo.registration import downsample
+    from liegeo.registration.start import mass_threshold
 
     image = load(path) if path else data.sample(name)
     if fast:
@@ -255,10 +256,11 @@ def final_simplex_mm(res) -> list[NDArray]:
 
 
 def final_diameter_mm(res, fixed) -> float:
-    """The final simplex's diameter: :mod:`liegeo.stopping`'s displacement (mm) over the
-    fixed image's foreground (:func:`liegeo.initialise.foreground`), for every method."""
-    from liegeo.initialise import foreground
-    from liegeo.stopping import DisplacementDiameter, foreground_moment
+    """The final simplex's diameter: :mod:`liegeo.registration.stopping`'s displacement (mm)
+    over the fixed image's foreground (:func:`liegeo.registration.start.foreground`), for
+    every method."""
+    from liegeo.registration.start import foreground
+    from liegeo.registration.stopping import DisplacementDiameter, foreground_moment
 
     metric = DisplacementDiameter(foreground_moment(foreground(fixed), fixed.spacing),
                                   lambda m: m)

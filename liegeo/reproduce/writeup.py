@@ -17,7 +17,7 @@ import sys
 
 from liegeo.reproduce import report, stats, verdicts
 from liegeo.reproduce.phrases import say
-from liegeo.reproduce.results import select
+from liegeo.reproduce.results import read_rows, select
 from liegeo.reproduce.summary import SECTIONS, finished, trials_of
 
 #: The figures of the run, with their captions.
@@ -115,6 +115,8 @@ def document(run: pathlib.Path, doc: pathlib.Path, figures: pathlib.Path) -> str
     from liegeo.reproduce.discussion import discussion
 
     done = finished(run)
+    if (run / "long_search.csv").exists():
+        done["long_search"] = read_rows(run / "long_search.csv")
     parts = [say("doc.title") + "\n", say("doc.generated") + "\n", say("doc.claim") + "\n",
              "## What ran\n", _status(done, run) + "\n",
              "## Conditions\n", _setup(done) + "\n",

@@ -1,27 +1,33 @@
-"""The numerical kernels of the groups, each written once (private).
+"""The kernels of SL(2) and SL(n): exp, log, square roots, Proposition 1 (private).
 
 One equation per function, with the formula in its docstring, as
 ModernRobotics writes ``MatrixExp3``: a student can put MATH.md and this file
 side by side. Nothing here validates its input; the group classes in
-:mod:`liegeo.groups` check membership first and then call these.
-
-The small-matrix kernels of the optimiser's inner loop (the exp and log of SO(3) and
-SL(n), the projections, ``a⁻¹ b``) are compiled with numba (``_many``: a loop over a
-batch ``(B, …)`` written as the formula for one element, so a batch and its elements
-give the same bits); one such call costs ~1 µs against ~1–10 µs for each numpy call of a
-chain (docs/PERFORMANCE.md §5). The rest is numpy.
+:mod:`liegeo.groups` check membership first and then call these. Shared helpers
+and the numba options: :mod:`liegeo.groups._kernels_shared`.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import scipy.linalg
-from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from liegeo.groups._kernels_rotations import _rodrigues, _rotation_vector, _vee_so3
+from liegeo.groups._kernels_shared import (
+    Array,
+    _batch3,
+    _det,
+    _eye,
+    _fro,
+    _inline,
+    _jit,
+    _lu_solve,
+    _mm,
+    _scaled_copy,
+    _sumsq,
+)
 
 #: ``|δ|`` below which the SL(2) exp coefficients use their Taylor series; the
 #: first omitted term is ``δ⁴/8! < 3e-21``.
@@ -42,484 +48,11 @@ DB_TOL = 1e-9
 DB_MAXITER = 60
 #: A square root ``Y`` of ``A`` is accepted only if ``‖Y² − A‖_F ≤ SQRT_RESIDUAL_TOL ‖Y‖_F²``.
 #: Rounding alone gives ~1e-16·‖Y‖²; the ≤ 7 roots of a log then add at most
-#: ``2⁷ · 1e-12 ≈ 1e-10`` of backward error, the accuracy target of issue 11.
+#: ``2⁷ · 1e-12 ≈ 1e-10`` of backward error, the accuracy target of
+#: the logs (MATH.md §2).
 #: A root spoiled by an eigenvalue near −1 (Denman–Beavers inverts a nearly
 #: singular ``(A + I)/2`` there) fails this test and goes to :func:`_logm_schur3`.
 SQRT_RESIDUAL_TOL = 1e-12
-
-
-# ------------------------------------------------------------------ helpers
-def _swap(a: Array) -> Array:
-    """Transpose ``aᵀ`` of the last two axes (a view)."""
-    return np.swapaxes(a, -1, -2)
-
-
-def _eye(n: int) -> Array:
-    """The n×n identity, read-only and made once (``np.eye`` costs ~1 µs a call)."""
-    eye = _EYES.get(n)
-    if eye is None:
-        eye = _EYES[n] = np.eye(n)
-        eye.flags.writeable = False
-    return eye
-
-
-_EYES: dict[int, Array] = {}
-
-
-def _fro(a: Array) -> Array:
-    """Frobenius norm ``‖a‖_F`` over the last two axes (``add.reduce``: no Python wrapper)."""
-    return np.sqrt(np.add.reduce(a * a, axis=(-2, -1)))
-
-
-def _norm3(v: Array) -> Array:
-    """``|v| = hypot(hypot(v₀, v₁), v₂)`` over the last axis: no underflow of the
-    squares for vectors as small as 1e-300 (rotation vectors near 0)."""
-    return np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 2])
-
-
-def _sinc(h: Array) -> Array:
-    """``sinc(h) = sin(h)/h``, 1 at ``h = 0`` (accurate to a few ulp for all h)."""
-    return np.divide(np.sin(h), h, out=np.ones_like(h), where=h != 0)
-
-
-# ------------------------------------------------ compiled small-matrix kernels
-# A 3×3 product, solve or SVD costs ~1–10 µs as a numpy call (its Python wrapper and
-# dispatch), ~0.05–2 µs compiled: the optimiser's inner loop makes a few dozen of them
-# per iteration (docs/PERFORMANCE.md §5b). The kernels below take C-contiguous float64
-# batches ``(B, n, n)`` (so numba compiles one specialisation each) and are cached in
-# ``__pycache__`` (numba falls back to a user cache directory where that is read-only).
-_jit = numba.njit(cache=True, error_model="numpy", nogil=True)
-#: For the few-line helpers called in the kernels' inner loops (a call costs more than them).
-_inline = numba.njit(cache=True, error_model="numpy", nogil=True, inline="always")
-
-
-@_inline
-def _mm(A: Array, B: Array, C: Array) -> Array:
-    """``C ← A @ B`` for n×n matrices, ``C`` distinct from both (loops, no allocation:
-    BLAS's call overhead and a new array each cost more than the work here)."""
-    n = A.shape[0]
-    for i in range(n):
-        for j in range(n):
-            s = 0.0
-            for k in range(n):
-                s += A[i, k] * B[k, j]
-            C[i, j] = s
-    return C
-
-
-@_inline
-def _scaled_copy(src: Array, dst: Array, scale: float) -> None:
-    """``dst ← scale · src`` (n×n; explicit loops compile in a fraction of the time of an
-    array assignment, which pulls in numba's whole broadcasting machinery)."""
-    for i in range(src.shape[0]):
-        for j in range(src.shape[1]):
-            dst[i, j] = scale * src[i, j]
-
-
-@_inline
-def _sumsq(A: Array) -> float:
-    """``‖A‖_F²`` of one matrix (no temporary)."""
-    s = 0.0
-    for v in A.flat:
-        s += v * v
-    return s
-
-
-@_inline
-def _pivot_row(L: Array, c: int) -> int:
-    """Partial pivoting: the row ``p ≥ c`` of largest ``|L[p, c]|`` (the first of ties)."""
-    p = c
-    for r in range(c + 1, L.shape[0]):
-        if abs(L[r, c]) > abs(L[p, c]):
-            p = r
-    return p
-
-
-@_jit
-def _lu_solve(A: Array, B: Array, X: Array) -> Array:
-    """``X ← A⁻¹ B`` for one n×n ``A`` by Gaussian elimination with partial pivoting
-    (``X`` distinct from ``A``; it may be ``B``).
-
-    A singular ``A`` gives inf/NaN entries (``error_model="numpy"``), not an exception.
-    """
-    n = A.shape[0]
-    L = A.copy()
-    _scaled_copy(B, X, 1.0)
-    for c in range(n):
-        p = _pivot_row(L, c)
-        if p != c:
-            for j in range(n):
-                L[c, j], L[p, j] = L[p, j], L[c, j]
-                X[c, j], X[p, j] = X[p, j], X[c, j]
-        for r in range(c + 1, n):
-            f = L[r, c] / L[c, c]
-            for j in range(c + 1, n):
-                L[r, j] -= f * L[c, j]
-            for j in range(n):
-                X[r, j] -= f * X[c, j]
-    for c in range(n - 1, -1, -1):
-        for j in range(n):
-            s = X[c, j]
-            for k in range(c + 1, n):
-                s -= L[c, k] * X[k, j]
-            X[c, j] = s / L[c, c]
-    return X
-
-
-@_jit
-def _det(A: Array) -> float:
-    """``det A`` of one n×n matrix: the product of the pivots of partial-pivoting elimination."""
-    n = A.shape[0]
-    L = A.copy()
-    det = 1.0
-    for c in range(n):
-        p = _pivot_row(L, c)
-        if p != c:
-            det = -det
-            for j in range(n):
-                L[c, j], L[p, j] = L[p, j], L[c, j]
-        det *= L[c, c]
-        if L[c, c] == 0.0:
-            return 0.0
-        for r in range(c + 1, n):
-            f = L[r, c] / L[c, c]
-            for j in range(c + 1, n):
-                L[r, j] -= f * L[c, j]
-    return det
-
-
-@_jit
-def _solve_many(A: Array, B: Array) -> Array:
-    """``A[i]⁻¹ B[i]`` for ``(Na, n, n)`` and ``(Nb, n, n)``, ``Na`` or ``Nb`` 1 or equal."""
-    N = max(A.shape[0], B.shape[0])
-    out = np.empty((N, A.shape[1], A.shape[2]))
-    for i in range(N):
-        _lu_solve(A[min(i, A.shape[0] - 1)], B[min(i, B.shape[0] - 1)], out[i])
-    return out
-
-
-def _batch3(x: Array) -> Array:
-    """``x`` ``(..., n, n)`` as a C-contiguous float64 ``(B, n, n)`` (a view where it can be)."""
-    x = np.ascontiguousarray(x, dtype=np.float64)
-    return x.reshape((-1,) + x.shape[-2:])
-
-
-def _broadcast3(a: Array, b: Array) -> tuple[Array, Array, tuple[int, ...]]:
-    """``a``, ``b`` ``(..., n, n)`` as ``(Na, n, n)``, ``(Nb, n, n)`` with ``Na``, ``Nb`` 1 or
-    equal (what the ``_many`` kernels of two arguments take), and their broadcast shape."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if a.ndim == 2 or b.ndim == 2 or a.shape == b.shape:
-        shape = a.shape if a.ndim >= b.ndim else b.shape
-    else:                                   # a general broadcast: copy both to its shape
-        shape = np.broadcast_shapes(a.shape, b.shape)
-        a, b = np.broadcast_to(a, shape), np.broadcast_to(b, shape)
-    return _batch3(a), _batch3(b), shape
-
-
-def _left_divide(a: Array, b: Array) -> Array:
-    """``a⁻¹ b`` for ``(..., n, n)`` matrices, broadcasting like ``np.linalg.solve``."""
-    a3, b3, shape = _broadcast3(a, b)
-    return _solve_many(a3, b3).reshape(shape)
-
-
-# --------------------------------------------------------------- so(2), so(3)
-def _hat_so3(w: Array) -> Array:
-    """``[w]× = [[0, −w₃, w₂], [w₃, 0, −w₁], [−w₂, w₁, 0]]`` (eq. 7).
-
-    ``w`` ``(..., 3)`` → ``(..., 3, 3)``; ``[w]× v = w × v``.
-    """
-    W = np.zeros(w.shape[:-1] + (3, 3))
-    W[..., 0, 1], W[..., 0, 2], W[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    W[..., 1, 0], W[..., 2, 0], W[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    return W
-
-
-def _vee_so3(X: Array) -> Array:
-    """``(X₂₁, X₀₂, X₁₀)``: the vector of a skew matrix (inverse of :func:`_hat_so3`)."""
-    return np.stack([X[..., 2, 1], X[..., 0, 2], X[..., 1, 0]], axis=-1)
-
-
-def _hat_so2(theta: Array) -> Array:
-    """``θ J = [[0, −θ], [θ, 0]]``, ``(..., 1)`` → ``(..., 2, 2)``."""
-    t = theta[..., 0]
-    z = np.zeros_like(t)
-    return np.stack([np.stack([z, -t], -1), np.stack([t, z], -1)], -2)
-
-
-def _vee_so2(X: Array) -> Array:
-    """``(X₁₀,)``: the angle of ``θ J`` (inverse of :func:`_hat_so2`)."""
-    return X[..., 1, 0][..., None]
-
-
-# ------------------------------------------------------------ SO(3) exp, log
-@_inline
-def _rodrigues(x: float, y: float, z: float, R: Array) -> None:
-    """``R ← exp [w]×`` for ``w = (x, y, z)``: Rodrigues (4), half-angle form,
-    ``R = cos θ I + a [w]× + b w wᵀ``, ``θ = |w|``.
-
-    ``a = sin θ/θ = sinc(θ/2) cos(θ/2)``, ``b = (1 − cos θ)/θ² = sinc(θ/2)²/2``:
-    no cancellation in either coefficient, no Taylor branch (``sinc(0) = 1`` exactly).
-    ``θ = hypot(hypot(w₀, w₁), w₂)``: no underflow of the squares down to 1e-300.
-    """
-    h = 0.5 * math.hypot(math.hypot(x, y), z)
-    sh = math.sin(h) / h if h != 0.0 else 1.0
-    a = sh * math.cos(h)
-    b = 0.5 * sh * sh
-    c = math.cos(2.0 * h)
-    bx, by, bz = b * x, b * y, b * z
-    R[0, 0], R[0, 1], R[0, 2] = c + bx * x, bx * y - a * z, bx * z + a * y
-    R[1, 0], R[1, 1], R[1, 2] = bx * y + a * z, c + by * y, by * z - a * x
-    R[2, 0], R[2, 1], R[2, 2] = bx * z - a * y, by * z + a * x, c + bz * z
-
-
-@_jit
-def _exp_so3_many(w: Array) -> Array:
-    """Rotation matrices ``(B, 3, 3)`` of the rotation vectors ``(B, 3)`` (:func:`_rodrigues`)."""
-    out = np.empty((w.shape[0], 3, 3))
-    for i in range(w.shape[0]):
-        _rodrigues(w[i, 0], w[i, 1], w[i, 2], out[i])
-    return out
-
-
-def _exp_so3(w: Array) -> Array:
-    """Rotation matrices ``(..., 3, 3)`` of the rotation vectors ``w`` ``(..., 3)`` (eq. 4)."""
-    w = np.ascontiguousarray(w, dtype=np.float64)
-    return _exp_so3_many(w.reshape(-1, 3)).reshape(w.shape + (3,))
-
-
-@_inline
-def _rotation_vector(R: Array) -> tuple[float, float, float]:
-    """The rotation vector, angle in [0, π], of one rotation ``R`` ``(3, 3)``: quaternion
-    route (5), ``w = 2 atan2(|v|, s) v/|v|`` for the quaternion ``(v, s)`` of R.
-
-    ``K = 4 q qᵀ`` (q = (x, y, z, s)) is linear in R; its column with the
-    largest diagonal entry (the first largest of R₀₀, R₁₁, R₂₂, tr R) is
-    ``4 q_k q`` with ``|q_k| ≥ 1/2``, so q comes without cancellation for every
-    rotation. The sign with s ≥ 0 gives θ ∈ [0, π]; at θ = π (s = 0) the
-    pivot's component stays positive, so the answer is deterministic.
-    """
-    r00, r01, r02 = R[0, 0], R[0, 1], R[0, 2]
-    r10, r11, r12 = R[1, 0], R[1, 1], R[1, 2]
-    r20, r21, r22 = R[2, 0], R[2, 1], R[2, 2]
-    tr = r00 + r11 + r22
-    ax, ay, az = r21 - r12, r02 - r20, r10 - r01
-    if r00 >= r11 and r00 >= r22 and r00 >= tr:
-        x, y, z, s = 1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20, ax
-    elif r11 >= r22 and r11 >= tr:
-        x, y, z, s = r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21, ay
-    elif r22 >= tr:
-        x, y, z, s = r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr, az
-    else:
-        x, y, z, s = ax, ay, az, 1.0 + tr
-    if s < 0.0:
-        x, y, z, s = -x, -y, -z, -s
-    nv = math.hypot(math.hypot(x, y), z)
-    f = 2.0 * math.atan2(nv, s) / nv if nv > 0.0 else 0.0
-    return f * x, f * y, f * z
-
-
-@_jit
-def _log_so3_many(R: Array) -> Array:
-    """Rotation vectors ``(B, 3)`` of the rotations ``(B, 3, 3)`` (:func:`_rotation_vector`)."""
-    out = np.empty((R.shape[0], 3))
-    for i in range(R.shape[0]):
-        out[i, 0], out[i, 1], out[i, 2] = _rotation_vector(R[i])
-    return out
-
-
-@_jit
-def _rigid3_log_at(a: Array, X: Array) -> Array:
-    """``(log(R_aᵀ R_x), p_x − p_a)`` for one 4×4 ``a`` and ``X`` ``(B, 4, 4)``: ``(B, 6)``."""
-    out = np.empty((X.shape[0], 6))
-    Q = np.empty((3, 3))
-    for k in range(X.shape[0]):
-        b = X[k]
-        for i in range(3):
-            for j in range(3):
-                Q[i, j] = a[0, i] * b[0, j] + a[1, i] * b[1, j] + a[2, i] * b[2, j]
-            out[k, 3 + i] = b[i, 3] - a[i, 3]
-        out[k, 0], out[k, 1], out[k, 2] = _rotation_vector(Q)
-    return out
-
-
-@_jit
-def _rigid3_curve(a: Array, b: Array, t: Array) -> Array:
-    """The SE(3) product-geometry curve from ``a`` to ``b`` (4×4) at ``t`` ``(m,)``:
-    ``[[R_a exp(t w), p_a + t (p_b − p_a)], [0, 1]]``, ``w = log(R_aᵀ R_b)`` (eq. 9):
-    ``exp_at(a, t · log_at(a, b))`` in one call. ``(m, 4, 4)``.
-    """
-    Q, E = np.empty((3, 3)), np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            Q[i, j] = a[0, i] * b[0, j] + a[1, i] * b[1, j] + a[2, i] * b[2, j]
-    x, y, z = _rotation_vector(Q)
-    out = np.zeros((t.shape[0], 4, 4))
-    for k in range(t.shape[0]):
-        s = t[k]
-        _rodrigues(s * x, s * y, s * z, E)
-        T = out[k]
-        for i in range(3):
-            for j in range(3):
-                T[i, j] = a[i, 0] * E[0, j] + a[i, 1] * E[1, j] + a[i, 2] * E[2, j]
-            T[i, 3] = a[i, 3] + s * (b[i, 3] - a[i, 3])
-        T[3, 3] = 1.0
-    return out
-
-
-def _log_so3(R: Array) -> Array:
-    """Rotation vectors ``(..., 3)``, angle in [0, π], of rotations ``(..., 3, 3)`` (eq. 5)."""
-    R = np.ascontiguousarray(R, dtype=np.float64)
-    return _log_so3_many(R.reshape(-1, 3, 3)).reshape(R.shape[:-1])
-
-
-# ------------------------------------------------------------ SO(2) exp, log
-@_jit
-def _exp_so2_many(theta: Array) -> Array:
-    """``Rot(θ) = [[cos θ, −sin θ], [sin θ, cos θ]]``, ``(B,)`` → ``(B, 2, 2)``."""
-    out = np.empty((theta.shape[0], 2, 2))
-    for i in range(theta.shape[0]):
-        c, s = math.cos(theta[i]), math.sin(theta[i])
-        out[i, 0, 0], out[i, 0, 1], out[i, 1, 0], out[i, 1, 1] = c, -s, s, c
-    return out
-
-
-def _exp_so2(theta: Array) -> Array:
-    """Rotation matrices ``(..., 2, 2)`` of the angles ``theta`` ``(..., 1)``."""
-    theta = np.ascontiguousarray(theta, dtype=np.float64)
-    return _exp_so2_many(theta.reshape(-1)).reshape(theta.shape[:-1] + (2, 2))
-
-
-def _log_so2(R: Array) -> Array:
-    """``θ = atan2((R₁₀ − R₀₁)/2, (R₀₀ + R₁₁)/2) ∈ (−π, π]``, ``(..., 2, 2)`` → ``(..., 1)``.
-
-    ``+ 0.0`` turns a ``-0.0`` sine into ``+0.0``, so the half turn gives π, not −π.
-    """
-    R = np.asarray(R, dtype=float)
-    return np.arctan2(0.5 * (R[..., 1, 0] - R[..., 0, 1]) + 0.0,
-                      0.5 * (R[..., 0, 0] + R[..., 1, 1]))[..., None]
-
-
-@_inline
-def _angle_of_quotient(a: Array, b: Array) -> float:
-    """``log(R_aᵀ R_b)`` of the 2×2 rotation blocks of ``a``, ``b``: the formula of
-    :func:`_log_so2` (``+ 0.0``: the half turn gives π, not −π)."""
-    q00 = a[0, 0] * b[0, 0] + a[1, 0] * b[1, 0]
-    q01 = a[0, 0] * b[0, 1] + a[1, 0] * b[1, 1]
-    q10 = a[0, 1] * b[0, 0] + a[1, 1] * b[1, 0]
-    q11 = a[0, 1] * b[0, 1] + a[1, 1] * b[1, 1]
-    return math.atan2(0.5 * (q10 - q01) + 0.0, 0.5 * (q00 + q11))
-
-
-@_jit
-def _rigid2_log_at(a: Array, X: Array) -> Array:
-    """``(log(R_aᵀ R_x), p_x − p_a)`` for one 3×3 ``a`` and ``X`` ``(B, 3, 3)``: ``(B, 3)``."""
-    out = np.empty((X.shape[0], 3))
-    for k in range(X.shape[0]):
-        b = X[k]
-        out[k, 0] = _angle_of_quotient(a, b)
-        out[k, 1], out[k, 2] = b[0, 2] - a[0, 2], b[1, 2] - a[1, 2]
-    return out
-
-
-@_jit
-def _rigid2_curve(a: Array, b: Array, t: Array) -> Array:
-    """The SE(2) product-geometry curve from ``a`` to ``b`` (3×3) at ``t`` ``(m,)``:
-    ``[[R_a Rot(t θ), p_a + t (p_b − p_a)], [0, 1]]``, ``θ = log(R_aᵀ R_b)`` (eq. 9). ``(m, 3, 3)``.
-    """
-    theta = _angle_of_quotient(a, b)
-    out = np.zeros((t.shape[0], 3, 3))
-    for k in range(t.shape[0]):
-        s = t[k]
-        c, n = math.cos(s * theta), math.sin(s * theta)
-        T = out[k]
-        for i in range(2):
-            T[i, 0] = a[i, 0] * c + a[i, 1] * n
-            T[i, 1] = a[i, 1] * c - a[i, 0] * n
-            T[i, 2] = a[i, 2] + s * (b[i, 2] - a[i, 2])
-        T[2, 2] = 1.0
-    return out
-
-
-@_jit
-def _project_so_many(M: Array) -> Array:
-    """Nearest rotations to ``(B, n, n)`` (eq. 13): ``U diag(1, …, 1, det(UVᵀ)) Vᵀ``, M = UΣVᵀ.
-
-    Written ``UVᵀ − 2 uₙ vₙᵀ [if det(UVᵀ) < 0]``: orthogonal to ~1e-15 whatever ``M`` is.
-    """
-    N, n = M.shape[0], M.shape[1]
-    out = np.empty_like(M)
-    for b in range(N):
-        U, _, Vt = np.linalg.svd(M[b])
-        R = _mm(U, Vt, out[b])
-        if _det(R) < 0.0:
-            for i in range(n):
-                for j in range(n):
-                    R[i, j] -= 2.0 * U[i, n - 1] * Vt[n - 1, j]
-    return out
-
-
-def _project_so(m: Array) -> Array:
-    """Nearest rotations ``(..., n, n)`` to the matrices ``m`` (:func:`_project_so_many`)."""
-    m = np.asarray(m, dtype=float)
-    return _project_so_many(_batch3(m)).reshape(m.shape)
-
-
-# ---------------------------------------------------------- SE(2), SE(3): V
-def _series(theta2: Array, c0: float, c2: float, c4: float) -> Array:
-    """Even power series ``c0 + c2 θ² + c4 θ⁴`` in ``theta2 = θ²``."""
-    return c0 + theta2 * (c2 + theta2 * c4)
-
-
-#: Below this rotation angle (rad) the coefficients of ``V`` and ``V⁻¹`` that
-#: have a cancellation, ``(θ − sin θ)/θ³`` and ``(1 − (θ/2)cot(θ/2))/θ²``, are
-#: taken from their Taylor series to θ⁴; the first omitted term is below
-#: 1e-17 relative there. Above it, the cancellation costs ~eps/θ² in the
-#: coefficient, which multiplies W² ~ θ², so V is accurate to ~eps either way.
-TAYLOR_ANGLE = 1e-2
-
-
-def _V_se2(w: Array, t: Array) -> Array:
-    """``V t = (sin θ/θ) t + ((1 − cos θ)/θ) J t`` (SE(2) group exponential)."""
-    h = 0.5 * w[..., 0]
-    sh = _sinc(h)
-    Jt = np.stack([-t[..., 1], t[..., 0]], axis=-1)
-    return (sh * np.cos(h))[..., None] * t + (h * sh * sh)[..., None] * Jt
-
-
-def _V_inv_se2(w: Array, p: Array) -> Array:
-    """``V⁻¹ p = (θ/2) cot(θ/2) p − (θ/2) J p``."""
-    h = 0.5 * w[..., 0]
-    Jp = np.stack([-p[..., 1], p[..., 0]], axis=-1)
-    return (np.cos(h) / _sinc(h))[..., None] * p - h[..., None] * Jp
-
-
-def _V_se3(w: Array, t: Array) -> Array:
-    """``V t = t + b (w × t) + c w × (w × t)``, ``b = (1 − cos θ)/θ²``, ``c = (θ − sin θ)/θ³``."""
-    th2 = np.sum(w * w, axis=-1)
-    theta = np.sqrt(th2)
-    sh = _sinc(0.5 * theta)
-    b = 0.5 * sh * sh
-    small = theta < TAYLOR_ANGLE
-    safe = np.where(small, 1.0, theta)
-    c = np.where(small, _series(th2, 1 / 6, -1 / 120, 1 / 5040),
-                 (safe - np.sin(safe)) / safe ** 3)
-    W = _hat_so3(w)                             # w × · as a matrix (np.cross is ~2× slower)
-    Wt = (W @ t[..., None])[..., 0]
-    return t + b[..., None] * Wt + c[..., None] * (W @ Wt[..., None])[..., 0]
-
-
-def _V_inv_se3(w: Array, p: Array) -> Array:
-    """``V⁻¹ p = p − ½ w × p + d w × (w × p)``, ``d = (1 − (θ/2)cot(θ/2))/θ²``."""
-    th2 = np.sum(w * w, axis=-1)
-    theta = np.sqrt(th2)
-    small = theta < TAYLOR_ANGLE
-    safe = np.where(small, 1.0, theta)
-    h = 0.5 * safe
-    d = np.where(small, _series(th2, 1 / 12, 1 / 720, 1 / 30240),
-                 (1.0 - h * np.cos(h) / np.sin(h)) / safe ** 2)
-    W = _hat_so3(w)
-    Wp = (W @ p[..., None])[..., 0]
-    return p - 0.5 * Wp + d[..., None] * (W @ Wp[..., None])[..., 0]
 
 
 # ---------------------------------------------------------- SL(2): exp, log
@@ -582,7 +115,7 @@ def _log_2x2_into(b00: float, b01: float, b10: float, b11: float, unimodular: bo
     ``c² − det B``: near ``B = ±√det·I`` (a rotation by ≈ π) the trace alone has lost
     the digits of ``sin`` that the off-diagonal entries still hold, and ``f`` is then
     exactly consistent with ``N``, so ``exp(log B) = B`` to rounding even where log is
-    ill-conditioned (MATH.md §2, issue 11). ``f N`` is formed from ``h, u, l``:
+    ill-conditioned (MATH.md §2). ``f N`` is formed from ``h, u, l``:
     ``f B − f c I`` would cancel.
 
     ``unimodular=True`` (SL(2)): ``det B = 1`` is taken as exact and the trace
@@ -1130,3 +663,65 @@ def _prop1_roots_below(sig: Array, x_star: float, ds: Array, roots: Array, count
             count += 1
         x_prev, f_prev = x, f
     return count
+
+
+# ----------------------------------------------- the Iwasawa charts, one element
+# The local method converts every trial point from chart coordinates (the paper's
+# baseline): compiled like the group operations, so that a time comparison of the two
+# methods does not measure numpy's per-call cost (benchmarks/bench_iteration_overhead.py).
+@_jit
+def iwasawa2_matrix(q: Array) -> Array:
+    """``Rot(θ) diag(eᵃ, e⁻ᵃ) [[1, b], [0, 1]]`` of ``q = (θ, a, b)``, 2×2."""
+    c, s, e = math.cos(q[0]), math.sin(q[0]), math.exp(q[1])
+    b = q[2]
+    A = np.empty((2, 2))
+    A[0, 0], A[1, 0] = c * e, s * e
+    A[0, 1] = c * e * b - s / e
+    A[1, 1] = s * e * b + c / e
+    return A
+
+
+@_jit
+def iwasawa2_coords(A: Array) -> Array:
+    """``(θ, a, b)``, ``θ ∈ (−π, π]``, of ``A`` ∈ SL(2): the QR with a positive diagonal."""
+    th = math.atan2(A[1, 0], A[0, 0])
+    r11 = math.hypot(A[0, 0], A[1, 0])
+    r12 = math.cos(th) * A[0, 1] + math.sin(th) * A[1, 1]
+    out = np.empty(3)
+    out[0], out[1], out[2] = th, math.log(r11), r12 / r11
+    return out
+
+
+@_jit
+def iwasawa3_matrix(q: Array) -> Array:
+    """``exp(hat(w)) · diag(e^a1, e^a2, e^(−a1−a2)) · N(b)`` of ``q = (w, a1, a2, b1, b2, b3)``,
+    ``N(b)`` unit upper triangular with ``N01 = b1, N02 = b2, N12 = b3``; 3×3."""
+    K = np.empty((3, 3))
+    _rodrigues(q[0], q[1], q[2], K)
+    d0, d1, d2 = math.exp(q[3]), math.exp(q[4]), math.exp(-q[3] - q[4])
+    DN = np.zeros((3, 3))
+    DN[0, 0], DN[0, 1], DN[0, 2] = d0, d0 * q[5], d0 * q[6]
+    DN[1, 1], DN[1, 2] = d1, d1 * q[7]
+    DN[2, 2] = d2
+    return K @ DN
+
+
+@_jit
+def iwasawa3_coords(A: Array) -> Array:
+    """Iwasawa coordinates of ``A`` ∈ SL(3): Gram–Schmidt QR with a positive diagonal
+    (``A = K R``), ``K`` → its rotation vector (:func:`_rotation_vector`), then
+    ``log R₀₀, log R₁₁, R₀₁/R₀₀, R₀₂/R₀₀, R₁₂/R₁₁``."""
+    K = np.empty((3, 3))
+    R = np.zeros((3, 3))
+    for j in range(3):
+        v = A[:, j].copy()
+        for i in range(j):
+            R[i, j] = K[0, i] * A[0, j] + K[1, i] * A[1, j] + K[2, i] * A[2, j]
+            v -= R[i, j] * K[:, i]
+        R[j, j] = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        K[:, j] = v / R[j, j]
+    out = np.empty(8)
+    out[0], out[1], out[2] = _rotation_vector(K)
+    out[3], out[4] = math.log(R[0, 0]), math.log(R[1, 1])
+    out[5], out[6], out[7] = R[0, 1] / R[0, 0], R[0, 2] / R[0, 0], R[1, 2] / R[1, 1]
+    return out

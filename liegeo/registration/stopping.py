@@ -41,7 +41,7 @@ def foreground_moment(mask: ArrayLike, spacing: Sequence[float]) -> NDArray[np.f
     ----------
     mask : array_like of bool, shape ``(n0, n1[, n2])``
         The voxels over which displacements are averaged (e.g. the fixed image's
-        foreground, :func:`liegeo.initialise.foreground`).
+        foreground, :func:`liegeo.registration.start.foreground`).
     spacing : sequence of float, length d
         Voxel size (mm) per axis.
 
@@ -99,6 +99,8 @@ class DisplacementDiameter:
     left, right : array_like, shape ``(d+1, d+1)``, optional
         Fixed factors of the whole map ``left · to_mm(e) · right`` (the other stages of a
         pipeline); default the identity.
+    batched : bool
+        ``to_mm`` takes the whole simplex ``(n, …)`` at once and returns ``(n, d+1, d+1)``.
 
     Notes
     -----
@@ -107,7 +109,8 @@ class DisplacementDiameter:
     """
 
     def __init__(self, moment: ArrayLike, to_mm: Callable[[NDArray], NDArray],
-                 left: ArrayLike | None = None, right: ArrayLike | None = None):
+                 left: ArrayLike | None = None, right: ArrayLike | None = None,
+                 batched: bool = False):
         sigma = np.asarray(moment, dtype=float)
         if sigma.ndim != 2 or sigma.shape[0] != sigma.shape[1]:
             raise ValueError(f"moment must be a square (d+1)×(d+1) matrix, got {sigma.shape}")
@@ -115,12 +118,12 @@ class DisplacementDiameter:
         self.right = np.eye(n) if right is None else np.asarray(right, dtype=float)
         self.left = np.eye(n) if left is None else np.asarray(left, dtype=float)
         self.moment = self.right @ sigma @ self.right.T
-        self.to_mm = to_mm
+        self.to_mm, self.batched = to_mm, batched
 
     def maps(self, elements: NDArray) -> NDArray[np.float64]:
         """``(n, d+1, d+1)``: ``left · to_mm(e)`` of every element (``right`` is in the moment)."""
-        return np.einsum("ij,njk->nik", self.left,
-                         np.stack([self.to_mm(e) for e in elements]))
+        m = self.to_mm(elements) if self.batched else np.stack([self.to_mm(e) for e in elements])
+        return np.einsum("ij,njk->nik", self.left, m)
 
     def __call__(self, elements: NDArray) -> float:
         """The diameter (mm) of the simplex ``elements`` (best vertex first)."""
