@@ -137,3 +137,14 @@ def test_say_names_a_missing_phrase_or_number():
     with pytest.raises(KeyError, match="needs 'paper'"):
         say("verdict.paper_inside")
     assert say("verdict.paper_inside", paper=16.9) == "the paper's 16.9 % is inside the interval"
+
+
+def test_identical_swapped_runs_mean_one_start_simplex():
+    same = _why_rows("SE3", {("geometric", "own-simplex"): 90, ("local", "own-simplex"): 92,
+                             ("geometric", "swapped-simplex"): 90,
+                             ("local", "swapped-simplex"): 92})
+    assert verdicts.same_start_simplex(same, "SE3")
+    other = _why_rows("SL2", {("geometric", "own-simplex"): 90, ("local", "own-simplex"): 92,
+                              ("geometric", "swapped-simplex"): 91,
+                              ("local", "swapped-simplex"): 92})
+    assert not verdicts.same_start_simplex(other, "SL2")

@@ -161,9 +161,13 @@ def why_paragraph(rows: list[dict]) -> str:
         lines.append(say("why.row", group=group, own=_ci(v.own), steps_geo=_ci(v.steps[0]),
                          steps_chart=_ci(v.steps[1]), simplex_geo=_ci(v.simplex[0]),
                          simplex_loc=_ci(v.simplex[1]), verdict=say(f"why.{v.key}")))
+        if verdicts.same_start_simplex(rows, group):
+            lines.append(say("why.same_simplex", group=group))
     if "SL2" in found and "SL3" in found:
         sv = {g: chart_distortion(g) for g in ("SL2", "SL3")}
-        lines.append(say("why.contrast", sl2_sv=f"{sv['SL2'].min():.3f}–{sv['SL2'].max():.3f}",
+        saves = {g: found[g].key != "no_saving" for g in ("SL2", "SL3")}
+        lines.append(say("why.contrast" if saves["SL2"] != saves["SL3"] else "why.contrast_alike",
+                         sl2_sv=f"{sv['SL2'].min():.3f}–{sv['SL2'].max():.3f}",
                          sl3_sv=f"{sv['SL3'].min():.3f}–{sv['SL3'].max():.3f}",
                          sl2=say(f"why.{found['SL2'].key}"), sl3=say(f"why.{found['SL3'].key}")))
     return "\n".join(lines)

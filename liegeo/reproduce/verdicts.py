@@ -200,6 +200,17 @@ def why_verdict(rows: Sequence[dict], group: str) -> WhyVerdict | None:
     return WhyVerdict(group, own, steps, simplex, key)
 
 
+def same_start_simplex(rows: Sequence[dict], group: str) -> bool:
+    """True when every swapped run repeated its own-simplex run (same iterations and
+    evaluations for both methods on every trial): the two start simplices coincide."""
+    part = select(rows, group=group)
+    own = {(r["trial"], r["method"]): (r["nit"], r["nfev"])
+           for r in select(part, variant="own-simplex")}
+    swapped = {(r["trial"], r["method"]): (r["nit"], r["nfev"])
+               for r in select(part, variant="swapped-simplex")}
+    return bool(own) and own == swapped
+
+
 @dataclass(frozen=True)
 class SweepCell:
     """One sweep cell: iterations compared over the trials both methods solved."""
