@@ -88,7 +88,7 @@ def test_table1_rows_equal_across_jobs_and_backends(table1_loky1, all_loky2, tmp
 def test_all_writes_every_experiment_and_figure(all_loky2):
     for name in ("table1", "singularities", "sweep", "why", "fig1"):
         assert (all_loky2 / f"{name}.csv").exists(), name
-    for fig in ("fig1", "fig2", "fig3", "fig4", "fig5", "sweep"):
+    for fig in ("fig1", "fig2", "fig3", "fig4", "fig5", "sweep", "table1_images"):
         _assert_picture(all_loky2 / f"{fig}.png")
     summary = (all_loky2 / "summary.md").read_text()
     assert "Not (yet) run here" not in summary and "## Sweep" in summary
@@ -157,7 +157,7 @@ def test_writeup_from_a_finished_and_from_a_partial_run(all_loky2, tmp_path):
     assert "not finished" not in text and "Section IV" in text
     for link in re.findall(r"\]\((figures/reproduction/[^)]+\.png)\)", text):
         assert (doc.parent / link).exists(), link
-    assert len(re.findall(r"\]\(figures/reproduction/", text)) == 6
+    assert len(re.findall(r"\]\(figures/reproduction/", text)) == 7
     partial = tmp_path / "partial"
     shutil.copytree(all_loky2, partial)
     (partial / "sweep.csv").unlink()

@@ -59,6 +59,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def draw(name: str, opts: ex.RunOptions) -> None:
     """Draw the figures of a study from its files in ``opts.out`` (after any round)."""
     out = opts.out
+    if name == "table1":
+        figures.per_image(read_rows(out / "table1.csv"), out / "table1_images.png")
     if name in ("table1", *FIGURE_GROUP):
         for fig, group in FIGURE_GROUP.items():
             source = "table1" if name == "table1" else name

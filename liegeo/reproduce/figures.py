@@ -219,6 +219,47 @@ def sweep(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
     return _save(fig, path)
 
 
+def per_image(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
+    """Table I per image and pooled: iterations saved (%, 95 % CI) of every image (circles;
+    filled: resolved) and pooled over the images (black diamonds, hierarchical bootstrap),
+    one panel per group, one row per setting; the paper's saving dotted."""
+    from liegeo.reproduce.verdicts import PAPER_TABLE1, SETTING_ORDER, cell_verdict
+
+    plt = _plt()
+    groups = [g for g in PAPER_TABLE1 if select(rows, group=g)]
+    fig, axes = plt.subplots(1, max(1, len(groups)), figsize=(4.6 * max(1, len(groups)), 4.8),
+                             layout="constrained", squeeze=False, sharey=True)
+    palette = [OKABE_ITO[c] for c in ("blue", "vermillion", "bluish_green", "reddish_purple",
+                                      "orange", "sky_blue")]
+    for ax, group in zip(axes[0], groups, strict=False):
+        images = list(dict.fromkeys(r["image"] for r in select(rows, group=group)))
+        ticks = []
+        for j, setting in enumerate(SETTING_ORDER):
+            v = cell_verdict(rows, group, setting)
+            if v is None:
+                continue
+            ticks.append((j, setting))
+            for i, im in enumerate(v.images):
+                y = j + 0.12 * (i + 1)
+                lo, hi = im.paired.ci_percent_saved
+                c = palette[images.index(im.image) % len(palette)]
+                ax.errorbar([im.paired.percent_saved_mean], [y], xerr=[[im.paired.
+                            percent_saved_mean - lo], [hi - im.paired.percent_saved_mean]],
+                            fmt="o", color=c, markerfacecolor=c if im.sign else "white",
+                            capsize=2, label=im.image if j == 0 else None)
+            lo, hi = v.pooled.ci_percent_saved
+            m = v.pooled.percent_saved_mean
+            ax.errorbar([m], [j], xerr=[[m - lo], [hi - m]], fmt="D", color="k", capsize=3,
+                        label="pooled" if j == 0 else None)
+        ax.axvline(0, color="0.6", lw=0.8)
+        ax.axvline(PAPER_TABLE1[group]["nit"], color="0.3", lw=0.8, ls=":", label="paper")
+        ax.set_yticks([t for t, _ in ticks], [s for _, s in ticks])
+        ax.set(title=f"{group}: iterations saved by geometric", xlabel="saved % (95 % CI)")
+        ax.invert_yaxis()
+        ax.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3)
+    return _save(fig, path)
+
+
 def trial_curves(rows: Sequence[dict], curves: Sequence[np.ndarray], ax=None, max_trials: int = 4):
     """MI per iteration of the first trials of ``rows``: one colour per trial, geometric solid,
     local dashed. Returns the Axes."""

@@ -21,7 +21,9 @@ from liegeo.reproduce.results import read_rows, select
 from liegeo.reproduce.summary import SECTIONS, finished, trials_of
 
 #: The figures of the run, with their captions.
-FIGURES = {"fig1": "Fig. 1 — exp/log round trips along 2000 lines in Iwasawa coordinates",
+FIGURES = {"table1_images": "Table I per image (circles; filled: resolved) and pooled over the "
+                            "images (diamonds, hierarchical bootstrap); dotted: the paper",
+           "fig1": "Fig. 1 — exp/log round trips along 2000 lines in Iwasawa coordinates",
            "fig2": "Fig. 2 — SL(2) on the CT slice (ct_head): MI per iteration",
            "fig4": "Fig. 4 — SE(3) on the MRI crop (mri_t1_crop): MI per iteration",
            "fig5": "Fig. 5 — SL(3) on the MRI crop (mri_t1_crop): MI per iteration",
@@ -127,6 +129,7 @@ def document(run: pathlib.Path, doc: pathlib.Path, figures: pathlib.Path) -> str
                   "14.1 %. Ours, pooled over the images (hierarchical bootstrap), then per "
                   "image:\n", report.table1_markdown(done["table1"]) + "\n",
                   "\n".join(table1_verdicts(done["table1"])) + "\n",
+                  _figure("table1_images", figures, doc),
                   "## Figs. 2, 4, 5 — convergence\n", "\n".join(_representative(done)) + "\n"]
         parts += [_figure(n, figures, doc) for n in ("fig2", "fig4", "fig5")]
     if "singularities" in done:
