@@ -1,13 +1,16 @@
-"""Reproduce the paper's Section IV on MI registration, with statistics (issue 9).
+"""Reproduce the paper's Section IV on MI registration, with statistics.
 
-``python -m liegeo reproduce {table1,fig1,fig2,fig3,fig4,fig5,singularities,sweep,all}``
+``python -m liegeo reproduce {table1,fig1,…,fig5,singularities,sweep,why,long-search,all}``
 (:mod:`liegeo.reproduce.cli`). The pieces, each small:
 
 * :mod:`~liegeo.reproduce.draws` — seeded known transforms from stated ranges;
 * :mod:`~liegeo.reproduce.trials` — one (trial, method) registration → one CSV row;
 * :mod:`~liegeo.reproduce.backends` — trials in parallel (joblib loky, or Dask);
-* :mod:`~liegeo.reproduce.experiments` — Table I, singularities, sweep, Fig. 1;
-* :mod:`~liegeo.reproduce.stats` — paired differences, bootstrap CIs, Wilcoxon;
+* :mod:`~liegeo.reproduce.experiments` — Table I, singularities, sweep, why, Fig. 1;
+* :mod:`~liegeo.reproduce.stats` — paired differences, bootstrap CIs (per image and
+  hierarchical over images), Wilcoxon, power, Holm;
+* :mod:`~liegeo.reproduce.verdicts` — the decisions ("resolved", "depends on the image");
+  :mod:`~liegeo.reproduce.phrases` — their words, from ``phrases.toml``;
 * :mod:`~liegeo.reproduce.results` — CSV / MI-curve files;
 * :mod:`~liegeo.reproduce.figures`, :mod:`~liegeo.reproduce.report`,
   :mod:`~liegeo.reproduce.summary`, :mod:`~liegeo.reproduce.writeup` — figures,
