@@ -66,7 +66,7 @@ def test_notebook_04_table1_is_paired_mi_registration_of_both_settings():
             # the pooled table: group, setting, quantity, images, trials
             assert re.search(rf"^\| {group} \| {setting} \| iterations \| \d+ \| \d+ \|", out,
                              re.M), (group, setting)
-    rows = re.findall(r"^(SE3|SL2|SL3)  (paper|ours)  (geometric|local)  (\d+)  (\d+)  (\d+)  "
+    rows = re.findall(r"^(SE3|SL2|SL3)  (paper|ours|long)  (geometric|local)  (\d+)  (\d+)  (\d+)  "
                       r"(\d+\.\d+)  (True|False)$", text(code_cells(executed(NAME))), re.M)
     assert len(rows) == 8
     for _, _, _, _, nit, nfev, err, _ in rows:
