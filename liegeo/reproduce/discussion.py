@@ -27,20 +27,80 @@ def _ci(p, fmt: str = "+.1f") -> str:
     return f"{p.percent_saved_mean:{fmt}} % [{lo:{fmt}}, {hi:{fmt}}]"
 
 
-def chart_distortion(group: str, eps: float = 1e-6) -> np.ndarray:
-    """Singular values of the chart's differential at the identity, in the group's exponential
-    coordinates: ``d(log ∘ from_coords)/dq`` by central differences (all 1: the chart is the
-    geometric method's coordinates to first order; spread: it distorts the start simplex)."""
+def chart_distortion(group: str, eps: float = 1e-6, at=None) -> np.ndarray:
+    """Singular values of the chart's differential, in the group's exponential coordinates.
+
+    ``d(log(x₀⁻¹ · from_coords(q)))/dq`` at ``q₀`` by central differences, with
+    ``x₀ = from_coords(q₀)``: all 1, the chart is the geometric method's coordinates to
+    first order; spread, it distorts a simplex built there; a value near 0, the chart is
+    near a singularity (gimbal lock).
+
+    Parameters
+    ----------
+    group : str
+        A group name (``"SE3"``, ``"SL2"``, …).
+    eps : float
+        Central-difference step, in the chart's units.
+    at : array_like, optional
+        The chart point ``q₀`` (default: the identity's coordinates).
+    """
     from liegeo.groups import by_name
 
     g = by_name(group)
-    q0 = g.to_coords(g.identity())
+    q0 = g.to_coords(g.identity()) if at is None else np.asarray(at, dtype=float)
+    x0_inv = g.inverse(g.from_coords(q0))
 
     def f(q):
-        return np.asarray(g.log(g.from_coords(q)), dtype=float).ravel()
+        return np.asarray(g.log(g.compose(x0_inv, g.from_coords(q))), dtype=float).ravel()
 
     d = np.array([(f(q0 + eps * e) - f(q0 - eps * e)) / (2 * eps) for e in np.eye(g.dim)]).T
     return np.linalg.svd(d, compute_uv=False)
+
+
+#: A chart counts as distorted at the identity when its singular values spread beyond this.
+DISTORTED = 1.01
+
+
+def _and(items: list[str]) -> str:
+    """``a``, ``a and b``, ``a, b and c``."""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def _saving_words(paired) -> str:
+    """What the iteration rows of one cell say: resolved more, or a mean saving not resolved."""
+    mean = paired.percent_saved_mean
+    if verdicts.sign_paired(paired) < 0:
+        return say("chart.more", mean=mean)
+    return say("chart.unresolved" if mean > 0 else "chart.no_saving", mean=mean)
+
+
+def chart_paragraph(rows: list[dict]) -> str:
+    """What the chart's distortion at the identity does and does not explain (paper setting,
+    every image's trials together)."""
+    from liegeo.reproduce import report
+
+    sign, distorted = {}, {}
+    for group in verdicts.PAPER_TABLE1:
+        st = report.table1_stats(rows, group, "paper")
+        if st:
+            sign[group] = verdicts.sign_paired(st["nit"])
+            sv = chart_distortion(group)
+            distorted[group] = sv.max() / sv.min() > DISTORTED
+    if not sign:
+        return ""
+    words = "; ".join(f"{g} {sv.min():.3f}–{sv.max():.3f}" for g, sv in
+                      ((g, chart_distortion(g)) for g in verdicts.PAPER_TABLE1))
+    text = say("chart.intro", words=words, saves=_list([g for g in sign if sign[g] > 0]))
+    no_gain = [g for g in sign if distorted[g] and sign[g] <= 0]
+    if no_gain:
+        cells = [f"{g} ({_saving_words(report.table1_stats(rows, g, 'paper')['nit'])})"
+                 for g in no_gain]
+        text += say("chart.no_gain_one" if len(cells) == 1 else "chart.no_gain_many",
+                    groups=_and(cells))
+    flat_costs = [g for g in sign if sign[g] < 0 and not distorted[g]]
+    if flat_costs:
+        text += say("chart.flat_costs", groups=_list(flat_costs))
+    return text
 
 
 def verdict_words(v: verdicts.CellVerdict) -> str:
@@ -218,8 +278,9 @@ def _quartiles(rows: list[dict]) -> str:
     return " / ".join(f"{x:.3g}" for x in q)
 
 
-def gimbal_paragraph(rows: list[dict]) -> str:
-    """Gimbal lock: success at several error thresholds and the error quartiles of both."""
+def gimbal_paragraph(rows: list[dict], table1_rows: list[dict] | None = None) -> str:
+    """Gimbal lock: success at several error thresholds and the error quartiles of both
+    (``table1_rows``: accepted for the callers that pass Table I's rows; not needed)."""
     gimbal = select(rows, group="SE3")
     if not gimbal:
         return ""
@@ -254,7 +315,8 @@ def discussion(done: dict[str, list[dict]]) -> str:
     parts = []
     if "table1" in done:
         rows = done["table1"]
-        parts += [iterations_paragraph(rows), diameter_paragraph(rows), power_paragraph(rows),
+        parts += [iterations_paragraph(rows) + chart_paragraph(rows), diameter_paragraph(rows),
+                  power_paragraph(rows),
                   cost_paragraph(rows), settings_paragraph(rows)]
     if "long_search" in done:
         parts.append(search_paragraph(done["long_search"]))
