@@ -26,7 +26,7 @@ from liegeo.registration import RegistrationResult
 #: NIfTI's RAS and ITK's LPS: x and y change sign.
 F = np.diag([-1.0, -1.0, 1.0, 1.0])
 
-#: The issue's bar for the registration: mean error over the head.
+#: The accuracy required of the registration: mean error over the head.
 MEAN_ERROR_MM = 0.2
 
 #: MNI T1 intensities (0-255) above this are head, not background.
@@ -99,6 +99,52 @@ def head_points_lps(fixed_path):
     kji = np.argwhere(sitk.GetArrayFromImage(img) > HEAD)[::5]
     return np.array([img.TransformIndexToPhysicalPoint([int(v) for v in p[::-1]])
                      for p in kji])
+
+
+def blob_pair(folder, truth):
+    """Two small oblique NIfTI grids of one analytic scene (twelve Gaussian blobs, RAS mm),
+    the moving one showing it moved by ``truth`` (RAS): sampled, never resampled."""
+    rng = np.random.default_rng(0)
+    centres, widths = rng.uniform(-12, 12, (12, 3)), rng.uniform(3, 6, 12)
+    heights = rng.uniform(50, 100, 12)
+    paths = []
+    for name, rotvec, spacing, shape, centre, anatomy in (
+            ("fixed", [20, -10, 35], (1.5, 1.6, 1.8), (22, 20, 18), [1, -2, 0.5], np.eye(4)),
+            ("moving", [-15, 25, 5], (1.7, 1.5, 1.6), (20, 22, 19), [-1, 1, 2],
+             np.linalg.inv(truth))):
+        affine = oblique_affine(rotvec, spacing, shape, centre)
+        to_scene = anatomy @ affine        # the moving voxel at world q shows truth⁻¹ q
+        world = to_scene[:3, :3] @ np.indices(shape).reshape(3, -1) + to_scene[:3, 3:]
+        d2 = ((world[None] - centres[:, :, None]) ** 2).sum(axis=1)
+        values = (heights[:, None] * np.exp(-d2 / (2 * widths[:, None] ** 2))).sum(axis=0)
+        paths.append(write_nifti(folder / f"{name}.nii.gz",
+                                 values.reshape(shape).astype(np.float32), affine))
+    return paths
+
+
+def test_the_ras_matrix_is_the_lps_one_seen_from_both_sides(tmp_path, capsys):
+    # RAS = F·LPS·F: fixed points come in as RAS (F to LPS), moving points go out as RAS
+    # (F back). Converting one side only (F·LPS) flips the rotation block's first two rows.
+    truth = np.eye(4)                                      # 7.1° and 3.9 mm, RAS
+    truth[:3, :3] = Rotation.from_rotvec(np.deg2rad([4.0, -3.0, 5.0])).as_matrix()
+    truth[:3, 3] = [2.0, -3.0, 1.5]
+    fixed, moving = blob_pair(tmp_path, truth)
+    out = tmp_path / "out"
+    assert main(["register", fixed, moving, "--init", "scanner", "--levels", "1",
+                 "--out", str(out), "--quiet"]) == 0
+    record = json.loads((out / "transform.json").read_text())
+    lps, ras = np.array(record["world_matrix_lps"]), np.array(record["world_matrix_ras"])
+    np.testing.assert_allclose(ras, F @ lps @ F, rtol=0, atol=1e-12)   # one product apart
+    # and each is the hand-made truth in its frame: this smooth pair registers to ~0.01 mm
+    # and 1e-3 in the rotation block (measured); 0.1 mm and 0.005 leave room for rounding
+    # elsewhere, while a one-sided conversion is ≈ 2 off in four rotation entries
+    for got, want in ((ras, truth), (lps, F @ truth @ F)):
+        np.testing.assert_allclose(got[:3, :3], want[:3, :3], atol=5e-3)
+        np.testing.assert_allclose(got[:3, 3], want[:3, 3], atol=0.1)
+        np.testing.assert_array_equal(got[3], [0.0, 0.0, 0.0, 1.0])
+    tfm = sitk.AffineTransform(sitk.ReadTransform(str(out / "transform.tfm")))
+    np.testing.assert_allclose(np.reshape(tfm.GetMatrix(), (3, 3)), lps[:3, :3], atol=1e-12)
+    np.testing.assert_allclose(tfm.GetTranslation(), lps[:3, 3], atol=1e-12)
 
 
 @pytest.mark.slow
@@ -197,7 +243,7 @@ def test_two_pngs_register_and_the_2d_tfm_maps_as_itk_sees_them(png_pair, tmp_pa
     p = np.array([img.TransformIndexToPhysicalPoint([int(v) for v in q[::-1]]) for q in yx])
     got = np.array([tfm.TransformPoint(q.tolist()) for q in p])
     err = np.linalg.norm(got - (p @ truth[:2, :2].T + truth[:2, 2]), axis=1)
-    # the issue's bar for volumes also holds on 1 mm pixels (measured 0.085 mm)
+    # the bar for volumes also holds on 1 mm pixels (measured 0.085 mm)
     assert err.mean() <= MEAN_ERROR_MM, err.mean()
     with PILImage.open(out / "moving_resampled.png") as png:
         assert png.size == PILImage.open(fixed).size
@@ -241,10 +287,10 @@ def test_images_that_do_not_overlap_are_refused(tmp_path, capsys, oblique_pair):
     shifted = img.affine.copy()
     shifted[:3, 3] += [5000.0, 0.0, 0.0]                   # 5 m away in the scanner
     write_nifti(far, np.asarray(img.dataobj, dtype=np.float32), shifted)
-    status, err = run_failing(["register", oblique_pair[0], str(far), "--init", "identity",
+    status, err = run_failing(["register", oblique_pair[0], str(far), "--init", "scanner",
                                "--out", str(tmp_path / "o"), "--quiet"], capsys)
     assert status == 1 and len(err) == 1
-    assert "do not overlap at the start (--init identity)" in err[0]
+    assert "do not overlap at the start (--init scanner)" in err[0]
     assert not (tmp_path / "o").exists()
 
 
@@ -259,8 +305,13 @@ def test_options_register_refuses_are_one_line(tmp_path, capsys, png_pair, optio
     assert status == 1 and len(err) == 1 and message in err[0], err
 
 
-def test_init_choices():
-    for how in ("centre", "identity", "centre-of-mass", "moments", "shift", "search"):
+def test_init_choices_are_register_s():
+    from liegeo.cli_register import INITS
+    from liegeo.registration.start import HOW
+
+    assert sorted(INITS) == sorted(HOW)
+    assert build_parser().parse_args(["register", "a", "b"]).init is None   # register's default
+    for how in HOW:
         assert build_parser().parse_args(["register", "a", "b", "--init", how]).init == how
     with pytest.raises(SystemExit) as info:
         build_parser().parse_args(["register", "a", "b", "--init", "sideways"])
@@ -316,6 +367,48 @@ def test_a_usage_error_exits_2_from_the_command_line():
     run = subprocess.run([sys.executable, "-m", "liegeo", "register", "only-one"],
                          capture_output=True, text=True)
     assert run.returncode == 2 and "MOVING" in run.stderr
+
+
+def test_the_console_script_and_python_m_work_from_the_clone_s_parent_folder(tmp_path):
+    """A clone is a folder named liegeo/ without __init__.py; from its parent, Python took
+    it for an empty namespace package before setuptools' editable import hook was asked,
+    and `python -m liegeo` failed ("cannot import name '__version__'"). The console
+    script does not put the current folder on sys.path; `make` installs liegeo in
+    setuptools' compat mode (a path entry, which a regular package wins over)."""
+    import pathlib
+    import tomllib
+
+    root = pathlib.Path(__file__).resolve().parent.parent
+    scripts = tomllib.loads((root / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"liegeo": "liegeo.__main__:console"}
+    clone = tmp_path / "liegeo"                        # what `git clone …/liegeo` makes
+    (clone / "docs").mkdir(parents=True)
+    (clone / "README.md").write_text("a clone\n")
+    script = tmp_path / "bin" / "liegeo"               # what pip writes for that entry
+    script.parent.mkdir()
+    script.write_text("import sys\nfrom liegeo.__main__ import console\nsys.exit(console())\n")
+    for argv in ([sys.executable, str(script)], [sys.executable, "-m", "liegeo"]):
+        run = subprocess.run([*argv, "register", "--help"], cwd=tmp_path, capture_output=True,
+                             text=True)
+        assert run.returncode == 0, run.stderr
+        prog = "liegeo" if argv[1] == str(script) else "python -m liegeo"
+        assert run.stdout.startswith(f"usage: {prog} register")
+
+
+def test_the_command_leaves_at_once_with_its_status_and_everything_written(tmp_path, png_pair):
+    """`register` ends with os._exit (the interpreter's teardown took ~1 s): the summary on a
+    pipe, every output and the exit status must still be there."""
+    out = tmp_path / "r"
+    run = subprocess.run([sys.executable, "-m", "liegeo", "register", *png_pair[:2], "--out",
+                          str(out), "--quiet"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.startswith("registered pd.png to t1.png") and "wrote " in run.stdout
+    assert json.loads((out / "transform.json").read_text())["iterations"] > 0
+    assert sitk.ReadTransform(str(out / "transform.tfm")) is not None
+    failed = subprocess.run([sys.executable, "-m", "liegeo", "register", str(tmp_path / "no"),
+                             png_pair[1], "--out", str(tmp_path / "x")], capture_output=True,
+                            text=True)
+    assert failed.returncode == 1 and failed.stderr.startswith("liegeo register: error: FIXED")
 
 
 # ------------------------------------------- a DICOM series against a NIfTI
@@ -376,12 +469,21 @@ def test_a_dicom_series_registers_to_a_nifti_in_scanner_space(oblique_pair, tmp_
 
 
 @pytest.mark.slow
-def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, png_pair, capsys):
+def test_a_second_run_into_the_same_folder_needs_overwrite_then_replaces_the_first(
+        tmp_path, png_pair, capsys):
     out = tmp_path / "o"
     assert main(["register", *png_pair[:2], "--levels", "4", "2", "1", "--out", str(out),
                  "--quiet"]) == 0
     assert len(list(out.glob("history.run*.npz"))) == 3
-    assert main(["register", *png_pair[:2], "--levels", "2", "--out", str(out), "--quiet"]) == 0
+    before = {f.name: f.read_bytes() for f in out.iterdir()}
+    capsys.readouterr()
+    status, err = run_failing(["register", *png_pair[:2], "--levels", "2", "--out", str(out),
+                               "--quiet"], capsys)
+    assert status == 1 and len(err) == 1
+    assert "already holds results (history.npz, " in err[0] and "--overwrite" in err[0]
+    assert {f.name: f.read_bytes() for f in out.iterdir()} == before      # nothing touched
+    assert main(["register", *png_pair[:2], "--levels", "2", "--out", str(out), "--quiet",
+                 "--overwrite"]) == 0
     assert [f.name for f in out.glob("history.run*.npz")] == ["history.run0.npz"]
     assert RegistrationResult.load(out / "history.npz").runs[0].factor == 2
     assert json.loads((out / "transform.json").read_text())["levels"] == [2]
@@ -448,22 +550,64 @@ def test_an_off_centre_crop_warns_with_the_command_line_remedy_and_shift_recover
         tmp_path, capsys):
     # the MNI slice less a 20-pixel border, and a 104×107 crop of it at (0, 15): from the
     # files' centres (--init centre) the search ends tens of mm off (measured 68 mm);
-    # --init shift, the remedy the warning names, lands on the crop's own translation
+    # --init shift, the remedy the warning names (and part of the default), lands on the
+    # crop's own translation
     a = np.clip(data.mri_t1("slice", 1).array, 0, 255).astype(np.uint8)
     PILImage.fromarray(a[20:-20, 20:-20]).save(tmp_path / "fixed.png")
     PILImage.fromarray(a[0:104, 15:122]).save(tmp_path / "crop.png")
     fz = np.subtract(a.shape, 40)
     t = np.subtract((20, 20), (0, 15)) + (fz - 1) / 2 - (np.subtract((104, 107), 1)) / 2
     files = [str(tmp_path / "fixed.png"), str(tmp_path / "crop.png")]
-    status, err = run_failing(["register", *files, "--out", str(tmp_path / "a"), "--quiet"],
-                              capsys)
+    status, err = run_failing(["register", *files, "--init", "centre", "--out",
+                               str(tmp_path / "a"), "--quiet"], capsys)
     assert status == 0
     assert any("wrong optimum?" in e and "try --init shift" in e for e in err), err
     assert not any(".start" in e for e in err)            # the library's remedy, not ours
-    assert main(["register", *files, "--init", "shift", "--out", str(tmp_path / "b"),
+    # and the warning is right: the result is far from the crop's own translation (a
+    # wrong optimum is tens of mm off; a captured run within 0.25 mm, as below)
+    wrong = np.array(json.loads((tmp_path / "a" / "transform.json").read_text())
+                     ["liegeo_matrix"])
+    assert np.linalg.norm(wrong[:2, 2] - t) > 5.0, (wrong, t)
+    for init in (["--init", "shift"], []):               # the remedy, and the default
+        out = tmp_path / f"b{len(init)}"
+        status, err = run_failing(["register", *files, *init, "--out", str(out), "--quiet"],
+                                  capsys)
+        assert status == 0 and not any("wrong optimum?" in e for e in err), err
+        m = np.array(json.loads((out / "transform.json").read_text())["liegeo_matrix"])
+        # liegeo's matrix: array axes (row, column), mm about the array centres (1 mm pixels);
+        # 0.25 mm: a captured 2-D registration ends within ~0.05 mm (tests/test_initialise.py)
+        assert np.linalg.norm(m[:2, 2] - t) < 0.25, (init, m, t)
+        assert abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5
+
+
+def test_summary_json_and_overlay_show_one_mi_and_the_start_used(tmp_path, png_pair, capsys,
+                                                                 monkeypatch):
+    """The summary line, transform.json and overlay.png show the same MI (the summary's
+    estimate); the progress bar's (the optimised objective) is recorded under its own
+    name; the overlay's first row is the start --init chose, named so."""
+    import re
+
+    import liegeo.viz.registration_plots as plots
+
+    shown, real = [], plots.plot_overlays
+
+    def spy(*args, **kwargs):
+        shown.append(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(plots, "plot_overlays", spy)
+    out = tmp_path / "mi"
+    assert main(["register", *png_pair[:2], "--init", "moments", "--out", str(out),
                  "--quiet"]) == 0
-    m = np.array(json.loads((tmp_path / "b" / "transform.json").read_text())["liegeo_matrix"])
-    # liegeo's matrix: array axes (row, column), mm about the array centres (1 mm pixels);
-    # 0.25 mm: a captured 2-D registration ends within ~0.05 mm (tests/test_initialise.py)
-    assert np.linalg.norm(m[:2, 2] - t) < 0.25, (m, t)
-    assert abs(np.degrees(np.arctan2(m[1, 0], m[0, 0]))) < 0.5
+    summary = capsys.readouterr().out
+    record = json.loads((out / "transform.json").read_text())
+    before, after = (float(v) for v in re.search(r"MI (\S+) -> (\S+) nats", summary).groups())
+    assert (before, after) == (round(record["mi_before"], 3), round(record["mi_after"], 3))
+    assert shown[0]["mi"] == (record["mi_before"], record["mi_after"])
+    assert shown[0]["before"] == "before (start: moments)"
+    np.testing.assert_array_equal(shown[0]["start"], record["start_matrix"])
+    assert not np.allclose(record["start_matrix"], np.eye(3))       # a real start, not I
+    finest = RegistrationResult.load(out / "history.npz").runs[-1].result
+    assert record["mi_optimised"] == -finest.fun
+    assert f"{-finest.fun:.3f} at the end" in summary
+    assert "progress bar" in record["mi_optimised_on"]

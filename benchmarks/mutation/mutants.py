@@ -104,8 +104,9 @@ MUTANTS = [
     ("dicom-row-col-swapped", "liegeo/io.py",
      "        return array, (row, col)\n", "        return array, (col, row)\n", IO,
      "2-D DICOM: row and column spacing swapped"),
-    ("dicom-series-row-col-swapped", "liegeo/io.py",
-     "(float(np.median(steps)), row, col)", "(float(np.median(steps)), col, row)", IO,
+    ("dicom-series-row-col-swapped", "liegeo/dicom_series.py",
+     '{"spacing": (float(even), *pixel), **geometry}',
+     '{"spacing": (float(even), *pixel[::-1]), **geometry}', IO,
      "DICOM series: row and column spacing swapped"),
     ("dicom-thickness-first", "liegeo/io.py",
      'ds.get("SpacingBetweenSlices", ds.get("SliceThickness", 1.0))',
@@ -179,6 +180,20 @@ MUTANTS = [
      "EDGE_FLOOR * sample_count(sampling, total))", "0 * sample_count(sampling, total))",
      REG + ["tests/test_sampling.py"],
      "'edges' narrows even where twice the samples exceed the steeper half"),
+    # ------------------------------------------------------------ what the tests claim
+    ("mi-slab-drops-a-sample", "liegeo/mutual_information.py",
+     "        j, inside = mi.moving_indices(matrix, part)\n",
+     "        j, inside = mi.moving_indices(\n"
+     "            matrix, part := slice(part.start + (part.start > 0), part.stop))\n", MI,
+     "every slab but the first loses its first sample (the numpy backend's histogram)"),
+    ("bootstrap-last-index", "liegeo/reproduce/stats.py",
+     "integers(0, n, size=(n_boot, n))", "integers(0, max(n - 1, 1), size=(n_boot, n))",
+     ["tests/test_reproduce_stats.py"],
+     "the bootstrap draws trials 0 … n−2: the last trial is never resampled"),
+    ("ras-one-sided", "liegeo/cli_register.py",
+     "(RAS_TO_LPS @ world @ RAS_TO_LPS).tolist()", "(RAS_TO_LPS @ world).tolist()",
+     ["tests/test_cli_register.py"],
+     "transform.json's RAS matrix converts the world map on one side only"),
 ]
 
 #: The same bugs where the code is written another way (or lives in another file):
