@@ -120,8 +120,9 @@ def test_success_at_several_thresholds():
 
 def test_every_phrase_is_used_and_every_placeholder_is_a_name():
     code = "".join(p.read_text() for p in TEMPLATE.parent.glob("*.py"))
+    keys = {"no_saving", "simplex", "steps", "both", "not_explained"}
     dynamic = {"verdict": {"saves", "costs", "not_resolved", "depends_on_image"},
-               "why": {"no_saving", "simplex", "steps", "both", "not_explained"}}
+               "why": keys | {f"short_{k}" for k in keys}}
     for section, entries in phrases().items():
         for name, text in entries.items():
             used = f'"{section}.{name}"' in code or f"'{section}.{name}'" in code or \

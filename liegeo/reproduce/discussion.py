@@ -229,7 +229,10 @@ def why_paragraph(rows: list[dict]) -> str:
         lines.append(say("why.contrast" if saves["SL2"] != saves["SL3"] else "why.contrast_alike",
                          sl2_sv=f"{sv['SL2'].min():.3f}–{sv['SL2'].max():.3f}",
                          sl3_sv=f"{sv['SL3'].min():.3f}–{sv['SL3'].max():.3f}",
-                         sl2=say(f"why.{found['SL2'].key}"), sl3=say(f"why.{found['SL3'].key}")))
+                         sl2=say(f"why.short_{found['SL2'].key}"),
+                         sl3=say(f"why.short_{found['SL3'].key}"),
+                         sl2_saved=found["SL2"].own.percent_saved_mean,
+                         sl3_saved=found["SL3"].own.percent_saved_mean))
     return "\n".join(lines)
 
 
