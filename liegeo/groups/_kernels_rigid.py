@@ -18,6 +18,7 @@ from liegeo.groups._kernels_rotations import (
     _hat_so3,
     _rodrigues,
     _rotation_vector,
+    euler_zyx_matrix,
 )
 from liegeo.groups._kernels_shared import Array, _jit, _sinc
 
@@ -149,3 +150,13 @@ def _V_inv_se3(w: Array, p: Array) -> Array:
     W = _hat_so3(w)
     Wp = (W @ p[..., None])[..., 0]
     return p - 0.5 * Wp + d[..., None] * (W @ Wp[..., None])[..., 0]
+
+
+@_jit
+def euler_zyx_motion(q: Array) -> Array:
+    """``[[Rz(ψ) Ry(θ) Rx(φ), t], [0, 1]]`` of the SE(3) chart ``q = (ψ, θ, φ, t1, t2, t3)``
+    (one element, compiled for the local method's trial points), 4×4."""
+    T = np.zeros((4, 4))
+    T[:3, :3] = euler_zyx_matrix(q)
+    T[0, 3], T[1, 3], T[2, 3], T[3, 3] = q[3], q[4], q[5], 1.0
+    return T

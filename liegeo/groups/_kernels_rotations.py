@@ -189,3 +189,31 @@ def _project_so(m: Array) -> Array:
     """Nearest rotations ``(..., n, n)`` to the matrices ``m`` (:func:`_project_so_many`)."""
     m = np.asarray(m, dtype=float)
     return _project_so_many(_batch3(m)).reshape(m.shape)
+
+
+# ------------------------------------------- the Euler z-y-x chart, one element
+# The local method converts every trial point from chart coordinates (the paper's
+# baseline): compiled like the group operations, so that a time comparison of the two
+# methods does not measure numpy's per-call cost (benchmarks/bench_iteration_overhead.py).
+@_jit
+def euler_zyx_matrix(q: Array) -> Array:
+    """``Rz(ψ) Ry(θ) Rx(φ)`` of ``q = (ψ, θ, φ, …)`` (its first three entries), 3×3."""
+    cz, cy, cx = math.cos(q[0]), math.cos(q[1]), math.cos(q[2])
+    sz, sy, sx = math.sin(q[0]), math.sin(q[1]), math.sin(q[2])
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx
+    R[1, 0], R[1, 1], R[1, 2] = sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx
+    R[2, 0], R[2, 1], R[2, 2] = -sy, cy * sx, cy * cx
+    return R
+
+
+@_jit
+def euler_zyx_angles(R: Array) -> tuple[Array, float]:
+    """``((ψ, θ, φ), cos θ)`` of one rotation ``R``: θ = atan2(−R₂₀, hypot(R₀₀, R₁₀)),
+    ψ = atan2(R₁₀, R₀₀), φ = atan2(R₂₁, R₂₂) (valid away from gimbal lock, cos θ > 0)."""
+    out = np.empty(3)
+    cos_pitch = math.hypot(R[0, 0], R[1, 0])
+    out[0] = math.atan2(R[1, 0], R[0, 0])
+    out[1] = math.atan2(-R[2, 0], cos_pitch)
+    out[2] = math.atan2(R[2, 1], R[2, 2])
+    return out, cos_pitch

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-from liegeo.groups._kernels_rotations import _vee_so3
+from liegeo.groups._kernels_rotations import _rodrigues, _rotation_vector, _vee_so3
 from liegeo.groups._kernels_shared import (
     Array,
     _batch3,
@@ -694,3 +694,65 @@ def _prop1_roots_below(sig: Array, x_star: float, ds: Array, roots: Array, count
             count += 1
         x_prev, f_prev = x, f
     return count
+
+
+# ----------------------------------------------- the Iwasawa charts, one element
+# The local method converts every trial point from chart coordinates (the paper's
+# baseline): compiled like the group operations, so that a time comparison of the two
+# methods does not measure numpy's per-call cost (benchmarks/bench_iteration_overhead.py).
+@_jit
+def iwasawa2_matrix(q: Array) -> Array:
+    """``Rot(θ) diag(eᵃ, e⁻ᵃ) [[1, b], [0, 1]]`` of ``q = (θ, a, b)``, 2×2."""
+    c, s, e = math.cos(q[0]), math.sin(q[0]), math.exp(q[1])
+    b = q[2]
+    A = np.empty((2, 2))
+    A[0, 0], A[1, 0] = c * e, s * e
+    A[0, 1] = c * e * b - s / e
+    A[1, 1] = s * e * b + c / e
+    return A
+
+
+@_jit
+def iwasawa2_coords(A: Array) -> Array:
+    """``(θ, a, b)``, ``θ ∈ (−π, π]``, of ``A`` ∈ SL(2): the QR with a positive diagonal."""
+    th = math.atan2(A[1, 0], A[0, 0])
+    r11 = math.hypot(A[0, 0], A[1, 0])
+    r12 = math.cos(th) * A[0, 1] + math.sin(th) * A[1, 1]
+    out = np.empty(3)
+    out[0], out[1], out[2] = th, math.log(r11), r12 / r11
+    return out
+
+
+@_jit
+def iwasawa3_matrix(q: Array) -> Array:
+    """``exp(hat(w)) · diag(e^a1, e^a2, e^(−a1−a2)) · N(b)`` of ``q = (w, a1, a2, b1, b2, b3)``,
+    ``N(b)`` unit upper triangular with ``N01 = b1, N02 = b2, N12 = b3``; 3×3."""
+    K = np.empty((3, 3))
+    _rodrigues(q[0], q[1], q[2], K)
+    d0, d1, d2 = math.exp(q[3]), math.exp(q[4]), math.exp(-q[3] - q[4])
+    DN = np.zeros((3, 3))
+    DN[0, 0], DN[0, 1], DN[0, 2] = d0, d0 * q[5], d0 * q[6]
+    DN[1, 1], DN[1, 2] = d1, d1 * q[7]
+    DN[2, 2] = d2
+    return K @ DN
+
+
+@_jit
+def iwasawa3_coords(A: Array) -> Array:
+    """Iwasawa coordinates of ``A`` ∈ SL(3): Gram–Schmidt QR with a positive diagonal
+    (``A = K R``), ``K`` → its rotation vector (:func:`_rotation_vector`), then
+    ``log R₀₀, log R₁₁, R₀₁/R₀₀, R₀₂/R₀₀, R₁₂/R₁₁``."""
+    K = np.empty((3, 3))
+    R = np.zeros((3, 3))
+    for j in range(3):
+        v = A[:, j].copy()
+        for i in range(j):
+            R[i, j] = K[0, i] * A[0, j] + K[1, i] * A[1, j] + K[2, i] * A[2, j]
+            v -= R[i, j] * K[:, i]
+        R[j, j] = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        K[:, j] = v / R[j, j]
+    out = np.empty(8)
+    out[0], out[1], out[2] = _rotation_vector(K)
+    out[3], out[4] = math.log(R[0, 0]), math.log(R[1, 1])
+    out[5], out[6], out[7] = R[0, 1] / R[0, 0], R[0, 2] / R[0, 0], R[1, 2] / R[1, 1]
+    return out

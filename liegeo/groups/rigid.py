@@ -42,6 +42,7 @@ from liegeo.groups._kernels_rigid import (
     _V_inv_se3,
     _V_se2,
     _V_se3,
+    euler_zyx_motion,
 )
 from liegeo.groups._kernels_rotations import (
     _hat_so2,
@@ -313,17 +314,20 @@ class _SpecialEuclidean(LieGroup):
     def to_coords(self, x: ArrayLike, chart: str | None = None) -> Array:
         """Rotation chart coordinates (see the rotation group) followed by the translation."""
         chart = self._chart(chart)
-        x = self.check(x)
+        x = self._member(x)
         n = self.n
-        return np.concatenate([self.rot.to_coords(x[..., :n, :n], chart), x[..., :n, n]],
-                              axis=-1)
+        return np.concatenate([self.rot.unchecked.to_coords(x[..., :n, :n], chart),
+                               x[..., :n, n]], axis=-1)
 
     def from_coords(self, q: ArrayLike, chart: str | None = None) -> Array:
         """Inverse of :meth:`to_coords`."""
         chart = self._chart(chart)
+        q = self._coords(q)
+        if q.ndim == 1 and q.shape[0] == 6 and chart == "euler-zyx":   # SE(3): compiled
+            return euler_zyx_motion(q)
         q = self._check_coords(q)
         k = self.rot.dim
-        return _assemble(self.rot.from_coords(q[..., :k], chart), q[..., k:])
+        return _assemble(self.rot.unchecked.from_coords(q[..., :k], chart), q[..., k:])
 
     def coord_names(self, chart: str | None = None) -> tuple[str, ...]:
         """The rotation chart's names, then ``t_x, t_y[, t_z]`` in length units."""

@@ -12,10 +12,11 @@ Units of the search
 Rotations are in radians, stretch and shear are dimensionless, and the
 search measures translations in units of ``L``, the RMS distance of the fixed
 image's voxels from its centre (mm). Then a unit of every coordinate moves a
-typical voxel by about ``L`` mm, one ``xtol`` and one step size serve all
-coordinates, and the chart's Euclidean metric and the group's metric (10)
-(with ``length_scale = 1`` in these units) weigh rotation and translation
-alike, so the two methods are compared fairly. :attr:`RegistrationResult.transform`
+typical voxel by about ``L`` mm and one step size serves all coordinates. Both
+methods stop on one rule, measured on the maps themselves: the largest RMS
+displacement (mm) over the fixed image's foreground between the best vertex and
+any other (:mod:`liegeo.registration.stopping`), not the group's or the chart's
+metric, so the two methods are compared fairly. :attr:`RegistrationResult.transform`
 and :attr:`~RegistrationResult.matrix` are in millimetres; the Nelder–Mead
 ``history`` is in search units (:meth:`RegistrationResult.to_mm` converts).
 
@@ -92,9 +93,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Start-simplex steps, search units (default :data:`DEFAULT_STEP`); a tqdm bar on a
         terminal or in a notebook, else one line per run.
     xtol_mm, maxiter, rounds : float; int, optional; int
-        The finest level stops at a simplex diameter of ``xtol_mm / L``; the iteration cap
-        per run (default: the optimiser's ``200·dim``); passes over the stages of a
-        pipeline (:func:`make_plan`).
+        The finest level stops at a simplex diameter below ``xtol_mm`` (both methods: an RMS
+        displacement in mm, :mod:`~liegeo.registration.stopping`); the iteration cap per run
+        (default ``200·dim``); passes over the stages of a pipeline (:func:`make_plan`).
     mask, finest_samples : array_like of bool, optional; {"edges", "foreground", "all"}
         Fixed voxels used for MI; the finest level draws from the steeper half of those
         that carry mass, all of those, or all (:func:`liegeo.registration.sampling.finest_mask`).

@@ -24,8 +24,10 @@ PIPELINES = {"rigid+SL": {2: ("SE2", "SL2"), 3: ("SE3", "SL3")},
 #: offsets the paper starts from.
 DEFAULT_STEP = 0.08
 
-#: Default stopping diameter in mm-equivalent (``xtol = XTOL_MM / L``): well
-#: below the 0.1 mm accuracy asked of the CT registration.
+#: Default stopping diameter (mm): a run stops when the largest RMS displacement, over the
+#: fixed image's foreground, between the best vertex's map and another vertex's falls below
+#: it — one rule for both methods (:mod:`liegeo.registration.stopping`). Well below the
+#: 0.1 mm accuracy asked of the CT registration.
 XTOL_MM = 0.005
 
 #: Fixed voxels sampled per level by default (all of them if fewer): the MI

@@ -5,6 +5,7 @@ before any work (:func:`_prepare`), and :class:`_Problem`, what every level's so
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -31,9 +32,11 @@ from liegeo.registration.start import (
     HOW,
     SHIFT_FACTOR,
     coarse_factor,
+    foreground,
     initial_transform,
     shift_search,
 )
+from liegeo.registration.stopping import foreground_moment
 from liegeo.validation import (
     check_bins,
     check_levels,
@@ -72,6 +75,22 @@ class _Problem:
     reorder: NDArray | None = None                  # reordered → own moving coordinates
     extra_nfev: int = 0                             # evaluations of the starts not kept
     coarse: dict[int, tuple[Image, Image]] = field(default_factory=dict)   # factor → images
+
+    @functools.cached_property
+    def moment(self) -> NDArray:
+        """Second moment (mm, homogeneous) of the voxels over which the stopping diameter
+        averages displacements: the mask if one is given, else the fixed image's foreground
+        (:func:`liegeo.registration.start.foreground`; :mod:`liegeo.registration.stopping`)."""
+        region = self.mask if self.mask is not None else foreground(self.fixed)
+        return foreground_moment(region, self.fixed.spacing)
+
+    def maps_mm(self, k: int, elements: NDArray) -> NDArray:
+        """Homogeneous matrices (mm) of several elements (search units) of stage ``k``, from
+        the optimiser (no membership test): ``S · matrix(x) · S⁻¹``, a scaled translation."""
+        m = np.array(self.groups[k].matrix(elements, check=False), dtype=float)
+        d = self.fixed.ndim
+        m[..., :d, d] *= self.L
+        return m
 
     @property
     def S(self) -> NDArray:

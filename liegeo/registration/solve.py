@@ -22,6 +22,7 @@ from liegeo.registration.plan import Step
 from liegeo.registration.problem import _Problem
 from liegeo.registration.progress import _Progress
 from liegeo.registration.result import Run
+from liegeo.registration.stopping import DisplacementDiameter
 
 
 def _run_plan(problem: _Problem, plan: list[Step], x: list[NDArray], bar: _Progress
@@ -73,10 +74,13 @@ def _solve(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress,
     g = problem.groups[k]
     xtol = problem.xtol_mm if step.finest else max(problem.xtol_mm,
                                                    COARSE_XTOL_VOXELS * min(mi.fixed.spacing))
+    # one stopping rule for both methods: the displacement (mm) of the whole map
+    diameter = DisplacementDiameter(problem.moment, functools.partial(problem.maps_mm, k),
+                                    left, right, batched=True)
     t0 = time.perf_counter()
     res = nelder_mead(_cost(mi, problem, k, left, right), x[k], g, step.steps,
                       chart=g.charts[0] if problem.method == "local" else None,
-                      xtol=xtol / problem.L, maxiter=problem.maxiter,
+                      xtol=xtol, diameter=diameter, maxiter=problem.maxiter,
                       callback=bar.callback(g.name, step.factor))
     run = Run(g.name, k, step.factor, res, mi.n_samples, mi.bins, time.perf_counter() - t0,
               first)

@@ -11,8 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from liegeo.reproduce import stats
-from liegeo.reproduce.results import pair_by_trial, select
+from liegeo.reproduce.results import select
 from liegeo.viz.style import OKABE_ITO, RUN_LINESTYLES
 
 #: Colour of each method in the aggregate panels.
@@ -50,6 +49,11 @@ def padded(curves: Sequence[np.ndarray]) -> np.ndarray:
     """``(n_curves, max_len)``: each curve continued by its last value (a stopped run stays put)."""
     n = max(len(c) for c in curves)
     return np.array([np.concatenate([c, np.full(n - len(c), c[-1])]) for c in curves])
+
+
+def first_image(rows: Sequence[dict]) -> list[dict]:
+    """The rows of the first image that appears in ``rows`` (a convergence figure's image)."""
+    return select(rows, image=rows[0]["image"]) if rows else []
 
 
 def representative_trial(rows: Sequence[dict]) -> int:
@@ -121,34 +125,50 @@ def _strip(ax, values_by_label: dict, title: str, ylabel: str) -> None:
     ax.set(title=title, ylabel=ylabel)
 
 
-def singularities(rows: Sequence[dict], curves: Sequence[np.ndarray], path: pathlib.Path,
-                  table1_rows: Sequence[dict] = ()) -> pathlib.Path:
-    """Fig. 3 (SL(2) at the θ seam) and gimbal lock (SE(3)): iterations per run, failures hollow."""
-    plt = _plt()
-    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(15, 4.2), layout="constrained")
-    seam = select(rows, group="SL2")
-    variants = {"geometric": ("geometric", "unbounded"),
-                "local\n(θ unbounded)": ("local", "unbounded"),
-                "local\n(θ ∈ [0, 2π))": ("local", "one-period")}
+_SEAM_VARIANTS = {"geometric": ("geometric", "unbounded"),
+                  "local\n(θ unbounded)": ("local", "unbounded"),
+                  "local\n(θ ∈ [0, 2π))": ("local", "one-period")}
+
+
+def _seam_strip(ax, seam: Sequence[dict], title: str) -> None:
     colours = [OKABE_ITO["blue"], OKABE_ITO["vermillion"], OKABE_ITO["reddish_purple"]]
     data = {}
-    for (label, (m, dom)), col in zip(variants.items(), colours, strict=True):
+    for (label, (m, dom)), col in zip(_SEAM_VARIANTS.items(), colours, strict=True):
         chosen = select(seam, method=m, domain=dom)
         data[label] = (np.array([r["nit"] for r in chosen], float), [r["success"] for r in chosen],
                        col)
-    _strip(ax, data, "SL(2), true θ near 0 ≡ 2π (Fig. 3)", "iterations (hollow: failed)")
-    by_row = {(r["trial"], r["method"], r["domain"]): c for r, c in zip(rows, curves, strict=True)
-              if r["group"] == "SL2"}
-    across = [r for r in seam if r["truth_angle_deg"] < 0]     # θ < 0: across the seam
-    k = representative_trial(select(across or seam, domain="unbounded"))
-    for (label, (m, dom)), col in zip(variants.items(), colours, strict=True):
-        c = by_row[(k, m, dom)]
-        bx.plot(np.arange(len(c)), c, RUN_LINESTYLES[m], color=col,
-                label=label.replace("\n", " ") + f": {len(c)} it")
-    bx.set(xlabel="iteration", ylabel="MI of the best vertex (nats)",
-           title=f"SL(2) seam, trial {k} (true θ = "
-           f"{select(seam, trial=k)[0]['truth_angle_deg']:.1f}°); paper: R³ needed 86 % more")
-    bx.legend(fontsize="small")
+    _strip(ax, data, title, "iterations (hollow: failed)")
+
+
+def _gimbal_errors(ax, gimbal: Sequence[dict]) -> None:
+    """Cumulative distributions of the gimbal-lock errors, with the 0.1/0.5/1 mm thresholds."""
+    from liegeo.reproduce.verdicts import GIMBAL_THRESHOLDS_MM
+
+    for m in ("geometric", "local"):
+        err = np.sort([r["error"] for r in select(gimbal, method=m)])
+        if len(err):
+            ax.step(err, np.arange(1, len(err) + 1) / len(err), where="post",
+                    color=METHOD_COLORS[m], linestyle=RUN_LINESTYLES[m], label=m)
+    for t in GIMBAL_THRESHOLDS_MM:
+        ax.axvline(t, color="0.6", lw=0.8, ls=":")
+    ax.set(xscale="log", xlabel="mean displacement error (mm)", ylabel="fraction of runs below",
+           title="SE(3) at gimbal lock: errors (dotted: 0.1, 0.5, 1 mm)", ylim=(0, 1.05))
+    ax.legend(fontsize="small", loc="upper left")
+
+
+def singularities(rows: Sequence[dict], curves: Sequence[np.ndarray], path: pathlib.Path,
+                  table1_rows: Sequence[dict] = ()) -> pathlib.Path:
+    """Fig. 3 (SL(2) at the θ seam: the wall, which fails by construction, and the paper's
+    reading) and gimbal lock (SE(3): iterations, and the error distributions)."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8.5), layout="constrained")
+    seam = select(rows, group="SL2")
+    _seam_strip(axes[0, 0], [r for r in seam if r.get("variant", "wall") == "wall"
+                             and r["truth_angle_deg"] < 0],
+                "SL(2) from θ = 0, truth across the seam:\nθ ∈ [0, 2π) fails by construction")
+    _seam_strip(axes[0, 1], select(seam, variant="near-seam"),
+                "SL(2), paper's reading: truth near 0 ≡ 2π, start on its side\n"
+                "(paper: R³ needed 86 % more)")
     gimbal = select(rows, group="SE3")
     data = {}
     for m in ("geometric", "local"):
@@ -159,33 +179,36 @@ def singularities(rows: Sequence[dict], curves: Sequence[np.ndarray], path: path
         if away:
             data[f"{m}\n(Table I)"] = (np.array([r["nit"] for r in away], float),
                                       [r["success"] for r in away], METHOD_COLORS[m])
-    _strip(cx, data, "SE(3): gimbal lock vs away from it", "iterations (hollow: failed)")
+    _strip(axes[1, 0], data, "SE(3): gimbal lock vs away from it", "iterations (hollow: failed)")
+    _gimbal_errors(axes[1, 1], gimbal)
     return _save(fig, path)
 
 
 def sweep(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
-    """Iterations saved (local − geometric: mean, 95 % bootstrap CI) and success rates vs size."""
+    """Iterations saved (local − geometric over the trials both methods solve: mean, 95 %
+    bootstrap CI; filled: resolved after Holm's correction) and success rates vs size."""
+    from liegeo.reproduce.verdicts import sweep_cells
+
     plt = _plt()
     plan = [("SE3", "rotation", "rotation (degrees)"), ("SL2", "rotation", "rotation θ (degrees)"),
             ("SL2", "stretch", "stretch a (log factor)")]
+    cells = sweep_cells(rows)
     fig, axes = plt.subplots(2, 3, figsize=(14, 7), layout="constrained", sharex="col")
     for j, (group, kind, xlabel) in enumerate(plan):
         chosen = select(rows, group=group, sweep=kind)
         sizes = sorted({r["size"] for r in chosen})
-        mean, lo, hi = [], [], []
-        for s in sizes:
-            g, loc = pair_by_trial(select(chosen, size=s, method="geometric"),
-                                   select(chosen, size=s, method="local"), "nit")
-            mean.append(float(np.mean(loc - g)))
-            a, b = stats.mean_difference_ci(loc, g)
-            lo.append(a)
-            hi.append(b)
         ax = axes[0, j]
         ax.axhline(0, color="0.6", lw=0.8)
-        ax.errorbar(sizes, mean, yerr=[np.subtract(mean, lo), np.subtract(hi, mean)], fmt="o-",
-                    color=OKABE_ITO["bluish_green"], capsize=3)
-        ax.set(title=f"{group}, {kind}",
+        for c in (c for c in cells if (c.group, c.kind) == (group, kind) and c.paired):
+            m = -c.paired.mean_difference
+            lo, hi = -c.paired.ci_mean_difference[1], -c.paired.ci_mean_difference[0]
+            filled = c.key in ("saves", "costs")
+            ax.errorbar([c.size], [m], yerr=[[m - lo], [hi - m]], fmt="o", capsize=3,
+                        color=OKABE_ITO["bluish_green"],
+                        markerfacecolor=OKABE_ITO["bluish_green"] if filled else "white")
+        ax.set(title=f"{group}, {kind} (trials both solve; filled: Holm-resolved)",
                ylabel="iterations saved by geometric\n(local − geometric)")
+        ax.title.set_fontsize("small")
         bx = axes[1, j]
         for m in ("geometric", "local"):
             rate = [np.mean([r["success"] for r in select(chosen, size=s, method=m)])
@@ -193,6 +216,47 @@ def sweep(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
             bx.plot(sizes, rate, "o" + RUN_LINESTYLES[m], color=METHOD_COLORS[m], label=m)
         bx.set(xlabel=xlabel, ylabel="success rate", ylim=(-0.05, 1.05))
         bx.legend(fontsize="small")
+    return _save(fig, path)
+
+
+def per_image(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
+    """Table I per image and pooled: iterations saved (%, 95 % CI) of every image (circles;
+    filled: resolved) and pooled over the images (black diamonds, hierarchical bootstrap),
+    one panel per group, one row per setting; the paper's saving dotted."""
+    from liegeo.reproduce.verdicts import PAPER_TABLE1, SETTING_ORDER, cell_verdict
+
+    plt = _plt()
+    groups = [g for g in PAPER_TABLE1 if select(rows, group=g)]
+    fig, axes = plt.subplots(1, max(1, len(groups)), figsize=(4.6 * max(1, len(groups)), 4.8),
+                             layout="constrained", squeeze=False, sharey=True)
+    palette = [OKABE_ITO[c] for c in ("blue", "vermillion", "bluish_green", "reddish_purple",
+                                      "orange", "sky_blue")]
+    for ax, group in zip(axes[0], groups, strict=False):
+        images = list(dict.fromkeys(r["image"] for r in select(rows, group=group)))
+        ticks = []
+        for j, setting in enumerate(SETTING_ORDER):
+            v = cell_verdict(rows, group, setting)
+            if v is None:
+                continue
+            ticks.append((j, setting))
+            for i, im in enumerate(v.images):
+                y = j + 0.12 * (i + 1)
+                lo, hi = im.paired.ci_percent_saved
+                c = palette[images.index(im.image) % len(palette)]
+                ax.errorbar([im.paired.percent_saved_mean], [y], xerr=[[im.paired.
+                            percent_saved_mean - lo], [hi - im.paired.percent_saved_mean]],
+                            fmt="o", color=c, markerfacecolor=c if im.sign else "white",
+                            capsize=2, label=im.image if j == 0 else None)
+            lo, hi = v.pooled.ci_percent_saved
+            m = v.pooled.percent_saved_mean
+            ax.errorbar([m], [j], xerr=[[m - lo], [hi - m]], fmt="D", color="k", capsize=3,
+                        label="pooled" if j == 0 else None)
+        ax.axvline(0, color="0.6", lw=0.8)
+        ax.axvline(PAPER_TABLE1[group]["nit"], color="0.3", lw=0.8, ls=":", label="paper")
+        ax.set_yticks([t for t, _ in ticks], [s for _, s in ticks])
+        ax.set(title=f"{group}: iterations saved by geometric", xlabel="saved % (95 % CI)")
+        ax.invert_yaxis()
+        ax.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3)
     return _save(fig, path)
 
 
