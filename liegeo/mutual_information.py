@@ -292,11 +292,10 @@ class MutualInformation:
         if fast not in (None, True, False):
             raise ValueError(f"fast must be None, True or False, got {fast!r}")
         self.fixed, self.moving = fixed, moving
-        keep = np.ones(fixed.shape, bool) if fixed.valid is None else fixed.valid.copy()
         mask = check_mask(mask, fixed.shape)
-        if mask is not None:
-            keep &= mask
-        flat = _subset(np.flatnonzero(keep), sampling, seed)
+        keep = fixed.valid if mask is None else mask if fixed.valid is None \
+            else fixed.valid & mask                              # None: every voxel
+        flat = _subset(keep, fixed.array.size, sampling, seed)
         if flat.size == 0:
             raise ValueError("no fixed voxel to sample (mask or sampling left none)")
         idx = np.stack(np.unravel_index(flat, fixed.shape))          # (d, N) voxel indices
@@ -481,13 +480,38 @@ def sample_count(sampling: float | int | None, available: int) -> int:
     return n
 
 
-def _subset(flat: NDArray[np.intp], sampling: float | int | None, seed: int) -> NDArray[np.intp]:
-    """A fixed, sorted random subset of the voxel list ``flat`` (see MutualInformation)."""
-    n = sample_count(sampling, flat.size)
-    if n >= flat.size:
-        return flat
+#: :func:`_subset` lists a mask's voxels this many at a time: the positions of a
+#: 27 M-voxel mask at once are 220 MB of int64.
+SUBSET_CHUNK = 2 ** 20
+
+
+def _subset(keep: NDArray[np.bool_] | None, size: int, sampling: float | int | None,
+            seed: int) -> NDArray[np.intp]:
+    """A fixed, sorted random subset of the flat indices of the voxels ``keep`` marks
+    (``None``: all ``size`` voxels; see MutualInformation).
+
+    The same subset as ``np.sort(rng.choice(np.flatnonzero(keep), n, replace=False))``
+    (numpy's ``choice`` of an array draws positions in it, then takes them), without
+    listing every voxel: the positions are drawn in ``range(count)`` and mapped to flat
+    indices :data:`SUBSET_CHUNK` voxels at a time.
+    """
+    available = size if keep is None else int(np.count_nonzero(keep))
+    n = sample_count(sampling, available)
+    if n >= available:
+        return np.arange(size) if keep is None else np.flatnonzero(keep)
     rng = np.random.default_rng(seed)
-    return np.sort(rng.choice(flat, size=n, replace=False))
+    picked = np.sort(rng.choice(available, size=n, replace=False))
+    if keep is None:
+        return picked
+    flat = keep.ravel()
+    out = np.empty(n, np.intp)
+    done = seen = 0                            # samples mapped; marked voxels passed
+    for lo in range(0, flat.size, SUBSET_CHUNK):
+        where = np.flatnonzero(flat[lo:lo + SUBSET_CHUNK])
+        upto = np.searchsorted(picked, seen + where.size)
+        out[done:upto] = lo + where[picked[done:upto] - seen]
+        done, seen = upto, seen + where.size
+    return out
 
 
 __all__: Sequence[str] = ["FusedJoint", "HISTOGRAMS", "MutualInformation", "NumpyJoint",

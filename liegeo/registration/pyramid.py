@@ -67,14 +67,29 @@ def downsample(image: Image, factor: int) -> Image:
 
     if factor == 1:
         return image
-    coarse, valid = image.array, image.valid
+    a, valid = image.array, image.valid
+    steps = []                                       # (axis, coarse count, first position)
     for axis, n in enumerate(image.shape):
         m = (n - 1) // factor + 1
-        start = ((n - 1) - (m - 1) * factor) / 2     # a whole or a half voxel
-        coarse = _every(gaussian_filter1d(coarse, factor / 2, axis=axis, mode="nearest"),
-                        axis, start, factor, m)
+        steps.append((axis, m, ((n - 1) - (m - 1) * factor) / 2))   # a whole or half voxel
         if valid is not None:                        # nearest fine voxel: round half to even
-            valid = valid.take(np.rint(start + factor * np.arange(m)).astype(np.intp), axis)
+            valid = valid.take(np.rint(steps[-1][2] + factor * np.arange(m)).astype(np.intp),
+                               axis)
+    # every axis but the last, slab by slab across the last (a line along those axes lies
+    # in one slab: the same numbers as whole), then the last axis on the smaller result
+    last = a.ndim - 1
+    rows = max(1, SLAB_VOXELS * a.shape[last] // a.size)
+    coarse = None
+    for lo in range(0, a.shape[last], rows):
+        part = a[..., lo:lo + rows]
+        for axis, m, start in steps[:-1]:
+            part = _every(gaussian_filter1d(part, factor / 2, axis=axis, mode="nearest"),
+                          axis, start, factor, m)
+        if coarse is None:               # the dtype the filter gives (float32 for an Image)
+            coarse = np.empty(part.shape[:-1] + (a.shape[last],), part.dtype)
+        coarse[..., lo:lo + rows] = part
+    axis, m, start = steps[-1]
+    coarse = _smooth_every(coarse, axis, start, factor, m)
     return Image(coarse, tuple(s * factor for s in image.spacing),
                  f"{image.name} /{factor}", valid=valid)
 
@@ -83,6 +98,36 @@ def _downsample_both(fixed: Image, moving: Image, factor: int) -> list[Image]:
     """``[downsample(fixed, factor), downsample(moving, factor)]``, on two threads."""
     return in_parallel([functools.partial(downsample, image, factor)
                         for image in (fixed, moving)])
+
+
+#: :func:`downsample` smooths and subsamples slab by slab (slabs of at most this many
+#: voxels): each line's filter is the same whole or cut into slabs, so the result is
+#: the same to the bit, and no full-size smoothed copy is made (110 MB for a 27 M-voxel
+#: float32 volume, and half of it after the first axis, two of each at once when both
+#: images are downsampled on two threads): each slab is subsampled as it comes.
+SLAB_VOXELS = 2 ** 18
+
+
+def _smooth_every(a: NDArray, axis: int, start: float, step: int, count: int) -> NDArray:
+    """``_every(gaussian_filter1d(a, step / 2, axis, mode="nearest"), axis, start, step,
+    count)``, computed over slabs of :data:`SLAB_VOXELS` across the longest other axis."""
+    from scipy.ndimage import gaussian_filter1d
+
+    across = max((k for k in range(a.ndim) if k != axis), key=lambda k: a.shape[k])
+    per_slab = max(1, SLAB_VOXELS * a.shape[across] // a.size)
+    out = None
+    for lo in range(0, a.shape[across], per_slab):
+        part = [slice(None)] * a.ndim
+        part[across] = slice(lo, lo + per_slab)
+        part = tuple(part)
+        done = _every(gaussian_filter1d(a[part], step / 2, axis=axis, mode="nearest"),
+                      axis, start, step, count)
+        if out is None:                 # the dtype the filter gives (float32 for an Image)
+            shape = list(a.shape)
+            shape[axis] = count
+            out = np.empty(shape, done.dtype)
+        out[part] = done
+    return out
 
 
 def _every(a: NDArray, axis: int, start: float, step: int, count: int) -> NDArray:

@@ -45,6 +45,12 @@ EDGE_FRACTION = 0.5
 #: for 2¹⁴ samples: narrowed to its steeper half, 0.028 → 0.040 mm).
 EDGE_FLOOR = 2
 
+#: :func:`squared_gradient` works on slabs of at most this many voxels (2²¹: 8 MB of
+#: float32): on a 27 M-voxel volume its full-size temporaries (the float32 copy and
+#: ``d`` partial derivatives, ~440 MB) were the largest part of a registration's peak
+#: memory (benchmarks/bench_memory.py).
+SLAB_VOXELS = 2 ** 18
+
 
 def check_finest_samples(value: object) -> str:
     """``value`` if it is one of :data:`FINEST_SAMPLES`, else ``ValueError`` naming it."""
@@ -58,17 +64,33 @@ def squared_gradient(image: Image) -> NDArray[np.float32]:
     """‖∇I‖² per voxel (intensity per mm, squared): central differences, one-sided at
     the edges; NaN at and next to an invalid voxel (whose stored fill is no intensity).
 
+    Computed over slabs along axis 0 of at most :data:`SLAB_VOXELS` voxels (each with
+    its neighbouring rows), the same numbers as ``np.gradient`` of the whole image, with
+    one float32 result instead of ``d + 2`` full-size arrays at once.
+
     Examples
     --------
     >>> img = Image(np.outer(np.arange(4.0), np.ones(3)), spacing=(2.0, 1.0))
     >>> squared_gradient(img)[:, 0].tolist()          # slope 1 per 2 mm
     [0.25, 0.25, 0.25, 0.25]
     """
-    a = np.array(image.array, dtype=np.float32)
-    if image.valid is not None:
-        a[~image.valid] = np.nan
-    parts = np.gradient(a, *image.spacing)
-    return sum(g * g for g in parts)
+    n = image.shape[0]
+    out = np.empty(image.shape, np.float32)
+    rows = max(1, SLAB_VOXELS * n // image.array.size)
+    for lo in range(0, n, rows):
+        hi = min(lo + rows, n)
+        # the slab with a row either side (where there is one): its differences along
+        # axis 0 are the whole image's, one-sided only at the image's own ends
+        a0, a1 = max(lo - 1, 0), min(hi + 1, n)
+        a = np.array(image.array[a0:a1], dtype=np.float32)
+        if image.valid is not None:
+            a[~image.valid[a0:a1]] = np.nan
+        parts = np.gradient(a, *image.spacing)
+        g = parts[0] * parts[0]
+        for p in parts[1:]:
+            g += p * p
+        out[lo:hi] = g[lo - a0:lo - a0 + hi - lo]
+    return out
 
 
 def steeper_part(image: Image, within: NDArray[np.bool_], keep: int) -> NDArray[np.bool_]:
@@ -79,11 +101,15 @@ def steeper_part(image: Image, within: NDArray[np.bool_], keep: int) -> NDArray[
     if keep >= total:
         return within
     g = squared_gradient(image)
-    slope = np.where(within & np.isfinite(g), g, -np.inf).ravel()
-    # the keep-th highest of within, found among every voxel: the others are -inf, below
-    # all of within's (no copy of within's part: 20 of 60 ms on the 1.1 M-voxel crop)
-    threshold = np.partition(slope, slope.size - keep)[slope.size - keep]
-    return within & (slope.reshape(within.shape) >= threshold)
+    # the keep-th highest of within's gradients (NaN the lowest), partitioned in place in
+    # a copy of within's part only: no full-size copy besides the gradient itself
+    part = g[within]
+    part[np.isnan(part)] = -np.inf
+    part.partition(part.size - keep)
+    threshold = part[part.size - keep]
+    if threshold == -np.inf:                 # keep reaches the NaN ones: all of within
+        return within
+    return within & (g >= threshold)
 
 
 def finest_mask(mask: NDArray[np.bool_] | None, fixed: Image, how: str,
