@@ -143,6 +143,89 @@ def turned_crops() -> None:
     print("turned crops: " + ", ".join(f"{h} {n}/12" for h, n in wins.items()), flush=True)
 
 
+#: Turned off-centre crops: each side of the crop this fraction of the fixed slice's.
+TURNED_FRACTION = (0.60, 0.75)
+
+#: ... and turned by this many degrees (either sense).
+TURNED_DEGREES = (20.0, 120.0)
+
+
+def turned_crop_cases(seeds=(0, 1), per_source: int = 6):
+    """Off-centre crops that are also turned: ``(name, fixed, moving, truth T)``.
+
+    For each seed and each source (the CT slice at 0.862·2 mm, the MNI T1 slice at 1 mm):
+    fixed is the slice less a 20-voxel border; moving is a crop of
+    :data:`TURNED_FRACTION` of each of its sides, anywhere in the slice, zero-padded
+    to hold its diagonal and turned by :data:`TURNED_DEGREES` (either sense) about
+    its centre. ``T`` (mm) is the fixed→moving rigid motion the crop and the turn
+    imply: the crop's translation, then the turn.
+    """
+    from liegeo import warp
+
+    raw = data.ct_head(full=True)
+    sources = {"ct": (_block_mean(raw.array, 2), 2 * raw.spacing[0]),
+               "mri": (data.mri_t1("slice", 1).array, 1.0)}
+    for seed in seeds:
+        rng = np.random.default_rng(1000 + seed)
+        for name, (a, s) in sources.items():
+            fz = np.array(a.shape) - 40
+            F = Image(a[20:20 + fz[0], 20:20 + fz[1]], s, "fixed")
+            for _ in range(per_source):
+                mz = (rng.uniform(*TURNED_FRACTION, size=2) * fz).astype(int)
+                ms = np.array([int(rng.integers(0, n - m + 1)) for n, m in zip(a.shape, mz,
+                                                                                strict=True)])
+                deg = float(rng.uniform(*TURNED_DEGREES) * rng.choice((-1, 1)))
+                crop = np.eye(3)
+                crop[:2, 2] = s * (20 - ms + (fz - 1) / 2 - (mz - 1) / 2)
+                pad = [int(np.ceil((np.hypot(*mz) - m) / 2)) + 2 for m in mz]
+                big = Image(np.pad(a[ms[0]:ms[0] + mz[0], ms[1]:ms[1] + mz[1]],
+                                   [(p, p) for p in pad]), s)
+                c, sn = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+                turn = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0, 0, 1]])
+                M = Image(warp(big, np.linalg.inv(turn), fill=0.0)[0].array, s, "turned crop")
+                where = f"{tuple(int(n) for n in mz)} at {tuple(int(n) for n in ms)}"
+                yield f"{name} {where} by {deg:.0f}°", F, M, turn @ crop
+
+
+def _rigid_error(found: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
+    """(mm, degrees) of ``truth⁻¹ · found`` for a 2-D or 3-D rigid motion."""
+    E = np.linalg.inv(truth) @ found
+    d = len(E) - 1
+    c = np.clip((np.trace(E[:d, :d]) - (d - 2)) / 2, -1, 1)
+    return float(np.linalg.norm(E[:d, d])), float(np.degrees(np.arccos(c)))
+
+
+def turned_scores(cases=None, inits=(None,)) -> dict:
+    """Each ``init`` on the turned crops: recovered, wrong and warned, wrong and silent.
+
+    Success: error < 1 mm and < 0.5° (:func:`_recovered`'s bounds). Returns the counts
+    per ``init`` (``None``: the default).
+    """
+    cases = list(turned_crop_cases()) if cases is None else cases
+    counts = {init: {"ok": 0, "ok, warned": 0, "wrong, warned": 0, "wrong, silent": 0,
+                     "seconds": 0.0} for init in inits}
+    for name, F, M, truth in cases:
+        row = []
+        for init in inits:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                res = register(F, M, "SE2", init=init, progress=False)
+            mm, deg = _rigid_error(res.matrix, truth)
+            warned = any(issubclass(w.category, WrongOptimumWarning) for w in caught)
+            key = ("ok" if mm < 1 and deg < 0.5 else "wrong") + (", warned" if warned
+                                                                  else "" if mm < 1 and
+                                                                  deg < 0.5 else ", silent")
+            counts[init][key] += 1
+            counts[init]["seconds"] += res.seconds
+            row.append(f"{init or 'default'} {key} ({mm:.1f} mm, {deg:.1f}°)")
+        print(f"turned crop {name}: " + " | ".join(row), flush=True)
+    for init, c in counts.items():
+        print(f"turned crops, {init or 'default'}: " + ", ".join(
+            f"{k} {v}" if k != "seconds" else f"{v / len(cases):.2f} s a case"
+            for k, v in c.items()), flush=True)
+    return counts
+
+
 def _recovered(m: np.ndarray, t: np.ndarray) -> bool:
     """Error < 1 mm and < 0.5° for a pure translation ``t`` (mm) of truth."""
     d = len(t)

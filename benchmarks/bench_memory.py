@@ -149,7 +149,8 @@ def main(argv: list[str] | None = None) -> None:
                       flush=True)
     print("\n".join(H.table(["case", "M voxels", "images MiB (float32, both)",
                              "RSS before register MiB", "peak RSS MiB", "peak / images",
-                             "(peak − before) / images", f"27 M: ≤ {TARGET_RATIO:g}×", "s", "error mm", "error °"], rows)))
+                             "(peak − before) / images", f"27 M: ≤ {TARGET_RATIO:g}×", "s",
+                             "error mm", "error °"], rows)))
     print(f"\n{H.command('bench_memory.py', sys.argv[1:] if argv is None else argv)}"
           f" — {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(started))}, load {load0} → "
           f"{H.load()}; {H.machine_line(H.machine())}")

@@ -294,6 +294,24 @@ def _histogram(values, inside, fixed_bins, lo, scale, bins, parzen):
     return hist
 
 
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _joints(values_of, coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo,
+            scale, bins, parzen):
+    """Flat joint histograms ``(m, bins²)`` of ``m`` transforms (``As (m, d, d)``,
+    ``bs (m, d)``): :func:`_values_2d` / ``_3d`` and :func:`_histogram`'s counting per
+    transform, one call for all (a coarse grid of candidates: no Python per candidate)."""
+    n = points.shape[1]
+    hist = np.zeros((As.shape[0], bins * bins))
+    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
+    for c in range(As.shape[0]):
+        values_of(coeffs, valid, use_valid, points, As[c], bs[c], order, tol, values, inside)
+        row = hist[c]
+        for p in range(n):
+            if inside[p]:
+                _count(row, fixed_bins[p], values[p], lo, scale, bins, parzen)
+    return hist
+
+
 class FusedKernel:
     """The fused kernel bound to one moving image and one histogram: what does not change
     between calls is converted once.
@@ -367,6 +385,22 @@ class FusedKernel:
         hist = _histogram(values, inside, fixed_bins, self._lo, self._bin_scale, bins,
                           self.parzen).reshape(bins, bins)
         return hist if self.parzen else hist.astype(np.int64)   # whole counts: exact
+
+    def joints(self, points: NDArray[np.float64], fixed_bins: NDArray[np.intp],
+               matrices: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Joint histograms ``(m, bins, bins)`` of ``m`` fixed→moving matrices
+        ``(m, d+1, d+1)`` (mm, checked finite) in one compiled call, on one thread.
+
+        Each is :meth:`joint`'s histogram of that matrix (float64; whole counts unless
+        ``parzen``): a grid of candidates costs its samples' work, not a Python call each.
+        """
+        d = self.coeffs.ndim
+        As = np.ascontiguousarray(matrices[:, :d, :d] * self._scale[None, :, None])
+        bs = np.ascontiguousarray(matrices[:, :d, d] * self._scale + self._centre)
+        hist = _joints(self._values, self.coeffs, self._valid, self._use_valid,
+                       np.ascontiguousarray(points), As, bs, self.order, EDGE_TOL,
+                       fixed_bins, self._lo, self._bin_scale, self.bins, self.parzen)
+        return hist.reshape(-1, self.bins, self.bins)
 
 
 __all__ = ["FusedKernel"]

@@ -355,6 +355,24 @@ class MutualInformation:
             raise ValueError("the transform matrix contains NaN or inf")
         return self._backend.joint(m)
 
+    def joints(self, matrices: NDArray) -> NDArray:
+        """Joint histograms ``(m, bins, bins)`` of ``m`` matrices ``(m, d+1, d+1)``.
+
+        With the fused backend one compiled call for all (a grid of candidate starts
+        in a few ms); with numpy, :meth:`joint` of each. Counts as :meth:`joint`'s
+        (float64 here).
+        """
+        m = np.asarray(matrices, dtype=float)
+        d = self.ndim
+        if m.ndim != 3 or m.shape[1:] != (d + 1, d + 1):
+            raise ValueError(f"expected m homogeneous {d + 1}×{d + 1} matrices, "
+                             f"got shape {m.shape}")
+        if not np.all(np.isfinite(m)):
+            raise ValueError("a transform matrix contains NaN or inf")
+        if self.uses_fused:
+            return self._backend.kernel.joints(self.points, self.fixed_bins, m)
+        return np.array([self._backend.joint(T) for T in m], dtype=float)
+
     def entropies(self, matrix: NDArray) -> tuple[float, float, float]:
         """``(H(fixed), H(moving∘T), H(fixed, moving∘T))`` over the overlap, in nats.
 

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image
-from liegeo.registration import check
+from liegeo.registration import again
 from liegeo.registration.options import DEFAULT_HISTOGRAM, XTOL_MM
 from liegeo.registration.problem import _check_flag, _prepare
 from liegeo.registration.progress import _Progress
@@ -92,7 +92,10 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     check_optimum : bool
         Compare the result's normalised MI with a cheap coarse search — translations
         about the result, about the identity and about the result turned by 180°
-        (:func:`_wrong_optimum`) — and warn; never changes the result.
+        (:func:`_wrong_optimum`; in 2-D also a grid of turns) — and warn. With ``init``
+        not given, a clearly better point is registered from once more and the result
+        of higher MI kept (:mod:`liegeo.registration.again`); else the result is
+        never changed.
 
     Returns
     -------
@@ -115,6 +118,6 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
                                 histogram, finest_samples)
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
         runs, reason = _run_plan(problem, plan, x, bar)
-    if reason is None and check_optimum:
-        reason = check._wrong_optimum(problem, x)   # looked up here: a benchmark times it
+        if reason is None and check_optimum:
+            runs, reason = again._checked(problem, plan, x, runs, bar)
     return _result(problem, runs, x, time.perf_counter() - start, reason)

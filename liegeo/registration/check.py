@@ -1,6 +1,6 @@
 """The checks of a finished run: a blind objective (:func:`_blind`) and a wrong optimum
 (:func:`_wrong_optimum`, coarse grids of translations about the result, the identity
-and the result turned by 180°).
+and the result turned by 180°, and in 2-D a grid of turns).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from liegeo.registration.pyramid import _downsample_mask
 from liegeo.registration.result import Run
 from liegeo.registration.start import (
     MIN_OVERLAP,
+    SHIFT_MIN_OVERLAP,
     best_shift,
     coarse_factor,
     coarse_mi,
@@ -85,6 +86,26 @@ OPTIMUM_TURN_STEPS = {2: 2, 3: 1}
 #: the turned grids (gains 0.05–0.14).
 OPTIMUM_MARGIN = 0.02
 
+#: The grid of turns (2-D): rotations every 360°/n about the fixed origin, each with the
+#: translations of :data:`ROTATED_STEPS` (``2k+1`` per axis, ``L / k`` apart, ±L), the
+#: unrotated one left to its own grid; the :data:`ROTATED_KEEP` best (distinct turns)
+#: climbed :data:`ROTATED_ROUNDS` rounds of turns ±360°/(n·2^r) and shifts ±L/(k·2^r).
+#: It sees a result turned into a wrong optimum by any angle, which neither shifts of
+#: the result, nor the unrotated grid, nor the half-turn see (off-centre crops turned
+#: by 20–120°, benchmarks/bench_initialise.turned_scores). 3-D has no such grid (a grid
+#: of SO(3) as fine is ~100× larger).
+ROTATED_ANGLES = {2: 24}
+ROTATED_STEPS = 4
+ROTATED_KEEP = 8
+ROTATED_ROUNDS = 3
+
+#: The grid of turns runs only when the result beats the unrotated and the half-turn
+#: grids by less than this (normalised MI): every right result measured beat them by
+#: 0.021 or more (off-centre crops), the ordinary cases by 0.099 (BrainWeb T1/PD) to
+#: 0.36 (CT, MNI slices, whole slices turned by 20–90°), every wrong one by +0.006 at
+#: most (turned off-centre crops). So the ordinary cases never pay for it.
+ROTATED_GATE = 0.05
+
 
 def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tuple]]:
     """The result's normalised MI and the best point of each grid of :func:`_wrong_optimum`.
@@ -110,7 +131,63 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
     # the half-turns about the overlap's centre (fixed mm)
     turns = _half_turns(d, mi.points[:, inside].mean(axis=1)) if inside.any() else []
     here, grids = _about_result(mi, T, problem.L)
-    return here, grids + [_turned(mi, T @ A, problem.L, i) for i, A in enumerate(turns)]
+    grids += [_turned(mi, T @ A, problem.L, i) for i, A in enumerate(turns)]
+    if d in ROTATED_ANGLES and here < max(g[1] for g in grids[1:]) + ROTATED_GATE:
+        grids.append(_rotated(mi, problem.L, ROTATED_ANGLES[d]))
+    return here, grids
+
+
+def _nmi(joints: NDArray, min_overlap: float = SHIFT_MIN_OVERLAP) -> NDArray[np.float64]:
+    """Normalised MI ``(H(F) + H(M)) / H(F, M)`` of joint histograms ``(m, b, b)``, as
+    :func:`liegeo.registration.start.shifted_scores` ranks (``−inf`` below
+    ``min_overlap`` of the largest overlap), all at once."""
+    def entropy(c):                                        # rows of counts, nats
+        n = c.sum(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            clogc = np.where(c > 0, c * np.log(np.where(c > 0, c, 1.0)), 0.0).sum(axis=1)
+            return np.log(n) - clogc / n
+    m = len(joints)
+    overlap = joints.reshape(m, -1).sum(axis=1)
+    ha, hb = entropy(joints.sum(axis=2)), entropy(joints.sum(axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = (ha + hb) / entropy(joints.reshape(m, -1))
+    out[~(overlap >= min_overlap * overlap.max()) | ~np.isfinite(out)] = -np.inf
+    return out
+
+
+def _turn(a: float) -> NDArray:
+    """The 2-D rotation by ``a`` radians about the origin, homogeneous ``(3, 3)``."""
+    T = np.eye(3)
+    T[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+    return T
+
+
+def _rotated(mi: MutualInformation, L: float, n: int) -> tuple:
+    """The best point of the grid of turns (:data:`ROTATED_ANGLES`), climbed."""
+    k = ROTATED_STEPS
+    step, da = L / k, 2 * np.pi / n
+    offsets = np.array(list(itertools.product(range(-k, k + 1), repeat=2))) * step
+    turns = np.stack([_turn(a) for a in da * np.arange(1, n)])
+    grid = np.repeat(turns, len(offsets), axis=0)
+    grid[:, :2, 2] += np.tile(offsets, (len(turns), 1))
+    scores = _nmi(mi.joints(grid)).reshape(len(turns), len(offsets))
+    best = [grid[i * len(offsets) + int(np.argmax(scores[i]))]
+            for i in np.argsort(scores.max(axis=1))[::-1][:ROTATED_KEEP]]
+    moves = list(itertools.product((-1, 0, 1), repeat=3))   # turn, shift 0, shift 1
+    for r in range(1, ROTATED_ROUNDS + 1):
+        tries = []
+        for B in best:
+            for a, dx, dy in moves:
+                C = _turn(a * da / 2 ** r) @ B
+                C[:2, 2] += np.array([dx, dy]) * step / 2 ** r
+                tries.append(C)
+        sc = _nmi(mi.joints(np.stack(tries))).reshape(len(best), len(moves))
+        best = [tries[i * len(moves) + int(np.argmax(sc[i]))] for i in range(len(best))]
+    final = _nmi(mi.joints(np.stack(best)), 0.0)
+    V = best[int(np.argmax(final))]
+    deg = np.degrees(np.arctan2(V[1, 0], V[0, 0]))
+    return ("rotated", float(final.max()), f"turned by {deg:.0f}° and moved to "
+            f"({_mm_vector(V[:2, 2])}) mm", V)
 
 
 def _about_result(mi: MutualInformation, T: NDArray, L: float) -> tuple[float, list[tuple]]:
@@ -159,18 +236,19 @@ def _mm_vector(v: NDArray) -> str:
     return ", ".join(f"{x:g}" for x in np.round(v, 1))
 
 
-def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
-    """Why the result ``x`` looks like a wrong optimum (and a warning), or None.
+def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> tuple[str, NDArray] | None:
+    """Why the result ``x`` looks like a wrong optimum, and the better point, or None.
 
     Ranks grids of translations by the normalised MI of
     :func:`liegeo.registration.start.shifted_scores` (:data:`OPTIMUM_SAMPLES` voxels,
     downsampling :data:`OPTIMUM_FACTOR`): the result's matrix shifted
     (:data:`OPTIMUM_STEPS`); the unrotated grid about the identity (the ``"shift"``
     start's: a result turned into a wrong optimum is not beaten by shifts of itself);
-    and the result turned by 180° about the centre of its overlap
-    (:data:`OPTIMUM_TURN_STEPS`; the principal axes' sign ambiguity). The last two
-    grids' best points are climbed (:func:`liegeo.registration.start.refine_translation`). A
-    point higher than the result by :data:`OPTIMUM_MARGIN` is reported. Skipped for a
+    the result turned by 180° about the centre of its overlap
+    (:data:`OPTIMUM_TURN_STEPS`; the principal axes' sign ambiguity); and in 2-D the
+    grid of turns (:data:`ROTATED_ANGLES`). The last three grids' best points are
+    climbed (:func:`liegeo.registration.start.refine_translation`). A point higher than
+    the result by :data:`OPTIMUM_MARGIN` is reported (:func:`_warn` warns). Skipped for a
     first stage with no translation part (its groups cannot reach a shifted point).
     """
     if not problem.groups[0].has_translation:
@@ -181,10 +259,15 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> str | None:
         return None
     now = (f"is {here:.3f}" if np.isfinite(here) else f"cannot be ranked (it overlaps the "
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
-    reason = (f"wrong optimum? the result's normalised MI {now}, a coarse search "
-              f"finds {top:.3f} {where}")
-    warning = WrongOptimumWarning(reason, better)
-    warnings.warn(warning, stacklevel=3)
+    return (f"wrong optimum? the result's normalised MI {now}, a coarse search "
+            f"finds {top:.3f} {where}"), better
+
+
+def _warn(found: tuple[str, NDArray]) -> str:
+    """Warn (:class:`~liegeo.errors.WrongOptimumWarning`) of what :func:`_wrong_optimum`
+    found; the message."""
+    warning = WrongOptimumWarning(*found)
+    warnings.warn(warning, stacklevel=4)
     return str(warning)
 
 

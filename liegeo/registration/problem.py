@@ -68,6 +68,7 @@ class _Problem:
     starts: list[NDArray] = field(default_factory=list)   # of stage 0, search units
     extra_nfev: int = 0                             # evaluations of the starts not kept
     coarse: dict[int, tuple[Image, Image]] = field(default_factory=dict)   # factor → images
+    retry: bool = False                             # the default start: a second look
 
     @property
     def S(self) -> NDArray:
@@ -148,7 +149,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
                        histogram=histogram, finest_samples=finest_samples)
     x = [g.identity() for g in groups]                       # search units
     if init is None and groups[0].has_translation:
-        init = DEFAULT_INIT
+        init, problem.retry = DEFAULT_INIT, True
     names = (init,) if isinstance(init, str) else init
     if isinstance(names, (tuple, list)) and names and all(isinstance(n, str) for n in names):
         inits = [_initial_matrix(n, problem) for n in names]
