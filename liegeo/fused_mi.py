@@ -295,16 +295,32 @@ def _histogram(values, inside, fixed_bins, lo, scale, bins, parzen):
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
-def _joints(values_of, coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo,
-            scale, bins, parzen):
-    """Flat joint histograms ``(m, bins²)`` of ``m`` transforms (``As (m, d, d)``,
-    ``bs (m, d)``): :func:`_values_2d` / ``_3d`` and :func:`_histogram`'s counting per
-    transform, one call for all (a coarse grid of candidates: no Python per candidate)."""
+def _joints_2d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo, scale,
+               bins, parzen):
+    """Flat joint histograms ``(m, bins²)`` of ``m`` transforms (``As (m, 2, 2)``,
+    ``bs (m, 2)``): :func:`_values_2d` and :func:`_histogram`'s counting per transform,
+    one call for all (a coarse grid of candidates: no Python per candidate)."""
     n = points.shape[1]
     hist = np.zeros((As.shape[0], bins * bins))
     values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
     for c in range(As.shape[0]):
-        values_of(coeffs, valid, use_valid, points, As[c], bs[c], order, tol, values, inside)
+        _values_2d(coeffs, valid, use_valid, points, As[c], bs[c], order, tol, values, inside)
+        row = hist[c]
+        for p in range(n):
+            if inside[p]:
+                _count(row, fixed_bins[p], values[p], lo, scale, bins, parzen)
+    return hist
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _joints_3d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo, scale,
+               bins, parzen):
+    """:func:`_joints_2d` in 3-D."""
+    n = points.shape[1]
+    hist = np.zeros((As.shape[0], bins * bins))
+    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
+    for c in range(As.shape[0]):
+        _values_3d(coeffs, valid, use_valid, points, As[c], bs[c], order, tol, values, inside)
         row = hist[c]
         for p in range(n):
             if inside[p]:
@@ -397,9 +413,10 @@ class FusedKernel:
         d = self.coeffs.ndim
         As = np.ascontiguousarray(matrices[:, :d, :d] * self._scale[None, :, None])
         bs = np.ascontiguousarray(matrices[:, :d, d] * self._scale + self._centre)
-        hist = _joints(self._values, self.coeffs, self._valid, self._use_valid,
-                       np.ascontiguousarray(points), As, bs, self.order, EDGE_TOL,
-                       fixed_bins, self._lo, self._bin_scale, self.bins, self.parzen)
+        joints = _joints_3d if d == 3 else _joints_2d
+        hist = joints(self.coeffs, self._valid, self._use_valid, np.ascontiguousarray(points),
+                      As, bs, self.order, EDGE_TOL, fixed_bins, self._lo, self._bin_scale,
+                      self.bins, self.parzen)
         return hist.reshape(-1, self.bins, self.bins)
 
 

@@ -364,3 +364,82 @@ def test_mass_threshold_and_foreground_by_hand():
     np.testing.assert_array_equal(fg, expected)
     with pytest.raises(ValueError, match="constant"):
         foreground(Image(np.full((4, 4), 2.0), name="flat"))
+
+
+# --------------------------------------------------------------- turned crops
+def _turned_crop(a, s, start, size, deg):
+    """Fixed: the slice less a 20-voxel border; moving: the crop ``start``/``size``,
+    zero-padded to hold its diagonal and turned by ``deg`` about its centre; the truth
+    ``turn · crop`` (fixed → moving mm), from the crop's geometry and the turn alone."""
+    F, M0, crop = _crop_case(a, s, start, size)
+    pad = [int(np.ceil((np.hypot(*size) - n) / 2)) + 2 for n in size]
+    big = Image(np.pad(M0.array, [(p, p) for p in pad]), s)     # same centre as the crop
+    turn = _rigid(_rot2(deg), [0.0, 0.0])
+    M = Image(warp(big, np.linalg.inv(turn), fill=0.0)[0].array, s, "turned crop")
+    return F, M, turn @ crop
+
+
+def _turned_crops(seed, count):
+    """``count`` turned off-centre crops drawn with ``seed``: each side 60–75 % of the
+    fixed slice's, anywhere in the slice, turned by 20–120° either way; CT and MRI slices
+    in turn."""
+    rng = np.random.default_rng(seed)
+    sources = [_ct_256(), (data.mri_t1("slice", 1).array, 1.0)]
+    out = []
+    for k in range(count):
+        a, s = sources[k % 2]
+        fz = np.array(a.shape) - 40
+        size = tuple(int(n) for n in rng.uniform(0.60, 0.75, size=2) * fz)
+        start = tuple(int(rng.integers(0, n - m + 1)) for n, m in zip(a.shape, size,
+                                                                      strict=True))
+        deg = float(rng.uniform(20, 120) * rng.choice((-1, 1)))
+        out.append((a, s, start, size, deg))
+    return out
+
+
+@pytest.mark.slow
+def test_the_default_recovers_turned_off_centre_crops_and_warns_of_every_miss():
+    # The target: at least 90 % recovered by register's default, and no wrong result
+    # without a WrongOptimumWarning. Measured on these 10: all recovered (on the 48 of
+    # benchmarks/bench_initialise.turned_scores: 44, the 4 others warned).
+    import warnings
+
+    from liegeo.errors import WrongOptimumWarning
+
+    recovered, missed = 0, []
+    for a, s, start, size, deg in _turned_crops(27, 10):
+        F, M, truth = _turned_crop(a, s, start, size, deg)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = register(F, M, "SE2", progress=False)
+        angle, shift = _errors(res.matrix, truth)
+        warned = any(issubclass(w.category, WrongOptimumWarning) for w in caught)
+        if angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM:
+            recovered += 1
+            assert res.converged and not warned                     # right and silent
+        else:
+            missed.append((start, size, round(deg), round(angle), round(shift)))
+            assert warned and not res.converged, (start, size, deg)  # wrong: it says so
+    assert recovered >= 9, missed
+
+
+def test_a_turned_crop_is_recovered_by_the_second_start_and_every_evaluation_counts():
+    # A CT crop turned by 39°: the default start ends 41° off (measured), the check's
+    # grid of turns finds a point 2 mm and 1° from the truth, and the second registration
+    # from there ends at the truth; its evaluations and the first's are both in nfev.
+    import warnings
+
+    from liegeo.errors import WrongOptimumWarning
+
+    a, s = _ct_256()
+    F, M, truth = _turned_crop(a, s, (69, 25), (157, 155), 39.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", WrongOptimumWarning)
+        first = register(F, M, "SE2", init=("shift", "moments"), progress=False)
+    assert _errors(first.matrix, truth)[0] > 10.0                 # the start alone: wrong
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", WrongOptimumWarning)
+        res = register(F, M, "SE2", progress=False)
+    angle, shift = _errors(res.matrix, truth)
+    assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM and res.converged
+    assert res.nfev > sum(run.result.nfev for run in res.runs) + first.nfev // 2

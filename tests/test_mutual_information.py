@@ -212,3 +212,45 @@ def test_threaded_slabs_give_the_same_histogram(ct, monkeypatch):
     assert sum(p.stop - p.start for p in slabs) == mi.n_samples
     assert len(used) == 3                  # the calling thread and two of the pool's
     assert mi(truth) == serial_mi
+
+
+def test_the_sample_subset_is_numpy_s_choice_of_the_listed_voxels(monkeypatch):
+    # The reference lists every eligible voxel and lets numpy choose among them
+    # (np.sort(rng.choice(np.flatnonzero(keep), n, replace=False))); the evaluator draws
+    # positions without listing them, mapped 777 voxels at a time: the same subset.
+    import sys
+
+    module = sys.modules["liegeo.mutual_information"]
+    monkeypatch.setattr(module, "SUBSET_CHUNK", 777)
+    rng = np.random.default_rng(1)
+    for shape in ((50, 60), (30, 40, 20)):
+        for fraction in (None, 0.3, 0.97):
+            keep = None if fraction is None else rng.random(shape) < fraction
+            flat = np.arange(np.prod(shape)) if keep is None else np.flatnonzero(keep)
+            for sampling, seed in ((0.5, 0), (10, 3), (4096, 0), (None, 0), (10 ** 9, 2)):
+                n = flat.size if sampling is None else min(
+                    flat.size, sampling if isinstance(sampling, int) else round(0.5 * flat.size))
+                expected = flat if n >= flat.size else np.sort(
+                    np.random.default_rng(seed).choice(flat, size=n, replace=False))
+                got = module._subset(keep, int(np.prod(shape)), sampling, seed)
+                np.testing.assert_array_equal(got, expected)
+
+
+@pytest.mark.parametrize("fast", [False, True])
+def test_joints_of_many_matrices_are_each_matrix_s_joint(ct, fast):
+    # The batched histograms (one compiled call with the fused backend) against joint()
+    # of each matrix: the same counts, 2-D and 3-D, with a valid mask on the moving image.
+    from liegeo.registration import downsample
+
+    rng = np.random.default_rng(0)
+    vol = downsample(data.mri_t1("volume", 2), 2)
+    valid = rng.random(vol.shape) > 0.1
+    for fixed, moving in ((ct, ct), (vol, Image(vol.array, vol.spacing, valid=valid))):
+        d = fixed.ndim
+        mi = MutualInformation(fixed, moving, bins=16, order=1, sampling=1024, fast=fast)
+        Ts = np.repeat(np.eye(d + 1)[None], 40, axis=0)
+        Ts[:, :d, d] = rng.normal(0, 30, (40, d))
+        Ts[:, :d, :d] += rng.normal(0, 0.2, (40, d, d))
+        np.testing.assert_array_equal(mi.joints(Ts), np.array([mi.joint(T) for T in Ts]))
+    with pytest.raises(ValueError, match="homogeneous"):
+        mi.joints(np.eye(4))

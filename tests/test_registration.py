@@ -516,6 +516,27 @@ def test_downsample_is_the_full_gaussian_then_linear_resampling(shape, factor):
                                   valid[tuple(np.rint(g).astype(np.intp) for g in grids)])
 
 
+def test_downsample_in_slabs_is_the_same_to_the_bit(monkeypatch):
+    # Slabs of 50 voxels against one slab (the whole image): every line's Gaussian lies in
+    # one slab, so the numbers are the same operations, equal to the bit, with and
+    # without a valid mask, 2-D and 3-D, whole and half-voxel starts.
+    module = sys.modules["liegeo.registration.pyramid"]
+    rng = np.random.default_rng(8)
+    for shape in ((17, 12), (11, 14, 9), (16, 9, 12)):
+        a = (rng.random(shape) * 100).astype(np.float32)
+        for valid in (None, rng.random(shape) > 0.2):
+            image = Image(a, (0.9,) * len(shape), valid=valid)
+            for factor in (2, 3, 4):
+                monkeypatch.setattr(module, "SLAB_VOXELS", 10 ** 9)
+                whole = downsample(image, factor)
+                monkeypatch.setattr(module, "SLAB_VOXELS", 50)
+                slabs = downsample(image, factor)
+                np.testing.assert_array_equal(slabs.array, whole.array)
+                assert slabs.array.dtype == np.float32
+                if valid is not None:
+                    np.testing.assert_array_equal(slabs.valid, whole.valid)
+
+
 def test_bins_and_levels_are_refused_by_name_before_any_work(ct_case):
     fixed, moving, _ = ct_case
     with pytest.raises(ValueError, match=r"bins must be an integer from 2 to 1024.*1000000"):

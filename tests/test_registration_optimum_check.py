@@ -148,8 +148,8 @@ def test_a_start_150_mm_off_that_ends_far_from_the_truth_warns():
 
 
 def test_a_turned_crop_left_upside_down_warns():
-    # a crop of the MNI slice turned by 70°: the default ends turned by 180° from the
-    # truth (measured 179.6°: the principal axes' sign), where neither shifts of the
+    # a crop of the MNI slice turned by 70°: the shift and moments starts end turned by
+    # 180° from the truth (measured 179.6°: the principal axes' sign), where neither shifts of the
     # result nor the unrotated grid beat it, only the result turned back by 180°
     from liegeo import warp
 
@@ -160,8 +160,10 @@ def test_a_turned_crop_left_upside_down_warns():
     M = Image(warp(big, np.linalg.inv(turn), fill=0.0)[0].array, 1.0, "turned crop")
     crop = np.eye(3)
     crop[:2, 2] = t
+    # the default start before the check's grid of turns, named: with init not given,
+    # register now starts again from the check's point and recovers this crop (below)
     with pytest.warns(WrongOptimumWarning, match="turned by 180°") as caught:
-        res = register(F, M, "SE2", progress=False)
+        res = register(F, M, "SE2", init=("shift", "moments"), progress=False)
     assert _angle_deg(np.linalg.inv(turn @ crop) @ res.matrix) > 150.0     # upside down
     assert not res.converged
     # from the point the check found (the result turned back): the truth

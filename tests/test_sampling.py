@@ -55,3 +55,40 @@ def test_check_finest_samples_names_the_choices(bad):
                                          "'foreground', 'all', got"):
         check_finest_samples(bad)
     assert check_finest_samples("all") == "all"
+
+
+def test_squared_gradient_in_slabs_is_the_whole_image_s_gradient_to_the_bit(monkeypatch):
+    # Slabs of 37 voxels (rows of 3-7 voxels) against numpy's gradient of the whole
+    # image: the same float32 operations per voxel, so equal to the bit, NaN included.
+    import sys
+
+    module = sys.modules["liegeo.registration.sampling"]
+    rng = np.random.default_rng(5)
+    for shape, spacing in (((13, 11, 7), (1.0, 0.5, 2.0)), ((9, 5), (0.7, 1.3))):
+        a = (rng.random(shape) * 50).astype(np.float32)
+        valid = rng.random(shape) > 0.05
+        for image in (Image(a, spacing), Image(a, spacing, valid=valid)):
+            ref = np.array(image.array, dtype=np.float32)
+            if image.valid is not None:
+                ref[~image.valid] = np.nan
+            expected = sum(g * g for g in np.gradient(ref, *spacing))
+            monkeypatch.setattr(module, "SLAB_VOXELS", 37)
+            np.testing.assert_array_equal(squared_gradient(image), expected)
+            monkeypatch.undo()
+
+
+def test_steeper_part_keeps_every_voxel_of_within_when_keep_reaches_the_nan_ones():
+    # 4 finite-gradient voxels of within and 3 NaN: keep 5 reaches a NaN one,
+    # and then every voxel of within is kept (a NaN counts as the lowest, ties kept).
+    a = np.arange(36, dtype=float).reshape(6, 6) ** 2
+    valid = np.ones((6, 6), bool)
+    valid[0, 0] = False                                 # NaN gradient at and next to it
+    img = Image(a, valid=valid)
+    g = squared_gradient(img)
+    within = np.zeros((6, 6), bool)
+    within[0, :2] = within[1, 0] = True                 # the 3 voxels of NaN gradient
+    within[4:, 4:] = True                               # 4 finite ones
+    assert int((within & np.isfinite(g)).sum()) == 4
+    np.testing.assert_array_equal(steeper_part(img, within, 5), within)
+    top = steeper_part(img, within, 4)
+    np.testing.assert_array_equal(top, within & np.isfinite(g))

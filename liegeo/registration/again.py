@@ -1,6 +1,7 @@
 """The default start's second look: when the wrong-optimum check finds a clearly better
 point, :func:`liegeo.register` (with ``init`` not given) registers again from it and keeps
-the result of higher MI.
+the second result if its normalised MI on the finest level is higher and the check does
+not prefer the first.
 
 The default start (:data:`~liegeo.registration.options.DEFAULT_INIT`) has no turn in it:
 a crop that is also turned by 20–120° ends in a wrong optimum from every point of it.
@@ -20,14 +21,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from liegeo.errors import BlindObjectiveWarning, NotInGroupError
-from liegeo.mutual_information import MutualInformation, entropies_from_joint
+from liegeo.mutual_information import entropies_from_joint
 from liegeo.registration import check
 from liegeo.registration.plan import Step
 from liegeo.registration.problem import _Problem
 from liegeo.registration.progress import _Progress
 from liegeo.registration.result import Run
 from liegeo.registration.solve import _run_plan
-from liegeo.registration.start import SHIFT_MIN_OVERLAP
 
 
 def _checked(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[Run],
@@ -45,11 +45,11 @@ def _matrix(problem: _Problem, x: list[NDArray]) -> NDArray:
 
 
 def _again(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[Run],
-           found: tuple[str, NDArray], bar: _Progress) -> tuple[list[Run], tuple | None]:
-    """The plan run again from the check's better point; its result kept (``x`` updated,
-    then checked again) if it is :func:`_better`. Every evaluation counts."""
+           found: tuple, bar: _Progress) -> tuple[list[Run], tuple | None]:
+    """The plan run again from the check's best point; its result kept (``x`` updated)
+    if it is :func:`_better`, with what the check finds of it. Every evaluation counts."""
     try:
-        start = problem.from_mm(0, np.asarray(found[1], dtype=float))
+        start = problem.from_mm(0, np.asarray(found[2], dtype=float))
     except (NotInGroupError, ValueError):          # not a point of the first stage's group
         return runs, found
     extra = problem.extra_nfev
@@ -58,23 +58,22 @@ def _again(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[Run
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BlindObjectiveWarning)
         second, reason = _run_plan(problem, plan, y, bar)
-    if reason is None and _better(problem.evaluator(problem.finest_factor, True),
-                                  _matrix(problem, y), _matrix(problem, x)):
-        problem.extra_nfev = extra + sum(run.result.nfev for run in runs)
-        x[:] = y
-        return second, check._wrong_optimum(problem, x)
+    if reason is None and _nmi(problem, y) > _nmi(problem, x):
+        again = check._wrong_optimum(problem, y)
+        if again is None or again[3] > found[3]:   # the check prefers it too
+            problem.extra_nfev = extra + sum(run.result.nfev for run in runs)
+            x[:] = y
+            return second, again
     problem.extra_nfev = extra + sum(run.result.nfev for run in second)
     return runs, found
 
 
-def _better(mi: MutualInformation, second: NDArray, first: NDArray) -> bool:
-    """Whether ``second`` has the higher normalised MI on the finest level, overlapping at
-    least :data:`~liegeo.registration.start.SHIFT_MIN_OVERLAP` as much as ``first`` (plain
-    MI rises as the overlap shrinks: a sliver of a crop can beat the truth)."""
-    j2, j1 = mi.joint(second), mi.joint(first)
-    if not j2.any() or j2.sum() < SHIFT_MIN_OVERLAP * j1.sum():
-        return False
-    if not j1.any():
-        return True
-    h2, h1 = entropies_from_joint(j2), entropies_from_joint(j1)
-    return (h2[0] + h2[1]) / h2[2] > (h1[0] + h1[1]) / h1[2]
+def _nmi(problem: _Problem, x: list[NDArray]) -> float:
+    """The normalised MI ``(H(F) + H(M)) / H(F, M)`` of ``x`` on the finest level (plain
+    MI rises as the overlap shrinks: a sliver of a crop can beat the truth), −inf for
+    no overlap."""
+    joint = problem.evaluator(problem.finest_factor, True).joint(_matrix(problem, x))
+    if not joint.any():
+        return -np.inf
+    ha, hb, hab = entropies_from_joint(joint)
+    return (ha + hb) / hab

@@ -106,6 +106,13 @@ ROTATED_ROUNDS = 3
 #: most (turned off-centre crops). So the ordinary cases never pay for it.
 ROTATED_GATE = 0.05
 
+#: When the grid of turns has run, a result that beats the unrotated and half-turn grids
+#: by less than this is reported too, even if no point beats it by
+#: :data:`OPTIMUM_MARGIN`: measured on 48 turned and 24 unturned off-centre crops
+#: (benchmarks/bench_initialise.py), every right result beat them by 0.021 or more,
+#: every wrong one by −0.001 at most (one by +0.006 before the second start).
+OPTIMUM_TIE = 0.01
+
 
 def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tuple]]:
     """The result's normalised MI and the best point of each grid of :func:`_wrong_optimum`.
@@ -236,8 +243,10 @@ def _mm_vector(v: NDArray) -> str:
     return ", ".join(f"{x:g}" for x in np.round(v, 1))
 
 
-def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> tuple[str, NDArray] | None:
-    """Why the result ``x`` looks like a wrong optimum, and the better point, or None.
+def _wrong_optimum(problem: _Problem, x: list[NDArray]
+                   ) -> tuple[str, NDArray, NDArray, float] | None:
+    """Why the result ``x`` looks like a wrong optimum, the point the warning names, the
+    best point found (a second start's) and the result's own score; or None.
 
     Ranks grids of translations by the normalised MI of
     :func:`liegeo.registration.start.shifted_scores` (:data:`OPTIMUM_SAMPLES` voxels,
@@ -254,19 +263,30 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]) -> tuple[str, NDArray] |
     if not problem.groups[0].has_translation:
         return None
     here, grids = _optimum_scores(problem, x)
-    _, top, where, better = max(grids, key=lambda g: g[1])
-    if not top > here + OPTIMUM_MARGIN:
+    best = max(grids, key=lambda g: g[1])
+    far = [g for g in grids if g[0] != "shifted"]
+    tie = (any(g[0] == "rotated" for g in grids)
+           and here < max(g[1] for g in far if g[0] != "rotated") + OPTIMUM_TIE)
+    if not (best[1] > here + OPTIMUM_MARGIN or tie):
         return None
+    # the warning names the grids of translations first (their points are remedies
+    # too), the grid of turns when only it beats the result; a second start takes the best
+    _, top, where, better = max([g for g in grids if g[0] != "rotated"], key=lambda g: g[1])
+    if not top > here + OPTIMUM_MARGIN:
+        _, top, where, better = best if best[1] > here + OPTIMUM_MARGIN else max(
+            far, key=lambda g: g[1])
     now = (f"is {here:.3f}" if np.isfinite(here) else f"cannot be ranked (it overlaps the "
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
+    finds = ("finds" if top > here + OPTIMUM_MARGIN
+             else f"finds as much (within {OPTIMUM_TIE:g}) far from it:")
     return (f"wrong optimum? the result's normalised MI {now}, a coarse search "
-            f"finds {top:.3f} {where}"), better
+            f"{finds} {top:.3f} {where}"), better, best[3], here
 
 
-def _warn(found: tuple[str, NDArray]) -> str:
+def _warn(found: tuple) -> str:
     """Warn (:class:`~liegeo.errors.WrongOptimumWarning`) of what :func:`_wrong_optimum`
     found; the message."""
-    warning = WrongOptimumWarning(*found)
+    warning = WrongOptimumWarning(*found[:2])
     warnings.warn(warning, stacklevel=4)
     return str(warning)
 
