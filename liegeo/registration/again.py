@@ -46,26 +46,36 @@ def _matrix(problem: _Problem, x: list[NDArray]) -> NDArray:
 
 def _again(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[Run],
            found: tuple, bar: _Progress) -> tuple[list[Run], tuple | None]:
-    """The plan run again from the check's best point; its result kept (``x`` updated)
-    if it is :func:`_better`, with what the check finds of it. Every evaluation counts."""
-    try:
-        start = problem.from_mm(0, np.asarray(found[2], dtype=float))
-    except (NotInGroupError, ValueError):          # not a point of the first stage's group
-        return runs, found
-    extra = problem.extra_nfev
-    problem.starts = [start]
-    y = [g.identity() for g in problem.groups]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", BlindObjectiveWarning)
-        second, reason = _run_plan(problem, plan, y, bar)
-    if reason is None and _nmi(problem, y) > _nmi(problem, x):
-        again = check._wrong_optimum(problem, y)
-        if again is None or again[3] > found[3]:   # the check prefers it too
-            problem.extra_nfev = extra + sum(run.result.nfev for run in runs)
+    """The plan run again from each of the check's starts in turn, until a result is
+    :func:`_kept` (``x`` updated; what the check finds of it returned). Every evaluation
+    counts."""
+    for matrix in found[2]:
+        try:
+            start = problem.from_mm(0, np.asarray(matrix, dtype=float))
+        except (NotInGroupError, ValueError):      # not a point of the first stage's group
+            continue
+        problem.starts = [start]
+        y = [g.identity() for g in problem.groups]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BlindObjectiveWarning)
+            second, reason = _run_plan(problem, plan, y, bar)
+        again = _kept(problem, x, y, found) if reason is None else False
+        if again is not False:
+            problem.extra_nfev += sum(run.result.nfev for run in runs)
             x[:] = y
             return second, again
-    problem.extra_nfev = extra + sum(run.result.nfev for run in second)
+        problem.extra_nfev += sum(run.result.nfev for run in second)
     return runs, found
+
+
+def _kept(problem: _Problem, x: list[NDArray], y: list[NDArray], found: tuple):
+    """What the check finds of ``y`` (None: nothing) if ``y`` is kept over ``x``: its
+    normalised MI on the finest level is higher and the check does not prefer ``x``;
+    else False."""
+    if not _nmi(problem, y) > _nmi(problem, x):
+        return False
+    again = check._wrong_optimum(problem, y)
+    return again if again is None or again[3] > found[3] else False
 
 
 def _nmi(problem: _Problem, x: list[NDArray]) -> float:

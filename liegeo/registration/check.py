@@ -113,6 +113,12 @@ ROTATED_GATE = 0.05
 #: every wrong one by −0.001 at most (one by +0.006 before the second start).
 OPTIMUM_TIE = 0.01
 
+#: The points :func:`liegeo.register`'s default start may register again from, best
+#: first, until one is kept (:mod:`liegeo.registration.again`): the grid of turns' best
+#: point was near the truth (< 5 mm, 5°) on 43 of 48 turned crops, one of its next two
+#: on most of the others.
+SECOND_STARTS = 3
+
 
 def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tuple]]:
     """The result's normalised MI and the best point of each grid of :func:`_wrong_optimum`.
@@ -140,7 +146,7 @@ def _optimum_scores(problem: _Problem, x: list[NDArray]) -> tuple[float, list[tu
     here, grids = _about_result(mi, T, problem.L)
     grids += [_turned(mi, T @ A, problem.L, i) for i, A in enumerate(turns)]
     if d in ROTATED_ANGLES and here < max(g[1] for g in grids[1:]) + ROTATED_GATE:
-        grids.append(_rotated(mi, problem.L, ROTATED_ANGLES[d]))
+        grids += _rotated(mi, problem.L, ROTATED_ANGLES[d])
     return here, grids
 
 
@@ -169,8 +175,9 @@ def _turn(a: float) -> NDArray:
     return T
 
 
-def _rotated(mi: MutualInformation, L: float, n: int) -> tuple:
-    """The best point of the grid of turns (:data:`ROTATED_ANGLES`), climbed."""
+def _rotated(mi: MutualInformation, L: float, n: int) -> list[tuple]:
+    """The grid of turns (:data:`ROTATED_ANGLES`): its best points, climbed, as grids of
+    one point each (``"rotated"``), best first, each pose once."""
     k = ROTATED_STEPS
     step, da = L / k, 2 * np.pi / n
     offsets = np.array(list(itertools.product(range(-k, k + 1), repeat=2))) * step
@@ -191,10 +198,16 @@ def _rotated(mi: MutualInformation, L: float, n: int) -> tuple:
         sc = _nmi(mi.joints(np.stack(tries))).reshape(len(best), len(moves))
         best = [tries[i * len(moves) + int(np.argmax(sc[i]))] for i in range(len(best))]
     final = _nmi(mi.joints(np.stack(best)), 0.0)
-    V = best[int(np.argmax(final))]
-    deg = np.degrees(np.arctan2(V[1, 0], V[0, 0]))
-    return ("rotated", float(final.max()), f"turned by {deg:.0f}° and moved to "
-            f"({_mm_vector(V[:2, 2])}) mm", V)
+    out: list[tuple] = []
+    for i in np.argsort(final)[::-1]:                  # best first, each pose once
+        V = best[i]
+        deg = np.degrees(np.arctan2(V[1, 0], V[0, 0]))
+        if any(abs((deg - o[4] + 180) % 360 - 180) < 360 / n / 2
+               and np.linalg.norm(V[:2, 2] - o[3][:2, 2]) < step / 2 for o in out):
+            continue
+        out.append(("rotated", float(final[i]), f"turned by {deg:.0f}° and moved to "
+                    f"({_mm_vector(V[:2, 2])}) mm", V, deg))
+    return [o[:4] for o in out]
 
 
 def _about_result(mi: MutualInformation, T: NDArray, L: float) -> tuple[float, list[tuple]]:
@@ -246,7 +259,8 @@ def _mm_vector(v: NDArray) -> str:
 def _wrong_optimum(problem: _Problem, x: list[NDArray]
                    ) -> tuple[str, NDArray, NDArray, float] | None:
     """Why the result ``x`` looks like a wrong optimum, the point the warning names, the
-    best point found (a second start's) and the result's own score; or None.
+    starts a second registration may take (the best point found, then the grid of turns'
+    next ones, at most :data:`SECOND_STARTS`) and the result's own score; or None.
 
     Ranks grids of translations by the normalised MI of
     :func:`liegeo.registration.start.shifted_scores` (:data:`OPTIMUM_SAMPLES` voxels,
@@ -279,8 +293,10 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
     finds = ("finds" if top > here + OPTIMUM_MARGIN
              else f"finds as much (within {OPTIMUM_TIE:g}) far from it:")
+    starts = [g[3] for g in sorted(grids, key=lambda g: -g[1])
+              if g is best or g[0] == "rotated"][:SECOND_STARTS]
     return (f"wrong optimum? the result's normalised MI {now}, a coarse search "
-            f"{finds} {top:.3f} {where}"), better, best[3], here
+            f"{finds} {top:.3f} {where}"), better, starts, here
 
 
 def _warn(found: tuple) -> str:
