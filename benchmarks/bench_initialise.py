@@ -6,7 +6,10 @@ slice (197×233, 1 mm) are registered (SE2) to the same slice less a 20-voxel
 border. 3-D: six crops of the MNI 2 mm volume (four T1, two of the tissue contrast)
 registered (SE3) to the T1 volume less a 6-voxel border. The truth is known from
 the crop. Success: error < 1 mm and < 0.5°. Also the cost of a default registration
-against the old default start ("identity", "moments"), alternated runs.
+against the old default start ("identity", "moments"), alternated runs; and crops that
+are also turned (:func:`turned_crop_cases`: 60–75 % of each side, turned by 20–120°,
+12 per seed of the CT and MNI slices), right or wrong, warned or silent
+(:func:`turned_scores`).
 
     nice -n 10 .venv/bin/python benchmarks/bench_initialise.py      # ≈ 3 min on 2 cores
 
@@ -104,43 +107,6 @@ def score(cases, group: str) -> None:
               flush=True)
     print(f"{group}: " + ", ".join(f"{how} {wins[how]}/{total} ({seconds[how] / total:.2f} s)"
                                   for how in wins), flush=True)
-
-
-def turned_crops() -> None:
-    """Crops of the MNI slice turned as well (20–120°): the default and "search", warned or not.
-
-    Not solved by either (measured: default 2/12, 8 of the 10 wrong warned; search 8/12):
-    a crop moves the
-    principal axes and the centre of mass, and the default's grid has no rotation.
-    """
-    from liegeo import warp
-
-    a = data.mri_t1("slice", 1).array
-    fz = tuple(n - 40 for n in a.shape)
-    F = Image(a[20:20 + fz[0], 20:20 + fz[1]], 1.0)
-    wins = {"default": 0, "search": 0}
-    for ms, mz in [((30, 20), (130, 150)), ((0, 15), (104, 107)), ((2, 42), (90, 156))]:
-        crop = np.eye(3)
-        crop[:2, 2] = 20 - np.array(ms) + (np.array(fz) - 1) / 2 - (np.array(mz) - 1) / 2
-        big = Image(np.pad(a[ms[0]:ms[0] + mz[0], ms[1]:ms[1] + mz[1]], 30), 1.0)
-        for deg in (20, 45, 70, 120):
-            c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
-            turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0, 0, 1]])
-            M = Image(warp(big, np.linalg.inv(turn), fill=0.0)[0].array, 1.0)
-            row = []
-            for how in wins:
-                with warnings.catch_warnings(record=True) as caught:
-                    warnings.simplefilter("always")
-                    m = register(F, M, "SE2", init=None if how == "default" else how,
-                                 progress=False).matrix
-                E = np.linalg.inv(turn @ crop) @ m
-                ok = (np.linalg.norm(E[:2, 2]) < 1
-                      and abs(np.degrees(np.arctan2(E[1, 0], E[0, 0]))) < 0.5)
-                wins[how] += ok
-                warned = any(issubclass(w.category, WrongOptimumWarning) for w in caught)
-                row.append(f"{how} {'ok' if ok else 'WRONG'}{', warned' if warned else ''}")
-            print(f"turned crop {mz} at {ms} by {deg}°: " + " | ".join(row), flush=True)
-    print("turned crops: " + ", ".join(f"{h} {n}/12" for h, n in wins.items()), flush=True)
 
 
 #: Turned off-centre crops: each side of the crop this fraction of the fixed slice's.
@@ -290,7 +256,7 @@ def main() -> None:
     score(crop_cases(), "SE2")
     score(crop_cases_3d(), "SE3")
     over_seeds()
-    turned_crops()
+    turned_scores(list(turned_crop_cases(seeds=(0, 1, 2, 3))))
 
 
 if __name__ == "__main__":

@@ -170,3 +170,49 @@ def test_a_turned_crop_left_upside_down_warns():
     good = register(F, M, "SE2", init=_better_start(caught), progress=False)
     assert np.linalg.norm(good.matrix[:2, 2] - (turn @ crop)[:2, 2]) < RIGHT_MM
     assert _angle_deg(np.linalg.inv(turn @ crop) @ good.matrix) < 0.5
+
+
+def test_an_ordinary_case_never_runs_the_grid_of_turns(monkeypatch):
+    # The CT slice moved by 5° and (4, −3) mm beats the unrotated and half-turn grids by
+    # far more than the gate (measured 0.32 NMI against 0.05): the grid of turns, the
+    # check's costly part, is not run, so ordinary registrations do not pay for it.
+    import sys
+
+    module = sys.modules["liegeo.registration.check"]
+
+    def refuse(*args):
+        raise AssertionError("the grid of turns ran on an ordinary case")
+
+    monkeypatch.setattr(module, "_rotated", refuse)
+    F, M, T = _moved_ct()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", WrongOptimumWarning)
+        res = register(F, M, "SE2", progress=False)
+    np.testing.assert_allclose(res.matrix[:2, 2], T[:2, 2], atol=1.0)
+
+
+def test_a_turned_crop_from_an_explicit_start_warns_with_a_point_near_the_truth():
+    # A CT crop turned by 39° registered from the shift and moments starts (named: no
+    # second start) ends 41° off; only the grid of turns sees it, and the point it names
+    # is within a few mm and degrees of the truth (measured 2 mm, 1°).
+    from liegeo import warp
+    from liegeo.data import _block_mean
+
+    raw = data.ct_head(full=True)
+    a, s = _block_mean(raw.array, 2), 2 * raw.spacing[0]
+    start, size = (69, 25), (157, 155)
+    F, M0, t = _crop_case(a, s, start, size)
+    pad = [int(np.ceil((np.hypot(*size) - n) / 2)) + 2 for n in size]
+    big = Image(np.pad(M0.array, [(p, p) for p in pad]), s)
+    c, sn = np.cos(np.radians(39.0)), np.sin(np.radians(39.0))
+    turn = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0, 0, 1]])
+    M = Image(warp(big, np.linalg.inv(turn), fill=0.0)[0].array, s)
+    crop = np.eye(3)
+    crop[:2, 2] = t
+    truth = turn @ crop
+    with pytest.warns(WrongOptimumWarning, match="turned by") as caught:
+        res = register(F, M, "SE2", init=("shift", "moments"), progress=False)
+    assert _angle_deg(np.linalg.inv(truth) @ res.matrix) > 10.0 and not res.converged
+    E = np.linalg.inv(truth) @ _better_start(caught)
+    # a coarse grid on ×4 images (7 mm voxels): within a voxel and 5° of the truth
+    assert np.linalg.norm(E[:2, 2]) < 7.0 and _angle_deg(E) < 5.0

@@ -90,12 +90,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Fixed voxels used for MI; the finest level draws from the steeper half of those
         that carry mass, all of those, or all (:func:`liegeo.registration.sampling.finest_mask`).
     check_optimum : bool
-        Compare the result's normalised MI with a cheap coarse search — translations
-        about the result, about the identity and about the result turned by 180°
-        (:func:`_wrong_optimum`; in 2-D also a grid of turns) — and warn. With ``init``
-        not given, a clearly better point is registered from once more and the result
-        of higher MI kept (:mod:`liegeo.registration.again`); else the result is
-        never changed.
+        Compare the result's normalised MI with cheap coarse grids (:func:`_wrong_optimum`)
+        and warn; with ``init`` not given, register again from a clearly better point and
+        keep the better result (:mod:`liegeo.registration.again`), else change nothing.
 
     Returns
     -------

@@ -81,9 +81,9 @@ OPTIMUM_TURN_STEPS = {2: 2, 3: 1}
 #: the best point of its own shifted grid (gain 0: a refined optimum beats grid
 #: points) and beat the unrotated grid by 0.024 at least, the turned ones by 0.207;
 #: every wrong one was beaten by 0.131 at least. Of the 8 wrong, 4 were turned (156°,
-#: 159°, −50°, 137°): only the unrotated grid beats those. Crops turned as well
-#: (bench_initialise.turned_crops) the default leaves upside down are beaten only by
-#: the turned grids (gains 0.05–0.14).
+#: 159°, −50°, 137°): only the unrotated grid beats those. Crops turned as well that
+#: the shift and moments starts leave upside down (benchmarks/bench_initialise.py) are
+#: beaten only by the half-turn grids (gains 0.05–0.14).
 OPTIMUM_MARGIN = 0.02
 
 #: The grid of turns (2-D): rotations every 360°/n about the fixed origin, each with the

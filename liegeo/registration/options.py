@@ -76,6 +76,10 @@ REFINE_STEP = 0.25
 #: "moments") 24/24 and 6/6, for ~10 ms (2-D slices) to ~50 ms (3-D crop) more a
 #: registration (the grid's 81 or 125 points on 4× coarser images; the wrong-optimum
 #: check reuses those images). Groups with no translation start at the identity.
+#: Neither start turns: a crop that is also turned by 20–120° ends wrong from both; the
+#: wrong-optimum check's grid of turns then finds its pose and, with ``init`` not given,
+#: ``register`` runs again from there (:mod:`liegeo.registration.again`): 44 of 48 such
+#: crops recovered, 0 before (docs/PERFORMANCE.md §7).
 DEFAULT_INIT = ("shift", "moments")
 
 #: Histogram bins per image when :func:`register` is not given ``bins``: the coarse
