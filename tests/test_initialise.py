@@ -401,11 +401,11 @@ def _turned_crops(seed, count):
 def test_the_default_recovers_turned_off_centre_crops_and_warns_of_every_miss():
     # The target: at least 90 % recovered by register's default, and no wrong result
     # without a WrongOptimumWarning. Measured on the 48 of
-    # benchmarks/bench_initialise.turned_scores: 44 (92 %), the 4 others warned; on these
-    # 10, drawn apart from those: 8 — a CT crop reaching past the fixed slice's edge
-    # (turned −52°) and an MRI crop at the top (51°), where the coarse grid of turns
-    # finds no point near the truth. So 90 % is at the line over all 58: this asserts
-    # what was measured here (8), and every miss warned.
+    # benchmarks/bench_initialise.turned_scores: 46, the 2 others warned; on these 10,
+    # drawn apart from those: 8 — a CT crop reaching past the fixed slice's edge (turned
+    # −52°) and an MRI crop at the top (51°), where neither the coarse grid of turns nor
+    # the search finds a point near the truth; 54 of 58 (93 %) in all. This asserts what
+    # was measured on this draw (8 of 10), and every miss warned.
     import warnings
 
     from liegeo.errors import WrongOptimumWarning

@@ -7,9 +7,10 @@ The default start (:data:`~liegeo.registration.options.DEFAULT_INIT`) has no tur
 a crop that is also turned by 20–120° ends in a wrong optimum from every point of it.
 The check's grid of turns (:data:`~liegeo.registration.check.ROTATED_ANGLES`) finds such
 crops' pose within a few degrees and millimetres; a second registration from there finds
-the truth (benchmarks/bench_initialise.turned_scores). Ordinary cases are not beaten by
-any grid point, so they are never registered twice: their results and cost are the
-check's alone.
+the truth (benchmarks/bench_initialise.turned_scores). A result still reported after
+those is registered once more from the rotation-and-translation search (2-D). Ordinary
+cases are not beaten by any grid point, so they are never registered twice: their
+results and cost are the check's alone.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from liegeo.registration.problem import _Problem
 from liegeo.registration.progress import _Progress
 from liegeo.registration.result import Run
 from liegeo.registration.solve import _run_plan
+from liegeo.registration.start import initial_transform
 
 
 def _checked(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[Run],
@@ -37,7 +39,19 @@ def _checked(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[R
     found = check._wrong_optimum(problem, x)   # looked up here: a benchmark times it
     if found is not None and problem.retry:
         runs, found = _again(problem, plan, x, runs, found, bar)
+        if found is not None and problem.fixed.ndim in SEARCH_LAST:
+            search = initial_transform(problem.fixed, problem.moving, "search")
+            runs, found = _again(problem, plan, x, runs, (*found[:2], [search], found[3]),
+                                 bar)
     return runs, None if found is None else check._warn(found)
+
+
+#: Image dimensions where a result still reported after the check's points is registered
+#: once more from ``initial_transform(how="search")`` (rotations × translations about the
+#: centres of mass, 0.3–0.5 s in 2-D): it recovered 2 of the 6 turned crops the check's
+#: points did not (docs/PERFORMANCE.md §7). Not 3-D: 2–4 s there, and its grid of SO(3)
+#: picks wrong turns of a crop.
+SEARCH_LAST = (2,)
 
 
 def _matrix(problem: _Problem, x: list[NDArray]) -> NDArray:

@@ -78,7 +78,7 @@ REFINE_STEP = 0.25
 #: check reuses those images). Groups with no translation start at the identity.
 #: Neither start turns: a crop that is also turned by 20–120° ends wrong from both; the
 #: wrong-optimum check's grid of turns then finds its pose and, with ``init`` not given,
-#: ``register`` runs again from there (:mod:`liegeo.registration.again`): 44 of 48 such
+#: ``register`` runs again from there (:mod:`liegeo.registration.again`): 46 of 48 such
 #: crops recovered, 0 before (docs/PERFORMANCE.md §7).
 DEFAULT_INIT = ("shift", "moments")
 
