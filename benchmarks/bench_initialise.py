@@ -11,7 +11,7 @@ are also turned (:func:`turned_crop_cases`: 60–75 % of each side, turned by 20
 12 per seed of the CT and MNI slices), right or wrong, warned or silent
 (:func:`turned_scores`).
 
-    nice -n 10 .venv/bin/python benchmarks/bench_initialise.py      # ≈ 3 min on 2 cores
+    nice -n 10 .venv/bin/python benchmarks/bench_initialise.py      # ≈ 5 min on 2 cores
 
 The latest counts, with the date they were measured, are in docs/PERFORMANCE.md
 (section 7). Timing and alternation are :mod:`_harness`'s.
