@@ -19,7 +19,7 @@ truth; linear resampling):
     nice -n 10 .venv/bin/python benchmarks/bench_memory.py [--cases 1M,27M] [--repeats 1]
 
 A 27 M-voxel registration takes 5–30 s of both cores: run it a few times, not in a loop.
-Results are in docs/PERFORMANCE.md (section 8).
+Results are in docs/PERFORMANCE.md (section 9).
 """
 
 from __future__ import annotations

@@ -1,10 +1,11 @@
 """``python -m liegeo register FIXED MOVING``: register two of your own scans.
 
 Reads both images with :func:`liegeo.load` (a DICOM series folder, NIfTI,
-PNG/TIFF, NPY), puts the moving image's array axes in the fixed image's order
-(:func:`liegeo.world.reorient_like`; voxel positions in the scanner frame
-unchanged), starts from ``--init``, runs :func:`liegeo.register`, and writes
-into ``--out`` (all at once: a failed run leaves nothing behind):
+PNG/TIFF, NPY), runs :func:`liegeo.register` on them as they are — the same call
+as from Python, which searches with the moving image's array axes in the fixed
+image's order (:mod:`liegeo.registration.scanner`) from ``--init`` (default
+``register``'s) — and writes into ``--out`` (all at once: a failed run leaves
+nothing behind):
 
 * ``transform.tfm`` — the fixed→moving map of world points (LPS), ITK text
   format, for SimpleITK, ITK and 3D Slicer;
@@ -34,7 +35,6 @@ import sys
 import tempfile
 import time
 import warnings
-from importlib import metadata
 
 import numpy as np
 
@@ -46,16 +46,23 @@ from liegeo.registration.sampling import DEFAULT_FINEST_SAMPLES, FINEST_SAMPLES
 DEFAULT_OUT = "registration-output"
 
 #: Fixed voxels over which the summary's MI before and after is measured (all if
-#: fewer): 2²⁰ pin MI down to ~1e-3 nats, at a fraction of the time and memory
-#: of all 8.7 M voxels of a 1 mm head (measured 9 s per evaluator built on all).
-SUMMARY_SAMPLES = 2 ** 20
+#: fewer): on the 1.1 M-voxel MNI crop at its alignment, 2¹⁸ give a spread of
+#: 0.002 nats over 5 subset seeds (2²⁰: 0.0002), hence 3 decimals in the summary,
+#: in 0.17 s instead of 0.8 s (the evaluator's cubic prefilter and sampling).
+SUMMARY_SAMPLES = 2 ** 18
+
+#: The files a run writes (``history.run<k>.npz`` too): a folder holding any of them
+#: holds results, which ``--overwrite`` alone may replace.
+OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz",
+           "moving_resampled.png", "overlay.png", "history.npz")
 
 #: Largest block of fixed voxels resampled or plotted at once: warping keeps
 #: about 100 bytes per voxel, so 2²³ voxels stay under 1 GB.
 SLAB_VOXELS = 2 ** 23
 
-#: The ``--init`` choices (see :func:`_start_transform`).
-INITS = ("centre", "identity", "centre-of-mass", "moments", "shift", "search")
+#: The ``--init`` choices: :func:`liegeo.register`'s names
+#: (:data:`liegeo.registration.start.HOW`).
+INITS = ("identity", "centre", "scanner", "centre-of-mass", "moments", "shift", "search")
 
 _DESCRIPTION = """\
 Register MOVING to FIXED by maximising mutual information with Nelder-Mead on a
@@ -99,7 +106,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="transforms searched: SE3 or SE2 (rigid: rotation and translation; "
                         "the default, for the images' dimension), SL3 or SL2 (volume-preserving "
                         "linear maps about the centre), rigid+SL (rigid, then SL, as in the "
-                        "paper), or any other group name liegeo.register accepts")
+                        "paper), affine (every orientation-preserving affine map: rigid, then "
+                        "Sim, then SL; for images that differ in scale), or any other group "
+                        "name liegeo.register accepts")
     p.add_argument("--method", choices=("geometric", "local"), default="geometric",
                    help="geometric: Nelder-Mead on the group (default); local: the classical "
                         "algorithm on the group's local coordinates (the paper's baseline)")
@@ -110,13 +119,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="intensity bins per image for mutual information on every level "
                         f"(default: register's, {COARSE_BINS} on coarse levels and "
                         f"{FINEST_BINS[3]} at the finest in 3-D)")
-    p.add_argument("--init", choices=INITS, default="centre",
-                   help="start: centre (default) puts the two image centres together, axes as "
-                        "the files orient them; identity trusts the scanner coordinates as "
-                        "they are; centre-of-mass, moments (centres of mass and principal "
-                        "axes), shift (a coarse translation search: another field of view) "
-                        "and search (a coarse rotation and translation search) start "
-                        "from the images' contents")
+    p.add_argument("--init", choices=INITS, default=None,
+                   help="start (default: from shift and from moments, the better kept, as "
+                        "liegeo.register does): centre puts the two image centres together, "
+                        "axes as the files orient them; scanner trusts the scanner "
+                        "coordinates as they are; identity the centres together, array axes "
+                        "matched; centre-of-mass, moments (centres of mass and principal "
+                        "axes), shift (centre moved over a coarse translation grid: another "
+                        "field of view) and search (a coarse rotation and translation search) "
+                        "start from the images' contents")
     p.add_argument("--samples", metavar="N", type=int, default=None,
                    help="fixed voxels sampled per level (default "
                         f"{DEFAULT_SAMPLES[2]} in 2-D, {DEFAULT_SAMPLES[3]} in 3-D)")
@@ -125,7 +136,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "of FIXED's foreground, foreground all of it, all every voxel (try it "
                         "when FIXED's background is not its darkest part)")
     p.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
-                   help=f"output folder, created if missing (default {DEFAULT_OUT})")
+                   help=f"output folder, created if missing (default {DEFAULT_OUT}); one "
+                        "that already holds results is refused unless --overwrite is given")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the results already in --out")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     return p
 
@@ -144,7 +158,14 @@ def main(args: argparse.Namespace) -> int:
 
 
 def run(args: argparse.Namespace) -> str:
-    """Load, register, write the outputs; return the summary text.
+    """Load, register, write the outputs; return the summary text (see :func:`run_pair`)."""
+    return run_pair(args)[0]
+
+
+def run_pair(args: argparse.Namespace) -> tuple[str, dict]:
+    """Load, register, write the outputs; return the summary text and the record
+    (``transform.json``'s MI, iterations, seconds, converged, ... before the files'
+    descriptions are added). ``register-many`` runs each pair through here.
 
     Raises
     ------
@@ -152,65 +173,97 @@ def run(args: argparse.Namespace) -> str:
         Any failure the user can act on, with a one-line message.
     """
     from liegeo.errors import NotInGroupError
-    from liegeo.registration import register
-    from liegeo.world import reorient_like
+    from liegeo.registration import DEFAULT_INIT, register
 
-    out = pathlib.Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise CommandError(f"--out {str(out)!r} is a file; expected a folder (new or existing)")
+    out = _check_out(pathlib.Path(args.out), args.overwrite)
+    timings = {}
+    t_load = time.perf_counter()
     fixed, moving = _load(args.fixed, "FIXED"), _load(args.moving, "MOVING")
     if fixed.ndim != moving.ndim:
         raise CommandError(f"FIXED is {fixed.ndim}-D {fixed.shape} but MOVING is {moving.ndim}-D "
                            f"{moving.shape}; both must be 2-D or both 3-D")
     group = args.group if args.group is not None else f"SE{fixed.ndim}"
-    moving_reoriented, axes, signs = reorient_like(moving, fixed)
-    start = _start_transform(fixed, moving_reoriented, args.init)
-    mi = _evaluator(fixed, moving_reoriented,
-                    FINEST_BINS[fixed.ndim] if args.bins is None else args.bins)
-    mi_before = float(mi(start))
-    if not np.isfinite(mi_before):
-        raise CommandError(f"the images do not overlap at the start (--init {args.init}): no "
-                           "voxel of FIXED maps inside MOVING; try another --init")
+    timings["load"] = time.perf_counter() - t_load
+    mi = _evaluator(fixed, moving, FINEST_BINS[fixed.ndim] if args.bins is None else args.bins)
     t0 = time.perf_counter()
     try:
-        result = register(fixed, moving_reoriented, group, method=args.method, bins=args.bins,
-                          levels=args.levels, init=start, sampling=args.samples,
-                          finest_samples=args.finest_samples, progress=not args.quiet)
+        with warnings.catch_warnings(record=True) as caught:   # shown once the start is known
+            warnings.simplefilter("always")
+            result = register(fixed, moving, group, method=args.method, bins=args.bins,
+                              levels=args.levels, init=args.init, sampling=args.samples,
+                              finest_samples=args.finest_samples, progress=not args.quiet)
     except (ValueError, NotInGroupError) as err:
         raise CommandError(_one_line(err)) from err
-    seconds = time.perf_counter() - t0
+    seconds = timings["register"] = time.perf_counter() - t0
+    mi_before = float(mi(result.start))
+    if not np.isfinite(mi_before):
+        raise CommandError(f"the images do not overlap at the start (--init {result.init}): "
+                           "no voxel of FIXED maps inside MOVING; try another --init")
+    for w in caught:
+        warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    axes, signs = result.moving_axes
     mi_after = float(mi(result.matrix))
     if not np.isfinite(mi_after):
         raise CommandError("the registration ended where the images no longer overlap")
-    record = {"group": group, "method": args.method, "init": args.init,
+    finest = result.runs[-1]
+    measured = f"{min(SUMMARY_SAMPLES, fixed.array.size)} fixed voxels"
+    record = {"group": group, "method": args.method,
+              "init": args.init or list(DEFAULT_INIT), "start_used": result.init,
               "levels": list(dict.fromkeys(run.factor for run in result.runs)),
               "bins_per_run": [run.bins for run in result.runs],
               "samples_per_run": [run.n_samples for run in result.runs],
               "finest_samples": args.finest_samples,
               "mi_before": mi_before, "mi_after": mi_after,
-              "mi_measured_on": f"up to {SUMMARY_SAMPLES} fixed voxels, cubic interpolation",
+              "mi_measured_on": f"{measured}, cubic interpolation, {mi.bins} bins",
+              "mi_shown_by": "the summary line and overlay.png",
+              "mi_optimised": -float(finest.result.fun),
+              "mi_optimised_on": f"the finest level's objective: {finest.n_samples} sampled "
+                                 f"fixed voxels, {finest.bins} bins (the progress bar's "
+                                 "'sampled MI')",
               "iterations": result.nit, "evaluations": result.nfev, "seconds": seconds,
+              "converged": bool(result.converged),
               "moving_axes": {"axes": list(axes), "signs": list(signs)}}
     with _staging(out) as tmp:
-        _write_outputs(tmp, result, fixed, moving_reoriented, args, record)
+        _write_outputs(tmp, result, fixed, moving, args, {**record, "start": result.start},
+                       timings)
         written = sorted(f.name for f in tmp.iterdir() if ".run" not in f.name)
     return (f"registered {pathlib.Path(args.moving).name} to {pathlib.Path(args.fixed).name} "
-            f"({group}, {args.method}): MI {mi_before:.4f} -> {mi_after:.4f} nats, "
-            f"{result.nit} iterations, {result.nfev} evaluations, {seconds:.1f} s\n"
+            f"({group}, {args.method}): MI {mi_before:.3f} -> {mi_after:.3f} nats (over "
+            f"{measured}; the progress bar's 'sampled MI' is each level's objective, "
+            f"{-finest.result.fun:.3f} at the end), {result.nit} iterations, {result.nfev} "
+            f"evaluations, {seconds:.1f} s\n"
             f"wrote {', '.join(written)} to {out}" +
-            ("" if moving_reoriented is moving else
-             f"\nMOVING's array axes were reordered {axes} with signs {signs} to lie along "
-             "FIXED's (no voxel moved in the scanner's frame)"))
+            ("" if result.reorder is None else
+             f"\nthe search reordered MOVING's array axes {axes} with signs {signs} to lie "
+             "along FIXED's (no voxel moved in the scanner's frame)")), record
+
+
+def _check_out(out: pathlib.Path, overwrite: bool) -> pathlib.Path:
+    """``out``, refused when it is a file or, without ``overwrite``, holds results."""
+    if out.exists() and not out.is_dir():
+        raise CommandError(f"--out {str(out)!r} is a file; expected a folder (new or existing)")
+    if out.is_dir() and not overwrite:
+        found = sorted({f.name for f in out.iterdir()
+                        if f.name in OUTPUTS or f.name.startswith("history.run")})
+        if found:
+            raise CommandError(f"--out {str(out)!r} already holds results ({', '.join(found)}); "
+                               "give --overwrite to replace them, or another --out")
+    return out
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """A warning as one line, without the source line Python would print under it."""
+    print(f"liegeo register: warning: {warning_text(message)}", file=sys.stderr)
+
+
+def warning_text(message: Warning | str) -> str:
+    """A warning's message on one line, a wrong optimum's with the command line's remedy."""
     from liegeo.errors import WrongOptimumWarning
 
     if isinstance(message, WrongOptimumWarning):        # the command line's own remedy
         message = (f"{message.reason}; try --init shift (another field of view) or "
                    "--init search")
-    print(f"liegeo register: warning: {_one_line(message)}", file=sys.stderr)
+    return _one_line(message)
 
 
 def _one_line(err: BaseException) -> str:
@@ -228,21 +281,6 @@ def _load(path: str, role: str) -> Image:
         raise CommandError(f"{role}: {_one_line(err)}") from err
 
 
-def _start_transform(fixed: Image, moving: Image, how: str) -> np.ndarray:
-    """The start matrix (centred coordinates) for ``--init``: from the files' geometry
-    (:func:`liegeo.world.scanner_start`) or from the contents
-    (:func:`liegeo.registration.start.initial_transform`)."""
-    from liegeo.registration.start import initial_transform
-    from liegeo.world import scanner_start
-
-    try:
-        if how in ("centre", "identity"):
-            return scanner_start(fixed, moving, how)
-        return np.asarray(initial_transform(fixed, moving, how), dtype=float)
-    except ValueError as err:
-        raise CommandError(f"--init {how}: {_one_line(err)}") from err
-
-
 def _evaluator(fixed: Image, moving: Image, bins: int):
     """MI (nats) of a matrix over :data:`SUMMARY_SAMPLES` fixed voxels (cubic; nan: no overlap)."""
     from liegeo.mutual_information import MutualInformation
@@ -255,6 +293,10 @@ def _evaluator(fixed: Image, moving: Image, bins: int):
 
 def _resample(moving: Image, matrix: np.ndarray, fixed: Image) -> np.ndarray:
     """``moving ∘ matrix`` on the fixed grid (cubic), slab by slab along axis 0.
+
+    Cubic, not linear although linear is 3× faster (0.21 s against 0.68 s on a
+    1.1 M-voxel volume): on 3 mm voxels linear blurs the result visibly (correlation
+    with the fixed image 0.972 against 0.98, tests/test_cli_register.py).
 
     A slab of fixed rows ``[a, b)`` is an image of its own, centred elsewhere:
     its centred coordinates are the full image's minus ``shift`` (mm, axis 0), so
@@ -277,17 +319,19 @@ def _resample(moving: Image, matrix: np.ndarray, fixed: Image) -> np.ndarray:
 
 
 def _overlay_images(fixed: Image) -> tuple[Image, str]:
-    """The fixed image for the overlay figure: all of it, or for a large volume the few
-    middle slices of its last axis the figure shows (cropped symmetrically, so its centre
-    and therefore every matrix stay the same)."""
-    if fixed.ndim == 2 or fixed.array.size <= SLAB_VOXELS:
+    """The fixed image for the overlay figure: a plane all of it, a volume the few middle
+    slices of its last axis the figure shows (cropped symmetrically, so its centre and
+    therefore every matrix stay the same; only those are resampled: 0.9 s less on a
+    1.1 M-voxel volume)."""
+    if fixed.ndim == 2:
         return fixed, ""
     n = fixed.shape[2]
-    k = 3 if n % 2 else 4
+    k = min(n, 3 if n % 2 else 4)
     lo = (n - k) // 2
     crop = Image(fixed.array[:, :, lo:lo + k], fixed.spacing, fixed.name,
-                 valid=None if fixed.valid is None else fixed.valid[:, :, lo:lo + k])
-    return crop, "\nlarge volume: middle slices only, joint histograms of those slices"
+                 valid=None if fixed.valid is None else fixed.valid[:, :, lo:lo + k],
+                 direction=fixed.direction)
+    return crop, "\njoint histograms of the middle slices shown"
 
 
 @contextlib.contextmanager
@@ -319,34 +363,64 @@ def _staging(out: pathlib.Path):
 
 
 def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
-                   args: argparse.Namespace, record: dict) -> None:
-    """Every output file, into ``tmp``."""
+                   args: argparse.Namespace, record: dict, timings: dict) -> None:
+    """Every output file, into ``tmp``; ``transform.json`` last, with the seconds each
+    step took (``timings``: mutated)."""
     from liegeo.io import save
-    from liegeo.viz import plot_overlays
     from liegeo.world import RAS_TO_LPS
 
+    t = time.perf_counter()
+    start = record.pop("start")
     world = result.to_world(fixed, moving)
     result.save_itk(tmp / "transform.tfm", fixed, moving)
+    result.save(tmp / "history.npz")
+    t = _lap(timings, "write_transform_history", t)
+    save(fixed.with_array(_resample(moving, result.matrix, fixed), name="moving resampled"),
+         tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
+    t = _lap(timings, "write_resampled", t)
+    _write_overlay(tmp / "overlay.png", fixed, moving, result, start, args, record)
+    _lap(timings, "write_overlay", t)
     record = {**record,
               "fixed": _describe(args.fixed, fixed), "moving": _describe(args.moving, moving),
               "world_matrix_lps": world.tolist(),
               "world_matrix_ras": (RAS_TO_LPS @ world @ RAS_TO_LPS).tolist()
               if fixed.ndim == 3 else None,
               "liegeo_matrix": np.asarray(result.matrix).tolist(),
+              "start_matrix": np.asarray(start).tolist(),
               "conventions": "world_matrix_*: fixed world point -> moving world point (mm); "
-                             "liegeo_matrix: fixed -> moving in centred array coordinates (mm) "
-                             "of FIXED and of MOVING after reordering its axes by moving_axes "
-                             "(see liegeo.warp, liegeo.world)",
-              "versions": _versions()}
+                             "liegeo_matrix (and start_matrix, where the search began): fixed "
+                             "-> moving in centred array coordinates (mm) of FIXED and of "
+                             "MOVING as stored (moving_axes: the order the search used; see "
+                             "liegeo.warp, liegeo.world)",
+              "timings_s": timings, "versions": _versions()}
     (tmp / "transform.json").write_text(json.dumps(record, indent=2) + "\n")
-    save(fixed.with_array(_resample(moving, result.matrix, fixed), name="moving resampled"),
-         tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
+
+
+def _lap(timings: dict, name: str, since: float) -> float:
+    """Record the seconds since ``since`` under ``name``; return now."""
+    now = time.perf_counter()
+    timings[name] = now - since
+    return now
+
+
+def _write_overlay(path: pathlib.Path, fixed: Image, moving: Image, result, start,
+                   args: argparse.Namespace, record: dict) -> None:
+    """overlay.png: the start actually used and the result, with the summary's MI."""
+    from matplotlib.figure import Figure
+
+    from liegeo.viz.registration_plots import plot_overlays
+
     shown, note = _overlay_images(fixed)
-    fig = plot_overlays(shown, moving, result.matrix, bins=result.runs[-1].bins)
+    fig = Figure(figsize=(13.0, 8.0))     # a fixed layout: constrained layout cost 0.3 s
+    fig = plot_overlays(shown, moving, result.matrix, bins=result.runs[-1].bins, start=start,
+                        before=f"before (start: {result.init})",
+                        mi=(record["mi_before"], record["mi_after"]),
+                        mi_label="the summary's", fig=fig)
+    fig.subplots_adjust(left=0.05, right=0.97, top=0.86, bottom=0.07, wspace=0.35, hspace=0.45)
     fig.suptitle(f"{pathlib.Path(args.fixed).name} (fixed) vs {pathlib.Path(args.moving).name} "
-                 f"(moving){note}", fontsize=12)
-    fig.savefig(tmp / "overlay.png", dpi=80)
-    result.save(tmp / "history.npz")
+                 f"(moving); MI as in the summary line (over {record['mi_measured_on']}){note}",
+                 fontsize=11)
+    fig.savefig(path, dpi=80)
 
 
 def _describe(path: str, image: Image) -> dict:
@@ -356,6 +430,8 @@ def _describe(path: str, image: Image) -> dict:
 
 
 def _versions() -> dict:
+    from importlib import metadata
+
     out = {"python": platform.python_version()}
     for package in ("liegeo", "numpy", "scipy", "nibabel", "pydicom"):
         try:

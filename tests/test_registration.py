@@ -1,6 +1,6 @@
 """Registration accuracy from known transforms on the sample images, and bad input.
 
-The error measure is the issue's: the mean over the head (fixed intensity above
+The error measure is the required one: the mean over the head (fixed intensity above
 a threshold) of ‖T_est x − T_true x‖ in mm, computed here from the voxel grid
 independently of the library.
 """
@@ -60,7 +60,7 @@ MRI_BRAIN = 20          # MNI T1 voxels above this are brain (background 0)
 
 @pytest.fixture(scope="module")
 def ct_case():
-    # 10° and 8 mm (along a diagonal) from the identity, as the issue asks
+    # 10° and 8 mm (along a diagonal) from the identity, the required test case
     return make_case(data.ct_head(), rigid_2d(10.0, 8 * math.cos(0.6), 8 * math.sin(0.6)))
 
 
@@ -353,6 +353,8 @@ def test_zero_overlap_costs_inf_and_the_search_goes_on():
     with pytest.warns(WrongOptimumWarning):
         res = register(fixed, moving, "SE2", init=init, steps=1.5, levels=(1,),
                        progress=False, maxiter=60)
+    # the warning is right: the truth is 3 mm along axis 0, the result far off (measured 152 mm)
+    assert np.linalg.norm(res.matrix[:2, 2] - truth[:2, 2]) > 5.0
     values = [t.f for rec in res.history for t in rec.trials]
     start_values = res.history[0].fvals_before
     assert math.inf in values or math.inf in list(start_values)

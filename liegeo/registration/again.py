@@ -34,16 +34,21 @@ from liegeo.registration.start import initial_transform
 
 def _checked(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[Run],
              bar: _Progress) -> tuple[list[Run], str | None]:
-    """The wrong-optimum check of the result ``x`` (updated in place if a second start
-    wins): the runs kept, and the warning's message (None: nothing found)."""
+    """The checks of :func:`liegeo.register` (as :func:`~liegeo.registration.check._checks`)
+    with the default start's second look: the wrong-optimum check of the result ``x``
+    (updated in place if a second start wins), then, if it reports nothing, the scale
+    check. The runs kept, and the wrong optimum's message (None: nothing reported)."""
     found = check._wrong_optimum(problem, x)   # looked up here: a benchmark times it
     if found is not None and problem.retry:
         runs, found = _again(problem, plan, x, runs, found, bar)
         if found is not None and problem.fixed.ndim in SEARCH_LAST:
             search = initial_transform(problem.fixed, problem.moving, "search")
             runs, found = _again(problem, plan, x, runs, (*found[:2], [search], found[3]),
-                                 bar)
-    return runs, None if found is None else check._warn(found)
+                                 bar, "search")
+    if found is None:
+        check._scale_difference(problem, x)  # only when no wrong optimum is reported
+        return runs, None
+    return runs, check._warn(problem, found)
 
 
 #: Image dimensions where a result still reported after the check's points is registered
@@ -53,22 +58,27 @@ def _checked(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[R
 #: picks wrong turns of a crop.
 SEARCH_LAST = (2,)
 
+#: ``result.init`` of a result registered again from a point of the wrong-optimum check.
+CHECK_START = "wrong-optimum check"
+
 
 def _matrix(problem: _Problem, x: list[NDArray]) -> NDArray:
     return functools.reduce(np.matmul, [problem.to_mm(k, e) for k, e in enumerate(x)])
 
 
 def _again(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[Run],
-           found: tuple, bar: _Progress) -> tuple[list[Run], tuple | None]:
+           found: tuple, bar: _Progress, name: str = CHECK_START
+           ) -> tuple[list[Run], tuple | None]:
     """The plan run again from each of the check's starts in turn, until a result is
-    :func:`_kept` (``x`` updated; what the check finds of it returned). Every evaluation
-    counts."""
+    :func:`_kept` (``x`` updated, the start recorded as ``name``; what the check finds of
+    it returned). Every evaluation counts."""
+    first = problem.starts, problem.start_names, problem.kept
     for matrix in found[2]:
         try:
             start = problem.from_mm(0, np.asarray(matrix, dtype=float))
         except (NotInGroupError, ValueError):      # not a point of the first stage's group
             continue
-        problem.starts = [start]
+        problem.starts, problem.start_names, problem.kept = [start], [name], 0
         y = [g.identity() for g in problem.groups]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BlindObjectiveWarning)
@@ -79,6 +89,7 @@ def _again(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[Run
             x[:] = y
             return second, again
         problem.extra_nfev += sum(run.result.nfev for run in second)
+    problem.starts, problem.start_names, problem.kept = first
     return runs, found
 
 
