@@ -294,6 +294,40 @@ def _histogram(values, inside, fixed_bins, lo, scale, bins, parzen):
     return hist
 
 
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _joints_2d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo, scale,
+               bins, parzen):
+    """Flat joint histograms ``(m, bins²)`` of ``m`` transforms (``As (m, 2, 2)``,
+    ``bs (m, 2)``): :func:`_values_2d` and :func:`_histogram`'s counting per transform,
+    one call for all (a coarse grid of candidates: no Python per candidate)."""
+    n = points.shape[1]
+    hist = np.zeros((As.shape[0], bins * bins))
+    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
+    for c in range(As.shape[0]):
+        _values_2d(coeffs, valid, use_valid, points, As[c], bs[c], order, tol, values, inside)
+        row = hist[c]
+        for p in range(n):
+            if inside[p]:
+                _count(row, fixed_bins[p], values[p], lo, scale, bins, parzen)
+    return hist
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _joints_3d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo, scale,
+               bins, parzen):
+    """:func:`_joints_2d` in 3-D."""
+    n = points.shape[1]
+    hist = np.zeros((As.shape[0], bins * bins))
+    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
+    for c in range(As.shape[0]):
+        _values_3d(coeffs, valid, use_valid, points, As[c], bs[c], order, tol, values, inside)
+        row = hist[c]
+        for p in range(n):
+            if inside[p]:
+                _count(row, fixed_bins[p], values[p], lo, scale, bins, parzen)
+    return hist
+
+
 class FusedKernel:
     """The fused kernel bound to one moving image and one histogram: what does not change
     between calls is converted once.
@@ -367,6 +401,23 @@ class FusedKernel:
         hist = _histogram(values, inside, fixed_bins, self._lo, self._bin_scale, bins,
                           self.parzen).reshape(bins, bins)
         return hist if self.parzen else hist.astype(np.int64)   # whole counts: exact
+
+    def joints(self, points: NDArray[np.float64], fixed_bins: NDArray[np.intp],
+               matrices: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Joint histograms ``(m, bins, bins)`` of ``m`` fixed→moving matrices
+        ``(m, d+1, d+1)`` (mm, checked finite) in one compiled call, on one thread.
+
+        Each is :meth:`joint`'s histogram of that matrix (float64; whole counts unless
+        ``parzen``): a grid of candidates costs its samples' work, not a Python call each.
+        """
+        d = self.coeffs.ndim
+        As = np.ascontiguousarray(matrices[:, :d, :d] * self._scale[None, :, None])
+        bs = np.ascontiguousarray(matrices[:, :d, d] * self._scale + self._centre)
+        joints = _joints_3d if d == 3 else _joints_2d
+        hist = joints(self.coeffs, self._valid, self._use_valid, np.ascontiguousarray(points),
+                      As, bs, self.order, EDGE_TOL, fixed_bins, self._lo, self._bin_scale,
+                      self.bins, self.parzen)
+        return hist.reshape(-1, self.bins, self.bins)
 
 
 __all__ = ["FusedKernel"]

@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike
 
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image
-from liegeo.registration import check
+from liegeo.registration import again
 from liegeo.registration.options import DEFAULT_HISTOGRAM, XTOL_MM
 from liegeo.registration.problem import _check_flag, _prepare
 from liegeo.registration.progress import _Progress
@@ -100,9 +100,9 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
         Fixed voxels used for MI; the finest level draws from the steeper half of those
         that carry mass, all of those, or all (:func:`liegeo.registration.sampling.finest_mask`).
     check_optimum : bool
-        Compare the result's MI with cheap searches and warn (:func:`check._checks`):
-        shifts and half-turns (:class:`~liegeo.errors.WrongOptimumWarning`); scales, for a
-        volume-preserving group (:class:`~liegeo.errors.ScaleDifferenceWarning`).
+        Warn of shifts and turns of higher MI (:class:`~liegeo.errors.WrongOptimumWarning`;
+        no ``init``: register again from there, :mod:`liegeo.registration.again`) or of
+        a scale (:class:`~liegeo.errors.ScaleDifferenceWarning`, volume-preserving groups).
 
     Returns
     -------
@@ -125,6 +125,6 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
                                 histogram, finest_samples)
     with _Progress(progress, f"{'+'.join(g.name for g in problem.groups)} {method}") as bar:
         runs, reason = _run_plan(problem, plan, x, bar)
-    if reason is None and check_optimum:
-        reason = check._checks(problem, x)
+        if reason is None and check_optimum:
+            runs, reason = again._checked(problem, plan, x, runs, bar)
     return _result(problem, runs, x, time.perf_counter() - start, reason)

@@ -75,6 +75,7 @@ class _Problem:
     reorder: NDArray | None = None                  # reordered → own moving coordinates
     extra_nfev: int = 0                             # evaluations of the starts not kept
     coarse: dict[int, tuple[Image, Image]] = field(default_factory=dict)   # factor → images
+    retry: bool = False                             # the default start: a second look
 
     @functools.cached_property
     def moment(self) -> NDArray:
@@ -172,7 +173,7 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
                        histogram=histogram, finest_samples=finest_samples, reorder=reorder)
     x = [g.identity() for g in groups]                       # search units
     if init is None and groups[0].has_translation:
-        init = DEFAULT_INIT
+        init, problem.retry = DEFAULT_INIT, True
     names = (init,) if isinstance(init, str) else init
     if isinstance(names, (tuple, list)) and names and all(isinstance(n, str) for n in names):
         inits = [_initial_matrix(n, problem) for n in names]
