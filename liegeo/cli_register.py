@@ -95,6 +95,7 @@ written into DIR (all at once; a failed run leaves DIR as it was):
   moving_resampled.nii.gz  MOVING resampled onto FIXED's grid with FIXED's affine
                            (moving_resampled.png for 2-D images)
   overlay.png              before/after checkerboard, colour blend, joint histogram
+                           (a volume: its three middle slices)
   history.npz              the optimiser's history (RegistrationResult.load)
 
 In 3D Slicer: load FIXED, MOVING and transform.tfm, make MOVING a child of the
@@ -334,22 +335,6 @@ def _resample(moving: Image, matrix: np.ndarray, fixed: Image,
     return out
 
 
-def _overlay_images(fixed: Image) -> tuple[Image, str]:
-    """The fixed image for the overlay figure: a plane all of it, a volume the few middle
-    slices of its last axis the figure shows (cropped symmetrically, so its centre and
-    therefore every matrix stay the same; only those are resampled: 0.9 s less on a
-    1.1 M-voxel volume)."""
-    if fixed.ndim == 2:
-        return fixed, ""
-    n = fixed.shape[2]
-    k = min(n, 3 if n % 2 else 4)
-    lo = (n - k) // 2
-    crop = Image(fixed.array[:, :, lo:lo + k], fixed.spacing, fixed.name,
-                 valid=None if fixed.valid is None else fixed.valid[:, :, lo:lo + k],
-                 direction=fixed.direction)
-    return crop, "\njoint histograms of the middle slices shown"
-
-
 @contextlib.contextmanager
 def _staging(out: pathlib.Path):
     """A temporary folder next to ``out`` whose files move into ``out`` only on success."""
@@ -437,22 +422,18 @@ def _lap(timings: dict, name: str, since: float) -> float:
 
 def _write_overlay(path: pathlib.Path, fixed: Image, moving: Image, result, start,
                    args: argparse.Namespace, record: dict) -> None:
-    """overlay.png: the start actually used and the result, with the summary's MI."""
-    from matplotlib.figure import Figure
+    """overlay.png: the start actually used and the result, with the summary's MI (drawn
+    with Pillow: :mod:`liegeo.quicklook`; matplotlib's import and text layout cost more
+    than a 1 M-voxel registration)."""
+    from liegeo.quicklook import save_overlay
 
-    from liegeo.viz.registration_plots import plot_overlays
-
-    shown, note = _overlay_images(fixed)
-    fig = Figure(figsize=(13.0, 8.0))     # a fixed layout: constrained layout cost 0.3 s
-    fig = plot_overlays(shown, moving, result.matrix, bins=result.runs[-1].bins, start=start,
-                        before=f"before (start: {result.init})",
-                        mi=(record["mi_before"], record["mi_after"]),
-                        mi_label="the summary's", fig=fig)
-    fig.subplots_adjust(left=0.05, right=0.97, top=0.86, bottom=0.07, wspace=0.35, hspace=0.45)
-    fig.suptitle(f"{pathlib.Path(args.fixed).name} (fixed) vs {pathlib.Path(args.moving).name} "
-                 f"(moving); MI as in the summary line (over {record['mi_measured_on']}){note}",
-                 fontsize=11)
-    fig.savefig(path, dpi=80, pil_kwargs={"compress_level": PNG_COMPRESSION})
+    save_overlay(path, fixed, moving, start, result.matrix, compress_level=PNG_COMPRESSION,
+                 before=f"before (start: {result.init})", after="after",
+                 mi=(record["mi_before"], record["mi_after"]), mi_label="the summary's",
+                 title=f"{pathlib.Path(args.fixed).name} (fixed) vs "
+                       f"{pathlib.Path(args.moving).name} (moving); MI as in the summary line "
+                       f"(over {record['mi_measured_on']})",
+                 bins=result.runs[-1].bins)
 
 
 def _describe(path: str, image: Image) -> dict:

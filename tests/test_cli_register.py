@@ -524,28 +524,6 @@ def test_resampling_slab_by_slab_equals_one_warp(monkeypatch):
     np.testing.assert_allclose(cli_register._resample(moving, t, fixed), whole, atol=1e-5)
 
 
-def test_the_overlay_of_a_large_volume_shows_its_own_middle_slice(monkeypatch):
-    from liegeo import cli_register
-    from liegeo.image import Image
-    from liegeo.warp import warp
-
-    rng = np.random.default_rng(1)
-    moving = Image(rng.random((7, 8, 9)), (1.0, 1.1, 1.3))
-    t = np.eye(4)
-    t[:3, 3] = [0.3, 0.2, -0.4]
-    monkeypatch.setattr(cli_register, "SLAB_VOXELS", 10)
-    for n in (9, 10):                                   # odd and even last axes
-        fixed = Image(rng.random((6, 7, n)), (1.2, 1.0, 1.1))
-        shown, note = cli_register._overlay_images(fixed)
-        assert "middle slices" in note
-        np.testing.assert_array_equal(shown.array[:, :, shown.shape[2] // 2],
-                                      fixed.array[:, :, n // 2])
-        for m in (np.eye(4), t):                        # "before" and "after" panels alike
-            full = warp(moving, m, reference=fixed)[0].array[:, :, n // 2]
-            part = warp(moving, m, reference=shown)[0].array[:, :, shown.shape[2] // 2]
-            np.testing.assert_allclose(part, full, atol=1e-6)
-
-
 def test_an_off_centre_crop_warns_with_the_command_line_remedy_and_shift_recovers_it(
         tmp_path, capsys):
     # the MNI slice less a 20-pixel border, and a 104×107 crop of it at (0, 15): from the
@@ -587,15 +565,15 @@ def test_summary_json_and_overlay_show_one_mi_and_the_start_used(tmp_path, png_p
     name; the overlay's first row is the start --init chose, named so."""
     import re
 
-    import liegeo.viz.registration_plots as plots
+    import liegeo.quicklook as quicklook
 
-    shown, real = [], plots.plot_overlays
+    shown, real = [], quicklook.save_overlay
 
     def spy(*args, **kwargs):
-        shown.append(kwargs)
+        shown.append({**kwargs, "start": args[3]})
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(plots, "plot_overlays", spy)
+    monkeypatch.setattr(quicklook, "save_overlay", spy)
     out = tmp_path / "mi"
     assert main(["register", *png_pair[:2], "--init", "moments", "--out", str(out),
                  "--quiet"]) == 0

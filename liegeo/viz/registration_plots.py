@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import mutual_information
+from liegeo.quicklook import anatomical_direction
 from liegeo.validation import check_bins, check_mask, check_order
 from liegeo.viz.style import OKABE_ITO
 from liegeo.warp import warp
@@ -93,33 +94,6 @@ def image_extent(image: Image | ArrayLike) -> list[float] | None:
         return None
     (n0, n1), (s0, s1) = image.shape[:2], image.spacing[:2]
     return [-(n1 - 1) / 2 * s1, (n1 - 1) / 2 * s1, (n0 - 1) / 2 * s0, -(n0 - 1) / 2 * s0]
-
-
-#: LPS world axes (liegeo.world): the patient side each points to, and the opposite one.
-_TOWARDS, _FROM = ("L", "P", "S"), ("R", "A", "I")
-
-
-def anatomical_direction(direction_column: ArrayLike) -> tuple[str, str]:
-    """(from, towards) letters of an array axis of a volume whose world frame is LPS.
-
-    Parameters
-    ----------
-    direction_column : array_like, shape ``(3,)``
-        The axis' unit direction in LPS (a column of ``Image.direction``).
-
-    Returns
-    -------
-    tuple of str
-        e.g. ``("R", "L")`` for an axis pointing to the patient's left; the
-        letters of the closest world axis, marked ``≈`` when the axis is more
-        than 18° off it (cosine below 0.95: an oblique scan).
-    """
-    v = np.asarray(direction_column, dtype=float)
-    k = int(np.argmax(np.abs(v)))
-    ends = (_FROM[k], _TOWARDS[k]) if v[k] > 0 else (_TOWARDS[k], _FROM[k])
-    if abs(v[k]) < 0.95:
-        ends = tuple(f"≈{e}" for e in ends)
-    return ends
 
 
 def label_image_axes(ax: Axes, image: Image | ArrayLike, title: str) -> None:
