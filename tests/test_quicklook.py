@@ -108,8 +108,8 @@ def test_every_label_is_drawn_inside_the_picture_and_nothing_overlaps(shape, spa
         panel = pixels[y0:y1, x0:x1]
         yellow = (panel[..., 0] > 200) & (panel[..., 1] > 200) & (panel[..., 2] < 60)
         third_w, third_h = (x1 - x0) // 3, (y1 - y0) // 3
-        for edge in (yellow[:, :third_w], yellow[:, -third_w:], yellow[:third_h], yellow[-third_h:]):
-            assert edge.sum() > 5
+        edges = (yellow[:, :third_w], yellow[:, -third_w:], yellow[:third_h], yellow[-third_h:])
+        assert all(edge.sum() > 5 for edge in edges)
 
 
 def test_the_histogram_of_identical_images_is_dark_on_its_diagonal_only():
@@ -135,7 +135,7 @@ def test_a_volume_shows_the_middle_slice_across_each_axis():
         full = warp(moving, t, reference=fixed)[0].array
         planes = quicklook.plane_slices(fixed, moving, t)
         assert [p[0] for p in planes] == ["sagittal", "coronal", "axial"]   # LPS identity
-        for name, k, a, b, _ in planes:
+        for _, k, a, b, _ in planes:
             np.testing.assert_array_equal(a, np.take(fixed.array, fixed.shape[k] // 2, axis=k))
             np.testing.assert_allclose(b, np.take(full, fixed.shape[k] // 2, axis=k), atol=1e-6)
 
