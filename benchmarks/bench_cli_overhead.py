@@ -125,7 +125,7 @@ def table(commands: list[dict], startups: list[float], base: list[dict],
             ("moving_resampled.nii.gz and overlay.png (wall)", med["write_images"]),
             ("… resampling MOVING, cubic (a second thread, during the overlay)",
              med["resample"]),
-            ("… overlay.png (matplotlib imported here; PNG zlib level 1)",
+            ("… overlay.png (Pillow, liegeo.quicklook; PNG zlib level 1)",
              med["write_overlay"]),
             ("… then writing moving_resampled.nii.gz (gzip level 1)", med["write_resampled"]),
             ("the rest (the summary's MI: its set-up and two values; parser, exit)", other)]

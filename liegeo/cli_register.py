@@ -61,16 +61,17 @@ OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz",
 #: about 100 bytes per voxel, so 2²³ voxels stay under 1 GB.
 SLAB_VOXELS = 2 ** 23
 
-#: zlib level of overlay.png: 1 encodes the 1040×640 figure in 0.03-0.04 s against 0.08-0.16 s
-#: at PIL's default 6 (this machine, under load), the pixels the same, the file 7 % larger.
+#: zlib level of overlay.png: 1 encodes a volume's 1020×1076 picture in 0.013 s against 0.021 s
+#: at PIL's default 6 (this machine, under load), the pixels the same, the file 22 % larger
+#: (110 against 90 kB).
 PNG_COMPRESSION = 1
 
 #: Threads beside this one while the outputs are written: one resamples MOVING while this
-#: one draws overlay.png (the warp's few large numpy and scipy calls release the GIL,
-#: matplotlib mostly holds it). Measured on 1.1 M voxels, 2 cores at a load of 3.5: the
-#: resampling, the overlay and the NIfTI 0.77-0.92 s against 1.0-1.1 s one after the
-#: other. Writing the NIfTI in that thread too made it slower than none (1.1-1.2 s): its
-#: many short steps each wait for the GIL the drawing holds.
+#: one draws overlay.png (the warp's few large numpy and scipy calls release the GIL).
+#: Measured on 1.1 M voxels, 2 cores at a load of 3.5, when matplotlib drew the overlay:
+#: the resampling, the overlay and the NIfTI 0.77-0.92 s against 1.0-1.1 s one after the
+#: other; writing the NIfTI in that thread too was slower than none (1.1-1.2 s): its many
+#: short steps each waited for the GIL the drawing held.
 IMAGE_THREADS = 1
 
 #: The ``--init`` choices: :func:`liegeo.register`'s names

@@ -282,7 +282,7 @@ def draw_overlay(fixed: Image, moving: Image, start: ArrayLike, matrix: ArrayLik
     y = _draw_headers(draw, where, lines, x_half, y, cw)
     for r, (row_lines, px) in enumerate(zip(lines["rows"], row_px, strict=True)):
         where[("row", r)] = _text(draw, (GAP, y), row_lines, "text")
-        y = where[("row", r)][3]
+        y = where[("row", r)][3] + GAP // 2
         for h in (0, 1):
             for c, kind in enumerate(kinds):
                 picture = pictures[h][r][c]
@@ -331,8 +331,8 @@ def _layout(fixed: Image, planes: list, pictures: list, before: str, after: str,
     height = (GAP + len(lines["title"]) * _line_px("title") + GAP
               + max(len(h) for h in lines["heads"]) * _line_px("header")
               + max(len(c) for c in lines["columns"]) * _line_px("text")
-              + sum(len(r) * _line_px("text") + px + GAP for r, px in zip(lines["rows"], row_px,
-                                                                       strict=True))
+              + sum(len(r) * _line_px("text") + GAP // 2 + px + GAP
+                    for r, px in zip(lines["rows"], row_px, strict=True))
               + max(HISTOGRAM_PX, len(lines["histogram"]) * _line_px("text")) + 2 * GAP)
     return cw, group, width, lines, row_px, height
 
