@@ -61,16 +61,17 @@ OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz",
 #: about 100 bytes per voxel, so 2²³ voxels stay under 1 GB.
 SLAB_VOXELS = 2 ** 23
 
-#: zlib level of overlay.png: 1 encodes the 1040×640 figure in 0.03-0.04 s against 0.08-0.16 s
-#: at PIL's default 6 (this machine, under load), the pixels the same, the file 7 % larger.
+#: zlib level of overlay.png: 1 encodes a volume's 1020×1076 picture in 0.013 s against 0.021 s
+#: at PIL's default 6 (this machine, under load), the pixels the same, the file 22 % larger
+#: (110 against 90 kB).
 PNG_COMPRESSION = 1
 
 #: Threads beside this one while the outputs are written: one resamples MOVING while this
-#: one draws overlay.png (the warp's few large numpy and scipy calls release the GIL,
-#: matplotlib mostly holds it). Measured on 1.1 M voxels, 2 cores at a load of 3.5: the
-#: resampling, the overlay and the NIfTI 0.77-0.92 s against 1.0-1.1 s one after the
-#: other. Writing the NIfTI in that thread too made it slower than none (1.1-1.2 s): its
-#: many short steps each wait for the GIL the drawing holds.
+#: one draws overlay.png (the warp's few large numpy and scipy calls release the GIL).
+#: Measured on 1.1 M voxels, 2 cores at a load of 3.5, when matplotlib drew the overlay:
+#: the resampling, the overlay and the NIfTI 0.77-0.92 s against 1.0-1.1 s one after the
+#: other; writing the NIfTI in that thread too was slower than none (1.1-1.2 s): its many
+#: short steps each waited for the GIL the drawing held.
 IMAGE_THREADS = 1
 
 #: The ``--init`` choices: :func:`liegeo.register`'s names
@@ -95,6 +96,7 @@ written into DIR (all at once; a failed run leaves DIR as it was):
   moving_resampled.nii.gz  MOVING resampled onto FIXED's grid with FIXED's affine
                            (moving_resampled.png for 2-D images)
   overlay.png              before/after checkerboard, colour blend, joint histogram
+                           (a volume: its three middle slices)
   history.npz              the optimiser's history (RegistrationResult.load)
 
 In 3D Slicer: load FIXED, MOVING and transform.tfm, make MOVING a child of the
@@ -334,22 +336,6 @@ def _resample(moving: Image, matrix: np.ndarray, fixed: Image,
     return out
 
 
-def _overlay_images(fixed: Image) -> tuple[Image, str]:
-    """The fixed image for the overlay figure: a plane all of it, a volume the few middle
-    slices of its last axis the figure shows (cropped symmetrically, so its centre and
-    therefore every matrix stay the same; only those are resampled: 0.9 s less on a
-    1.1 M-voxel volume)."""
-    if fixed.ndim == 2:
-        return fixed, ""
-    n = fixed.shape[2]
-    k = min(n, 3 if n % 2 else 4)
-    lo = (n - k) // 2
-    crop = Image(fixed.array[:, :, lo:lo + k], fixed.spacing, fixed.name,
-                 valid=None if fixed.valid is None else fixed.valid[:, :, lo:lo + k],
-                 direction=fixed.direction)
-    return crop, "\njoint histograms of the middle slices shown"
-
-
 @contextlib.contextmanager
 def _staging(out: pathlib.Path):
     """A temporary folder next to ``out`` whose files move into ``out`` only on success."""
@@ -437,22 +423,18 @@ def _lap(timings: dict, name: str, since: float) -> float:
 
 def _write_overlay(path: pathlib.Path, fixed: Image, moving: Image, result, start,
                    args: argparse.Namespace, record: dict) -> None:
-    """overlay.png: the start actually used and the result, with the summary's MI."""
-    from matplotlib.figure import Figure
+    """overlay.png: the start actually used and the result, with the summary's MI (drawn
+    with Pillow: :mod:`liegeo.quicklook`; matplotlib's import and text layout cost more
+    than a 1 M-voxel registration)."""
+    from liegeo.quicklook import save_overlay
 
-    from liegeo.viz.registration_plots import plot_overlays
-
-    shown, note = _overlay_images(fixed)
-    fig = Figure(figsize=(13.0, 8.0))     # a fixed layout: constrained layout cost 0.3 s
-    fig = plot_overlays(shown, moving, result.matrix, bins=result.runs[-1].bins, start=start,
-                        before=f"before (start: {result.init})",
-                        mi=(record["mi_before"], record["mi_after"]),
-                        mi_label="the summary's", fig=fig)
-    fig.subplots_adjust(left=0.05, right=0.97, top=0.86, bottom=0.07, wspace=0.35, hspace=0.45)
-    fig.suptitle(f"{pathlib.Path(args.fixed).name} (fixed) vs {pathlib.Path(args.moving).name} "
-                 f"(moving); MI as in the summary line (over {record['mi_measured_on']}){note}",
-                 fontsize=11)
-    fig.savefig(path, dpi=80, pil_kwargs={"compress_level": PNG_COMPRESSION})
+    save_overlay(path, fixed, moving, start, result.matrix, compress_level=PNG_COMPRESSION,
+                 before=f"before (start: {result.init})", after="after",
+                 mi=(record["mi_before"], record["mi_after"]), mi_label="the summary's",
+                 title=f"{pathlib.Path(args.fixed).name} (fixed) vs "
+                       f"{pathlib.Path(args.moving).name} (moving); MI as in the summary line "
+                       f"(over {record['mi_measured_on']})",
+                 bins=result.runs[-1].bins)
 
 
 def _describe(path: str, image: Image) -> dict:
