@@ -25,9 +25,9 @@ from liegeo.image import Image
 from liegeo.registration.check import _volume_preserving
 
 #: The accuracy asked of a registration (mm, mean over the head), as for Sim(n)
-#: (tests/test_registration_sim.py): measured 0.032 mm on the CT slice below and
-#: 0.029 mm on the MNI crop (rigid+SL on the same pairs: 4.6 and 1.3 mm), so 0.1 mm is
-#: ~3× the measurement and far below a volume left unfitted.
+#: (tests/test_registration_sim.py): measured 0.013 mm on the CT slice below and
+#: 0.038 mm on the MNI crop (rigid+SL on the same pairs: 4.6 and 1.3 mm), so 0.1 mm is
+#: ~3× the larger measurement and far below a volume left unfitted.
 TARGET_MM = 0.1
 
 #: Head voxels: CT above −500 HU, MRI above 20 (liegeo.cases.HEAD_THRESHOLD).
@@ -147,3 +147,18 @@ def test_the_command_line_fits_an_affine_map_and_warns_without_it(tmp_path, caps
     assert main(["register", *paths, "--out", str(tmp_path / "b"), "--quiet"]) == 0
     err = capsys.readouterr().err
     assert "differ in scale" in err and "'affine'" in err, err
+
+
+def test_each_pipeline_makes_its_own_number_of_passes_unless_told(ct_affine):
+    # rounds=None: PIPELINE_ROUNDS of the pipeline named (affine 6: after 3 it ended 0.67 mm
+    # off, options.py); a number given is used as it is. One coarse level, few iterations:
+    # only the plan is asserted here — the passes' accuracy is the test above.
+    from liegeo.registration import PIPELINE_ROUNDS
+
+    fixed, moving, _ = ct_affine
+    quick = dict(levels=(4,), maxiter=3, progress=False, check_optimum=False)
+    for name, stages in (("affine", 3), ("rigid+SL", 2)):
+        res = register(fixed, moving, name, **quick)
+        assert len(res.runs) == stages * PIPELINE_ROUNDS[name]
+        assert len(register(fixed, moving, name, rounds=2, **quick).runs) == stages * 2
+    assert PIPELINE_ROUNDS == {"rigid+SL": 3, "affine": 6}

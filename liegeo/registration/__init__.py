@@ -34,6 +34,7 @@ from liegeo.registration.options import (
     DEFAULT_STEP,
     FINE_STEP,
     FINEST_BINS,
+    PIPELINE_ROUNDS,
     PIPELINES,
     REFINE_STEP,
     XTOL_MM,
@@ -45,5 +46,5 @@ from liegeo.registration.result import RegistrationResult, Run
 __all__ = ["BLIND_MI_TOL", "COARSE_BINS", "COARSE_SAMPLES", "COARSE_XTOL_VOXELS",
            "DEFAULT_HISTOGRAM", "DEFAULT_INIT", "DEFAULT_SAMPLES", "DEFAULT_STEP", "FINEST_BINS",
            "FINE_STEP", "OPTIMUM_FACTOR", "OPTIMUM_MARGIN", "OPTIMUM_SAMPLES", "OPTIMUM_STEPS",
-           "OPTIMUM_TURN_STEPS", "PIPELINES", "REFINE_STEP", "XTOL_MM", "RegistrationResult",
-           "Run", "Step", "downsample", "make_plan", "register", "rms_radius"]
+           "OPTIMUM_TURN_STEPS", "PIPELINE_ROUNDS", "PIPELINES", "REFINE_STEP", "XTOL_MM",
+           "RegistrationResult", "Run", "Step", "downsample", "make_plan", "register", "rms_radius"]

@@ -93,13 +93,21 @@ def _again(problem: _Problem, plan: list[Step], x: list[NDArray], runs: list[Run
     return runs, found
 
 
+#: The wrong-optimum check's margin for a result of the second look: it started from
+#: the check's own best point, so it is reported unless it beats every point of the
+#: check's grids (margin 0, not :data:`~liegeo.registration.check.OPTIMUM_MARGIN`). A
+#: CT crop reaching past the fixed slice's edge, turned −52°, ended 107° off at 1.152
+#: with the grid of turns' best point at 1.163: within the margin, and silent.
+SECOND_LOOK_MARGIN = 0.0
+
+
 def _kept(problem: _Problem, x: list[NDArray], y: list[NDArray], found: tuple):
     """What the check finds of ``y`` (None: nothing) if ``y`` is kept over ``x``: its
-    normalised MI on the finest level is higher and the check does not prefer ``x``;
-    else False."""
+    normalised MI on the finest level is higher and the check, at
+    :data:`SECOND_LOOK_MARGIN`, does not prefer ``x``; else False."""
     if not _nmi(problem, y) > _nmi(problem, x):
         return False
-    again = check._wrong_optimum(problem, y)
+    again = check._wrong_optimum(problem, y, SECOND_LOOK_MARGIN)
     return again if again is None or again[3] > found[3] else False
 
 

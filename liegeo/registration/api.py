@@ -54,7 +54,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
              bins: int | None = None, order: int = 3, levels: Sequence[int] | None = None,
              sampling: float | int | None = None, init: ArrayLike | str | None = None,
              steps: float | ArrayLike | None = None, seed: int = 0, progress: bool = True,
-             xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int = 3,
+             xtol_mm: float = XTOL_MM, maxiter: int | None = None, rounds: int | None = None,
              mask: ArrayLike | None = None, check_optimum: bool = True,
              histogram: str = DEFAULT_HISTOGRAM, finest_samples: str = DEFAULT_FINEST_SAMPLES
              ) -> RegistrationResult:
@@ -95,7 +95,8 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     xtol_mm, maxiter, rounds : float; int, optional; int
         The finest level stops at a simplex diameter below ``xtol_mm`` (both methods: an RMS
         displacement in mm, :mod:`~liegeo.registration.stopping`); the iteration cap per run
-        (default ``200·dim``); passes over the stages of a pipeline (:func:`make_plan`).
+        (default ``200·dim``); passes over the stages of a pipeline (:func:`make_plan`;
+        default :data:`PIPELINE_ROUNDS`).
     mask, finest_samples : array_like of bool, optional; {"edges", "foreground", "all"}
         Fixed voxels used for MI; the finest level draws from the steeper half of those
         that carry mass, all of those, or all (:func:`liegeo.registration.sampling.finest_mask`).

@@ -258,7 +258,7 @@ def _mm_vector(v: NDArray) -> str:
     return ", ".join(f"{x:g}" for x in np.round(v, 1))
 
 
-def _wrong_optimum(problem: _Problem, x: list[NDArray]
+def _wrong_optimum(problem: _Problem, x: list[NDArray], margin: float = OPTIMUM_MARGIN
                    ) -> tuple[str, NDArray, NDArray, float] | None:
     """Why the result ``x`` looks like a wrong optimum, the point the warning names, the
     starts a second registration may take (the best point found, then the grid of turns'
@@ -273,8 +273,9 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]
     (:data:`OPTIMUM_TURN_STEPS`; the principal axes' sign ambiguity); and in 2-D the
     grid of turns (:data:`ROTATED_ANGLES`). The last three grids' best points are
     climbed (:func:`liegeo.registration.start.refine_translation`). A point higher than
-    the result by :data:`OPTIMUM_MARGIN` is reported (:func:`_warn` warns). Skipped for a
-    first stage with no translation part (its groups cannot reach a shifted point).
+    the result by ``margin`` (:data:`OPTIMUM_MARGIN`) is reported (:func:`_warn` warns).
+    Skipped for a first stage with no translation part (its groups cannot reach a
+    shifted point).
     """
     if not problem.groups[0].has_translation:
         return None
@@ -283,17 +284,17 @@ def _wrong_optimum(problem: _Problem, x: list[NDArray]
     far = [g for g in grids if g[0] != "shifted"]
     tie = (any(g[0] == "rotated" for g in grids)
            and here < max(g[1] for g in far if g[0] != "rotated") + OPTIMUM_TIE)
-    if not (best[1] > here + OPTIMUM_MARGIN or tie):
+    if not (best[1] > here + margin or tie):
         return None
     # the warning names the grids of translations first (their points are remedies
     # too), the grid of turns when only it beats the result; a second start takes the best
     _, top, where, better = max([g for g in grids if g[0] != "rotated"], key=lambda g: g[1])
-    if not top > here + OPTIMUM_MARGIN:
-        _, top, where, better = best if best[1] > here + OPTIMUM_MARGIN else max(
+    if not top > here + margin:
+        _, top, where, better = best if best[1] > here + margin else max(
             far, key=lambda g: g[1])
     now = (f"is {here:.3f}" if np.isfinite(here) else f"cannot be ranked (it overlaps the "
            f"moving image less than {MIN_OVERLAP:.0%} as much as other points)")
-    finds = ("finds" if top > here + OPTIMUM_MARGIN
+    finds = ("finds" if top > here + margin
              else f"finds as much (within {OPTIMUM_TIE:g}) far from it:")
     starts = [g[3] for g in sorted(grids, key=lambda g: -g[1])
               if g is best or g[0] == "rotated"][:SECOND_STARTS]

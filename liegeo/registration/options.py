@@ -19,6 +19,14 @@ from __future__ import annotations
 PIPELINES = {"rigid+SL": {2: ("SE2", "SL2"), 3: ("SE3", "SL3")},
              "affine": {2: ("SE2", "Sim2", "SL2"), 3: ("SE3", "Sim3", "SL3")}}
 
+#: Passes over the stages of each pipeline (:func:`~liegeo.registration.plan.make_plan`'s
+#: ``rounds``) when :func:`register` is not told: the stages alternate, each holding the
+#: others fixed, so a pipeline of more stages needs more passes. On the CT slice moved by
+#: 6°, scales 1.10 and 1.02 and a 4 % shear (det 1.122), ``affine`` ended 0.67 / 0.22 /
+#: 0.013 mm off (mean over the head) after 3 / 4 / 6 passes, each run stopping at
+#: :data:`XTOL_MM`; ``rigid+SL``'s three are measured in ``make_plan``'s docstring.
+PIPELINE_ROUNDS = {"rigid+SL": 3, "affine": 6}
+
 #: Default start-simplex step per coordinate (search units: 0.08 rad ≈ 4.6°,
 #: 0.08·L of translation, 8 % stretch or shear) — about the size of the
 #: offsets the paper starts from.

@@ -23,6 +23,7 @@ from liegeo.registration.options import (
     DEFAULT_STEP,
     FINE_STEP,
     FINEST_BINS,
+    PIPELINE_ROUNDS,
 )
 from liegeo.registration.plan import Step, _stages, make_plan
 from liegeo.registration.pyramid import _downsample_both, _downsample_mask, _scale, rms_radius
@@ -157,6 +158,8 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
     fixed.intensity_range()                     # refuse constant images before any work
     moving.intensity_range()
     levels = check_levels(levels, [fixed.shape, moving.shape])
+    if rounds is None:                          # a single group makes one pass
+        rounds = PIPELINE_ROUNDS.get(group, 1) if isinstance(group, str) else 1
     if isinstance(rounds, bool) or int(rounds) != rounds or rounds < 1:
         raise ValueError(f"rounds must be a positive integer, got {rounds!r}")
     if not (isinstance(xtol_mm, (int, float)) and math.isfinite(xtol_mm) and xtol_mm > 0):

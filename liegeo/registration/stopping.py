@@ -1,7 +1,7 @@
 """One stopping metric for both methods: the simplex's diameter as a displacement in mm.
 
-The geometric simplex measures its diameter in the group's metric (√2·|v| on
-SL(n), √(2|w|² + |t|²) on SE(3)), the chart simplex in plain chart
+The geometric simplex measures its diameter in the group's metric (√2·‖v‖ on
+SL(n), √(2‖w‖² + ‖t‖²) on SE(3)), the chart simplex in plain chart
 coordinates, so one tolerance in "search units" stops the two at different
 sizes. Here the diameter is the same function of the **group elements** for
 both: the largest RMS displacement (mm), over the fixed image's foreground
