@@ -155,3 +155,14 @@ def make_registration():
     """The rigid+SL pipeline on that case (8 Nelder–Mead runs, about a second)."""
     fixed, moving, *_ = make_case_2d()
     return fixed, moving, register(fixed, moving, "rigid+SL", progress=False, bins=24)
+
+
+def resample_on_grid(src, src_grid, voxel_to_world, shape):
+    """``src`` (voxel→world matrix ``src_grid``) at the world points of a grid of ``shape``
+    (voxel→world ``voxel_to_world``), cubic, 0 outside; float32."""
+    from scipy.ndimage import map_coordinates
+
+    idx = np.indices(shape).reshape(3, -1)
+    world = voxel_to_world[:3, :3] @ idx + voxel_to_world[:3, 3:]
+    j = np.linalg.solve(src_grid[:3, :3], world - src_grid[:3, 3:])
+    return map_coordinates(src, j, order=3, mode="constant").reshape(shape).astype(np.float32)

@@ -15,6 +15,7 @@ import nibabel
 import numpy as np
 import pytest
 import SimpleITK as sitk
+from helpers import resample_on_grid
 from PIL import Image as PILImage
 from scipy.ndimage import map_coordinates
 from scipy.spatial.transform import Rotation
@@ -41,12 +42,6 @@ def oblique_affine(rotvec_deg, spacing, shape, centre):
     return a
 
 
-def resample(src, src_affine, voxel_to_world, shape):
-    """``src`` (RAS affine ``src_affine``) at the world points of a grid, cubic, 0 outside."""
-    idx = np.indices(shape).reshape(3, -1)
-    world = voxel_to_world[:3, :3] @ idx + voxel_to_world[:3, 3:]
-    j = np.linalg.solve(src_affine[:3, :3], world - src_affine[:3, 3:])
-    return map_coordinates(src, j, order=3, mode="constant").reshape(shape).astype(np.float32)
 
 
 def write_nifti(path, array, affine):
@@ -73,9 +68,9 @@ def oblique_pair(tmp_path_factory):
                                   head + [3.0, -2.0, 1.0])
     moving_affine = oblique_affine([-8.0, 12.0, 0.0], (2.8, 3.2, 3.0), moving_shape,
                                    head + [-5.0, 4.0, 2.0])
-    fixed = resample(src, src_affine, fixed_affine, fixed_shape)
+    fixed = resample_on_grid(src, src_affine, fixed_affine, fixed_shape)
     # the head moved by `truth`: the moving voxel at world q shows the anatomy at truth⁻¹ q
-    moving = resample(src, src_affine, np.linalg.inv(truth) @ moving_affine, moving_shape)
+    moving = resample_on_grid(src, src_affine, np.linalg.inv(truth) @ moving_affine, moving_shape)
     return (write_nifti(folder / "fixed.nii.gz", fixed, fixed_affine),
             write_nifti(folder / "moving.nii.gz", moving, moving_affine), truth)
 

@@ -14,7 +14,7 @@ import nibabel
 import numpy as np
 import pytest
 import SimpleITK as sitk
-from scipy.ndimage import map_coordinates
+from helpers import resample_on_grid
 from scipy.spatial.transform import Rotation
 
 from liegeo import data, load, register
@@ -45,12 +45,6 @@ def grid(direction, spacing, shape, centre):
     return a
 
 
-def sample(src, src_grid, voxel_to_world, shape):
-    """``src`` (LPS grid ``src_grid``) at the world points of a grid, cubic, 0 outside."""
-    idx = np.indices(shape).reshape(3, -1)
-    world = voxel_to_world[:3, :3] @ idx + voxel_to_world[:3, 3:]
-    j = np.linalg.solve(src_grid[:3, :3], world - src_grid[:3, 3:])
-    return map_coordinates(src, j, order=3, mode="constant").reshape(shape).astype(np.float32)
 
 
 def write_nifti(path, array, lps_grid):
@@ -80,9 +74,9 @@ def permuted_pair(tmp_path_factory):
     oblique = Rotation.from_rotvec(np.deg2rad(12.0) * np.array([0.6, 0.0, 0.8])).as_matrix()
     direction = oblique @ perm
     moving_grid = grid(direction, (3.2, 3.0, 2.9), moving_shape, head + [-3.0, 2.0, 0.0])
-    fixed = sample(src, src_grid, fixed_grid, fixed_shape)
+    fixed = resample_on_grid(src, src_grid, fixed_grid, fixed_shape)
     # the head moved by `truth`: the moving voxel at world q shows the anatomy at truth⁻¹ q
-    moving = sample(src, src_grid, np.linalg.inv(truth) @ moving_grid, moving_shape)
+    moving = resample_on_grid(src, src_grid, np.linalg.inv(truth) @ moving_grid, moving_shape)
     return (write_nifti(folder / "fixed.nii.gz", fixed, fixed_grid),
             write_nifti(folder / "moving.nii.gz", moving, moving_grid), truth)
 
