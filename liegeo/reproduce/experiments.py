@@ -342,6 +342,11 @@ def why_study(opts: RunOptions) -> Study:
     return Study("why", why_specs(opts), why_trials(opts), curves=False)
 
 
+def why(opts: RunOptions) -> list[dict]:
+    """Run the why experiment; write ``why.csv``; return the rows."""
+    return run_studies([why_study(opts)], opts)["why"]
+
+
 #: Tolerances (mm) the long-setting search tries, loosest first.
 LONG_SEARCH_XTOL_MM = tuple(10.0 ** -k for k in range(3, 16))
 

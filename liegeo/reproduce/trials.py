@@ -214,11 +214,25 @@ def truth_angle_deg(truth: NDArray) -> float:
     return math.degrees(math.acos(np.clip((np.trace(q) - 1) / 2, -1.0, 1.0)))
 
 
-def _options(spec: TrialSpec) -> dict:
-    options = dict(SETTINGS[spec.setting])
-    if spec.fast:
-        options["xtol_mm"] = FAST_XTOL_MM if spec.setting != "long" else options["xtol_mm"]
+def _setting_options(setting: str, fast: bool) -> dict:
+    options = dict(SETTINGS[setting])
+    if fast:
+        options["xtol_mm"] = FAST_XTOL_MM if setting != "long" else options["xtol_mm"]
     return options
+
+
+def _options(spec: TrialSpec) -> dict:
+    return _setting_options(spec.setting, spec.fast)
+
+
+def stopping_tolerance_mm(setting: str, fast: bool = False) -> float:
+    """The stopping diameter (mm) both methods share in ``setting`` (``fast``: the smoke
+    test's looser one, except in ``long``): the setting's ``xtol_mm``, else register's."""
+    from liegeo.registration.options import XTOL_MM
+
+    if setting not in SETTINGS:
+        raise ValueError(f"unknown setting {setting!r}; expected one of {sorted(SETTINGS)}")
+    return float(_setting_options(setting, fast).get("xtol_mm", XTOL_MM))
 
 
 def _register(spec: TrialSpec, fixed, moving, start: NDArray, xtol_mm: float | None = None):
