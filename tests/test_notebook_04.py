@@ -3,9 +3,11 @@ thin cells, figures, and printed numbers that obey what is known without liegeo.
 
 The executed copy comes from tests/notebook_runner.py (one run per session, LIEGEO_FAST=1).
 Checks: the paper's Table I values are printed by cells (not typed into the prose); the prose
-cites Section IV and types no result of ours; Table I is a paired MI registration in both
-settings; at the θ seam, a truth across the wall of the one-period chart is never recovered by it
-(a chart kept in [0, 2π) cannot reach θ < 0 from θ = 0).
+cites Section IV and types no result of ours; Table I is a paired MI registration in three
+settings on several real images per group, reported pooled and per image; at the θ seam, a truth
+across the wall of the one-period chart is never recovered by it (a chart kept in [0, 2π) cannot
+reach θ < 0 from θ = 0), and the paper's reading puts the truth below the seam; the why
+experiment runs for every group.
 """
 
 import re
@@ -63,10 +65,16 @@ def test_notebook_04_cites_section_iv_and_types_no_result_numbers():
 def test_notebook_04_table1_is_paired_mi_registration_of_both_settings():
     out = _all_output(executed(NAME))
     for group in ("SE3", "SL2", "SL3"):
-        for setting in ("paper", "ours"):
+        least = 3 if group == "SL2" else 2           # real images per group, the required minimum
+        for setting in ("paper", "ours", "long"):
             # the pooled table: group, setting, quantity, images, trials
-            assert re.search(rf"^\| {group} \| {setting} \| iterations \| \d+ \| \d+ \|", out,
-                             re.M), (group, setting)
+            m = re.search(rf"^\| {group} \| {setting} \| iterations \| (\d+) \| (\d+) \|", out,
+                          re.M)
+            assert m and int(m.group(1)) >= least, (group, setting)
+            # the per-image table: one row per image, at least 2 pairs each
+            per = re.findall(rf"^\| {group} \| {setting} \| (\w+) \| (\d+) \|", out, re.M)
+            assert len(per) == int(m.group(1)) and all(int(n) >= 2 for _, n in per), per
+            assert sum(int(n) for _, n in per) == int(m.group(2))
     rows = re.findall(r"^(SE3|SL2|SL3)  (paper|ours|long)  (geometric|local)  (\d+)  (\d+)  (\d+)  "
                       r"(\d+\.\d+)  (True|False)$", text(code_cells(executed(NAME))), re.M)
     assert len(rows) == 8
@@ -95,7 +103,7 @@ def test_notebook_04_every_exercise_has_a_starter_cell():
     start = next(i for i, c in enumerate(nb.cells) if "· Exercises" in c.source)
     exercises = [i for i, c in enumerate(nb.cells) if i >= start and c.cell_type == "markdown"
                  and re.search(r"^\*\*\d\.", c.source, re.M)]
-    assert len(exercises) == 4
+    assert len(exercises) == 5
     for i in exercises:
         starter = nb.cells[i + 1]
         assert starter.cell_type == "code" and "your code here" in starter.source, i
@@ -133,3 +141,42 @@ def test_notebook_04_long_cells_show_progress_with_the_time_left_as_text():
         c = cell(nb, marker)
         assert count(c, WIDGET) == 0, marker
         assert re.search(r"\d+/\d+ \[\d\d:\d\d<\d\d:\d\d", text(c)), (marker, text(c)[:300])
+
+
+@pytest.mark.slow
+def test_notebook_04_plan_prints_images_trials_and_one_tolerance_per_setting():
+    out = text(code_cells(executed(NAME)))
+    plan = re.findall(r"^(SE3|SL2|SL3): (\d+) trials over (\d+) images ([\w, ]+) \(trial k on "
+                      r"image k mod (\d+)\)$", out, re.M)
+    assert sorted(g for g, *_ in plan) == ["SE3", "SL2", "SL3"], out[:500]
+    for group, n, k, names, mod in plan:
+        assert int(k) == len(names.split(", ")) == int(mod) >= (3 if group == "SL2" else 2)
+        assert int(n) >= 2 * int(k)                  # at least two pairs per image
+    tol = dict(re.findall(r"^setting '(\w+)': both methods stop below a diameter of (\S+) mm$",
+                          out, re.M))
+    assert set(tol) == {"paper", "ours", "long"}
+    # long is the paper's setting with the tolerance tightened; paper and ours share one
+    assert float(tol["long"]) < float(tol["paper"]) == float(tol["ours"])
+
+
+@pytest.mark.slow
+def test_notebook_04_near_seam_rows_put_the_truth_below_the_seam():
+    out = text(code_cells(executed(NAME)))
+    rows = re.findall(r"^near-seam trial (\d+): true θ ([-+]\d+\.\d+)°, (geometric|local), θ "
+                      r"(unbounded|one-period): (\d+) iterations, error (\d+\.\d+) mm, "
+                      r"(True|False)$", out, re.M)
+    assert len(rows) == 6, out                       # 2 trials × 3 variants
+    for _, theta, *_ in rows:
+        assert -12 <= float(theta) <= -2             # below 0 ≡ 2π, within SEAM_ANGLE_DEG
+    assert {(m, d) for _, _, m, d, *_ in rows} == {("geometric", "unbounded"),
+                                                  ("local", "unbounded"), ("local", "one-period")}
+
+
+@pytest.mark.slow
+def test_notebook_04_why_experiment_for_every_group():
+    out = _all_output(executed(NAME))
+    for group in ("SE3", "SL2", "SL3"):
+        m = re.search(rf"^\| {group} \| (\d+) \| (\d+\.\d) \| (\d+\.\d) \| (\d+\.\d) \| "
+                      rf"(\d+\.\d) \|$", out, re.M)
+        assert m and int(m.group(1)) >= 2, group
+    assert "**Why: the start simplex or the steps?**" in out
