@@ -224,7 +224,7 @@ def _csv(path: pathlib.Path) -> list[dict]:
         rows = list(csv.DictReader(f))
     for r in rows:
         for key in ("trial", "nit", "nfev", "seconds", "error", "start_error", "size",
-                    "truth_angle_deg"):
+                    "truth_angle_deg", "final_diameter_mm"):
             r[key] = float(r[key]) if r.get(key) not in (None, "") else np.nan
     return rows
 
@@ -272,7 +272,7 @@ def test_04_the_one_period_chart_ends_on_the_wall_across_the_seam():
 
 @pytest.mark.slow
 def test_04_more_trials_paired_differences_recomputed_from_the_csv():
-    out = _out("04", "MORE = dataclasses.replace(")
+    out = _out("04", "sign changed: ")
     few_n = int(_after(_out("04", "RunOptions("), "trials per group:"))
     rows = _csv(_folder_04() / "more" / "table1.csv")
     lines = re.findall(r"^(\w+) (paper|ours): (\d+) trials Δnit = ([-+]\d+\.\d+); (\d+) trials "
@@ -291,6 +291,47 @@ def test_04_more_trials_paired_differences_recomputed_from_the_csv():
         expected = "below 0" if float(hi) < 0 else "above 0" if float(lo) > 0 else "contains 0"
         assert verdict == expected
         assert (changed == "True") == (np.sign(d_few.mean()) != np.sign(d.mean()))
+
+
+@pytest.mark.slow
+def test_04_pairs_per_image_and_the_smallest_p_they_allow():
+    out = _out("04", "a per-image verdict possible")
+    rows = _csv(_folder_04() / "more" / "table1.csv")
+    lines = re.findall(r"^(\w+) (\w+): (\d+) pairs per setting, smallest two-sided Wilcoxon p = "
+                       r"(\d\.\d+), a per-image verdict possible: (True|False)$", out, re.M)
+    assert len(lines) == len({(r["group"], r["image"]) for r in rows}) >= 3, out
+    for group, image, n, p, possible in lines:
+        d = _diff(rows, "nit", group=group, setting="paper", image=image)
+        assert int(n) == len(d) >= 2
+        # all n differences of one sign: the exact two-sided tail 2/2ⁿ (4 decimals printed)
+        assert float(p) == pytest.approx(2 / 2 ** int(n), abs=5e-5)
+        assert (possible == "True") == (2 / 2 ** int(n) < 0.05)
+
+
+@pytest.mark.slow
+def test_04_both_methods_stop_below_one_tolerance():
+    from liegeo.registration.options import XTOL_MM
+    from liegeo.reproduce.trials import FAST_XTOL_MM, LONG_XTOL_MM
+    out = _out("04", "runs converged, all of them below")
+    rows = _csv(_folder_04() / "more" / "table1.csv")
+    lines = re.findall(r"^(\w+) (paper|ours|long): median final diameter geometric (\S+) mm, "
+                       r"local (\S+) mm, ratio (\d+\.\d+); tolerance (\S+) mm; (\d+)/(\d+) runs "
+                       r"converged, all of them below it: (True|False)$", out, re.M)
+    assert len(lines) == 3 * len({r["group"] for r in rows}) >= 3, out
+    fast = _after(_out("04", "RunOptions("), "trials per group:") == 2     # the fast-mode run
+    for group, setting, geo, loc, ratio, tol, k, n, below in lines:
+        mine = [r for r in rows if r["group"] == group and r["setting"] == setting]
+        med = {m: np.median([r["final_diameter_mm"] for r in mine if r["method"] == m])
+               for m in ("geometric", "local")}
+        assert float(geo) == pytest.approx(med["geometric"], rel=5e-3)   # 3 significant digits
+        assert float(loc) == pytest.approx(med["local"], rel=5e-3)
+        assert float(ratio) == pytest.approx(med["geometric"] / med["local"], abs=5e-3)
+        expected = LONG_XTOL_MM if setting == "long" else FAST_XTOL_MM if fast else XTOL_MM
+        assert float(tol) == pytest.approx(expected, rel=1e-6)
+        done = [r for r in mine if r["converged"] == "True"]
+        assert (int(k), int(n)) == (len(done), len(mine))
+        truth = all(r["final_diameter_mm"] < expected for r in done)
+        assert (below == "True") == truth and truth, "a converged run stopped above its tolerance"
 
 
 @pytest.mark.slow
