@@ -72,7 +72,8 @@ def test_notebook_04_table1_is_paired_mi_registration_of_both_settings():
                           re.M)
             assert m and int(m.group(1)) >= least, (group, setting)
             # the per-image table: one row per image, at least 2 pairs each
-            per = re.findall(rf"^\| {group} \| {setting} \| (\w+) \| (\d+) \|", out, re.M)
+            found = re.findall(rf"^\| {group} \| {setting} \| (\w+) \| (\d+) \|", out, re.M)
+            per = [(im, n) for im, n in found if im not in ("iterations", "evaluations", "seconds")]
             assert len(per) == int(m.group(1)) and all(int(n) >= 2 for _, n in per), per
             assert sum(int(n) for _, n in per) == int(m.group(2))
     rows = re.findall(r"^(SE3|SL2|SL3)  (paper|ours|long)  (geometric|local)  (\d+)  (\d+)  (\d+)  "
