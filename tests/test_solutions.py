@@ -297,11 +297,17 @@ def test_04_more_trials_paired_differences_recomputed_from_the_csv():
 def test_04_pairs_per_image_and_the_smallest_p_they_allow():
     out = _out("04", "a per-image verdict possible")
     rows = _csv(_folder_04() / "more" / "table1.csv")
-    lines = re.findall(r"^(\w+) (\w+): (\d+) pairs per setting, smallest two-sided Wilcoxon p = "
-                       r"(\d\.\d+), a per-image verdict possible: (True|False)$", out, re.M)
-    assert len(lines) == len({(r["group"], r["image"]) for r in rows}) >= 3, out
-    for group, image, n, p, possible in lines:
-        d = _diff(rows, "nit", group=group, setting="paper", image=image)
+    lines = re.findall(r"^(\w+) (\w+), (section 2|this run): (\d+) pairs per setting, smallest "
+                       r"two-sided Wilcoxon p = (\d\.\d+), a per-image verdict possible: "
+                       r"(True|False)$", out, re.M)
+    assert len(lines) == 2 * len({(r["group"], r["image"]) for r in rows}) >= 6, out
+    few_n = int(_after(_out("04", "RunOptions("), "trials per group:"))
+    for group, image, label, n, p, possible in lines:
+        mine = rows
+        if label == "section 2":         # section 2 runs max(trials, 2 per image) trials
+            n_images = len({r["image"] for r in rows if r["group"] == group})
+            mine = [r for r in rows if r["trial"] < max(few_n, 2 * n_images)]
+        d = _diff(mine, "nit", group=group, setting="paper", image=image)
         assert int(n) == len(d) >= 2
         # all n differences of one sign: the exact two-sided tail 2/2ⁿ (4 decimals printed)
         assert float(p) == pytest.approx(2 / 2 ** int(n), abs=5e-5)
