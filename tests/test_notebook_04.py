@@ -62,7 +62,7 @@ def test_notebook_04_cites_section_iv_and_types_no_result_numbers():
 
 
 @pytest.mark.slow
-def test_notebook_04_table1_is_paired_mi_registration_of_both_settings():
+def test_notebook_04_table1_is_paired_mi_registration_of_the_three_settings():
     out = _all_output(executed(NAME))
     for group in ("SE3", "SL2", "SL3"):
         least = 3 if group == "SL2" else 2           # real images per group, the required minimum
