@@ -291,7 +291,7 @@ def _pair(cells: dict, line: int, folder: pathlib.Path) -> Pair:
     fixed, moving = ((folder / os.path.expanduser(cells[c])).resolve() for c in ("fixed",
                                                                               "moving"))
     name = cells.get("name") or _stem(moving)
-    if (name in (".", "..", SUMMARY, OPTIONS) or name.startswith(".")
+    if (name in (".", "..", SUMMARY, OPTIONS) or name[:1] == "."
             or any(s in name for s in ("/", "\\", os.sep))):
         raise BatchError(f"PAIRS.csv: line {line}: {name!r} is not a plain folder name "
                          "(no slash, not starting with '.')")

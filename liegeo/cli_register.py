@@ -259,7 +259,7 @@ def _check_out(out: pathlib.Path, overwrite: bool) -> pathlib.Path:
         raise CommandError(f"--out {str(out)!r} is a file; expected a folder (new or existing)")
     if out.is_dir() and not overwrite:
         found = sorted({f.name for f in out.iterdir()
-                        if f.name in OUTPUTS or f.name.startswith("history.run")})
+                        if f.name in OUTPUTS or f.match("history.run*")})
         if found:
             raise CommandError(f"--out {str(out)!r} already holds results ({', '.join(found)}); "
                                "give --overwrite to replace them, or another --out")
