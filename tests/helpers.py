@@ -166,3 +166,23 @@ def resample_on_grid(src, src_grid, voxel_to_world, shape):
     world = voxel_to_world[:3, :3] @ idx + voxel_to_world[:3, 3:]
     j = np.linalg.solve(src_grid[:3, :3], world - src_grid[:3, 3:])
     return map_coordinates(src, j, order=3, mode="constant").reshape(shape).astype(np.float32)
+
+
+def grid_affine(direction, spacing, shape, centre):
+    """Voxel→world matrix ``(4, 4)`` of a grid of ``shape`` with axes ``direction`` (3×3,
+    columns), voxel size ``spacing`` (mm) and its centre at ``centre`` (mm)."""
+    a = np.eye(4)
+    a[:3, :3] = np.asarray(direction) * np.asarray(spacing)
+    a[:3, 3] = np.asarray(centre) - a[:3, :3] @ ((np.asarray(shape) - 1) / 2)
+    return a
+
+
+def write_nifti(path, array, ras_affine):
+    """``array`` as a NIfTI file with ``ras_affine`` as both its sform and qform; the path."""
+    import nibabel
+
+    nii = nibabel.Nifti1Image(array, ras_affine)
+    nii.set_sform(ras_affine, code="scanner")
+    nii.set_qform(ras_affine, code="scanner")
+    nibabel.save(nii, path)
+    return str(path)

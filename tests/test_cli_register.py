@@ -15,7 +15,7 @@ import nibabel
 import numpy as np
 import pytest
 import SimpleITK as sitk
-from helpers import resample_on_grid
+from helpers import grid_affine, resample_on_grid, write_nifti
 from PIL import Image as PILImage
 from scipy.ndimage import map_coordinates
 from scipy.spatial.transform import Rotation
@@ -36,20 +36,8 @@ HEAD = 30.0
 
 def oblique_affine(rotvec_deg, spacing, shape, centre):
     """RAS voxel→world affine of a grid of ``shape`` whose centre is at ``centre`` (mm)."""
-    a = np.eye(4)
-    a[:3, :3] = Rotation.from_rotvec(np.deg2rad(rotvec_deg)).as_matrix() * np.asarray(spacing)
-    a[:3, 3] = np.asarray(centre) - a[:3, :3] @ ((np.asarray(shape) - 1) / 2)
-    return a
-
-
-
-
-def write_nifti(path, array, affine):
-    nii = nibabel.Nifti1Image(array, affine)
-    nii.set_sform(affine, code="scanner")
-    nii.set_qform(affine, code="scanner")
-    nibabel.save(nii, path)
-    return str(path)
+    return grid_affine(Rotation.from_rotvec(np.deg2rad(rotvec_deg)).as_matrix(), spacing, shape,
+                       centre)
 
 
 @pytest.fixture(scope="module")

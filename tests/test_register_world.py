@@ -10,11 +10,10 @@ SimpleITK, which reads the files and the ``.tfm`` on its own.
 
 import json
 
-import nibabel
 import numpy as np
 import pytest
 import SimpleITK as sitk
-from helpers import resample_on_grid
+from helpers import grid_affine, resample_on_grid, write_nifti
 from scipy.spatial.transform import Rotation
 
 from liegeo import data, load, register
@@ -37,23 +36,8 @@ HEAD = 30.0
 SAME_MM = 1e-9
 
 
-def grid(direction, spacing, shape, centre):
-    """LPS voxel→world matrix of a grid of ``shape`` centred at ``centre`` (mm)."""
-    a = np.eye(4)
-    a[:3, :3] = np.asarray(direction) * np.asarray(spacing)
-    a[:3, 3] = np.asarray(centre) - a[:3, :3] @ ((np.asarray(shape) - 1) / 2)
-    return a
-
-
-
-
-def write_nifti(path, array, lps_grid):
-    affine = F @ lps_grid                                        # NIfTI stores RAS
-    nii = nibabel.Nifti1Image(array, affine)
-    nii.set_sform(affine, code="scanner")
-    nii.set_qform(affine, code="scanner")
-    nibabel.save(nii, path)
-    return str(path)
+def write_lps_nifti(path, array, lps_grid):
+    return write_nifti(path, array, F @ lps_grid)                # NIfTI stores RAS
 
 
 @pytest.fixture(scope="module")
@@ -61,24 +45,24 @@ def permuted_pair(tmp_path_factory):
     """Fixed and moving NIfTI files (the moving one's axes permuted) and the true LPS map."""
     folder = tmp_path_factory.mktemp("permuted")
     src = data.mri_t1("volume", 2).array                         # whole head, 2 mm
-    src_grid = grid(np.eye(3), 2.0, src.shape, [0.0, 0.0, 0.0])
+    src_grid = grid_affine(np.eye(3), 2.0, src.shape, [0.0, 0.0, 0.0])
     head = np.array([0.0, 5.0, 0.0])
     truth = np.eye(4)                                            # 4.6° about the head, 6.2 mm
     truth[:3, :3] = Rotation.from_rotvec(np.deg2rad([2.0, 3.0, -2.5])).as_matrix()
     truth[:3, 3] = head - truth[:3, :3] @ head + [3.0, -4.0, 3.5]
     fixed_shape, moving_shape = (50, 58, 48), (52, 46, 56)
-    fixed_grid = grid(np.eye(3), 3.0, fixed_shape, head + [2.0, -1.0, 1.0])
+    fixed_grid = grid_affine(np.eye(3), 3.0, fixed_shape, head + [2.0, -1.0, 1.0])
     # array axis 0 along world z, axis 1 along −x, axis 2 along y (det −1: the array order
     # is a reflection of the fixed one's), all turned 12° about an oblique axis
     perm = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
     oblique = Rotation.from_rotvec(np.deg2rad(12.0) * np.array([0.6, 0.0, 0.8])).as_matrix()
     direction = oblique @ perm
-    moving_grid = grid(direction, (3.2, 3.0, 2.9), moving_shape, head + [-3.0, 2.0, 0.0])
+    moving_grid = grid_affine(direction, (3.2, 3.0, 2.9), moving_shape, head + [-3.0, 2.0, 0.0])
     fixed = resample_on_grid(src, src_grid, fixed_grid, fixed_shape)
     # the head moved by `truth`: the moving voxel at world q shows the anatomy at truth⁻¹ q
     moving = resample_on_grid(src, src_grid, np.linalg.inv(truth) @ moving_grid, moving_shape)
-    return (write_nifti(folder / "fixed.nii.gz", fixed, fixed_grid),
-            write_nifti(folder / "moving.nii.gz", moving, moving_grid), truth)
+    return (write_lps_nifti(folder / "fixed.nii.gz", fixed, fixed_grid),
+            write_lps_nifti(folder / "moving.nii.gz", moving, moving_grid), truth)
 
 
 def head_points_lps(fixed_path):
