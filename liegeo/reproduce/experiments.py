@@ -65,8 +65,8 @@ class RunOptions:
     """The command line's options (see :mod:`liegeo.reproduce.cli`).
 
     ``groups``: the Table I groups run; ``images``: the user's image files (paths), which
-    replace the default images of their dimension (:data:`~liegeo.reproduce.trials.
-    DEFAULT_IMAGES`) for every study.
+    replace the default images of their dimension
+    (:data:`~liegeo.reproduce.trials.DEFAULT_IMAGES`) for every study.
     """
 
     trials: int = 50
