@@ -95,8 +95,7 @@ def register(fixed: Image | ArrayLike, moving: Image | ArrayLike,
     xtol_mm, maxiter, rounds : float; int, optional; int
         The finest level stops at a simplex diameter below ``xtol_mm`` (both methods: an RMS
         displacement in mm, :mod:`~liegeo.registration.stopping`); the iteration cap per run
-        (default ``200·dim``); passes over the stages of a pipeline (:func:`make_plan`;
-        default :data:`PIPELINE_ROUNDS`).
+        (default ``200·dim``); passes over a pipeline's stages (default :data:`PIPELINE_ROUNDS`).
     mask, finest_samples : array_like of bool, optional; {"edges", "foreground", "all"}
         Fixed voxels used for MI; the finest level draws from the steeper half of those
         that carry mass, all of those, or all (:func:`liegeo.registration.sampling.finest_mask`).
