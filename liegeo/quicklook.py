@@ -83,6 +83,43 @@ def anatomical_direction(direction_column: ArrayLike) -> tuple[str, str]:
     return ends
 
 
+#: How each plane is shown (radiological convention): the LPS axis and sign that point up
+#: on the screen, and those that point right — sagittal: superior up, posterior right
+#: (anterior on the viewer's left); coronal: superior up, the patient's left on the
+#: viewer's right; axial: anterior up, the patient's left on the viewer's right.
+SCREEN = {"sagittal": ((2, 1), (1, 1)), "coronal": ((2, 1), (0, 1)), "axial": ((1, -1), (0, 1))}
+
+
+def shown_axes(fixed: Image, k: int, name: str) -> tuple[int, bool, int, bool]:
+    """``(down, flip_down, across, flip_across)``: the array axes of the plane across axis
+    ``k`` shown down and across the screen, and whether each is reversed, so that the
+    plane ``name`` is shown as :data:`SCREEN` says (the in-plane axis closest to the
+    screen's up direction goes down the rows)."""
+    (up_axis, up_sign), (right_axis, right_sign) = SCREEN[name]
+    i, j = [axis for axis in range(3) if axis != k]
+    down = max((i, j), key=lambda a: abs(fixed.direction[up_axis, a]))
+    across = j if down == i else i
+    # rows grow downwards: reversed when the index grows towards the screen's top
+    flip_down = bool(fixed.direction[up_axis, down] * up_sign > 0)
+    flip_across = bool(fixed.direction[right_axis, across] * right_sign < 0)
+    return down, flip_down, across, flip_across
+
+
+def shown(a: NDArray, fixed: Image, k: int, name: str) -> NDArray:
+    """The slice ``a`` (shape ``(n_i, n_j)``, ``i < j`` the axes other than ``k``) as it
+    is shown on the screen (:func:`shown_axes`)."""
+    down, flip_down, _, flip_across = shown_axes(fixed, k, name)
+    first = min(axis for axis in range(3) if axis != k)
+    out = a if down == first else a.T
+    return out[::-1 if flip_down else 1, ::-1 if flip_across else 1]
+
+
+def _ends(fixed: Image, axis: int, flip: bool) -> tuple[str, str]:
+    """The patient sides (first, last) of an axis as shown, reversed or not."""
+    ends = anatomical_direction(fixed.direction[:, axis])
+    return ends[::-1] if flip else ends
+
+
 def grey(a: NDArray) -> NDArray[np.float64]:
     """``a`` windowed to its :data:`DISPLAY_PERCENTILES`, in [0, 1]."""
     lo, hi = np.percentile(a, DISPLAY_PERCENTILES)
@@ -181,8 +218,12 @@ def _text(draw: ImageDraw.ImageDraw, xy: tuple[int, int], lines: list[str], kind
 def _panels(fixed: Image, planes: list, scale: float, tiles: int) -> list[tuple]:
     """(checkerboard, colour overlay) RGB pictures of each plane, ``scale`` px per mm."""
     out = []
-    for _, k, a, b, _ in planes:
-        i, j = [axis for axis in range(fixed.ndim) if axis != k][:2]
+    for name, k, a, b, _ in planes:
+        if k < 0:
+            i, j = 0, 1
+        else:
+            i, _, j, _ = shown_axes(fixed, k, name)
+            a, b = shown(a, fixed, k, name), shown(b, fixed, k, name)
         size = (max(8, round(a.shape[1] * fixed.spacing[j] * scale)),
                 max(8, round(a.shape[0] * fixed.spacing[i] * scale)))
         ga, gb = grey(a), grey(b)
@@ -221,11 +262,12 @@ def _row_label(fixed: Image, name: str, k: int) -> str:
     if k < 0:
         (n0, n1), (s0, s1) = fixed.shape, fixed.spacing
         return f"down: axis 0, across: axis 1 ({n0 * s0:.0f} x {n1 * s1:.0f} mm)"
-    i, j = [axis for axis in range(3) if axis != k]
-    sides = [anatomical_direction(fixed.direction[:, axis]) for axis in (i, j)]
+    down, flip_down, across, flip_across = shown_axes(fixed, k, name)
+    sides = [_ends(fixed, down, flip_down), _ends(fixed, across, flip_across)]
+    way = [" (reversed)" if f else "" for f in (flip_down, flip_across)]
     return (f"{name}: slice {fixed.shape[k] // 2} of {fixed.shape[k]} across axis {k}; "
-            f"down: axis {i} {sides[0][0]} -> {sides[0][1]}, "
-            f"across: axis {j} {sides[1][0]} -> {sides[1][1]}")
+            f"down: axis {down}{way[0]} {sides[0][0]} -> {sides[0][1]}, "
+            f"across: axis {across}{way[1]} {sides[1][0]} -> {sides[1][1]}")
 
 
 def draw_overlay(fixed: Image, moving: Image, start: ArrayLike, matrix: ArrayLike, *,
@@ -291,11 +333,11 @@ def draw_overlay(fixed: Image, moving: Image, start: ArrayLike, matrix: ArrayLik
                 canvas.paste(picture, box)
                 box = (*box, box[0] + picture.size[0], box[1] + picture.size[1])
                 where[("panel", h, r, kind)] = box
-                if halves[h][r][1] >= 0:
-                    k = halves[h][r][1]
-                    i, j = [axis for axis in range(3) if axis != k]
-                    _letters(draw, box, anatomical_direction(fixed.direction[:, i]),
-                             anatomical_direction(fixed.direction[:, j]))
+                name, k = halves[h][r][:2]
+                if k >= 0:
+                    down, flip_down, across, flip_across = shown_axes(fixed, k, name)
+                    _letters(draw, box, _ends(fixed, down, flip_down),
+                             _ends(fixed, across, flip_across))
         y += px + GAP
     for h in (0, 1):
         _, _, a, b, inside = _concatenated(halves[h])

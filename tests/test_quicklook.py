@@ -160,3 +160,34 @@ def test_the_register_command_does_not_import_matplotlib(tmp_path):
     assert out.stdout.split()[-2:] == ["0", "False"], (out.stdout, out.stderr)
     with PILImage.open(tmp_path / "out" / "overlay.png") as png:
         assert png.mode == "RGB" and png.size[0] > 1000
+
+
+def test_each_plane_is_shown_as_a_radiologist_reads_it():
+    # LPS identity: axis 0 → L, 1 → P, 2 → S. Sagittal (across 0): superior up, anterior
+    # left; coronal (across 1): superior up, the patient's right on the viewer's left;
+    # axial (across 2): anterior up, right on the left.
+    fixed = Image(smooth((6, 7, 8), 7), 1.0)
+    assert quicklook.shown_axes(fixed, 0, "sagittal") == (2, True, 1, False)
+    assert quicklook.shown_axes(fixed, 1, "coronal") == (2, True, 0, False)
+    assert quicklook.shown_axes(fixed, 2, "axial") == (1, False, 0, False)
+    a = np.arange(7 * 8).reshape(7, 8)               # a sagittal slice: rows P, columns S
+    np.testing.assert_array_equal(quicklook.shown(a, fixed, 0, "sagittal"), np.rot90(a))
+
+
+def test_a_volume_stored_in_another_axis_order_looks_the_same():
+    # The same anatomy stored with its axes permuted and one reversed (the direction says
+    # so): every plane must be shown with the same pixels, as a viewer would show it.
+    a = smooth((6, 7, 8), 8)
+    lps = Image(a, (1.0, 1.2, 1.5))
+    b = np.flip(np.transpose(a, (2, 0, 1)), axis=1)  # stored axes: S, R (flipped L), P
+    direction = np.eye(3)[:, [2, 0, 1]]
+    direction[:, 1] *= -1
+    other = Image(b.copy(), (1.5, 1.0, 1.2), direction=direction)
+    mid = {0: 3, 1: 3, 2: 4}                         # middle slices, the same in both
+    pairs = {"sagittal": (0, 1), "coronal": (1, 2), "axial": (2, 0)}  # axis in lps, other
+    for name, (k_lps, k_other) in pairs.items():
+        here = quicklook.shown(np.take(a, mid[k_lps], axis=k_lps), lps, k_lps, name)
+        slab = np.take(b, (b.shape[k_other] - 1 - mid[k_lps]) if k_other == 1 else
+                       mid[k_lps], axis=k_other)
+        there = quicklook.shown(slab, other, k_other, name)
+        np.testing.assert_array_equal(here, there, err_msg=name)
