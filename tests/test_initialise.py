@@ -142,9 +142,14 @@ def test_plain_register_misses_the_minus_80_degree_case_the_moments_start_catche
     F = _mri_slice_padded()
     truth = _rigid(_rot2(-80), [6.0, -9.0])
     M = Image(warp(F, np.linalg.inv(truth), fill=0.0)[0].array, F.spacing, "moving")
-    # from the identity (register's default start is now the moments')
-    angle, _ = _errors(register(F, M, "SE2", init="identity", progress=False).matrix, truth)
+    # from the identity (register's default start is now the moments'); and it says so
+    from liegeo.errors import WrongOptimumWarning
+
+    with pytest.warns(WrongOptimumWarning):
+        res = register(F, M, "SE2", init="identity", progress=False)
+    angle, _ = _errors(res.matrix, truth)
     assert angle > 30.0                                       # measured: 87.7° off
+    assert not res.converged
 
 
 @pytest.mark.slow

@@ -12,6 +12,7 @@ import pytest
 from scipy import ndimage
 
 from liegeo import data, register, warp
+from liegeo.errors import WrongOptimumWarning
 from liegeo.image import Image
 from liegeo.registration import DEFAULT_INIT
 from liegeo.registration.start import HOW, image_moments, initial_transform
@@ -88,9 +89,10 @@ def test_a_group_without_translation_starts_at_the_identity_by_default():
 
 def test_the_default_recovers_a_turn_the_identity_start_misses():
     F, M, truth = _case(-80, [6.0, -9.0])
-    # from the identity: measured 87.7° off (tests/test_initialise.py)
-    assert _angle_deg(register(F, M, "SE2", init="identity", progress=False).matrix,
-                      truth) > 30
+    # from the identity: measured 87.7° off (tests/test_initialise.py), and warned
+    with pytest.warns(WrongOptimumWarning):
+        far = register(F, M, "SE2", init="identity", progress=False)
+    assert _angle_deg(far.matrix, truth) > 30
     found = register(F, M, "SE2", progress=False).matrix
     # a captured run ends within ~0.04°; a wrong optimum is tens of degrees away
     assert _angle_deg(found, truth) < 0.25

@@ -66,6 +66,9 @@ def test_mri_sim3_recovers_rotation_scale_and_translation(mri_case, method):
     assert np.cbrt(np.linalg.det(res.matrix[:3, :3])) == pytest.approx(0.96, abs=1e-3)
 
 
+# SE(2) cannot fit the scale: the wrong-optimum check finds a turned point that scores higher
+# and warns of it. That warning is right to come; the distance is what is asserted here.
+@pytest.mark.filterwarnings("ignore::liegeo.errors.WrongOptimumWarning")
 def test_a_rigid_search_cannot_reach_a_scaled_truth(ct_case):
     """The Sim(2) result is not an accident of the image: SE(2) on the same case stays
     far from the truth, because 5 % of scale is out of its reach."""
