@@ -33,7 +33,9 @@ every tool's result converted to liegeo's fixed→moving matrix in mm
 
 Targets: a whole rigid registration, 3-D (the MNI crop and a second volume) and
 2-D, in at most half the time of elastix's default rigid map at equal or better
-mean displacement error; an error no larger than ANTs'; in the capture study,
+mean displacement error, and in at most a third of it at an error no worse than the
+best of elastix and ANTs + 0.002 mm; on the 27 M-voxel head (``head27m``: liegeo and
+elastix only) at most 0.3× elastix's time; an error no larger than ANTs'; in the capture study,
 liegeo's default at least as robust as every peer at every rotation size and
 successful in at least 90 % of the starts up to 80°.
 
@@ -72,7 +74,15 @@ LIEGEO = "liegeo default"
 LIEGEO_IDENTITY = "liegeo default, init identity"
 
 #: Part 1's cases: (name, dimension); the 3-D targets are judged on the first two.
-SPEED_CASES = ("crop", "mni2mm", "ct256", "crop_tissue", "brainweb")
+SPEED_CASES = ("crop", "mni2mm", "ct256", "crop_tissue", "brainweb", "head27m")
+#: Cases run against fewer peers: ANTs and SimpleITK's Amoeba on 27 M voxels would take
+#: minutes a run (ANTs 2.7 s on the 1.15 M-voxel crop); the target there is elastix's.
+FEWER_PEERS = {"head27m": (LIEGEO, "elastix rigid")}
+#: The speed targets: liegeo's time at most this fraction of elastix's default rigid map,
+#: at an error no worse than the best of elastix and ANTs plus ERROR_SLACK_MM; on the
+#: big case at most BIG_RATIO of elastix's time, its error no worse than elastix's plus
+#: the same slack.
+SPEED_RATIO, BIG_RATIO, ERROR_SLACK_MM = 1 / 3, 0.3, 0.002
 QUICK_CASES = ("ct256", "crop")
 
 #: Capture study: rotation sizes (degrees) and the largest translation (mm).
@@ -97,7 +107,7 @@ BEGIN, END = H.markers("bench_peers")
 def speed(cases: tuple[str, ...], repeats: int, peers: bool) -> list[dict]:
     """Alternating subprocess runs of every contender on every case (medians)."""
     contenders = [LIEGEO, *(PEERS if peers else ())]
-    plan = [(c, k) for c in cases for k in contenders]
+    plan = [(c, k) for c in cases for k in contenders if k in FEWER_PEERS.get(c, contenders)]
     with tempfile.TemporaryDirectory() as tmp:
         paths = {c: br.save_case(br.build_case(c), Path(tmp)) for c in cases}
         return br.registrations(paths, plan, repeats, warm=True, seeds=True)
@@ -262,28 +272,45 @@ def _targets(rows: list[dict], table: dict) -> list[str]:
     by = {(r["case"], r["contender"]): r for r in rows}
     for case in dict.fromkeys(r["case"] for r in rows):
         lg, el, an = (by.get((case, k)) for k in (LIEGEO, "elastix rigid", "ANTs Rigid"))
-        if not (lg and el and an):
-            continue
-        ratio = lg["seconds"] / el["seconds"]
-        fast = ratio <= 0.5 and lg["error_mm"] <= el["error_mm"]
-        lines.append(f"- `{case}`: liegeo {lg['seconds']:.2f} s = {ratio:.2f}× elastix "
-                     f"({el['seconds']:.2f} s), ANTs {an['seconds']:.2f} s; error liegeo "
-                     f"{lg['error_mm']:.4f}, elastix {el['error_mm']:.4f}, ANTs "
-                     f"{an['error_mm']:.4f} mm — speed ≤ 0.5× elastix at equal or better error: "
-                     f"{H.verdict(fast)}; error ≤ ANTs: "
-                     f"{H.verdict(lg['error_mm'] <= an['error_mm'])}.")
+        if lg and el:
+            lines.append(_speed_line(case, lg, el, an))
     if LIEGEO in table:
-        mine = table[LIEGEO]
-        worse = [(name, d) for name, cells in table.items() if name not in (LIEGEO,
-                                                                            LIEGEO_IDENTITY)
-                 for d, (s, n) in cells.items() if d in mine and s / n > mine[d][0] / mine[d][1]]
-        low = [d for d, (s, n) in mine.items() if d <= 80 and s / n < 0.9]
-        lines.append("- Capture: liegeo at least as robust as every peer at every size: "
-                     + ("met." if not worse else "not met (" + ", ".join(
-                         f"{n} at {d:g}°" for n, d in worse) + ")."))
-        lines.append("- Capture: liegeo ≥ 90 % up to 80°: " + ("met." if not low else
-                     "not met (" + ", ".join(f"{d:g}°" for d in low) + ")."))
+        lines += _capture_lines(table)
     return lines
+
+
+def _speed_line(case: str, lg: dict, el: dict, an: dict | None) -> str:
+    """One case's verdicts: ≤ 0.5× and ≤ 1/3 of elastix's time (0.3× on the big case) at
+    the errors each target asks; error ≤ ANTs'."""
+    ratio = lg["seconds"] / el["seconds"]
+    best = min(el["error_mm"], an["error_mm"]) if an else el["error_mm"]
+    target = BIG_RATIO if an is None else SPEED_RATIO
+    half = ratio <= 0.5 and lg["error_mm"] <= el["error_mm"]
+    third = ratio <= target and lg["error_mm"] <= best + ERROR_SLACK_MM
+    ants = (f", ANTs {an['seconds']:.2f} s" if an else "")
+    errors = (f"error liegeo {lg['error_mm']:.4f}, elastix {el['error_mm']:.4f}"
+              + (f", ANTs {an['error_mm']:.4f}" if an else "") + " mm")
+    line = (f"- `{case}`: liegeo {lg['seconds']:.2f} s = {ratio:.2f}× elastix "
+            f"({el['seconds']:.2f} s){ants}; {errors} — ≤ 0.5× elastix at equal or better "
+            f"error: {H.verdict(half)}; ≤ {target:.2g}× elastix at an error ≤ "
+            f"{'the best of elastix and ANTs' if an else 'elastix'} + {ERROR_SLACK_MM:g} mm: "
+            f"{H.verdict(third)}")
+    if an:
+        line += f"; error ≤ ANTs: {H.verdict(lg['error_mm'] <= an['error_mm'])}"
+    return line + "."
+
+
+def _capture_lines(table: dict) -> list[str]:
+    """The capture study's two verdicts."""
+    mine = table[LIEGEO]
+    worse = [(name, d) for name, cells in table.items() if name not in (LIEGEO, LIEGEO_IDENTITY)
+             for d, (s, n) in cells.items() if d in mine and s / n > mine[d][0] / mine[d][1]]
+    low = [d for d, (s, n) in mine.items() if d <= 80 and s / n < 0.9]
+    return ["- Capture: liegeo at least as robust as every peer at every size: "
+            + ("met." if not worse else "not met (" + ", ".join(
+                f"{n} at {d:g}°" for n, d in worse) + ")."),
+            "- Capture: liegeo ≥ 90 % up to 80°: " + ("met." if not low else
+            "not met (" + ", ".join(f"{d:g}°" for d in low) + ").")]
 
 
 def write_section(path: Path, text: str) -> None:

@@ -144,6 +144,20 @@ def ct_slice_256() -> Image:
     return Image(a, tuple(2 * s for s in raw.spacing), "ct_head_256")
 
 
+#: The big case's grid: 27.4 M voxels, a 384×384 matrix of 186 slices.
+BIG_SHAPE = (384, 384, 186)
+
+
+def big_head() -> Image:
+    """The MNI T1 1 mm head (197×233×189) resampled linearly onto :data:`BIG_SHAPE`."""
+    from scipy import ndimage
+
+    src = data.mri_t1("volume", 1)
+    zoom = [n / m for n, m in zip(BIG_SHAPE, src.shape, strict=True)]
+    a = ndimage.zoom(src.array, zoom, order=1).astype(np.float32)
+    return Image(a, tuple(s / z for s, z in zip(src.spacing, zoom, strict=True)), "head27m")
+
+
 def build_case(name: str) -> Case:
     """The benchmark cases: 2-D rigid, 2-D rigid+SL, the 3-D crop and the 3-D 2 mm volume."""
     if name == "ct256":
@@ -164,6 +178,11 @@ def build_case(name: str) -> Case:
                                          other=data.mri_tissue("crop", 1))
         return Case(name, fixed, moving, truth, "MNI T1 crop 128×128×70, 1 mm, against the "
                     "tissue contrast (GM + 0.45 WM) of the same crop; truth 5°, 5 mm")
+    elif name == "head27m":            # big: the 1 mm head on a 384×384×186 grid
+        img = big_head()
+        truth, label = rigid_matrix(3, 5.0, 5.0), ("MNI T1 1 mm head resampled linearly to "
+                                                   "384×384×186 (27.4 M voxels, 0.51×0.61×1.02 "
+                                                   "mm); truth 5°, 5 mm")
     elif name == "brainweb":           # multimodal: BrainWeb T1 fixed, PD moving
         fixed, moving, truth = make_case(data.brainweb_t1(), rigid_matrix(2, 10.0, 8.0),
                                          other=data.brainweb_pd())
@@ -190,11 +209,21 @@ def load_case(path: Path) -> Case:
 
 
 def displacement_error(case: Case, matrix: NDArray) -> float:
-    """Mean ‖(M − T) x‖ in mm over the head voxels x of the fixed image."""
-    d = case.fixed.ndim
-    x = case.fixed.physical_grid()[case.head]
+    """Mean ‖(M − T) x‖ in mm over the head voxels x of the fixed image (slab by slab
+    along axis 0: a 27 M-voxel grid's coordinates would take 0.6 GB at once)."""
+    fixed, d = case.fixed, case.fixed.ndim
     diff = np.asarray(matrix) - case.truth
-    return float(np.linalg.norm(x @ diff[:d, :d].T + diff[:d, d], axis=1).mean())
+    head = case.head
+    centre = (np.asarray(fixed.shape) - 1) / 2
+    rows = max(1, 2 ** 20 // int(np.prod(fixed.shape[1:])))
+    total, count = 0.0, 0
+    for a in range(0, fixed.shape[0], rows):
+        idx = np.argwhere(head[a:a + rows]).astype(float)
+        idx[:, 0] += a
+        x = (idx - centre) * np.asarray(fixed.spacing)
+        total += float(np.linalg.norm(x @ diff[:d, :d].T + diff[:d, d], axis=1).sum())
+        count += len(idx)
+    return total / count
 
 
 def subset_indices(mi: MutualInformation, fixed: Image) -> NDArray[np.intp]:

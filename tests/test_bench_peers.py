@@ -88,3 +88,22 @@ def test_one_capture_run_and_the_report_without_peers(bp, tmp_path):
     out = tmp_path / "P.md"
     bp.main(["--no-peers", "--parts", "", "--out", str(out)])
     assert "## 6. Against elastix and ANTs" in out.read_text()
+
+
+def test_speed_verdicts_judge_time_and_error_against_their_thresholds(bp):
+    """Each speed target fires on its own threshold: the ratio and the error slack."""
+    el = {"seconds": 1.0, "error_mm": 0.010}
+    an = {"seconds": 3.0, "error_mm": 0.008}
+    line = bp._speed_line("crop", {"seconds": 0.30, "error_mm": 0.0079}, el, an)
+    assert "0.30× elastix" in line and line.count("met") == 3 and "not met" not in line
+    # 0.34× misses the third, not the half; an error 0.0101 > elastix's misses the half too
+    slow = bp._speed_line("crop", {"seconds": 0.34, "error_mm": 0.0101}, el, an)
+    assert "≤ 0.5× elastix at equal or better error: not met" in slow
+    assert "best of elastix and ANTs + 0.002 mm: not met" in slow
+    # within the slack of the best (ANTs' 0.008 + 0.002) but worse than ANTs
+    close = bp._speed_line("crop", {"seconds": 0.30, "error_mm": 0.0100}, el, an)
+    assert "+ 0.002 mm: met" in close and "error ≤ ANTs: not met" in close
+    # the big case has no ANTs row: its ratio target is 0.3
+    big = bp._speed_line("head27m", {"seconds": 0.31, "error_mm": 0.001}, el, None)
+    assert "≤ 0.3× elastix at an error ≤ elastix + 0.002 mm: not met" in big
+    assert "ANTs" not in big
