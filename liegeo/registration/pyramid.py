@@ -47,9 +47,10 @@ def downsample(image: Image, factor: int) -> Image:
     when its nearest fine voxel is.
 
     Smoothing and linear resampling are both separable, so they run axis by
-    axis, each axis subsampled right after its 1-D Gaussian: the result of
+    axis, each axis's 1-D Gaussian computed only at the positions it keeps
+    (:mod:`liegeo.registration._smoothing`, compiled): the result of
     ``gaussian_filter`` then ``map_coordinates(order=1)`` on the coarse grid,
-    up to float32 rounding, 2.2–2.4× faster on the 3-D MRI images (×2 and ×4).
+    up to float32 rounding.
 
     Parameters
     ----------
@@ -63,7 +64,7 @@ def downsample(image: Image, factor: int) -> Image:
     Image
         Shape ``((n − 1) // factor + 1)`` per axis, spacing ``factor · s`` mm.
     """
-    from scipy.ndimage import gaussian_filter1d
+    from liegeo.registration._smoothing import smooth_every
 
     if factor == 1:
         return image
@@ -83,13 +84,12 @@ def downsample(image: Image, factor: int) -> Image:
     for lo in range(0, a.shape[last], rows):
         part = a[..., lo:lo + rows]
         for axis, m, start in steps[:-1]:
-            part = _every(gaussian_filter1d(part, factor / 2, axis=axis, mode="nearest"),
-                          axis, start, factor, m)
+            part = smooth_every(part, axis, start, factor, m)
         if coarse is None:               # the dtype the filter gives (float32 for an Image)
             coarse = np.empty(part.shape[:-1] + (a.shape[last],), part.dtype)
         coarse[..., lo:lo + rows] = part
     axis, m, start = steps[-1]
-    coarse = _smooth_every(coarse, axis, start, factor, m)
+    coarse = smooth_every(coarse, axis, start, factor, m)
     return Image(coarse, tuple(s * factor for s in image.spacing),
                  f"{image.name} /{factor}", valid=valid)
 
@@ -100,46 +100,12 @@ def _downsample_both(fixed: Image, moving: Image, factor: int) -> list[Image]:
                         for image in (fixed, moving)])
 
 
-#: :func:`downsample` smooths and subsamples slab by slab (slabs of at most this many
-#: voxels): each line's filter is the same whole or cut into slabs, so the result is
-#: the same to the bit, and no full-size smoothed copy is made (110 MB for a 27 M-voxel
-#: float32 volume, and half of it after the first axis, two of each at once when both
-#: images are downsampled on two threads): each slab is subsampled as it comes.
+#: :func:`downsample` smooths the axes but the last slab by slab (slabs of at most this
+#: many voxels): each line's filter is the same whole or cut into slabs, so the result
+#: is the same to the bit, and the first axis's result is never held whole (half of a
+#: 27 M-voxel float32 volume, 55 MB, two at once when both images are downsampled on
+#: two threads).
 SLAB_VOXELS = 2 ** 18
-
-
-def _smooth_every(a: NDArray, axis: int, start: float, step: int, count: int) -> NDArray:
-    """``_every(gaussian_filter1d(a, step / 2, axis, mode="nearest"), axis, start, step,
-    count)``, computed over slabs of :data:`SLAB_VOXELS` across the longest other axis."""
-    from scipy.ndimage import gaussian_filter1d
-
-    across = max((k for k in range(a.ndim) if k != axis), key=lambda k: a.shape[k])
-    per_slab = max(1, SLAB_VOXELS * a.shape[across] // a.size)
-    out = None
-    for lo in range(0, a.shape[across], per_slab):
-        part = [slice(None)] * a.ndim
-        part[across] = slice(lo, lo + per_slab)
-        part = tuple(part)
-        done = _every(gaussian_filter1d(a[part], step / 2, axis=axis, mode="nearest"),
-                      axis, start, step, count)
-        if out is None:                 # the dtype the filter gives (float32 for an Image)
-            shape = list(a.shape)
-            shape[axis] = count
-            out = np.empty(shape, done.dtype)
-        out[part] = done
-    return out
-
-
-def _every(a: NDArray, axis: int, start: float, step: int, count: int) -> NDArray:
-    """``a`` linearly interpolated along ``axis`` at ``start + step·k``, ``k < count``;
-    ``start`` is whole (a plain take) or half (the mean of the two neighbours)."""
-    first = int(start)
-    take = a.take(first + step * np.arange(count), axis)
-    if start == first:
-        return take
-    # the smoothing has made the two neighbours nearly equal
-    return 0.5 * (take + a.take(first + 1 + step * np.arange(count), axis))
-
 
 
 def _downsample_mask(mask: NDArray | None, fixed: Image, factor: int) -> NDArray | None:
