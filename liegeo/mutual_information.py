@@ -31,7 +31,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.image import Image, NonFiniteVoxelsWarning, as_image
 from liegeo.parallel import in_parallel
-from liegeo.validation import check_bins, check_mask, check_order, check_same_ndim, check_sampling
+from liegeo.validation import (
+    check_bins,
+    check_mask,
+    check_matrix,
+    check_order,
+    check_same_ndim,
+    check_sampling,
+)
 
 
 def bin_index(values: NDArray, lo: float, hi: float, bins: int) -> NDArray[np.intp]:
@@ -353,14 +360,7 @@ class MutualInformation:
         (``"parzen"``, each sample adding 1). The matrix is checked (shape
         ``(d+1, d+1)``, finite) once, then the backend chosen at construction counts.
         """
-        m = np.asarray(matrix, dtype=float)
-        d = self.ndim
-        if m.shape != (d + 1, d + 1):
-            raise ValueError(f"expected a homogeneous {d + 1}×{d + 1} matrix for a {d}-D "
-                             f"image, got shape {m.shape}")
-        if not np.all(np.isfinite(m)):
-            raise ValueError("the transform matrix contains NaN or inf")
-        return self._backend.joint(m)
+        return self._backend.joint(check_matrix(matrix, self.ndim))
 
     def joints(self, matrices: NDArray) -> NDArray:
         """Joint histograms ``(m, bins, bins)`` of ``m`` matrices ``(m, d+1, d+1)``.

@@ -44,6 +44,17 @@ def check_order(order: object) -> int:
     return int(order)
 
 
+def check_matrix(matrix: ArrayLike, ndim: int) -> NDArray[np.float64]:
+    """``matrix`` as a finite homogeneous ``(ndim+1, ndim+1)`` float array, or ``ValueError``."""
+    m = np.asarray(matrix, dtype=float)
+    if m.shape != (ndim + 1, ndim + 1):
+        raise ValueError(f"expected a homogeneous {ndim + 1}×{ndim + 1} matrix for a {ndim}-D "
+                         f"image, got shape {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise ValueError("the transform matrix contains NaN or inf")
+    return m
+
+
 def check_mask(mask: ArrayLike | None, shape: Sequence[int],
                what: str = "fixed image") -> NDArray[np.bool_] | None:
     """``mask`` as a bool array of ``shape`` (``None`` stays ``None``), or ``ValueError``."""

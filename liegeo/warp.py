@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image, as_image
-from liegeo.validation import check_order
+from liegeo.validation import check_matrix, check_order
 
 #: Tolerance (voxels) of the inside test ``0 ≤ j ≤ shape − 1``. ``(i − c)·s·(1/s) + c``
 #: is not exactly ``i`` in floating point (−1.8e-15 for s = 0.8 at i = 0), so with no
@@ -173,13 +173,8 @@ def moving_indices(points: NDArray, matrix: ArrayLike, shape: Sequence[int],
     inside : ndarray of bool, shape ``(N,)``
         ``−EDGE_TOL ≤ j ≤ shape − 1 + EDGE_TOL`` on every axis.
     """
-    m = np.asarray(matrix, dtype=float)
     d = points.shape[0]
-    if m.shape != (d + 1, d + 1):
-        raise ValueError(f"expected a homogeneous {d + 1}×{d + 1} matrix for a {d}-D image, "
-                         f"got shape {m.shape}")
-    if not np.all(np.isfinite(m)):
-        raise ValueError("the transform matrix contains NaN or inf")
+    m = check_matrix(matrix, d)
     scale = 1.0 / np.asarray(spacing, dtype=float)
     centre = (np.asarray(shape) - 1) / 2
     j = (m[:d, :d] * scale[:, None]) @ points + (m[:d, d] * scale + centre)[:, None]
