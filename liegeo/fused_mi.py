@@ -46,6 +46,10 @@ workqueue layer, numba's fallback, aborts on calls from two threads at once. The
 compiled code is cached (``cache=True``) in ``__pycache__``, so the JIT cost
 (a few seconds) is paid once per machine, not once per session.
 
+The first loop also resamples a whole image on another grid: :func:`resample`
+(``liegeo register``'s ``moving_resampled``), :func:`liegeo.warp.warp`'s array
+computed in slabs of fixed rows on the process's threads.
+
 numba is imported only when this module is, i.e. on the first fast call.
 """
 
@@ -53,9 +57,12 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from liegeo.warp import EDGE_TOL
+from liegeo.image import Image, as_image
+from liegeo.parallel import in_parallel, threads
+from liegeo.validation import check_matrix, check_order, check_same_ndim
+from liegeo.warp import EDGE_TOL, spline_coefficients
 
 
 @njit(inline="always", cache=True)
@@ -371,9 +378,7 @@ class FusedKernel:
         ``matrix`` is the fixed→moving homogeneous transform ``(d+1, d+1)`` in mm
         (already checked finite).
         """
-        d = self.coeffs.ndim
-        return (np.ascontiguousarray(matrix[:d, :d] * self._scale[:, None]),
-                matrix[:d, d] * self._scale + self._centre)
+        return _voxel_map(matrix, self._scale, self._centre)
 
     def joint(self, points: NDArray[np.float64], fixed_bins: NDArray[np.intp],
               voxels: tuple[NDArray, NDArray]) -> NDArray:
@@ -420,4 +425,107 @@ class FusedKernel:
         return hist.reshape(-1, self.bins, self.bins)
 
 
-__all__ = ["FusedKernel"]
+def _voxel_map(matrix: NDArray, scale: NDArray, centre: NDArray) -> tuple[NDArray, NDArray]:
+    """``(A, b)`` with ``j = A p + b``: fixed mm → moving voxel indices of a moving grid of
+    ``1 / spacing = scale`` and centre index ``centre`` (as :func:`liegeo.warp.moving_indices`)."""
+    d = len(scale)
+    return (np.ascontiguousarray(matrix[:d, :d] * scale[:, None]),
+            np.ascontiguousarray(matrix[:d, d] * scale + centre))
+
+
+#: Fixed voxels per slab of :func:`resample` (whole rows along axis 0, at least one row):
+#: each slab's points take ``8·d`` bytes a voxel while it runs (a 27 M-voxel grid's would
+#: be 650 MB at once), and a 1 M-voxel volume gives a dozen slabs or more to share
+#: between the threads.
+RESAMPLE_SLAB_VOXELS = 2 ** 16
+
+
+def resample(image: Image, matrix: ArrayLike, reference: Image, order: int = 1,
+             coefficients: NDArray | None = None, fill: float | None = None
+             ) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+    """``image ∘ matrix`` on ``reference``'s grid: :func:`liegeo.warp.warp`'s array, compiled
+    and on the process's threads.
+
+    The fixed grid is cut into slabs of whole rows along axis 0 (about
+    :data:`RESAMPLE_SLAB_VOXELS` voxels each; only one slab's points per thread
+    exist at a time); each slab is one GIL-free call of the kernel's values loop,
+    the slabs dealt in turn to :func:`liegeo.parallel.threads` threads. A voxel's
+    value does not depend on the slabs or the threads.
+
+    Parameters
+    ----------
+    image : Image
+        The moving image.
+    matrix : array_like, shape ``(d+1, d+1)``
+        Fixed→moving homogeneous transform of centred coordinates (mm), as
+        :func:`liegeo.warp.warp`.
+    reference : Image
+        The grid to resample on (the fixed image): same dimension ``d`` (2 or 3),
+        any shape and spacing. Only its grid is read.
+    order : {1, 3}
+        Linear or cubic B-spline interpolation.
+    coefficients : ndarray, shape ``image.shape``, optional
+        ``spline_coefficients(image.interpolation_array(), order)`` when already at
+        hand (e.g. :attr:`liegeo.mutual_information.MutualInformation.coefficients`);
+        default: computed here.
+    fill : float, optional
+        Value at outside voxels (default: the image's minimum, as :func:`~liegeo.warp.warp`).
+
+    Returns
+    -------
+    values : ndarray of float32, shape ``reference.shape``
+        ``map_coordinates(coefficients, j, order, mode="mirror", prefilter=False)`` at
+        the moving voxel indices ``j`` of every inside voxel, ``fill`` elsewhere: the
+        array of ``warp(image, matrix, order, reference=reference)`` (interpolated also
+        where ``image.valid`` is False), up to float64 summation order (a value may
+        differ by a float32 rounding step, ~1e-7 relative).
+    inside : ndarray of bool, shape ``reference.shape``
+        ``True`` where ``matrix x`` lies inside the moving grid (up to
+        :data:`~liegeo.warp.EDGE_TOL`); unlike ``warp``'s mask, ``image.valid`` is not
+        applied.
+    """
+    order = check_order(order)
+    image, reference = as_image(image), as_image(reference)
+    d = check_same_ndim(reference, image)
+    A, b = _voxel_map(check_matrix(matrix, d), 1.0 / np.asarray(image.spacing, dtype=float),
+                      (np.asarray(image.shape) - 1) / 2)
+    if coefficients is None:
+        coefficients = spline_coefficients(image.interpolation_array(), order)
+    elif np.shape(coefficients) != image.shape:
+        raise ValueError(f"coefficients have shape {np.shape(coefficients)}, the image "
+                         f"{image.shape}")
+    coeffs = np.ascontiguousarray(coefficients, dtype=np.float32)   # one compiled signature
+    values_loop = _values_3d if d == 3 else _values_2d
+    no_mask = np.ones((1,) * d, np.bool_)                           # a stand-in, never read
+    shape, spacing = reference.shape, reference.spacing
+    values = np.full(shape, image.array.min() if fill is None else fill, np.float32)
+    inside = np.empty(shape, np.bool_)
+    flat_values, flat_inside = values.reshape(-1), inside.reshape(-1)
+    row = int(np.prod(shape[1:]))
+    rows = max(1, RESAMPLE_SLAB_VOXELS // row)
+    slabs = [(a, min(a + rows, shape[0])) for a in range(0, shape[0], rows)]
+
+    def run(part):
+        for a, z in part:
+            values_loop(coeffs, no_mask, False, _row_points(shape, spacing, a, z), A, b, order,
+                        EDGE_TOL, flat_values[a * row:z * row], flat_inside[a * row:z * row])
+
+    n = min(threads(), len(slabs))
+    # slab k to task k mod n: an end of the grid that maps outside (cheap) is not one task's
+    in_parallel([lambda part=slabs[k::n]: run(part) for k in range(n)])
+    return values, inside
+
+
+def _row_points(shape, spacing, a: int, z: int) -> NDArray[np.float64]:
+    """Physical coordinates (mm) of rows ``a … z − 1`` along axis 0 of a grid, shape
+    ``(d, (z − a)·prod(shape[1:]))``: those columns of
+    :func:`liegeo.warp.voxel_points` ``(shape, spacing)``, the same numbers."""
+    d = len(shape)
+    points = np.empty((d, z - a, *shape[1:]))
+    for k, n in enumerate(shape):                   # axis k's coordinates, broadcast
+        x = ((np.arange(a, z) if k == 0 else np.arange(n)) - (n - 1) / 2) * spacing[k]
+        points[k] = x.reshape([-1 if i == k else 1 for i in range(d)])
+    return points.reshape(d, -1)
+
+
+__all__ = ["RESAMPLE_SLAB_VOXELS", "FusedKernel", "resample"]

@@ -1,4 +1,5 @@
-"""The compiled fused MI kernel (liegeo.fused_mi) against the readable numpy path.
+"""The compiled fused MI kernel (liegeo.fused_mi) against the readable numpy path, and its
+whole-image resampling against liegeo.warp.warp (at the end).
 
 The numpy path of ``MutualInformation`` (``fast=False``) is the reference. The
 kernel bins in the same float32 arithmetic on the same float32-rounded value,
@@ -18,8 +19,11 @@ import pytest
 from helpers import turn_about_axis_0_1
 from scipy.ndimage import gaussian_filter
 
+from liegeo import fused_mi
+from liegeo.fused_mi import resample
 from liegeo.image import Image
 from liegeo.mutual_information import FUSED_SAMPLES, MutualInformation
+from liegeo.warp import spline_coefficients, warp
 
 
 def _smooth(shape, seed):
@@ -184,3 +188,107 @@ def test_the_identity_keeps_every_voxel_on_both_paths(shape, spacing, order):
     np.testing.assert_allclose(joints[0].sum(axis=1), expected, atol=3)
     off_diagonal = joints[0].sum() - np.trace(joints[0])
     assert off_diagonal <= (3 if order == 3 else 0)   # cubic: float32 rounding at bin edges
+
+
+# ------------------------------------------------ resample: whole images, in slabs
+def _resample_case(d):
+    """A random moving image on a grid of another shape and non-power-of-2 spacings than
+    the fixed grid, and a turn + shift that maps part of the fixed grid outside it."""
+    rng = np.random.default_rng(7 + d)
+    fixed = Image(np.zeros((23, 19, 17)[:d]), (1.3, 0.7, 1.9)[:d])
+    moving = Image(rng.random((21, 24, 15)[:d]) * 300.0 - 40.0, (1.1, 0.9, 1.7)[:d])
+    return fixed, moving, turn_about_axis_0_1(d, 0.3, [6.0, -4.5, 2.5][:d])
+
+
+def _close_to_warp(values, reference, inside):
+    """``values`` equal to ``warp``'s array ``reference`` up to float32 rounding.
+
+    Both sum the same taps in float64 and round once to float32; the kernel may reorder
+    the sums and fuse multiply-adds (FASTMATH), and computes ``j = A p + b`` in scalar
+    rather than BLAS arithmetic. Either moves the float64 value by ~1e-13 relative at
+    most, which changes the float32 result by one rounding step (≤ 6e-8 of the value)
+    only when it lies that close to a rounding midpoint: ~1e-6 likely per voxel, so at
+    most a handful of these ~10⁴ voxels, each by ~1e-7 of the range. Bounded here at
+    1e-5 of the range and 3 voxels; linear instead of cubic interpolation, or a slab
+    left out, moves thousands of voxels by a good part of the range.
+    """
+    diff = np.abs(values[inside].astype(float) - reference[inside])
+    span = float(reference[inside].max() - reference[inside].min())
+    assert diff.max() <= 1e-5 * span, diff.max()
+    assert np.count_nonzero(diff) <= 3
+
+
+@pytest.mark.parametrize("d", [2, 3])
+@pytest.mark.parametrize("order", [1, 3])
+def test_resample_equals_warps_array_slab_by_slab(d, order, monkeypatch):
+    fixed, moving, matrix = _resample_case(d)
+    row = int(np.prod(fixed.shape[1:]))
+    monkeypatch.setattr(fused_mi, "RESAMPLE_SLAB_VOXELS", 4 * row)    # 23 rows: 5 of 4, 1 of 3
+    warped, warp_inside = warp(moving, matrix, order=order, reference=fixed)
+    for coefficients in (None, spline_coefficients(moving.array, order)):
+        values, inside = resample(moving, matrix, fixed, order=order, coefficients=coefficients)
+        assert values.dtype == np.float32 and values.shape == inside.shape == fixed.shape
+        np.testing.assert_array_equal(inside, warp_inside)
+        assert 0.2 < inside.mean() < 0.9                 # both the fill and values tested
+        _close_to_warp(values, warped.array, inside)
+        assert np.all(values[~inside] == np.float32(moving.array.min()))   # warp's fill
+        assert np.all(warped.array[~inside] == values[~inside])
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_resample_interpolates_where_the_moving_mask_is_invalid_as_warps_array(d):
+    # warp interpolates everywhere inside and applies the moving valid mask to its mask
+    # only; resample returns the same array and the geometric inside mask
+    fixed, moving, matrix = _resample_case(d)
+    valid = np.ones(moving.shape, bool)
+    valid[tuple(slice(3, 10) for _ in range(d))] = False
+    masked = Image(moving.array, moving.spacing, valid=valid)
+    warped, warp_inside = warp(masked, matrix, order=3, reference=fixed)
+    values, inside = resample(masked, matrix, fixed, order=3, fill=-99.0)
+    assert np.all(inside >= warp_inside) and np.any(inside & ~warp_inside)
+    np.testing.assert_array_equal(inside, warp(moving, matrix, reference=fixed)[1])
+    _close_to_warp(values, warped.array, inside)
+    assert np.all(values[~inside] == -99.0)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_resample_gives_the_same_bits_on_one_two_and_three_threads(d, monkeypatch):
+    # each slab one kernel call; a voxel's value depends on neither the slabs nor the
+    # threads that ran them. The slabs cover the rows once each and hold at most
+    # RESAMPLE_SLAB_VOXELS voxels (whole rows, at least one): bounded memory.
+    fixed, moving, matrix = _resample_case(d)
+    row = int(np.prod(fixed.shape[1:]))
+    real, seen = fused_mi._row_points, []
+
+    def spy(shape, spacing, a, z):
+        seen.append((a, z))
+        return real(shape, spacing, a, z)
+
+    monkeypatch.setattr(fused_mi, "_row_points", spy)
+    results = {}
+    for slab_rows in (1, 3, 100):
+        monkeypatch.setattr(fused_mi, "RESAMPLE_SLAB_VOXELS", slab_rows * row + row // 2)
+        for count in ("1", "2", "3"):
+            monkeypatch.setenv("LIEGEO_THREADS", count)
+            seen.clear()
+            results[slab_rows, count] = resample(moving, matrix, fixed, order=3)
+            assert sorted(seen) == [(a, min(a + slab_rows, fixed.shape[0]))
+                                    for a in range(0, fixed.shape[0], slab_rows)]
+    first = results[1, "1"]
+    for values, inside in results.values():
+        np.testing.assert_array_equal(values, first[0])
+        np.testing.assert_array_equal(inside, first[1])
+
+
+def test_resample_refuses_bad_arguments_by_name():
+    fixed, moving, matrix = _resample_case(2)
+    with pytest.raises(ValueError, match="homogeneous 3×3"):
+        resample(moving, np.eye(4), fixed)
+    with pytest.raises(ValueError, match="NaN or inf"):
+        resample(moving, np.full((3, 3), np.nan), fixed)
+    with pytest.raises(ValueError, match="order must be"):
+        resample(moving, matrix, fixed, order=2)
+    with pytest.raises(ValueError, match="is 3-D but moving"):
+        resample(moving, matrix, Image(np.zeros((4, 4, 4))))
+    with pytest.raises(ValueError, match="coefficients have shape"):
+        resample(moving, matrix, fixed, coefficients=np.zeros((3, 3), np.float32))
