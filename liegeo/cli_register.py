@@ -57,19 +57,17 @@ SUMMARY_SAMPLES = 2 ** 18
 OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz",
            "moving_resampled.png", "overlay.png", "history.npz")
 
-#: Largest block of fixed voxels resampled or plotted at once: warping keeps
-#: about 100 bytes per voxel, so 2²³ voxels stay under 1 GB.
-SLAB_VOXELS = 2 ** 23
-
 #: zlib level of overlay.png: 1 encodes a volume's 1020×1076 picture in 0.013 s against 0.021 s
 #: at PIL's default 6 (this machine, under load), the pixels the same, the file 22 % larger
 #: (110 against 90 kB).
 PNG_COMPRESSION = 1
 
 #: Threads beside this one while the outputs are written: one resamples MOVING while this
-#: one draws overlay.png (the warp's few large numpy and scipy calls release the GIL).
-#: Measured on 1.1 M voxels, 2 cores at a load of 3.5, when matplotlib drew the overlay:
-#: the resampling, the overlay and the NIfTI 0.77-0.92 s against 1.0-1.1 s one after the
+#: one draws overlay.png (the resampling's compiled kernel releases the GIL; that thread
+#: deals its slabs to the process's threads, :mod:`liegeo.parallel`, so on 2 cores the
+#: drawing shares a core with one of them). Measured when scipy's map_coordinates
+#: resampled and matplotlib drew the overlay (1.1 M voxels, 2 cores at a load of 3.5): the
+#: resampling, the overlay and the NIfTI 0.77-0.92 s against 1.0-1.1 s one after the
 #: other; writing the NIfTI in that thread too was slower than none (1.1-1.2 s): its many
 #: short steps each waited for the GIL the drawing held.
 IMAGE_THREADS = 1
@@ -308,32 +306,18 @@ def _evaluator(fixed: Image, moving: Image, bins: int):
 
 def _resample(moving: Image, matrix: np.ndarray, fixed: Image,
               coefficients: np.ndarray | None = None) -> np.ndarray:
-    """``moving ∘ matrix`` on the fixed grid (cubic), slab by slab along axis 0
-    (``coefficients``: the moving image's cubic ones, if already computed).
+    """``moving ∘ matrix`` on the fixed grid, cubic (``coefficients``: the moving image's
+    cubic ones, if already computed): :func:`liegeo.fused_mi.resample`, the compiled
+    kernel in slabs on the process's threads.
 
-    Cubic, not linear although linear is 3× faster (0.21 s against 0.68 s on a
-    1.1 M-voxel volume): on 3 mm voxels linear blurs the result visibly (correlation
-    with the fixed image 0.972 against 0.98, tests/test_cli_register.py).
-
-    A slab of fixed rows ``[a, b)`` is an image of its own, centred elsewhere:
-    its centred coordinates are the full image's minus ``shift`` (mm, axis 0), so
-    it is warped by ``matrix · translation(shift)``.
+    Cubic, not linear although linear is faster (0.015 s against 0.070 s on the 1.1 M-voxel
+    MNI crop, one thread: one run, medians of 3 calls): on 3 mm voxels linear blurs the
+    result visibly (correlation with the fixed image 0.972 against 0.98,
+    tests/test_cli_register.py).
     """
-    from liegeo.warp import warp
+    from liegeo.fused_mi import resample  # numba: the registration's MI has loaded it
 
-    rows = max(2, SLAB_VOXELS // int(np.prod(fixed.shape[1:])))    # an Image needs 2
-    out = np.empty(fixed.shape, np.float32)
-    n0, d = fixed.shape[0], fixed.ndim
-    edges = list(range(0, n0, rows)) + [n0]
-    if len(edges) > 2 and edges[-1] - edges[-2] < 2:                # no 1-row last slab
-        del edges[-2]
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
-        shift = np.eye(d + 1)
-        shift[0, d] = ((a + b - 1) / 2 - (n0 - 1) / 2) * fixed.spacing[0]
-        slab = Image(np.zeros((b - a, *fixed.shape[1:]), np.float32), fixed.spacing)
-        out[a:b] = warp(moving, np.asarray(matrix) @ shift, order=3, reference=slab,
-                        coefficients=coefficients)[0].array
-    return out
+    return resample(moving, matrix, fixed, order=3, coefficients=coefficients)[0]
 
 
 @contextlib.contextmanager

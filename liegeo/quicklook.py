@@ -144,8 +144,9 @@ def plane_slices(fixed: Image, moving: Image, matrix: ArrayLike
         A 2-D image: one entry, itself (``axis`` −1). A volume: one per array axis
         ``k``, its middle slice ``n_k // 2`` across that axis, named by the anatomical
         plane closest to it; only a 3-slice slab around it is resampled (an Image needs
-        two voxels per axis), as its own image centred elsewhere (see
-        :func:`liegeo.cli_register._resample`). Slices have shape ``(n_i, n_j)``,
+        two voxels per axis), as its own image centred elsewhere: its centred coordinates
+        are the full image's minus ``shift`` (mm, axis ``k``), so it is warped by
+        ``matrix · translation(shift)``. Slices have shape ``(n_i, n_j)``,
         ``i < j`` the other two axes; ``inside`` marks the moving samples inside it.
     """
     matrix = np.asarray(matrix, dtype=float)

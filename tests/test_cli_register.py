@@ -492,7 +492,7 @@ def test_finest_samples_reach_register_and_the_record(tmp_path, png_pair, monkey
 
 # ------------------------------------------------ large volumes, in pieces
 def test_resampling_slab_by_slab_equals_one_warp(monkeypatch):
-    from liegeo import cli_register
+    from liegeo import cli_register, fused_mi
     from liegeo.image import Image
     from liegeo.warp import warp
 
@@ -503,7 +503,7 @@ def test_resampling_slab_by_slab_equals_one_warp(monkeypatch):
     t[:3, :3] = Rotation.from_rotvec([0.1, -0.2, 0.15]).as_matrix()
     t[:3, 3] = [0.7, -1.1, 0.4]
     whole = warp(moving, t, order=3, reference=fixed)[0].array
-    monkeypatch.setattr(cli_register, "SLAB_VOXELS", 2 * 6 * 5)      # slabs of 2 rows (+1)
+    monkeypatch.setattr(fused_mi, "RESAMPLE_SLAB_VOXELS", 2 * 6 * 5)   # 2-row slabs, a 1-row last
     np.testing.assert_allclose(cli_register._resample(moving, t, fixed), whole, atol=1e-5)
 
 
