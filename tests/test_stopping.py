@@ -46,11 +46,48 @@ def test_diameter_is_the_largest_displacement_from_the_best_vertex_with_the_fixe
     assert dia(verts) == pytest.approx(want, rel=1e-12)
 
 
+def _brute_moment(mask, spacing):
+    """``mean [x; 1][x; 1]ᵀ`` over the mask's voxels, from their coordinates one by one."""
+    idx = np.argwhere(mask)
+    x = (idx - (np.array(mask.shape) - 1) / 2) * np.array(spacing)
+    h = np.hstack([x, np.ones((len(x), 1))])
+    return h.T @ h / len(h)
+
+
+@pytest.mark.parametrize("shape, spacing", [
+    ((17, 23), (0.7, 1.3)), ((23, 17), (1.0, 2.5)), ((1, 9), (1.0, 1.0)),
+    ((9, 11, 7), (2.0, 2.0, 3.0)), ((13, 6, 10), (0.9, 1.7, 1.2)), ((8, 8, 8), (1.0, 1.0, 1.0)),
+    ((5, 1, 12), (1.0, 3.0, 0.5))])
+@pytest.mark.parametrize("fill", [0.03, 0.6])
+def test_foreground_moment_is_the_voxel_average(shape, spacing, fill):
+    # masks with no symmetry (random, sparse and dense, off-centre): a projection over a
+    # wrong axis or a pair's indices swapped change the cross moments and the means
+    rng = np.random.default_rng(len(shape) * 100 + int(100 * fill))
+    mask = rng.random(shape) < fill * np.linspace(0.2, 1.8, shape[-1])
+    mask.flat[rng.integers(mask.size)] = True                   # never empty
+    got, want = foreground_moment(mask, spacing), _brute_moment(mask, spacing)
+    # the brute force sums ≤ 2000 products of a few mm² in float64 (relative error
+    # ≲ 2000 · 2⁻⁵³ ≈ 2e-13 of the largest entry); the projections are exact integers
+    # rounded once: 1e-12 of the largest entry covers both
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+    assert got[-1, -1] == 1.0
+
+
+def test_foreground_moment_of_one_voxel_is_its_outer_product():
+    mask = np.zeros((6, 9, 4), bool)
+    mask[1, 7, 3] = True
+    x = np.array([(1 - 2.5) * 0.5, (7 - 4.0) * 2.0, (3 - 1.5) * 1.5, 1.0])
+    np.testing.assert_allclose(foreground_moment(mask, (0.5, 2.0, 1.5)), np.outer(x, x),
+                               rtol=1e-15)
+
+
 def test_refuses_an_empty_mask_and_a_wrong_spacing():
     with pytest.raises(ValueError, match="no voxel"):
         foreground_moment(np.zeros((3, 3), bool), (1.0, 1.0))
     with pytest.raises(ValueError, match="spacing"):
         foreground_moment(np.ones((3, 3), bool), (1.0,))
+    with pytest.raises(ValueError, match="2-D or 3-D"):
+        foreground_moment(np.ones(5, bool), (1.0,))
 
 
 def _sl2_mm(e):

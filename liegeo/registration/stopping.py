@@ -28,6 +28,7 @@ Example
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -53,17 +54,39 @@ def foreground_moment(mask: ArrayLike, spacing: Sequence[float]) -> NDArray[np.f
     Raises
     ------
     ValueError
-        ``mask`` selects no voxel, or ``spacing`` does not match its dimension.
+        ``mask`` selects no voxel, is not 2-D or 3-D, or ``spacing`` does not match it.
+
+    Notes
+    -----
+    The moments of a grid are separable: ``Σ_x x_i x_j`` needs only the counts of the
+    mask's voxels per pair of indices ``(k_i, k_j)`` (its sum over the other axes), and
+    ``Σ_x x_i``, ``Σ_x x_i²`` only its counts per ``k_i``. So the mask is summed once per
+    pair of axes, with no coordinate array of its voxels. In doubled centred indices
+    ``2k − (n − 1)`` every sum is an exact integer; the result is rounded once.
     """
     m = np.asarray(mask, dtype=bool)
-    if len(spacing) != m.ndim:
-        raise ValueError(f"spacing has {len(spacing)} entries for a {m.ndim}-D mask")
-    idx = np.argwhere(m)
-    if len(idx) == 0:
+    d = m.ndim
+    if d not in (2, 3) or len(spacing) != d:
+        raise ValueError(f"spacing has {len(spacing)} entries for a {d}-D mask "
+                         "(a 2-D or 3-D mask, one spacing per axis)")
+    # counts per pair of indices (k_i, k_j), i < j: the mask summed over the other axis
+    pairs = {(i, j): m.sum(axis=tuple(k for k in range(d) if k not in (i, j)), dtype=np.int64)
+             for i, j in itertools.combinations(range(d), 2)}
+    count = int(pairs[0, 1].sum())
+    if count == 0:
         raise ValueError("the mask selects no voxel: no displacement to average")
-    x = (idx - (np.array(m.shape) - 1) / 2.0) * np.asarray(spacing, dtype=float)
-    h = np.hstack([x, np.ones((len(x), 1))])
-    return h.T @ h / len(h)
+    u = [np.arange(1 - n, n, 2, dtype=np.int64) for n in m.shape]   # 2k − (n − 1)
+    sums = np.empty((d + 1, d + 1))
+    for (i, j), counts in pairs.items():
+        sums[i, j] = sums[j, i] = u[i] @ counts @ u[j]
+    for i in range(d):
+        # counts per k_i, from axis i's pair with axis 0 (axis 0's with axis 1)
+        line = pairs[0, 1].sum(axis=1) if i == 0 else pairs[0, i].sum(axis=0)
+        sums[i, i] = (u[i] * u[i]) @ line
+        sums[i, d] = sums[d, i] = u[i] @ line
+    sums[d, d] = count
+    half = np.append(0.5 * np.asarray(spacing, dtype=float), 1.0)   # doubled index → mm
+    return sums * np.outer(half, half) / count
 
 
 def rms_displacement(a: ArrayLike, b: ArrayLike, moment: ArrayLike) -> NDArray[np.float64]:
