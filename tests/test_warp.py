@@ -10,7 +10,7 @@ from liegeo.groups.rigid import SE2, SE3
 from liegeo.groups.special_linear import SL2
 from liegeo.image import Image
 from liegeo.mutual_information import mutual_information
-from liegeo.warp import to_matrix, warp
+from liegeo.warp import spline_coefficients, to_matrix, warp
 
 
 def translation(*t):
@@ -288,3 +288,20 @@ def test_precomputed_coefficients_give_the_same_warp(order):
     np.testing.assert_array_equal(inside2, inside)
     with pytest.raises(ValueError, match="coefficients have shape"):
         warp(moving, matrix, order=order, reference=fixed, coefficients=expected[1:])
+
+
+@pytest.mark.parametrize("threads", ["1", "2", "3"])
+@pytest.mark.parametrize("shape", [(7, 9), (40, 2), (13, 6, 10), (3, 17, 5), (2, 2, 9)])
+def test_cubic_coefficients_are_scipys_spline_filter_to_the_bit(shape, threads, monkeypatch):
+    """The prefilter's lines shared out over threads are filtered exactly as scipy filters
+    them in one call: equal to the bit (a line cut in two, or a pass along a wrong axis or
+    out of order, changes every voxel of it), whatever the number of threads."""
+    from scipy.ndimage import spline_filter
+
+    monkeypatch.setenv("LIEGEO_THREADS", threads)
+    a = np.random.default_rng(len(shape)).normal(100.0, 30.0, shape)
+    expected = spline_filter(a.astype(np.float32), 3, mode="mirror", output=np.float32)
+    for array in (a, np.asfortranarray(a), a.astype(np.float32)):   # as a NIfTI file loads
+        got = spline_coefficients(array, 3)
+        assert got.dtype == np.float32 and got.flags.c_contiguous
+        np.testing.assert_array_equal(got, expected)
