@@ -30,16 +30,17 @@ class Image:
     ----------
     array : array_like, shape ``(n0, n1)`` or ``(n0, n1, n2)``
         Intensities (Hounsfield units for CT, arbitrary units for MRI). Stored
-        as float32. NaN or inf voxels are replaced by the smallest finite
-        intensity, left out of :attr:`valid`, and reported with a
-        :class:`NonFiniteVoxelsWarning`.
+        as float32 in C order (a NIfTI file's Fortran-ordered array is reordered once,
+        here, not strided through by every pass over it). NaN or inf voxels are
+        replaced by the smallest finite intensity, left out of :attr:`valid`, and
+        reported with a :class:`NonFiniteVoxelsWarning`.
     spacing : float or sequence of float, default 1.0
         Voxel size in mm along each array axis (a scalar applies to every
         axis). Must be positive and finite.
     name : str, default ""
         Shown in plots, tables and error messages.
     valid : array_like of bool, optional
-        ``False`` at voxels to leave out of every histogram.
+        ``False`` at voxels to leave out of every histogram (stored in C order too).
     direction : array_like, shape ``(d, d)``, optional
         World direction of each array axis, as columns (unit vectors; the
         voxel size is ``spacing``). Default the identity: array axis k along
@@ -74,7 +75,7 @@ class Image:
 
     def __post_init__(self) -> None:
         try:
-            a = np.array(self.array, dtype=np.float32)
+            a = np.array(self.array, dtype=np.float32, order="C")
         except (TypeError, ValueError) as err:
             raise TypeError(f"image {self.name!r}: intensities are not numeric ({err})") from err
         if a.ndim not in (2, 3):
@@ -87,7 +88,7 @@ class Image:
         finite = np.isfinite(a)
         valid = self.valid
         if valid is not None:
-            valid = np.asarray(valid, dtype=bool)
+            valid = np.ascontiguousarray(valid, dtype=bool)
             if valid.shape != a.shape:
                 raise ValueError(f"image {self.name!r}: valid mask has shape {valid.shape}, "
                                  f"image has shape {a.shape}")

@@ -31,6 +31,16 @@ def test_image_stores_float32_spacing_and_name():
     assert not img.array.flags.writeable
 
 
+def test_image_stores_a_fortran_ordered_array_and_mask_in_c_order():
+    # a NIfTI file loads Fortran-ordered: the image holds the same voxels in C order
+    a = np.asfortranarray(np.random.default_rng(0).random((4, 5, 6)))
+    valid = np.asfortranarray(a > 0.1)
+    img = Image(a, valid=valid)
+    assert img.array.flags.c_contiguous and img.valid.flags.c_contiguous
+    np.testing.assert_array_equal(img.array, a.astype(np.float32))
+    np.testing.assert_array_equal(img.valid, valid)
+
+
 @pytest.mark.parametrize("spacing", [0.0, -1.0, (1.0, 0.0), (1.0, np.inf), (1.0, np.nan),
                                      (1.0, 2.0, 3.0)])
 def test_zero_negative_or_non_finite_spacing_is_refused(spacing):
@@ -109,6 +119,7 @@ def test_load_nifti_with_spacing_and_scaling(tmp_path):
     assert img.shape == (4, 5, 6)
     assert img.spacing == (2.0, 3.0, 4.0)
     np.testing.assert_allclose(img.array, data * 0.5 + 10.0)
+    assert img.array.flags.c_contiguous          # nibabel's array is Fortran-ordered
 
 
 @pytest.mark.parametrize("suffix", [".png", ".tif"])
