@@ -372,6 +372,57 @@ def test_mass_threshold_and_foreground_by_hand():
         foreground(Image(np.full((4, 4), 2.0), name="flat"))
 
 
+def _brute_moments(image, k):
+    """Centre and covariance (mm, mm²) by image_moments' definition, voxel by voxel: weights
+    ``I − b`` at the valid voxels above ``t`` whose every index is a multiple of ``k``."""
+    lo, t = mass_threshold(image)
+    d = image.ndim
+    idx = np.indices(image.shape).reshape(d, -1)
+    valid = np.ones(image.array.size, bool) if image.valid is None else image.valid.ravel()
+    a = image.array.ravel().astype(np.float64)
+    read = np.all(idx % k == 0, axis=0) & valid & (a > t)
+    w = np.where(read, a - lo, 0.0)
+    x = (idx - (np.array(image.shape)[:, None] - 1) / 2) * np.array(image.spacing)[:, None]
+    c = x @ w / w.sum()
+    return c, ((x - c[:, None]) * w) @ (x - c[:, None]).T / w.sum()
+
+
+@pytest.mark.parametrize("shape, spacing", [((17, 23), (0.7, 1.3)), ((23, 9), (1.0, 2.5)),
+                                            ((13, 6, 10), (0.9, 1.7, 1.2)),
+                                            ((7, 15, 11), (2.0, 1.0, 1.0))])
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_image_moments_are_the_voxel_by_voxel_weighted_moments(shape, spacing, k, monkeypatch):
+    # a lopsided object (its axes not the grid's, its mass off-centre), dim voxels below
+    # the threshold, invalid ones; MOMENT_VOXELS small enough to read every k-th voxel
+    import liegeo.registration.start as start
+
+    rng = np.random.default_rng(len(shape) + k)
+    a = rng.random(shape) * 3.0
+    a[tuple(slice(1, n // 2 + 1) for n in shape)] += 50.0 + 40.0 * rng.random()
+    a[(slice(0, 3),) * len(shape)] += 120.0
+    valid = rng.random(shape) > 0.1
+    monkeypatch.setattr(start, "MOMENT_VOXELS", int(np.prod([-(-n // k) for n in shape])))
+    for image in (Image(a, spacing), Image(a, spacing, valid=valid)):
+        assert start._every_kth(image)[2] == k
+        centre, cov = image_moments(image)
+        ref_c, ref_cov = _brute_moments(image, k)
+        # sums of ≤ 2000 float64 products in two orders: ~1e-13 of their size apart
+        np.testing.assert_allclose(centre, ref_c, rtol=0, atol=1e-12 * np.abs(ref_c).max())
+        np.testing.assert_allclose(cov, ref_cov, rtol=0, atol=1e-12 * np.abs(ref_cov).max())
+
+
+def test_image_moments_refuses_an_image_whose_mass_it_does_not_read():
+    # the only bright voxel has an odd index: reading every 2nd voxel finds no mass
+    a = np.zeros((40, 40))
+    a[5, 7] = 10.0
+    import liegeo.registration.start as start
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(start, "MOMENT_VOXELS", 500)
+        with pytest.raises(ValueError, match="no mass above its background"):
+            image_moments(Image(a, name="dot"))
+
+
 # --------------------------------------------------------------- turned crops
 def _turned_crop(a, s, start, size, deg):
     """Fixed: the slice less a 20-voxel border; moving: the crop ``start``/``size``,

@@ -58,6 +58,7 @@ from numpy.typing import NDArray
 from liegeo.image import Image, as_image
 from liegeo.mutual_information import MutualInformation, entropies_from_joint
 from liegeo.registration.pyramid import downsample, rms_radius
+from liegeo.registration.stopping import axis_sums
 from liegeo.world import scanner_start
 
 #: Background level of :func:`image_moments`: this percentile of the valid
@@ -291,21 +292,32 @@ def image_moments(image: Image) -> tuple[NDArray[np.float64], NDArray[np.float64
     ------
     ValueError
         The image is constant on its valid voxels (no mass).
+
+    Notes
+    -----
+    The sums are separable on the grid (:func:`~liegeo.registration.stopping.axis_sums`):
+    the weights summed over the other axis per pair of axes, then the centred
+    coordinates of each axis applied to those, with no coordinate array per voxel.
     """
     lo, t = mass_threshold(image)
     a, valid, k = _every_kth(image)
-    # only the voxels that weigh: their indices, then centred mm coordinates (d, n)
-    idx = np.nonzero(valid & (a > t))
-    if not idx[0].size:
+    with np.errstate(invalid="ignore"):
+        w = np.where(valid & (a > t), a.astype(np.float64) - lo, 0.0)    # NaN: weight 0
+    pairs, lines = axis_sums(w, np.float64)
+    total = lines[0].sum()
+    if not total > 0:
         raise ValueError(f"image {image.name!r} has no mass above its background "
                          f"({BACKGROUND_PERCENTILE:g}th percentile {lo:g})")
-    w = a[idx].astype(np.float64) - lo
-    x = np.stack([(k * i - (n - 1) / 2) * s for i, n, s in zip(idx, image.shape, image.spacing,
-                                                                strict=True)])
-    total = w.sum()
-    centre = x @ w / total
-    x -= centre[:, None]
-    covariance = (x * w) @ x.T / total
+    # mm coordinates of the voxels read along each axis, centred on the centre of mass
+    x = [(k * np.arange(m) - (n - 1) / 2) * s
+         for m, n, s in zip(a.shape, image.shape, image.spacing, strict=True)]
+    centre = np.array([xi @ line for xi, line in zip(x, lines, strict=True)]) / total
+    u = [xi - c for xi, c in zip(x, centre, strict=True)]
+    covariance = np.empty((image.ndim, image.ndim))
+    for (i, j), p in pairs.items():
+        covariance[i, j] = covariance[j, i] = u[i] @ p @ u[j] / total
+    for i, line in enumerate(lines):
+        covariance[i, i] = (u[i] * u[i]) @ line / total
     return centre, covariance
 
 

@@ -58,35 +58,60 @@ def foreground_moment(mask: ArrayLike, spacing: Sequence[float]) -> NDArray[np.f
 
     Notes
     -----
-    The moments of a grid are separable: ``Σ_x x_i x_j`` needs only the counts of the
-    mask's voxels per pair of indices ``(k_i, k_j)`` (its sum over the other axes), and
-    ``Σ_x x_i``, ``Σ_x x_i²`` only its counts per ``k_i``. So the mask is summed once per
-    pair of axes, with no coordinate array of its voxels. In doubled centred indices
-    ``2k − (n − 1)`` every sum is an exact integer; the result is rounded once.
+    The moments of a grid are separable (:func:`axis_sums`): ``Σ_x x_i x_j`` needs only
+    the mask's counts per pair of indices ``(k_i, k_j)``, and ``Σ_x x_i``, ``Σ_x x_i²``
+    only its counts per ``k_i``: no coordinate array of its voxels. In doubled centred
+    indices ``2k − (n − 1)`` every sum is an exact integer; the result is rounded once.
     """
     m = np.asarray(mask, dtype=bool)
     d = m.ndim
     if d not in (2, 3) or len(spacing) != d:
         raise ValueError(f"spacing has {len(spacing)} entries for a {d}-D mask "
                          "(a 2-D or 3-D mask, one spacing per axis)")
-    # counts per pair of indices (k_i, k_j), i < j: the mask summed over the other axis
-    pairs = {(i, j): m.sum(axis=tuple(k for k in range(d) if k not in (i, j)), dtype=np.int64)
-             for i, j in itertools.combinations(range(d), 2)}
-    count = int(pairs[0, 1].sum())
+    pairs, lines = axis_sums(m, np.int64)
+    count = int(lines[0].sum())
     if count == 0:
         raise ValueError("the mask selects no voxel: no displacement to average")
     u = [np.arange(1 - n, n, 2, dtype=np.int64) for n in m.shape]   # 2k − (n − 1)
     sums = np.empty((d + 1, d + 1))
     for (i, j), counts in pairs.items():
         sums[i, j] = sums[j, i] = u[i] @ counts @ u[j]
-    for i in range(d):
-        # counts per k_i, from axis i's pair with axis 0 (axis 0's with axis 1)
-        line = pairs[0, 1].sum(axis=1) if i == 0 else pairs[0, i].sum(axis=0)
+    for i, line in enumerate(lines):
         sums[i, i] = (u[i] * u[i]) @ line
         sums[i, d] = sums[d, i] = u[i] @ line
     sums[d, d] = count
     half = np.append(0.5 * np.asarray(spacing, dtype=float), 1.0)   # doubled index → mm
     return sums * np.outer(half, half) / count
+
+
+def axis_sums(weights: NDArray, dtype: type) -> tuple[dict[tuple[int, int], NDArray], list[NDArray]]:
+    """The sums of a 2-D or 3-D grid of weights over every axis but two, and but one.
+
+    What the moments of the grid need: ``Σ_x w x_i x_j = Σ_{k, l} x_i(k) x_j(l) P_ij[k, l]``
+    and ``Σ_x w x_i^p = Σ_k x_i(k)^p L_i[k]``. Each pair's sum is one pass over the
+    weights (none in 2-D); the lines come from the pairs.
+
+    Parameters
+    ----------
+    weights : ndarray, shape ``(n0, n1[, n2])``
+        Per voxel (a boolean mask counts its voxels).
+    dtype : numpy dtype
+        Of the sums (``np.int64``: exact counts of a mask).
+
+    Returns
+    -------
+    pairs : dict of (int, int) to ndarray
+        ``(i, j) → P_ij``, shape ``(n_i, n_j)``, for each ``i < j``.
+    lines : list of ndarray
+        ``L_i``, shape ``(n_i,)``, for each axis ``i``.
+    """
+    d = weights.ndim
+    pairs = {(i, j): weights.sum(axis=tuple(k for k in range(d) if k not in (i, j)),
+                                 dtype=dtype)
+             for i, j in itertools.combinations(range(d), 2)}
+    # axis i's line from its pair with axis 0 (axis 0's from its pair with axis 1)
+    lines = [pairs[0, 1].sum(axis=1) if i == 0 else pairs[0, i].sum(axis=0) for i in range(d)]
+    return pairs, lines
 
 
 def rms_displacement(a: ArrayLike, b: ArrayLike, moment: ArrayLike) -> NDArray[np.float64]:
