@@ -33,7 +33,6 @@ derivatives); B-spline coefficients are computed once per image by
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -41,7 +40,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from liegeo.groups.base import LieGroup
 from liegeo.image import Image, as_image
-from liegeo.parallel import in_parallel, threads
 from liegeo.validation import check_matrix, check_order
 
 #: Tolerance (voxels) of the inside test ``0 ≤ j ≤ shape − 1``. ``(i − c)·s·(1/s) + c``
@@ -136,34 +134,19 @@ def spline_coefficients(array: NDArray, order: int) -> NDArray[np.float32]:
     ``order=1``: the array itself (float32). ``order=3``: cubic B-spline
     coefficients with mirror boundaries, to be used with ``prefilter=False``
     and ``mode="mirror"`` — computed once per image instead of once per call
-    (which would double the cost of every evaluation).
-
-    The cubic coefficients are :func:`scipy.ndimage.spline_filter`'s (float32 output)
-    to the bit: its 1-D passes along axis 0, 1, … in turn, each filtering its lines in
-    place in blocks on :func:`liegeo.parallel.in_parallel`'s threads. A line is filtered
-    alone and scipy releases the GIL while it filters, so the blocks run at once
-    (the 128×128×70 MNI crop: 24 ms, 12 ms on two cores).
+    (which would double the cost of every evaluation). They are
+    :func:`scipy.ndimage.spline_filter`'s (float32 output) to the bit, from a compiled
+    prefilter that runs many lines at once, on two threads
+    (:mod:`liegeo._spline_prefilter`: the 128×128×70 MNI crop 27 → 3.3 ms), C-ordered
+    (the compiled kernels' layout).
     """
-    from scipy.ndimage import spline_filter1d
+    from liegeo._spline_prefilter import prefilter  # compiled: loaded on first use
 
     if check_order(order) == 1:
         return np.ascontiguousarray(array, dtype=np.float32)
-    out = np.array(array, dtype=np.float32, order="C")     # the compiled kernels' layout
-    for axis in range(out.ndim):
-        in_parallel([functools.partial(spline_filter1d, block, 3, axis, block, "mirror")
-                     for block in _line_blocks(out, axis)])
+    out = np.array(array, dtype=np.float32, order="C")
+    prefilter(out)
     return out
-
-
-def _line_blocks(a: NDArray, axis: int) -> list[NDArray]:
-    """Views of ``a`` that share out its lines along ``axis`` whole: :func:`threads`
-    contiguous blocks across the longest other axis."""
-    across = max((k for k in range(a.ndim) if k != axis), key=lambda k: a.shape[k])
-    n = a.shape[across]
-    parts = min(threads(), n)
-    edges = [n * p // parts for p in range(parts + 1)]
-    return [a[(slice(None),) * across + (slice(lo, hi),)]
-            for lo, hi in zip(edges[:-1], edges[1:], strict=True)]
 
 
 def voxel_points(shape: Sequence[int], spacing: Sequence[float]) -> NDArray[np.float64]:

@@ -291,11 +291,13 @@ def test_precomputed_coefficients_give_the_same_warp(order):
 
 
 @pytest.mark.parametrize("threads", ["1", "2", "3"])
-@pytest.mark.parametrize("shape", [(7, 9), (40, 2), (13, 6, 10), (3, 17, 5), (2, 2, 9)])
+@pytest.mark.parametrize("shape", [(7, 9), (40, 2), (300, 5), (1, 9), (13, 6, 10), (3, 17, 5),
+                                   (2, 2, 9), (20, 30, 9), (5, 1, 7)])
 def test_cubic_coefficients_are_scipys_spline_filter_to_the_bit(shape, threads, monkeypatch):
-    """The prefilter's lines shared out over threads are filtered exactly as scipy filters
-    them in one call: equal to the bit (a line cut in two, or a pass along a wrong axis or
-    out of order, changes every voxel of it), whatever the number of threads."""
+    """The compiled prefilter computes scipy's numbers, in scipy's order, many lines at a
+    time: equal to the bit (a pass out of order, along a wrong axis, a mirror start or a
+    block of lines cut wrong changes its voxels), for blocks of lines shorter and longer
+    than one block, axes of one voxel (left as they are), any number of threads."""
     from scipy.ndimage import spline_filter
 
     monkeypatch.setenv("LIEGEO_THREADS", threads)
