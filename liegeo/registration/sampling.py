@@ -97,8 +97,7 @@ def steeper_part(image: Image, within: NDArray[np.bool_], keep: int) -> NDArray[
     """The ``keep`` voxels of ``within`` of the highest :func:`squared_gradient` (ties at the
     threshold all kept; a NaN gradient counts as the lowest); ``within`` itself when it
     has no more than ``keep``."""
-    total = int(within.sum())
-    if keep >= total:
+    if keep >= np.count_nonzero(within):
         return within
     g = squared_gradient(image)
     # the keep-th highest of within's gradients (NaN the lowest), partitioned in place in
@@ -141,7 +140,7 @@ def finest_mask(mask: NDArray[np.bool_] | None, fixed: Image, how: str,
         return mask
     if how == "foreground":
         return narrowed
-    total = int(narrowed.sum())
+    total = int(np.count_nonzero(narrowed))
     keep = max(int(np.ceil(EDGE_FRACTION * total)), EDGE_FLOOR * sample_count(sampling, total))
     return steeper_part(fixed, narrowed, keep)
 
