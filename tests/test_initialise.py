@@ -423,6 +423,33 @@ def test_image_moments_refuses_an_image_whose_mass_it_does_not_read():
             image_moments(Image(a, name="dot"))
 
 
+@pytest.mark.parametrize("fast", [True, False])
+def test_scores_are_each_candidate_s_normalised_mi_and_refuse_small_overlaps(fast):
+    # the grid of a "shift" start, ranked in one batch of joint histograms: each score is
+    # (H(F) + H(M)) / H(F, M) of that candidate's own joint histogram (entropies from
+    # scipy), -inf where it overlaps the moving image less than half the most any does
+    from scipy.stats import entropy
+
+    from liegeo.registration.start import _scores, coarse_mi
+
+    rng = np.random.default_rng(11)
+    a = ndimage.gaussian_filter(rng.random((48, 40, 36)), 2.0)
+    F, M = Image(a, (1.0, 1.2, 1.5)), Image(np.roll(a, 3, axis=0), (1.0, 1.2, 1.5))
+    mi = coarse_mi(F, M, 1024, fast=fast)
+    candidates = []
+    for t in (-50.0, -30.0, -8.0, 0.0, 4.0, 20.0, 45.0):
+        T = np.eye(4)
+        T[:3, 3] = (t, 0.3 * t, -0.2 * t)
+        candidates.append(T)
+    joints = [mi.joint(T) for T in candidates]
+    overlap = np.array([j.sum() for j in joints])
+    expected = [(entropy(j.sum(axis=1)) + entropy(j.sum(axis=0))) / entropy(j.ravel())
+                if n >= 0.5 * overlap.max() else -np.inf for j, n in zip(joints, overlap)]
+    assert np.isinf(expected).any() and np.isfinite(expected).sum() >= 3
+    # entropies of ≤ 16² bins summed in two orders: 1e-12 relative
+    np.testing.assert_allclose(_scores(mi, candidates), expected, rtol=1e-12)
+
+
 # --------------------------------------------------------------- turned crops
 def _turned_crop(a, s, start, size, deg):
     """Fixed: the slice less a 20-voxel border; moving: the crop ``start``/``size``,

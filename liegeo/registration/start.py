@@ -385,7 +385,7 @@ def _scores(mi: MutualInformation, candidates: list[NDArray],
     Candidates overlapping less than ``min_overlap`` of the largest overlap
     among them score ``−inf``.
     """
-    joints = [mi.joint(T) for T in candidates]
+    joints = mi.joints(np.stack(candidates))
     # a joint histogram's total is the number of samples inside (each adds 1): the
     # overlap, without a second pass over the samples
     overlap = np.array([j.sum() for j in joints])
