@@ -133,6 +133,8 @@ def test_moments_start_recovers_large_rotations_in_2d(deg):
     M = Image(warp(F, np.linalg.inv(truth), fill=0.0)[0].array, F.spacing, "moving")
     T0 = initial_transform(F, M, "moments")
     assert _errors(T0, truth)[0] < 10.0                       # the moments alone: close
+    # ranked with the compiled kernel (register's choice): the same candidate, to the bit
+    np.testing.assert_array_equal(initial_transform(F, M, "moments", fast=True), T0)
     res = register(F, M, "SE2", init=T0, progress=False)
     angle, shift = _errors(res.matrix, truth)
     assert angle < ANGLE_TOL_DEG and shift < TRANSLATION_TOL_MM

@@ -126,3 +126,28 @@ def test_moments_ignore_a_background_that_rings_below_zero():
     naive = (np.array(ndimage.center_of_mass(ringing - ringing.min()))
              - (np.array(a.shape) - 1) / 2) * spacing
     assert np.abs(naive - ref).max() > 2.0           # what the minimum as background gives
+
+
+def test_the_default_start_ranks_its_candidates_with_the_finest_level_s_kernel(monkeypatch):
+    # the shift and moments starts rank their candidates with the compiled MI kernel when
+    # the finest level uses it (loaded anyway), and numpy when called alone
+    import liegeo.registration.start as start
+
+    seen = {}
+    coarse_mi, candidate_mi = start.coarse_mi, start._candidate_mi
+
+    def spy_coarse(*args, fast=False, **kw):
+        seen["shift"] = fast
+        return coarse_mi(*args, fast=fast, **kw)
+
+    def spy_candidate(fixed, moving, fast):
+        seen["moments"] = fast
+        return candidate_mi(fixed, moving, fast)
+
+    monkeypatch.setattr(start, "coarse_mi", spy_coarse)
+    monkeypatch.setattr(start, "_candidate_mi", spy_candidate)
+    F, M, _ = _case(20, (4.0, -3.0))
+    register(F, M, "SE2", progress=False, check_optimum=False)
+    assert seen == {"shift": True, "moments": True}
+    initial_transform(F, M, "moments")
+    assert seen["moments"] is False

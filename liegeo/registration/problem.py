@@ -191,18 +191,23 @@ def _prepare(fixed, moving, group, method, spacing, bins, order, levels, samplin
 
 def _initial_matrix(how: str, problem: _Problem) -> NDArray:
     """The start matrix (mm) :func:`~liegeo.registration.start.initial_transform` computes
-    for ``how`` (``"shift"`` on the problem's shared coarse images)."""
+    for ``how`` (``"shift"`` on the problem's shared coarse images), its candidates ranked
+    with the compiled kernel when the finest level will load it anyway (3× faster here)."""
     fixed, moving = problem.fixed, problem.moving
     if how not in HOW:
         raise ValueError(f"init must be a ({fixed.ndim + 1}, {fixed.ndim + 1}) matrix or one "
                          f"of {', '.join(repr(h) for h in HOW)}, got {how!r}")
+    fast = how in RANKED and problem.evaluator(problem.finest_factor, True).uses_fused
     if how == "shift":
         f = coarse_factor(fixed, moving, SHIFT_FACTOR)
-        # the compiled kernel when the finest level will load it anyway (3× faster here)
-        finest = problem.evaluator(problem.finest_factor, True)
-        return shift_search(fixed, moving, problem.coarse_images(f), fast=finest.uses_fused,
+        return shift_search(fixed, moving, problem.coarse_images(f), fast=fast,
                             centre=initial_transform(fixed, moving, "centre"))
-    return initial_transform(fixed, moving, how)
+    return initial_transform(fixed, moving, how, fast=fast)
+
+
+#: The starts of :func:`~liegeo.registration.start.initial_transform` that rank candidates
+#: by MI: only these look up the finest level's backend (building that level first).
+RANKED = ("moments", "shift", "search")
 
 
 def _in_search_frame(init: object, reorder: NDArray) -> NDArray:

@@ -147,7 +147,8 @@ SEARCH_ANGLES_2D = 36
 SEARCH_ROTATIONS_3D = 1000
 
 
-def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDArray[np.float64]:
+def initial_transform(fixed: Image, moving: Image, how: str = "moments", fast: bool = False
+                      ) -> NDArray[np.float64]:
     """A fixed→moving start transform for :func:`liegeo.register`, from the images alone.
 
     Parameters
@@ -158,13 +159,11 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
         the background should be the darkest tissue (air in CT, MRI).
     how : {"identity", "centre", "scanner", "centre-of-mass", "moments", "shift", "search"}
         * ``"identity"``: ``I`` (the array centres together, the array axes matched).
-        * ``"centre"``: the array centres together, the axes turned as the
-          files orient them: the rotation nearest ``direction_m⁻¹ direction_f``
-          (:func:`liegeo.world.scanner_start`). For two images whose axes lie
-          along the same world directions (plain arrays) this is the identity.
-        * ``"scanner"``: the files' placement trusted as it is: fixed and
-          moving world points coincide (rotation part made orthonormal) — the
-          images as a viewer overlays them.
+        * ``"centre"``: the array centres together, the axes turned as the files orient
+          them (:func:`liegeo.world.scanner_start`: the rotation nearest
+          ``direction_m⁻¹ direction_f``; the identity for axes along the same directions).
+        * ``"scanner"``: the files' placement trusted as it is: fixed and moving world
+          points coincide (rotation part made orthonormal) — as a viewer overlays them.
         * ``"centre-of-mass"``: the translation taking the fixed image's
           centre of mass to the moving image's, axes as ``"centre"`` turns them.
         * ``"moments"``: centre of mass plus the rotation taking the fixed
@@ -179,6 +178,9 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
           :data:`SEARCH_ROTATIONS_3D` rotations in 3-D), the best MI kept —
           for images whose principal axes say nothing (round anatomy) or
           mislead (other fields of view).
+    fast : bool
+        Rank the candidates by the compiled MI kernel (``MutualInformation(fast=True)``,
+        3× faster): worth it once loaded (:func:`liegeo.register` passes it then).
 
     Returns
     -------
@@ -190,8 +192,8 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
     Raises
     ------
     ValueError
-        Unknown ``how``, images of different dimension, or an image with no
-        mass (constant on its valid voxels).
+        Unknown ``how``, images of different dimension, or an image with no mass
+        (constant on its valid voxels).
 
     Examples
     --------
@@ -216,15 +218,15 @@ def initial_transform(fixed: Image, moving: Image, how: str = "moments") -> NDAr
     if how == "centre":
         return centre
     if how == "shift":
-        return shift_search(fixed, moving, centre=centre)
+        return shift_search(fixed, moving, fast=fast, centre=centre)
     c_f, cov_f = image_moments(fixed)
     c_m, cov_m = image_moments(moving)
     if how == "centre-of-mass":
         return _rigid(centre[:d, :d], c_f, c_m)
     rotations = [centre[:d, :d], *principal_axis_rotations(cov_f, cov_m)]
     if how == "moments":
-        return _best_by_mi(fixed, moving, [_rigid(R, c_f, c_m) for R in rotations])
-    return coarse_search(fixed, moving, rotations, _rotation_grid(d), c_f, c_m)
+        return _best_by_mi(fixed, moving, [_rigid(R, c_f, c_m) for R in rotations], fast)
+    return coarse_search(fixed, moving, rotations, _rotation_grid(d), c_f, c_m, fast)
 
 
 def _every_kth(image: Image) -> tuple[NDArray, NDArray[np.bool_], int]:
@@ -369,10 +371,11 @@ def _rotation_grid(d: int) -> list[NDArray]:
     return list(cube) + list(rest)
 
 
-def _candidate_mi(fixed: Image, moving: Image) -> MutualInformation:
-    """The cheap MI used to rank candidate starts (see :data:`CANDIDATE_SAMPLES`)."""
+def _candidate_mi(fixed: Image, moving: Image, fast: bool) -> MutualInformation:
+    """The cheap MI used to rank candidate starts (see :data:`CANDIDATE_SAMPLES`), with the
+    compiled kernel or numpy."""
     return MutualInformation(fixed, moving, bins=CANDIDATE_BINS, order=1,
-                             sampling=CANDIDATE_SAMPLES, seed=0, fast=False)
+                             sampling=CANDIDATE_SAMPLES, seed=0, fast=fast)
 
 
 def _scores(mi: MutualInformation, candidates: list[NDArray],
@@ -397,9 +400,10 @@ def _scores(mi: MutualInformation, candidates: list[NDArray],
     return out
 
 
-def _best_by_mi(fixed: Image, moving: Image, candidates: list[NDArray]) -> NDArray[np.float64]:
-    """The candidate fixed→moving matrix of highest MI."""
-    scores = _scores(_candidate_mi(fixed, moving), candidates)
+def _best_by_mi(fixed: Image, moving: Image, candidates: list[NDArray], fast: bool
+                ) -> NDArray[np.float64]:
+    """The candidate fixed→moving matrix of highest MI (``fast``: the compiled kernel)."""
+    scores = _scores(_candidate_mi(fixed, moving, fast), candidates)
     return np.array(candidates[int(np.argmax(scores))])
 
 
@@ -548,7 +552,8 @@ def shift_search(fixed: Image, moving: Image, coarse: tuple[Image, Image] | None
 
 
 def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: list[NDArray],
-                  c_fixed: NDArray, c_moving: NDArray) -> NDArray[np.float64]:
+                  c_fixed: NDArray, c_moving: NDArray, fast: bool = False
+                  ) -> NDArray[np.float64]:
     """Best-MI rigid motion over rotations about the centres of mass and a translation grid.
 
     1. Every rotation ``R`` of ``grid`` as ``x ↦ R (x − c_fixed) + c_moving``;
@@ -572,6 +577,8 @@ def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: l
         Rotations ranked first, the best :data:`SEARCH_KEEP` getting the grid.
     c_fixed, c_moving : ndarray, shape ``(d,)``
         The centres of mass (mm), as :func:`image_moments` gives them.
+    fast : bool
+        Rank with the compiled MI kernel.
 
     Returns
     -------
@@ -579,7 +586,8 @@ def coarse_search(fixed: Image, moving: Image, rotations: list[NDArray], grid: l
         Fixed→moving rigid motion (mm).
     """
     d = fixed.ndim
-    mi = _candidate_mi(downsample(fixed, SEARCH_FACTOR), downsample(moving, SEARCH_FACTOR))
+    mi = _candidate_mi(downsample(fixed, SEARCH_FACTOR), downsample(moving, SEARCH_FACTOR),
+                       fast)
     first = [_rigid(R, c_fixed, c_moving) for R in grid]
     kept = [_rigid(R, c_fixed, c_moving) for R in rotations]
     kept += [first[i] for i in np.argsort(_scores(mi, first))[::-1][:SEARCH_KEEP]]
