@@ -28,8 +28,8 @@ from numpy.typing import ArrayLike, NDArray
 from PIL import Image as PILImage
 from PIL import ImageDraw, ImageFont
 
+from liegeo.fused_mi import resample
 from liegeo.image import Image
-from liegeo.warp import warp
 
 #: Percentiles mapped to black and white: robust to a few hot voxels (as the notebooks'
 #: :data:`liegeo.viz.registration_plots.DISPLAY_PERCENTILES`).
@@ -147,12 +147,15 @@ def plane_slices(fixed: Image, moving: Image, matrix: ArrayLike
         two voxels per axis), as its own image centred elsewhere: its centred coordinates
         are the full image's minus ``shift`` (mm, axis ``k``), so it is warped by
         ``matrix · translation(shift)``. Slices have shape ``(n_i, n_j)``,
-        ``i < j`` the other two axes; ``inside`` marks the moving samples inside it.
+        ``i < j`` the other two axes; ``inside`` marks the samples that map inside the
+        moving grid. Resampled with the compiled kernel
+        (:func:`liegeo.fused_mi.resample`): ``warp``'s scipy would add 0.35 s of imports
+        (scipy.ndimage and scipy.linalg) to the command line.
     """
     matrix = np.asarray(matrix, dtype=float)
     if fixed.ndim == 2:
-        warped, inside = warp(moving, matrix, order=1, reference=fixed)
-        return [("", -1, np.asarray(fixed.array, float), warped.array, inside)]
+        values, inside = resample(moving, matrix, fixed, order=1)
+        return [("", -1, np.asarray(fixed.array, float), values, inside)]
     out = []
     for k in range(3):
         n, mid = fixed.shape[k], fixed.shape[k] // 2
@@ -163,14 +166,14 @@ def plane_slices(fixed: Image, moving: Image, matrix: ArrayLike
         slab_shape = list(fixed.shape)
         slab_shape[k] = width
         slab = Image(np.zeros(slab_shape, np.float32), fixed.spacing)
-        warped, inside = warp(moving, matrix @ shift, order=1, reference=slab)
+        values, inside = resample(moving, matrix @ shift, slab, order=1)
         at = [slice(None)] * 3
         at[k] = mid - lo
         full = [slice(None)] * 3
         full[k] = mid
         name = _PLANES[int(np.argmax(np.abs(fixed.direction[:, k])))]
         out.append((name, k, np.asarray(fixed.array[tuple(full)], float),
-                    warped.array[tuple(at)], inside[tuple(at)]))
+                    values[tuple(at)], inside[tuple(at)]))
     return out
 
 
