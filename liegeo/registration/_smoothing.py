@@ -8,7 +8,8 @@ Gaussian's weights (their two shifted copies averaged), indices clamped into the
 ``mode="nearest"`` pads. Summed in float64 as scipy's ``correlate1d`` does, rounded once
 to the output's dtype. Computing only the kept positions does 1/factor of scipy's work
 along the axis, and the kernel releases the GIL, so the two images of a pyramid level
-really are smoothed on two cores (scipy.ndimage holds the GIL).
+really are smoothed on two cores (scipy's ``gaussian_filter1d`` gained nothing from a
+second thread: two calls at once on the MNI crop took 20.5 ms, one after the other 17.5 ms).
 """
 
 from __future__ import annotations
