@@ -71,8 +71,12 @@ def record_finest(case: br.Case) -> tuple:
         if rec.operation == "shrink":
             continue
         points = {tr.name: tr.point for tr in rec.trials}
-        points.setdefault("contract_inside",
-                          g.geodesic(rec.centroid, rec.simplex_before[-1], t)[3])
+        inside = g.geodesic(rec.centroid, rec.simplex_before[-1], t)[3]
+        # the replay's point is the engine's wherever the engine tried it
+        if "contract_inside" in points and not np.allclose(points["contract_inside"], inside,
+                                                           rtol=0, atol=1e-12):
+            raise AssertionError("the replayed inside contraction is not the engine's")
+        points.setdefault("contract_inside", inside)
         iterations.append(([tr.name for tr in rec.trials], points))
     return cost, iterations
 

@@ -134,3 +134,31 @@ def test_the_liegeo_side_imports_no_peer():
     out = subprocess.run([sys.executable, "-c", code, "/dev/null"], capture_output=True,
                          text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_the_speculative_replay_evaluates_what_each_schedule_asks(bench, case):
+    # bench_speculative replays a registration's finest level: today's schedule must
+    # evaluate exactly the points the engine evaluated, in order; the speculative one the
+    # reflection and the inside contraction of every iteration, then the other points
+    spec = importlib.util.spec_from_file_location(
+        "bench_speculative", BENCH.with_name("bench_speculative.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    cost, iterations = module.record_finest(case)
+    assert cost is not None and len(iterations) > 5
+    for names, points in iterations:
+        assert names[0] == "reflect" and set(names) <= set(points)
+        assert "contract_inside" in points
+    calls = []
+    counting = lambda x: calls.append(np.asarray(x).copy()) or cost(x)  # noqa: E731
+    module.today(counting, iterations)
+    assert len(calls) == sum(len(names) for names, _ in iterations)
+    np.testing.assert_array_equal(calls[0], iterations[0][1]["reflect"])
+    calls.clear()
+    module.speculative(counting, iterations)
+    extra = sum(n not in ("reflect", "contract_inside") for names, _ in iterations
+                for n in names)
+    assert len(calls) == 2 * len(iterations) + extra
+    # record_finest checks its inside contraction against the engine's where it was tried:
+    # the check must have had something to compare
+    assert any("contract_inside" in names for names, _ in iterations)
