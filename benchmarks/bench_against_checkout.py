@@ -3,7 +3,7 @@
 Run from the repository root, with a checkout of other liegeo code (e.g. ``git worktree
 add ../base <commit>``)::
 
-    .venv/bin/python benchmarks/bench_against_checkout.py ../base [--cases crop,mni2mm] [--repeats 5]
+    .venv/bin/python benchmarks/bench_against_checkout.py ../base [--cases crop] [--repeats 5]
 
 Each repeat ``k`` runs, for every case (:func:`bench_registration.build_case`), one fresh
 subprocess of each checkout's ``bench_registration.py --worker`` (a warm-up registration,

@@ -96,8 +96,8 @@ def speculative(cost, iterations) -> float:
 
     t0 = time.perf_counter()
     for names, points in iterations:
-        in_parallel([lambda: cost(points["reflect"]),
-                     lambda: cost(points["contract_inside"])])
+        in_parallel([lambda p=points: cost(p["reflect"]),
+                     lambda p=points: cost(p["contract_inside"])])
         for name in names[1:]:
             if name != "contract_inside":
                 cost(points[name])

@@ -446,7 +446,8 @@ def test_scores_are_each_candidate_s_normalised_mi_and_refuse_small_overlaps(fas
     joints = [mi.joint(T) for T in candidates]
     overlap = np.array([j.sum() for j in joints])
     expected = [(entropy(j.sum(axis=1)) + entropy(j.sum(axis=0))) / entropy(j.ravel())
-                if n >= 0.5 * overlap.max() else -np.inf for j, n in zip(joints, overlap)]
+                if n >= 0.5 * overlap.max() else -np.inf
+                for j, n in zip(joints, overlap, strict=True)]
     assert np.isinf(expected).any() and np.isfinite(expected).sum() >= 3
     # entropies of ≤ 16² bins summed in two orders: 1e-12 relative
     np.testing.assert_allclose(_scores(mi, candidates), expected, rtol=1e-12)

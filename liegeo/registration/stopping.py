@@ -84,7 +84,8 @@ def foreground_moment(mask: ArrayLike, spacing: Sequence[float]) -> NDArray[np.f
     return sums * np.outer(half, half) / count
 
 
-def axis_sums(weights: NDArray, dtype: type) -> tuple[dict[tuple[int, int], NDArray], list[NDArray]]:
+def axis_sums(weights: NDArray, dtype: type
+              ) -> tuple[dict[tuple[int, int], NDArray], list[NDArray]]:
     """The sums of a 2-D or 3-D grid of weights over every axis but two, and but one.
 
     What the moments of the grid need: ``Σ_x w x_i x_j = Σ_{k, l} x_i(k) x_j(l) P_ij[k, l]``
