@@ -25,7 +25,9 @@ them only a float32 value and a flag per point are kept:
    computes — summed in float64 and rounded to float32 like
    ``map_coordinates``' float32 output. A sample whose taps all lie inside the
    grid (nearly all) takes a branch with no reflection and its weights in
-   registers (1.3× faster cubic, 1.6× linear in 3-D than the general one);
+   registers (1.3× faster cubic, 1.6× linear in 3-D than the general one),
+   the cubic one compiled apart with one accumulator per tap of the last axis
+   (:func:`_cubic_3d`, 1.5× faster again in 3-D, 1.1× in 2-D);
 4. bin in float32 arithmetic exactly as ``bin_index`` does on that float32
    array (``(v − lo) · scale``, truncated, clipped) and count.
 
@@ -105,6 +107,45 @@ def _inside(f, order, n):
     """Whether the taps around ``floor(j) = f`` all lie in ``0 … n − 1`` (no reflection)."""
     start = f if order == 1 else f - 1
     return start >= 0 and start + order < n
+
+
+@njit(inline="always", cache=True)
+def _cubic_2d(c, i, j, w0, w1):
+    """``Σ_a Σ_b w0[a] w1[b] c[i + a, j + b]`` over the 4 × 4 taps from ``(i, j)``, summed
+    as :func:`_cubic_3d` does: ``Σ_b w1[b] (Σ_a w0[a] c[i + a, j + b])``."""
+    r0 = r1 = r2 = r3 = 0.0
+    for a in range(4):
+        wa = w0[a]
+        row = c[i + a]
+        r0 += wa * row[j]
+        r1 += wa * row[j + 1]
+        r2 += wa * row[j + 2]
+        r3 += wa * row[j + 3]
+    return r0 * w1[0] + r1 * w1[1] + r2 * w1[2] + r3 * w1[3]
+
+
+@njit(inline="always", cache=True)
+def _cubic_3d(c, i, j, k, w0, w1, w2):
+    """``Σ w0[a] w1[b] w2[e] c[i + a, j + b, k + e]`` over the 4³ taps from ``(i, j, k)``.
+
+    Summed as ``Σ_e w2[e] (Σ_a Σ_b w0[a] w1[b] c[i + a, j + b, k + e])``: four
+    independent accumulators, one per tap of the last (contiguous) axis, so the 64
+    multiply-adds run as four chains instead of waiting on each row's and plane's sum
+    (scalar code still: numba leaves LLVM's SLP vectoriser off, and turned on it
+    changed values). MNI crop, 3·2¹³ samples, one thread: 0.94–0.98 ms → 0.88–0.89 ms
+    against summing each row first, 0.64–0.65 ms with :func:`_cubic_values_3d`'s
+    constant order; the same values to the bit on the MNI crop and a CT slice.
+    """
+    r0 = r1 = r2 = r3 = 0.0
+    for a in range(4):
+        for b in range(4):
+            wab = w0[a] * w1[b]
+            row = c[i + a, j + b]
+            r0 += wab * row[k]
+            r1 += wab * row[k + 1]
+            r2 += wab * row[k + 2]
+            r3 += wab * row[k + 3]
+    return r0 * w2[0] + r1 * w2[1] + r2 * w2[2] + r3 * w2[3]
 
 
 @njit(inline="always", cache=True)
@@ -227,9 +268,12 @@ def _count(hist, row, v, lo, scale, bins, parzen):
 FASTMATH = {"contract", "reassoc", "nsz", "arcp"}
 
 
-@njit(cache=True, nogil=True, fastmath=FASTMATH)
-def _values_2d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
-    """Interpolated moving values at ``A p + b`` into ``values``; ``inside[p]`` whether counted."""
+@njit(inline="always", cache=True)
+def _values_2d_loop(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
+    """Interpolated moving values at ``A p + b`` into ``values``; ``inside[p]`` whether counted.
+
+    Inlined into the compiled loops :func:`_values_2d` and :func:`_cubic_values_2d`.
+    """
     n0, n1 = coeffs.shape
     a00, a01, a10, a11, b0, b1 = A[0, 0], A[0, 1], A[1, 0], A[1, 1], b[0], b[1]
     w0, w1 = np.empty(4), np.empty(4)
@@ -250,15 +294,15 @@ def _values_2d(coeffs, valid, use_valid, points, A, b, order, tol, values, insid
             _support(j1, order, n1, w1, i1)
             values[p] = _sum_2d(coeffs, w0, w1, i0, i1, order + 1)
         elif order == 3:
-            values[p] = _interior_2d(coeffs, f0 - 1, f1 - 1, _cubic(j0 - f0), _cubic(j1 - f1))
+            values[p] = _cubic_2d(coeffs, f0 - 1, f1 - 1, _cubic(j0 - f0), _cubic(j1 - f1))
         else:
             values[p] = _interior_2d(coeffs, f0, f1, _linear(j0 - f0), _linear(j1 - f1))
         inside[p] = True
 
 
-@njit(cache=True, nogil=True, fastmath=FASTMATH)
-def _values_3d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
-    """:func:`_values_2d` in 3-D."""
+@njit(inline="always", cache=True)
+def _values_3d_loop(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
+    """:func:`_values_2d_loop` in 3-D."""
     n0, n1, n2 = coeffs.shape
     a00, a01, a02, a10, a11, a12 = A[0, 0], A[0, 1], A[0, 2], A[1, 0], A[1, 1], A[1, 2]
     a20, a21, a22, b0, b1, b2 = A[2, 0], A[2, 1], A[2, 2], b[0], b[1], b[2]
@@ -283,12 +327,48 @@ def _values_3d(coeffs, valid, use_valid, points, A, b, order, tol, values, insid
             _support(j2, order, n2, w2, i2)
             values[p] = _sum_3d(coeffs, w0, w1, w2, i0, i1, i2, order + 1)
         elif order == 3:
-            values[p] = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,
-                                     _cubic(j0 - f0), _cubic(j1 - f1), _cubic(j2 - f2))
+            values[p] = _cubic_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,
+                                  _cubic(j0 - f0), _cubic(j1 - f1), _cubic(j2 - f2))
         else:
             values[p] = _interior_3d(coeffs, f0, f1, f2,
                                      _linear(j0 - f0), _linear(j1 - f1), _linear(j2 - f2))
         inside[p] = True
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _cubic_values_2d(coeffs, valid, use_valid, points, A, b, tol, values, inside):
+    """:func:`_values_2d_loop`, cubic."""
+    _values_2d_loop(coeffs, valid, use_valid, points, A, b, 3, tol, values, inside)
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _cubic_values_3d(coeffs, valid, use_valid, points, A, b, tol, values, inside):
+    """:func:`_values_3d_loop`, cubic."""
+    _values_3d_loop(coeffs, valid, use_valid, points, A, b, 3, tol, values, inside)
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _values_2d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
+    """:func:`_values_2d_loop`: cubic compiled with the order a constant, linear not.
+
+    The cubic loop with the order a constant carries only its own code (3-D, MNI crop,
+    3·2¹³ samples, one thread: 0.64–0.65 ms against 0.88–0.89 ms with the order an
+    argument); the linear loop with its order a constant was *slower* (a CT slice,
+    0.34 ms against 0.14 ms), so it keeps the order as an argument.
+    """
+    if order == 3:
+        _cubic_values_2d(coeffs, valid, use_valid, points, A, b, tol, values, inside)
+    else:
+        _values_2d_loop(coeffs, valid, use_valid, points, A, b, order, tol, values, inside)
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _values_3d(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
+    """:func:`_values_2d` in 3-D."""
+    if order == 3:
+        _cubic_values_3d(coeffs, valid, use_valid, points, A, b, tol, values, inside)
+    else:
+        _values_3d_loop(coeffs, valid, use_valid, points, A, b, order, tol, values, inside)
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)

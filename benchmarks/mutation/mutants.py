@@ -155,8 +155,8 @@ MUTANTS = [
      "the wrong-optimum check never tries the result turned by 180°"),
     # ------------------------------------------------------------ both cores
     ("fused-interior-cubic-offset", "liegeo/fused_mi.py",
-     "values[p] = _interior_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,",
-     "values[p] = _interior_3d(coeffs, f0, f1 - 1, f2 - 1,", ["tests/test_fused_mi.py"],
+     "values[p] = _cubic_3d(coeffs, f0 - 1, f1 - 1, f2 - 1,",
+     "values[p] = _cubic_3d(coeffs, f0, f1 - 1, f2 - 1,", ["tests/test_fused_mi.py"],
      "3-D cubic interior taps start one voxel late along axis 0"),
     ("parallel-runs-reversed", "liegeo/parallel.py",
      "    return first + [r for run in rest for r in run]",
