@@ -57,8 +57,12 @@ numba is imported only when this module is, i.e. on the first fast call.
 
 from __future__ import annotations
 
+import os
+import threading
+
+import numba
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import ArrayLike, NDArray
 
 from liegeo.image import Image, as_image
@@ -415,6 +419,69 @@ def _joints_3d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins,
     return hist
 
 
+@njit(cache=True, nogil=True, parallel=True)
+def _slabs_2d(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo, scale, bins,
+              parzen, edges, hists):
+    """``hists[s]``: the flat joint histogram of the samples ``edges[s] … edges[s+1] − 1``,
+    each slab :func:`_values_2d` and :func:`_histogram` as one pool task computes it, the
+    slabs on numba's own threads."""
+    n = points.shape[1]
+    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
+    for s in prange(edges.size - 1):
+        a, z = edges[s], edges[s + 1]
+        _values_2d(coeffs, valid, use_valid, points[:, a:z], A, b, order, tol, values[a:z],
+                   inside[a:z])
+        hists[s] = _histogram(values[a:z], inside[a:z], fixed_bins[a:z], lo, scale, bins,
+                              parzen)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _slabs_3d(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo, scale, bins,
+              parzen, edges, hists):
+    """:func:`_slabs_2d` in 3-D."""
+    n = points.shape[1]
+    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
+    for s in prange(edges.size - 1):
+        a, z = edges[s], edges[s + 1]
+        _values_3d(coeffs, valid, use_valid, points[:, a:z], A, b, order, tol, values[a:z],
+                   inside[a:z])
+        hists[s] = _histogram(values[a:z], inside[a:z], fixed_bins[a:z], lo, scale, bins,
+                              parzen)
+
+
+#: numba's threading layers whose loops may be launched from several Python threads at
+#: once (numba's documentation: the workqueue layer may not).
+THREADSAFE_LAYERS = ("omp", "tbb")
+
+_NATIVE_LOCK = threading.Lock()
+#: The process whose first launch chose numba's threading layer, and that layer.
+_native: dict = {"pid": None, "layer": None}
+
+
+def native_ready() -> bool:
+    """Whether numba's own threads may run the slabs here: its threading layer is one of
+    :data:`THREADSAFE_LAYERS` (or not chosen yet) and it was started in this process.
+
+    A process forked after GNU OpenMP started cannot use it (numba terminates the child
+    on its first launch: "fork() called from a process already using GNU OpenMP"), so a
+    forked child of a process that registered uses liegeo's thread pool instead.
+    """
+    pid = _native["pid"]
+    return pid is None or (pid == os.getpid() and _native["layer"] in THREADSAFE_LAYERS)
+
+
+def _launch(kernel, args: tuple, count: int) -> None:
+    """``kernel(*args)`` on ``count`` of numba's threads; the first launch of the process
+    under a lock (it chooses and starts the threading layer, which is then recorded)."""
+    numba.set_num_threads(min(count, numba.config.NUMBA_NUM_THREADS))
+    if _native["pid"] == os.getpid():
+        kernel(*args)
+        return
+    with _NATIVE_LOCK:
+        kernel(*args)
+        _native["layer"], _native["pid"] = numba.threading_layer(), os.getpid()
+
+
 class FusedKernel:
     """The fused kernel bound to one moving image and one histogram: what does not change
     between calls is converted once.
@@ -486,6 +553,25 @@ class FusedKernel:
         hist = _histogram(values, inside, fixed_bins, self._lo, self._bin_scale, bins,
                           self.parzen).reshape(bins, bins)
         return hist if self.parzen else hist.astype(np.int64)   # whole counts: exact
+
+    def slab_joints(self, points: NDArray[np.float64], fixed_bins: NDArray[np.intp],
+                    edges: NDArray[np.int64], voxels: tuple[NDArray, NDArray],
+                    count: int) -> NDArray[np.float64]:
+        """Flat joint histograms ``(m, bins²)`` of the ``m`` slabs ``edges[s] … edges[s+1]
+        − 1`` of the samples, each the same numbers as :meth:`joint` of that slab (float64),
+        computed by one compiled loop on ``count`` of numba's threads (call only where
+        :func:`native_ready`).
+
+        Handing slabs to liegeo's thread pool costs a sleeping thread's wake-up twice per
+        call (~25 µs each on the project's VM); numba's OpenMP threads spin between calls.
+        """
+        bins = self.bins
+        hists = np.empty((edges.size - 1, bins * bins))
+        kernel = _slabs_3d if self.coeffs.ndim == 3 else _slabs_2d
+        _launch(kernel, (self.coeffs, self._valid, self._use_valid, points, voxels[0],
+                         voxels[1], self.order, EDGE_TOL, fixed_bins, self._lo,
+                         self._bin_scale, bins, self.parzen, edges, hists), count)
+        return hists
 
     def joints(self, points: NDArray[np.float64], fixed_bins: NDArray[np.intp],
                matrices: NDArray[np.float64]) -> NDArray[np.float64]:

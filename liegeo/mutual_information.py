@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from liegeo.image import Image, NonFiniteVoxelsWarning, as_image
-from liegeo.parallel import in_parallel
+from liegeo.parallel import in_parallel, threads
 from liegeo.validation import (
     check_bins,
     check_mask,
@@ -448,14 +448,32 @@ class FusedJoint:
 
         self.kernel = FusedKernel(mi._coeffs, mi.moving.spacing, mi.moving.valid, mi.order,
                                   mi.moving_range, mi.bins, mi.histogram == "parzen")
-        #: ``(points (d, n), fixed_bins (n,))`` of each slab.
-        self.slabs = [(np.ascontiguousarray(mi.points[:, part]), mi.fixed_bins[part])
-                      for part in _slab_parts(mi.n_samples)]
+        self.points, self.fixed_bins = np.ascontiguousarray(mi.points), mi.fixed_bins
+        parts = _slab_parts(mi.n_samples)
+        #: ``(points (d, n), fixed_bins (n,))`` of each slab: views of the samples.
+        self.slabs = [(self.points[:, part], self.fixed_bins[part]) for part in parts]
+        #: The slabs' first sample and, last, ``n``.
+        self.edges = np.array([part.start for part in parts] + [mi.n_samples], np.int64)
 
     def joint(self, matrix: NDArray) -> NDArray[np.intp]:
-        """Joint histogram ``(bins, bins)`` of all samples (matrix already checked)."""
+        """Joint histogram ``(bins, bins)`` of all samples (matrix already checked).
+
+        On two or more threads, numba's own when :func:`liegeo.fused_mi.native_ready`,
+        else the pool's; either way each slab is the same compiled loop and the slabs'
+        histograms are added in slab order: the same bits.
+        """
+        from liegeo.fused_mi import native_ready
+
         voxels = self.kernel.voxel_map(matrix)
-        return _sum_in_threads(lambda slab: self.kernel.joint(*slab, voxels), self.slabs)
+        count = min(threads(), len(self.slabs))
+        if count < 2 or not native_ready():
+            return _sum_in_threads(lambda slab: self.kernel.joint(*slab, voxels), self.slabs)
+        hists = self.kernel.slab_joints(self.points, self.fixed_bins, self.edges, voxels, count)
+        total = hists[0].copy()
+        for h in hists[1:]:                  # slab order, as _sum_in_threads adds them
+            total += h
+        total = total.reshape(self.kernel.bins, self.kernel.bins)
+        return total if self.kernel.parzen else total.astype(np.int64)
 
 
 #: Samples per slab: a sample set is cut into ``ceil(N / SLAB_SAMPLES)``

@@ -28,6 +28,9 @@ THREADS_ENV = "LIEGEO_THREADS"
 
 _POOL: dict[int, ThreadPoolExecutor] = {}
 _LOCAL = threading.local()
+# A forked child has none of its parent's pool threads: a pool inherited from the parent
+# would queue its tasks forever. The child makes its own on first use.
+os.register_at_fork(after_in_child=_POOL.clear)
 
 
 def threads() -> int:

@@ -164,6 +164,90 @@ def test_threaded_slabs_of_the_fused_kernel_count_the_same(d, monkeypatch):
                                    rtol=0, atol=1e-12)
 
 
+def _pool_only(monkeypatch):
+    """Make native_ready() false: the slabs go to liegeo's thread pool."""
+    monkeypatch.setitem(fused_mi._native, "pid", -1)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_numba_threads_and_the_pool_give_the_same_bits(d, monkeypatch):
+    # On two or more threads the slabs run on numba's own (OpenMP) threads when its layer
+    # allows; the pool's path is the reference: per slab the same compiled loop, the
+    # histograms added in slab order, so the same bits — integer counts and Parzen sums,
+    # linear and cubic, with the moving valid mask — or registration paths would depend
+    # on which path a process took.
+    import sys
+
+    module = sys.modules["liegeo.mutual_information"]
+    monkeypatch.setattr(module, "SLAB_SAMPLES", 1000)             # many slabs
+    monkeypatch.setenv("LIEGEO_THREADS", "2")
+    fixed, _, masked = _images(d)
+    matrices = (np.eye(d + 1), turn_about_axis_0_1(d, 0.3, [9.0] + [0.0] * (d - 1)))
+    calls = []
+    slab_joints = fused_mi.FusedKernel.slab_joints
+    monkeypatch.setattr(fused_mi.FusedKernel, "slab_joints",
+                        lambda self, *a: calls.append(1) or slab_joints(self, *a))
+    for h in ("plain", "parzen"):
+        for order in (1, 3):
+            mi = MutualInformation(fixed, masked, bins=32, order=order, fast=True, histogram=h)
+            native = [mi.joint(m) for m in matrices]
+            with monkeypatch.context() as m:
+                _pool_only(m)
+                pool = [mi.joint(T) for T in matrices]
+            for a, b in zip(native, pool, strict=True):
+                assert a.dtype == b.dtype
+                np.testing.assert_array_equal(a, b)
+    if fused_mi.native_ready():            # a layer that may not run them: the pool only
+        assert len(calls) == 2 * 2 * len(matrices)
+
+
+def test_no_numba_threads_where_they_may_not_run(monkeypatch):
+    # The workqueue layer aborts on launches from two threads at once, and a child forked
+    # after GNU OpenMP started is terminated on its first launch: neither may get the slabs.
+    import os
+
+    monkeypatch.setenv("LIEGEO_THREADS", "2")
+    fixed, moving, _ = _images(3)
+    mi = MutualInformation(fixed, moving, bins=32, order=3, fast=True)   # every voxel
+    assert len(mi._backend.slabs) == 2
+    reference = mi.joint(np.eye(4))
+
+    def refuse(*_):
+        raise AssertionError("numba's threads used where they may not run")
+
+    monkeypatch.setattr(fused_mi.FusedKernel, "slab_joints", refuse)
+    for state in ({"pid": os.getpid(), "layer": "workqueue"},     # the unsafe layer
+                  {"pid": -1, "layer": "omp"}):                 # started by a parent
+        monkeypatch.setattr(fused_mi, "_native", state)
+        assert not fused_mi.native_ready()
+        np.testing.assert_array_equal(mi.joint(np.eye(4)), reference)
+
+
+def _joint_in_child(args):
+    fixed, moving = args
+    mi = MutualInformation(fixed, moving, bins=32, order=3, fast=True)   # two slabs
+    return mi.joint(np.eye(4))
+
+
+def test_a_forked_child_of_a_process_that_used_numba_threads_still_computes(monkeypatch):
+    # Linux's default start method forks; numba terminates a forked child on its first
+    # OpenMP launch if the parent had started OpenMP ("fork() called from a process
+    # already using GNU OpenMP"). Such a child must take the pool's path: without the
+    # check the worker dies and the result never comes (the timeout fails the test).
+    import multiprocessing
+
+    monkeypatch.setenv("LIEGEO_THREADS", "2")
+    fixed, moving, _ = _images(3)
+    import os
+
+    parent = _joint_in_child((fixed, moving))                 # starts numba's threads here
+    if fused_mi._native["layer"] in fused_mi.THREADSAFE_LAYERS:
+        assert fused_mi._native["pid"] == os.getpid()
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        child = pool.apply_async(_joint_in_child, ((fixed, moving),)).get(timeout=120)
+    np.testing.assert_array_equal(child, parent)
+
+
 @pytest.mark.parametrize("spacing", [0.7, 0.8, 0.9, 1.1])
 @pytest.mark.parametrize("shape", [(64, 64), (201, 201), (30, 31, 32)])
 @pytest.mark.parametrize("order", [1, 3])

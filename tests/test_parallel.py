@@ -86,3 +86,18 @@ def test_numpy_work_gives_the_same_bits_on_one_thread_and_on_several(monkeypatch
     one = in_parallel(tasks)
     monkeypatch.setenv("LIEGEO_THREADS", "3")
     assert in_parallel(tasks) == one
+
+
+def _squares_on_two_threads(_):
+    return in_parallel([lambda k=k: k * k for k in range(4)])
+
+
+def test_a_forked_child_gets_its_own_pool(monkeypatch):
+    # A forked child has none of its parent's pool threads; a pool inherited from the
+    # parent would queue the child's tasks forever (the timeout fails the test).
+    import multiprocessing
+
+    monkeypatch.setenv("LIEGEO_THREADS", "2")
+    assert _squares_on_two_threads(0) == [0, 1, 4, 9]          # the parent's pool exists
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        assert pool.apply_async(_squares_on_two_threads, (0,)).get(timeout=60) == [0, 1, 4, 9]
