@@ -39,14 +39,19 @@ arithmetic): a handful of voxels in a million, far below 1e-4 nats of MI.
 
 Each slab's two loops run on one thread and release the GIL (``nogil=True``), so
 :class:`~liegeo.mutual_information.MutualInformation` cuts the samples into
-slabs of :data:`~liegeo.mutual_information.SLAB_SAMPLES` and runs them on a
-kept pool of Python threads, adding the histograms in slab order. numba's own
-``parallel=True`` (``prange`` over the same slabs, OpenMP layer) was measured
-no faster on the project's 2-core machine (2¹⁵ cubic samples in 3-D: 2.6 ms
-against 2.1–2.3 ms for the thread pool, 4.0 ms on one thread), and its
-workqueue layer, numba's fallback, aborts on calls from two threads at once. The
-compiled code is cached (``cache=True``) in ``__pycache__``, so the JIT cost
-(a few seconds) is paid once per machine, not once per session.
+slabs of :data:`~liegeo.mutual_information.SLAB_SAMPLES` and runs them on two or more
+threads, adding the histograms in slab order: on numba's own threads
+(:meth:`FusedKernel.slab_joints`, ``prange`` over the slabs) where its threading layer
+allows (:func:`native_ready`), else on liegeo's kept pool of Python threads. Both run the
+same compiled loop per slab: the same bits. The pool hands each call to a sleeping thread
+and waits for it to wake twice (~25 µs each on the project's 2-core VM), while numba's
+OpenMP threads spin between calls: one finest 3-D evaluation (MNI crop, 3·2¹³ cubic Parzen
+samples) 0.51 → 0.44 ms, a 2-D one (CT slice, 2¹⁴) 0.24 → 0.18 ms (an earlier
+measurement, with a slower kernel and 2¹⁵ samples, had found ``prange`` no faster: 2.6 ms
+against 2.1–2.3 ms). The pool stays for what numba may not run: its workqueue layer aborts on launches from two threads at once, and a
+process forked after GNU OpenMP started is terminated on its first launch. The compiled
+code is cached (``cache=True``) in ``__pycache__``, so the JIT cost (a few seconds) is
+paid once per machine, not once per session.
 
 The first loop also resamples a whole image on another grid: :func:`resample`
 (``liegeo register``'s ``moving_resampled``), :func:`liegeo.warp.warp`'s array
