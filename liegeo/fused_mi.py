@@ -47,11 +47,14 @@ same compiled loop per slab: the same bits. The pool hands each call to a sleepi
 and waits for it to wake twice (~25 µs each on the project's 2-core VM), while numba's
 OpenMP threads spin between calls: one finest 3-D evaluation (MNI crop, 3·2¹³ cubic Parzen
 samples) 0.51 → 0.44 ms, a 2-D one (CT slice, 2¹⁴) 0.24 → 0.18 ms (an earlier
-measurement, with a slower kernel and 2¹⁵ samples, had found ``prange`` no faster: 2.6 ms
-against 2.1–2.3 ms). The pool stays for what numba may not run: its workqueue layer aborts on launches from two threads at once, and a
-process forked after GNU OpenMP started is terminated on its first launch. The compiled
-code is cached (``cache=True``) in ``__pycache__``, so the JIT cost (a few seconds) is
-paid once per machine, not once per session.
+measurement, with a slower kernel and 2¹⁵ samples, had found ``prange`` no faster: 2.6
+ms against 2.1–2.3 ms). Within a call the samples' values are computed first, shared out
+over the threads whatever the slabs (a value is its own sample's), then the slabs are
+counted: a single slab's values (a coarse level's 2¹³ samples) use both cores too. The
+pool stays for what numba may not run: its workqueue layer aborts on launches from two
+threads at once, and a process forked after GNU OpenMP started is terminated on its first
+launch. The compiled code is cached (``cache=True``) in ``__pycache__``, so the JIT cost
+(a few seconds) is paid once per machine, not once per session.
 
 The first loop also resamples a whole image on another grid: :func:`resample`
 (``liegeo register``'s ``moving_resampled``), :func:`liegeo.warp.warp`'s array
@@ -426,32 +429,63 @@ def _joints_3d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins,
 
 @njit(cache=True, nogil=True, parallel=True)
 def _slabs_2d(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo, scale, bins,
-              parzen, edges, hists):
+              parzen, chunks, edges, hists):
     """``hists[s]``: the flat joint histogram of the samples ``edges[s] … edges[s+1] − 1``,
-    each slab :func:`_values_2d` and :func:`_histogram` as one pool task computes it, the
-    slabs on numba's own threads."""
+    on numba's threads: first every sample's value, ``prange`` over the ``chunks`` of
+    samples (each value is its own sample's: any cut gives the same numbers), then each
+    slab counted by :func:`_histogram`, ``prange`` over the slabs — the numbers one pool
+    task per slab computes."""
     n = points.shape[1]
     values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
-    for s in prange(edges.size - 1):
-        a, z = edges[s], edges[s + 1]
+    for c in prange(chunks.size - 1):
+        a, z = chunks[c], chunks[c + 1]
         _values_2d(coeffs, valid, use_valid, points[:, a:z], A, b, order, tol, values[a:z],
                    inside[a:z])
+    for s in prange(edges.size - 1):
+        a, z = edges[s], edges[s + 1]
         hists[s] = _histogram(values[a:z], inside[a:z], fixed_bins[a:z], lo, scale, bins,
                               parzen)
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def _slabs_3d(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo, scale, bins,
-              parzen, edges, hists):
+              parzen, chunks, edges, hists):
     """:func:`_slabs_2d` in 3-D."""
     n = points.shape[1]
     values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
-    for s in prange(edges.size - 1):
-        a, z = edges[s], edges[s + 1]
+    for c in prange(chunks.size - 1):
+        a, z = chunks[c], chunks[c + 1]
         _values_3d(coeffs, valid, use_valid, points[:, a:z], A, b, order, tol, values[a:z],
                    inside[a:z])
+    for s in prange(edges.size - 1):
+        a, z = edges[s], edges[s + 1]
         hists[s] = _histogram(values[a:z], inside[a:z], fixed_bins[a:z], lo, scale, bins,
                               parzen)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _split_joints_2d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo,
+                     scale, bins, parzen, chunks):
+    """:func:`_joints_2d` of the candidates ``chunks[c] … chunks[c+1] − 1``, ``prange``
+    over the chunks: each candidate's histogram is its own (the same numbers)."""
+    hist = np.empty((As.shape[0], bins * bins))
+    for c in prange(chunks.size - 1):
+        a, z = chunks[c], chunks[c + 1]
+        hist[a:z] = _joints_2d(coeffs, valid, use_valid, points, As[a:z], bs[a:z], order, tol,
+                               fixed_bins, lo, scale, bins, parzen)
+    return hist
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _split_joints_3d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo,
+                     scale, bins, parzen, chunks):
+    """:func:`_split_joints_2d` in 3-D."""
+    hist = np.empty((As.shape[0], bins * bins))
+    for c in prange(chunks.size - 1):
+        a, z = chunks[c], chunks[c + 1]
+        hist[a:z] = _joints_3d(coeffs, valid, use_valid, points, As[a:z], bs[a:z], order, tol,
+                               fixed_bins, lo, scale, bins, parzen)
+    return hist
 
 
 #: numba's threading layers whose loops may be launched from several Python threads at
@@ -475,16 +509,16 @@ def native_ready() -> bool:
     return pid is None or (pid == os.getpid() and _native["layer"] in THREADSAFE_LAYERS)
 
 
-def _launch(kernel, args: tuple, count: int) -> None:
+def _launch(kernel, args: tuple, count: int):
     """``kernel(*args)`` on ``count`` of numba's threads; the first launch of the process
     under a lock (it chooses and starts the threading layer, which is then recorded)."""
     numba.set_num_threads(min(count, numba.config.NUMBA_NUM_THREADS))
     if _native["pid"] == os.getpid():
-        kernel(*args)
-        return
+        return kernel(*args)
     with _NATIVE_LOCK:
-        kernel(*args)
+        result = kernel(*args)
         _native["layer"], _native["pid"] = numba.threading_layer(), os.getpid()
+    return result
 
 
 class FusedKernel:
@@ -572,16 +606,18 @@ class FusedKernel:
         """
         bins = self.bins
         hists = np.empty((edges.size - 1, bins * bins))
+        chunks = np.linspace(0, points.shape[1], count + 1).astype(np.int64)
         kernel = _slabs_3d if self.coeffs.ndim == 3 else _slabs_2d
         _launch(kernel, (self.coeffs, self._valid, self._use_valid, points, voxels[0],
                          voxels[1], self.order, EDGE_TOL, fixed_bins, self._lo,
-                         self._bin_scale, bins, self.parzen, edges, hists), count)
+                         self._bin_scale, bins, self.parzen, chunks, edges, hists), count)
         return hists
 
     def joints(self, points: NDArray[np.float64], fixed_bins: NDArray[np.intp],
                matrices: NDArray[np.float64]) -> NDArray[np.float64]:
         """Joint histograms ``(m, bins, bins)`` of ``m`` fixed→moving matrices
-        ``(m, d+1, d+1)`` (mm, checked finite) in one compiled call, on one thread.
+        ``(m, d+1, d+1)`` (mm, checked finite) in one compiled call, the candidates shared
+        out over numba's threads where :func:`native_ready` (each one's numbers its own).
 
         Each is :meth:`joint`'s histogram of that matrix (float64; whole counts unless
         ``parzen``): a grid of candidates costs its samples' work, not a Python call each.
@@ -589,10 +625,16 @@ class FusedKernel:
         d = self.coeffs.ndim
         As = np.ascontiguousarray(matrices[:, :d, :d] * self._scale[None, :, None])
         bs = np.ascontiguousarray(matrices[:, :d, d] * self._scale + self._centre)
-        joints = _joints_3d if d == 3 else _joints_2d
-        hist = joints(self.coeffs, self._valid, self._use_valid, np.ascontiguousarray(points),
-                      As, bs, self.order, EDGE_TOL, fixed_bins, self._lo, self._bin_scale,
-                      self.bins, self.parzen)
+        args = (self.coeffs, self._valid, self._use_valid, np.ascontiguousarray(points), As, bs,
+                self.order, EDGE_TOL, fixed_bins, self._lo, self._bin_scale, self.bins,
+                self.parzen)
+        count = min(threads(), len(As))
+        if count < 2 or not native_ready():
+            hist = (_joints_3d if d == 3 else _joints_2d)(*args)
+        else:
+            chunks = np.linspace(0, len(As), count + 1).astype(np.int64)
+            hist = _launch(_split_joints_3d if d == 3 else _split_joints_2d,
+                           args + (chunks,), count)
         return hist.reshape(-1, self.bins, self.bins)
 
 

@@ -119,7 +119,7 @@ def parzen_joint_histogram(ia: NDArray[np.intp], values: NDArray, lo: float, hi:
 
 def _entropy(counts: NDArray) -> float:
     """Entropy in nats of a histogram of counts or weights (zero bins contribute nothing)."""
-    c = counts[counts > 0].astype(float)
+    c = counts[counts > 0].astype(float, copy=False)
     n = c.sum()
     return float(np.log(n) - np.dot(c, np.log(c)) / n)
 
@@ -133,6 +133,11 @@ def entropies_from_joint(joint: NDArray) -> tuple[float, float, float]:
     """``(H(A), H(B), H(A, B))`` in nats, eq. (43), from a joint histogram of counts."""
     if not joint.any():
         raise ValueError("no voxel pairs to build a histogram from (empty overlap)")
+    return _entropies(joint)
+
+
+def _entropies(joint: NDArray) -> tuple[float, float, float]:
+    """:func:`entropies_from_joint` of a joint histogram known to hold a sample."""
     return _entropy(joint.sum(axis=1)), _entropy(joint.sum(axis=0)), _entropy(joint)
 
 
@@ -391,7 +396,7 @@ class MutualInformation:
         joint = self.joint(matrix)
         if not joint.any():
             return float("nan")
-        ha, hb, hab = entropies_from_joint(joint)
+        ha, hb, hab = _entropies(joint)
         return ha + hb - hab
 
 
@@ -465,7 +470,7 @@ class FusedJoint:
         from liegeo.fused_mi import native_ready
 
         voxels = self.kernel.voxel_map(matrix)
-        count = min(threads(), len(self.slabs))
+        count = threads()
         if count < 2 or not native_ready():
             return _sum_in_threads(lambda slab: self.kernel.joint(*slab, voxels), self.slabs)
         hists = self.kernel.slab_joints(self.points, self.fixed_bins, self.edges, voxels, count)

@@ -175,7 +175,8 @@ def test_numba_threads_and_the_pool_give_the_same_bits(d, monkeypatch):
     # allows; the pool's path is the reference: per slab the same compiled loop, the
     # histograms added in slab order, so the same bits — integer counts and Parzen sums,
     # linear and cubic, with the moving valid mask — or registration paths would depend
-    # on which path a process took.
+    # on which path a process took. A grid of candidates (joints) is shared out by
+    # candidate: each one's histogram the same as on one thread.
     import sys
 
     module = sys.modules["liegeo.mutual_information"]
@@ -190,10 +191,10 @@ def test_numba_threads_and_the_pool_give_the_same_bits(d, monkeypatch):
     for h in ("plain", "parzen"):
         for order in (1, 3):
             mi = MutualInformation(fixed, masked, bins=32, order=order, fast=True, histogram=h)
-            native = [mi.joint(m) for m in matrices]
+            native = [mi.joint(m) for m in matrices] + [mi.joints(np.stack(matrices * 3))]
             with monkeypatch.context() as m:
                 _pool_only(m)
-                pool = [mi.joint(T) for T in matrices]
+                pool = [mi.joint(T) for T in matrices] + [mi.joints(np.stack(matrices * 3))]
             for a, b in zip(native, pool, strict=True):
                 assert a.dtype == b.dtype
                 np.testing.assert_array_equal(a, b)
