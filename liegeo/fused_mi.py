@@ -65,6 +65,7 @@ numba is imported only when this module is, i.e. on the first fast call.
 
 from __future__ import annotations
 
+import functools
 import os
 import threading
 
@@ -509,6 +510,15 @@ def native_ready() -> bool:
     return pid is None or (pid == os.getpid() and _native["layer"] in THREADSAFE_LAYERS)
 
 
+@functools.lru_cache(maxsize=64)
+def _cuts(n: int, count: int) -> NDArray[np.int64]:
+    """``0 = c₀ ≤ c₁ ≤ … ≤ c_count = n``: ``n`` items cut into ``count`` near-equal runs
+    (kept per ``(n, count)``: ``np.linspace`` took ~10 µs a call, per evaluation)."""
+    cuts = (np.arange(count + 1, dtype=np.int64) * n) // count
+    cuts.flags.writeable = False
+    return cuts
+
+
 def _launch(kernel, args: tuple, count: int):
     """``kernel(*args)`` on ``count`` of numba's threads; the first launch of the process
     under a lock (it chooses and starts the threading layer, which is then recorded)."""
@@ -606,7 +616,7 @@ class FusedKernel:
         """
         bins = self.bins
         hists = np.empty((edges.size - 1, bins * bins))
-        chunks = np.linspace(0, points.shape[1], count + 1).astype(np.int64)
+        chunks = _cuts(points.shape[1], count)
         kernel = _slabs_3d if self.coeffs.ndim == 3 else _slabs_2d
         _launch(kernel, (self.coeffs, self._valid, self._use_valid, points, voxels[0],
                          voxels[1], self.order, EDGE_TOL, fixed_bins, self._lo,
@@ -632,7 +642,7 @@ class FusedKernel:
         if count < 2 or not native_ready():
             hist = (_joints_3d if d == 3 else _joints_2d)(*args)
         else:
-            chunks = np.linspace(0, len(As), count + 1).astype(np.int64)
+            chunks = _cuts(len(As), count)
             hist = _launch(_split_joints_3d if d == 3 else _split_joints_2d,
                            args + (chunks,), count)
         return hist.reshape(-1, self.bins, self.bins)
