@@ -751,4 +751,4 @@ def _row_points(shape, spacing, a: int, z: int) -> NDArray[np.float64]:
     return points.reshape(d, -1)
 
 
-__all__ = ["RESAMPLE_SLAB_VOXELS", "FusedKernel", "resample"]
+__all__ = ["RESAMPLE_SLAB_VOXELS", "THREADSAFE_LAYERS", "FusedKernel", "native_ready", "resample"]
