@@ -72,6 +72,7 @@ import threading
 import numba
 import numpy as np
 from numba import njit, prange
+from numba.extending import overload
 from numpy.typing import ArrayLike, NDArray
 
 from liegeo.image import Image, as_image
@@ -428,9 +429,41 @@ def _joints_3d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins,
     return hist
 
 
+def _values_nd(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
+    """:func:`_values_2d` or :func:`_values_3d`, chosen by ``coeffs.ndim`` when compiled."""
+    raise NotImplementedError("compiled code only")
+
+
+def _joints_nd(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo, scale,
+               bins, parzen):
+    """:func:`_joints_2d` or :func:`_joints_3d`, chosen by ``coeffs.ndim`` when compiled."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(_values_nd)
+def _values_nd_typed(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
+    loop = _values_3d if coeffs.ndim == 3 else _values_2d
+
+    def run(coeffs, valid, use_valid, points, A, b, order, tol, values, inside):
+        loop(coeffs, valid, use_valid, points, A, b, order, tol, values, inside)
+    return run
+
+
+@overload(_joints_nd)
+def _joints_nd_typed(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo, scale,
+                     bins, parzen):
+    joints = _joints_3d if coeffs.ndim == 3 else _joints_2d
+
+    def run(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo, scale, bins,
+            parzen):
+        return joints(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo,
+                      scale, bins, parzen)
+    return run
+
+
 @njit(cache=True, nogil=True, parallel=True)
-def _slabs_2d(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo, scale, bins,
-              parzen, chunks, edges, hists):
+def _slabs(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo, scale, bins,
+           parzen, chunks, edges, hists):
     """``hists[s]``: the flat joint histogram of the samples ``edges[s] … edges[s+1] − 1``,
     on numba's threads: first every sample's value, ``prange`` over the ``chunks`` of
     samples (each value is its own sample's: any cut gives the same numbers), then each
@@ -440,7 +473,7 @@ def _slabs_2d(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo
     values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
     for c in prange(chunks.size - 1):
         a, z = chunks[c], chunks[c + 1]
-        _values_2d(coeffs, valid, use_valid, points[:, a:z], A, b, order, tol, values[a:z],
+        _values_nd(coeffs, valid, use_valid, points[:, a:z], A, b, order, tol, values[a:z],
                    inside[a:z])
     for s in prange(edges.size - 1):
         a, z = edges[s], edges[s + 1]
@@ -449,42 +482,15 @@ def _slabs_2d(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def _slabs_3d(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo, scale, bins,
-              parzen, chunks, edges, hists):
-    """:func:`_slabs_2d` in 3-D."""
-    n = points.shape[1]
-    values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
-    for c in prange(chunks.size - 1):
-        a, z = chunks[c], chunks[c + 1]
-        _values_3d(coeffs, valid, use_valid, points[:, a:z], A, b, order, tol, values[a:z],
-                   inside[a:z])
-    for s in prange(edges.size - 1):
-        a, z = edges[s], edges[s + 1]
-        hists[s] = _histogram(values[a:z], inside[a:z], fixed_bins[a:z], lo, scale, bins,
-                              parzen)
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _split_joints_2d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo,
-                     scale, bins, parzen, chunks):
-    """:func:`_joints_2d` of the candidates ``chunks[c] … chunks[c+1] − 1``, ``prange``
-    over the chunks: each candidate's histogram is its own (the same numbers)."""
+def _split_joints(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo, scale,
+                  bins, parzen, chunks):
+    """:func:`_joints_2d`/:func:`_joints_3d` of the candidates ``chunks[c] … chunks[c+1] −
+    1``, ``prange`` over the chunks: each candidate's histogram is its own (the same
+    numbers)."""
     hist = np.empty((As.shape[0], bins * bins))
     for c in prange(chunks.size - 1):
         a, z = chunks[c], chunks[c + 1]
-        hist[a:z] = _joints_2d(coeffs, valid, use_valid, points, As[a:z], bs[a:z], order, tol,
-                               fixed_bins, lo, scale, bins, parzen)
-    return hist
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def _split_joints_3d(coeffs, valid, use_valid, points, As, bs, order, tol, fixed_bins, lo,
-                     scale, bins, parzen, chunks):
-    """:func:`_split_joints_2d` in 3-D."""
-    hist = np.empty((As.shape[0], bins * bins))
-    for c in prange(chunks.size - 1):
-        a, z = chunks[c], chunks[c + 1]
-        hist[a:z] = _joints_3d(coeffs, valid, use_valid, points, As[a:z], bs[a:z], order, tol,
+        hist[a:z] = _joints_nd(coeffs, valid, use_valid, points, As[a:z], bs[a:z], order, tol,
                                fixed_bins, lo, scale, bins, parzen)
     return hist
 
@@ -617,8 +623,7 @@ class FusedKernel:
         bins = self.bins
         hists = np.empty((edges.size - 1, bins * bins))
         chunks = _cuts(points.shape[1], count)
-        kernel = _slabs_3d if self.coeffs.ndim == 3 else _slabs_2d
-        _launch(kernel, (self.coeffs, self._valid, self._use_valid, points, voxels[0],
+        _launch(_slabs, (self.coeffs, self._valid, self._use_valid, points, voxels[0],
                          voxels[1], self.order, EDGE_TOL, fixed_bins, self._lo,
                          self._bin_scale, bins, self.parzen, chunks, edges, hists), count)
         return hists
@@ -643,8 +648,7 @@ class FusedKernel:
             hist = (_joints_3d if d == 3 else _joints_2d)(*args)
         else:
             chunks = _cuts(len(As), count)
-            hist = _launch(_split_joints_3d if d == 3 else _split_joints_2d,
-                           args + (chunks,), count)
+            hist = _launch(_split_joints, args + (chunks,), count)
         return hist.reshape(-1, self.bins, self.bins)
 
 
