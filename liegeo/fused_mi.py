@@ -389,10 +389,19 @@ def _values_3d(coeffs, valid, use_valid, points, A, b, order, tol, values, insid
 def _histogram(values, inside, fixed_bins, lo, scale, bins, parzen):
     """The flat joint histogram of the samples ``inside``: fixed bin × moving value."""
     hist = np.zeros(bins * bins)
-    for p in range(values.shape[0]):
-        if inside[p]:
-            _count(hist, fixed_bins[p], values[p], lo, scale, bins, parzen)
+    _count_rows(values, inside, fixed_bins, lo, scale, bins, parzen, 0, bins, hist)
     return hist
+
+
+@njit(cache=True, nogil=True, fastmath=FASTMATH)
+def _count_rows(values, inside, fixed_bins, lo, scale, bins, parzen, first, stop, hist):
+    """Add the samples ``inside`` whose fixed bin is ``first … stop − 1`` to those rows of
+    the flat ``hist`` (zeros there): each bin's sum in sample order, as in the whole count.
+    Compiled on its own with :data:`FASTMATH` (not inlined): a caller compiled with other
+    flags, as the ``prange`` loop of :func:`_slabs`, then gets the same bits."""
+    for p in range(values.shape[0]):
+        if inside[p] and first <= fixed_bins[p] < stop:
+            _count(hist, fixed_bins[p], values[p], lo, scale, bins, parzen)
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
@@ -463,22 +472,24 @@ def _joints_nd_typed(coeffs, valid, use_valid, points, As, bs, order, tol, fixed
 
 @njit(cache=True, nogil=True, parallel=True)
 def _slabs(coeffs, valid, use_valid, points, A, b, order, tol, fixed_bins, lo, scale, bins,
-           parzen, chunks, edges, hists):
+           parzen, chunks, edges, rows, hists):
     """``hists[s]``: the flat joint histogram of the samples ``edges[s] … edges[s+1] − 1``,
     on numba's threads: first every sample's value, ``prange`` over the ``chunks`` of
-    samples (each value is its own sample's: any cut gives the same numbers), then each
-    slab counted by :func:`_histogram`, ``prange`` over the slabs — the numbers one pool
-    task per slab computes."""
+    samples (each value is its own sample's: any cut gives the same numbers), then the
+    counting, ``prange`` over the tasks ``rows[t] = (s, first, stop)``: slab ``s``'s
+    samples of fixed bins ``first … stop − 1`` (:func:`count_tasks`) — the numbers one
+    pool task per slab computes, since each bin still adds its samples in their order."""
     n = points.shape[1]
     values, inside = np.empty(n, np.float32), np.empty(n, np.bool_)
     for c in prange(chunks.size - 1):
         a, z = chunks[c], chunks[c + 1]
         _values_nd(coeffs, valid, use_valid, points[:, a:z], A, b, order, tol, values[a:z],
                    inside[a:z])
-    for s in prange(edges.size - 1):
+    for t in prange(rows.shape[0]):
+        s, first, stop = rows[t, 0], rows[t, 1], rows[t, 2]
         a, z = edges[s], edges[s + 1]
-        hists[s] = _histogram(values[a:z], inside[a:z], fixed_bins[a:z], lo, scale, bins,
-                              parzen)
+        _count_rows(values[a:z], inside[a:z], fixed_bins[a:z], lo, scale, bins, parzen,
+                    first, stop, hists[s])
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -523,6 +534,30 @@ def _cuts(n: int, count: int) -> NDArray[np.int64]:
     cuts = (np.arange(count + 1, dtype=np.int64) * n) // count
     cuts.flags.writeable = False
     return cuts
+
+
+def count_tasks(fixed_bins: NDArray[np.intp], edges: NDArray[np.int64], bins: int,
+                count: int) -> NDArray[np.int64]:
+    """The counting tasks of :meth:`FusedKernel.slab_joints`, ``(t, 3)`` rows ``(slab, first
+    fixed bin, stop)``: one per slab when there are at least ``count`` slabs, else each slab
+    cut into ``ceil(count / slabs)`` runs of fixed bins holding about equal numbers of its
+    samples. Any cut gives the same histograms.
+
+    Example
+    -------
+    >>> count_tasks(np.array([0, 0, 1, 2, 3, 3]), np.array([0, 6]), 4, 2).tolist()
+    [[0, 0, 2], [0, 2, 4]]
+    """
+    slabs = edges.size - 1
+    parts = max(1, -(-count // slabs))
+    rows = []
+    for s in range(slabs):
+        cum = np.bincount(fixed_bins[edges[s]:edges[s + 1]], minlength=bins).cumsum()
+        cut = np.searchsorted(cum, cum[-1] * np.arange(1, parts) / parts) + 1
+        stops = np.unique(np.concatenate([np.minimum(cut, bins), [bins]]))
+        rows += [(s, a, z) for a, z in zip(np.concatenate([[0], stops[:-1]]), stops,
+                                            strict=True)]
+    return np.array(rows, np.int64)
 
 
 def _launch(kernel, args: tuple, count: int):
@@ -610,22 +645,23 @@ class FusedKernel:
         return hist if self.parzen else hist.astype(np.int64)   # whole counts: exact
 
     def slab_joints(self, points: NDArray[np.float64], fixed_bins: NDArray[np.intp],
-                    edges: NDArray[np.int64], voxels: tuple[NDArray, NDArray],
-                    count: int) -> NDArray[np.float64]:
+                    edges: NDArray[np.int64], rows: NDArray[np.int64],
+                    voxels: tuple[NDArray, NDArray], count: int) -> NDArray[np.float64]:
         """Flat joint histograms ``(m, bins²)`` of the ``m`` slabs ``edges[s] … edges[s+1]
         − 1`` of the samples, each the same numbers as :meth:`joint` of that slab (float64),
         computed by one compiled loop on ``count`` of numba's threads (call only where
-        :func:`native_ready`).
+        :func:`native_ready`); ``rows``: its counting tasks, :func:`count_tasks` of the
+        samples for ``count`` (fewer slabs than threads are counted in runs of rows).
 
         Handing slabs to liegeo's thread pool costs a sleeping thread's wake-up twice per
         call (~25 µs each on the project's VM); numba's OpenMP threads spin between calls.
         """
         bins = self.bins
-        hists = np.empty((edges.size - 1, bins * bins))
+        hists = np.zeros((edges.size - 1, bins * bins))
         chunks = _cuts(points.shape[1], count)
         _launch(_slabs, (self.coeffs, self._valid, self._use_valid, points, voxels[0],
                          voxels[1], self.order, EDGE_TOL, fixed_bins, self._lo,
-                         self._bin_scale, bins, self.parzen, chunks, edges, hists), count)
+                         self._bin_scale, bins, self.parzen, chunks, edges, rows, hists), count)
         return hists
 
     def joints(self, points: NDArray[np.float64], fixed_bins: NDArray[np.intp],
@@ -755,4 +791,5 @@ def _row_points(shape, spacing, a: int, z: int) -> NDArray[np.float64]:
     return points.reshape(d, -1)
 
 
-__all__ = ["RESAMPLE_SLAB_VOXELS", "THREADSAFE_LAYERS", "FusedKernel", "native_ready", "resample"]
+__all__ = ["RESAMPLE_SLAB_VOXELS", "THREADSAFE_LAYERS", "FusedKernel", "count_tasks",
+           "native_ready", "resample"]

@@ -335,6 +335,12 @@ class MutualInformation:
         return self.backend == "fused"
 
     @property
+    def threaded(self) -> bool:
+        """Whether one call here already spreads all its work over the process's threads
+        (the fused kernel on numba's own): calls side by side would only share those cores."""
+        return self._backend.threaded()
+
+    @property
     def n_samples(self) -> int:
         """Number of fixed voxels the histogram is built from."""
         return int(self.fixed_bins.size)
@@ -417,6 +423,10 @@ class NumpyJoint:
         #: The sample slices (:func:`_slab_parts`).
         self.parts = _slab_parts(mi.n_samples)
 
+    def threaded(self) -> bool:
+        """False: the slabs run on the pool, one slab a thread (a single slab on one)."""
+        return False
+
     def joint(self, matrix: NDArray) -> NDArray[np.intp]:
         """Joint histogram ``(bins, bins)`` of all samples (matrix already checked)."""
         return _sum_in_threads(lambda part: self.slab(matrix, part), self.parts)
@@ -459,6 +469,15 @@ class FusedJoint:
         self.slabs = [(self.points[:, part], self.fixed_bins[part]) for part in parts]
         #: The slabs' first sample and, last, ``n``.
         self.edges = np.array([part.start for part in parts] + [mi.n_samples], np.int64)
+        #: :func:`liegeo.fused_mi.count_tasks` per thread count (the fixed bins never change).
+        self.tasks: dict[int, NDArray[np.int64]] = {}
+
+    def threaded(self) -> bool:
+        """Whether a call here runs on numba's own threads (two or more, where
+        :func:`liegeo.fused_mi.native_ready`): every part of it then shares out its work."""
+        from liegeo.fused_mi import native_ready
+
+        return threads() >= 2 and native_ready()
 
     def joint(self, matrix: NDArray) -> NDArray[np.intp]:
         """Joint histogram ``(bins, bins)`` of all samples (matrix already checked).
@@ -467,13 +486,16 @@ class FusedJoint:
         else the pool's; either way each slab is the same compiled loop and the slabs'
         histograms are added in slab order: the same bits.
         """
-        from liegeo.fused_mi import native_ready
+        from liegeo.fused_mi import count_tasks
 
         voxels = self.kernel.voxel_map(matrix)
-        count = threads()
-        if count < 2 or not native_ready():
+        if not self.threaded():
             return _sum_in_threads(lambda slab: self.kernel.joint(*slab, voxels), self.slabs)
-        hists = self.kernel.slab_joints(self.points, self.fixed_bins, self.edges, voxels, count)
+        count = threads()
+        if count not in self.tasks:
+            self.tasks[count] = count_tasks(self.fixed_bins, self.edges, self.kernel.bins, count)
+        hists = self.kernel.slab_joints(self.points, self.fixed_bins, self.edges,
+                                        self.tasks[count], voxels, count)
         total = hists[0].copy()
         for h in hists[1:]:                  # slab order, as _sum_in_threads adds them
             total += h

@@ -202,6 +202,51 @@ def test_numba_threads_and_the_pool_give_the_same_bits(d, monkeypatch):
         assert len(calls) == 2 * 2 * len(matrices)
 
 
+@pytest.mark.parametrize("d", [2, 3])
+def test_fewer_slabs_than_threads_are_counted_in_runs_of_fixed_bins(d, monkeypatch):
+    # A single slab on two or three of numba's threads: its counting is cut by fixed bins
+    # (count_tasks), each bin still adding its samples in their order, so the histogram is
+    # the same bits as on one thread — plain and Parzen, linear and cubic, valid mask.
+    import sys
+
+    monkeypatch.setattr(sys.modules["liegeo.mutual_information"], "SLAB_SAMPLES", 10 ** 9)
+    fixed, _, masked = _images(d)
+    matrix = turn_about_axis_0_1(d, 0.3, [9.0] + [0.0] * (d - 1))
+    tasks = []
+    slab_joints = fused_mi.FusedKernel.slab_joints
+    monkeypatch.setattr(fused_mi.FusedKernel, "slab_joints", lambda self, p, f, e, rows, *a:
+                        tasks.append(len(rows)) or slab_joints(self, p, f, e, rows, *a))
+    for h in ("plain", "parzen"):
+        for order in (1, 3):
+            mi = MutualInformation(fixed, masked, bins=32, order=order, fast=True, histogram=h)
+            assert len(mi._backend.slabs) == 1
+            monkeypatch.setenv("LIEGEO_THREADS", "1")
+            one = mi.joint(matrix)
+            assert one.sum() > 0.25 * mi.n_samples   # a real histogram (3-D: ~half overlap)
+            for count in ("2", "3"):
+                monkeypatch.setenv("LIEGEO_THREADS", count)
+                np.testing.assert_array_equal(mi.joint(matrix), one)
+    if fused_mi.native_ready():            # a layer that may not run them: the pool only
+        assert tasks == [2, 3] * 4
+
+
+def test_count_tasks_cut_a_slab_into_runs_of_fixed_bins_of_about_equal_samples():
+    bins, n = 32, 5000
+    fixed_bins = np.minimum(np.random.default_rng(0).geometric(0.15, n) - 1, bins - 1)
+    heaviest = np.bincount(fixed_bins).max()               # bin 0: ~750 samples
+    for count in (1, 2, 3, 4, 8):
+        rows = fused_mi.count_tasks(fixed_bins, np.array([0, n]), bins, count)
+        assert np.all(rows[:, 0] == 0)
+        assert rows[0, 1] == 0 and rows[-1, 2] == bins      # the rows in order, each once
+        np.testing.assert_array_equal(rows[1:, 1], rows[:-1, 2])
+        assert np.all(rows[:, 2] > rows[:, 1]) and 1 <= len(rows) <= count
+        sizes = [np.count_nonzero((fixed_bins >= a) & (fixed_bins < z)) for _, a, z in rows]
+        assert max(sizes) <= n / count + heaviest          # a share, plus the bin it cuts in
+    # as many slabs as threads or more: one task a slab, all of its rows
+    rows = fused_mi.count_tasks(fixed_bins, np.array([0, 2500, n]), bins, 2)
+    np.testing.assert_array_equal(rows, [[0, 0, bins], [1, 0, bins]])
+
+
 def test_no_numba_threads_where_they_may_not_run(monkeypatch):
     # The workqueue layer aborts on launches from two threads at once, and a child forked
     # after GNU OpenMP started is terminated on its first launch: neither may get the slabs.

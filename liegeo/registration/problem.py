@@ -94,21 +94,26 @@ class _Problem:
         m[..., :d, d] *= self.L
         return m
 
-    @property
+    @functools.cached_property
     def S(self) -> NDArray:
-        """``diag(L, …, L, 1)``: search units → mm (``S · matrix(x) · S⁻¹``)."""
+        """``diag(L, …, L, 1)``: search units → mm (``S · matrix(x) · S⁻¹``; made once, as
+        ``S⁻¹``: :meth:`to_mm` runs at every evaluation)."""
         return _scale(self.fixed.ndim, self.L)
+
+    @functools.cached_property
+    def S_inv(self) -> NDArray:
+        """``diag(1/L, …, 1/L, 1)``: mm → search units."""
+        return _scale(self.fixed.ndim, 1.0 / self.L)
 
     def to_mm(self, k: int, x: NDArray, check: bool = True) -> NDArray:
         """Homogeneous matrix (mm) of the element ``x`` (search units) of stage ``k``."""
-        return (self.S @ self.groups[k].matrix(x, check=check)
-                @ _scale(self.fixed.ndim, 1.0 / self.L))
+        return self.S @ self.groups[k].matrix(x, check=check) @ self.S_inv
 
     def from_mm(self, k: int, m: NDArray) -> NDArray:
         """The element (search units) of stage ``k`` whose matrix in mm is ``m``."""
         d = self.fixed.ndim
         if m.shape == (d + 1, d + 1):
-            m = _scale(d, 1.0 / self.L) @ m @ self.S
+            m = self.S_inv @ m @ self.S
         return self.groups[k].from_matrix(m)
 
     def coarse_images(self, factor: int) -> tuple[Image, Image]:

@@ -45,17 +45,20 @@ def _first_run(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress) 
     """The plan's first run from each of ``problem.starts``; the one of highest MI is kept
     (and the only one the progress shows, when there are several).
 
-    The runs are independent: they run at once on the process's threads
-    (:func:`liegeo.parallel.in_parallel`), each evaluating on its own thread, so
-    each is the very run it would be alone.
+    The runs are independent, each the very run it would be alone. One after the other
+    when an evaluation already spreads its work over the process's threads
+    (:attr:`MutualInformation.threaded`): side by side they only shared the cores and
+    waited for each other's Python (the CT slice's registration 46 → 40 ms, the MNI crop's
+    alike); else at once on the process's threads (:func:`liegeo.parallel.in_parallel`),
+    each evaluating on its own.
     """
     if len(problem.starts) == 1:
         x[0] = problem.starts[0]
         return _solve(problem, step, x, bar, first=0)
-    problem.evaluator(step.factor, step.finest)  # built once, before the runs share it
-    tried = in_parallel([functools.partial(_solve, problem, step, [start, *x[1:]],
-                                           _Progress(False, ""), 0)
-                         for start in problem.starts])
+    runs = [functools.partial(_solve, problem, step, [start, *x[1:]], _Progress(False, ""), 0)
+            for start in problem.starts]
+    mi = problem.evaluator(step.factor, step.finest)  # built once, before the runs share it
+    tried = [run() for run in runs] if mi.threaded else in_parallel(runs)
     problem.kept = min(range(len(tried)), key=lambda i: tried[i].result.fun)
     best = tried[problem.kept]
     problem.extra_nfev = sum(run.result.nfev for run in tried) - best.result.nfev
