@@ -50,7 +50,10 @@ samples) 0.51 → 0.44 ms, a 2-D one (CT slice, 2¹⁴) 0.24 → 0.18 ms (an ear
 measurement, with a slower kernel and 2¹⁵ samples, had found ``prange`` no faster: 2.6
 ms against 2.1–2.3 ms). Within a call the samples' values are computed first, shared out
 over the threads whatever the slabs (a value is its own sample's), then the slabs are
-counted: a single slab's values (a coarse level's 2¹³ samples) use both cores too. The
+counted: a single slab's values (a coarse level's 2¹³ samples) use both cores too, and
+fewer slabs than threads are counted in runs of fixed bins (:func:`count_tasks`; a sample
+adds only to its fixed bin's row, so each bin still adds its samples in their order: the
+same bits; the MNI crop's coarse call 0.113 → 0.098 ms). The
 pool stays for what numba may not run: its workqueue layer aborts on launches from two
 threads at once, and a process forked after GNU OpenMP started is terminated on its first
 launch. The compiled code is cached (``cache=True``) in ``__pycache__``, so the JIT cost
