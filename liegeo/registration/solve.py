@@ -48,9 +48,10 @@ def _first_run(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress) 
     The runs are independent, each the very run it would be alone. One after the other
     when an evaluation already spreads its work over the process's threads
     (:attr:`MutualInformation.threaded`): side by side they only shared the cores and
-    waited for each other's Python (the CT slice's registration 46 → 40 ms, the MNI crop's
-    alike); else at once on the process's threads (:func:`liegeo.parallel.in_parallel`),
-    each evaluating on its own.
+    handed the GIL to each other twice an evaluation (a default registration in one process,
+    alternated: the CT slice 46.5 → 39.9 ms, BrainWeb T1/PD 41.8 → 36.3 ms, the T1/tissue
+    crop 164 → 157 ms, the same bits); else at once on the process's threads
+    (:func:`liegeo.parallel.in_parallel`), each evaluating on its own.
     """
     if len(problem.starts) == 1:
         x[0] = problem.starts[0]
