@@ -151,3 +151,30 @@ def test_the_default_start_ranks_its_candidates_with_the_finest_level_s_kernel(m
     assert seen == {"shift": True, "moments": True}
     initial_transform(F, M, "moments")
     assert seen["moments"] is False
+
+
+# the identity start alone ends at a lower optimum, which register rightly warns of
+@pytest.mark.filterwarnings("ignore::liegeo.errors.WrongOptimumWarning")
+def test_the_starts_run_one_after_the_other_or_side_by_side_to_the_same_bits(monkeypatch):
+    # When one evaluation already spreads over numba's threads (MutualInformation.threaded)
+    # the first level's runs go one after the other, else side by side on the pool; each
+    # is the run it would be alone, so the result is the same bits either way.
+    import importlib
+
+    from liegeo.mutual_information import MutualInformation
+
+    solve = importlib.import_module("liegeo.registration.solve")
+    monkeypatch.setenv("LIEGEO_THREADS", "2")
+    F, M, _ = _case(30, [4.0, -6.0])
+    calls = []
+    in_parallel = solve.in_parallel
+    monkeypatch.setattr(solve, "in_parallel",
+                        lambda tasks: calls.append(len(tasks)) or in_parallel(tasks))
+    out = {}
+    for threaded in (True, False):
+        monkeypatch.setattr(MutualInformation, "threaded", property(lambda _, t=threaded: t))
+        calls.clear()
+        out[threaded] = register(F, M, "SE2", init=("identity", "moments"), progress=False)
+        assert calls == ([] if threaded else [2])           # the schedule taken
+    np.testing.assert_array_equal(out[True].matrix, out[False].matrix)
+    assert out[True].nfev == out[False].nfev
