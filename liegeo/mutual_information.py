@@ -336,9 +336,10 @@ class MutualInformation:
 
     @property
     def threaded(self) -> bool:
-        """Whether one call here already spreads all its work over the process's threads
-        (the fused kernel on numba's own): calls side by side would only share those cores."""
-        return self._backend.threaded()
+        """Whether one call here already keeps the process's threads busy: the fused kernel
+        on numba's own threads with a slab for each thread (calls side by side would only
+        share those cores). A single slab's call is short: two side by side measured faster."""
+        return self._backend.threaded() and len(self._backend.slabs) >= threads()
 
     @property
     def n_samples(self) -> int:

@@ -422,3 +422,26 @@ def test_resample_refuses_bad_arguments_by_name():
         resample(moving, matrix, Image(np.zeros((4, 4, 4))))
     with pytest.raises(ValueError, match="coefficients have shape"):
         resample(moving, matrix, fixed, coefficients=np.zeros((3, 3), np.float32))
+
+
+def test_threaded_means_numba_threads_with_a_slab_for_each(monkeypatch):
+    # register runs the first level's starts one after the other only when one call keeps
+    # every thread busy: numba's threads (where they may run) and a slab per thread.
+    import sys
+
+    module = sys.modules["liegeo.mutual_information"]
+    monkeypatch.setenv("LIEGEO_THREADS", "2")
+    fixed, moving, _ = _images(3)
+    monkeypatch.setattr(module, "SLAB_SAMPLES", 10 ** 9)
+    one = MutualInformation(fixed, moving, bins=32, fast=True)
+    monkeypatch.setattr(module, "SLAB_SAMPLES", 1000)
+    many = MutualInformation(fixed, moving, bins=32, fast=True)
+    assert (len(one._backend.slabs), len(many._backend.slabs)) == (1, 12)
+    assert not one.threaded
+    assert many.threaded == fused_mi.native_ready()
+    assert not MutualInformation(fixed, moving, bins=32, fast=False).threaded
+    with monkeypatch.context() as m:
+        _pool_only(m)
+        assert not many.threaded
+    monkeypatch.setenv("LIEGEO_THREADS", "1")
+    assert not many.threaded

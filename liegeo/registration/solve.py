@@ -46,12 +46,12 @@ def _first_run(problem: _Problem, step: Step, x: list[NDArray], bar: _Progress) 
     (and the only one the progress shows, when there are several).
 
     The runs are independent, each the very run it would be alone. One after the other
-    when an evaluation already spreads its work over the process's threads
-    (:attr:`MutualInformation.threaded`): side by side they only shared the cores and
-    handed the GIL to each other twice an evaluation (a default registration in one process,
-    alternated: the CT slice 46.5 → 39.9 ms, BrainWeb T1/PD 41.8 → 36.3 ms, the T1/tissue
-    crop 164 → 157 ms, the same bits); else at once on the process's threads
-    (:func:`liegeo.parallel.in_parallel`), each evaluating on its own.
+    when an evaluation already keeps the process's threads busy
+    (:attr:`MutualInformation.threaded`; 2-D's two slabs): side by side they only shared the
+    cores and handed the GIL to each other twice an evaluation (fresh processes against the
+    code before, the same bits: CT slice 0.74–0.95×, BrainWeb T1/PD 0.77–0.89×). Else at
+    once on the process's threads (:func:`liegeo.parallel.in_parallel`), each evaluating on
+    its own: 3-D's single coarse slab one after the other took 1.04–1.10× on the crops.
     """
     if len(problem.starts) == 1:
         x[0] = problem.starts[0]
