@@ -339,7 +339,7 @@ class MutualInformation:
         """Whether one call here already keeps the process's threads busy: the fused kernel
         on numba's own threads with a slab for each thread (calls side by side would only
         share those cores). A single slab's call is short: two side by side measured faster."""
-        return self._backend.threaded() and len(self._backend.slabs) >= threads()
+        return self._backend.native() and len(self._backend.slabs) >= threads()
 
     @property
     def n_samples(self) -> int:
@@ -424,7 +424,7 @@ class NumpyJoint:
         #: The sample slices (:func:`_slab_parts`).
         self.parts = _slab_parts(mi.n_samples)
 
-    def threaded(self) -> bool:
+    def native(self) -> bool:
         """False: the slabs run on the pool, one slab a thread (a single slab on one)."""
         return False
 
@@ -473,7 +473,7 @@ class FusedJoint:
         #: :func:`liegeo.fused_mi.count_tasks` per thread count (the fixed bins never change).
         self.tasks: dict[int, NDArray[np.int64]] = {}
 
-    def threaded(self) -> bool:
+    def native(self) -> bool:
         """Whether a call here runs on numba's own threads (two or more, where
         :func:`liegeo.fused_mi.native_ready`): every part of it then shares out its work."""
         from liegeo.fused_mi import native_ready
@@ -490,7 +490,7 @@ class FusedJoint:
         from liegeo.fused_mi import count_tasks
 
         voxels = self.kernel.voxel_map(matrix)
-        if not self.threaded():
+        if not self.native():
             return _sum_in_threads(lambda slab: self.kernel.joint(*slab, voxels), self.slabs)
         count = threads()
         if count not in self.tasks:
