@@ -171,7 +171,7 @@ def test_evaluator_sampling_is_deterministic_and_zero_overlap_is_nan(ct):
                                       (32768, [8192] * 4), (40000, [6666, 6667, 6667] * 2)])
 def test_the_samples_are_cut_into_an_even_number_of_slabs(n, sizes):
     # ⌈n / 2¹³⌉ contiguous slabs, one more when that is odd and above 1: two threads then
-    # share them evenly (3·2¹³, the 3-D finest default, as four slabs, not three).
+    # share them evenly (3·2¹³ as four slabs, not three).
     from liegeo.mutual_information import SLAB_SAMPLES, _slab_parts
 
     assert SLAB_SAMPLES == 2 ** 13

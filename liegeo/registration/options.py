@@ -41,13 +41,17 @@ XTOL_MM = 0.005
 #: Fixed voxels sampled per level by default (all of them if fewer): the MI
 #: of 2¹⁴ / 2¹⁵ voxels already locates the CT slice / the MRI volume to
 #: ~0.01–0.03 mm, at half (2-D) to a thirtieth (3-D) of the cost of all voxels.
-#: 3-D: 3·2¹³ since the finest level draws from the foreground's steeper half
-#: (:mod:`liegeo.registration.sampling`); mean error over subset seeds 0–9 at 2¹⁵ / 3·2¹³ / 2¹⁴:
-#: T1/tissue crop 0.0147 / 0.0160 / 0.0188 mm (largest 0.020 / 0.021 / 0.027), MNI 2 mm
-#: volume 0.0031 / 0.0040 / 0.0043, MNI crop 0.0028 / 0.0030 / 0.0032 — 3·2¹³ still
-#: better than 2¹⁵ over the whole foreground (0.0259, 0.0049, 0.0048), at 2–23 % less
-#: time a registration than 2¹⁵ (9 alternated runs; docs/PERFORMANCE.md §6b).
-DEFAULT_SAMPLES = {2: 2 ** 14, 3: 3 * 2 ** 13}
+#: 3-D: 2¹⁴, the finest level drawing from the foreground's steeper half
+#: (:mod:`liegeo.registration.sampling`). Against 3·2¹³ (the default before; 2026-12-24,
+#: subset seeds 0–29, the two alternated in one process): T1/tissue crop mean error
+#: 0.0181 → 0.0188 mm (largest 0.028 → 0.033), MNI 2 mm volume 0.0040 → 0.0048, MNI
+#: crop 0.0036 → 0.0038, the same evaluations, 12–15 % less time a registration (the
+#: finest level's kernel is most of it) — every error still below the best of elastix
+#: and ANTs (docs/PERFORMANCE.md §6), which is what the ⅓-of-elastix target asks. 2¹⁵
+#: was more accurate still (seeds 0–9: T1/tissue crop 0.0147, MNI volume 0.0031, MNI
+#: crop 0.0028 mm) at 2–23 % more time than 3·2¹³; sampling the whole foreground instead
+#: of its steeper half was less accurate at 2¹⁵ (0.0259, 0.0049, 0.0048).
+DEFAULT_SAMPLES = {2: 2 ** 14, 3: 2 ** 14}
 
 #: Coarse levels only need to hand the next level a start within a fraction of
 #: a voxel: they stop at this many (coarse) voxels. 0.5 instead of 0.05, with

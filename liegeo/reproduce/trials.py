@@ -21,7 +21,7 @@ Settings (:data:`SETTINGS`):
 In all, register's wrong-optimum check is off: it is no part of the search, costs
 the same for both methods, and would only dilute the measured difference in seconds.
 
-All use register's default voxel sample (2¹⁴ in 2-D, 3·2¹³ in 3-D), its steps
+All use register's default voxel sample (:data:`~liegeo.registration.DEFAULT_SAMPLES`), its steps
 and its iteration cap: the paper probably used all voxels, which here would
 make the 3-D trials 30× dearer without changing what is compared.
 """
