@@ -369,6 +369,10 @@ def main(argv: list[str] | None = None) -> None:
             # ";" separates when a name has a comma ("liegeo default, init identity")
             contenders = [c for c in args.contenders.split(";" if ";" in args.contenders
                                                             else ",") if c]
+            unknown = [c for c in contenders if c not in order]
+            if unknown:
+                parser.error(f"--contenders: no contender {', '.join(map(repr, unknown))}; "
+                             f"the capture's are {'; '.join(order)}")
         degrees = (30, 60, 90) if args.quick else CAPTURE_DEGREES
         starts = args.starts or (1 if args.quick else 4)
         rows = capture(contenders, degrees, starts, args.processes)

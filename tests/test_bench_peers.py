@@ -107,3 +107,12 @@ def test_speed_verdicts_judge_time_and_error_against_their_thresholds(bp):
     big = bp._speed_line("head27m", {"seconds": 0.31, "error_mm": 0.001}, el, None)
     assert "≤ 0.3× elastix at an error ≤ elastix + 0.002 mm: not met" in big
     assert "ANTs" not in big
+
+
+def test_an_unknown_capture_contender_is_refused_by_name_before_any_run(bp, capsys):
+    # a name not in the capture's list used to reach a worker and end in a KeyError
+    with pytest.raises(SystemExit) as stop:
+        bp.main(["--parts", "2", "--contenders", "liegeo", "--out", "none"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert "no contender 'liegeo'" in err and "liegeo default" in err
