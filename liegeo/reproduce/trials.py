@@ -145,6 +145,20 @@ class TrialSpec:
     variant: str = ""
 
 
+#: The kinds of registration this process has already run once, untimed (:func:`run_trial`):
+#: a process's first registration of a kind loads (or, on a fresh machine, compiles) its
+#: numba kernels and chart conversions — 6–15 s on a fresh machine against 0.1–1 s for the
+#: registration itself (2026-12-24) — and that cost fell on whichever trial a worker ran
+#: first, the geometric or the local one.
+_WARMED: set[tuple] = set()
+
+
+def _kind(spec: TrialSpec) -> tuple:
+    """What decides which compiled code a trial's registration runs: everything in its
+    spec but the image's content, the truth, the start and the seed."""
+    return (spec.group, spec.setting, spec.method, spec.domain, spec.variant, spec.fast)
+
+
 def _square(flat: tuple[float, ...]) -> NDArray:
     n = math.isqrt(len(flat))
     return np.asarray(flat, dtype=float).reshape(n, n)
@@ -287,7 +301,9 @@ def run_trial(spec: TrialSpec) -> dict:
     ``error`` is :func:`liegeo.cases.registration_errors`' mean displacement
     error (mm) over the head voxels; ``start_error`` the same for the start;
     ``converged`` says every Nelder–Mead run met its stopping diameter (not a cap);
-    ``final_diameter_mm`` is :func:`final_diameter_mm`.
+    ``final_diameter_mm`` is :func:`final_diameter_mm`. A process's first trial of each
+    kind (:func:`_kind`) registers once untimed first, so that ``seconds`` holds no
+    first-call cost.
     """
     from liegeo.cases import registration_errors
 
@@ -296,6 +312,9 @@ def run_trial(spec: TrialSpec) -> dict:
     # The start is always explicit (the identity unless the trial gives one), so the
     # paper's comparison does not follow register's default start (the image moments).
     start = np.eye(len(truth)) if spec.init is None else _square(spec.init)
+    if _kind(spec) not in _WARMED:             # first-call costs out of ``seconds``
+        _register(spec, fixed, moving, start)
+        _WARMED.add(_kind(spec))
     res = _register(spec, fixed, moving, start)
     error = registration_errors(res.matrix, truth, fixed, threshold)["mean_mm"]
     start_error = registration_errors(start, truth, fixed, threshold)["mean_mm"]
