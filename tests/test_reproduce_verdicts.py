@@ -149,3 +149,31 @@ def test_identical_swapped_runs_mean_one_start_simplex():
                               ("geometric", "swapped-simplex"): 91,
                               ("local", "swapped-simplex"): 92})
     assert not verdicts.same_start_simplex(other, "SL2")
+
+
+def test_the_sl2_sl3_contrast_explains_only_a_saving_that_was_resolved():
+    from liegeo.reproduce.discussion import why_paragraph
+
+    alike = {("geometric", "own-simplex"): 100, ("local", "own-simplex"): 100,
+             ("geometric", "swapped-simplex"): 100, ("local", "swapped-simplex"): 100}
+    saving = {("geometric", "own-simplex"): 80, ("local", "own-simplex"): 100,
+              ("geometric", "swapped-simplex"): 100, ("local", "swapped-simplex"): 80}
+    neither = why_paragraph(_why_rows("SL2", alike) + _why_rows("SL3", alike))
+    assert "neither resolves a saving" in neither and "no mechanism to explain" in neither
+    assert "costs the local search more" not in neither       # no saving, nothing to contrast
+    both = why_paragraph(_why_rows("SL2", saving) + _why_rows("SL3", saving))
+    assert "costs the local search more on one group" in both
+    one = why_paragraph(_why_rows("SL2", alike) + _why_rows("SL3", saving))
+    assert "a saving on one only" in one and "SL(3) follows the start simplex" in one
+
+
+def test_the_time_paragraph_states_how_far_the_seconds_per_evaluation_differ():
+    from liegeo.reproduce.discussion import cost_paragraph
+
+    rows = _cell("a", 0.0, 20, group="SE3") + _cell("b", 0.0, 20, first=20, group="SE3")
+    # the same iterations and evaluations, the geometric runs' seconds 15 % higher: noise
+    rows = [{**r, "seconds": r["seconds"] * (1.15 if r["method"] == "geometric" else 1.0)}
+            for r in rows]
+    text = cost_paragraph(rows)
+    # per evaluation 0.01·nit / (2·nit) s: 5 ms, the geometric runs' 5.75 ms
+    assert "SE3 5.75 vs 5.00 ms" in text and "(up to 15 %)" in text

@@ -157,7 +157,7 @@ def power_paragraph(rows: list[dict]) -> str:
 
 def cost_paragraph(rows: list[dict]) -> str:
     """Time saved (pooled) and the seconds per evaluation of each method, paper setting."""
-    words, per_eval = [], []
+    words, per_eval, spread = [], [], 0.0
     for group in verdicts.PAPER_TABLE1:
         v = verdicts.cell_verdict(rows, group, "paper", "seconds")
         if v is None:
@@ -169,9 +169,11 @@ def cost_paragraph(rows: list[dict]) -> str:
         per = {m: float(np.median([r["seconds"] / r["nfev"] for r in select(part, method=m)]))
                for m in ("geometric", "local")}
         per_eval.append(f"{group} {1e3 * per['geometric']:.2f} vs {1e3 * per['local']:.2f} ms")
+        spread = max(spread, 100 * abs(per["geometric"] / per["local"] - 1))
     if not words:
         return ""
-    return say("time.paragraph", words="; ".join(words), per_eval="; ".join(per_eval))
+    return say("time.paragraph", words="; ".join(words), per_eval="; ".join(per_eval),
+               spread=spread)
 
 
 def settings_paragraph(rows: list[dict]) -> str:
@@ -226,7 +228,9 @@ def why_paragraph(rows: list[dict]) -> str:
     if "SL2" in found and "SL3" in found:
         sv = {g: chart_distortion(g) for g in ("SL2", "SL3")}
         saves = {g: found[g].key != "no_saving" for g in ("SL2", "SL3")}
-        lines.append(say("why.contrast" if saves["SL2"] != saves["SL3"] else "why.contrast_alike",
+        phrase = ("why.contrast" if saves["SL2"] != saves["SL3"] else
+                  "why.contrast_alike" if saves["SL2"] else "why.contrast_neither")
+        lines.append(say(phrase,
                          sl2_sv=f"{sv['SL2'].min():.3f}–{sv['SL2'].max():.3f}",
                          sl3_sv=f"{sv['SL3'].min():.3f}–{sv['SL3'].max():.3f}",
                          sl2=say(f"why.short_{found['SL2'].key}"),
