@@ -41,6 +41,12 @@ XTOL_MM = 0.005
 #: Fixed voxels sampled per level by default (all of them if fewer): the MI
 #: of 2¹⁴ / 2¹⁵ voxels already locates the CT slice / the MRI volume to
 #: ~0.01–0.03 mm, at half (2-D) to a thirtieth (3-D) of the cost of all voxels.
+#: 2-D: 2¹⁵ (2026-12-24; 2¹⁴ before; subset seeds 0–9, alternated in one process):
+#: BrainWeb T1/PD mean error 0.0277 → 0.0185 mm (largest 0.0397 → 0.0185: 2¹⁵ is its whole
+#: foreground), the CT slice 0.0027 → 0.0020 mm, for 13–19 % more time a registration;
+#: BrainWeb was at the line against ANTs' error (docs/PERFORMANCE.md §6c), and 2-D is far
+#: inside a third of elastix's time. The turned and unturned off-centre crops
+#: (benchmarks/bench_initialise.py) came out the same: 46 of 48 and 24 of 24.
 #: 3-D: 2¹⁴, the finest level drawing from the foreground's steeper half
 #: (:mod:`liegeo.registration.sampling`). Against 3·2¹³ (the default before; 2026-12-24,
 #: subset seeds 0–29, the two alternated in one process): T1/tissue crop mean error
@@ -51,7 +57,7 @@ XTOL_MM = 0.005
 #: was more accurate still (seeds 0–9: T1/tissue crop 0.0147, MNI volume 0.0031, MNI
 #: crop 0.0028 mm) at 2–23 % more time than 3·2¹³; sampling the whole foreground instead
 #: of its steeper half was less accurate at 2¹⁵ (0.0259, 0.0049, 0.0048).
-DEFAULT_SAMPLES = {2: 2 ** 14, 3: 2 ** 14}
+DEFAULT_SAMPLES = {2: 2 ** 15, 3: 2 ** 14}
 
 #: Coarse levels only need to hand the next level a start within a fraction of
 #: a voxel: they stop at this many (coarse) voxels. 0.5 instead of 0.05, with
