@@ -635,3 +635,29 @@ def test_progress_is_one_line_per_run_off_a_terminal_and_a_bar_on_one(ct_case, m
     # tqdm redraws in place (rate-limited to 10 a second) and ends on the total
     assert out.count("\r") >= 2 and f"{res.nit}it" in out and out.count("\n") == 1
     assert "MI" in out and "diam" in out and "SE2 /4" in out
+
+
+def test_a_keyboard_interrupt_stops_the_whole_registration_at_its_level(ct_case, monkeypatch):
+    """Ctrl-C (a notebook's stop button) in one level's search ends the registration there,
+    with that level's best simplex and the reason, instead of going on to the next level."""
+    from liegeo.registration import solve
+
+    fixed, moving, _ = ct_case
+
+    def cost_then_interrupt(mi, *args):
+        cost, calls = real_cost(mi, *args), []
+        level = round(mi.fixed.spacing[0] / fixed.spacing[0])
+
+        def interrupted_on_the_fifth_call_at_level_2(x):
+            calls.append(x)
+            if level == 2 and len(calls) == 5:
+                raise KeyboardInterrupt
+            return cost(x)
+        return interrupted_on_the_fifth_call_at_level_2
+
+    real_cost = solve._cost
+    monkeypatch.setattr(solve, "_cost", cost_then_interrupt)
+    res = register(fixed, moving, "SE2", levels=(4, 2, 1), progress=False)
+    assert [run.factor for run in res.runs] == [4, 2]
+    assert not res.converged and res.message == "SE2 ×2: interrupted"
+    assert res.runs[-1].result.message == "interrupted"

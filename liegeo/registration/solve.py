@@ -27,13 +27,16 @@ from liegeo.registration.stopping import DisplacementDiameter
 
 def _run_plan(problem: _Problem, plan: list[Step], x: list[NDArray], bar: _Progress
               ) -> tuple[list[Run], str | None]:
-    """The runs of ``plan`` in order (``x`` updated), stopping at a blind one (its reason)."""
+    """The runs of ``plan`` in order (``x`` updated), stopping at a blind one or at one a
+    KeyboardInterrupt ended (the reason)."""
     runs: list[Run] = []
     for k, step in enumerate(plan):
         run = _first_run(problem, step, x, bar) if k == 0 else \
             _solve(problem, step, x, bar, first=sum(r.nit for r in runs))
         runs.append(run)
         x[step.stage] = run.result.x
+        if run.result.message == "interrupted":     # Ctrl-C, a notebook's stop button
+            return runs, f"{run.group} ×{run.factor}: interrupted"
         reason = _blind(run, problem)
         if reason is not None:
             warnings.warn(reason, BlindObjectiveWarning, stacklevel=3)
