@@ -8,31 +8,68 @@ README's architecture section. ``liegeo.viz``, ``liegeo.widgets`` and
 ipywidgets and pyvista).
 """
 
-from liegeo import data
-from liegeo.cases import make_case
-from liegeo.errors import LogPrecisionError, NoRealLogError, NotInGroupError
-from liegeo.groups import (
-    SE2,
-    SE3,
-    SL2,
-    SL3,
-    SO2,
-    SO3,
-    InjectivityResult,
-    LieGroup,
-    Rn,
-    ShootingError,
-    Sim2,
-    Sim3,
-    injectivity_study,
-)
-from liegeo.history import IterationRecord, Trial
-from liegeo.image import Image
-from liegeo.io import load
-from liegeo.mutual_information import mutual_information
-from liegeo.nelder_mead import NelderMeadResult, nelder_mead
-from liegeo.registration import RegistrationResult, register
-from liegeo.warp import warp
+import importlib
+import sys
+import types
+
+#: Where each name of :data:`__all__` is defined: imported on first use (PEP 562), so that
+#: ``import liegeo`` (and the command line's start, which a ``liegeo serve`` process then
+#: answers) costs no numpy, scipy or numba until a name is asked for.
+_HOMES = {
+    "data": None,
+    "make_case": "liegeo.cases",
+    **dict.fromkeys(("LogPrecisionError", "NoRealLogError", "NotInGroupError"), "liegeo.errors"),
+    **dict.fromkeys(("SE2", "SE3", "SL2", "SL3", "SO2", "SO3", "InjectivityResult", "LieGroup",
+                     "Rn", "ShootingError", "Sim2", "Sim3", "injectivity_study"),
+                    "liegeo.groups"),
+    **dict.fromkeys(("IterationRecord", "Trial"), "liegeo.history"),
+    "Image": "liegeo.image",
+    "load": "liegeo.io",
+    "mutual_information": "liegeo.mutual_information",
+    **dict.fromkeys(("NelderMeadResult", "nelder_mead"), "liegeo.nelder_mead"),
+    **dict.fromkeys(("RegistrationResult", "register"), "liegeo.registration"),
+    "warp": "liegeo.warp",
+}
+
+
+def __getattr__(name: str):
+    """A name of :data:`__all__` from its module, or a submodule (``liegeo.viz``), imported
+    now and kept."""
+    if name in _HOMES:
+        home = _HOMES[name]
+        value = (importlib.import_module(f"liegeo.{name}") if home is None
+                 else getattr(importlib.import_module(home), name))
+    elif not name.startswith("_"):
+        try:
+            value = importlib.import_module(f"liegeo.{name}")
+        except ModuleNotFoundError as err:
+            if err.name != f"liegeo.{name}":
+                raise
+            raise AttributeError(f"module 'liegeo' has no attribute {name!r}") from None
+    else:
+        raise AttributeError(f"module 'liegeo' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+class _Package(types.ModuleType):
+    """``liegeo`` itself: ``liegeo.warp``, ``liegeo.nelder_mead`` and
+    ``liegeo.mutual_information`` stay the functions of :data:`__all__` after their
+    modules are imported (the import system sets a package's attribute to each submodule
+    it loads)."""
+
+    def __setattr__(self, name: str, value) -> None:
+        if isinstance(value, types.ModuleType) and _HOMES.get(name) == value.__name__:
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
+
 
 __all__ = [
     "SE2",

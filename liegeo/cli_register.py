@@ -39,6 +39,7 @@ import warnings
 
 import numpy as np
 
+from liegeo.cli_server import INTERRUPTED
 from liegeo.image import Image
 from liegeo.registration import COARSE_BINS, DEFAULT_SAMPLES, FINEST_BINS
 from liegeo.registration.sampling import DEFAULT_FINEST_SAMPLES, FINEST_SAMPLES
@@ -100,7 +101,11 @@ written into DIR (all at once; a failed run leaves DIR as it was):
 In 3D Slicer: load FIXED, MOVING and transform.tfm, make MOVING a child of the
 transform (Data module, drag it under), and it is shown aligned with FIXED.
 
-exit status: 0 success, 1 the run failed (one line on standard error), 2 usage."""
+exit status: 0 success, 1 the run failed (one line on standard error), 2 usage,
+130 interrupted (Ctrl-C; nothing written).
+
+A running 'liegeo serve' of this environment runs the command in its warm process
+(LIEGEO_NO_SERVER=1: not)."""
 
 
 class CommandError(Exception):
@@ -166,6 +171,9 @@ def main(args: argparse.Namespace) -> int:
     except CommandError as err:
         print(f"liegeo register: error: {err}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:                       # Ctrl-C: no traceback, nothing written
+        print(f"\nliegeo register: interrupted; nothing written to {args.out}", file=sys.stderr)
+        return INTERRUPTED
     print(summary)
     return 0
 
@@ -207,6 +215,8 @@ def run_pair(args: argparse.Namespace) -> tuple[str, dict]:
                               finest_samples=args.finest_samples, progress=not args.quiet)
     except (ValueError, NotInGroupError) as err:
         raise CommandError(_one_line(err)) from err
+    if any(run.result.message == "interrupted" for run in result.runs):
+        raise KeyboardInterrupt                     # the optimiser stopped at Ctrl-C
     seconds = timings["register"] = time.perf_counter() - t0
     mi_before = float(mi(result.start))
     if not np.isfinite(mi_before):

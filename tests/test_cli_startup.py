@@ -9,10 +9,12 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
-#: Imported later by what needs them: matplotlib for overlay.png and the reproduce
-#: figures, pyvista and ipywidgets for the notebooks, scipy.spatial for --init search
-#: and the reproduce draws, scipy.optimize for the baselines.
-HEAVY = ("matplotlib", "pyvista", "ipywidgets", "scipy.spatial", "scipy.optimize")
+#: Imported later by what needs them: numpy, scipy and numba once the command is known
+#: not to go to a running ``liegeo serve`` (whose route needs none of them), matplotlib for
+#: the reproduce figures, pyvista and ipywidgets for the notebooks, scipy.spatial for
+#: --init search and the reproduce draws, scipy.optimize for the baselines.
+HEAVY = ("numpy", "scipy", "numba", "nibabel", "matplotlib", "pyvista", "ipywidgets",
+         "scipy.spatial", "scipy.optimize")
 
 
 def test_starting_the_cli_imports_no_heavy_package():
@@ -32,4 +34,4 @@ def test_the_check_sees_an_import():
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=env, check=True, timeout=120)
-    assert out.stdout.split() == ["scipy.spatial"]
+    assert out.stdout.split() == ["numpy", "scipy", "scipy.spatial"]
