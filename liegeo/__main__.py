@@ -10,11 +10,15 @@ else is imported.
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 
 from liegeo import __version__, cli_server
+
+#: typing.TYPE_CHECKING without importing typing (18 ms before a command is served)
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    import argparse
 
 
 def commands() -> tuple:
@@ -31,6 +35,8 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     user called it) defaults to :func:`program_name`'s. Each parse carries :func:`run` as
     ``run_command`` (how ``serve`` runs the commands it takes, without importing this
     module)."""
+    import argparse  # here: a command that a server runs needs none
+
     prog = program_name() if prog is None else prog
     parser = argparse.ArgumentParser(
         prog=prog,

@@ -29,21 +29,20 @@ POSIX only: it needs Unix sockets that pass file descriptors.
 
 from __future__ import annotations
 
-import _thread
-import argparse
-import contextlib
+# Only what a command needs to find a server and hand itself over is imported here (the
+# server's own modules in its functions): a served command pays ~30 ms less.
 import hashlib
 import json
 import os
 import pathlib
-import signal
 import socket
 import sys
-import tempfile
-import threading
 import time
-import traceback
-import warnings
+
+#: typing.TYPE_CHECKING without importing typing (18 ms before a command is served)
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    import argparse
 
 #: Subcommands a running server takes: those whose start-up outweighs their work.
 SERVED = ("register",)
@@ -82,7 +81,11 @@ def code_key(package: pathlib.Path = PACKAGE) -> str:
 
 def socket_path(key: str | None = None) -> pathlib.Path:
     """Where the server of the code :func:`code_key` names listens."""
-    base = os.environ.get("XDG_RUNTIME_DIR") or tempfile.gettempdir()
+    base = os.environ.get("XDG_RUNTIME_DIR")
+    if not base:
+        import tempfile
+
+        base = tempfile.gettempdir()
     return pathlib.Path(base) / f"liegeo-{os.getuid()}" / f"{key or code_key()}.sock"
 
 
@@ -127,8 +130,10 @@ def _await_status(sock: socket.socket) -> int | None:
             if interrupted or not started:
                 return INTERRUPTED
             interrupted = True
-            with contextlib.suppress(OSError):
+            try:
                 sock.sendall(INTERRUPT)
+            except OSError:
+                pass
             continue
         except OSError:
             chunk = b""
@@ -159,6 +164,8 @@ DESCRIPTION = (
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``serve`` subcommand to an ``argparse`` subparsers object."""
+    import argparse
+
     serve_ = subparsers.add_parser(
         "serve", help="keep a process ready to run 'register' commands",
         description=DESCRIPTION,
@@ -188,6 +195,9 @@ def serve(idle_minutes: float, run) -> int:
     """Warm up, then answer commands until ``idle_minutes`` pass without one (or Ctrl-C or
     SIGTERM); the exit status. ``run(argv, prog) -> status`` runs one command
     (:func:`liegeo.__main__.run`)."""
+    import contextlib
+    import signal
+
     path = socket_path()
     _private_folder(path.parent)
     if _listening(path):
@@ -254,6 +264,9 @@ def _warm_up(run) -> None:
     """Import what ``register`` imports and run its compiled kernels once: the command
     itself on a small 3-D pair (the MNI T1 at 4 mm) and a 2-D one (its 2 mm slice), in a
     temporary folder, output discarded."""
+    import contextlib
+    import tempfile
+
     from liegeo import data
     from liegeo.data import _block_mean
     from liegeo.image import Image
@@ -291,6 +304,8 @@ _STATE: dict = {"running": None, "interrupt": None, "stop": False}
 
 def _answer(conn: socket.socket, run) -> None:
     """One command: its request, its run, its exit status sent back."""
+    import contextlib
+
     try:
         request, fds = _receive(conn)
     except (OSError, ValueError):
@@ -345,6 +360,9 @@ def _gone(conn: socket.socket) -> bool:
 def _run_in_place(request: dict, fds: list[int], conn: socket.socket, run) -> int:
     """The command of ``request`` in this process, with its standard streams, folder,
     environment and umask; all four restored after."""
+    import threading
+    import warnings
+
     saved = [os.dup(k) for k in range(3)]
     environ, argv0, umask = dict(os.environ), sys.argv, os.umask(request["umask"])
     cwd, line_buffering = os.getcwd(), sys.stdout.line_buffering
@@ -378,6 +396,8 @@ def _run_in_place(request: dict, fds: list[int], conn: socket.socket, run) -> in
 
 
 def _run_interruptibly(request: dict, conn: socket.socket, run) -> int:
+    import traceback
+
     try:
         _STATE["running"] = conn
         return run(request["argv"], request["prog"])
@@ -399,6 +419,10 @@ def _run_interruptibly(request: dict, conn: socket.socket, run) -> int:
 def _watch(conn: socket.socket) -> None:
     """Wait for Ctrl-C from the command (or its end: it left, or the server closed the
     connection) and ask the main thread to interrupt it."""
+    import _thread
+    import contextlib
+    import signal
+
     with contextlib.suppress(OSError):
         conn.recv(16)
     if _STATE["running"] is conn:
@@ -407,6 +431,8 @@ def _watch(conn: socket.socket) -> None:
 
 
 def _flush() -> None:
+    import contextlib
+
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(OSError, ValueError):
             stream.flush()

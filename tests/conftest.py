@@ -5,6 +5,8 @@
 * ``png_dir``: where tests write the figures they render, kept after the run
   (``test-output/``) so a person can open them.
 * matplotlib's non-interactive Agg backend and pyvista's off-screen EGL window.
+* ``LIEGEO_NO_SERVER=1``: a developer's running ``liegeo serve`` never runs the
+  suite's commands (``tests/test_cli_server.py`` starts its own servers without it).
 """
 
 import os
@@ -17,6 +19,7 @@ from hypothesis import settings
 matplotlib.use("Agg")
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 os.environ.setdefault("LIEGEO_FAST", "1")
+os.environ["LIEGEO_NO_SERVER"] = "1"
 
 settings.register_profile("liegeo", deadline=None, max_examples=60, derandomize=True)
 settings.load_profile("liegeo")
