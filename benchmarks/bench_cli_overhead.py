@@ -13,15 +13,20 @@ loaded; alternation spreads the load over both, medians resist it):
   fresh process, wall clock from start to exit; its ``transform.json`` gives the
   registration's own seconds (``seconds``: :func:`liegeo.register` alone) and
   the seconds of each other step (``timings_s``: loading, writing each output);
-* **start-up**: ``python -c "import liegeo.__main__"`` in a fresh process (the
-  imports the command makes before it reads an argument).
+* **start-up**: ``python -c "import liegeo.__main__, liegeo.cli_register"`` in a
+  fresh process (the imports the command makes before it reads its files).
 
+* **served**: the same command while a ``liegeo serve`` process of the same code
+  and environment runs (started once, before the runs, in a private
+  ``XDG_RUNTIME_DIR``); the fresh commands set ``LIEGEO_NO_SERVER=1``. Each served
+  command is checked in the server's log (it logs every command it ran);
 * with ``--baseline DIR`` (a checkout of other liegeo code, e.g. before a change),
   the same command run from that code, in the same alternation.
 
 Reported: medians of each, the ratio command / registration (the target is
-≤ 2.5×), and the rest of the command's time by step. ``--write`` puts the table
-into ``docs/PERFORMANCE.md`` (section 8, between its markers).
+≤ 2.5×) for a fresh and a served command, and the rest of the fresh command's
+time by step. ``--write`` puts the table into ``docs/PERFORMANCE.md`` (section
+8, between its markers).
 """
 
 from __future__ import annotations
@@ -68,49 +73,99 @@ def make_pair(folder: pathlib.Path) -> tuple[str, str]:
     return paths[0], paths[1]
 
 
-def _env(code: pathlib.Path = ROOT) -> dict:
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+#: Seconds a ``liegeo serve`` may take to warm up (imports, two small registrations).
+SERVER_START_S = 120
+
+
+def _env(code: pathlib.Path = ROOT, served: pathlib.Path | None = None) -> dict:
+    """The environment of a command of the liegeo in ``code``: in its own process, or,
+    with ``served`` (the runtime folder of a running server), through that server."""
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", LIEGEO_NO_SERVER="1")
     env["PYTHONPATH"] = os.pathsep.join([str(code), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    if served is not None:
+        del env["LIEGEO_NO_SERVER"]
+        env["XDG_RUNTIME_DIR"] = str(served)
     return env
 
 
-def run_command(fixed: str, moving: str, out: pathlib.Path, code: pathlib.Path = ROOT) -> dict:
-    """One whole ``register`` command of the liegeo in ``code``: its wall seconds and its
-    transform.json's timings (none from code that records none)."""
+class Server:
+    """A ``liegeo serve`` process in a private runtime folder; its log in a file."""
+
+    def __init__(self, folder: pathlib.Path):
+        self.runtime, self.log_path = folder / "runtime", folder / "serve.log"
+        self.runtime.mkdir(mode=0o700)
+        with self.log_path.open("w") as log:
+            self.process = subprocess.Popen(
+                [sys.executable, "-m", "liegeo", "serve", "--idle", "30"], stdin=subprocess.DEVNULL,
+                stdout=log, stderr=log, env=_env(served=self.runtime), cwd=folder)
+        deadline = time.monotonic() + SERVER_START_S
+        while "ready at" not in self.log_path.read_text():
+            if self.process.poll() is not None or time.monotonic() > deadline:
+                raise SystemExit(f"liegeo serve did not start:\n{self.log_path.read_text()}")
+            time.sleep(0.1)
+
+    def commands_ran(self) -> int:
+        """How many commands the server has logged as run."""
+        return self.log_path.read_text().count(": status ")
+
+    def stop(self) -> None:
+        self.process.terminate()
+        self.process.wait(timeout=60)
+
+
+def run_command(fixed: str, moving: str, out: pathlib.Path, code: pathlib.Path = ROOT,
+                server: Server | None = None) -> dict:
+    """One whole ``register`` command of the liegeo in ``code`` (through ``server`` if
+    given): its wall seconds and its transform.json's timings (none from code that
+    records none)."""
+    before = server.commands_ran() if server else 0
     t = time.perf_counter()
     subprocess.run([sys.executable, "-m", "liegeo", "register", fixed, moving, "--out",
-                    str(out), "--quiet"], check=True, capture_output=True, env=_env(code),
-                   cwd=out.parent)
+                    str(out), "--quiet"], check=True, capture_output=True,
+                   env=_env(code, server and server.runtime), cwd=out.parent)
     wall = time.perf_counter() - t
+    if server and server.commands_ran() != before + 1:
+        raise SystemExit(f"the command was not served:\n{server.log_path.read_text()}")
     record = json.loads((out / "transform.json").read_text())
     return {"wall": wall, "register": record["seconds"], **record.get("timings_s", {})}
+
+
+#: What a fresh ``register`` command imports before it reads its files (``liegeo`` itself
+#: imports nothing until a name is asked for).
+STARTUP_IMPORTS = "import liegeo.__main__, liegeo.cli_register"
 
 
 def run_startup() -> float:
     """Wall seconds of a fresh process that imports what the command imports first."""
     t = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import liegeo.__main__"], check=True, env=_env())
+    subprocess.run([sys.executable, "-c", STARTUP_IMPORTS], check=True, env=_env())
     return time.perf_counter() - t
 
 
 def measure(repeats: int, baseline: pathlib.Path | None
-            ) -> tuple[list[dict], list[float], list[dict]]:
+            ) -> tuple[list[dict], list[float], list[dict], list[dict]]:
     with tempfile.TemporaryDirectory(prefix="bench_cli_") as tmp:
         folder = pathlib.Path(tmp)
         fixed, moving = make_pair(folder)
         run_command(fixed, moving, folder / "warm")        # numba's cache, the disk cache
         if baseline is not None:
             run_command(fixed, moving, folder / "warm_base", baseline)
-        commands, startups, base = [], [], []
-        for k in range(repeats):
-            commands.append(run_command(fixed, moving, folder / f"run{k}"))
-            startups.append(run_startup())
-            if baseline is not None:
-                base.append(run_command(fixed, moving, folder / f"base{k}", baseline))
-    return commands, startups, base
+        server = Server(folder)
+        try:
+            run_command(fixed, moving, folder / "warm_served", server=server)
+            commands, startups, served, base = [], [], [], []
+            for k in range(repeats):
+                commands.append(run_command(fixed, moving, folder / f"run{k}"))
+                startups.append(run_startup())
+                served.append(run_command(fixed, moving, folder / f"served{k}", server=server))
+                if baseline is not None:
+                    base.append(run_command(fixed, moving, folder / f"base{k}", baseline))
+        finally:
+            server.stop()
+    return commands, startups, served, base
 
 
-def table(commands: list[dict], startups: list[float], base: list[dict],
+def table(commands: list[dict], startups: list[float], served: list[dict], base: list[dict],
           baseline: pathlib.Path | None = None) -> str:
     med = {key: statistics.median(c[key] for c in commands) for key in commands[0]}
     ratios = [c["wall"] / c["register"] for c in commands]
@@ -119,15 +174,15 @@ def table(commands: list[dict], startups: list[float], base: list[dict],
     other = med["wall"] - med["register"] - start - sum(med[s] for s in steps)
     rows = [("whole command (wall, fresh process)", med["wall"]),
             ("registration (`register`, its own seconds)", med["register"]),
-            ("start-up imports (`import liegeo.__main__`)", start),
+            ("start-up imports (`import liegeo.__main__, liegeo.cli_register`)", start),
             ("loading both files", med["load"]),
             ("transform.tfm, history.npz", med["write_transform_history"]),
             ("moving_resampled.nii.gz and overlay.png (wall)", med["write_images"]),
-            ("… resampling MOVING, cubic (a second thread, during the overlay)",
-             med["resample"]),
             ("… overlay.png (Pillow, liegeo.quicklook; PNG zlib level 1)",
              med["write_overlay"]),
-            ("… then writing moving_resampled.nii.gz (gzip level 1)", med["write_resampled"]),
+            ("… meanwhile, in a second thread: resampling MOVING, cubic", med["resample"]),
+            ("… then, in that thread, writing moving_resampled.nii.gz (gzip level 1)",
+             med["write_resampled"]),
             ("the rest (the summary's MI: its set-up and two values; parser, exit)", other)]
     lines = ["| step | median s |", "| --- | ---: |"]
     lines += [f"| {name} | {value:.2f} |" for name, value in rows]
@@ -136,10 +191,24 @@ def table(commands: list[dict], startups: list[float], base: list[dict],
               f"medians; median of the {len(ratios)} per-run ratios "
               f"{statistics.median(ratios):.1f}×, range {min(ratios):.1f}–{max(ratios):.1f}×); "
               f"target ≤ {TARGET_RATIO}× — " + ("met." if ratio <= TARGET_RATIO else "not met."),
+              *_served_lines(served),
               *_baseline_lines(base, baseline),
               "", f"{len(commands)} alternated runs of each, load average "
               f"{os.getloadavg()[0]:.1f} at the end (2 shared cores)."]
     return "\n".join(lines)
+
+
+def _served_lines(served: list[dict]) -> list[str]:
+    med = {key: statistics.median(s[key] for s in served) for key in served[0]}
+    ratios = [s["wall"] / s["register"] for s in served]
+    ratio = med["wall"] / med["register"]
+    steps = ", ".join(f"{name} {med[key]:.2f} s" for name, key in (
+        ("loading", "load"), ("images written", "write_images")))
+    return ["", f"Served by `liegeo serve` (alternated with the above): **{med['wall']:.2f} s** "
+                f"for a {med['register']:.2f} s registration ({steps}): **{ratio:.1f}×** "
+                f"(median of the per-run ratios {statistics.median(ratios):.1f}×, range "
+                f"{min(ratios):.1f}–{max(ratios):.1f}×); target ≤ {TARGET_RATIO}× — "
+                + ("met." if ratio <= TARGET_RATIO else "not met.")]
 
 
 def _baseline_lines(base: list[dict], baseline: pathlib.Path | None) -> list[str]:
@@ -147,8 +216,10 @@ def _baseline_lines(base: list[dict], baseline: pathlib.Path | None) -> list[str
         return []
     wall = statistics.median(b["wall"] for b in base)
     reg = statistics.median(b["register"] for b in base)
+    images = statistics.median(b.get("write_images", float("nan")) for b in base)
     return ["", f"The same command from `{baseline}` (alternated with the above): {wall:.2f} s "
-                f"for a {reg:.2f} s registration, {wall / reg:.1f}×."]
+                f"for a {reg:.2f} s registration, {wall / reg:.1f}×; its images written in "
+                f"{images:.2f} s."]
 
 
 def write(text: str) -> None:

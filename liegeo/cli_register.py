@@ -63,14 +63,14 @@ OUTPUTS = ("transform.tfm", "transform.json", "moving_resampled.nii.gz",
 #: (110 against 90 kB).
 PNG_COMPRESSION = 1
 
-#: Threads beside this one while the outputs are written: one resamples MOVING while this
-#: one draws overlay.png (the resampling's compiled kernel releases the GIL; that thread
-#: deals its slabs to the process's threads, :mod:`liegeo.parallel`, so on 2 cores the
-#: drawing shares a core with one of them). Measured when scipy's map_coordinates
-#: resampled and matplotlib drew the overlay (1.1 M voxels, 2 cores at a load of 3.5): the
-#: resampling, the overlay and the NIfTI 0.77-0.92 s against 1.0-1.1 s one after the
-#: other; writing the NIfTI in that thread too was slower than none (1.1-1.2 s): its many
-#: short steps each waited for the GIL the drawing held.
+#: Threads beside this one while the outputs are written: one resamples MOVING and writes
+#: moving_resampled while this one draws overlay.png (the compiled resampling, zlib and
+#: Pillow's encoder release the GIL; the resampling deals its slabs to the process's
+#: threads, :mod:`liegeo.parallel`, so on 2 cores the drawing shares a core with one of
+#: them). On the 1.15 M-voxel crop (benchmarks/bench_cli_overhead.py, alternated, 11 runs)
+#: the three files took 0.31 s against 0.36 s with the NIfTI written after the drawing.
+#: (With matplotlib's overlay, whose many short steps held the GIL, writing the NIfTI in
+#: that thread was slower than writing it after.)
 IMAGE_THREADS = 1
 
 #: The ``--init`` choices: :func:`liegeo.register`'s names
@@ -364,9 +364,8 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     """Every output file, into ``tmp``; ``transform.json`` last, with the seconds each
     step took (``timings``: mutated); ``coefficients``: the moving image's cubic ones
     (the summary MI's), so the resampling does not prefilter it again (0.1-0.2 s). A
-    second thread resamples MOVING while this one draws the overlay
-    (:data:`IMAGE_THREADS`); the resampled image is written after both."""
-    from liegeo.io import save
+    second thread resamples MOVING and writes it while this one draws the overlay
+    (:data:`IMAGE_THREADS`)."""
     from liegeo.world import RAS_TO_LPS
 
     t = time.perf_counter()
@@ -376,15 +375,14 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     result.save(tmp / "history.npz")
     t = _lap(timings, "write_transform_history", t)
     t_images = t
+    path = tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png")
     with concurrent.futures.ThreadPoolExecutor(IMAGE_THREADS) as pool:
-        resampled = pool.submit(_timed, _resample, moving, result.matrix, fixed, coefficients)
+        resampled = pool.submit(_resample_and_save, moving, result.matrix, fixed,
+                                coefficients, path)
         _write_overlay(tmp / "overlay.png", fixed, moving, result, start, args, record)
         _lap(timings, "write_overlay", t)
-        array, timings["resample"] = resampled.result()     # its own seconds (overlapping)
-    t = time.perf_counter()
-    save(fixed.with_array(array, name="moving resampled"),
-         tmp / ("moving_resampled.nii.gz" if fixed.ndim == 3 else "moving_resampled.png"))
-    _lap(timings, "write_resampled", t)                     # the file alone
+        # each step's own seconds, overlapping the overlay's
+        timings["resample"], timings["write_resampled"] = resampled.result()
     _lap(timings, "write_images", t_images)                 # all three, start to end
     record = {**record,
               "fixed": _describe(args.fixed, fixed), "moving": _describe(args.moving, moving),
@@ -402,10 +400,17 @@ def _write_outputs(tmp: pathlib.Path, result, fixed: Image, moving: Image,
     (tmp / "transform.json").write_text(json.dumps(record, indent=2) + "\n")
 
 
-def _timed(function, *args):
-    """``function(*args)`` and the seconds it took."""
+def _resample_and_save(moving: Image, matrix: np.ndarray, fixed: Image,
+                       coefficients: np.ndarray | None, path: pathlib.Path
+                       ) -> tuple[float, float]:
+    """MOVING resampled onto FIXED's grid, written to ``path``; the seconds of each."""
+    from liegeo.io import save
+
     t = time.perf_counter()
-    return function(*args), time.perf_counter() - t
+    array = _resample(moving, matrix, fixed, coefficients)
+    t_write = time.perf_counter()
+    save(fixed.with_array(array, name="moving resampled"), path)
+    return t_write - t, time.perf_counter() - t_write
 
 
 def _lap(timings: dict, name: str, since: float) -> float:
