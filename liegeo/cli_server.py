@@ -30,7 +30,7 @@ POSIX only: it needs Unix sockets that pass file descriptors.
 from __future__ import annotations
 
 # Only what a command needs to find a server and hand itself over is imported here (the
-# server's own modules in its functions): a served command pays ~30 ms less.
+# server's own modules in its functions): a served command starts in 86 ms, not 105-115.
 import hashlib
 import json
 import os
