@@ -1,8 +1,10 @@
 """The site ``make docs`` builds: whole, checked, and seen in a browser.
 
 The site is built once per test session (:func:`site`), with the Makefile's command, into
-``docs/_build/html``; notebook outputs are cached in ``docs/_build/.jupyter_cache``, so a
-second session executes only the notebooks that changed. Checked here:
+``docs/_build/html``; notebook outputs are cached in ``docs/_build/.jupyter_cache``. The
+suite puts there the notebooks it executes for their own tests (tests/notebook_runner.py),
+so the build finds every notebook executed (``make docs`` alone executes what the cache
+lacks, with myst-nb). Checked here:
 
 * the build: no warning at all (``-W``; ``-n``: every reference to a liegeo name resolves,
   no markdown link to a missing page or anchor);
@@ -56,8 +58,35 @@ PAGE_TIMEOUT_MS = 60_000
 pytestmark = pytest.mark.slow
 
 
+def _seed_the_notebook_cache() -> None:
+    """Give the site the notebooks as this session executes them for their own tests
+    (:func:`notebook_runner.executed`: the same kernel, folder and ``LIEGEO_FAST=1`` as
+    myst-nb's execution), so the suite runs each notebook once, not once more for the
+    site (~150 s on 2 cores). Stored under the hash myst-nb looks them up by: the code
+    cells' sources and metadata, without nbclient's timing metadata."""
+    import copy
+
+    import nbformat
+    from jupyter_cache import get_cache
+    from jupyter_cache.base import CacheBundleIn
+    from notebook_runner import NOTEBOOK_DIR, executed
+
+    cache = get_cache(REPO / "docs" / "_build" / ".jupyter_cache")
+    for path in sorted(NOTEBOOK_DIR.rglob("*.ipynb")):
+        stored = nbformat.read(path, as_version=4)
+        with contextlib.suppress(KeyError):
+            cache.match_cache_notebook(stored)
+            continue                                    # already there, from a build
+        nb = copy.deepcopy(executed(str(path.relative_to(NOTEBOOK_DIR))))
+        nb.metadata = stored.metadata
+        for cell, source in zip(nb.cells, stored.cells, strict=True):
+            cell.metadata = source.metadata
+        cache.cache_notebook_bundle(CacheBundleIn(nb, str(path)), check_validity=False)
+
+
 @functools.cache
 def _build() -> tuple[int, str, float]:
+    _seed_the_notebook_cache()
     env = dict(os.environ, PYTHONPATH=str(REPO), OPENBLAS_NUM_THREADS="1")
     start = time.perf_counter()
     out = subprocess.run([sys.executable, *SPHINX_ARGS], cwd=REPO, env=env,
