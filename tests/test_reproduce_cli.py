@@ -78,11 +78,16 @@ def all_loky2(tmp_path_factory):
 
 def test_table1_rows_equal_across_jobs_and_backends(table1_loky1, all_loky2, tmp_path):
     rows, _ = table1_loky1
-    _run(tmp_path, "table1", "--jobs", "2", "--backend", "dask")
-    # the same rows from dask with 2 workers, from loky with 2 jobs (inside `all`, whose
-    # table1 study has the same specs), and from 1 job — `seconds` is measured, left out
-    for other in (tmp_path / "table1.csv", all_loky2 / "table1.csv"):
-        assert _without_seconds(read_rows(other)) == _without_seconds(rows), other
+    # the same rows from loky with 2 jobs (inside `all`, whose table1 study has the same
+    # specs) as from 1 job — `seconds` is measured, left out
+    assert _without_seconds(read_rows(all_loky2 / "table1.csv")) == _without_seconds(rows)
+    # and from dask with 2 workers, on one group (each trial's draw depends only on
+    # (seed, experiment, group, trial), so --groups SL2 gives the full run's SL2 rows;
+    # the whole table again on dask would add ~90 s to the suite)
+    _run(tmp_path, "table1", "--jobs", "2", "--backend", "dask", "--groups", "SL2")
+    sl2 = [r for r in rows if r["group"] == "SL2"]
+    assert len(sl2) == 6 * 3 * 2
+    assert _without_seconds(read_rows(tmp_path / "table1.csv")) == _without_seconds(sl2)
 
 
 def test_all_writes_every_experiment_and_figure(all_loky2):
@@ -107,6 +112,30 @@ def test_convergence_figures_alone(tmp_path, name, group):
     rows = read_rows(tmp_path / f"{name}.csv")
     assert {r["group"] for r in rows} == {group} and {r["setting"] for r in rows} == {"paper"}
     _assert_picture(tmp_path / f"{name}.png")
+
+
+def test_a_run_rewrites_its_summary_after_its_rounds(tmp_path, monkeypatch):
+    """A long run's partial results (a minute apart by default; here 0 s): summary.md over
+    the rows so far after each of fig2's 6 rounds, then the final one; with rounds quicker
+    than the interval, the final one only."""
+    from liegeo.reproduce import cli, summary
+
+    written, write_summary = [], summary.write_summary
+
+    def counted(folder):                # how many rows each summary was written over
+        written.append(len(read_rows(folder / "fig2.csv")))
+        return write_summary(folder)
+
+    monkeypatch.setattr(cli, "PARTIAL_EVERY_S", 0)
+    monkeypatch.setattr(summary, "write_summary", counted)
+    _run(tmp_path, "fig2")
+    rows = read_rows(tmp_path / "fig2.csv")
+    assert len(written) == 7 and written[-2:] == [len(rows)] * 2
+    assert written[:-1] == sorted(written[:-1]) and written[0] < len(rows)
+    written.clear()                     # rounds quicker than the interval: the final one only
+    monkeypatch.setattr(cli, "PARTIAL_EVERY_S", 3600)
+    _run(tmp_path / "once", "fig2")
+    assert written == [len(rows)]
 
 
 def test_fig1_injectivity(tmp_path):

@@ -20,6 +20,11 @@ from liegeo.reproduce.results import read_curves, read_rows, select
 CHOICES = ("table1", "fig1", "fig2", "fig3", "fig4", "fig5", "singularities", "sweep", "why",
            "long-search", "all")
 
+#: Seconds between the figures and summary.md a run rewrites after its rounds of trials
+#: (4-6 s each time in fast mode: statistics and figures; the CSVs are rewritten every
+#: round): a long run stopped early has them, a short one writes them once, at its end.
+PARTIAL_EVERY_S = 60
+
 #: Each convergence figure's group.
 FIGURE_GROUP = {"fig2": "SL2", "fig4": "SE3", "fig5": "SL3"}
 
@@ -143,16 +148,24 @@ def main(args: argparse.Namespace) -> int:
         figures.injectivity(ex.injectivity(opts), opts.out / "fig1.png")
         write_summary(opts.out)
 
-    def after_round(names: list[str]) -> None:
+    written = [time.perf_counter()]
+
+    def write_results(names: list[str]) -> None:
         for name in names:
             draw(name, opts)
-        write_summary(opts.out)           # after each round: a partial run is usable
+        write_summary(opts.out)
+        written[0] = time.perf_counter()
+
+    def after_round(names: list[str]) -> None:
+        if time.perf_counter() - written[0] >= PARTIAL_EVERY_S:
+            write_results(names)          # a long run stopped early is usable
 
     if args.experiment in ("long-search", "all") and "SL2" in opts.groups:
         _print_long_search(ex.long_search(opts))
     work = studies(args.experiment, opts)
     if work:
-        ex.run_studies(work, opts, after_round=after_round)
+        results = ex.run_studies(work, opts, after_round=after_round)
+        write_results([name for name, rows in results.items() if rows])
     print(f"reproduce {args.experiment}: wrote {opts.out}/ in "
           f"{time.perf_counter() - start:.0f} s", file=sys.stderr)
     return 0
