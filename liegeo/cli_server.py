@@ -155,7 +155,7 @@ def _await_status(sock: socket.socket) -> int | None:
 #: ``liegeo serve --help``'s text: plain words, as the other commands' help.
 DESCRIPTION = (
     "Keep one process ready to run 'liegeo register' commands. A fresh command spends\n"
-    "about a second importing numpy, scipy and numba, and some tenths compiling kernels;\n"
+    "about a second importing numpy, scipy and numba, and tenths more loading its kernels;\n"
     "the server pays both once (it runs 'register' on a small 2-D and 3-D pair first),\n"
     "then runs each command of this environment exactly as a fresh process would: its\n"
     "folder, environment, umask and terminal, its progress bars, warnings and exit status.\n"
