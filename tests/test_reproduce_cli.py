@@ -35,14 +35,23 @@ def _assert_picture(path):
 
 
 @pytest.fixture(scope="module")
-def table1_loky1(tmp_path_factory):
+def all_loky2(tmp_path_factory):
+    out = tmp_path_factory.mktemp("all_loky2")
+    _run(out, "all", "--jobs", "2")
+    return out
+
+
+@pytest.fixture(scope="module")
+def table1_sl2_loky1(tmp_path_factory):
+    """``table1`` alone, SL(2) only, in one job (each trial's draw depends only on
+    (seed, experiment, group, trial): the same SL(2) trials as every other run here)."""
     out = tmp_path_factory.mktemp("t1_loky1")
-    _run(out, "table1", "--jobs", "1")
+    _run(out, "table1", "--jobs", "1", "--groups", "SL2")
     return read_rows(out / "table1.csv"), out
 
 
-def test_table1_rows_columns_and_summary(table1_loky1):
-    rows, out = table1_loky1
+def test_table1_rows_columns_and_summary(all_loky2, table1_sl2_loky1):
+    rows = read_rows(all_loky2 / "table1.csv")
     assert set(REQUIRED) <= set(COLUMNS) == set(rows[0])
     # --trials 2, at least 2 per image: SL2 3 images × 2, SE3 and SL3 2 images × 2;
     # × 3 settings × 2 methods, both methods of every trial
@@ -63,30 +72,21 @@ def test_table1_rows_columns_and_summary(table1_loky1):
     for r in rows:
         if r["setting"] == "long":
             assert r["nit"] > paper[(r["group"], r["trial"], r["method"])]
-    summary = (out / "summary.md").read_text()
+    summary = (all_loky2 / "summary.md").read_text()
     for paper in ("8.6", "16.9", "14.1", "4.5", "16.4", "19.6"):
         assert f"| {paper} |" in summary
-    assert "Not (yet) run here: singularities, sweep, why, fig1" in summary
+    alone = (table1_sl2_loky1[1] / "summary.md").read_text()
+    assert "Not (yet) run here: singularities, sweep, why, fig1" in alone
 
 
-@pytest.fixture(scope="module")
-def all_loky2(tmp_path_factory):
-    out = tmp_path_factory.mktemp("all_loky2")
-    _run(out, "all", "--jobs", "2")
-    return out
-
-
-def test_table1_rows_equal_across_jobs_and_backends(table1_loky1, all_loky2, tmp_path):
-    rows, _ = table1_loky1
-    # the same rows from loky with 2 jobs (inside `all`, whose table1 study has the same
-    # specs) as from 1 job — `seconds` is measured, left out
-    assert _without_seconds(read_rows(all_loky2 / "table1.csv")) == _without_seconds(rows)
-    # and from dask with 2 workers, on one group (each trial's draw depends only on
-    # (seed, experiment, group, trial), so --groups SL2 gives the full run's SL2 rows;
-    # the whole table again on dask would add ~90 s to the suite)
-    _run(tmp_path, "table1", "--jobs", "2", "--backend", "dask", "--groups", "SL2")
-    sl2 = [r for r in rows if r["group"] == "SL2"]
+def test_table1_rows_equal_across_jobs_and_backends(all_loky2, table1_sl2_loky1, tmp_path):
+    # the same SL(2) rows from loky with 2 jobs (inside `all`, whose table1 study has the
+    # same specs), from loky with 1 job and from dask with 2 workers — `seconds` is
+    # measured, left out (one group: the whole table again would add ~60 s a run)
+    sl2 = [r for r in read_rows(all_loky2 / "table1.csv") if r["group"] == "SL2"]
     assert len(sl2) == 6 * 3 * 2
+    assert _without_seconds(table1_sl2_loky1[0]) == _without_seconds(sl2)
+    _run(tmp_path, "table1", "--jobs", "2", "--backend", "dask", "--groups", "SL2")
     assert _without_seconds(read_rows(tmp_path / "table1.csv")) == _without_seconds(sl2)
 
 
