@@ -32,23 +32,23 @@ _HOMES = {
 }
 
 
-def __getattr__(name: str):
+def __getattr__(attribute: str):
     """A name of :data:`__all__` from its module, or a submodule (``liegeo.viz``), imported
     now and kept."""
-    if name in _HOMES:
-        home = _HOMES[name]
-        value = (importlib.import_module(f"liegeo.{name}") if home is None
-                 else getattr(importlib.import_module(home), name))
-    elif not name.startswith("_"):
+    if attribute in _HOMES:
+        home = _HOMES[attribute]
+        value = (importlib.import_module(f"liegeo.{attribute}") if home is None
+                 else getattr(importlib.import_module(home), attribute))
+    elif not attribute.startswith("_"):
         try:
-            value = importlib.import_module(f"liegeo.{name}")
+            value = importlib.import_module(f"liegeo.{attribute}")
         except ModuleNotFoundError as err:
-            if err.name != f"liegeo.{name}":
+            if err.name != f"liegeo.{attribute}":
                 raise
-            raise AttributeError(f"module 'liegeo' has no attribute {name!r}") from None
+            raise AttributeError(f"module 'liegeo' has no attribute {attribute!r}") from None
     else:
-        raise AttributeError(f"module 'liegeo' has no attribute {name!r}")
-    globals()[name] = value
+        raise AttributeError(f"module 'liegeo' has no attribute {attribute!r}")
+    globals()[attribute] = value
     return value
 
 

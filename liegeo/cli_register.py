@@ -41,6 +41,7 @@ import numpy as np
 
 from liegeo.cli_server import INTERRUPTED
 from liegeo.image import Image
+from liegeo.nelder_mead import INTERRUPTED_MESSAGE
 from liegeo.registration import COARSE_BINS, DEFAULT_SAMPLES, FINEST_BINS
 from liegeo.registration.sampling import DEFAULT_FINEST_SAMPLES, FINEST_SAMPLES
 
@@ -215,7 +216,7 @@ def run_pair(args: argparse.Namespace) -> tuple[str, dict]:
                               finest_samples=args.finest_samples, progress=not args.quiet)
     except (ValueError, NotInGroupError) as err:
         raise CommandError(_one_line(err)) from err
-    if any(run.result.message == "interrupted" for run in result.runs):
+    if any(run.result.message == INTERRUPTED_MESSAGE for run in result.runs):
         raise KeyboardInterrupt                     # the optimiser stopped at Ctrl-C
     seconds = timings["register"] = time.perf_counter() - t0
     mi_before = float(mi(result.start))

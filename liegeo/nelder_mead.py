@@ -93,6 +93,10 @@ from liegeo.history import (
 #: Length, in the metric of the searched space, of each edge of the default start simplex.
 DEFAULT_STEP = 0.1
 
+#: The ``message`` of a run a KeyboardInterrupt stopped (Ctrl-C, a notebook's stop button),
+#: exactly: the layers above stop their own work on it.
+INTERRUPTED_MESSAGE = "interrupted"
+
 
 @dataclass
 class NelderMeadResult:
@@ -618,11 +622,11 @@ class _Run:
             self.start(vertices)
             message, converged = self.loop(offsets)
         except KeyboardInterrupt:
-            message, converged = "interrupted", False
+            message, converged = INTERRUPTED_MESSAGE, False
         except Exception as err:
             err.partial_result = self.result(f"error: {type(err).__name__}: {err}")
             raise
-        if self.restarts and message != "interrupted":
+        if self.restarts and message != INTERRUPTED_MESSAGE:
             message += f" (after {self.restarts} restart{'s' if self.restarts > 1 else ''})"
         return self.result(message, converged)
 

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from liegeo.errors import BlindObjectiveWarning
 from liegeo.mutual_information import MutualInformation
-from liegeo.nelder_mead import nelder_mead
+from liegeo.nelder_mead import INTERRUPTED_MESSAGE, nelder_mead
 from liegeo.parallel import in_parallel
 from liegeo.registration.check import _blind
 from liegeo.registration.options import COARSE_XTOL_VOXELS
@@ -35,7 +35,7 @@ def _run_plan(problem: _Problem, plan: list[Step], x: list[NDArray], bar: _Progr
             _solve(problem, step, x, bar, first=sum(r.nit for r in runs))
         runs.append(run)
         x[step.stage] = run.result.x
-        if run.result.message == "interrupted":     # Ctrl-C, a notebook's stop button
+        if run.result.message == INTERRUPTED_MESSAGE:
             return runs, f"{run.group} ×{run.factor}: interrupted"
         reason = _blind(run, problem)
         if reason is not None:
