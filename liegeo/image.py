@@ -10,6 +10,7 @@ Physical coordinates and the direction of transforms are documented once, in
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -51,7 +52,7 @@ class Image:
 
     Attributes
     ----------
-    valid : ndarray of bool, same shape as ``array``, or None
+    valid : ndarray of bool, same shape as ``array``, read-only, or None
         ``False`` where the input voxel was not finite; ``None`` when every
         voxel is finite (the common case, so no mask is carried around).
     direction : ndarray, shape ``(d, d)``, read-only
@@ -88,7 +89,7 @@ class Image:
         finite = np.isfinite(a)
         valid = self.valid
         if valid is not None:
-            valid = np.ascontiguousarray(valid, dtype=bool)
+            valid = np.array(valid, dtype=bool, order="C")        # its own copy
             if valid.shape != a.shape:
                 raise ValueError(f"image {self.name!r}: valid mask has shape {valid.shape}, "
                                  f"image has shape {a.shape}")
@@ -104,6 +105,8 @@ class Image:
         if valid is not None and valid.all():
             valid = None
         a.setflags(write=False)
+        if valid is not None:
+            valid.setflags(write=False)
         direction, origin = _check_placement(self.direction, self.origin, a.ndim, self.name)
         object.__setattr__(self, "direction", direction)
         object.__setattr__(self, "origin", origin)
@@ -145,12 +148,18 @@ class Image:
             All valid voxels have the same intensity: its histogram has a single
             occupied bin, so mutual information carries no information.
         """
-        values = self.array if self.valid is None else self.array[self.valid]
-        lo, hi = float(values.min()), float(values.max())
+        lo, hi = self._extremes
         if not hi > lo:
             raise ValueError(f"image {self.name!r} is constant ({lo:g} everywhere it is valid); "
                              "mutual information carries no information about its alignment")
         return lo, hi
+
+    @functools.cached_property
+    def _extremes(self) -> tuple[float, float]:
+        # computed once: the array and the mask are the image's own read-only copies
+        # (a 27 M-voxel volume's min and max take 9 ms, asked for ~8 times a registration)
+        values = self.array if self.valid is None else self.array[self.valid]
+        return float(values.min()), float(values.max())
 
     def interpolation_array(self) -> NDArray[np.float32]:
         """The intensities to interpolate: invalid voxels set to the smallest valid intensity.

@@ -41,6 +41,21 @@ def test_image_stores_a_fortran_ordered_array_and_mask_in_c_order():
     np.testing.assert_array_equal(img.valid, valid)
 
 
+def test_image_keeps_its_own_read_only_mask_so_its_intensity_range_stays_true():
+    # intensity_range is computed once: that holds only because nothing can change the
+    # voxels or the mask after the image is made (the caller's mask is copied, not shared)
+    a = np.arange(20.0).reshape(4, 5)
+    valid = a < 15
+    img = Image(a, valid=valid)
+    assert img.intensity_range() == (0.0, 14.0)
+    valid[:] = True                                  # the caller's array, not the image's
+    assert img.intensity_range() == (0.0, 14.0) and img.valid.sum() == 15
+    with pytest.raises(ValueError, match="read-only"):
+        img.valid[0, 0] = False
+    with pytest.raises(ValueError, match="read-only"):
+        img.array[3, 4] = 100.0
+
+
 @pytest.mark.parametrize("spacing", [0.0, -1.0, (1.0, 0.0), (1.0, np.inf), (1.0, np.nan),
                                      (1.0, 2.0, 3.0)])
 def test_zero_negative_or_non_finite_spacing_is_refused(spacing):

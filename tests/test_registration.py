@@ -519,9 +519,10 @@ def test_downsample_is_the_full_gaussian_then_linear_resampling(shape, factor):
 
 
 def test_downsample_in_slabs_is_the_same_to_the_bit(monkeypatch):
-    # Slabs of 50 voxels against one slab (the whole image): every line's Gaussian lies in
-    # one slab, so the numbers are the same operations, equal to the bit, with and
-    # without a valid mask, 2-D and 3-D, whole and half-voxel starts.
+    # Slabs of 1 and of 4 positions of the last axis (the last one shorter where 4 does not
+    # divide it) against one slab (the whole image): every line's Gaussian lies in one
+    # slab, so the numbers are the same operations, equal to the bit, with and without a
+    # valid mask, 2-D and 3-D, whole and half-voxel starts.
     module = sys.modules["liegeo.registration.pyramid"]
     rng = np.random.default_rng(8)
     for shape in ((17, 12), (11, 14, 9), (16, 9, 12)):
@@ -531,12 +532,14 @@ def test_downsample_in_slabs_is_the_same_to_the_bit(monkeypatch):
             for factor in (2, 3, 4):
                 monkeypatch.setattr(module, "SLAB_VOXELS", 10 ** 9)
                 whole = downsample(image, factor)
-                monkeypatch.setattr(module, "SLAB_VOXELS", 50)
-                slabs = downsample(image, factor)
-                np.testing.assert_array_equal(slabs.array, whole.array)
-                assert slabs.array.dtype == np.float32
-                if valid is not None:
-                    np.testing.assert_array_equal(slabs.valid, whole.valid)
+                monkeypatch.setattr(module, "SLAB_VOXELS", 1)
+                for columns in (1, 4):
+                    monkeypatch.setattr(module, "SLAB_COLUMNS", columns)
+                    slabs = downsample(image, factor)
+                    np.testing.assert_array_equal(slabs.array, whole.array)
+                    assert slabs.array.dtype == np.float32
+                    if valid is not None:
+                        np.testing.assert_array_equal(slabs.valid, whole.valid)
 
 
 def test_bins_and_levels_are_refused_by_name_before_any_work(ct_case):

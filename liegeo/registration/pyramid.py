@@ -79,10 +79,10 @@ def downsample(image: Image, factor: int) -> Image:
     # every axis but the last, slab by slab across the last (a line along those axes lies
     # in one slab: the same numbers as whole), then the last axis on the smaller result
     last = a.ndim - 1
-    rows = max(1, SLAB_VOXELS * a.shape[last] // a.size)
+    rows = max(SLAB_COLUMNS, SLAB_VOXELS * a.shape[last] // a.size)
     coarse = None
     for lo in range(0, a.shape[last], rows):
-        part = a[..., lo:lo + rows]
+        part = np.ascontiguousarray(a[..., lo:lo + rows])     # see SLAB_COLUMNS
         for axis, m, start in steps[:-1]:
             part = smooth_every(part, axis, start, factor, m)
         if coarse is None:               # the dtype the filter gives (float32 for an Image)
@@ -106,6 +106,14 @@ def _downsample_both(fixed: Image, moving: Image, factor: int) -> list[Image]:
 #: 27 M-voxel float32 volume, 55 MB, two at once when both images are downsampled on
 #: two threads).
 SLAB_VOXELS = 2 ** 18
+
+#: … and at least this many positions of the last axis, copied into a contiguous slab
+#: first: 16 float32 are a 64-byte cache line. The 384×384×186 head's slabs were
+#: 384×384×1 views, every load a cache line for one value: its ×2 level took 0.95 s of
+#: one core; 16-position views 0.32 s, copied 0.20 s (the ×4 level 0.78 → 0.23 → 0.14 s),
+#: the same bits. 32 copied positions took 0.15 s but raised the registration's peak
+#: memory from 2.77× to 2.91× the two images.
+SLAB_COLUMNS = 16
 
 
 def _downsample_mask(mask: NDArray | None, fixed: Image, factor: int) -> NDArray | None:
