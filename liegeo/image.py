@@ -157,7 +157,7 @@ class Image:
     @functools.cached_property
     def _extremes(self) -> tuple[float, float]:
         # computed once: the array and the mask are the image's own read-only copies
-        # (a 27 M-voxel volume's min and max take 9 ms, asked for ~8 times a registration)
+        # (a 27 M-voxel volume's min and max take 9 ms, asked for several times a registration)
         values = self.array if self.valid is None else self.array[self.valid]
         return float(values.min()), float(values.max())
 
